@@ -1,1 +1,24 @@
-//! placeholder
+//! parallax dataset generation, dataset reading and image preprocessing.
+//!
+//! Generation: [`sampling`] draws the thesis's camera pairs from a per-sample RNG,
+//! [`clearance`] rejects cameras inside geometry, the generator renders and checks the target's
+//! visibility, [`encode`] turns frames into files written atomically by [`fsio`], and
+//! [`manifest`] records what was made. Formats: `docs/dataset-format.md`.
+
+pub mod clearance;
+pub mod encode;
+pub mod error;
+pub mod fsio;
+pub mod generate;
+pub mod label;
+pub mod layout;
+pub mod manifest;
+pub mod merge;
+pub mod pair;
+pub mod prep;
+pub mod reader;
+pub mod sampling;
+pub mod shard;
+pub mod verify;
+
+pub use error::{Error, Result};

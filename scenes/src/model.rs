@@ -31,6 +31,17 @@ pub struct Object {
     pub meshes: Vec<Arc<Mesh>>,
     /// Object-to-world transform (may include non-uniform scale for rooms).
     pub transform: Mat4,
+    /// Whether this is room structure (floor, wall, ceiling) or a placed object.
+    pub kind: ObjectKind,
+}
+
+/// What role an object plays in the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectKind {
+    /// Room structure: floor, wall, ceiling (never a target).
+    Room,
+    /// A placed object (mesh, built-in asset, pedestal): may be a target.
+    Item,
 }
 
 /// A triangle mesh with one material. All vertex arrays have the same length.

@@ -1,0 +1,268 @@
+//! `parallax generate`: render a dataset (or one shard of it) into a folder, resumably.
+//!
+//! The render thread makes pairs in ascending index order and hands them through a bounded
+//! queue to a writer thread that encodes, hashes and writes them, so both cores stay busy.
+//! A pair's label is written last; on `--resume` a pair whose label exists is complete, every
+//! other pair is rendered again (its files are overwritten with identical bytes). The manifest
+//! and index are built at the end from the labels in index order, so nothing depends on timing.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::bounded;
+use scenes::Scene;
+
+use crate::error::{Error, Result};
+use crate::fsio;
+use crate::label::{IndexLine, PairLabel};
+use crate::layout::{FOLDERS, INDEX, MANIFEST, RUN_STATE};
+use crate::manifest::{DATASET_SCHEMA, Manifest, RunParams, RunState, read_json, to_json_bytes};
+use crate::pair::{MakeTimings, PairMaker, encode_pair, pair_files};
+use crate::shard::Shard;
+
+/// Pairs waiting to be written at most (bounds memory: a pair at 640×480 is about 5 MB).
+const QUEUE_DEPTH: usize = 4;
+
+/// What the caller is told while a run progresses.
+#[derive(Debug, Clone, Copy)]
+pub enum Progress {
+    /// The run starts: `total` pairs in this shard, `done` of them already complete.
+    Start {
+        /// Pairs of this shard.
+        total: u64,
+        /// Pairs already on disk (resume).
+        done: u64,
+    },
+    /// One more pair was written.
+    PairWritten,
+    /// Hashing files and writing the index and manifest.
+    Finalising,
+}
+
+/// Figures of a finished run (console only: never written into the dataset).
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Pairs in this shard.
+    pub pairs: u64,
+    /// Pairs rendered by this run.
+    pub rendered: u64,
+    /// Pairs found complete on disk.
+    pub resumed: u64,
+    /// Draws in total (all pairs of the folder).
+    pub draws: u64,
+    /// Rejections by reason (all pairs of the folder).
+    pub rejections: BTreeMap<String, u64>,
+    /// Where the render thread's time went.
+    pub make: MakeTimings,
+    /// Writer thread: encoding.
+    pub encode: Duration,
+    /// Writer thread: hashing and writing files.
+    pub write: Duration,
+    /// Whole run.
+    pub wall: Duration,
+}
+
+/// Generate (or resume) a dataset folder. `renderer_for` is called once, after the folder
+/// checks, with the adapter's facts then recorded in `run.adapter`.
+pub fn generate(
+    scene: Scene,
+    run: &RunParams,
+    shard: Shard,
+    out: &Path,
+    resume: bool,
+    renderer: renderer::Renderer,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Summary> {
+    let started = Instant::now();
+    prepare_folder(out, run, shard, resume)?;
+    let indices: Vec<u64> = shard.indices(run.pairs).collect();
+    let done: Vec<bool> = indices.iter().map(|&i| out.join(pair_files(i, run).last().unwrap_or(&String::new())).is_file()).collect();
+    let todo: Vec<u64> = indices.iter().zip(&done).filter(|(_, d)| !**d).map(|(&i, _)| i).collect();
+    progress(Progress::Start { total: indices.len() as u64, done: indices.len() as u64 - todo.len() as u64 });
+
+    let mut maker = PairMaker::new(renderer, scene, run)?;
+    let mut summary = Summary { pairs: indices.len() as u64, resumed: (indices.len() - todo.len()) as u64, ..Summary::default() };
+    let mut hashes: BTreeMap<String, String> = BTreeMap::new();
+
+    let (sender, receiver) = bounded::<crate::pair::MadePair>(QUEUE_DEPTH);
+    let writer_result = std::thread::scope(|scope| -> Result<()> {
+        let writer = scope.spawn(|| -> Result<(BTreeMap<String, String>, Duration, Duration)> {
+            let mut hashes = BTreeMap::new();
+            let (mut encode_time, mut write_time) = (Duration::ZERO, Duration::ZERO);
+            for pair in receiver {
+                let t = Instant::now();
+                let files = encode_pair(&pair, run)?;
+                encode_time += t.elapsed();
+                let t = Instant::now();
+                for (path, bytes) in files {
+                    fsio::write_atomic(&out.join(&path), &bytes)?;
+                    hashes.insert(path, fsio::sha256_hex(&bytes));
+                }
+                write_time += t.elapsed();
+                progress(Progress::PairWritten);
+            }
+            Ok((hashes, encode_time, write_time))
+        });
+        let mut render_error = None;
+        for &index in &todo {
+            match maker.make(index) {
+                Ok(pair) => {
+                    if sender.send(pair).is_err() {
+                        break; // the writer failed: its error is reported below
+                    }
+                    summary.rendered += 1;
+                }
+                Err(e) => {
+                    render_error = Some(e);
+                    break;
+                }
+            }
+        }
+        drop(sender);
+        let joined = writer.join().map_err(|_| Error::InvalidArgument("the writer thread panicked".into()))?;
+        let (written, encode_time, write_time) = joined?;
+        if let Some(e) = render_error {
+            return Err(e);
+        }
+        hashes = written;
+        summary.encode = encode_time;
+        summary.write = write_time;
+        Ok(())
+    });
+    writer_result?;
+    summary.make = maker.timings.clone();
+
+    progress(Progress::Finalising);
+    let manifest = finalise(out, run, shard, &indices, &hashes)?;
+    summary.draws = manifest.draws;
+    summary.rejections = manifest.rejections.clone();
+    summary.wall = started.elapsed();
+    Ok(summary)
+}
+
+/// Check the output folder and record (or compare) the run parameters.
+fn prepare_folder(out: &Path, run: &RunParams, shard: Shard, resume: bool) -> Result<()> {
+    let folder_error = |message: String| Error::OutputFolder { path: out.to_path_buf(), message };
+    if out.exists() && !out.is_dir() {
+        return Err(folder_error("is a file, not a folder: choose another --out".into()));
+    }
+    let non_empty = out.is_dir()
+        && fs::read_dir(out).map_err(|source| Error::Io { path: out.to_path_buf(), source })?.next().is_some();
+    let state = RunState { run: run.clone(), shard };
+    if non_empty {
+        if !resume {
+            return Err(folder_error(
+                "is not empty: pass --resume to continue the run in it, or choose an empty or new folder".into(),
+            ));
+        }
+        let previous = if out.join(RUN_STATE).is_file() {
+            read_json::<RunState>(&out.join(RUN_STATE))?
+        } else if out.join(MANIFEST).is_file() {
+            let m: Manifest = read_json(&out.join(MANIFEST))?;
+            RunState { run: m.run, shard: m.shard.unwrap_or(Shard::WHOLE) }
+        } else {
+            return Err(folder_error(
+                "is not empty and holds no parallax run to resume (no .parallax-run.json or manifest.json)".into(),
+            ));
+        };
+        if previous != state {
+            return Err(folder_error(format!(
+                "--resume: this folder was started with different settings ({}); rerun with the same \
+                 scene, seed, pairs, size, format, shard, recipe and renderer, or use another folder",
+                differing_fields(&previous, &state)
+            )));
+        }
+    }
+    fsio::create_dir(out)?;
+    for folder in FOLDERS {
+        fsio::create_dir(&out.join(folder))?;
+        fsio::remove_temp_files(&out.join(folder))?;
+    }
+    fsio::remove_temp_files(out)?;
+    if !out.join(MANIFEST).is_file() || out.join(RUN_STATE).is_file() {
+        fsio::write_atomic(&out.join(RUN_STATE), &to_json_bytes(&state, &out.join(RUN_STATE))?)?;
+    }
+    Ok(())
+}
+
+/// Names of the run parameters that differ (for the resume error).
+fn differing_fields(a: &RunState, b: &RunState) -> String {
+    let (ja, jb) = (serde_json::to_value(a).unwrap_or_default(), serde_json::to_value(b).unwrap_or_default());
+    let mut names = Vec::new();
+    if let (Some(ra), Some(rb)) = (ja["run"].as_object(), jb["run"].as_object()) {
+        for (k, v) in ra {
+            if rb.get(k) != Some(v) {
+                names.push(k.clone());
+            }
+        }
+    }
+    if a.shard != b.shard {
+        names.push("shard".into());
+    }
+    names.join(", ")
+}
+
+/// Write `index.jsonl` and `manifest.json` for the pairs `indices` of a folder, then drop the
+/// run-state file. Files not in `known` are hashed from disk. Returns the manifest.
+pub fn finalise(
+    out: &Path,
+    run: &RunParams,
+    shard: Shard,
+    indices: &[u64],
+    known: &BTreeMap<String, String>,
+) -> Result<Manifest> {
+    let mut files = BTreeMap::new();
+    let mut index_text = String::new();
+    let mut rejections: BTreeMap<String, u64> = BTreeMap::new();
+    let mut draws = 0u64;
+    for &i in indices {
+        let paths = pair_files(i, run);
+        for path in &paths {
+            let sha = match known.get(path) {
+                Some(sha) => sha.clone(),
+                None => fsio::sha256_hex(&fsio::read(&out.join(path))?),
+            };
+            files.insert(path.clone(), sha);
+        }
+        let label_path = paths.last().cloned().unwrap_or_default();
+        let label: PairLabel = read_json(&out.join(&label_path))?;
+        if label.index != i {
+            return Err(Error::InvalidDataset {
+                path: out.join(&label_path),
+                message: format!("label says index {} but its file name says {i}", label.index),
+            });
+        }
+        draws += u64::from(label.attempts);
+        for (reason, n) in &label.rejections {
+            *rejections.entry(reason.clone()).or_insert(0) += u64::from(*n);
+        }
+        let line = serde_json::to_string(&IndexLine::of(&label, &label_path))
+            .map_err(|e| Error::Json { path: out.join(INDEX), message: e.to_string() })?;
+        index_text.push_str(&line);
+        index_text.push('\n');
+    }
+    fsio::write_atomic(&out.join(INDEX), index_text.as_bytes())?;
+    files.insert(INDEX.to_string(), fsio::sha256_hex(index_text.as_bytes()));
+    let manifest = Manifest {
+        schema: DATASET_SCHEMA.into(),
+        run: run.clone(),
+        shard: (!shard.is_whole()).then_some(shard),
+        pairs_written: indices.len() as u64,
+        draws,
+        rejections,
+        files,
+    };
+    fsio::write_atomic(&out.join(MANIFEST), &to_json_bytes(&manifest, &out.join(MANIFEST))?)?;
+    match fs::remove_file(out.join(RUN_STATE)) {
+        Ok(()) => Ok(manifest),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(manifest),
+        Err(source) => Err(Error::Io { path: out.join(RUN_STATE), source }),
+    }
+}
+
+/// Paths of a folder's files listed in its manifest, for merging and verifying.
+pub fn manifest_path(dir: &Path) -> PathBuf {
+    dir.join(MANIFEST)
+}

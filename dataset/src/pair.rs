@@ -1,0 +1,323 @@
+//! Making one pair: draw cameras, reject broken draws, render both views, build the label;
+//! and turning a made pair into its files.
+//!
+//! Validity (in this order, each failure counted by reason and re-drawn from the same RNG):
+//! 1. `camera_in_geometry`: a camera centre inside or within `camera_margin_m` of geometry
+//!    (analytic, see [`crate::clearance`]);
+//! 2. `target_too_small`: the target alone (everything else hidden) covers fewer than
+//!    `min_target_pixels` pixels in a view;
+//! 3. `target_occluded`: more than `max_occluded_percent` of those pixels are hidden by other
+//!    geometry in the full render;
+//! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
+//!    (or lies outside the image) in a view.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use renderer::{Frame, GpuScene, Passes, RenderOptions, Renderer, View};
+use scenes::recipe::RigKind;
+use scenes::{Camera, Intrinsics, Lighting, Scene};
+
+use crate::clearance::Obstacles;
+use crate::encode;
+use crate::error::{Error, Result};
+use crate::label::{CONVENTIONS, CameraLabel, LightingLabel, PAIR_SCHEMA, PairLabel, RigLabel, TargetLabel};
+use crate::layout::{ImageFormat, PairPaths};
+use crate::manifest::{RenderSettings, RunParams};
+use crate::sampling::{Draw, Sampler, sample_rng};
+
+/// Rejection reasons, as written in labels and the manifest.
+pub const REJECTION_REASONS: [&str; 4] =
+    ["camera_in_geometry", "target_too_small", "target_occluded", "target_centre_hidden"];
+
+/// A pair that passed every check, with its rendered frames.
+#[derive(Debug, Clone)]
+pub struct MadePair {
+    /// The label.
+    pub label: PairLabel,
+    /// Frames of camera 1 and camera 2 (colour, depth, ids).
+    pub frames: [Frame; 2],
+}
+
+/// Where the time of making pairs went (console summary and benchmark only).
+#[derive(Debug, Clone, Default)]
+pub struct MakeTimings {
+    /// Target-only id renders (visibility reference).
+    pub solo_renders: Duration,
+    /// Full colour + depth + id renders.
+    pub full_renders: Duration,
+    /// Everything else (sampling, clearance, pixel statistics, labels).
+    pub other: Duration,
+}
+
+/// Image size for a run: the scene's intrinsics at another size, fitted horizontally (the
+/// focal length scales with the width, as Blender's sensor fit does), square pixels kept.
+pub fn intrinsics_for(scene: &Intrinsics, width: u32, height: u32) -> Intrinsics {
+    let s = f64::from(width) / f64::from(scene.width);
+    let sy = f64::from(height) / f64::from(scene.height);
+    Intrinsics {
+        width,
+        height,
+        fx: scene.fx * s,
+        fy: scene.fy * s,
+        cx: (scene.cx + 0.5) * s - 0.5,
+        cy: (scene.cy + 0.5) * sy - 0.5,
+    }
+}
+
+/// Makes pairs of one dataset: owns the renderer and the uploaded scene.
+pub struct PairMaker {
+    scene: Scene,
+    gpu_scene: GpuScene,
+    renderer: Renderer,
+    sampler: Sampler,
+    obstacles: Obstacles,
+    lighting: Lighting,
+    full: RenderOptions,
+    solo: RenderOptions,
+    seed: u64,
+    format: ImageFormat,
+    /// Accumulated timings.
+    pub timings: MakeTimings,
+}
+
+impl PairMaker {
+    /// Upload the scene and prepare sampling for the run parameters.
+    pub fn new(mut renderer: Renderer, scene: Scene, run: &RunParams) -> Result<Self> {
+        let intrinsics = intrinsics_for(&scene.intrinsics, run.image_size.width, run.image_size.height);
+        let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
+        let gpu_scene = renderer.upload(&scene)?;
+        let RenderSettings { msaa, shadows, shadow_map_size } = run.render;
+        let full = RenderOptions { msaa, shadows, shadow_map_size, passes: Passes::default() };
+        let solo = RenderOptions {
+            msaa: 1,
+            shadows: false,
+            shadow_map_size,
+            passes: Passes { color: false, depth: false, ids: true },
+        };
+        Ok(Self {
+            obstacles: Obstacles::new(&scene),
+            lighting: scene.lighting.clone(),
+            scene,
+            gpu_scene,
+            renderer,
+            sampler,
+            full,
+            solo,
+            seed: run.seed,
+            format: run.image_format,
+            timings: MakeTimings::default(),
+        })
+    }
+
+    /// The renderer (for its adapter description).
+    pub fn renderer(&self) -> &Renderer {
+        &self.renderer
+    }
+
+    /// The sampler.
+    pub fn sampler(&self) -> &Sampler {
+        &self.sampler
+    }
+
+    /// Make pair `index`: draws from its own RNG until a draw passes every check.
+    pub fn make(&mut self, index: u64) -> Result<MadePair> {
+        let started = Instant::now();
+        let (solo0, full0) = (self.timings.solo_renders, self.timings.full_renders);
+        let result = self.make_inner(index);
+        let rendering = (self.timings.solo_renders - solo0) + (self.timings.full_renders - full0);
+        self.timings.other += started.elapsed().saturating_sub(rendering);
+        result
+    }
+
+    fn make_inner(&mut self, index: u64) -> Result<MadePair> {
+        let validity = self.sampler.recipe().validity.clone();
+        let mut rng = sample_rng(self.seed, index);
+        let slot = self.sampler.pair_target(index, &mut rng);
+        let mut rejections: BTreeMap<String, u32> = BTreeMap::new();
+        let reject = |rejections: &mut BTreeMap<String, u32>, reason: &str| {
+            *rejections.entry(reason.to_string()).or_insert(0) += 1
+        };
+        let (solo, full) = (self.solo.clone(), self.full.clone());
+        for attempt in 1..=validity.max_attempts {
+            let draw = self.sampler.draw(slot, &mut rng)?;
+            let scaled = Some((draw.target, draw.pivot, draw.scale));
+            if draw
+                .cameras
+                .iter()
+                .any(|c| self.obstacles.check(c.position_world(), validity.camera_margin_m, scaled).is_err())
+            {
+                reject(&mut rejections, REJECTION_REASONS[0]);
+                continue;
+            }
+            let transforms = draw.object_transforms(&self.scene);
+            let target_id = (draw.target + 1) as u16;
+
+            let visible: Vec<bool> = (0..self.scene.objects.len()).map(|i| i == draw.target).collect();
+            let t = Instant::now();
+            let mut solo_pixels = [0u64; 2];
+            for (k, camera) in draw.cameras.iter().enumerate() {
+                let frame = self.render(camera, &solo, transforms.as_deref(), Some(&visible))?;
+                solo_pixels[k] = count(&frame.ids, target_id);
+            }
+            self.timings.solo_renders += t.elapsed();
+            if solo_pixels.iter().any(|&n| n < u64::from(validity.min_target_pixels)) {
+                reject(&mut rejections, REJECTION_REASONS[1]);
+                continue;
+            }
+
+            // Both full views back to back: the renderer reuses the sun's shadow map.
+            let t = Instant::now();
+            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), None)?;
+            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), None)?;
+            self.timings.full_renders += t.elapsed();
+            let frames = [f1, f2];
+            let visible_pixels = [count(&frames[0].ids, target_id), count(&frames[1].ids, target_id)];
+            let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / solo_pixels[k] as f64);
+            if fractions.iter().any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent) {
+                reject(&mut rejections, REJECTION_REASONS[2]);
+                continue;
+            }
+            if (0..2).any(|k| !centre_on_target(&draw.cameras[k], &frames[k], &draw, target_id)) {
+                reject(&mut rejections, REJECTION_REASONS[3]);
+                continue;
+            }
+            let label = self.label(index, &draw, attempt, rejections, fractions, visible_pixels);
+            return Ok(MadePair { label, frames });
+        }
+        Err(Error::TooManyRejections {
+            index,
+            attempts: validity.max_attempts,
+            rejections: rejections.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    fn render(
+        &mut self,
+        camera: &Camera,
+        options: &RenderOptions,
+        transforms: Option<&[glam::Mat4]>,
+        visible: Option<&[bool]>,
+    ) -> Result<Frame> {
+        let view = View { camera, lighting: &self.lighting, options, object_transforms: transforms, visible };
+        Ok(self.renderer.render(&self.gpu_scene, &view)?)
+    }
+
+    fn label(
+        &self,
+        index: u64,
+        draw: &Draw,
+        attempts: u32,
+        rejections: BTreeMap<String, u32>,
+        fractions: [f64; 2],
+        pixels: [u64; 2],
+    ) -> PairLabel {
+        let paths = PairPaths::new(index, self.format);
+        let recipe = self.sampler.recipe();
+        let parallel = recipe.rig == RigKind::Parallel;
+        let cameras: Vec<CameraLabel> = (0..2)
+            .map(|k| {
+                let mut c = CameraLabel::new(
+                    &draw.cameras[k],
+                    draw.target_center,
+                    [paths.images[k].clone(), paths.depth[k].clone(), paths.ids[k].clone()],
+                );
+                c.visible_fraction = fractions[k];
+                c.target_pixels = pixels[k];
+                if parallel {
+                    c.disparity = Some(paths.disparity_png[k].clone());
+                    c.disparity_pfm = Some(paths.disparity_pfm[k].clone());
+                }
+                c
+            })
+            .collect();
+        let (r, t) = draw.relative_pose();
+        let b = draw.target_bounds;
+        let extent = b.max - b.min;
+        PairLabel {
+            schema: PAIR_SCHEMA.into(),
+            index,
+            seed: self.seed,
+            conventions: CONVENTIONS.into(),
+            target: TargetLabel {
+                name: self.scene.objects[draw.target].name.clone(),
+                id: (draw.target + 1) as u16,
+                center_world: draw.target_center.to_array(),
+                size_m: extent.max_element(),
+                extent_m: extent.to_array(),
+                scale: draw.scale,
+            },
+            rig: RigLabel {
+                kind: if parallel { "parallel" } else { "converged" }.into(),
+                baseline_m: (draw.cameras[1].position_world() - draw.cameras[0].position_world()).length(),
+                r_2_from_1: scenes::camera::rows(r),
+                t_2_from_1: t.to_array(),
+            },
+            distance_m: cameras[1].distance_m,
+            cameras,
+            lighting: LightingLabel::from(&self.lighting),
+            attempts,
+            rejections,
+        }
+    }
+}
+
+fn count(ids: &[u16], id: u16) -> u64 {
+    ids.iter().filter(|&&v| v == id).count() as u64
+}
+
+/// Whether the target centre projects onto a target pixel of `frame`.
+fn centre_on_target(camera: &Camera, frame: &Frame, draw: &Draw, id: u16) -> bool {
+    let Some(px) = camera.project(draw.target_center) else { return false };
+    let (u, v) = (px.x.round(), px.y.round());
+    if u < 0.0 || v < 0.0 || u >= f64::from(frame.width) || v >= f64::from(frame.height) {
+        return false;
+    }
+    frame.ids.get(frame.index(u as u32, v as u32)) == Some(&id)
+}
+
+/// Every file of a made pair as (relative path, bytes), the label last (it marks the pair as
+/// complete for `--resume`).
+pub fn encode_pair(pair: &MadePair, run: &RunParams) -> Result<Vec<(String, Vec<u8>)>> {
+    let label = &pair.label;
+    let (w, h) = (run.image_size.width, run.image_size.height);
+    let colour = |rgb: &[u8], width: u32| match run.image_format {
+        ImageFormat::Png => encode::png_rgb8(rgb, width, h),
+        ImageFormat::Jpeg => encode::jpeg_rgb8(rgb, width, h, run.jpeg_quality),
+    };
+    let mut files = Vec::with_capacity(11);
+    for (frame, cam) in pair.frames.iter().zip(&label.cameras) {
+        files.push((cam.image.clone(), colour(&frame.rgb, w)?));
+        files.push((cam.depth.clone(), encode::exr_depth(&frame.depth, w, h)?));
+        files.push((cam.ids.clone(), encode::png_gray16(&frame.ids, w, h)?));
+        if let (Some(png), Some(pfm)) = (&cam.disparity, &cam.disparity_pfm) {
+            let d = encode::disparity_from_depth(&frame.depth, cam.k[0][0], label.rig.baseline_m);
+            files.push((png.clone(), encode::png_gray16(&encode::kitti_disparity(&d), w, h)?));
+            files.push((pfm.clone(), encode::pfm(&d, w, h)?));
+        }
+    }
+    if run.side_by_side {
+        let both = encode::side_by_side(&pair.frames[0].rgb, &pair.frames[1].rgb, w, h)?;
+        files.push((PairPaths::new(label.index, run.image_format).side_by_side, colour(&both, 2 * w)?));
+    }
+    files.push((PairPaths::new(label.index, run.image_format).label, crate::label::label_bytes(label)?));
+    Ok(files)
+}
+
+/// Relative paths of every file pair `index` has under `run`, in [`encode_pair`]'s order.
+pub fn pair_files(index: u64, run: &RunParams) -> Vec<String> {
+    let p = PairPaths::new(index, run.image_format);
+    let parallel = run.recipe.rig == RigKind::Parallel;
+    let mut files = Vec::new();
+    for k in 0..2 {
+        files.extend([p.images[k].clone(), p.depth[k].clone(), p.ids[k].clone()]);
+        if parallel {
+            files.extend([p.disparity_png[k].clone(), p.disparity_pfm[k].clone()]);
+        }
+    }
+    if run.side_by_side {
+        files.push(p.side_by_side.clone());
+    }
+    files.push(p.label);
+    files
+}

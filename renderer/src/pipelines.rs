@@ -1,0 +1,247 @@
+//! Bind group layouts and the render pipelines (created once per renderer).
+
+use std::num::NonZeroU64;
+
+/// Colour target: 8-bit sRGB (the hardware encodes linear shader output).
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Label target: x = planar depth as f32 bits, y = instance id. GL cannot render R32Float, and
+/// integer targets are never multisampled, so labels are exact at pixel centres.
+pub const LABELS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
+/// Visibility depth buffer and shadow map format.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Vertex layout: position, normal, uv, colour (interleaved, 48 bytes).
+pub const VERTEX_STRIDE: u64 = 48;
+
+/// Byte sizes of the uniform blocks in `scene.wgsl`.
+pub const FRAME_UNIFORM_SIZE: u64 = 64 * 2 + 16 * 4 + MAX_LIGHTS as u64 * 64;
+/// Size of one `Object` uniform block.
+pub const OBJECT_UNIFORM_SIZE: u64 = 64 * 3 + 16;
+/// Size of one `Material` uniform block.
+pub const MATERIAL_UNIFORM_SIZE: u64 = 32;
+/// Lights a frame can hold (`MAX_LIGHTS` in the shader).
+pub const MAX_LIGHTS: usize = 16;
+
+/// Layouts shared by the scene upload and the renderer.
+pub struct Layouts {
+    pub frame: wgpu::BindGroupLayout,
+    pub object: wgpu::BindGroupLayout,
+    pub material: wgpu::BindGroupLayout,
+    pub shadow: wgpu::BindGroupLayout,
+}
+
+/// Every pipeline; index `[double_sided as usize]` picks the culling variant.
+pub struct Pipelines {
+    pub shadow: wgpu::RenderPipeline,
+    pub labels: [wgpu::RenderPipeline; 2],
+    /// 4× multisampled colour only.
+    pub color_msaa: [wgpu::RenderPipeline; 2],
+    /// Single-sample colour + labels in one pass.
+    pub color_and_labels: [wgpu::RenderPipeline; 2],
+}
+
+/// MSAA sample count of the multisampled colour pass.
+pub const MSAA_SAMPLES: u32 = 4;
+
+fn uniform_entry(binding: u32, dynamic: bool, size: u64, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: dynamic,
+            min_binding_size: NonZeroU64::new(size),
+        },
+        count: None,
+    }
+}
+
+impl Layouts {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let both = wgpu::ShaderStages::VERTEX_FRAGMENT;
+        let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[uniform_entry(0, false, FRAME_UNIFORM_SIZE, both)],
+        });
+        let object = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("object"),
+            entries: &[uniform_entry(0, true, OBJECT_UNIFORM_SIZE, both)],
+        });
+        let material = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material"),
+            entries: &[
+                uniform_entry(0, false, MATERIAL_UNIFORM_SIZE, wgpu::ShaderStages::FRAGMENT),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let shadow = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow map"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+            ],
+        });
+        Self { frame, object, material, shadow }
+    }
+}
+
+const VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
+    0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4
+];
+
+fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
+    wgpu::VertexBufferLayout {
+        array_stride: VERTEX_STRIDE,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &VERTEX_ATTRIBUTES,
+    }
+}
+
+/// Reversed Z: near maps to 1, so the nearest surface has the *greater* depth.
+fn visibility_depth(bias: wgpu::DepthBiasState, compare: wgpu::CompareFunction) -> Option<wgpu::DepthStencilState> {
+    Some(wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(true),
+        depth_compare: Some(compare),
+        stencil: wgpu::StencilState::default(),
+        bias,
+    })
+}
+
+fn primitive(double_sided: bool) -> wgpu::PrimitiveState {
+    wgpu::PrimitiveState {
+        topology: wgpu::PrimitiveTopology::TriangleList,
+        // The OpenCV projection flips y, so counter-clockwise world triangles are clockwise in NDC.
+        front_face: wgpu::FrontFace::Cw,
+        cull_mode: if double_sided { None } else { Some(wgpu::Face::Back) },
+        ..Default::default()
+    }
+}
+
+impl Pipelines {
+    pub fn new(device: &wgpu::Device, layouts: &Layouts) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("scene.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shaders/scene.wgsl").into()),
+        });
+        let shadow_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("shadow"),
+            bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object)],
+            immediate_size: 0,
+        });
+        let color_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("colour"),
+            bind_group_layouts: &[
+                Some(&layouts.frame),
+                Some(&layouts.object),
+                Some(&layouts.material),
+                Some(&layouts.shadow),
+            ],
+            immediate_size: 0,
+        });
+        let vertex_buffers = [Some(vertex_layout())];
+        let make = |label: &str,
+                    layout: &wgpu::PipelineLayout,
+                    vs: &str,
+                    fs: Option<(&str, &[Option<wgpu::ColorTargetState>])>,
+                    primitive: wgpu::PrimitiveState,
+                    depth: Option<wgpu::DepthStencilState>,
+                    samples: u32| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers: &vertex_buffers,
+                },
+                primitive,
+                depth_stencil: depth,
+                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
+                fragment: fs.map(|(entry, targets)| wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let color_target = Some(wgpu::ColorTargetState {
+            format: COLOR_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let labels_target = Some(wgpu::ColorTargetState {
+            format: LABELS_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let no_bias = wgpu::DepthBiasState::default();
+        let greater = wgpu::CompareFunction::Greater;
+        // Shadow casters: no culling (open meshes and single planes must cast too) and a
+        // slope-scaled bias against acne on surfaces grazing the light.
+        let shadow = make(
+            "shadow",
+            &shadow_layout,
+            "vs_shadow",
+            None,
+            primitive(true),
+            visibility_depth(
+                wgpu::DepthBiasState { constant: 2, slope_scale: 2.0, clamp: 0.0 },
+                wgpu::CompareFunction::LessEqual,
+            ),
+            1,
+        );
+        let variants = |f: &dyn Fn(bool) -> wgpu::RenderPipeline| [f(false), f(true)];
+        let labels = variants(&|ds| {
+            make("labels", &shadow_layout, "vs_labels", Some(("fs_labels", &[labels_target.clone()])), primitive(ds), visibility_depth(no_bias, greater), 1)
+        });
+        let color_msaa = variants(&|ds| {
+            make("colour msaa", &color_layout, "vs_color", Some(("fs_color", &[color_target.clone()])), primitive(ds), visibility_depth(no_bias, greater), MSAA_SAMPLES)
+        });
+        let color_and_labels = variants(&|ds| {
+            make(
+                "colour + labels",
+                &color_layout,
+                "vs_color",
+                Some(("fs_both", &[color_target.clone(), labels_target.clone()])),
+                primitive(ds),
+                visibility_depth(no_bias, greater),
+                1,
+            )
+        });
+        Self { shadow, labels, color_msaa, color_and_labels }
+    }
+}

@@ -1,0 +1,582 @@
+//! The renderer: per-frame uniform updates, the passes, and readback.
+
+use std::sync::mpsc;
+
+use glam::{DVec3, Mat4, Vec3};
+use scenes::{Light, Lighting};
+
+use crate::context::{AdapterDescription, Backend, Gpu};
+use crate::error::{Error, Result};
+use crate::gpu_scene::{GpuScene, Uploader};
+use crate::pipelines::{DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines};
+use crate::projection;
+use crate::shadow::{self, ShadowKey};
+use crate::targets::{Targets, padded_row_bytes};
+use crate::{Frame, View};
+
+/// The sun shadow map and what it currently holds.
+struct ShadowMap {
+    size: u32,
+    view: wgpu::TextureView,
+    bind_group: wgpu::BindGroup,
+    /// Key of the content rendered last; `None` = never rendered.
+    key: Option<ShadowKey>,
+    view_proj: Mat4,
+    texel_world_size: f32,
+}
+
+/// A headless renderer bound to one GPU device. Create once, upload scenes, render many views:
+/// only uniforms change per frame, targets are reused while the image size stays the same.
+pub struct Renderer {
+    gpu: Gpu,
+    layouts: Layouts,
+    pipelines: Pipelines,
+    frame_uniforms: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    shadow_sampler: wgpu::Sampler,
+    shadow: ShadowMap,
+    targets: Option<Targets>,
+    next_scene_uid: u64,
+    /// CPU staging for the object uniforms, reused between frames.
+    object_staging: Vec<u8>,
+}
+
+/// Result of the shadow pass decision for one frame.
+enum ShadowPlan {
+    Off,
+    /// Use the cached map as is.
+    Cached,
+    /// Re-render the map before the colour pass.
+    Render,
+}
+
+impl Renderer {
+    /// Open a device on `backend` (`Auto`: Vulkan, else GL) and build the pipelines.
+    pub fn new(backend: Backend) -> Result<Self> {
+        let gpu = Gpu::open(backend)?;
+        let device = &gpu.device;
+        let layouts = Layouts::new(device);
+        let pipelines = Pipelines::new(device, &layouts);
+        let frame_uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniforms"),
+            size: FRAME_UNIFORM_SIZE,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &layouts.frame,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_uniforms.as_entire_binding() }],
+        });
+        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow compare"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        // A 1×1 map until shadows are first needed, so the colour pipeline always has one bound.
+        let shadow = Self::make_shadow_map(device, &layouts, &shadow_sampler, 1);
+        gpu.take_errors()?;
+        Ok(Self {
+            gpu,
+            layouts,
+            pipelines,
+            frame_uniforms,
+            frame_bind_group,
+            shadow_sampler,
+            shadow,
+            targets: None,
+            next_scene_uid: 1,
+            object_staging: Vec::new(),
+        })
+    }
+
+    /// The adapter in use (goes into output metadata).
+    pub fn adapter(&self) -> &AdapterDescription {
+        &self.gpu.description
+    }
+
+    /// Largest supported image side in pixels.
+    pub fn max_image_size(&self) -> u32 {
+        self.gpu.limits.max_texture_dimension_2d
+    }
+
+    /// Upload a scene once; render it with [`Renderer::render`] as often as needed.
+    pub fn upload(&mut self, scene: &scenes::Scene) -> Result<GpuScene> {
+        let uid = self.next_scene_uid;
+        self.next_scene_uid += 1;
+        let uploaded = Uploader {
+            device: &self.gpu.device,
+            queue: &self.gpu.queue,
+            layouts: &self.layouts,
+            limits: &self.gpu.limits,
+            uid,
+        }
+        .upload(scene)?;
+        self.gpu.queue.submit([]);
+        self.gpu.take_errors()?;
+        Ok(uploaded)
+    }
+
+    fn make_shadow_map(device: &wgpu::Device, layouts: &Layouts, sampler: &wgpu::Sampler, size: u32) -> ShadowMap {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow map"),
+            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow map"),
+            layout: &layouts.shadow,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(sampler) },
+            ],
+        });
+        ShadowMap { size, view, bind_group, key: None, view_proj: Mat4::IDENTITY, texel_world_size: 0.0 }
+    }
+
+    /// Render one view. Returns the requested images; see [`Frame`].
+    pub fn render(&mut self, scene: &GpuScene, view: &View) -> Result<Frame> {
+        let transforms = self.validate(scene, view)?;
+        let intrinsics = view.camera.intrinsics;
+        let (width, height) = (intrinsics.width, intrinsics.height);
+        let options = view.options;
+        let passes = options.passes;
+        let want_labels = passes.depth || passes.ids;
+        let msaa = options.msaa;
+
+        if self.targets.as_ref().is_none_or(|t| t.width != width || t.height != height || t.msaa != msaa) {
+            self.targets = Some(Targets::new(&self.gpu.device, width, height, msaa));
+        }
+
+        let visible = |i: usize| view.visible.is_none_or(|v| v[i]);
+        let plan = self.plan_shadow(scene, view, &transforms, &visible);
+
+        self.write_object_uniforms(scene, view, &transforms);
+        self.write_frame_uniforms(view, matches!(plan, ShadowPlan::Off));
+
+        let Some(targets) = self.targets.as_ref() else {
+            return Err(Error::Gpu("render targets missing".into()));
+        };
+        let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("view") });
+
+        if matches!(plan, ShadowPlan::Render) {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.shadow.view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.pipelines.shadow);
+            pass.set_bind_group(0, &self.frame_bind_group, &[]);
+            draw_objects(&mut pass, scene, &visible, false, None);
+        }
+
+        let [r, g, b] = scene.background;
+        let background = wgpu::Color { r: f64::from(r), g: f64::from(g), b: f64::from(b), a: 1.0 };
+        let clear_color = wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Store };
+        // Labels clear to 0: id 0 = background (depth is then reported as +inf).
+        let clear_labels = wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
+        // Reversed Z: far = 0.
+        let clear_depth = Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Discard });
+        let pipelines = &self.pipelines;
+        let shadow_group = &self.shadow.bind_group;
+
+        let labels_in_color_pass = msaa == 1 && passes.color;
+        if passes.color {
+            let (view_target, resolve, depth_view) = match (&targets.color_msaa, &targets.depth_msaa) {
+                (Some(c), Some(d)) => (c, Some(&targets.color_view), d),
+                _ => (&targets.color_view, None, &targets.depth_view),
+            };
+            let color_attachment = Some(wgpu::RenderPassColorAttachment {
+                view: view_target,
+                depth_slice: None,
+                resolve_target: resolve,
+                ops: if resolve.is_some() {
+                    wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Discard }
+                } else {
+                    clear_color
+                },
+            });
+            let labels_attachment = Some(wgpu::RenderPassColorAttachment {
+                view: &targets.labels_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: clear_labels,
+            });
+            let attachments = [color_attachment, labels_attachment];
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("colour"),
+                color_attachments: if labels_in_color_pass { &attachments } else { &attachments[..1] },
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth_view,
+                    depth_ops: clear_depth,
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_bind_group(0, &self.frame_bind_group, &[]);
+            pass.set_bind_group(3, shadow_group, &[]);
+            let variants = if labels_in_color_pass { &pipelines.color_and_labels } else { &pipelines.color_msaa };
+            draw_objects(&mut pass, scene, &visible, true, Some(variants));
+        }
+        if want_labels && !labels_in_color_pass {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("labels"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &targets.labels_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear_labels,
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &targets.depth_view,
+                    depth_ops: clear_depth,
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_bind_group(0, &self.frame_bind_group, &[]);
+            draw_objects(&mut pass, scene, &visible, false, Some(&pipelines.labels));
+        }
+
+        let extent = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+        let copy = |encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture, buffer: &wgpu::Buffer, bpp: u32| {
+            encoder.copy_texture_to_buffer(
+                texture.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded_row_bytes(width, bpp)),
+                        rows_per_image: Some(height),
+                    },
+                },
+                extent,
+            );
+        };
+        if passes.color {
+            copy(&mut encoder, &targets.color, &targets.color_readback, 4);
+        }
+        if want_labels {
+            copy(&mut encoder, &targets.labels, &targets.labels_readback, 8);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+
+        let frame = self.read_back(passes.color, passes.depth, passes.ids, width, height);
+        // Errors wgpu reported for this frame win over a readback failure they caused.
+        self.gpu.take_errors()?;
+        let frame = frame?;
+        if matches!(plan, ShadowPlan::Render) {
+            // Only now is the map known to be complete; a failed frame leaves it re-rendered next time.
+            self.shadow.key = Some(self.shadow_key(scene, view, &transforms, &visible));
+        }
+        Ok(frame)
+    }
+
+    /// Check the view against the scene and the adapter; returns the effective transforms.
+    fn validate(&self, scene: &GpuScene, view: &View) -> Result<Vec<Mat4>> {
+        let camera = view.camera;
+        camera.validate().map_err(|e| Error::View(e.to_string()))?;
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        let max = self.max_image_size();
+        if w == 0 || h == 0 || w > max || h > max {
+            return Err(Error::ImageSize { width: w, height: h, max });
+        }
+        let options = view.options;
+        if options.msaa != 1 && options.msaa != 4 {
+            return Err(Error::View(format!("msaa must be 1 or 4, got {}", options.msaa)));
+        }
+        if options.shadows && (options.shadow_map_size == 0 || options.shadow_map_size > max) {
+            return Err(Error::View(format!(
+                "shadow map size {} must be 1..={max} on this adapter",
+                options.shadow_map_size
+            )));
+        }
+        let n = scene.objects.len();
+        if let Some(t) = view.object_transforms
+            && t.len() != n
+        {
+            return Err(Error::View(format!("{} object transforms for a scene of {n} objects", t.len())));
+        }
+        if let Some(v) = view.visible
+            && v.len() != n
+        {
+            return Err(Error::View(format!("{} visibility flags for a scene of {n} objects", v.len())));
+        }
+        validate_lighting(view.lighting)?;
+        let transforms: Vec<Mat4> = match view.object_transforms {
+            Some(t) => t.to_vec(),
+            None => scene.objects.iter().map(|o| o.transform).collect(),
+        };
+        if let Some(i) = transforms.iter().position(|t| !t.is_finite()) {
+            return Err(Error::View(format!("object transform {i} is not finite")));
+        }
+        Ok(transforms)
+    }
+
+    fn shadow_key(&self, scene: &GpuScene, view: &View, transforms: &[Mat4], visible: &dyn Fn(usize) -> bool) -> ShadowKey {
+        let mut key = ShadowKey::default();
+        key.0.extend([(scene.uid & 0xffff_ffff) as u32, (scene.uid >> 32) as u32, self.shadow.size]);
+        if let Some(Light::Sun { direction, .. }) = first_sun(view.lighting) {
+            key.push_f32s(&direction.to_array());
+        }
+        for (i, t) in transforms.iter().enumerate() {
+            if visible(i) {
+                key.0.push(i as u32);
+                key.push_f32s(&t.to_cols_array());
+            }
+        }
+        key
+    }
+
+    /// Decide whether this frame uses no shadows, the cached map, or a fresh one (and fit it).
+    fn plan_shadow(&mut self, scene: &GpuScene, view: &View, transforms: &[Mat4], visible: &dyn Fn(usize) -> bool) -> ShadowPlan {
+        let options = view.options;
+        let Some(Light::Sun { direction, .. }) = first_sun(view.lighting) else {
+            return ShadowPlan::Off;
+        };
+        if !options.shadows || !options.passes.color {
+            return ShadowPlan::Off;
+        }
+        if self.shadow.size != options.shadow_map_size {
+            self.shadow = Self::make_shadow_map(&self.gpu.device, &self.layouts, &self.shadow_sampler, options.shadow_map_size);
+        }
+        let key = self.shadow_key(scene, view, transforms, visible);
+        if self.shadow.key.as_ref() == Some(&key) {
+            return ShadowPlan::Cached;
+        }
+        let boxes: Vec<(Vec3, Vec3)> = scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| visible(*i))
+            .filter_map(|(i, o)| o.local_bounds.map(|b| shadow::world_box(&transforms[i], b)))
+            .collect();
+        let Some(fit) = shadow::fit(*direction, &boxes, options.shadow_map_size) else {
+            return ShadowPlan::Off;
+        };
+        self.shadow.view_proj = fit.view_proj;
+        self.shadow.texel_world_size = fit.texel_world_size;
+        self.shadow.key = None;
+        ShadowPlan::Render
+    }
+
+    fn write_object_uniforms(&mut self, scene: &GpuScene, view: &View, transforms: &[Mat4]) {
+        let stride = scene.object_stride as usize;
+        self.object_staging.clear();
+        self.object_staging.resize(stride * scene.objects.len(), 0);
+        for (i, model) in transforms.iter().enumerate() {
+            let model_view = projection::model_view(view.camera, model).as_mat4();
+            let normal = if model.determinant().abs() > 1e-20 { model.inverse().transpose() } else { *model };
+            let mut block = [0u32; 52];
+            for (k, m) in [model, &model_view, &normal].iter().enumerate() {
+                for (j, v) in m.to_cols_array().iter().enumerate() {
+                    block[k * 16 + j] = v.to_bits();
+                }
+            }
+            block[48] = i as u32 + 1;
+            self.object_staging[i * stride..][..208].copy_from_slice(bytemuck::cast_slice(&block));
+        }
+        if !self.object_staging.is_empty() {
+            self.gpu.queue.write_buffer(&scene.object_uniforms, 0, &self.object_staging);
+        }
+    }
+
+    fn write_frame_uniforms(&self, view: &View, shadows_off: bool) {
+        let mut block = [0u32; (FRAME_UNIFORM_SIZE / 4) as usize];
+        let mut put = |at: usize, values: &[f32]| {
+            for (k, v) in values.iter().enumerate() {
+                block[at + k] = v.to_bits();
+            }
+        };
+        put(0, &projection::projection(view.camera).as_mat4().to_cols_array());
+        put(16, &self.shadow.view_proj.to_cols_array());
+        let eye: DVec3 = view.camera.position_world();
+        put(32, &eye.as_vec3().extend(1.0).to_array());
+        let a = view.lighting.ambient;
+        put(36, &[a[0], a[1], a[2], 0.0]);
+        let softness = match first_sun(view.lighting) {
+            Some(Light::Sun { softness, .. }) => softness.max(0.0),
+            _ => 0.0,
+        };
+        let texel = self.shadow.texel_world_size;
+        let on = if shadows_off { 0.0 } else { 1.0 };
+        // Normal offset grows with the PCF radius: wider kernels reach further across the surface.
+        put(40, &[on, softness, 1.0 / self.shadow.size as f32, texel * (1.5 + softness)]);
+        let mut shadow_index = u32::MAX;
+        let mut count = 0usize;
+        for light in &view.lighting.lights {
+            let base = 48 + count * 16;
+            let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
+                Light::Sun { direction, color, intensity, .. } => {
+                    if shadow_index == u32::MAX && !shadows_off {
+                        shadow_index = count as u32;
+                    }
+                    (0.0, Vec3::ZERO, direction.normalize(), color, intensity, 0.0, 0.0)
+                }
+                Light::Point { position, color, intensity } => (1.0, position, Vec3::Z, color, intensity, 0.0, 0.0),
+                Light::Spot { position, direction, color, intensity, inner_angle, outer_angle } => {
+                    let (ci, co) = (inner_angle.cos(), outer_angle.cos());
+                    // smoothstep needs edge0 < edge1; a degenerate cone becomes a hard edge.
+                    let co = if co >= ci { ci - 1e-4 } else { co };
+                    (2.0, position, direction.normalize(), color, intensity, ci, co)
+                }
+            };
+            let pi = std::f32::consts::PI;
+            put(base, &[kind, cos_inner, cos_outer, 0.0]);
+            put(base + 4, &position.extend(1.0).to_array());
+            put(base + 8, &direction.extend(0.0).to_array());
+            put(base + 12, &[color[0] * intensity * pi, color[1] * intensity * pi, color[2] * intensity * pi, 0.0]);
+            count += 1;
+        }
+        block[44] = count as u32;
+        block[45] = shadow_index;
+        self.gpu.queue.write_buffer(&self.frame_uniforms, 0, bytemuck::cast_slice(&block));
+    }
+
+    fn read_back(&self, color: bool, depth: bool, ids: bool, width: u32, height: u32) -> Result<Frame> {
+        let Some(targets) = self.targets.as_ref() else {
+            return Err(Error::Gpu("render targets missing".into()));
+        };
+        let labels = depth || ids;
+        let (sender, receiver) = mpsc::channel();
+        let mut pending = 0;
+        for (wanted, buffer) in [(color, &targets.color_readback), (labels, &targets.labels_readback)] {
+            if wanted {
+                let sender = sender.clone();
+                buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+                    let _ = sender.send(r);
+                });
+                pending += 1;
+            }
+        }
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("waiting for the frame: {e}")))?;
+        for _ in 0..pending {
+            receiver
+                .recv()
+                .map_err(|_| Error::Gpu("readback callback never ran".into()))?
+                .map_err(|e| Error::Gpu(format!("mapping a readback buffer: {e}")))?;
+        }
+        let (w, h) = (width as usize, height as usize);
+        let mut frame = Frame { width, height, rgb: Vec::new(), depth: Vec::new(), ids: Vec::new() };
+        if color {
+            let pitch = padded_row_bytes(width, 4) as usize;
+            let mapped = targets
+                .color_readback
+                .get_mapped_range(..)
+                .map_err(|e| Error::Gpu(format!("reading colour: {e}")))?;
+            frame.rgb.reserve_exact(w * h * 3);
+            for row in mapped.chunks_exact(pitch) {
+                for px in row[..w * 4].chunks_exact(4) {
+                    frame.rgb.extend_from_slice(&px[..3]);
+                }
+            }
+            drop(mapped);
+            targets.color_readback.unmap();
+        }
+        if labels {
+            let pitch = padded_row_bytes(width, 8) as usize;
+            let mapped = targets
+                .labels_readback
+                .get_mapped_range(..)
+                .map_err(|e| Error::Gpu(format!("reading depth and ids: {e}")))?;
+            if depth {
+                frame.depth.reserve_exact(w * h);
+            }
+            if ids {
+                frame.ids.reserve_exact(w * h);
+            }
+            for row in mapped.chunks_exact(pitch) {
+                let words: &[u32] = bytemuck::cast_slice(&row[..w * 8]);
+                for px in words.chunks_exact(2) {
+                    let id = px[1];
+                    if depth {
+                        frame.depth.push(if id == 0 { f32::INFINITY } else { f32::from_bits(px[0]) });
+                    }
+                    if ids {
+                        frame.ids.push(id as u16);
+                    }
+                }
+            }
+            drop(mapped);
+            targets.labels_readback.unmap();
+        }
+        Ok(frame)
+    }
+}
+
+/// The sun that casts the shadow map: the first one in the list.
+fn first_sun(lighting: &Lighting) -> Option<&Light> {
+    lighting.lights.iter().find(|l| matches!(l, Light::Sun { .. }))
+}
+
+fn validate_lighting(lighting: &Lighting) -> Result<()> {
+    if lighting.lights.len() > MAX_LIGHTS {
+        return Err(Error::View(format!("{} lights, at most {MAX_LIGHTS} are supported", lighting.lights.len())));
+    }
+    let unit = |v: &Vec3| v.is_finite() && v.length() > 1e-6;
+    for (i, light) in lighting.lights.iter().enumerate() {
+        let ok = match light {
+            Light::Sun { direction, .. } => unit(direction),
+            Light::Point { position, .. } => position.is_finite(),
+            Light::Spot { position, direction, .. } => position.is_finite() && unit(direction),
+        };
+        if !ok {
+            return Err(Error::View(format!("light {i} has a non-finite position or a zero direction")));
+        }
+    }
+    Ok(())
+}
+
+/// Draw every visible object (binding materials when `materials`). `variants` picks the pipeline per mesh by double-sidedness
+/// (`None`: the caller already set one pipeline, e.g. the shadow pass).
+fn draw_objects(
+    pass: &mut wgpu::RenderPass<'_>,
+    scene: &GpuScene,
+    visible: &dyn Fn(usize) -> bool,
+    materials: bool,
+    variants: Option<&[wgpu::RenderPipeline; 2]>,
+) {
+    pass.set_vertex_buffer(0, scene.vertices.slice(..));
+    pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+    let mut current: Option<bool> = None;
+    for (i, object) in scene.objects.iter().enumerate() {
+        if !visible(i) {
+            continue;
+        }
+        pass.set_bind_group(1, &scene.object_bind_group, &[(i as u64 * scene.object_stride) as u32]);
+        for &m in &object.meshes {
+            let mesh = &scene.meshes[m];
+            if mesh.index_count == 0 {
+                continue;
+            }
+            if let Some(variants) = variants
+                && current != Some(mesh.double_sided)
+            {
+                pass.set_pipeline(&variants[usize::from(mesh.double_sided)]);
+                current = Some(mesh.double_sided);
+            }
+            if materials {
+                pass.set_bind_group(2, &mesh.material, &[]);
+            }
+            pass.draw_indexed(mesh.first_index..mesh.first_index + mesh.index_count, mesh.base_vertex, 0..1);
+        }
+    }
+}

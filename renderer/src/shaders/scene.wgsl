@@ -1,0 +1,223 @@
+// Scene shaders: shadow map, lit colour, and labels (planar depth bits + instance id).
+// Conventions: see docs/renderer.md. All colour maths in linear RGB; the colour target is sRGB.
+
+const PI: f32 = 3.14159265358979;
+const MAX_LIGHTS: u32 = 16u;
+
+struct Light {
+    // x: kind (0 sun, 1 point, 2 spot), y: cos(inner angle), z: cos(outer angle).
+    kind: vec4<f32>,
+    position: vec4<f32>,
+    // Unit travel direction (sun) or axis (spot).
+    direction: vec4<f32>,
+    // Linear colour × intensity × π (renderer units, see docs).
+    radiance: vec4<f32>,
+}
+
+struct Frame {
+    projection: mat4x4<f32>,
+    shadow_view_proj: mat4x4<f32>,
+    camera_position: vec4<f32>,
+    ambient: vec4<f32>,
+    // x: shadows on (1/0), y: PCF radius in texels, z: 1 / map size, w: normal offset (m).
+    shadow: vec4<f32>,
+    // x: light count, y: index of the shadow-casting sun.
+    counts: vec4<u32>,
+    lights: array<Light, MAX_LIGHTS>,
+}
+
+struct Object {
+    model: mat4x4<f32>,
+    // Object → camera (OpenCV axes), composed in f64 on the CPU for depth precision.
+    model_view: mat4x4<f32>,
+    normal: mat4x4<f32>,
+    // x: instance id (object index + 1).
+    id: vec4<u32>,
+}
+
+struct Material {
+    base_color: vec4<f32>,
+    // x: metallic, y: perceptual roughness, z: double-sided (1/0).
+    params: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(1) @binding(0) var<uniform> object: Object;
+@group(2) @binding(0) var<uniform> material: Material;
+@group(2) @binding(1) var base_texture: texture_2d<f32>;
+@group(2) @binding(2) var base_sampler: sampler;
+@group(3) @binding(0) var shadow_map: texture_depth_2d;
+@group(3) @binding(1) var shadow_sampler: sampler_comparison;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) color: vec4<f32>,
+}
+
+// ---------------------------------------------------------------- shadow map
+
+@vertex
+fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
+    return frame.shadow_view_proj * (object.model * vec4<f32>(v.position, 1.0));
+}
+
+// ---------------------------------------------------------------- labels
+
+struct LabelsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) z_cam: f32,
+    @location(1) @interpolate(flat) id: u32,
+}
+
+@vertex
+fn vs_labels(v: VertexIn) -> LabelsOut {
+    let p_cam = object.model_view * vec4<f32>(v.position, 1.0);
+    var out: LabelsOut;
+    out.clip = frame.projection * p_cam;
+    out.z_cam = p_cam.z;
+    out.id = object.id.x;
+    return out;
+}
+
+// Depth as raw f32 bits (GL cannot render to R32Float), id in the second channel.
+@fragment
+fn fs_labels(in: LabelsOut) -> @location(0) vec2<u32> {
+    return vec2<u32>(bitcast<u32>(in.z_cam), in.id);
+}
+
+// ---------------------------------------------------------------- colour
+
+struct ColorOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world_position: vec3<f32>,
+    @location(1) world_normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) color: vec4<f32>,
+    @location(4) z_cam: f32,
+    @location(5) @interpolate(flat) id: u32,
+}
+
+@vertex
+fn vs_color(v: VertexIn) -> ColorOut {
+    let p_cam = object.model_view * vec4<f32>(v.position, 1.0);
+    var out: ColorOut;
+    out.clip = frame.projection * p_cam;
+    out.world_position = (object.model * vec4<f32>(v.position, 1.0)).xyz;
+    out.world_normal = (object.normal * vec4<f32>(v.normal, 0.0)).xyz;
+    out.uv = v.uv;
+    out.color = v.color;
+    out.z_cam = p_cam.z;
+    out.id = object.id.x;
+    return out;
+}
+
+fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>) -> f32 {
+    if frame.shadow.x < 0.5 {
+        return 1.0;
+    }
+    // Normal offset keeps lit surfaces from shadowing themselves (acne).
+    let p = frame.shadow_view_proj * vec4<f32>(world_position + normal * frame.shadow.w, 1.0);
+    let ndc = p.xyz / p.w;
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0 {
+        return 1.0;
+    }
+    let reference = ndc.z - 0.0005;
+    let radius = frame.shadow.y;
+    if radius < 0.25 {
+        return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, reference);
+    }
+    // 4×4 taps spread over [−radius, radius] texels; each tap is itself a 2×2 bilinear compare.
+    var lit = 0.0;
+    let step = radius * frame.shadow.z / 1.5;
+    for (var i = 0; i < 4; i++) {
+        for (var j = 0; j < 4; j++) {
+            let offset = vec2<f32>(f32(i) - 1.5, f32(j) - 1.5) * step;
+            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
+        }
+    }
+    return lit / 16.0;
+}
+
+// Lambert diffuse + GGX specular (Smith–Schlick visibility, Schlick Fresnel), times n·l.
+fn shade(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, base: vec3<f32>, metallic: f32, roughness: f32) -> vec3<f32> {
+    let n_dot_l = dot(n, l);
+    if n_dot_l <= 0.0 {
+        return vec3<f32>(0.0);
+    }
+    let n_dot_v = max(dot(n, v), 1e-4);
+    let h = normalize(v + l);
+    let n_dot_h = max(dot(n, h), 0.0);
+    let v_dot_h = max(dot(v, h), 0.0);
+    let a = max(roughness * roughness, 0.002);
+    let a2 = a * a;
+    let denom = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+    let d = a2 / (PI * denom * denom);
+    let k = a * 0.5;
+    let g = (n_dot_v / (n_dot_v * (1.0 - k) + k)) * (n_dot_l / (n_dot_l * (1.0 - k) + k));
+    let f0 = mix(vec3<f32>(0.04), base, metallic);
+    let f = f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - v_dot_h, 5.0);
+    let specular = d * g * f / max(4.0 * n_dot_l * n_dot_v, 1e-4);
+    let diffuse = (vec3<f32>(1.0) - f) * (1.0 - metallic) * base / PI;
+    return (diffuse + specular) * n_dot_l;
+}
+
+fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
+    var n = normalize(in.world_normal);
+    if !front_facing {
+        // Only double-sided materials reach here with back faces (others are culled).
+        n = -n;
+    }
+    let texel = textureSample(base_texture, base_sampler, in.uv);
+    let base = (material.base_color * texel * in.color).rgb;
+    let metallic = clamp(material.params.x, 0.0, 1.0);
+    let roughness = clamp(material.params.y, 0.0, 1.0);
+    let v = normalize(frame.camera_position.xyz - in.world_position);
+    let f0 = mix(vec3<f32>(0.04), base, metallic);
+    var color = frame.ambient.rgb * (base * (1.0 - metallic) + f0);
+    let count = min(frame.counts.x, MAX_LIGHTS);
+    for (var i = 0u; i < count; i++) {
+        let light = frame.lights[i];
+        let kind = light.kind.x;
+        var l: vec3<f32>;
+        var radiance = light.radiance.rgb;
+        if kind < 0.5 {
+            l = -light.direction.xyz;
+            if i == frame.counts.y {
+                radiance *= shadow_factor(in.world_position, n);
+            }
+        } else {
+            let to_light = light.position.xyz - in.world_position;
+            let d2 = max(dot(to_light, to_light), 1e-8);
+            l = to_light * inverseSqrt(d2);
+            radiance /= d2;
+            if kind > 1.5 {
+                let cos_axis = dot(-l, light.direction.xyz);
+                radiance *= smoothstep(light.kind.z, light.kind.y, cos_axis);
+            }
+        }
+        color += radiance * shade(n, v, l, base, metallic, roughness);
+    }
+    return color;
+}
+
+@fragment
+fn fs_color(in: ColorOut, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    return vec4<f32>(lit_color(in, front_facing), 1.0);
+}
+
+struct BothOut {
+    @location(0) color: vec4<f32>,
+    @location(1) labels: vec2<u32>,
+}
+
+// Single-sample views draw colour and labels in one pass.
+@fragment
+fn fs_both(in: ColorOut, @builtin(front_facing) front_facing: bool) -> BothOut {
+    var out: BothOut;
+    out.color = vec4<f32>(lit_color(in, front_facing), 1.0);
+    out.labels = vec2<u32>(bitcast<u32>(in.z_cam), in.id);
+    return out;
+}

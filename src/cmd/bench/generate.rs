@@ -1,0 +1,116 @@
+//! `parallax bench generate`: dataset generation speed (pairs/s) at 320×240 and 640×480,
+//! render-only (sampling, validity renders, full renders) and end-to-end (files written).
+
+use std::time::Instant;
+
+use anyhow::Context;
+use dataset::layout::ImageFormat;
+use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
+use dataset::pair::PairMaker;
+use dataset::shard::Shard;
+use scenes::camera::ImageSize;
+
+/// Arguments of `parallax bench generate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Pairs per measurement.
+    #[arg(long, default_value_t = 60)]
+    pub pairs: u64,
+    /// Colour samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    pub msaa: u32,
+    /// Graphics backend: auto, vulkan or gl.
+    #[arg(long, default_value = "auto")]
+    pub backend: renderer::Backend,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Run the benchmark.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let doc = crate::cmd::generate::load_scene(None)?;
+    let mut results = serde_json::Map::new();
+    for (width, height) in [(320u32, 240u32), (640, 480)] {
+        let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+        let adapter = renderer.adapter().clone();
+        let run = RunParams {
+            parallax_version: env!("CARGO_PKG_VERSION").into(),
+            scene: SceneInfo {
+                source: doc.source_name.clone(),
+                sha256: crate::cmd::generate::sha256_text(&doc.text),
+                text: doc.text.clone(),
+            },
+            seed: 1,
+            pairs: args.pairs,
+            image_size: ImageSize { width, height },
+            image_format: ImageFormat::Png,
+            jpeg_quality: 95,
+            side_by_side: false,
+            render: RenderSettings { msaa: args.msaa, shadows: true, shadow_map_size: 2048 },
+            recipe: doc.recipe.clone(),
+            adapter: AdapterInfo::from(&adapter),
+        };
+
+        // Render-only: make pairs (draws, checks, all renders) without encoding or writing.
+        let mut maker = PairMaker::new(renderer, doc.scene.clone(), &run)?;
+        maker.make(0)?; // warm-up: pipelines, first shadow map
+        maker.timings = Default::default();
+        let t = Instant::now();
+        for i in 0..args.pairs {
+            maker.make(i)?;
+        }
+        let render_only = args.pairs as f64 / t.elapsed().as_secs_f64();
+        let timings = maker.timings.clone();
+        drop(maker);
+
+        // End-to-end: a real run into a scratch folder.
+        let dir = std::env::temp_dir().join(format!("parallax-bench-generate-{}-{width}x{height}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+        let summary = dataset::generate::generate(doc.scene.clone(), &run, Shard::WHOLE, &dir, false, renderer, &|_| {})
+            .with_context(|| format!("benchmark run in {} failed", dir.display()))?;
+        let _ = std::fs::remove_dir_all(&dir);
+        let end_to_end = summary.rendered as f64 / summary.wall.as_secs_f64();
+        let per_pair_ms = |d: std::time::Duration| 1000.0 * d.as_secs_f64() / args.pairs as f64;
+
+        let key = format!("{width}x{height}");
+        if !args.json {
+            println!(
+                "{key}: end-to-end {end_to_end:.1} pairs/s, render-only {render_only:.1} pairs/s  \
+                 (per pair: target-only renders {:.1} ms, full renders {:.1} ms, sampling/checks {:.1} ms; \
+                 writer thread: encode {:.1} ms, write+hash {:.1} ms; {} draws for {} pairs) on {} ({}), msaa {}",
+                per_pair_ms(timings.solo_renders),
+                per_pair_ms(timings.full_renders),
+                per_pair_ms(timings.other),
+                per_pair_ms(summary.encode),
+                per_pair_ms(summary.write),
+                summary.draws,
+                summary.pairs,
+                adapter.name,
+                adapter.backend,
+                args.msaa
+            );
+        }
+        results.insert(
+            key,
+            serde_json::json!({
+                "end_to_end_pairs_per_s": end_to_end,
+                "render_only_pairs_per_s": render_only,
+                "ms_per_pair": {
+                    "target_only_renders": per_pair_ms(timings.solo_renders),
+                    "full_renders": per_pair_ms(timings.full_renders),
+                    "sampling_and_checks": per_pair_ms(timings.other),
+                    "encode": per_pair_ms(summary.encode),
+                    "write_and_hash": per_pair_ms(summary.write),
+                },
+                "draws": summary.draws,
+                "pairs": summary.pairs,
+            }),
+        );
+    }
+    if args.json {
+        println!("{}", serde_json::Value::Object(results));
+    }
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! `parallax generate`: render a labelled stereo dataset (the thesis's camera pairs).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Context;
+use dataset::generate::{Progress, Summary};
+use dataset::layout::ImageFormat;
+use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
+use dataset::shard::Shard;
+use indicatif::{ProgressBar, ProgressStyle};
+use scenes::camera::ImageSize;
+use scenes::load::SceneDocument;
+
+/// Arguments of `parallax generate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.json, .gltf, .glb, .obj); default: the built-in thesis rooms.
+    pub scene: Option<PathBuf>,
+    /// Output folder (new or empty; or an interrupted run's folder with --resume).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of pairs of the whole dataset (all shards together).
+    #[arg(long)]
+    pub pairs: u64,
+    /// Dataset seed: pair i draws from its own RNG seeded from (seed, i).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Image width in pixels (default: the scene's camera).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels (default: the scene's camera).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Render only shard K of N (K is 0-based: pairs i with i mod N = K); join with `parallax merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Continue an interrupted run in --out (same arguments as the first run).
+    #[arg(long)]
+    pub resume: bool,
+    /// Colour image format.
+    #[arg(long, value_enum, default_value_t = FormatArg::Png)]
+    pub format: FormatArg,
+    /// JPEG quality (1–100) with --format jpeg.
+    #[arg(long, default_value_t = 95, value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub quality: u8,
+    /// Also write pairs/NNNNNN.* with both views side by side (as the thesis fed its network).
+    #[arg(long)]
+    pub side_by_side: bool,
+    /// Graphics backend: auto (Vulkan, then GL), vulkan or gl.
+    #[arg(long, default_value = "auto")]
+    pub backend: renderer::Backend,
+    /// Colour samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    pub msaa: u32,
+    /// Render without the sun's shadow map.
+    #[arg(long)]
+    pub no_shadows: bool,
+    /// Do not show the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Colour image format flag.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    /// Lossless PNG.
+    Png,
+    /// JPEG (see --quality).
+    Jpeg,
+}
+
+/// Load the scene argument or the built-in default.
+pub fn load_scene(scene: Option<&Path>) -> anyhow::Result<SceneDocument> {
+    match scene {
+        Some(path) => scenes::load::load_path(path)
+            .with_context(|| format!("cannot load scene {}", path.display())),
+        None => scenes::load::default_scene().context("cannot load the built-in thesis-rooms scene"),
+    }
+}
+
+/// SHA-256 of a text, hex.
+pub fn sha256_text(text: &str) -> String {
+    dataset::fsio::sha256_hex(text.as_bytes())
+}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let doc = load_scene(args.scene.as_deref())?;
+    if args.pairs == 0 {
+        anyhow::bail!("--pairs must be at least 1");
+    }
+    let width = args.width.unwrap_or(doc.scene.intrinsics.width);
+    let height = args.height.unwrap_or(doc.scene.intrinsics.height);
+    if args.msaa != 1 && args.msaa != 4 {
+        anyhow::bail!("--msaa must be 1 or 4, got {}", args.msaa);
+    }
+    if width == 0 || height == 0 {
+        anyhow::bail!("--width and --height must be at least 1");
+    }
+    let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+    let max = renderer.max_image_size();
+    if width > max || height > max {
+        anyhow::bail!("image size {width}×{height} exceeds this adapter's limit of {max} pixels per side");
+    }
+    let run = RunParams {
+        parallax_version: env!("CARGO_PKG_VERSION").into(),
+        scene: SceneInfo { source: doc.source_name.clone(), sha256: sha256_text(&doc.text), text: doc.text.clone() },
+        seed: args.seed,
+        pairs: args.pairs,
+        image_size: ImageSize { width, height },
+        image_format: match args.format {
+            FormatArg::Png => ImageFormat::Png,
+            FormatArg::Jpeg => ImageFormat::Jpeg,
+        },
+        jpeg_quality: args.quality,
+        side_by_side: args.side_by_side,
+        render: RenderSettings { msaa: args.msaa, shadows: !args.no_shadows, shadow_map_size: 2048 },
+        recipe: doc.recipe.clone(),
+        adapter: AdapterInfo::from(renderer.adapter()),
+    };
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let adapter = renderer.adapter().clone();
+
+    let bar = ProgressBar::hidden();
+    if !args.quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} pairs  {per_sec}  ETA {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let on_progress = |event: Progress| match event {
+        Progress::Start { total, done } => {
+            bar.set_length(total);
+            bar.set_position(done);
+            bar.reset_eta();
+        }
+        Progress::PairWritten => bar.inc(1),
+        Progress::Finalising => bar.set_message("writing index and manifest"),
+    };
+    let summary = dataset::generate::generate(doc.scene, &run, shard, &args.out, args.resume, renderer, &on_progress)
+        .with_context(|| format!("cannot generate the dataset in {}", args.out.display()))?;
+    bar.finish_and_clear();
+    print_summary(&args.out, &summary, &adapter, shard);
+    Ok(())
+}
+
+fn secs(d: Duration) -> f64 {
+    d.as_secs_f64()
+}
+
+/// The end-of-run summary (timings here only, never in the dataset).
+pub fn print_summary(out: &Path, s: &Summary, adapter: &renderer::AdapterDescription, shard: Shard) {
+    let rate = if s.wall.as_secs_f64() > 0.0 { s.rendered as f64 / s.wall.as_secs_f64() } else { 0.0 };
+    println!(
+        "{}: {} pairs{} ({} rendered, {} already complete) in {:.1} s, {:.1} pairs/s on {} ({})",
+        out.display(),
+        s.pairs,
+        if shard.is_whole() { String::new() } else { format!(" of shard {shard}") },
+        s.rendered,
+        s.resumed,
+        secs(s.wall),
+        rate,
+        adapter.name,
+        adapter.backend
+    );
+    let rejected: u64 = s.rejections.values().sum();
+    let reasons: Vec<String> = s.rejections.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    println!(
+        "draws: {} ({} rejected{}{})",
+        s.draws,
+        rejected,
+        if reasons.is_empty() { "" } else { ": " },
+        reasons.join(", ")
+    );
+    println!(
+        "time: target-only renders {:.2} s, full renders {:.2} s, sampling/checks {:.2} s; writer: encode {:.2} s, write+hash {:.2} s",
+        secs(s.make.solo_renders),
+        secs(s.make.full_renders),
+        secs(s.make.other),
+        secs(s.encode),
+        secs(s.write)
+    );
+}

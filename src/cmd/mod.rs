@@ -1,0 +1,21 @@
+//! One module per subcommand; each has `Args` (clap) and `run`.
+
+pub mod assets;
+pub mod bench;
+pub mod common;
+pub mod eval;
+pub mod generate;
+pub mod merge;
+pub mod predict;
+pub mod prep;
+pub mod render_view;
+pub mod train;
+pub mod verify;
+
+/// Print an error with its whole cause chain, as `error: ...` then `  caused by: ...` lines.
+pub fn report_error(error: &anyhow::Error) {
+    eprintln!("error: {error}");
+    for cause in error.chain().skip(1) {
+        eprintln!("  caused by: {cause}");
+    }
+}

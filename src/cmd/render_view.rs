@@ -1,0 +1,159 @@
+//! `parallax render-view`: render one view of a scene to a folder.
+//!
+//! Writes `rgb.png`, `depth.exr` (planar Z, channel `Z`), `ids.png` (16-bit grey),
+//! `ids.json` (id → object name) and `camera.json` (the camera used plus the adapter).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use glam::DVec3;
+use scenes::{Camera, Intrinsics, Scene};
+
+use super::common::{self, BackendArg};
+
+/// Arguments of `parallax render-view`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file: parallax scene JSON, `.gltf`, `.glb` or `.obj` [default: built-in thesis rooms].
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Camera JSON (`image_size`, `K`, `R_world_to_cam`, `t_world_to_cam`; OpenCV, world Z up).
+    #[arg(long, conflicts_with_all = ["eye", "look_at"])]
+    camera: Option<PathBuf>,
+    /// Camera position X,Y,Z in metres (with --look-at).
+    #[arg(long, value_parser = common::parse_vec3, requires = "look_at", allow_hyphen_values = true)]
+    eye: Option<DVec3>,
+    /// Point the camera aims at, X,Y,Z in metres (with --eye); no roll, world Z up.
+    #[arg(long, value_parser = common::parse_vec3, requires = "eye", allow_hyphen_values = true)]
+    look_at: Option<DVec3>,
+    /// Image width in pixels (rescales the intrinsics of any camera).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: Option<u32>,
+    /// Image height in pixels (rescales the intrinsics of any camera).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: Option<u32>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Graphics backend.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    backend: BackendArg,
+    /// Colour multisampling (1 or 4).
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    msaa: u32,
+    /// Render without the sun's shadow map.
+    #[arg(long)]
+    no_shadows: bool,
+}
+
+fn parse_msaa(text: &str) -> Result<u32, String> {
+    match text {
+        "1" => Ok(1),
+        "4" => Ok(4),
+        _ => Err(format!("MSAA must be 1 or 4, got `{text}`")),
+    }
+}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let document = common::load_scene(args.scene.as_deref())?;
+    let scene = &document.scene;
+    let camera = choose_camera(&args, scene)?;
+    let out = common::prepare_output_dir(&args.out)?;
+
+    let mut renderer = common::open_renderer(args.backend)?;
+    let gpu_scene = renderer.upload(scene).context("cannot upload the scene to the GPU")?;
+    let options = renderer::RenderOptions {
+        msaa: args.msaa,
+        shadows: !args.no_shadows,
+        ..renderer::RenderOptions::default()
+    };
+    let view = renderer::View {
+        camera: &camera,
+        lighting: &scene.lighting,
+        options: &options,
+        object_transforms: None,
+        visible: None,
+    };
+    let frame = renderer.render(&gpu_scene, &view).context("rendering failed")?;
+
+    let (w, h) = (frame.width, frame.height);
+    write_atomic(&out.join("rgb.png"), &dataset::encode::png_rgb8(&frame.rgb, w, h)?)?;
+    write_atomic(&out.join("depth.exr"), &dataset::encode::exr_depth(&frame.depth, w, h)?)?;
+    write_atomic(&out.join("ids.png"), &dataset::encode::png_gray16(&frame.ids, w, h)?)?;
+    let names: serde_json::Map<String, serde_json::Value> = scene
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| ((i + 1).to_string(), serde_json::Value::from(o.name.clone())))
+        .collect();
+    write_json(&out.join("ids.json"), &serde_json::Value::Object(names))?;
+    let mut camera_json = serde_json::to_value(camera.to_json())?;
+    camera_json["adapter"] = serde_json::to_value(renderer.adapter())?;
+    write_json(&out.join("camera.json"), &camera_json)?;
+
+    let adapter = renderer.adapter();
+    println!(
+        "rendered {}×{} view of {} on {} ({}) to {}",
+        frame.width,
+        frame.height,
+        document.source_name,
+        adapter.name,
+        adapter.backend,
+        out.display()
+    );
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    dataset::fsio::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The camera from `--camera`, `--eye/--look-at`, or one that frames the whole scene.
+fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
+    let resize = |i: Intrinsics| {
+        let width = args.width.unwrap_or(i.width);
+        let height = args.height.unwrap_or(i.height);
+        if (width, height) == (i.width, i.height) { i } else { i.resized(width, height) }
+    };
+    if let Some(path) = &args.camera {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read camera file {}", path.display()))?;
+        let json: scenes::camera::CameraJson = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{}: not a camera file (hint: it needs `image_size` {{width, height}}, `K`, \
+                 `R_world_to_cam` and `t_world_to_cam` as nested arrays)",
+                path.display()
+            )
+        })?;
+        let mut camera = Camera::from_json(&json)
+            .with_context(|| format!("{}: invalid camera", path.display()))?;
+        camera.intrinsics = resize(camera.intrinsics);
+        return Ok(camera);
+    }
+    let intrinsics = resize(scene.intrinsics);
+    if let (Some(eye), Some(target)) = (args.eye, args.look_at) {
+        return Ok(Camera::look_at(intrinsics, eye, target)?);
+    }
+    framing_camera(intrinsics, scene)
+}
+
+/// A camera looking down at the scene's bounding sphere from the −X, −Y side, fitting it whole.
+fn framing_camera(intrinsics: Intrinsics, scene: &Scene) -> anyhow::Result<Camera> {
+    let (lo, hi) = scene
+        .bounds()
+        .context("the scene has no geometry to frame (hint: pass --eye and --look-at)")?;
+    let centre = (lo + hi).as_dvec3() / 2.0;
+    let radius = ((hi - lo).as_dvec3().length() / 2.0).max(1e-3);
+    let half_fov_x = (f64::from(intrinsics.width) / 2.0 / intrinsics.fx).atan();
+    let half_fov_y = (f64::from(intrinsics.height) / 2.0 / intrinsics.fy).atan();
+    let distance = radius / half_fov_x.min(half_fov_y).sin() * 1.02;
+    let direction = DVec3::new(-0.55, -0.45, 0.7).normalize();
+    Ok(Camera::look_at(intrinsics, centre + direction * distance, centre)?)
+}

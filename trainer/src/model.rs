@@ -1,0 +1,592 @@
+//! Network description (presets and JSON model configs) and the burn module built from it.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{
+    AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, AvgPool2d, AvgPool2dConfig, MaxPool2d,
+    MaxPool2dConfig,
+};
+use burn::nn::{
+    BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Initializer, Linear, LinearConfig,
+    PaddingConfig2d,
+};
+use burn::tensor::{Device, Tensor, activation};
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// An element-wise activation function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// `max(0, x)`.
+    #[default]
+    Relu,
+    /// `x` for `x > 0`, else `eˣ − 1`.
+    Elu,
+    /// `ln(1 + eˣ)`.
+    Softplus,
+    /// `x / (1 + |x|)`.
+    Softsign,
+    /// Hyperbolic tangent.
+    Tanh,
+    /// Logistic sigmoid.
+    Sigmoid,
+    /// `eˣ`.
+    Exponential,
+    /// Identity.
+    Linear,
+}
+
+impl Activation {
+    /// Apply the activation.
+    pub fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
+        match self {
+            Activation::Relu => activation::relu(x),
+            Activation::Elu => activation::elu(x, 1.0),
+            Activation::Softplus => activation::softplus(x, 1.0),
+            Activation::Softsign => activation::softsign(x),
+            Activation::Tanh => activation::tanh(x),
+            Activation::Sigmoid => activation::sigmoid(x),
+            Activation::Exponential => x.exp(),
+            Activation::Linear => x,
+        }
+    }
+
+    /// The interval the activation's output lives in (for target normalisation).
+    pub fn range(self) -> (f64, f64) {
+        match self {
+            Activation::Sigmoid => (0.0, 1.0),
+            Activation::Tanh | Activation::Softsign => (-1.0, 1.0),
+            Activation::Relu | Activation::Softplus | Activation::Exponential => {
+                (0.0, f64::INFINITY)
+            }
+            Activation::Elu => (-1.0, f64::INFINITY),
+            Activation::Linear => (f64::NEG_INFINITY, f64::INFINITY),
+        }
+    }
+}
+
+/// Convolution padding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Padding {
+    /// Keep the size (stride 1, odd kernels): `(k − 1)/2` zeros on every side.
+    #[default]
+    Same,
+    /// No padding.
+    Valid,
+}
+
+/// Pooling kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PoolKind {
+    /// Maximum.
+    #[default]
+    Max,
+    /// Mean.
+    Avg,
+}
+
+/// One layer of a JSON model config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LayerSpec {
+    /// 2-D convolution, optional batch norm, activation.
+    Conv {
+        /// Output channels.
+        filters: usize,
+        /// Square kernel size.
+        #[serde(default = "default_kernel")]
+        kernel: usize,
+        /// Stride.
+        #[serde(default = "one")]
+        stride: usize,
+        /// Padding.
+        #[serde(default)]
+        padding: Padding,
+        /// Activation after the (normalised) convolution.
+        #[serde(default)]
+        activation: Activation,
+        /// Batch normalisation between convolution and activation.
+        #[serde(default)]
+        batch_norm: bool,
+    },
+    /// Square pooling window with stride equal to its size.
+    Pool {
+        /// Max or average.
+        #[serde(default)]
+        kind: PoolKind,
+        /// Window size and stride.
+        #[serde(default = "two")]
+        size: usize,
+    },
+    /// Average over the whole feature map (`C × 1 × 1`).
+    GlobalAvgPool,
+    /// Flatten the feature map to a vector (implied before the first dense layer).
+    Flatten,
+    /// Fully connected layer.
+    Dense {
+        /// Output units.
+        units: usize,
+        /// Activation.
+        #[serde(default)]
+        activation: Activation,
+    },
+    /// Dropout (active only while training).
+    Dropout {
+        /// Probability of zeroing a unit.
+        rate: f64,
+    },
+}
+
+fn default_kernel() -> usize {
+    3
+}
+fn one() -> usize {
+    1
+}
+fn two() -> usize {
+    2
+}
+
+/// Weight initialiser for convolution and dense layers (burn's initialisers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitSpec {
+    /// burn's default (Kaiming uniform with gain 1/√3, like PyTorch).
+    #[default]
+    Default,
+    /// Kaiming (He) uniform, gain √2.
+    KaimingUniform,
+    /// Kaiming (He) normal, gain √2.
+    KaimingNormal,
+    /// Xavier (Glorot) uniform, gain 1.
+    XavierUniform,
+    /// Xavier (Glorot) normal, gain 1.
+    XavierNormal,
+}
+
+impl InitSpec {
+    fn initializer(self) -> Option<Initializer> {
+        let sqrt2 = std::f64::consts::SQRT_2;
+        match self {
+            InitSpec::Default => None,
+            InitSpec::KaimingUniform => Some(Initializer::KaimingUniform {
+                gain: sqrt2,
+                fan_out_only: false,
+            }),
+            InitSpec::KaimingNormal => Some(Initializer::KaimingNormal {
+                gain: sqrt2,
+                fan_out_only: false,
+            }),
+            InitSpec::XavierUniform => Some(Initializer::XavierUniform { gain: 1.0 }),
+            InitSpec::XavierNormal => Some(Initializer::XavierNormal { gain: 1.0 }),
+        }
+    }
+}
+
+/// A whole network: hidden layers, then a dense output layer sized to the target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// Hidden layers, feature-map layers first.
+    pub layers: Vec<LayerSpec>,
+    /// Activation of the output layer.
+    #[serde(default = "linear")]
+    pub output_activation: Activation,
+    /// Weight initialiser.
+    #[serde(default)]
+    pub init: InitSpec,
+}
+
+fn linear() -> Activation {
+    Activation::Linear
+}
+
+/// The names of the built-in presets.
+pub const PRESETS: [&str; 3] = ["parallax", "thesis-a", "thesis-b"];
+
+fn conv(filters: usize, kernel: usize, batch_norm: bool) -> LayerSpec {
+    LayerSpec::Conv {
+        filters,
+        kernel,
+        stride: 1,
+        padding: Padding::Same,
+        activation: Activation::Relu,
+        batch_norm,
+    }
+}
+
+fn max_pool() -> LayerSpec {
+    LayerSpec::Pool {
+        kind: PoolKind::Max,
+        size: 2,
+    }
+}
+
+impl ModelSpec {
+    /// A built-in preset by name (see [`PRESETS`]).
+    pub fn preset(name: &str) -> Result<ModelSpec> {
+        let layers = match name {
+            // Thesis Fig 4.9.
+            "thesis-a" => vec![conv(32, 5, false), max_pool(), conv(64, 5, false), max_pool()],
+            // Thesis Fig 4.13.
+            "thesis-b" => vec![
+                conv(32, 5, false),
+                max_pool(),
+                conv(64, 5, false),
+                max_pool(),
+                conv(64, 5, false),
+                max_pool(),
+            ],
+            // Ours: pairs of 3×3 convolutions with batch norm (fast, stable with Adam), the
+            // spatial map kept (where the target sits in the image is a cue), a small dense head.
+            "parallax" => vec![
+                conv(32, 3, true),
+                conv(32, 3, true),
+                max_pool(),
+                conv(64, 3, true),
+                conv(64, 3, true),
+                max_pool(),
+                conv(128, 3, true),
+                max_pool(),
+                conv(128, 3, true),
+                max_pool(),
+                LayerSpec::Flatten,
+                LayerSpec::Dense {
+                    units: 128,
+                    activation: Activation::Relu,
+                },
+                LayerSpec::Dropout { rate: 0.1 },
+            ],
+            other => {
+                return Err(Error::Invalid(format!(
+                    "unknown model preset {other:?} (presets: {}; or give a JSON model file)",
+                    PRESETS.join(", ")
+                )));
+            }
+        };
+        Ok(ModelSpec {
+            layers,
+            output_activation: if name == "thesis-a" {
+                Activation::Sigmoid
+            } else {
+                Activation::Linear
+            },
+            init: InitSpec::Default,
+        })
+    }
+
+    /// Check the layer order and sizes for an input of `[c, h, w]`; returns the flattened size
+    /// feeding the first dense layer (or the output layer).
+    pub fn check(&self, input: [usize; 3]) -> Result<()> {
+        self.plan(input, 1).map(|_| ())
+    }
+
+    /// Build the network for an input of `[c, h, w]` and `outputs` target values.
+    pub fn build(&self, input: [usize; 3], outputs: usize, device: &Device) -> Result<Net> {
+        let plan = self.plan(input, outputs)?;
+        let init = self.init.initializer();
+        let mut features = Vec::new();
+        let mut head = Vec::new();
+        for step in plan {
+            match step {
+                Planned::Conv {
+                    cin,
+                    spec:
+                        LayerSpec::Conv {
+                            filters,
+                            kernel,
+                            stride,
+                            padding,
+                            activation,
+                            batch_norm,
+                        },
+                } => {
+                    let pad = match padding {
+                        Padding::Same => (kernel - 1) / 2,
+                        Padding::Valid => 0,
+                    };
+                    let mut config = Conv2dConfig::new([cin, filters], [kernel, kernel])
+                        .with_stride([stride, stride])
+                        .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad));
+                    if let Some(i) = init.clone() {
+                        config = config.with_initializer(i);
+                    }
+                    features.push(MapLayer::Conv(ConvBlock {
+                        conv: config.init(device),
+                        norm: batch_norm.then(|| BatchNormConfig::new(filters).init(device)),
+                        activation,
+                    }));
+                }
+                Planned::Conv { .. } => {}
+                Planned::Pool(PoolKind::Max, s) => features.push(MapLayer::MaxPool(
+                    MaxPool2dConfig::new([s, s]).with_strides([s, s]).init(),
+                )),
+                Planned::Pool(PoolKind::Avg, s) => features.push(MapLayer::AvgPool(
+                    AvgPool2dConfig::new([s, s]).with_strides([s, s]).init(),
+                )),
+                Planned::GlobalPool => features.push(MapLayer::GlobalAvgPool(
+                    AdaptiveAvgPool2dConfig::new([1, 1]).init(),
+                )),
+                Planned::MapDropout(rate) => {
+                    features.push(MapLayer::Dropout(DropoutConfig::new(rate).init()))
+                }
+                Planned::Dense {
+                    inputs,
+                    units,
+                    activation,
+                } => {
+                    let mut config = LinearConfig::new(inputs, units);
+                    if let Some(i) = init.clone() {
+                        config = config.with_initializer(i);
+                    }
+                    head.push(VecLayer::Dense(DenseBlock {
+                        linear: config.init(device),
+                        activation,
+                    }));
+                }
+                Planned::VecDropout(rate) => {
+                    head.push(VecLayer::Dropout(DropoutConfig::new(rate).init()))
+                }
+            }
+        }
+        Ok(Net { features, head })
+    }
+
+    fn plan(&self, input: [usize; 3], outputs: usize) -> Result<Vec<Planned>> {
+        let [mut c, mut h, mut w] = input;
+        let mut flat: Option<usize> = None;
+        let mut plan = Vec::new();
+        let bad = |i: usize, m: String| Err(Error::Invalid(format!("model layer {}: {m}", i + 1)));
+        for (i, layer) in self.layers.iter().enumerate() {
+            let map_layer = matches!(
+                layer,
+                LayerSpec::Conv { .. } | LayerSpec::Pool { .. } | LayerSpec::GlobalAvgPool
+            );
+            if map_layer && flat.is_some() {
+                return bad(i, "convolution/pooling must come before flatten and dense".into());
+            }
+            match layer {
+                LayerSpec::Conv {
+                    filters,
+                    kernel,
+                    stride,
+                    padding,
+                    ..
+                } => {
+                    if *filters == 0 || *kernel == 0 || *stride == 0 {
+                        return bad(i, "filters, kernel and stride must be ≥ 1".into());
+                    }
+                    if *padding == Padding::Same && (kernel % 2 == 0 || *stride != 1) {
+                        return bad(i, "'same' padding needs an odd kernel and stride 1".into());
+                    }
+                    let pad = if *padding == Padding::Same { (kernel - 1) / 2 } else { 0 };
+                    if h + 2 * pad < *kernel || w + 2 * pad < *kernel {
+                        return bad(i, format!("kernel {kernel} is larger than the {h}×{w} map"));
+                    }
+                    h = (h + 2 * pad - kernel) / stride + 1;
+                    w = (w + 2 * pad - kernel) / stride + 1;
+                    plan.push(Planned::Conv {
+                        cin: c,
+                        spec: layer.clone(),
+                    });
+                    c = *filters;
+                }
+                LayerSpec::Pool { kind, size } => {
+                    if *size == 0 || h < *size || w < *size {
+                        return bad(i, format!("pool {size} does not fit the {h}×{w} map"));
+                    }
+                    h /= size;
+                    w /= size;
+                    plan.push(Planned::Pool(*kind, *size));
+                }
+                LayerSpec::GlobalAvgPool => {
+                    h = 1;
+                    w = 1;
+                    plan.push(Planned::GlobalPool);
+                }
+                LayerSpec::Flatten => {
+                    flat.get_or_insert(c * h * w);
+                }
+                LayerSpec::Dense { units, activation } => {
+                    if *units == 0 {
+                        return bad(i, "dense units must be ≥ 1".into());
+                    }
+                    let inputs = *flat.get_or_insert(c * h * w);
+                    plan.push(Planned::Dense {
+                        inputs,
+                        units: *units,
+                        activation: *activation,
+                    });
+                    flat = Some(*units);
+                }
+                LayerSpec::Dropout { rate } => {
+                    if !(0.0..1.0).contains(rate) {
+                        return bad(i, "dropout rate must be in [0, 1)".into());
+                    }
+                    plan.push(if flat.is_some() {
+                        Planned::VecDropout(*rate)
+                    } else {
+                        Planned::MapDropout(*rate)
+                    });
+                }
+            }
+        }
+        plan.push(Planned::Dense {
+            inputs: flat.unwrap_or(c * h * w),
+            units: outputs,
+            activation: self.output_activation,
+        });
+        Ok(plan)
+    }
+}
+
+enum Planned {
+    Conv { cin: usize, spec: LayerSpec },
+    Pool(PoolKind, usize),
+    GlobalPool,
+    MapDropout(f64),
+    Dense {
+        inputs: usize,
+        units: usize,
+        activation: Activation,
+    },
+    VecDropout(f64),
+}
+
+/// Convolution, optional batch norm, activation.
+#[derive(Module, Debug)]
+pub struct ConvBlock {
+    /// The convolution.
+    pub conv: Conv2d,
+    /// Batch normalisation, when configured.
+    pub norm: Option<BatchNorm>,
+    #[module(skip)]
+    activation: Activation,
+}
+
+/// Dense layer and activation.
+#[derive(Module, Debug)]
+pub struct DenseBlock {
+    /// The dense layer.
+    pub linear: Linear,
+    #[module(skip)]
+    activation: Activation,
+}
+
+/// A layer working on `B × C × H × W` feature maps.
+#[derive(Module, Debug)]
+pub enum MapLayer {
+    /// Convolution block.
+    Conv(ConvBlock),
+    /// Max pooling.
+    MaxPool(MaxPool2d),
+    /// Average pooling.
+    AvgPool(AvgPool2d),
+    /// Global average pooling.
+    GlobalAvgPool(AdaptiveAvgPool2d),
+    /// Dropout.
+    Dropout(Dropout),
+}
+
+/// A layer working on `B × N` vectors.
+#[derive(Module, Debug)]
+pub enum VecLayer {
+    /// Dense block (the last one is the output layer).
+    Dense(DenseBlock),
+    /// Dropout.
+    Dropout(Dropout),
+}
+
+/// The network: feature-map layers, flatten, vector layers ending in the output layer.
+#[derive(Module, Debug)]
+pub struct Net {
+    /// Convolution and pooling layers.
+    pub features: Vec<MapLayer>,
+    /// Dense and dropout layers; the last is the output layer.
+    pub head: Vec<VecLayer>,
+}
+
+impl Net {
+    /// `B × C × H × W` inputs to `B × outputs` (normalised) predictions.
+    pub fn forward(&self, input: Tensor<4>) -> Tensor<2> {
+        let mut x = input;
+        for layer in &self.features {
+            x = match layer {
+                MapLayer::Conv(b) => {
+                    let y = b.conv.forward(x);
+                    let y = match &b.norm {
+                        Some(n) => n.forward(y),
+                        None => y,
+                    };
+                    b.activation.apply(y)
+                }
+                MapLayer::MaxPool(p) => p.forward(x),
+                MapLayer::AvgPool(p) => p.forward(x),
+                MapLayer::GlobalAvgPool(p) => p.forward(x),
+                MapLayer::Dropout(d) => d.forward(x),
+            };
+        }
+        let mut v: Tensor<2> = x.flatten(1, 3);
+        for layer in &self.head {
+            v = match layer {
+                VecLayer::Dense(b) => b.activation.apply(b.linear.forward(v)),
+                VecLayer::Dropout(d) => d.forward(v),
+            };
+        }
+        v
+    }
+
+    /// The first convolution's weights as `[out, in, k, k]` values, for plotting.
+    pub fn first_conv_weights(&self) -> Option<(Vec<f32>, [usize; 4])> {
+        self.features.iter().find_map(|l| match l {
+            MapLayer::Conv(b) => {
+                let w = b.conv.weight.val();
+                let dims = w.dims();
+                let data = w.into_data().to_vec::<f32>().ok()?;
+                Some((data, dims))
+            }
+            _ => None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_presets_have_the_expected_sizes() {
+        let device = Device::flex();
+        let a = ModelSpec::preset("thesis-a").unwrap().build([1, 48, 128], 1, &device).unwrap();
+        // conv 1→32 5×5: 832, conv 32→64 5×5: 51 264, dense 64·12·32 → 1: 24 577.
+        assert_eq!(a.num_params(), 832 + 51_264 + 24_577);
+        let b = ModelSpec::preset("thesis-b").unwrap().build([3, 48, 128], 3, &device).unwrap();
+        assert_eq!(b.num_params(), 2_432 + 51_264 + 102_464 + (64 * 6 * 16 + 1) * 3);
+        let y = b.forward(Tensor::zeros([2, 3, 48, 128], &device));
+        assert_eq!(y.dims(), [2, 3]);
+    }
+
+    #[test]
+    fn json_config_parses_and_rejects_bad_order() {
+        let spec: ModelSpec = serde_json::from_str(
+            r#"{"layers":[{"type":"conv","filters":4,"kernel":3,"activation":"elu"},
+            {"type":"pool","kind":"avg"},{"type":"dense","units":5,"activation":"softsign"},
+            {"type":"dropout","rate":0.5}],"output_activation":"exponential"}"#,
+        )
+        .unwrap();
+        let net = spec.build([1, 4, 6], 2, &Device::flex()).unwrap();
+        // conv 1→4 3×3 = 40, dense 4·2·3 → 5 = 125, out 5 → 2 = 12.
+        assert_eq!(net.num_params(), 40 + 125 + 12);
+        let bad: ModelSpec = serde_json::from_str(
+            r#"{"layers":[{"type":"dense","units":5},{"type":"conv","filters":4}]}"#,
+        )
+        .unwrap();
+        let e = bad.check([1, 8, 8]).unwrap_err().to_string();
+        assert!(e.contains("layer 2"), "{e}");
+        assert!(serde_json::from_str::<ModelSpec>(r#"{"layers":[{"type":"lstm"}]}"#).is_err());
+    }
+}

@@ -1,0 +1,277 @@
+//! A run folder: `config.json` (everything needed to rebuild model, preprocessing and
+//! normalisation), `metrics.jsonl`, `checkpoint/` (model + optimiser + progress), final weights
+//! as burnpack and safetensors. Every file is written to a temporary name and renamed.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::ModuleOptimizer;
+use burn::store::{BurnToPyTorchAdapter, ModuleSnapshot, SafetensorsStore};
+use burn::tensor::Device;
+use dataset::prep::PrepConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::loss::Loss;
+use crate::model::{ModelSpec, Net};
+use crate::optim::OptimSpec;
+use crate::target::{Normalisation, Target};
+use crate::{Error, Result};
+
+/// The schema tag of `config.json`.
+pub const RUN_SCHEMA: &str = "parallax.run/1";
+
+/// Everything about a run; `config.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Always [`RUN_SCHEMA`].
+    pub schema: String,
+    /// Model preset name or the model file it came from.
+    pub model_name: String,
+    /// The network layers.
+    pub model: ModelSpec,
+    /// Preprocessing applied to every pair.
+    pub prep: PrepConfig,
+    /// Network input `[channels, height, width]`.
+    pub input_shape: [usize; 3],
+    /// What is predicted.
+    pub target: Target,
+    /// Target normalisation fitted on the training set.
+    pub normalisation: Normalisation,
+    /// Training loss.
+    pub loss: Loss,
+    /// Optimiser.
+    pub optimiser: OptimSpec,
+    /// Learning rate.
+    pub lr: f64,
+    /// Batch size.
+    pub batch: usize,
+    /// Epochs to train.
+    pub epochs: u64,
+    /// Seed of initialisation, shuffling and dropout.
+    pub seed: u64,
+    /// Fraction of pairs (by index hash) held out for validation.
+    pub val_fraction: f64,
+    /// Checkpoint every this many steps (0 = only at epoch ends and the end).
+    pub checkpoint_every: u64,
+    /// Stop once validation MAPE ≤ this many percent.
+    pub until_mape: Option<f64>,
+    /// Validate every this many steps as well as at epoch ends (0 = epoch ends only).
+    pub val_every: u64,
+    /// Dataset folders trained on.
+    pub data: Vec<PathBuf>,
+    /// Run whose weights initialised this one.
+    pub init_from: Option<PathBuf>,
+    /// Training pairs and validation pairs.
+    pub counts: [usize; 2],
+}
+
+/// Progress saved with a checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// Optimiser steps done.
+    pub step: u64,
+    /// Epoch in progress (0-based).
+    pub epoch: u64,
+    /// Batches of that epoch done.
+    pub batch_in_epoch: u64,
+    /// Training seconds so far.
+    pub elapsed_s: f64,
+    /// Whether the run has finished (epochs done or MAPE goal reached).
+    pub finished: bool,
+}
+
+/// Write bytes to `path` via a temporary file in the same folder.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    std::fs::write(&tmp, bytes).map_err(Error::io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(Error::io(path))
+}
+
+/// Write `value` as pretty JSON, atomically.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|e| Error::Json {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+/// Read a JSON file.
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+    serde_json::from_str(&text).map_err(|e| Error::Json {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Paths inside a run folder.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// The run folder.
+    pub root: PathBuf,
+}
+
+impl RunDir {
+    /// A run folder (not checked).
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+    /// `config.json`.
+    pub fn config(&self) -> PathBuf {
+        self.root.join("config.json")
+    }
+    /// `metrics.jsonl`.
+    pub fn metrics(&self) -> PathBuf {
+        self.root.join("metrics.jsonl")
+    }
+    /// Final weights (burnpack).
+    pub fn model(&self) -> PathBuf {
+        self.root.join("model.bpk")
+    }
+    /// Final weights (safetensors, PyTorch names and layouts).
+    pub fn safetensors(&self) -> PathBuf {
+        self.root.join("model.safetensors")
+    }
+    /// Checkpoint folder.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.root.join("checkpoint")
+    }
+
+    /// Read `config.json`, with a hint when the folder is not a run.
+    pub fn load_config(&self) -> Result<RunConfig> {
+        let path = self.config();
+        if !path.is_file() {
+            return Err(Error::Run {
+                path: self.root.clone(),
+                message: "no config.json: not a training run folder (create one with `parallax train --out`)".into(),
+            });
+        }
+        let config: RunConfig = read_json(&path)?;
+        if config.schema != RUN_SCHEMA {
+            return Err(Error::Json {
+                path,
+                message: format!("schema {:?}, expected {RUN_SCHEMA:?}", config.schema),
+            });
+        }
+        Ok(config)
+    }
+
+    /// Save the model (burnpack + safetensors) and optimiser with their progress as one
+    /// checkpoint: written to a fresh folder, then swapped in by renames.
+    pub fn save_checkpoint(&self, net: &Net, optim: &ModuleOptimizer, progress: &Progress) -> Result<()> {
+        let dir = self.checkpoint();
+        let tmp = self.root.join(".checkpoint.tmp");
+        let old = self.root.join(".checkpoint.old");
+        for d in [&tmp, &old] {
+            if d.exists() {
+                std::fs::remove_dir_all(d).map_err(Error::io(d))?;
+            }
+        }
+        std::fs::create_dir_all(&tmp).map_err(Error::io(&tmp))?;
+        write_model(net, &tmp.join("model.bpk"))?;
+        let optim_path = tmp.join("optim.bpk");
+        let bytes = optim.into_bytes().map_err(|e| Error::Record {
+            path: optim_path.clone(),
+            message: e.to_string(),
+        })?;
+        write_atomic(&optim_path, &bytes)?;
+        write_json(&tmp.join("progress.json"), progress)?;
+        if dir.exists() {
+            std::fs::rename(&dir, &old).map_err(Error::io(&dir))?;
+        }
+        std::fs::rename(&tmp, &dir).map_err(Error::io(&dir))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(Error::io(&old))?;
+        }
+        Ok(())
+    }
+
+    /// Load the checkpoint into `net` and `optim`. Falls back to the previous checkpoint if a
+    /// crash happened between the two renames of [`save_checkpoint`](Self::save_checkpoint).
+    pub fn load_checkpoint(&self, net: Net, optim: ModuleOptimizer) -> Result<(Net, ModuleOptimizer, Progress)> {
+        let mut dir = self.checkpoint();
+        if !dir.is_dir() {
+            let old = self.root.join(".checkpoint.old");
+            if old.is_dir() {
+                dir = old;
+            } else {
+                return Err(Error::Run {
+                    path: self.root.clone(),
+                    message: "no checkpoint/ to resume from".into(),
+                });
+            }
+        }
+        let progress: Progress = read_json(&dir.join("progress.json"))?;
+        let net = read_model(net, &dir.join("model.bpk"))?;
+        let optim_path = dir.join("optim.bpk");
+        let bytes = std::fs::read(&optim_path).map_err(Error::io(&optim_path))?;
+        let optim = optim.from_bytes(bytes.into()).map_err(|e| Error::Record {
+            path: optim_path,
+            message: e.to_string(),
+        })?;
+        Ok((net, optim, progress))
+    }
+
+    /// Write the final weights (burnpack + safetensors).
+    pub fn save_final(&self, net: &Net) -> Result<()> {
+        write_model(net, &self.model())?;
+        write_safetensors(net, &self.safetensors())
+    }
+
+    /// Load a run's model for inference on `device`: final weights, else the checkpoint's.
+    pub fn load_model(&self, config: &RunConfig, device: &Device) -> Result<Net> {
+        let net = config
+            .model
+            .build(config.input_shape, config.target.outputs(), device)?;
+        let path = if self.model().is_file() {
+            self.model()
+        } else if self.checkpoint().join("model.bpk").is_file() {
+            self.checkpoint().join("model.bpk")
+        } else {
+            return Err(Error::Run {
+                path: self.root.clone(),
+                message: "no model.bpk nor checkpoint/model.bpk: the run has no weights yet".into(),
+            });
+        };
+        read_model(net, &path)
+    }
+}
+
+/// Save a model as burnpack, atomically.
+pub fn write_model(net: &Net, path: &Path) -> Result<()> {
+    let bytes = net.clone().into_record().into_bytes().map_err(|e| Error::Record {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Load burnpack weights into a model of the right structure.
+pub fn read_model(net: Net, path: &Path) -> Result<Net> {
+    let bytes = std::fs::read(path).map_err(Error::io(path))?;
+    let record = burn::store::ModuleRecord::from_bytes(bytes.into()).map_err(|e| Error::Record {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    net.try_load_record(record).map_err(|e| Error::Record {
+        path: path.to_path_buf(),
+        message: format!("weights do not fit the run's model: {e}"),
+    })
+}
+
+/// Save weights as safetensors with PyTorch names and layouts (dense weights transposed).
+pub fn write_safetensors(net: &Net, path: &Path) -> Result<()> {
+    let err = |e: String| Error::Record {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let mut store = SafetensorsStore::from_bytes(None)
+        .with_to_adapter(BurnToPyTorchAdapter)
+        .skip_enum_variants(true);
+    net.save_into(&mut store).map_err(|e| err(e.to_string()))?;
+    let bytes = store.get_bytes().map_err(|e| err(e.to_string()))?;
+    write_atomic(path, &bytes)
+}
