@@ -3,11 +3,18 @@
 use std::path::Path;
 use std::process::Command;
 
-/// A 1 m cube centred at (4, 0.5, 1) as an OBJ file (world Z up: OBJ files are taken as is).
-const CUBE_OBJ: &str = "\
-v 3.5 0.0 0.5\nv 4.5 0.0 0.5\nv 4.5 1.0 0.5\nv 3.5 1.0 0.5\n\
-v 3.5 0.0 1.5\nv 4.5 0.0 1.5\nv 4.5 1.0 1.5\nv 3.5 1.0 1.5\n\
-f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+/// A 1 m cube centred at world (4, 0.5, 1) as OBJ text. OBJ files are read as Y up (like
+/// Blender's exporter), so each world point (x, y, z) is written as (x, z, −y).
+fn cube_obj() -> String {
+    let mut text = String::new();
+    for (x, y, z) in [
+        (3.5, 0.0, 0.5), (4.5, 0.0, 0.5), (4.5, 1.0, 0.5), (3.5, 1.0, 0.5),
+        (3.5, 0.0, 1.5), (4.5, 0.0, 1.5), (4.5, 1.0, 1.5), (3.5, 1.0, 1.5),
+    ] {
+        text += &format!("v {x} {z} {}\n", -y);
+    }
+    text + "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
+}
 
 fn parallax(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_parallax"))
@@ -42,7 +49,7 @@ fn project(camera: &serde_json::Value, p: [f64; 3]) -> (f64, f64, f64) {
 fn renders_a_cube_where_the_written_camera_says() {
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("cube.obj");
-    std::fs::write(&obj, CUBE_OBJ).unwrap();
+    std::fs::write(&obj, cube_obj()).unwrap();
     let out = dir.path().join("view");
     let result = parallax(&[
         "render-view", "--scene", obj.to_str().unwrap(), "--eye", "0,0.2,1.3", "--look-at", "4,0.5,1",
@@ -66,7 +73,7 @@ fn renders_a_cube_where_the_written_camera_says() {
     let (ui, vi) = (u.round() as u32, v.round() as u32);
     assert_eq!(ids.get_pixel(ui, vi)[0], 1);
     let depth = read_depth(&out.join("depth.exr"));
-    let d = depth[(vi * 161 + ui) as usize];
+    let d = f64::from(depth[(vi * 161 + ui) as usize]);
     let (_, _, z_at_pixel) = unproject_plane_x(&camera, 3.5, ui as f64, vi as f64);
     assert!((d - z_at_pixel).abs() / z_at_pixel < 1e-4, "depth {d} vs analytic {z_at_pixel} (centre z {z})");
     // Far outside the cube's projection: background id and infinite depth.
@@ -100,7 +107,7 @@ fn read_depth(path: &Path) -> Vec<f32> {
 fn camera_file_with_extra_keys_is_used_as_given() {
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("cube.obj");
-    std::fs::write(&obj, CUBE_OBJ).unwrap();
+    std::fs::write(&obj, cube_obj()).unwrap();
     // Looking along +X from (0, 0.5, 1): R maps world (x, y, z) to camera (−y, −z, x).
     let camera = r#"{"calibrated_by": "someone", "image_size": {"width": 64, "height": 48},
         "K": [[60, 0, 40.5], [0, 55, 20.25], [0, 0, 1]],
@@ -123,13 +130,26 @@ fn camera_file_with_extra_keys_is_used_as_given() {
     assert_eq!(ids.get_pixel(40 + 12, 20)[0], 0);
     assert_eq!(ids.get_pixel(40 - 12, 20)[0], 0);
     assert_eq!(ids.get_pixel(40 + 7, 20)[0], 1);
+
+    // --width rescales a calibrated camera as a resampled image: fx, cx scale; fy, cy do not.
+    let wide = dir.path().join("wide");
+    let result = parallax(&[
+        "render-view", "--scene", obj.to_str().unwrap(), "--camera", cam_path.to_str().unwrap(),
+        "--width", "128", "--out", wide.to_str().unwrap(), "--msaa", "1",
+    ]);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let written = read_json(&wide.join("camera.json"));
+    assert_eq!(matrix(&written["K"]), [[120.0, 0.0, 81.5], [0.0, 55.0, 20.25], [0.0, 0.0, 1.0]]);
+    let ids = image::open(wide.join("ids.png")).unwrap().into_luma16();
+    assert_eq!(ids.dimensions(), (128, 48));
+    assert_eq!(ids.get_pixel(81, 20)[0], 1);
 }
 
 #[test]
 fn bad_camera_file_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let obj = dir.path().join("cube.obj");
-    std::fs::write(&obj, CUBE_OBJ).unwrap();
+    std::fs::write(&obj, cube_obj()).unwrap();
     let cam_path = dir.path().join("cam.json");
     std::fs::write(&cam_path, r#"{"image_size": {"width": 64, "height": 48}}"#).unwrap();
     let result = parallax(&[

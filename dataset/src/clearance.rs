@@ -22,12 +22,16 @@ pub struct Aabb {
 impl Aabb {
     /// Whether `p` lies within `margin` of the box (or inside it).
     pub fn near(&self, p: DVec3, margin: f64) -> bool {
-        p.cmpge(self.min - DVec3::splat(margin)).all() && p.cmple(self.max + DVec3::splat(margin)).all()
+        p.cmpge(self.min - DVec3::splat(margin)).all()
+            && p.cmple(self.max + DVec3::splat(margin)).all()
     }
 
     /// The box scaled by `s` about `pivot`.
     pub fn scaled_about(&self, pivot: DVec3, s: f64) -> Self {
-        Self { min: pivot + (self.min - pivot) * s, max: pivot + (self.max - pivot) * s }
+        Self {
+            min: pivot + (self.min - pivot) * s,
+            max: pivot + (self.max - pivot) * s,
+        }
     }
 }
 
@@ -41,7 +45,10 @@ pub fn mesh_bounds(positions: &[[f32; 3]], transform: &Mat4) -> Option<Aabb> {
             Some((a, b)) => (a.min(w), b.max(w)),
         });
     }
-    acc.map(|(a, b)| Aabb { min: a.as_dvec3(), max: b.as_dvec3() })
+    acc.map(|(a, b)| Aabb {
+        min: a.as_dvec3(),
+        max: b.as_dvec3(),
+    })
 }
 
 /// The scene's obstacles, precomputed once per scene.
@@ -95,12 +102,20 @@ impl Obstacles {
                 }
             }
         }
-        Self { item_boxes, room_triangles }
+        Self {
+            item_boxes,
+            room_triangles,
+        }
     }
 
     /// Check that a camera centre is clear of all geometry. `scaled` optionally replaces one
     /// object's boxes by the same boxes scaled about a pivot: (object, pivot, scale).
-    pub fn check(&self, p: DVec3, margin: f64, scaled: Option<(usize, DVec3, f64)>) -> Result<(), Blocked> {
+    pub fn check(
+        &self,
+        p: DVec3,
+        margin: f64,
+        scaled: Option<(usize, DVec3, f64)>,
+    ) -> Result<(), Blocked> {
         for &(object, b) in &self.item_boxes {
             let b = match scaled {
                 Some((o, pivot, s)) if o == object => b.scaled_about(pivot, s),
@@ -110,17 +125,28 @@ impl Obstacles {
                 return Err(Blocked::NearObject(object));
             }
         }
-        if self.room_triangles.iter().any(|t| point_triangle_distance(p, t) < margin) {
+        if self
+            .room_triangles
+            .iter()
+            .any(|t| point_triangle_distance(p, t) < margin)
+        {
             return Err(Blocked::NearRoomSurface);
         }
-        for dir in [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z] {
+        for dir in [
+            DVec3::X,
+            DVec3::NEG_X,
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::Z,
+            DVec3::NEG_Z,
+        ] {
             let mut nearest: Option<(f64, bool)> = None;
             for t in &self.room_triangles {
-                if let Some(dist) = ray_triangle(p, dir, t) {
-                    if nearest.is_none_or(|(d, _)| dist < d) {
-                        let normal = (t[1] - t[0]).cross(t[2] - t[0]);
-                        nearest = Some((dist, normal.dot(dir) > 0.0));
-                    }
+                if let Some(dist) = ray_triangle(p, dir, t)
+                    && nearest.is_none_or(|(d, _)| dist < d)
+                {
+                    let normal = (t[1] - t[0]).cross(t[2] - t[0]);
+                    nearest = Some((dist, normal.dot(dir) > 0.0));
                 }
             }
             if let Some((_, true)) = nearest {
@@ -208,9 +234,24 @@ mod tests {
         Scene {
             objects: vec![
                 // A 0.2 m thick wall at y = 2 and a floor slab with its top at z = 0.
-                object("wall", ObjectKind::Room, [10.0, 0.2, 3.0], Vec3::new(0.0, 2.0, 1.5)),
-                object("floor", ObjectKind::Room, [10.0, 4.0, 0.1], Vec3::new(0.0, 0.0, -0.05)),
-                object("box", ObjectKind::Item, [1.0, 1.0, 1.0], Vec3::new(3.0, 0.0, 0.5)),
+                object(
+                    "wall",
+                    ObjectKind::Room,
+                    [10.0, 0.2, 3.0],
+                    Vec3::new(0.0, 2.0, 1.5),
+                ),
+                object(
+                    "floor",
+                    ObjectKind::Room,
+                    [10.0, 4.0, 0.1],
+                    Vec3::new(0.0, 0.0, -0.05),
+                ),
+                object(
+                    "box",
+                    ObjectKind::Item,
+                    [1.0, 1.0, 1.0],
+                    Vec3::new(3.0, 0.0, 0.5),
+                ),
             ],
             lighting: Lighting::default(),
             background: [0.0; 3],
@@ -222,8 +263,11 @@ mod tests {
     fn cameras_near_or_inside_geometry_are_blocked() {
         let o = Obstacles::new(&scene());
         assert_eq!(o.check(DVec3::new(0.0, 0.0, 1.0), 0.1, None), Ok(()));
-        assert_eq!(o.check(DVec3::new(0.0, 1.85, 1.0), 0.1, None), Err(Blocked::NearRoomSurface));
-        assert_eq!(o.check(DVec3::new(0.0, 1.95, 1.0), 0.05, None).is_err(), true);
+        assert_eq!(
+            o.check(DVec3::new(0.0, 1.85, 1.0), 0.1, None),
+            Err(Blocked::NearRoomSurface)
+        );
+        assert!(o.check(DVec3::new(0.0, 1.95, 1.0), 0.05, None).is_err());
         // Deep inside a thick wall: far from every face but behind them.
         let thick = Obstacles::new(&Scene {
             objects: vec![Object {
@@ -234,15 +278,29 @@ mod tests {
             }],
             ..scene()
         });
-        assert_eq!(thick.check(DVec3::ZERO, 0.1, None), Err(Blocked::BehindRoomSurface));
+        assert_eq!(
+            thick.check(DVec3::ZERO, 0.1, None),
+            Err(Blocked::BehindRoomSurface)
+        );
         assert_eq!(thick.check(DVec3::new(3.0, 0.0, 0.0), 0.1, None), Ok(()));
-        // Below the floor slab.
-        assert_eq!(o.check(DVec3::new(0.0, 0.0, -1.0), 0.1, None), Err(Blocked::BehindRoomSurface));
-        assert_eq!(o.check(DVec3::new(3.0, 0.0, 1.05), 0.1, None), Err(Blocked::NearObject(2)));
+        // Inside the 5 cm floor slab, farther than the margin from its faces.
+        assert_eq!(
+            o.check(DVec3::new(0.0, 0.0, -0.025), 0.01, None),
+            Err(Blocked::BehindRoomSurface)
+        );
+        // Below the building is open space (the floor then occludes the target instead).
+        assert_eq!(o.check(DVec3::new(0.0, 0.0, -1.0), 0.1, None), Ok(()));
+        assert_eq!(
+            o.check(DVec3::new(3.0, 0.0, 1.05), 0.1, None),
+            Err(Blocked::NearObject(2))
+        );
         assert_eq!(o.check(DVec3::new(3.0, 0.0, 1.2), 0.1, None), Ok(()));
         // The same box scaled ×2 about its bottom centre reaches z = 2.
         let scaled = Some((2, DVec3::new(3.0, 0.0, 0.0), 2.0));
-        assert_eq!(o.check(DVec3::new(3.0, 0.0, 1.2), 0.1, scaled), Err(Blocked::NearObject(2)));
+        assert_eq!(
+            o.check(DVec3::new(3.0, 0.0, 1.2), 0.1, scaled),
+            Err(Blocked::NearObject(2))
+        );
     }
 
     #[test]
@@ -250,9 +308,16 @@ mod tests {
         let t = [DVec3::ZERO, DVec3::X, DVec3::Y];
         assert!((point_triangle_distance(DVec3::new(0.2, 0.2, 0.5), &t) - 0.5).abs() < 1e-12);
         assert!((point_triangle_distance(DVec3::new(2.0, 0.0, 0.0), &t) - 1.0).abs() < 1e-12);
-        assert!((point_triangle_distance(DVec3::new(-1.0, -1.0, 0.0), &t) - 2f64.sqrt()).abs() < 1e-12);
-        assert!((point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), &t) - 0.5f64.sqrt()).abs() < 1e-12);
-        assert_eq!(ray_triangle(DVec3::new(0.2, 0.2, 1.0), DVec3::NEG_Z, &t), Some(1.0));
+        assert!(
+            (point_triangle_distance(DVec3::new(-1.0, -1.0, 0.0), &t) - 2f64.sqrt()).abs() < 1e-12
+        );
+        assert!(
+            (point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), &t) - 0.5f64.sqrt()).abs() < 1e-12
+        );
+        assert_eq!(
+            ray_triangle(DVec3::new(0.2, 0.2, 1.0), DVec3::NEG_Z, &t),
+            Some(1.0)
+        );
         assert_eq!(ray_triangle(DVec3::new(0.2, 0.2, 1.0), DVec3::Z, &t), None);
     }
 }

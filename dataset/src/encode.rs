@@ -11,13 +11,19 @@ use image::{ExtendedColorType, ImageEncoder};
 use crate::error::{Error, Result};
 
 fn image_error(what: &str, e: impl std::fmt::Display) -> Error {
-    Error::Image { path: what.into(), message: e.to_string() }
+    Error::Image {
+        path: what.into(),
+        message: e.to_string(),
+    }
 }
 
 fn check_len(what: &str, len: usize, width: u32, height: u32, per_pixel: usize) -> Result<()> {
     let expected = width as usize * height as usize * per_pixel;
     if len != expected {
-        return Err(image_error(what, format!("{len} values for a {width}×{height} image (expected {expected})")));
+        return Err(image_error(
+            what,
+            format!("{len} values for a {width}×{height} image (expected {expected})"),
+        ));
     }
     Ok(())
 }
@@ -62,9 +68,14 @@ pub fn exr_depth(depth: &[f32], width: u32, height: u32) -> Result<Vec<u8>> {
     let channels = SpecificChannels::build()
         .with_channel("Z")
         .with_pixel_fn(|pos: Vec2<usize>| (depth[pos.y() * w + pos.x()],));
-    let image = Image::from_encoded_channels((w, height as usize), Encoding::UNCOMPRESSED, channels);
+    let image =
+        Image::from_encoded_channels((w, height as usize), Encoding::UNCOMPRESSED, channels);
     let mut out = Cursor::new(Vec::new());
-    image.write().non_parallel().to_buffered(&mut out).map_err(|e| image_error("depth image", e))?;
+    image
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| image_error("depth image", e))?;
     Ok(out.into_inner())
 }
 
@@ -72,7 +83,13 @@ pub fn exr_depth(depth: &[f32], width: u32, height: u32) -> Result<Vec<u8>> {
 pub fn disparity_from_depth(depth: &[f32], focal_px: f64, baseline_m: f64) -> Vec<f32> {
     depth
         .iter()
-        .map(|&z| if z.is_finite() && z > 0.0 { (focal_px * baseline_m / f64::from(z)) as f32 } else { 0.0 })
+        .map(|&z| {
+            if z.is_finite() && z > 0.0 {
+                (focal_px * baseline_m / f64::from(z)) as f32
+            } else {
+                0.0
+            }
+        })
         .collect()
 }
 
@@ -82,7 +99,11 @@ pub fn kitti_disparity(disparity: &[f32]) -> Vec<u16> {
         .iter()
         .map(|&d| {
             let v = (f64::from(d) * 256.0).round();
-            if d > 0.0 && v >= 1.0 && v <= f64::from(u16::MAX) { v as u16 } else { 0 }
+            if d > 0.0 && v >= 1.0 && v <= f64::from(u16::MAX) {
+                v as u16
+            } else {
+                0
+            }
         })
         .collect()
 }
@@ -134,8 +155,15 @@ mod tests {
         use exr::prelude::*;
         let depth = vec![1.5f32, 2.25, f32::INFINITY, 0.125, 7.0, 3.0];
         let bytes = exr_depth(&depth, 3, 2).unwrap();
-        let image = read_all_flat_layers_from_buffered(Cursor::new(bytes)).unwrap();
-        let layer = &image.layer_data[0];
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(Cursor::new(bytes))
+            .unwrap();
+        let layer = &image.layer_data;
         assert_eq!(layer.size, Vec2(3, 2));
         assert_eq!(layer.channel_data.list.len(), 1);
         let channel = &layer.channel_data.list[0];
@@ -153,17 +181,22 @@ mod tests {
         let pfm = pfm(&d, 2, 2).unwrap();
         let header = b"Pf\n2 2\n-1.0\n";
         assert_eq!(&pfm[..header.len()], header);
-        let floats: Vec<f32> =
-            pfm[header.len()..].chunks(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let floats: Vec<f32> = pfm[header.len()..]
+            .chunks(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
         // Bottom row first.
         assert_eq!(floats, vec![f32::INFINITY, 6.25, 25.0, 12.5]);
     }
 
     #[test]
     fn side_by_side_puts_view_one_left() {
-        let a = vec![1u8; 2 * 1 * 3];
-        let b = vec![2u8; 2 * 1 * 3];
-        assert_eq!(side_by_side(&a, &b, 2, 1).unwrap(), [vec![1u8; 6], vec![2u8; 6]].concat());
+        let a = vec![1u8; 2 * 3];
+        let b = vec![2u8; 2 * 3];
+        assert_eq!(
+            side_by_side(&a, &b, 2, 1).unwrap(),
+            [vec![1u8; 6], vec![2u8; 6]].concat()
+        );
         assert!(png_rgb8(&a, 3, 1).is_err());
         let jpg = jpeg_rgb8(&[128u8; 8 * 8 * 3], 8, 8, 90).unwrap();
         assert_eq!(&jpg[..2], &[0xFF, 0xD8]);

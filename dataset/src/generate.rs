@@ -8,7 +8,7 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use crossbeam_channel::bounded;
@@ -17,7 +17,7 @@ use scenes::Scene;
 use crate::error::{Error, Result};
 use crate::fsio;
 use crate::label::{IndexLine, PairLabel};
-use crate::layout::{FOLDERS, INDEX, MANIFEST, RUN_STATE};
+use crate::layout::{FOLDERS, INDEX, MANIFEST, PairPaths, RUN_STATE};
 use crate::manifest::{DATASET_SCHEMA, Manifest, RunParams, RunState, read_json, to_json_bytes};
 use crate::pair::{MakeTimings, PairMaker, encode_pair, pair_files};
 use crate::shard::Shard;
@@ -64,8 +64,8 @@ pub struct Summary {
     pub wall: Duration,
 }
 
-/// Generate (or resume) a dataset folder. `renderer_for` is called once, after the folder
-/// checks, with the adapter's facts then recorded in `run.adapter`.
+/// Generate (or resume) the pairs of `shard` in folder `out`. `run.adapter` must describe
+/// `renderer`'s adapter (it is compared on resume and recorded in the manifest).
 pub fn generate(
     scene: Scene,
     run: &RunParams,
@@ -76,35 +76,56 @@ pub fn generate(
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Summary> {
     let started = Instant::now();
+    if crate::manifest::AdapterInfo::from(renderer.adapter()) != run.adapter {
+        return Err(Error::InvalidArgument(
+            "run.adapter does not describe the renderer passed to generate".into(),
+        ));
+    }
     prepare_folder(out, run, shard, resume)?;
     let indices: Vec<u64> = shard.indices(run.pairs).collect();
-    let done: Vec<bool> = indices.iter().map(|&i| out.join(pair_files(i, run).last().unwrap_or(&String::new())).is_file()).collect();
-    let todo: Vec<u64> = indices.iter().zip(&done).filter(|(_, d)| !**d).map(|(&i, _)| i).collect();
-    progress(Progress::Start { total: indices.len() as u64, done: indices.len() as u64 - todo.len() as u64 });
+    // A pair is complete when its label exists: the label is always its last file written.
+    let todo: Vec<u64> = indices
+        .iter()
+        .copied()
+        .filter(|&i| {
+            !out.join(PairPaths::new(i, run.image_format).label)
+                .is_file()
+        })
+        .collect();
+    progress(Progress::Start {
+        total: indices.len() as u64,
+        done: indices.len() as u64 - todo.len() as u64,
+    });
 
     let mut maker = PairMaker::new(renderer, scene, run)?;
-    let mut summary = Summary { pairs: indices.len() as u64, resumed: (indices.len() - todo.len()) as u64, ..Summary::default() };
+    let mut summary = Summary {
+        pairs: indices.len() as u64,
+        resumed: (indices.len() - todo.len()) as u64,
+        ..Summary::default()
+    };
     let mut hashes: BTreeMap<String, String> = BTreeMap::new();
 
     let (sender, receiver) = bounded::<crate::pair::MadePair>(QUEUE_DEPTH);
     let writer_result = std::thread::scope(|scope| -> Result<()> {
-        let writer = scope.spawn(|| -> Result<(BTreeMap<String, String>, Duration, Duration)> {
-            let mut hashes = BTreeMap::new();
-            let (mut encode_time, mut write_time) = (Duration::ZERO, Duration::ZERO);
-            for pair in receiver {
-                let t = Instant::now();
-                let files = encode_pair(&pair, run)?;
-                encode_time += t.elapsed();
-                let t = Instant::now();
-                for (path, bytes) in files {
-                    fsio::write_atomic(&out.join(&path), &bytes)?;
-                    hashes.insert(path, fsio::sha256_hex(&bytes));
+        let writer = scope.spawn(
+            || -> Result<(BTreeMap<String, String>, Duration, Duration)> {
+                let mut hashes = BTreeMap::new();
+                let (mut encode_time, mut write_time) = (Duration::ZERO, Duration::ZERO);
+                for pair in receiver {
+                    let t = Instant::now();
+                    let files = encode_pair(&pair, run)?;
+                    encode_time += t.elapsed();
+                    let t = Instant::now();
+                    for (path, bytes) in files {
+                        fsio::write_atomic(&out.join(&path), &bytes)?;
+                        hashes.insert(path, fsio::sha256_hex(&bytes));
+                    }
+                    write_time += t.elapsed();
+                    progress(Progress::PairWritten);
                 }
-                write_time += t.elapsed();
-                progress(Progress::PairWritten);
-            }
-            Ok((hashes, encode_time, write_time))
-        });
+                Ok((hashes, encode_time, write_time))
+            },
+        );
         let mut render_error = None;
         for &index in &todo {
             match maker.make(index) {
@@ -121,7 +142,9 @@ pub fn generate(
             }
         }
         drop(sender);
-        let joined = writer.join().map_err(|_| Error::InvalidArgument("the writer thread panicked".into()))?;
+        let joined = writer
+            .join()
+            .map_err(|_| Error::InvalidArgument("the writer thread panicked".into()))?;
         let (written, encode_time, write_time) = joined?;
         if let Some(e) = render_error {
             return Err(e);
@@ -144,13 +167,29 @@ pub fn generate(
 
 /// Check the output folder and record (or compare) the run parameters.
 fn prepare_folder(out: &Path, run: &RunParams, shard: Shard, resume: bool) -> Result<()> {
-    let folder_error = |message: String| Error::OutputFolder { path: out.to_path_buf(), message };
+    let folder_error = |message: String| Error::OutputFolder {
+        path: out.to_path_buf(),
+        message,
+    };
     if out.exists() && !out.is_dir() {
-        return Err(folder_error("is a file, not a folder: choose another --out".into()));
+        return Err(folder_error(
+            "is a file, not a folder: choose another --out".into(),
+        ));
     }
+    // Our own leftover temporary files do not count: a run killed right after creating the
+    // folder must still be resumable (or restartable).
     let non_empty = out.is_dir()
-        && fs::read_dir(out).map_err(|source| Error::Io { path: out.to_path_buf(), source })?.next().is_some();
-    let state = RunState { run: run.clone(), shard };
+        && fs::read_dir(out)
+            .map_err(|source| Error::Io {
+                path: out.to_path_buf(),
+                source,
+            })?
+            .filter_map(|e| e.ok())
+            .any(|e| !fsio::is_temp_name(&e.file_name().to_string_lossy()));
+    let state = RunState {
+        run: run.clone(),
+        shard,
+    };
     if non_empty {
         if !resume {
             return Err(folder_error(
@@ -161,7 +200,10 @@ fn prepare_folder(out: &Path, run: &RunParams, shard: Shard, resume: bool) -> Re
             read_json::<RunState>(&out.join(RUN_STATE))?
         } else if out.join(MANIFEST).is_file() {
             let m: Manifest = read_json(&out.join(MANIFEST))?;
-            RunState { run: m.run, shard: m.shard.unwrap_or(Shard::WHOLE) }
+            RunState {
+                run: m.run,
+                shard: m.shard.unwrap_or(Shard::WHOLE),
+            }
         } else {
             return Err(folder_error(
                 "is not empty and holds no parallax run to resume (no .parallax-run.json or manifest.json)".into(),
@@ -175,21 +217,28 @@ fn prepare_folder(out: &Path, run: &RunParams, shard: Shard, resume: bool) -> Re
             )));
         }
     }
+    // The run state goes in first, so a folder with anything else in it is always resumable.
     fsio::create_dir(out)?;
+    fsio::remove_temp_files(out)?;
+    if !out.join(MANIFEST).is_file() || out.join(RUN_STATE).is_file() {
+        fsio::write_atomic(
+            &out.join(RUN_STATE),
+            &to_json_bytes(&state, &out.join(RUN_STATE))?,
+        )?;
+    }
     for folder in FOLDERS {
         fsio::create_dir(&out.join(folder))?;
         fsio::remove_temp_files(&out.join(folder))?;
-    }
-    fsio::remove_temp_files(out)?;
-    if !out.join(MANIFEST).is_file() || out.join(RUN_STATE).is_file() {
-        fsio::write_atomic(&out.join(RUN_STATE), &to_json_bytes(&state, &out.join(RUN_STATE))?)?;
     }
     Ok(())
 }
 
 /// Names of the run parameters that differ (for the resume error).
 fn differing_fields(a: &RunState, b: &RunState) -> String {
-    let (ja, jb) = (serde_json::to_value(a).unwrap_or_default(), serde_json::to_value(b).unwrap_or_default());
+    let (ja, jb) = (
+        serde_json::to_value(a).unwrap_or_default(),
+        serde_json::to_value(b).unwrap_or_default(),
+    );
     let mut names = Vec::new();
     if let (Some(ra), Some(rb)) = (ja["run"].as_object(), jb["run"].as_object()) {
         for (k, v) in ra {
@@ -231,15 +280,22 @@ pub fn finalise(
         if label.index != i {
             return Err(Error::InvalidDataset {
                 path: out.join(&label_path),
-                message: format!("label says index {} but its file name says {i}", label.index),
+                message: format!(
+                    "label says index {} but its file name says {i}",
+                    label.index
+                ),
             });
         }
         draws += u64::from(label.attempts);
         for (reason, n) in &label.rejections {
             *rejections.entry(reason.clone()).or_insert(0) += u64::from(*n);
         }
-        let line = serde_json::to_string(&IndexLine::of(&label, &label_path))
-            .map_err(|e| Error::Json { path: out.join(INDEX), message: e.to_string() })?;
+        let line = serde_json::to_string(&IndexLine::of(&label, &label_path)).map_err(|e| {
+            Error::Json {
+                path: out.join(INDEX),
+                message: e.to_string(),
+            }
+        })?;
         index_text.push_str(&line);
         index_text.push('\n');
     }
@@ -254,15 +310,16 @@ pub fn finalise(
         rejections,
         files,
     };
-    fsio::write_atomic(&out.join(MANIFEST), &to_json_bytes(&manifest, &out.join(MANIFEST))?)?;
+    fsio::write_atomic(
+        &out.join(MANIFEST),
+        &to_json_bytes(&manifest, &out.join(MANIFEST))?,
+    )?;
     match fs::remove_file(out.join(RUN_STATE)) {
         Ok(()) => Ok(manifest),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(manifest),
-        Err(source) => Err(Error::Io { path: out.join(RUN_STATE), source }),
+        Err(source) => Err(Error::Io {
+            path: out.join(RUN_STATE),
+            source,
+        }),
     }
-}
-
-/// Paths of a folder's files listed in its manifest, for merging and verifying.
-pub fn manifest_path(dir: &Path) -> PathBuf {
-    dir.join(MANIFEST)
 }

@@ -128,14 +128,20 @@ impl CameraLabel {
         let in_cam = camera.world_to_cam(target);
         let position = camera.position_world();
         let i = &camera.intrinsics;
-        let pixel = [i.fx * in_cam.x / in_cam.z + i.cx, i.fy * in_cam.y / in_cam.z + i.cy];
+        let pixel = [
+            i.fx * in_cam.x / in_cam.z + i.cx,
+            i.fy * in_cam.y / in_cam.z + i.cy,
+        ];
         Self {
             image,
             depth,
             ids,
             disparity: None,
             disparity_pfm: None,
-            image_size: ImageSize { width: i.width, height: i.height },
+            image_size: ImageSize {
+                width: i.width,
+                height: i.height,
+            },
             k: rows(i.k()),
             dist_coeffs: [0.0; 5],
             r_world_to_cam: rows(camera.r_world_to_cam),
@@ -207,13 +213,34 @@ impl From<&Lighting> for LightingLabel {
             .lights
             .iter()
             .map(|light| match *light {
-                Light::Sun { direction, color, intensity, softness } => {
-                    LightLabel::Sun { direction: direction.to_array(), color, intensity, softness }
-                }
-                Light::Point { position, color, intensity } => {
-                    LightLabel::Point { position: position.to_array(), color, intensity }
-                }
-                Light::Spot { position, direction, color, intensity, inner_angle, outer_angle } => LightLabel::Spot {
+                Light::Sun {
+                    direction,
+                    color,
+                    intensity,
+                    softness,
+                } => LightLabel::Sun {
+                    direction: direction.to_array(),
+                    color,
+                    intensity,
+                    softness,
+                },
+                Light::Point {
+                    position,
+                    color,
+                    intensity,
+                } => LightLabel::Point {
+                    position: position.to_array(),
+                    color,
+                    intensity,
+                },
+                Light::Spot {
+                    position,
+                    direction,
+                    color,
+                    intensity,
+                    inner_angle,
+                    outer_angle,
+                } => LightLabel::Spot {
                     position: position.to_array(),
                     direction: direction.to_array(),
                     color,
@@ -223,7 +250,10 @@ impl From<&Lighting> for LightingLabel {
                 },
             })
             .collect();
-        Self { ambient: l.ambient, lights }
+        Self {
+            ambient: l.ambient,
+            lights,
+        }
     }
 }
 
@@ -248,7 +278,10 @@ impl IndexLine {
         Self {
             index: label.index,
             label: label_path.to_string(),
-            images: [label.cameras[0].image.clone(), label.cameras[1].image.clone()],
+            images: [
+                label.cameras[0].image.clone(),
+                label.cameras[1].image.clone(),
+            ],
             distance_m: label.distance_m,
             target: label.target.name.clone(),
         }
@@ -258,6 +291,8 @@ impl IndexLine {
 /// Serialize a label as pretty JSON with a trailing newline (deterministic: serde_json writes
 /// floats in their shortest round-trip form and struct fields in declaration order).
 pub fn label_bytes(label: &PairLabel) -> crate::Result<Vec<u8>> {
-    let path = std::path::PathBuf::from(crate::layout::PairPaths::new(label.index, crate::layout::ImageFormat::Png).label);
+    let path = std::path::PathBuf::from(
+        crate::layout::PairPaths::new(label.index, crate::layout::ImageFormat::Png).label,
+    );
     crate::manifest::to_json_bytes(label, &path)
 }

@@ -83,7 +83,13 @@ mod tests {
     fn paths_are_zero_padded_and_parse_back() {
         let p = PairPaths::new(42, ImageFormat::Jpeg);
         assert_eq!(p.label, "labels/000042.json");
-        assert_eq!(p.images, ["images/000042_1.jpg".to_string(), "images/000042_2.jpg".to_string()]);
+        assert_eq!(
+            p.images,
+            [
+                "images/000042_1.jpg".to_string(),
+                "images/000042_2.jpg".to_string()
+            ]
+        );
         assert_eq!(p.depth[1], "depth/000042_2.exr");
         assert_eq!(index_of_label_name("000042.json"), Some(42));
         assert_eq!(index_of_label_name("1234567.json"), Some(1_234_567));

@@ -42,7 +42,12 @@ pub struct AdapterInfo {
 
 impl From<&renderer::AdapterDescription> for AdapterInfo {
     fn from(a: &renderer::AdapterDescription) -> Self {
-        Self { name: a.name.clone(), backend: a.backend.clone(), driver: a.driver.clone(), driver_info: a.driver_info.clone() }
+        Self {
+            name: a.name.clone(),
+            backend: a.backend.clone(),
+            driver: a.driver.clone(),
+            driver_info: a.driver_info.clone(),
+        }
     }
 }
 
@@ -117,8 +122,10 @@ pub struct RunState {
 
 /// Pretty JSON with a trailing newline.
 pub fn to_json_bytes<T: Serialize>(value: &T, what: &Path) -> Result<Vec<u8>> {
-    let mut bytes = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::Json { path: what.to_path_buf(), message: e.to_string() })?;
+    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Json {
+        path: what.to_path_buf(),
+        message: e.to_string(),
+    })?;
     bytes.push(b'\n');
     Ok(bytes)
 }
@@ -126,5 +133,8 @@ pub fn to_json_bytes<T: Serialize>(value: &T, what: &Path) -> Result<Vec<u8>> {
 /// Read and parse a JSON file.
 pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
     let bytes = fsio::read(path)?;
-    serde_json::from_slice(&bytes).map_err(|e| Error::Json { path: path.to_path_buf(), message: e.to_string() })
+    serde_json::from_slice(&bytes).map_err(|e| Error::Json {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
 }

@@ -15,15 +15,23 @@ use crate::shard::Shard;
 /// Merge complete shard folders into `out` (which must be new or empty). Every copied file is
 /// checked against its shard manifest's SHA-256. Returns the merged manifest.
 pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
-    let invalid = |path: &Path, message: String| Error::InvalidDataset { path: path.to_path_buf(), message };
+    let invalid = |path: &Path, message: String| Error::InvalidDataset {
+        path: path.to_path_buf(),
+        message,
+    };
     if shard_dirs.is_empty() {
-        return Err(Error::InvalidArgument("merge needs at least one shard folder".into()));
+        return Err(Error::InvalidArgument(
+            "merge needs at least one shard folder".into(),
+        ));
     }
     let mut manifests = Vec::new();
     for dir in shard_dirs {
         let path = dir.join(MANIFEST);
         if !path.is_file() {
-            return Err(invalid(dir, "no manifest.json: the shard run is unfinished (rerun it with --resume)".into()));
+            return Err(invalid(
+                dir,
+                "no manifest.json: the shard run is unfinished (rerun it with --resume)".into(),
+            ));
         }
         let m: Manifest = read_json(&path)?;
         manifests.push((dir.clone(), m));
@@ -33,24 +41,51 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
     let mut seen: BTreeMap<u32, PathBuf> = BTreeMap::new();
     for (dir, m) in &manifests {
         if m.run != first.run {
-            return Err(invalid(dir, format!("was made with other settings than {}", manifests[0].0.display())));
+            return Err(invalid(
+                dir,
+                format!(
+                    "was made with other settings than {}",
+                    manifests[0].0.display()
+                ),
+            ));
         }
         let shard = m.shard.unwrap_or(Shard::WHOLE);
         if shard.count != count {
-            return Err(invalid(dir, format!("is shard {shard}, but {} is one of {count}", manifests[0].0.display())));
+            return Err(invalid(
+                dir,
+                format!(
+                    "is shard {shard}, but {} is one of {count}",
+                    manifests[0].0.display()
+                ),
+            ));
         }
         if let Some(other) = seen.insert(shard.index, dir.clone()) {
-            return Err(invalid(dir, format!("is shard {shard}, the same as {}", other.display())));
+            return Err(invalid(
+                dir,
+                format!("is shard {shard}, the same as {}", other.display()),
+            ));
         }
     }
     if seen.len() as u32 != count {
-        let missing: Vec<String> = (0..count).filter(|k| !seen.contains_key(k)).map(|k| format!("{k}/{count}")).collect();
-        return Err(Error::InvalidArgument(format!("shards missing: {}", missing.join(", "))));
+        let missing: Vec<String> = (0..count)
+            .filter(|k| !seen.contains_key(k))
+            .map(|k| format!("{k}/{count}"))
+            .collect();
+        return Err(Error::InvalidArgument(format!(
+            "shards missing: {}",
+            missing.join(", ")
+        )));
     }
 
     if out.exists() {
         let empty = out.is_dir()
-            && fs::read_dir(out).map_err(|source| Error::Io { path: out.to_path_buf(), source })?.next().is_none();
+            && fs::read_dir(out)
+                .map_err(|source| Error::Io {
+                    path: out.to_path_buf(),
+                    source,
+                })?
+                .next()
+                .is_none();
         if !empty {
             return Err(Error::OutputFolder {
                 path: out.to_path_buf(),
@@ -70,7 +105,10 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
             }
             let bytes = fsio::read(&dir.join(path))?;
             if &fsio::sha256_hex(&bytes) != sha {
-                return Err(invalid(&dir.join(path), "content does not match its manifest SHA-256 (corrupted shard)".into()));
+                return Err(invalid(
+                    &dir.join(path),
+                    "content does not match its manifest SHA-256 (corrupted shard)".into(),
+                ));
             }
             fsio::write_atomic(&out.join(path), &bytes)?;
             known.insert(path.clone(), sha.clone());

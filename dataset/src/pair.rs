@@ -21,14 +21,20 @@ use scenes::{Camera, Intrinsics, Lighting, Scene};
 use crate::clearance::Obstacles;
 use crate::encode;
 use crate::error::{Error, Result};
-use crate::label::{CONVENTIONS, CameraLabel, LightingLabel, PAIR_SCHEMA, PairLabel, RigLabel, TargetLabel};
+use crate::label::{
+    CONVENTIONS, CameraLabel, LightingLabel, PAIR_SCHEMA, PairLabel, RigLabel, TargetLabel,
+};
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::sampling::{Draw, Sampler, sample_rng};
 
 /// Rejection reasons, as written in labels and the manifest.
-pub const REJECTION_REASONS: [&str; 4] =
-    ["camera_in_geometry", "target_too_small", "target_occluded", "target_centre_hidden"];
+pub const REJECTION_REASONS: [&str; 4] = [
+    "camera_in_geometry",
+    "target_too_small",
+    "target_occluded",
+    "target_centre_hidden",
+];
 
 /// A pair that passed every check, with its rendered frames.
 #[derive(Debug, Clone)]
@@ -84,16 +90,33 @@ pub struct PairMaker {
 impl PairMaker {
     /// Upload the scene and prepare sampling for the run parameters.
     pub fn new(mut renderer: Renderer, scene: Scene, run: &RunParams) -> Result<Self> {
-        let intrinsics = intrinsics_for(&scene.intrinsics, run.image_size.width, run.image_size.height);
+        let intrinsics = intrinsics_for(
+            &scene.intrinsics,
+            run.image_size.width,
+            run.image_size.height,
+        );
         let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
         let gpu_scene = renderer.upload(&scene)?;
-        let RenderSettings { msaa, shadows, shadow_map_size } = run.render;
-        let full = RenderOptions { msaa, shadows, shadow_map_size, passes: Passes::default() };
+        let RenderSettings {
+            msaa,
+            shadows,
+            shadow_map_size,
+        } = run.render;
+        let full = RenderOptions {
+            msaa,
+            shadows,
+            shadow_map_size,
+            passes: Passes::default(),
+        };
         let solo = RenderOptions {
             msaa: 1,
             shadows: false,
             shadow_map_size,
-            passes: Passes { color: false, depth: false, ids: true },
+            passes: Passes {
+                color: false,
+                depth: false,
+                ids: true,
+            },
         };
         Ok(Self {
             obstacles: Obstacles::new(&scene),
@@ -142,18 +165,20 @@ impl PairMaker {
         for attempt in 1..=validity.max_attempts {
             let draw = self.sampler.draw(slot, &mut rng)?;
             let scaled = Some((draw.target, draw.pivot, draw.scale));
-            if draw
-                .cameras
-                .iter()
-                .any(|c| self.obstacles.check(c.position_world(), validity.camera_margin_m, scaled).is_err())
-            {
+            if draw.cameras.iter().any(|c| {
+                self.obstacles
+                    .check(c.position_world(), validity.camera_margin_m, scaled)
+                    .is_err()
+            }) {
                 reject(&mut rejections, REJECTION_REASONS[0]);
                 continue;
             }
             let transforms = draw.object_transforms(&self.scene);
             let target_id = (draw.target + 1) as u16;
 
-            let visible: Vec<bool> = (0..self.scene.objects.len()).map(|i| i == draw.target).collect();
+            let visible: Vec<bool> = (0..self.scene.objects.len())
+                .map(|i| i == draw.target)
+                .collect();
             let t = Instant::now();
             let mut solo_pixels = [0u64; 2];
             for (k, camera) in draw.cameras.iter().enumerate() {
@@ -161,7 +186,10 @@ impl PairMaker {
                 solo_pixels[k] = count(&frame.ids, target_id);
             }
             self.timings.solo_renders += t.elapsed();
-            if solo_pixels.iter().any(|&n| n < u64::from(validity.min_target_pixels)) {
+            if solo_pixels
+                .iter()
+                .any(|&n| n < u64::from(validity.min_target_pixels))
+            {
                 reject(&mut rejections, REJECTION_REASONS[1]);
                 continue;
             }
@@ -172,9 +200,15 @@ impl PairMaker {
             let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), None)?;
             self.timings.full_renders += t.elapsed();
             let frames = [f1, f2];
-            let visible_pixels = [count(&frames[0].ids, target_id), count(&frames[1].ids, target_id)];
+            let visible_pixels = [
+                count(&frames[0].ids, target_id),
+                count(&frames[1].ids, target_id),
+            ];
             let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / solo_pixels[k] as f64);
-            if fractions.iter().any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent) {
+            if fractions
+                .iter()
+                .any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent)
+            {
                 reject(&mut rejections, REJECTION_REASONS[2]);
                 continue;
             }
@@ -188,7 +222,11 @@ impl PairMaker {
         Err(Error::TooManyRejections {
             index,
             attempts: validity.max_attempts,
-            rejections: rejections.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(", "),
+            rejections: rejections
+                .iter()
+                .map(|(k, v)| format!("{k}: {v}"))
+                .collect::<Vec<_>>()
+                .join(", "),
         })
     }
 
@@ -199,7 +237,13 @@ impl PairMaker {
         transforms: Option<&[glam::Mat4]>,
         visible: Option<&[bool]>,
     ) -> Result<Frame> {
-        let view = View { camera, lighting: &self.lighting, options, object_transforms: transforms, visible };
+        let view = View {
+            camera,
+            lighting: &self.lighting,
+            options,
+            object_transforms: transforms,
+            visible,
+        };
         Ok(self.renderer.render(&self.gpu_scene, &view)?)
     }
 
@@ -220,7 +264,11 @@ impl PairMaker {
                 let mut c = CameraLabel::new(
                     &draw.cameras[k],
                     draw.target_center,
-                    [paths.images[k].clone(), paths.depth[k].clone(), paths.ids[k].clone()],
+                    [
+                        paths.images[k].clone(),
+                        paths.depth[k].clone(),
+                        paths.ids[k].clone(),
+                    ],
                 );
                 c.visible_fraction = fractions[k];
                 c.target_pixels = pixels[k];
@@ -249,7 +297,8 @@ impl PairMaker {
             },
             rig: RigLabel {
                 kind: if parallel { "parallel" } else { "converged" }.into(),
-                baseline_m: (draw.cameras[1].position_world() - draw.cameras[0].position_world()).length(),
+                baseline_m: (draw.cameras[1].position_world() - draw.cameras[0].position_world())
+                    .length(),
                 r_2_from_1: scenes::camera::rows(r),
                 t_2_from_1: t.to_array(),
             },
@@ -268,7 +317,9 @@ fn count(ids: &[u16], id: u16) -> u64 {
 
 /// Whether the target centre projects onto a target pixel of `frame`.
 fn centre_on_target(camera: &Camera, frame: &Frame, draw: &Draw, id: u16) -> bool {
-    let Some(px) = camera.project(draw.target_center) else { return false };
+    let Some(px) = camera.project(draw.target_center) else {
+        return false;
+    };
     let (u, v) = (px.x.round(), px.y.round());
     if u < 0.0 || v < 0.0 || u >= f64::from(frame.width) || v >= f64::from(frame.height) {
         return false;
@@ -292,15 +343,24 @@ pub fn encode_pair(pair: &MadePair, run: &RunParams) -> Result<Vec<(String, Vec<
         files.push((cam.ids.clone(), encode::png_gray16(&frame.ids, w, h)?));
         if let (Some(png), Some(pfm)) = (&cam.disparity, &cam.disparity_pfm) {
             let d = encode::disparity_from_depth(&frame.depth, cam.k[0][0], label.rig.baseline_m);
-            files.push((png.clone(), encode::png_gray16(&encode::kitti_disparity(&d), w, h)?));
+            files.push((
+                png.clone(),
+                encode::png_gray16(&encode::kitti_disparity(&d), w, h)?,
+            ));
             files.push((pfm.clone(), encode::pfm(&d, w, h)?));
         }
     }
     if run.side_by_side {
         let both = encode::side_by_side(&pair.frames[0].rgb, &pair.frames[1].rgb, w, h)?;
-        files.push((PairPaths::new(label.index, run.image_format).side_by_side, colour(&both, 2 * w)?));
+        files.push((
+            PairPaths::new(label.index, run.image_format).side_by_side,
+            colour(&both, 2 * w)?,
+        ));
     }
-    files.push((PairPaths::new(label.index, run.image_format).label, crate::label::label_bytes(label)?));
+    files.push((
+        PairPaths::new(label.index, run.image_format).label,
+        crate::label::label_bytes(label)?,
+    ));
     Ok(files)
 }
 

@@ -240,7 +240,13 @@ impl PrepConfig {
             Layout::Channels => {
                 for view in [first, second] {
                     for ch in 0..c {
-                        out.extend(view.data.iter().skip(ch).step_by(c).map(|&v| v as f32 / 255.0));
+                        out.extend(
+                            view.data
+                                .iter()
+                                .skip(ch)
+                                .step_by(c)
+                                .map(|&v| v as f32 / 255.0),
+                        );
                     }
                 }
             }
@@ -411,7 +417,10 @@ mod tests {
     fn convert_scale_abs_saturates_and_takes_abs() {
         let mut i = img(4, 1, |x, _| [[0, 100, 200, 250][x as usize]; 3]);
         convert_scale_abs(&mut i, 1.0, 60.0);
-        assert_eq!(i.pixels().map(|p| p.0[0]).collect::<Vec<_>>(), [60, 160, 255, 255]);
+        assert_eq!(
+            i.pixels().map(|p| p.0[0]).collect::<Vec<_>>(),
+            [60, 160, 255, 255]
+        );
         let mut i = img(3, 1, |x, _| [[0, 50, 101][x as usize]; 3]);
         convert_scale_abs(&mut i, -0.5, 10.0); // |−0.5x + 10| → 10, 15, 40.5 → 40 (ties to even)
         assert_eq!(i.pixels().map(|p| p.0[0]).collect::<Vec<_>>(), [10, 15, 40]);
@@ -503,7 +512,12 @@ mod tests {
         };
         let a = cfg.prepare_view(&img(4, 4, |_, _| [0; 3])).unwrap();
         let b = cfg.prepare_view(&img(4, 2, |_, _| [0; 3])).unwrap();
-        assert!(cfg.combine(&a, &b).unwrap_err().to_string().contains("differ in size"));
+        assert!(
+            cfg.combine(&a, &b)
+                .unwrap_err()
+                .to_string()
+                .contains("differ in size")
+        );
     }
 
     #[test]

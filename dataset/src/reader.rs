@@ -270,7 +270,10 @@ mod tests {
         std::fs::write(root.join("index.jsonl"), index).unwrap();
         let listed = list_pairs(root).unwrap();
         assert_eq!(scanned, listed);
-        assert_eq!(listed.iter().map(|p| p.index).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!(
+            listed.iter().map(|p| p.index).collect::<Vec<_>>(),
+            [0, 1, 2]
+        );
         assert_eq!(listed[2].images[1], root.join("images/000002_2.png"));
         let label = listed[1].load_label().unwrap();
         assert_eq!(label.cameras[1].target_offset_world, [2.0, 0.5, -0.2]);
@@ -288,7 +291,9 @@ mod tests {
         std::fs::write(&l, label_json(0, 1.0).replace("parallax.pair/1", "other/9")).unwrap();
         let e = load_label(&l).unwrap_err().to_string();
         assert!(e.contains("bad.json") && e.contains("schema"), "{e}");
-        let e = list_pairs(&dir.path().join("missing")).unwrap_err().to_string();
+        let e = list_pairs(&dir.path().join("missing"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("missing"), "{e}");
     }
 }

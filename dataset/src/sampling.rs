@@ -47,8 +47,13 @@ pub fn resolve_targets(scene: &Scene, targets: &Targets) -> Result<Vec<usize>> {
                 Some(prefix) => name.starts_with(prefix),
                 None => name == pattern,
             };
-            let found: Vec<usize> =
-                scene.objects.iter().enumerate().filter(|(_, o)| matches(&o.name)).map(|(i, _)| i).collect();
+            let found: Vec<usize> = scene
+                .objects
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| matches(&o.name))
+                .map(|(i, _)| i)
+                .collect();
             if found.is_empty() {
                 let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
                 return Err(Error::InvalidArgument(format!(
@@ -56,7 +61,12 @@ pub fn resolve_targets(scene: &Scene, targets: &Targets) -> Result<Vec<usize>> {
                     names.join(", ")
                 )));
             }
-            out.extend(found.into_iter().filter(|i| !out.contains(i)).collect::<Vec<_>>());
+            out.extend(
+                found
+                    .into_iter()
+                    .filter(|i| !out.contains(i))
+                    .collect::<Vec<_>>(),
+            );
         }
     }
     out.retain(|&i| scene.objects[i].world_bounds().is_some());
@@ -95,13 +105,21 @@ impl Draw {
             return None;
         }
         let p = self.pivot.as_vec3();
-        let s = Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(self.scale as f32)) * Mat4::from_translation(-p);
+        let s = Mat4::from_translation(p)
+            * Mat4::from_scale(Vec3::splat(self.scale as f32))
+            * Mat4::from_translation(-p);
         Some(
             scene
                 .objects
                 .iter()
                 .enumerate()
-                .map(|(i, o)| if i == self.target { s * o.transform } else { o.transform })
+                .map(|(i, o)| {
+                    if i == self.target {
+                        s * o.transform
+                    } else {
+                        o.transform
+                    }
+                })
                 .collect(),
         )
     }
@@ -132,9 +150,17 @@ impl Sampler {
         let target_bounds = targets
             .iter()
             .filter_map(|&i| scene.objects[i].world_bounds())
-            .map(|(a, b)| Aabb { min: a.as_dvec3(), max: b.as_dvec3() })
+            .map(|(a, b)| Aabb {
+                min: a.as_dvec3(),
+                max: b.as_dvec3(),
+            })
             .collect();
-        Ok(Self { recipe: recipe.clone(), intrinsics, targets, target_bounds })
+        Ok(Self {
+            recipe: recipe.clone(),
+            intrinsics,
+            targets,
+            target_bounds,
+        })
     }
 
     /// Object indices of the targets.
@@ -166,15 +192,27 @@ impl Sampler {
             ScaleVariation::Choice(list) => list[rng.random_range(0..list.len())],
         };
         let base = self.target_bounds[slot];
-        let pivot = DVec3::new((base.min.x + base.max.x) / 2.0, (base.min.y + base.max.y) / 2.0, base.min.z);
+        let pivot = DVec3::new(
+            (base.min.x + base.max.x) / 2.0,
+            (base.min.y + base.max.y) / 2.0,
+            base.min.z,
+        );
         let bounds = base.scaled_about(pivot, scale);
         let t = (bounds.min + bounds.max) / 2.0;
 
         // The thesis's script, with its numbers as recipe fields.
-        let (x_min, x_max) = if t.x > 0.0 { (t.x - r.x_near_m, t.x - r.x_far_m) } else { (t.x + r.x_near_m, t.x + r.x_far_m) };
+        let (x_min, x_max) = if t.x > 0.0 {
+            (t.x - r.x_near_m, t.x - r.x_far_m)
+        } else {
+            (t.x + r.x_near_m, t.x + r.x_far_m)
+        };
         let x = uniform(rng, x_min, x_max);
         let y1 = uniform(rng, t.y - r.y_half_range_m, t.y + r.y_half_range_m);
-        let y2 = if y1 - t.y < 0.0 { y1 + r.baseline_m } else { y1 - r.baseline_m };
+        let y2 = if y1 - t.y < 0.0 {
+            y1 + r.baseline_m
+        } else {
+            y1 - r.baseline_m
+        };
         let z = uniform(rng, r.z_range_m[0], r.z_range_m[1]);
         let thesis_positions = [DVec3::new(x, y1, z), DVec3::new(x, y2, z)];
 
@@ -188,7 +226,11 @@ impl Sampler {
                 let aim = Camera::look_at(self.intrinsics, centre, t)?;
                 let rot = aim.r_world_to_cam;
                 let right = rot.row(0);
-                let at = |eye: DVec3| Camera { intrinsics: self.intrinsics, r_world_to_cam: rot, t_world_to_cam: -(rot * eye) };
+                let at = |eye: DVec3| Camera {
+                    intrinsics: self.intrinsics,
+                    r_world_to_cam: rot,
+                    t_world_to_cam: -(rot * eye),
+                };
                 let half = right * (r.baseline_m / 2.0);
                 [at(centre - half), at(centre + half)]
             }
@@ -234,11 +276,25 @@ mod tests {
     #[test]
     fn default_targets_skip_pedestals_and_patterns_match() {
         let s = scene();
-        assert_eq!(resolve_targets(&s, &Targets::default()).unwrap(), vec![0, 2]);
-        let t = Targets { objects: vec!["vase".into(), "monkey*".into()], ..Targets::default() };
+        assert_eq!(
+            resolve_targets(&s, &Targets::default()).unwrap(),
+            vec![0, 2]
+        );
+        let t = Targets {
+            objects: vec!["vase".into(), "monkey*".into()],
+            ..Targets::default()
+        };
         assert_eq!(resolve_targets(&s, &t).unwrap(), vec![2, 0]);
-        let bad = Targets { objects: vec!["cat".into()], ..Targets::default() };
-        assert!(resolve_targets(&s, &bad).unwrap_err().to_string().contains("cat"));
+        let bad = Targets {
+            objects: vec!["cat".into()],
+            ..Targets::default()
+        };
+        assert!(
+            resolve_targets(&s, &bad)
+                .unwrap_err()
+                .to_string()
+                .contains("cat")
+        );
     }
 
     /// 1 000 sampled pairs: every camera in the thesis's ranges, baseline exactly 1 m, both
@@ -261,15 +317,26 @@ mod tests {
                 } else {
                     assert!(p.x >= t.x + 0.6 - 1e-9 && p.x <= t.x + 8.6 + 1e-9, "x {p}");
                 }
-                assert!(p.y >= t.y - 1.85 - 1e-9 && p.y <= t.y + 1.85 + 1e-9, "y {p}");
+                assert!(
+                    p.y >= t.y - 1.85 - 1e-9 && p.y <= t.y + 1.85 + 1e-9,
+                    "y {p}"
+                );
                 assert!(p.z >= 0.75 && p.z <= 2.0, "z {p}");
                 // Aimed at the target: it projects to the principal point.
-                let cam = if p == p1 { &d.cameras[0] } else { &d.cameras[1] };
+                let cam = if p == p1 {
+                    &d.cameras[0]
+                } else {
+                    &d.cameras[1]
+                };
                 let px = cam.project(t).unwrap();
                 assert!((px.x - 159.5).abs() < 1e-6 && (px.y - 119.5).abs() < 1e-6);
             }
-            assert!(((p2 - p1).length() - 1.0).abs() < 1e-9, "baseline {}", (p2 - p1).length());
-            assert_eq!((p1.x, p1.z), (p2.x, p2.z));
+            assert!(
+                ((p2 - p1).length() - 1.0).abs() < 1e-9,
+                "baseline {}",
+                (p2 - p1).length()
+            );
+            assert!((p1.x - p2.x).abs() < 1e-12 && (p1.z - p2.z).abs() < 1e-12);
             // Y2 = Y1 + 1 when camera 1 is left of the target (Y1 < ty), else Y1 − 1.
             assert_eq!(p2.y - p1.y > 0.0, p1.y - t.y < 0.0);
         }
@@ -292,7 +359,11 @@ mod tests {
     #[test]
     fn parallel_rig_is_rectified_with_the_baseline_along_camera_x() {
         let s = scene();
-        let recipe = Recipe { rig: RigKind::Parallel, baseline_m: 0.5, ..Recipe::default() };
+        let recipe = Recipe {
+            rig: RigKind::Parallel,
+            baseline_m: 0.5,
+            ..Recipe::default()
+        };
         let sampler = Sampler::new(&s, &recipe, s.intrinsics).unwrap();
         for index in 0..50 {
             let d = sampler.draw(0, &mut sample_rng(3, index)).unwrap();
@@ -307,11 +378,17 @@ mod tests {
     #[test]
     fn scale_variation_keeps_the_target_on_its_pedestal() {
         let s = scene();
-        let recipe = Recipe { target_scale: ScaleVariation::Choice(vec![2.0]), ..Recipe::default() };
+        let recipe = Recipe {
+            target_scale: ScaleVariation::Choice(vec![2.0]),
+            ..Recipe::default()
+        };
         let sampler = Sampler::new(&s, &recipe, s.intrinsics).unwrap();
         let d = sampler.draw(0, &mut sample_rng(0, 0)).unwrap();
         assert_eq!(d.scale, 2.0);
-        assert!((d.target_bounds.min.z - 1.0).abs() < 1e-6, "bottom stays at z = 1");
+        assert!(
+            (d.target_bounds.min.z - 1.0).abs() < 1e-6,
+            "bottom stays at z = 1"
+        );
         assert!((d.target_bounds.max.z - 1.8).abs() < 1e-6);
         assert!((d.target_center - DVec3::new(9.0, 0.0, 1.4)).length() < 1e-6);
         let m = d.object_transforms(&s).unwrap();

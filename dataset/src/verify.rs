@@ -72,11 +72,18 @@ pub fn verify(
     if adapter != manifest.run.adapter {
         report.other_adapter = Some(adapter);
     }
-    let indices: Vec<u64> = manifest.shard.unwrap_or(Shard::WHOLE).indices(manifest.run.pairs).collect();
+    let indices: Vec<u64> = manifest
+        .shard
+        .unwrap_or(Shard::WHOLE)
+        .indices(manifest.run.pairs)
+        .collect();
     let chosen: Vec<u64> = match sample_count {
         Some(n) if n < indices.len() => {
             let mut rng = ChaCha8Rng::seed_from_u64(pick_seed);
-            let mut picked: Vec<u64> = sample(&mut rng, indices.len(), n).into_iter().map(|k| indices[k]).collect();
+            let mut picked: Vec<u64> = sample(&mut rng, indices.len(), n)
+                .into_iter()
+                .map(|k| indices[k])
+                .collect();
             picked.sort_unstable();
             picked
         }
@@ -86,7 +93,10 @@ pub fn verify(
     for (done, &index) in chosen.iter().enumerate() {
         let pair = maker.make(index)?;
         let files = encode_pair(&pair, &manifest.run)?;
-        debug_assert_eq!(files.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>(), pair_files(index, &manifest.run));
+        debug_assert_eq!(
+            files.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>(),
+            pair_files(index, &manifest.run)
+        );
         for (path, bytes) in files {
             match std::fs::read(dir.join(&path)) {
                 Ok(on_disk) if on_disk == bytes => {}

@@ -94,7 +94,12 @@ impl Gpu {
                 wgpu::Backend::Gl => "gl".to_owned(),
                 other => other.to_string().to_lowercase(),
             },
-            driver: info.driver.clone(),
+            // GL reports no driver name; the renderer string starts with it (e.g. `llvmpipe`).
+            driver: if info.driver.is_empty() {
+                info.name.split_whitespace().next().unwrap_or_default().to_owned()
+            } else {
+                info.driver.clone()
+            },
             driver_info: info.driver_info.clone(),
         };
         Ok(Self { device, queue, description, limits, errors })

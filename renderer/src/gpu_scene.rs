@@ -190,7 +190,7 @@ impl Uploader<'_> {
         });
 
         // Materials: one uniform block per distinct mesh, at aligned offsets of one buffer.
-        let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(MATERIAL_UNIFORM_SIZE);
+        let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(1);
         let material_stride = MATERIAL_UNIFORM_SIZE.div_ceil(align) * align;
         let mut material_data = vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
         for (i, mesh) in distinct.iter().enumerate() {
@@ -284,7 +284,6 @@ impl Uploader<'_> {
             });
         }
 
-        let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(OBJECT_UNIFORM_SIZE);
         let object_stride = OBJECT_UNIFORM_SIZE.div_ceil(align) * align;
         let object_uniforms = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object uniforms"),

@@ -140,8 +140,9 @@ fn visibility_depth(bias: wgpu::DepthBiasState, compare: wgpu::CompareFunction) 
 fn primitive(double_sided: bool) -> wgpu::PrimitiveState {
     wgpu::PrimitiveState {
         topology: wgpu::PrimitiveTopology::TriangleList,
-        // The OpenCV projection flips y, so counter-clockwise world triangles are clockwise in NDC.
-        front_face: wgpu::FrontFace::Cw,
+        // Counter-clockwise as seen by the camera (in the image, y down) is the front: WebGPU
+        // decides winding in framebuffer coordinates, which share the image's y-down axis.
+        front_face: wgpu::FrontFace::Ccw,
         cull_mode: if double_sided { None } else { Some(wgpu::Face::Back) },
         ..Default::default()
     }

@@ -7,13 +7,18 @@ use glam::{DMat4, DVec2, DVec3, Mat4, Quat, Vec3};
 use renderer::{Passes, RenderOptions, View};
 use scenes::{Camera, Intrinsics, Lighting, primitives};
 
+/// Pixel centres this close to a projected edge may go either way. The issue asks for 0.5 px;
+/// rasterisation at pixel centres is exact up to f32 rounding, so we hold it to 0.05 px (a
+/// half-pixel convention error would then fail).
+const EDGE_TOLERANCE_PX: f64 = 0.05;
+
 const BOX_SIZE: [f32; 3] = [0.6, 0.4, 0.3];
 
 fn box_transform() -> Mat4 {
     Mat4::from_rotation_translation(Quat::from_rotation_z(30f32.to_radians()), Vec3::new(3.0, 0.2, 0.5))
 }
 
-/// Every pixel centre farther than 0.5 px from the projected silhouette (convex hull of the
+/// Every pixel centre farther than `EDGE_TOLERANCE_PX` from the projected silhouette (convex hull of the
 /// projected corners) must be inside ↔ id of the box; returns the number of box pixels.
 fn assert_box_mask(frame: &renderer::Frame, camera: &Camera, corners: &[DVec3], what: &str) -> usize {
     let projected: Vec<DVec2> = corners.iter().map(|&c| camera.project(c).expect("corner in front")).collect();
@@ -27,7 +32,7 @@ fn assert_box_mask(frame: &renderer::Frame, camera: &Camera, corners: &[DVec3], 
             if id == 1 {
                 count += 1;
             }
-            if (d > 0.5 && id != 1) || (d < -0.5 && id != 0) {
+            if (d > EDGE_TOLERANCE_PX && id != 1) || (d < -EDGE_TOLERANCE_PX && id != 0) {
                 wrong.push((u, v, d, id));
             }
         }

@@ -58,6 +58,23 @@ impl Intrinsics {
         }
     }
 
+    /// The same lens at another image size, keeping square (or whatever) pixel aspect: focal
+    /// lengths scale with the width, as a sensor fitted to the image width; the principal point
+    /// keeps its relative position. Use this for a scene's lens; use [`Self::resized`] for a
+    /// calibrated camera whose images are resampled.
+    pub fn with_image_size(&self, width: u32, height: u32) -> Self {
+        let sx = f64::from(width) / f64::from(self.width);
+        let sy = f64::from(height) / f64::from(self.height);
+        Self {
+            width,
+            height,
+            fx: self.fx * sx,
+            fy: self.fy * sx,
+            cx: (self.cx + 0.5) * sx - 0.5,
+            cy: (self.cy + 0.5) * sy - 0.5,
+        }
+    }
+
     /// The 3×3 camera matrix K.
     pub fn k(&self) -> DMat3 {
         DMat3::from_cols(
@@ -231,6 +248,17 @@ mod tests {
         let back = Camera::from_json(&cam.to_json()).unwrap();
         assert!(back.r_world_to_cam.abs_diff_eq(cam.r_world_to_cam, 1e-15));
         assert_eq!(back.intrinsics, cam.intrinsics);
+    }
+
+    #[test]
+    fn resizing_a_lens_keeps_square_pixels_and_a_centred_principal_point() {
+        let lens = Intrinsics::from_lens(640, 480, 50.0, 36.0);
+        let tall = lens.with_image_size(300, 400);
+        assert_eq!(tall.fx, tall.fy);
+        assert!((tall.fx - 50.0 / 36.0 * 300.0).abs() < 1e-9);
+        assert!((tall.cx - 149.5).abs() < 1e-12 && (tall.cy - 199.5).abs() < 1e-12);
+        let resampled = lens.resized(320, 120);
+        assert!((resampled.fy - lens.fy / 4.0).abs() < 1e-9 && (resampled.fx - lens.fx / 2.0).abs() < 1e-9);
     }
 
     #[test]

@@ -34,11 +34,13 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
     let gltf::Gltf { document, blob } =
         gltf::Gltf::from_slice(&bytes).map_err(|e| fail(format!("not a valid glTF 2.0 file: {e}")))?;
     let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let buffers = gltf::import_buffers(&document, Some(base), blob)
-        .map_err(|e| fail(format!("cannot load buffer data: {e}")))?;
-    let images = gltf::import_images(&document, Some(base), &buffers)
-        .map_err(|e| fail(format!("cannot load images: {e}")))?;
-    let mut loader = Loader { path, buffers: &buffers, images: &images, meshes: HashMap::new(), textures: HashMap::new() };
+    check_uris(&document).map_err(fail)?;
+    let buffers =
+        gltf::import_buffers(&document, Some(base), blob).map_err(|e| fail(format!("cannot load buffer data: {e}")))?;
+    let images =
+        gltf::import_images(&document, Some(base), &buffers).map_err(|e| fail(format!("cannot load images: {e}")))?;
+    let mut loader =
+        Loader { path, buffers: &buffers, images: &images, meshes: HashMap::new(), textures: HashMap::new() };
 
     let scene = document
         .default_scene()
@@ -47,8 +49,7 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
     let mut objects = Vec::new();
     let mut used_names = HashSet::new();
     // Depth-first over the hierarchy with accumulated glTF-frame world transforms.
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
-        scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     stack.reverse();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > MAX_DEPTH {
@@ -76,6 +77,43 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
         }
     }
     Ok(objects)
+}
+
+/// Relative URIs must percent-decode to UTF-8 (the gltf crate would panic otherwise).
+fn check_uris(document: &gltf::Document) -> std::result::Result<(), String> {
+    let buffer_uris = document.buffers().filter_map(|b| match b.source() {
+        gltf::buffer::Source::Uri(u) => Some(u),
+        gltf::buffer::Source::Bin => None,
+    });
+    let image_uris = document.images().filter_map(|i| match i.source() {
+        gltf::image::Source::Uri { uri, .. } => Some(uri),
+        gltf::image::Source::View { .. } => None,
+    });
+    for uri in buffer_uris.chain(image_uris) {
+        if uri.contains(':') {
+            continue; // data: and file: URIs are handled without percent-decoding
+        }
+        let bytes = uri.as_bytes();
+        let mut decoded = Vec::with_capacity(bytes.len());
+        let mut i = 0;
+        while i < bytes.len() {
+            let hex = |b: u8| (b as char).to_digit(16);
+            match (bytes[i], bytes.get(i + 1).copied().and_then(hex), bytes.get(i + 2).copied().and_then(hex)) {
+                (b'%', Some(h), Some(l)) => {
+                    decoded.push((h * 16 + l) as u8);
+                    i += 3;
+                }
+                (b, _, _) => {
+                    decoded.push(b);
+                    i += 1;
+                }
+            }
+        }
+        if String::from_utf8(decoded).is_err() {
+            return Err(format!("URI {uri:?} does not percent-decode to UTF-8"));
+        }
+    }
+    Ok(())
 }
 
 /// `base`, or `base-2`, `base-3`, ... whichever is not taken yet.
@@ -123,10 +161,7 @@ impl Loader<'_> {
     fn primitive(&mut self, mesh: &gltf::Mesh, primitive: &gltf::Primitive) -> Result<Mesh> {
         let what = format!("mesh {} primitive {}", mesh.index(), primitive.index());
         if primitive.mode() != Mode::Triangles {
-            return Err(self.fail(format!(
-                "{what}: mode {:?} is not supported (only TRIANGLES)",
-                primitive.mode()
-            )));
+            return Err(self.fail(format!("{what}: mode {:?} is not supported (only TRIANGLES)", primitive.mode())));
         }
         for (semantic, accessor) in primitive.attributes() {
             self.check_accessor(&accessor, &format!("{what} attribute {semantic:?}"))?;
@@ -151,13 +186,11 @@ impl Loader<'_> {
         } else {
             normals = compute_normals(&positions, &indices);
         }
-        let mut uvs: Vec<[f32; 2]> =
-            reader.read_tex_coords(0).map(|t| t.into_f32().collect()).unwrap_or_default();
+        let mut uvs: Vec<[f32; 2]> = reader.read_tex_coords(0).map(|t| t.into_f32().collect()).unwrap_or_default();
         if uvs.len() != n {
             uvs = vec![[0.0; 2]; n];
         }
-        let mut colors: Vec<[f32; 4]> =
-            reader.read_colors(0).map(|c| c.into_rgba_f32().collect()).unwrap_or_default();
+        let mut colors: Vec<[f32; 4]> = reader.read_colors(0).map(|c| c.into_rgba_f32().collect()).unwrap_or_default();
         if colors.len() != n {
             colors = vec![[1.0; 4]; n];
         }

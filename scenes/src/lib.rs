@@ -18,7 +18,4 @@ pub mod scene_file;
 pub use camera::{Camera, Intrinsics};
 pub use error::{Error, Result};
 pub use load::{SceneDocument, default_scene, load_path, load_scene_str};
-pub use model::{
-    FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture,
-    WrapMode,
-};
+pub use model::{FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture, WrapMode};

@@ -15,8 +15,8 @@ use crate::model::{Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler,
 use crate::primitives;
 use crate::recipe::Recipe;
 use crate::scene_file::{
-    BoxSpec, CameraSpec, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec, SceneFile,
-    SurfaceSpec, default_background,
+    BoxSpec, CameraSpec, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec, SceneFile, SurfaceSpec,
+    default_background,
 };
 use crate::{gltf_loader, obj_loader};
 
@@ -58,8 +58,8 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
     let ext = extension(path);
     match ext.as_str() {
         "json" => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+            let text =
+                std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
             let base = path.parent().unwrap_or(Path::new("."));
             let base = if base.as_os_str().is_empty() { Path::new(".") } else { base };
             let mut doc = load_scene_str(&text, &path.display().to_string(), base)?;
@@ -67,8 +67,7 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
             Ok(doc)
         }
         "gltf" | "glb" | "obj" => {
-            let objects =
-                if ext == "obj" { obj_loader::load_obj(path)? } else { gltf_loader::load_gltf(path)? };
+            let objects = if ext == "obj" { obj_loader::load_obj(path)? } else { gltf_loader::load_gltf(path)? };
             let scene = Scene {
                 objects,
                 lighting: Lighting::default(),
@@ -108,13 +107,7 @@ pub fn load_scene_str(text: &str, name: &str, base_dir: &Path) -> Result<SceneDo
     let spec: SceneFile = serde_json::from_str(text).map_err(|e| json_error(&file, &e))?;
     let mut resolver = Resolver { file, base_dir: base_dir.to_path_buf(), ..Resolver::default() };
     let scene = resolver.scene(&spec)?;
-    Ok(SceneDocument {
-        scene,
-        recipe: spec.recipe,
-        text: text.to_string(),
-        path: None,
-        source_name: name.to_string(),
-    })
+    Ok(SceneDocument { scene, recipe: spec.recipe, text: text.to_string(), path: None, source_name: name.to_string() })
 }
 
 /// The built-in default scene, the thesis's Figure 4.1 (`scenes/scenes/thesis-rooms.json`).
@@ -332,7 +325,7 @@ impl Resolver {
         let lo = self.point(&b.min, &format!("{name}: box.min"))?;
         let hi = self.point(&b.max, &format!("{name}: box.max"))?;
         let size = hi - lo;
-        if !(size.min_element() > 0.0) {
+        if size.min_element().is_nan() || size.min_element() <= 0.0 {
             return Err(self.invalid(format!("{name}: box.max must exceed box.min on every axis")));
         }
         // A unit-free box of the right size, placed by a pure translation.
@@ -345,7 +338,12 @@ impl Resolver {
             self.positive(*v, &format!("{name}: plane.size[{k}]"), MAX_LENGTH)?;
         }
         let normal = self.direction(&p.normal, &format!("{name}: plane.normal"))?;
-        let rotation = Quat::from_rotation_arc(Vec3::Z, normal);
+        // size[0] runs along the horizontal u = up × normal (x for floors and ceilings),
+        // size[1] along v = normal × u (straight up for a vertical wall).
+        let u = Vec3::Z.cross(normal);
+        let u = if u.length() < 1e-6 { Vec3::X } else { u.normalize() };
+        let v = normal.cross(u);
+        let rotation = Quat::from_mat3(&glam::Mat3::from_cols(u, v, normal));
         let mesh = primitives::plane(p.size[0] as f32, p.size[1] as f32, material);
         Ok((mesh, Mat4::from_rotation_translation(rotation, centre)))
     }
@@ -374,10 +372,8 @@ impl Resolver {
         let mut meshes = self.object_meshes(spec)?;
         if let Some(m) = &spec.material {
             let material = self.material(m, Material::default(), name)?;
-            meshes = meshes
-                .iter()
-                .map(|mesh| Arc::new(Mesh { material: material.clone(), ..(**mesh).clone() }))
-                .collect();
+            meshes =
+                meshes.iter().map(|mesh| Arc::new(Mesh { material: material.clone(), ..(**mesh).clone() })).collect();
         }
         let transform = Mat4::from_scale_rotation_translation(Vec3::splat(scale as f32), rotation, position);
         let object = Object { name: name.clone(), meshes, transform, kind: ObjectKind::Item };
@@ -393,10 +389,8 @@ impl Resolver {
             self.finite_in(base, &ctx("pedestal.base_z"), -MAX_LENGTH, MAX_LENGTH)?;
             let height = f64::from(lo.z) - base;
             if height < 1e-3 {
-                return Err(self.invalid(ctx(&format!(
-                    "lowest point z = {:.3} m is not above pedestal.base_z = {base} m",
-                    lo.z
-                ))));
+                return Err(self
+                    .invalid(ctx(&format!("lowest point z = {:.3} m is not above pedestal.base_z = {base} m", lo.z))));
             }
             let default = Material { base_color: [0.7, 0.7, 0.7, 1.0], roughness: 0.8, ..Material::default() };
             let material = self.material(&p.material, default, name)?;
@@ -432,7 +426,9 @@ impl Resolver {
                 self.invalid(format!("object {name:?}: mesh file {} cannot be read: {e}", path.display()))
             })?;
             if meta.is_dir() {
-                return Err(self.invalid(format!("object {name:?}: mesh {} is a directory, not a file", path.display())));
+                return Err(
+                    self.invalid(format!("object {name:?}: mesh {} is a directory, not a file", path.display()))
+                );
             }
             let objects = match extension(&path).as_str() {
                 "gltf" | "glb" => gltf_loader::load_gltf(&path),
@@ -487,9 +483,8 @@ impl Resolver {
             let texture = match self.textures.get(&path) {
                 Some(t) => t.clone(),
                 None => {
-                    let image = image::open(&path).map_err(|e| {
-                        self.invalid(format!("{}: texture {}: {e}", ctx("texture"), path.display()))
-                    })?;
+                    let image = image::open(&path)
+                        .map_err(|e| self.invalid(format!("{}: texture {}: {e}", ctx("texture"), path.display())))?;
                     let rgba = image.to_rgba8();
                     let texture = Arc::new(Texture {
                         width: rgba.width(),

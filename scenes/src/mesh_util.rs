@@ -47,6 +47,9 @@ pub fn normalize_all(normals: &mut [[f32; 3]]) {
     }
 }
 
+/// Polygons with more vertices than this are fanned instead of ear-clipped (bounded time).
+pub const MAX_EAR_CLIP_VERTICES: usize = 1024;
+
 /// Triangulate one simple polygon (convex or concave, planar or nearly so) given by its
 /// vertex positions, by ear clipping in the polygon's best-fit plane. Returns index triples
 /// into `polygon`, wound like the polygon itself. Self-intersecting or degenerate input still
@@ -58,6 +61,10 @@ pub fn triangulate_polygon(polygon: &[Vec3]) -> Vec<[usize; 3]> {
     }
     if n == 3 {
         return vec![[0, 1, 2]];
+    }
+    if n > MAX_EAR_CLIP_VERTICES {
+        // Ear clipping is cubic in the worst case; huge faces (rare, usually convex caps) are fanned.
+        return (1..n - 1).map(|i| [0, i, i + 1]).collect();
     }
     // Newell's method: a robust normal for non-planar / concave polygons.
     let mut normal = Vec3::ZERO;
@@ -152,7 +159,7 @@ pub fn check_mesh(mesh: &Mesh) -> Result<(), String> {
             mesh.colors.len()
         ));
     }
-    if mesh.indices.len() % 3 != 0 {
+    if !mesh.indices.len().is_multiple_of(3) {
         return Err(format!("index count {} is not a multiple of 3", mesh.indices.len()));
     }
     if let Some(bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {

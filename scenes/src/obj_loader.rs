@@ -53,7 +53,8 @@ pub fn load_obj(path: &Path) -> Result<Vec<Object>> {
                 m
             }
         };
-        let Some(mesh) = convert_mesh(&model.mesh, material).map_err(|m| fail(format!("object {:?}: {m}", model.name)))?
+        let Some(mesh) =
+            convert_mesh(&model.mesh, material).map_err(|m| fail(format!("object {:?}: {m}", model.name)))?
         else {
             continue;
         };
@@ -81,14 +82,14 @@ pub fn load_obj(path: &Path) -> Result<Vec<Object>> {
 type Parsed = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>, Vec<PathBuf>);
 
 /// Run tobj on the text, resolving `mtllib` against the OBJ's folder and remembering the files.
+#[allow(clippy::field_reassign_with_default)]
 fn parse(text: &str, dir: &Path) -> std::result::Result<Parsed, tobj::LoadError> {
-    let options = tobj::LoadOptions {
-        single_index: true,
-        triangulate: false,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
+    // Field by field: tobj's optional features add fields, so no struct literal.
+    let mut options = tobj::LoadOptions::default();
+    options.single_index = true;
+    options.triangulate = false;
+    options.ignore_points = true;
+    options.ignore_lines = true;
     let mtl_files = RefCell::new(Vec::new());
     let (models, materials) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |p| {
         let full = dir.join(fix_separators(&p.to_string_lossy()));
@@ -197,7 +198,10 @@ fn convert_material(
             Some(t) => t.clone(),
             None => {
                 let image = image::open(&path)
-                    .map_err(|e| Error::Image { path: path.clone(), message: format!("map_Kd of material {:?}: {e}", mtl.name) })?
+                    .map_err(|e| Error::Image {
+                        path: path.clone(),
+                        message: format!("map_Kd of material {:?}: {e}", mtl.name),
+                    })?
                     .to_rgba8();
                 let t = Arc::new(Texture {
                     width: image.width(),
@@ -217,11 +221,7 @@ fn convert_material(
 /// The file name of a `map_Kd` value, skipping leading options such as `-bm 1` or `-s 1 1 1`.
 fn texture_file_name(value: &str) -> String {
     let value = value.trim();
-    if value.starts_with('-') {
-        value.split_whitespace().last().unwrap_or("").to_string()
-    } else {
-        value.to_string()
-    }
+    if value.starts_with('-') { value.split_whitespace().last().unwrap_or("").to_string() } else { value.to_string() }
 }
 
 /// Windows-style separators → `/`, and a leading `./` dropped.

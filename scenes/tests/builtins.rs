@@ -75,8 +75,7 @@ fn monkey_head_faces_minus_y() {
     assert_eq!(front.y, lo.y);
     // Eyes: two balls on the front half, one on each side, above the muzzle.
     let eyes = &meshes[1];
-    let (left, right): (Vec<Vec3>, Vec<Vec3>) =
-        eyes.positions.iter().map(|p| Vec3::from(*p)).partition(|p| p.x < 0.0);
+    let (left, right): (Vec<Vec3>, Vec<Vec3>) = eyes.positions.iter().map(|p| Vec3::from(*p)).partition(|p| p.x < 0.0);
     for side in [&left, &right] {
         let c = side.iter().copied().sum::<Vec3>() / side.len() as f32;
         assert!(c.y < (lo.y + hi.y) / 2.0 - 0.1, "eye centre {c} is on the front");
@@ -129,11 +128,12 @@ fn vase_is_unit_tall_closed_walled_and_open_at_the_top() {
     let height = bhi.z - blo.z;
     // Looking straight down anywhere inside the mouth, the first thing hit is the inner bottom:
     // nothing covers the opening.
-    let scale = height / 1.02; // body height + half lip in construction units ≈ 1.01
-    let mouth = assets::mouth_inner_radius() * scale;
-    for k in 0..12 {
+    let (mouth, neck) = assets::opening_radii(height);
+    assert!(neck > 0.1 * height && neck < mouth, "neck {neck}, mouth {mouth}");
+    // (Off the axis itself, where every bottom fan triangle meets.)
+    for k in 1..=12 {
         let a = k as f32 * 0.5;
-        let r = mouth * 0.9 * (k as f32 / 12.0);
+        let r = neck * 0.95 * (k as f32 / 12.0);
         let hits = vertical_hits(body, r * a.cos(), r * a.sin());
         assert_eq!(hits.len(), 2, "outer and inner bottom only, got {hits:?}");
         assert!(hits.iter().all(|z| *z < blo.z + 0.05 * height), "{hits:?}");
@@ -143,10 +143,28 @@ fn vase_is_unit_tall_closed_walled_and_open_at_the_top() {
     assert!(wall.iter().any(|z| *z > bhi.z - 0.05 * height), "{wall:?}");
 }
 
+/// Whether the segment a→b crosses triangle t (Möller–Trumbore).
+fn segment_hits(a: Vec3, b: Vec3, t: &[Vec3; 3]) -> bool {
+    let d = b - a;
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return false;
+    }
+    let s = a - t[0];
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    let w = e2.dot(q) / det;
+    u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
+}
+
 #[test]
 fn vase_has_three_thin_sticks_at_distinct_tilts_through_the_mouth() {
     let meshes = assets::builtin("vase").unwrap();
-    let (_, bhi) = bounds(&meshes[..1]);
+    let (blo, bhi) = bounds(&meshes[..1]);
+    let (mouth, neck) = assets::opening_radii(bhi.z - blo.z);
     let mut tilts = Vec::new();
     for (i, stick) in meshes[1..].iter().enumerate() {
         assert_watertight(stick, &format!("stick {i}"));
@@ -162,8 +180,11 @@ fn vase_has_three_thin_sticks_at_distinct_tilts_through_the_mouth() {
         // It rises above the vase and crosses the rim plane inside the mouth.
         assert!(b.z > bhi.z + 0.1);
         let at_rim = a + axis * ((bhi.z - a.z) / axis.z);
-        assert!(at_rim.truncate().length() + r < assets::mouth_inner_radius() * (bhi.z - a.z).max(0.0) + 1.0);
-        assert!(at_rim.truncate().length() < 0.1, "stick {i} leaves through the mouth: {at_rim}");
+        assert!(at_rim.truncate().length() + r < mouth, "stick {i} leaves through the mouth: {at_rim}");
+        // ...and from its foot inside the vase to its tip it never passes through the body wall.
+        let crossings = triangles(&meshes[0]).iter().filter(|t| segment_hits(a, b, t)).count();
+        assert_eq!(crossings, 0, "stick {i} pierces the vase body");
+        assert!(a.truncate().length() + r < neck * 2.0, "foot of stick {i} stands inside the vase");
     }
     for i in 0..3 {
         for j in i + 1..3 {

@@ -21,10 +21,7 @@ pub fn object<'a>(objects: &'a [Object], name: &str) -> &'a Object {
 
 /// Triangles of a mesh as position triples.
 pub fn triangles(mesh: &Mesh) -> Vec<[Vec3; 3]> {
-    mesh.indices
-        .chunks_exact(3)
-        .map(|t| [0, 1, 2].map(|k| Vec3::from(mesh.positions[t[k] as usize])))
-        .collect()
+    mesh.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| Vec3::from(mesh.positions[t[k] as usize]))).collect()
 }
 
 /// Unnormalised face normal (length = twice the area).

@@ -88,8 +88,15 @@ fn every_camera_range_lies_inside_its_room_clear_of_walls_and_pedestals() {
         let blocked = |dir: Vec3| {
             walls.iter().any(|(wlo, whi)| {
                 // A wall ahead in `dir` that spans the camera box across and in height.
-                let ahead = if dir.x > 0.0 { wlo.x >= hi.x } else if dir.x < 0.0 { whi.x <= lo.x }
-                    else if dir.y > 0.0 { wlo.y >= hi.y } else { whi.y <= lo.y };
+                let ahead = if dir.x > 0.0 {
+                    wlo.x >= hi.x
+                } else if dir.x < 0.0 {
+                    whi.x <= lo.x
+                } else if dir.y > 0.0 {
+                    wlo.y >= hi.y
+                } else {
+                    whi.y <= lo.y
+                };
                 let spans = if dir.x != 0.0 { wlo.y <= lo.y && whi.y >= hi.y } else { wlo.x <= lo.x && whi.x >= hi.x };
                 ahead && spans && wlo.z <= lo.z && whi.z >= hi.z + 0.5 && (centre.z > 0.0)
             })

@@ -129,7 +129,7 @@ fn absurd_accessor_counts_are_refused_before_allocating() {
     let err = load_gltf(&fixture("absurd.gltf")).unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("absurd.gltf"), "{msg}");
-    assert!(msg.contains("4000000000") || msg.contains("valid"), "{msg}");
+    assert!(msg.contains("4000000000") && msg.contains("outside"), "{msg}");
 }
 
 #[test]
@@ -137,4 +137,26 @@ fn missing_file_and_garbage_are_errors() {
     assert!(matches!(load_gltf(&fixture("nope.glb")), Err(Error::Io { .. })));
     let err = load_gltf(&fixture("quads.obj")).unwrap_err();
     assert!(err.to_string().contains("quads.obj"));
+}
+
+#[test]
+fn textured_mesh_round_trips_through_glb_export() {
+    let objects = load_gltf(&fixture("textured.gltf")).unwrap();
+    // Bake the node transform so the exported mesh is in our Z-up world frame.
+    let mesh = std::sync::Arc::new(scenes::mesh_util::bake_transform(&objects[0].meshes[0], objects[0].transform));
+    let bytes = scenes::assets::export_glb_named("textured", std::slice::from_ref(&mesh)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.glb");
+    std::fs::write(&path, bytes).unwrap();
+    let back = load_gltf(&path).unwrap();
+    let b = &back[0].meshes[0];
+    let (t0, t1) =
+        (mesh.material.base_color_texture.as_ref().unwrap(), b.material.base_color_texture.as_ref().unwrap());
+    assert_eq!(t0.rgba8, t1.rgba8);
+    assert_eq!(t0.sampler, t1.sampler);
+    assert_eq!(mesh.uvs, b.uvs);
+    assert_eq!(mesh.material.double_sided, b.material.double_sided);
+    for (p, q) in mesh.positions.iter().zip(&b.positions) {
+        assert!(close(back[0].transform.transform_point3(Vec3::from(*q)), Vec3::from(*p), 1e-6));
+    }
 }

@@ -145,7 +145,8 @@ fn unknown_keys_are_rejected_at_every_level() {
         "{\"objects\": [\n {\"name\": \"a\", \"mesh\": \"builtin:vase\", \"colour\": [1, 0, 0]}\n]}",
     );
     assert_json(&err, &path, 2, "colour");
-    let (err, path) = load_text("u3.json", "{\"lights\": [\n {\"type\": \"sun\", \"direction\": [0, 0, -1], \"power\": 3}\n]}");
+    let (err, path) =
+        load_text("u3.json", "{\"lights\": [\n {\"type\": \"sun\", \"direction\": [0, 0, -1], \"power\": 3}\n]}");
     match &err {
         Error::Json { path: p, message, .. } => assert!(p == &path && message.contains("power"), "{err}"),
         other => panic!("{other:?}"),
@@ -154,7 +155,8 @@ fn unknown_keys_are_rejected_at_every_level() {
 
 #[test]
 fn wrong_types_are_json_errors() {
-    let (err, path) = load_text("t.json", "{\"objects\": [\n {\"name\": \"a\", \"mesh\": \"builtin:vase\",\n  \"scale\": \"big\"}]}");
+    let (err, path) =
+        load_text("t.json", "{\"objects\": [\n {\"name\": \"a\", \"mesh\": \"builtin:vase\",\n  \"scale\": \"big\"}]}");
     assert_json(&err, &path, 3, "invalid type");
     let (err, path) = load_text("t2.json", "{\"camera\": {\"width\": -5}}");
     assert_json(&err, &path, 1, "invalid value");
@@ -163,12 +165,16 @@ fn wrong_types_are_json_errors() {
 #[test]
 fn nan_negative_and_huge_numbers_are_rejected() {
     // JSON has no NaN literal: it is a syntax error with a position.
-    let (err, path) = load_text("n.json", "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"scale\": NaN}]}");
-    assert_json(&err, &path, 1, "expected value");
-    let (err, path) = load_text("neg.json", "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"scale\": -1}]}");
-    assert_invalid(&err, &path, &["\"a\"", "scale", "-1"]);
     let (err, path) =
-        load_text("huge.json", "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"position\": [0, 1e300, 0]}]}");
+        load_text("n.json", "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"scale\": NaN}]}");
+    assert_json(&err, &path, 1, "expected value");
+    let (err, path) =
+        load_text("neg.json", "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"scale\": -1}]}");
+    assert_invalid(&err, &path, &["\"a\"", "scale", "-1"]);
+    let (err, path) = load_text(
+        "huge.json",
+        "{\"objects\": [{\"name\": \"a\", \"mesh\": \"builtin:vase\", \"position\": [0, 1e300, 0]}]}",
+    );
     assert_invalid(&err, &path, &["position[1]"]);
     let (err, path) = load_text("c.json", "{\"background\": [0.5, 2.0, 0.5]}");
     assert_invalid(&err, &path, &["background[1]"]);
@@ -184,7 +190,10 @@ fn duplicate_and_missing_names_are_rejected() {
     let obj = "{\"name\": \"twin\", \"mesh\": \"builtin:vase\"}";
     let (err, path) = load_text("d.json", &format!("{{\"objects\": [{obj}, {obj}]}}"));
     assert_invalid(&err, &path, &["duplicate", "twin"]);
-    let (err, path) = load_text("d2.json", "{\"rooms\": [{\"name\": \"twin\"}], \"objects\": [{\"name\": \"twin\", \"mesh\": \"builtin:vase\"}]}");
+    let (err, path) = load_text(
+        "d2.json",
+        "{\"rooms\": [{\"name\": \"twin\"}], \"objects\": [{\"name\": \"twin\", \"mesh\": \"builtin:vase\"}]}",
+    );
     assert_invalid(&err, &path, &["duplicate", "twin"]);
     let (err, path) = load_text("m.json", "{\"objects\": [\n{\"mesh\": \"builtin:vase\"}]}");
     assert_json(&err, &path, 2, "missing field `name`");
@@ -208,8 +217,10 @@ fn missing_mesh_directory_and_unknown_builtin_are_rejected() {
 fn surfaces_need_exactly_one_shape_and_boxes_positive_size() {
     let (err, path) = load_text("r.json", "{\"rooms\": [{\"name\": \"r\", \"floor\": {}}]}");
     assert_invalid(&err, &path, &["r/floor", "exactly one"]);
-    let (err, path) =
-        load_text("r2.json", "{\"rooms\": [{\"name\": \"r\", \"walls\": [{\"box\": {\"min\": [0,0,0], \"max\": [1,0,1]}}]}]}");
+    let (err, path) = load_text(
+        "r2.json",
+        "{\"rooms\": [{\"name\": \"r\", \"walls\": [{\"box\": {\"min\": [0,0,0], \"max\": [1,0,1]}}]}]}",
+    );
     assert_invalid(&err, &path, &["r/wall0", "box.max"]);
 }
 
@@ -237,4 +248,40 @@ fn load_path_dispatches_on_extension_and_refuses_others() {
     let err = load_path(&fixture("sub")).unwrap_err();
     assert!(err.to_string().contains("directory"), "{err}");
     assert!(matches!(load_path(&fixture("absent.json")), Err(Error::Io { .. })));
+}
+
+#[test]
+fn conflicting_or_incomplete_fields_are_rejected() {
+    let cases = [
+        (
+            "rq.json",
+            r#"{"objects": [{"name": "a", "mesh": "builtin:vase", "rotation_deg": 10, "quaternion": [0, 0, 0, 1]}]}"#,
+            "not both",
+        ),
+        ("sun.json", r#"{"lights": [{"type": "sun", "azimuth_deg": 10}]}"#, "azimuth_deg"),
+        ("sun2.json", r#"{"lights": [{"type": "sun", "direction": [0, 0, 0]}]}"#, "non-zero"),
+        (
+            "spot.json",
+            r#"{"lights": [{"type": "spot", "position": [0, 0, 2], "direction": [0, 0, -1], "inner_angle_deg": 40, "outer_angle_deg": 30}]}"#,
+            "inner_angle_deg",
+        ),
+        ("cam.json", r#"{"camera": {"focal_px": 500, "lens_mm": 35}}"#, "not both"),
+        ("int.json", r#"{"lights": [{"type": "point", "position": [0, 0, 1], "intensity": -2}]}"#, "intensity"),
+        (
+            "wall.json",
+            r#"{"rooms": [{"name": "r", "walls": [{"name": "floor", "plane": {"center": [0, 0, 0], "size": [1, 1]}}]}]}"#,
+            "floor",
+        ),
+        (
+            "ped.json",
+            r#"{"objects": [{"name": "a", "mesh": "builtin:vase", "position": [0, 0, 0], "pedestal": {}}]}"#,
+            "pedestal.base_z",
+        ),
+    ];
+    for (file, text, needle) in cases {
+        let (err, path) = load_text(file, text);
+        assert_invalid(&err, &path, &[needle]);
+    }
+    let (err, path) = load_text("type.json", r#"{"lights": [{"type": "laser"}]}"#);
+    assert_json(&err, &path, 1, "laser");
 }

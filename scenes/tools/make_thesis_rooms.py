@@ -89,8 +89,8 @@ scene = {
     "background": [0.55, 0.65, 0.80],
     "camera": {"width": 640, "height": 480, "lens_mm": 50.0, "sensor_width_mm": 36.0},
     "lights": [
-        {"type": "sun", "azimuth_deg": 35.0, "elevation_deg": 60.0, "color": [1.0, 0.97, 0.92], "intensity": 3.0, "softness": 1.5},
-        {"type": "ambient", "color": [0.9, 0.95, 1.0], "intensity": 0.3},
+        {"type": "sun", "azimuth_deg": 90.0, "elevation_deg": 60.0, "color": [1.0, 0.97, 0.92], "intensity": 3.0, "softness": 1.5},
+        {"type": "ambient", "color": [0.9, 0.95, 1.0], "intensity": 0.45},
     ],
     "rooms": rooms,
     "objects": objects,

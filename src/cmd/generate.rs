@@ -75,7 +75,9 @@ pub fn load_scene(scene: Option<&Path>) -> anyhow::Result<SceneDocument> {
     match scene {
         Some(path) => scenes::load::load_path(path)
             .with_context(|| format!("cannot load scene {}", path.display())),
-        None => scenes::load::default_scene().context("cannot load the built-in thesis-rooms scene"),
+        None => {
+            scenes::load::default_scene().context("cannot load the built-in thesis-rooms scene")
+        }
     }
 }
 
@@ -101,11 +103,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
     let max = renderer.max_image_size();
     if width > max || height > max {
-        anyhow::bail!("image size {width}×{height} exceeds this adapter's limit of {max} pixels per side");
+        anyhow::bail!(
+            "image size {width}×{height} exceeds this adapter's limit of {max} pixels per side"
+        );
     }
     let run = RunParams {
         parallax_version: env!("CARGO_PKG_VERSION").into(),
-        scene: SceneInfo { source: doc.source_name.clone(), sha256: sha256_text(&doc.text), text: doc.text.clone() },
+        scene: SceneInfo {
+            source: doc.source_name.clone(),
+            sha256: sha256_text(&doc.text),
+            text: doc.text.clone(),
+        },
         seed: args.seed,
         pairs: args.pairs,
         image_size: ImageSize { width, height },
@@ -115,7 +123,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         jpeg_quality: args.quality,
         side_by_side: args.side_by_side,
-        render: RenderSettings { msaa: args.msaa, shadows: !args.no_shadows, shadow_map_size: 2048 },
+        render: RenderSettings {
+            msaa: args.msaa,
+            shadows: !args.no_shadows,
+            shadow_map_size: 2048,
+        },
         recipe: doc.recipe.clone(),
         adapter: AdapterInfo::from(renderer.adapter()),
     };
@@ -139,8 +151,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Progress::PairWritten => bar.inc(1),
         Progress::Finalising => bar.set_message("writing index and manifest"),
     };
-    let summary = dataset::generate::generate(doc.scene, &run, shard, &args.out, args.resume, renderer, &on_progress)
-        .with_context(|| format!("cannot generate the dataset in {}", args.out.display()))?;
+    let summary = dataset::generate::generate(
+        doc.scene,
+        &run,
+        shard,
+        &args.out,
+        args.resume,
+        renderer,
+        &on_progress,
+    )
+    .with_context(|| format!("cannot generate the dataset in {}", args.out.display()))?;
     bar.finish_and_clear();
     print_summary(&args.out, &summary, &adapter, shard);
     Ok(())
@@ -151,13 +171,26 @@ fn secs(d: Duration) -> f64 {
 }
 
 /// The end-of-run summary (timings here only, never in the dataset).
-pub fn print_summary(out: &Path, s: &Summary, adapter: &renderer::AdapterDescription, shard: Shard) {
-    let rate = if s.wall.as_secs_f64() > 0.0 { s.rendered as f64 / s.wall.as_secs_f64() } else { 0.0 };
+pub fn print_summary(
+    out: &Path,
+    s: &Summary,
+    adapter: &renderer::AdapterDescription,
+    shard: Shard,
+) {
+    let rate = if s.wall.as_secs_f64() > 0.0 {
+        s.rendered as f64 / s.wall.as_secs_f64()
+    } else {
+        0.0
+    };
     println!(
         "{}: {} pairs{} ({} rendered, {} already complete) in {:.1} s, {:.1} pairs/s on {} ({})",
         out.display(),
         s.pairs,
-        if shard.is_whole() { String::new() } else { format!(" of shard {shard}") },
+        if shard.is_whole() {
+            String::new()
+        } else {
+            format!(" of shard {shard}")
+        },
         s.rendered,
         s.resumed,
         secs(s.wall),
@@ -166,7 +199,11 @@ pub fn print_summary(out: &Path, s: &Summary, adapter: &renderer::AdapterDescrip
         adapter.backend
     );
     let rejected: u64 = s.rejections.values().sum();
-    let reasons: Vec<String> = s.rejections.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    let reasons: Vec<String> = s
+        .rejections
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
     println!(
         "draws: {} ({} rejected{}{})",
         s.draws,

@@ -17,8 +17,13 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let manifest = dataset::merge::merge(&args.out, &args.shards)
-        .with_context(|| format!("cannot merge {} shard folder(s) into {}", args.shards.len(), args.out.display()))?;
+    let manifest = dataset::merge::merge(&args.out, &args.shards).with_context(|| {
+        format!(
+            "cannot merge {} shard folder(s) into {}",
+            args.shards.len(),
+            args.out.display()
+        )
+    })?;
     println!(
         "{}: merged {} shard(s), {} pairs, {} files",
         args.out.display(),

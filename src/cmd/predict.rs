@@ -1,10 +1,41 @@
-//! `parallax predict` (being written).
+//! `parallax predict`: distance (and x, y, z) for one image pair.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use trainer::infer::Trained;
 
 /// Arguments of `parallax predict`.
-#[derive(clap::Args)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Run folder written by `parallax train`.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// View 1 (camera 1) image.
+    #[arg(long)]
+    pub left: PathBuf,
+    /// View 2 (camera 2) image; distances are measured from this camera.
+    #[arg(long)]
+    pub right: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`parallax predict` is not available yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let trained = Trained::load(&args.run)
+        .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    let p = trained
+        .predict(&args.left, &args.right)
+        .context("prediction failed")?;
+    if args.json {
+        println!("{}", serde_json::to_string(&p)?);
+    } else {
+        println!("distance from camera 2: {:.3} m", p.distance_m);
+        if let (Some([x, y, z]), Some(frame)) = (p.xyz_m, p.frame) {
+            println!("x {x:.3} m  y {y:.3} m  z {z:.3} m  ({frame} axes)");
+        }
+    }
+    Ok(())
 }

@@ -117,11 +117,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 
 /// The camera from `--camera`, `--eye/--look-at`, or one that frames the whole scene.
 fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
-    let resize = |i: Intrinsics| {
-        let width = args.width.unwrap_or(i.width);
-        let height = args.height.unwrap_or(i.height);
-        if (width, height) == (i.width, i.height) { i } else { i.resized(width, height) }
-    };
+    let size = |i: &Intrinsics| (args.width.unwrap_or(i.width), args.height.unwrap_or(i.height));
     if let Some(path) = &args.camera {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read camera file {}", path.display()))?;
@@ -134,10 +130,16 @@ fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
         })?;
         let mut camera = Camera::from_json(&json)
             .with_context(|| format!("{}: invalid camera", path.display()))?;
-        camera.intrinsics = resize(camera.intrinsics);
+        // A calibrated camera: its images are resampled, so x and y scale independently.
+        let (width, height) = size(&camera.intrinsics);
+        if (width, height) != (camera.intrinsics.width, camera.intrinsics.height) {
+            camera.intrinsics = camera.intrinsics.resized(width, height);
+        }
         return Ok(camera);
     }
-    let intrinsics = resize(scene.intrinsics);
+    // The scene's lens at another image size keeps its pixel aspect.
+    let (width, height) = size(&scene.intrinsics);
+    let intrinsics = scene.intrinsics.with_image_size(width, height);
     if let (Some(eye), Some(target)) = (args.eye, args.look_at) {
         return Ok(Camera::look_at(intrinsics, eye, target)?);
     }

@@ -1,10 +1,303 @@
-//! `parallax train` (being written).
+//! `parallax train`: train a distance network on parallax datasets.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use dataset::prep::{ColourMode, Layout, PrepConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use trainer::loader::LoaderConfig;
+use trainer::loss::Loss;
+use trainer::model::ModelSpec;
+use trainer::optim::OptimSpec;
+use trainer::run::RunDir;
+use trainer::target::Target;
+use trainer::train::{self, MetricsLine, Observer, RunSetup, SessionOptions, StepInfo};
+
+use super::prep::PrepArgs;
 
 /// Arguments of `parallax train`.
-#[derive(clap::Args)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Dataset folder (repeat to combine several).
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
+    /// Run folder to write (config.json, metrics.jsonl, checkpoint/, model.*, plots).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Preset (parallax, thesis-a, thesis-b) or a JSON model file.
+    #[arg(long, default_value = "parallax")]
+    pub model: String,
+    /// distance | xyz-world | xyz-camera (default: xyz-world for thesis-b, else distance).
+    #[arg(long, value_parser = ["distance", "xyz-world", "xyz-camera"])]
+    pub target: Option<String>,
+    /// Passes over the training pairs.
+    #[arg(long, default_value_t = 10)]
+    pub epochs: u64,
+    /// Pairs per step.
+    #[arg(long, default_value_t = 20)]
+    pub batch: usize,
+    /// Learning rate (default 0.001; 0.01 for sgd).
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// sgd | adam | adamw | rmsprop | adagrad.
+    #[arg(long, default_value = "adam", value_parser = ["sgd", "adam", "adamw", "rmsprop", "adagrad"])]
+    pub optimiser: String,
+    /// Momentum for sgd and rmsprop (dampening 0, as PyTorch/Keras).
+    #[arg(long, default_value_t = 0.9)]
+    pub momentum: f64,
+    /// Nesterov momentum (sgd).
+    #[arg(long)]
+    pub nesterov: bool,
+    /// Weight decay (decoupled for adamw, L2 otherwise).
+    #[arg(long, default_value_t = 0.0)]
+    pub weight_decay: f64,
+    /// mse | mae | mape | msle | log-cosh | huber.
+    #[arg(long, default_value = "mse", value_parser = ["mse", "mae", "mape", "msle", "log-cosh", "huber"])]
+    pub loss: String,
+    /// Seed of initialisation, shuffling and dropout: the same seed gives the same run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Fraction of pairs held out for validation (chosen by a hash of the pair index).
+    #[arg(long, default_value_t = 0.1)]
+    pub val_fraction: f64,
+    /// Also validate every N steps (0 = at epoch ends only).
+    #[arg(long, default_value_t = 0)]
+    pub val_every: u64,
+    /// Write a checkpoint every N steps (epoch ends and the end always get one).
+    #[arg(long, default_value_t = 500)]
+    pub checkpoint_every: u64,
+    /// Stop once the validation MAPE is at most this many percent; the time is reported.
+    #[arg(long, value_name = "PERCENT")]
+    pub until_mape: Option<f64>,
+    /// Continue the run in --out from its checkpoint (other options come from its config.json).
+    #[arg(long)]
+    pub resume: bool,
+    /// Start from the weights of another run (same model and input) to fine-tune.
+    #[arg(long, value_name = "RUN")]
+    pub init: Option<PathBuf>,
+    /// Image decoding threads.
+    #[arg(long, default_value_t = 2)]
+    pub workers: usize,
+    /// Batches decoded ahead (bounded queue).
+    #[arg(long, default_value_t = 4)]
+    pub prefetch: usize,
+    /// Stop after this many steps in total, with a checkpoint (time-box; continue with --resume).
+    #[arg(long, value_name = "STEPS")]
+    pub stop_after: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub prep: PrepArgs,
+}
+
+/// Preset defaults: model, preprocessing, target.
+fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepConfig, Target)> {
+    let mut prep = PrepConfig::default(); // grey, 64×48 per view, side by side
+    let mut target = Target::Distance;
+    let spec = if trainer::model::PRESETS.contains(&model) {
+        match model {
+            "thesis-b" => {
+                prep.colour = ColourMode::Colour;
+                target = Target::XyzWorld;
+            }
+            "parallax" => prep.layout = Layout::Channels,
+            _ => {}
+        }
+        ModelSpec::preset(model)?
+    } else {
+        let path = Path::new(model);
+        anyhow::ensure!(
+            path.is_file(),
+            "--model {model:?} is neither a preset ({}) nor a JSON model file",
+            trainer::model::PRESETS.join(", ")
+        );
+        trainer::run::read_json(path).context("cannot read the model file")?
+    };
+    Ok((model.to_string(), spec, prep, target))
+}
+
+fn parse_target(t: &str) -> Target {
+    match t {
+        "xyz-world" => Target::XyzWorld,
+        "xyz-camera" => Target::XyzCamera,
+        _ => Target::Distance,
+    }
+}
+
+fn parse_loss(l: &str) -> Loss {
+    match l {
+        "mae" => Loss::Mae,
+        "mape" => Loss::Mape,
+        "msle" => Loss::Msle,
+        "log-cosh" => Loss::LogCosh,
+        "huber" => Loss::Huber,
+        _ => Loss::Mse,
+    }
+}
+
+struct Bar {
+    bar: Option<ProgressBar>,
+    epochs: u64,
+}
+
+impl Observer for Bar {
+    fn step(&mut self, i: &StepInfo) {
+        if let Some(b) = &self.bar {
+            if b.length() != Some(i.batches as u64) {
+                b.set_length(i.batches as u64);
+            }
+            b.set_position(i.batch as u64);
+            b.set_prefix(format!("epoch {}/{}", i.epoch + 1, self.epochs));
+            b.set_message(format!(
+                "loss {:.4}  MAPE {:.2} %  {:.0} samples/s",
+                i.loss, i.mape, i.samples_per_s
+            ));
+        }
+    }
+    fn validated(&mut self, l: &MetricsLine) {
+        let val = match (l.val_loss, l.val_mape) {
+            (Some(v), Some(m)) => format!("val loss {v:.4}  val MAPE {m:.2} %"),
+            _ => "no validation pairs".into(),
+        };
+        let line = format!(
+            "epoch {:>3} step {:>6}: train loss {:.4}  MAPE {:.2} %  {val}  ({:.1} s)",
+            l.epoch + 1,
+            l.step,
+            l.train_loss,
+            l.train_mape,
+            l.elapsed_s
+        );
+        match &self.bar {
+            Some(b) => b.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+}
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`parallax train` is not available yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let run = RunDir::new(&args.out);
+    let options = SessionOptions {
+        loader: LoaderConfig {
+            workers: args.workers.max(1),
+            prefetch: args.prefetch.max(1),
+        },
+        stop_after_steps: args.stop_after,
+    };
+    let (config, data) = if args.resume {
+        let config = run
+            .load_config()
+            .context("--resume needs a run folder written by `parallax train`")?;
+        let data = train::load_data(&config.data, config.target, config.val_fraction)
+            .context("cannot read the training data")?;
+        (config, data)
+    } else {
+        anyhow::ensure!(
+            !run.config().exists(),
+            "{} already holds a run: continue it with --resume or pick another --out",
+            args.out.display()
+        );
+        let (model_name, model, prep, default_target) = model_and_defaults(&args.model)?;
+        let prep = args.prep.apply(prep)?;
+        let target = args
+            .target
+            .as_deref()
+            .map(parse_target)
+            .unwrap_or(default_target);
+        let lr = args
+            .lr
+            .unwrap_or(if args.optimiser == "sgd" { 0.01 } else { 0.001 });
+        let optimiser = OptimSpec::by_name(
+            &args.optimiser,
+            args.momentum,
+            args.nesterov,
+            args.weight_decay,
+        )
+        .context("unknown optimiser")?;
+        if let Some(init) = &args.init {
+            RunDir::new(init)
+                .load_config()
+                .with_context(|| format!("--init {}: not a run folder", init.display()))?;
+        }
+        let setup = RunSetup {
+            data: args.data.clone(),
+            model_name,
+            model,
+            prep,
+            target,
+            loss: parse_loss(&args.loss),
+            optimiser,
+            lr,
+            batch: args.batch,
+            epochs: args.epochs,
+            seed: args.seed,
+            val_fraction: args.val_fraction,
+            checkpoint_every: args.checkpoint_every,
+            val_every: args.val_every,
+            until_mape: args.until_mape,
+            init_from: args.init.clone(),
+        };
+        let data = train::load_data(&setup.data, setup.target, setup.val_fraction)
+            .context("cannot read the training data")?;
+        let config = train::prepare(setup, &data).context("invalid training setup")?;
+        (config, data)
+    };
+    eprintln!(
+        "{}: {} training / {} validation pairs, input {}×{}×{}, target {:?}",
+        args.out.display(),
+        data.train.len(),
+        data.val.len(),
+        config.input_shape[0],
+        config.input_shape[1],
+        config.input_shape[2],
+        config.target
+    );
+    let bar = (!args.quiet).then(|| {
+        let b = ProgressBar::new(0);
+        b.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b
+    });
+    let mut observer = Bar {
+        bar,
+        epochs: config.epochs,
+    };
+    let summary = train::train(&run, &config, &data, args.resume, options, &mut observer)
+        .with_context(|| format!("training {} failed", args.out.display()))?;
+    if let Some(b) = &observer.bar {
+        b.finish_and_clear();
+    }
+    if summary.finished {
+        eprintln!(
+            "done: {} steps, {} epochs in {:.1} s; weights in {}",
+            summary.steps,
+            summary.epochs,
+            summary.elapsed_s,
+            run.model().display()
+        );
+    } else {
+        eprintln!(
+            "stopped after {} steps ({:.1} s); continue with `parallax train --out {} --data ... --resume`",
+            summary.steps,
+            summary.elapsed_s,
+            args.out.display()
+        );
+    }
+    if let Some(goal) = config.until_mape {
+        match summary.goal_reached_s {
+            Some(t) => eprintln!("validation MAPE reached {goal} % after {t:.1} s of training"),
+            None => eprintln!(
+                "validation MAPE did not reach {goal} % (last: {})",
+                summary
+                    .last_val_mape
+                    .map(|m| format!("{m:.2} %"))
+                    .unwrap_or("none".into())
+            ),
+        }
+    }
+    Ok(())
 }

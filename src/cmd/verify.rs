@@ -31,12 +31,19 @@ pub struct Args {
 
 /// The scene a manifest records: the built-in scene, the recorded path if its text still
 /// matches, or the recorded text itself.
-fn manifest_scene(manifest: &Manifest, override_path: Option<&Path>) -> anyhow::Result<SceneDocument> {
+fn manifest_scene(
+    manifest: &Manifest,
+    override_path: Option<&Path>,
+) -> anyhow::Result<SceneDocument> {
     let info = &manifest.run.scene;
     if let Some(path) = override_path {
-        let doc = scenes::load::load_path(path).with_context(|| format!("cannot load scene {}", path.display()))?;
+        let doc = scenes::load::load_path(path)
+            .with_context(|| format!("cannot load scene {}", path.display()))?;
         if super::generate::sha256_text(&doc.text) != info.sha256 {
-            anyhow::bail!("{} is not the scene the dataset was made from (SHA-256 differs)", path.display());
+            anyhow::bail!(
+                "{} is not the scene the dataset was made from (SHA-256 differs)",
+                path.display()
+            );
         }
         return Ok(doc);
     }
@@ -51,31 +58,52 @@ fn manifest_scene(manifest: &Manifest, override_path: Option<&Path>) -> anyhow::
             }
         }
     }
-    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     scenes::load::load_scene_str(&info.text, &info.source, base).with_context(|| {
-        format!("cannot rebuild the scene {} from the manifest; pass --scene FILE", info.source)
+        format!(
+            "cannot rebuild the scene {} from the manifest; pass --scene FILE",
+            info.source
+        )
     })
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let manifest = dataset::verify::read_manifest(&args.dir).with_context(|| format!("cannot verify {}", args.dir.display()))?;
+    let manifest = dataset::verify::read_manifest(&args.dir)
+        .with_context(|| format!("cannot verify {}", args.dir.display()))?;
     let doc = manifest_scene(&manifest, args.scene.as_deref())?;
     if doc.text != manifest.run.scene.text {
         anyhow::bail!("the scene text differs from the one recorded in the manifest");
     }
     let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(0)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} pairs re-rendered  ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} pairs re-rendered  ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let report = dataset::verify::verify(&args.dir, &manifest, doc.scene, renderer, args.sample, args.pick_seed, &progress)
-        .with_context(|| format!("cannot verify {}", args.dir.display()))?;
+    let report = dataset::verify::verify(
+        &args.dir,
+        &manifest,
+        doc.scene,
+        renderer,
+        args.sample,
+        args.pick_seed,
+        &progress,
+    )
+    .with_context(|| format!("cannot verify {}", args.dir.display()))?;
     bar.finish_and_clear();
     println!(
         "{}: {} files hashed, {} corrupt or missing; {} pairs re-rendered, {} files differ",

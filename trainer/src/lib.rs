@@ -2,13 +2,17 @@
 //! backend, trained from parallax datasets with a streaming loader, checkpoints that resume
 //! bit-identically, evaluation in metres and single-pair prediction.
 
+pub mod bench;
 pub mod error;
+pub mod infer;
 pub mod loader;
 pub mod loss;
 pub mod metrics;
 pub mod model;
 pub mod optim;
+pub mod plot;
 pub mod run;
 pub mod target;
+pub mod train;
 
 pub use error::{Error, Result};

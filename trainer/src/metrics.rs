@@ -58,7 +58,12 @@ fn stats(errors: impl Iterator<Item = f64> + Clone) -> ErrorStats {
 
 /// Relative error of one sample (see [`Report::mape_percent`]); truths below 1 mm count as 1 mm.
 pub fn relative_error(pred: &[f64], truth: &[f64]) -> f64 {
-    let err: f64 = pred.iter().zip(truth).map(|(p, t)| (p - t).powi(2)).sum::<f64>().sqrt();
+    let err: f64 = pred
+        .iter()
+        .zip(truth)
+        .map(|(p, t)| (p - t).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let norm: f64 = truth.iter().map(|t| t * t).sum::<f64>().sqrt();
     err / norm.max(1e-3)
 }
@@ -98,14 +103,20 @@ impl Report {
 
     /// The thesis's Table 5.1 as text.
     pub fn table(&self) -> String {
-        let mut s = format!("pairs evaluated: {}\n\n                    error (m)\n", self.count);
+        let mut s = format!(
+            "pairs evaluated: {}\n\n                    error (m)\n",
+            self.count
+        );
         let row = |s: &mut String, kind: &str, name: &str, v: f64| {
             s.push_str(&format!("{kind:<14}{name:<9}{v:>9.3}\n"));
         };
         if let Some(a) = &self.per_axis {
             let axes = [("x", a.x), ("y", a.y), ("z", a.z)];
             for (kind, pick) in [
-                ("average", (|e: &ErrorStats| e.avg) as fn(&ErrorStats) -> f64),
+                (
+                    "average",
+                    (|e: &ErrorStats| e.avg) as fn(&ErrorStats) -> f64,
+                ),
                 ("minimum", |e: &ErrorStats| e.min),
                 ("maximum", |e: &ErrorStats| e.max),
             ] {
@@ -113,7 +124,12 @@ impl Report {
                     row(&mut s, if i == 0 { kind } else { "" }, name, pick(e));
                 }
                 if kind == "average" {
-                    row(&mut s, "", "mean", axes.iter().map(|(_, e)| e.avg).sum::<f64>() / 3.0);
+                    row(
+                        &mut s,
+                        "",
+                        "mean",
+                        axes.iter().map(|(_, e)| e.avg).sum::<f64>() / 3.0,
+                    );
                 }
             }
         }

@@ -231,7 +231,12 @@ impl ModelSpec {
     pub fn preset(name: &str) -> Result<ModelSpec> {
         let layers = match name {
             // Thesis Fig 4.9.
-            "thesis-a" => vec![conv(32, 5, false), max_pool(), conv(64, 5, false), max_pool()],
+            "thesis-a" => vec![
+                conv(32, 5, false),
+                max_pool(),
+                conv(64, 5, false),
+                max_pool(),
+            ],
             // Thesis Fig 4.13.
             "thesis-b" => vec![
                 conv(32, 5, false),
@@ -367,7 +372,10 @@ impl ModelSpec {
                 LayerSpec::Conv { .. } | LayerSpec::Pool { .. } | LayerSpec::GlobalAvgPool
             );
             if map_layer && flat.is_some() {
-                return bad(i, "convolution/pooling must come before flatten and dense".into());
+                return bad(
+                    i,
+                    "convolution/pooling must come before flatten and dense".into(),
+                );
             }
             match layer {
                 LayerSpec::Conv {
@@ -383,7 +391,11 @@ impl ModelSpec {
                     if *padding == Padding::Same && (kernel % 2 == 0 || *stride != 1) {
                         return bad(i, "'same' padding needs an odd kernel and stride 1".into());
                     }
-                    let pad = if *padding == Padding::Same { (kernel - 1) / 2 } else { 0 };
+                    let pad = if *padding == Padding::Same {
+                        (kernel - 1) / 2
+                    } else {
+                        0
+                    };
                     if h + 2 * pad < *kernel || w + 2 * pad < *kernel {
                         return bad(i, format!("kernel {kernel} is larger than the {h}×{w} map"));
                     }
@@ -445,7 +457,10 @@ impl ModelSpec {
 }
 
 enum Planned {
-    Conv { cin: usize, spec: LayerSpec },
+    Conv {
+        cin: usize,
+        spec: LayerSpec,
+    },
     Pool(PoolKind, usize),
     GlobalPool,
     MapDropout(f64),
@@ -546,7 +561,7 @@ impl Net {
             MapLayer::Conv(b) => {
                 let w = b.conv.weight.val();
                 let dims = w.dims();
-                let data = w.into_data().to_vec::<f32>().ok()?;
+                let data = w.into_data().try_into_vec::<f32>().ok()?;
                 Some((data, dims))
             }
             _ => None,
@@ -561,11 +576,20 @@ mod tests {
     #[test]
     fn thesis_presets_have_the_expected_sizes() {
         let device = Device::flex();
-        let a = ModelSpec::preset("thesis-a").unwrap().build([1, 48, 128], 1, &device).unwrap();
+        let a = ModelSpec::preset("thesis-a")
+            .unwrap()
+            .build([1, 48, 128], 1, &device)
+            .unwrap();
         // conv 1→32 5×5: 832, conv 32→64 5×5: 51 264, dense 64·12·32 → 1: 24 577.
         assert_eq!(a.num_params(), 832 + 51_264 + 24_577);
-        let b = ModelSpec::preset("thesis-b").unwrap().build([3, 48, 128], 3, &device).unwrap();
-        assert_eq!(b.num_params(), 2_432 + 51_264 + 102_464 + (64 * 6 * 16 + 1) * 3);
+        let b = ModelSpec::preset("thesis-b")
+            .unwrap()
+            .build([3, 48, 128], 3, &device)
+            .unwrap();
+        assert_eq!(
+            b.num_params(),
+            2_432 + 51_264 + 102_464 + (64 * 6 * 16 + 1) * 3
+        );
         let y = b.forward(Tensor::zeros([2, 3, 48, 128], &device));
         assert_eq!(y.dims(), [2, 3]);
     }

@@ -67,7 +67,7 @@ impl OptimSpec {
 
     /// Build the burn optimiser.
     pub fn build(&self) -> ModuleOptimizer {
-        let decay = |w: f64| (w > 0.0).then(|| WeightDecayConfig::new(w));
+        let decay = |w: f64| (w > 0.0).then(|| WeightDecayConfig::new(w as f32));
         match *self {
             OptimSpec::Sgd {
                 momentum,

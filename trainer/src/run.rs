@@ -78,11 +78,23 @@ pub struct Progress {
     pub elapsed_s: f64,
     /// Whether the run has finished (epochs done or MAPE goal reached).
     pub finished: bool,
+    /// Training loss summed since the last metrics line (so a resumed line matches).
+    #[serde(default)]
+    pub loss_sum: f64,
+    /// Training MAPE summed since the last metrics line.
+    #[serde(default)]
+    pub mape_sum: f64,
+    /// Samples since the last metrics line.
+    #[serde(default)]
+    pub samples: usize,
 }
 
 /// Write bytes to `path` via a temporary file in the same folder.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp"));
     std::fs::write(&tmp, bytes).map_err(Error::io(&tmp))?;
     std::fs::rename(&tmp, path).map_err(Error::io(path))
@@ -161,7 +173,12 @@ impl RunDir {
 
     /// Save the model (burnpack + safetensors) and optimiser with their progress as one
     /// checkpoint: written to a fresh folder, then swapped in by renames.
-    pub fn save_checkpoint(&self, net: &Net, optim: &ModuleOptimizer, progress: &Progress) -> Result<()> {
+    pub fn save_checkpoint(
+        &self,
+        net: &Net,
+        optim: &ModuleOptimizer,
+        progress: &Progress,
+    ) -> Result<()> {
         let dir = self.checkpoint();
         let tmp = self.root.join(".checkpoint.tmp");
         let old = self.root.join(".checkpoint.old");
@@ -191,7 +208,11 @@ impl RunDir {
 
     /// Load the checkpoint into `net` and `optim`. Falls back to the previous checkpoint if a
     /// crash happened between the two renames of [`save_checkpoint`](Self::save_checkpoint).
-    pub fn load_checkpoint(&self, net: Net, optim: ModuleOptimizer) -> Result<(Net, ModuleOptimizer, Progress)> {
+    pub fn load_checkpoint(
+        &self,
+        net: Net,
+        optim: ModuleOptimizer,
+    ) -> Result<(Net, ModuleOptimizer, Progress)> {
         let mut dir = self.checkpoint();
         if !dir.is_dir() {
             let old = self.root.join(".checkpoint.old");
@@ -208,10 +229,12 @@ impl RunDir {
         let net = read_model(net, &dir.join("model.bpk"))?;
         let optim_path = dir.join("optim.bpk");
         let bytes = std::fs::read(&optim_path).map_err(Error::io(&optim_path))?;
-        let optim = optim.from_bytes(bytes.into()).map_err(|e| Error::Record {
-            path: optim_path,
-            message: e.to_string(),
-        })?;
+        let optim = optim
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+            .map_err(|e| Error::Record {
+                path: optim_path,
+                message: e.to_string(),
+            })?;
         Ok((net, optim, progress))
     }
 
@@ -242,20 +265,25 @@ impl RunDir {
 
 /// Save a model as burnpack, atomically.
 pub fn write_model(net: &Net, path: &Path) -> Result<()> {
-    let bytes = net.clone().into_record().into_bytes().map_err(|e| Error::Record {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let bytes = net
+        .clone()
+        .into_record()
+        .into_bytes()
+        .map_err(|e| Error::Record {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
     write_atomic(path, &bytes)
 }
 
 /// Load burnpack weights into a model of the right structure.
 pub fn read_model(net: Net, path: &Path) -> Result<Net> {
     let bytes = std::fs::read(path).map_err(Error::io(path))?;
-    let record = burn::store::ModuleRecord::from_bytes(bytes.into()).map_err(|e| Error::Record {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+        .map_err(|e| Error::Record {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
     net.try_load_record(record).map_err(|e| Error::Record {
         path: path.to_path_buf(),
         message: format!("weights do not fit the run's model: {e}"),
@@ -270,7 +298,11 @@ pub fn write_safetensors(net: &Net, path: &Path) -> Result<()> {
     };
     let mut store = SafetensorsStore::from_bytes(None)
         .with_to_adapter(BurnToPyTorchAdapter)
-        .skip_enum_variants(true);
+        .skip_enum_variants(true)
+        // One metadata key only: burn keeps metadata in a HashMap, whose order would make the
+        // file bytes differ between identical runs.
+        .clear_metadata()
+        .metadata("format", "pt");
     net.save_into(&mut store).map_err(|e| err(e.to_string()))?;
     let bytes = store.get_bytes().map_err(|e| err(e.to_string()))?;
     write_atomic(path, &bytes)

@@ -60,7 +60,9 @@ impl Normalisation {
     /// `[0.1, 1]`; linear outputs get mean/standard deviation.
     pub fn fit(targets: &[Vec<f64>], outputs: usize, activation: Activation) -> Result<Self> {
         if targets.is_empty() {
-            return Err(Error::Invalid("no training samples to normalise targets".into()));
+            return Err(Error::Invalid(
+                "no training samples to normalise targets".into(),
+            ));
         }
         let (lo, hi) = activation.range();
         let mut offset = Vec::with_capacity(outputs);
@@ -97,7 +99,9 @@ impl Normalisation {
         metres
             .iter()
             .enumerate()
-            .map(|(i, v)| ((v - self.offset[i % self.offset.len()]) / self.scale[i % self.scale.len()]) as f32)
+            .map(|(i, v)| {
+                ((v - self.offset[i % self.offset.len()]) / self.scale[i % self.scale.len()]) as f32
+            })
             .collect()
     }
 
@@ -106,7 +110,9 @@ impl Normalisation {
         values
             .iter()
             .enumerate()
-            .map(|(i, &v)| v as f64 * self.scale[i % self.scale.len()] + self.offset[i % self.offset.len()])
+            .map(|(i, &v)| {
+                v as f64 * self.scale[i % self.scale.len()] + self.offset[i % self.offset.len()]
+            })
             .collect()
     }
 }
@@ -120,13 +126,19 @@ mod tests {
         let t: Vec<Vec<f64>> = [2.0, 4.0, 10.0].iter().map(|&v| vec![v]).collect();
         let n = Normalisation::fit(&t, 1, Activation::Sigmoid).unwrap();
         let z = n.normalise(&[2.0, 10.0]);
-        assert!((z[0] - 0.05).abs() < 1e-6 && (z[1] - 0.95).abs() < 1e-6, "{z:?}");
+        assert!(
+            (z[0] - 0.05).abs() < 1e-6 && (z[1] - 0.95).abs() < 1e-6,
+            "{z:?}"
+        );
         let back = n.denormalise(&z);
         assert!((back[1] - 10.0).abs() < 1e-5);
         let n = Normalisation::fit(&t, 1, Activation::Linear).unwrap();
         assert!((n.offset[0] - 16.0 / 3.0).abs() < 1e-12);
         let n = Normalisation::fit(&t, 1, Activation::Relu).unwrap();
         let z = n.normalise(&[2.0, 10.0]);
-        assert!((z[0] - 0.1).abs() < 1e-6 && (z[1] - 1.0).abs() < 1e-6, "{z:?}");
+        assert!(
+            (z[0] - 0.1).abs() < 1e-6 && (z[1] - 1.0).abs() < 1e-6,
+            "{z:?}"
+        );
     }
 }

@@ -13,7 +13,10 @@ pub fn renderers() -> Vec<(Backend, Renderer)> {
     let mut out = Vec::new();
     for backend in [Backend::Vulkan, Backend::Gl] {
         match Renderer::new(backend) {
-            Ok(r) => out.push((backend, r)),
+            Ok(r) => {
+                eprintln!("testing on {backend:?}: {:?}", r.adapter());
+                out.push((backend, r));
+            }
             Err(Error::NoAdapter) => eprintln!("note: no {backend:?} adapter on this machine; skipping that backend"),
             Err(e) => panic!("{backend:?}: renderer creation failed: {e}"),
         }

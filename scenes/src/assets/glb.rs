@@ -22,7 +22,7 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
 
     // Append bytes as a new buffer view (4-byte aligned) and return its index.
     let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: Option<u32>| -> usize {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let mut view = json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()});
@@ -39,8 +39,7 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
     const UNSIGNED_INT: u32 = 5125;
 
     for (index, mesh) in meshes.iter().enumerate() {
-        crate::mesh_util::check_mesh(mesh)
-            .map_err(|m| Error::Value(format!("cannot export mesh {index}: {m}")))?;
+        crate::mesh_util::check_mesh(mesh).map_err(|m| Error::Value(format!("cannot export mesh {index}: {m}")))?;
         if mesh.positions.is_empty() || mesh.indices.is_empty() {
             return Err(Error::Value(format!("cannot export mesh {index}: it has no triangles")));
         }
@@ -72,7 +71,9 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
         let col = attribute(&mut bin, f32_bytes(mesh.colors.iter().flatten()), "VEC4", json!({}));
         let index_bytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = push_view(&mut bin, &index_bytes, Some(ELEMENT_ARRAY_BUFFER));
-        accessors.push(json!({"bufferView": view, "componentType": UNSIGNED_INT, "count": mesh.indices.len(), "type": "SCALAR"}));
+        accessors.push(
+            json!({"bufferView": view, "componentType": UNSIGNED_INT, "count": mesh.indices.len(), "type": "SCALAR"}),
+        );
         let ind = accessors.len() - 1;
 
         let m = &mesh.material;
@@ -97,7 +98,7 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
             "mode": 4,
         }));
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut doc = json!({
@@ -117,11 +118,12 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
         doc["samplers"] = json!(samplers);
     }
     let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| Error::Value(format!("cannot encode glTF JSON: {e}")))?;
-    while json_bytes.len() % 4 != 0 {
+    while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let total = u32::try_from(total).map_err(|_| Error::Value("meshes are too large for one GLB file (4 GiB)".into()))?;
+    let total =
+        u32::try_from(total).map_err(|_| Error::Value("meshes are too large for one GLB file (4 GiB)".into()))?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());

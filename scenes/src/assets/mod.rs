@@ -12,7 +12,7 @@ use glam::Vec3;
 
 pub use glb::export_glb_named;
 pub use surface::signed_volume;
-pub use vase::{STICK_TILTS_DEG, mouth_inner_radius};
+pub use vase::{STICK_TILTS_DEG, opening_radii};
 
 use crate::error::Result;
 use crate::model::{Material, Mesh};

@@ -34,9 +34,14 @@ fn outer_radius(z: f32) -> f32 {
     (2.0 * t3 - 3.0 * t2 + 1.0) * p1.1 + (t3 - 2.0 * t2 + t) * m1 + (-2.0 * t3 + 3.0 * t2) * p2.1 + (t3 - t2) * m2
 }
 
-/// Inner radius of the mouth (before normalisation), for tests and docs.
-pub fn mouth_inner_radius() -> f32 {
-    outer_radius(1.0) - WALL
+/// Inner radius of the rim and of the narrowest point of the neck, in the normalised frame of
+/// [`vase`] (whose body is `body_height` tall there).
+pub fn opening_radii(body_height: f32) -> (f32, f32) {
+    let scale = body_height / (BODY_HEIGHT + WALL / 2.0);
+    let neck = (0..=1000)
+        .map(|k| outer_radius(WALL + (BODY_HEIGHT - WALL) * k as f32 / 1000.0) - WALL)
+        .fold(f32::MAX, f32::min);
+    ((outer_radius(BODY_HEIGHT) - WALL) * scale, neck * scale)
 }
 
 /// The closed (radius, z) profile: bottom centre → foot → outside up → rounded lip → inside

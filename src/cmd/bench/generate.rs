@@ -32,7 +32,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let doc = crate::cmd::generate::load_scene(None)?;
     let mut results = serde_json::Map::new();
     for (width, height) in [(320u32, 240u32), (640, 480)] {
-        let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+        let renderer =
+            renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
         let adapter = renderer.adapter().clone();
         let run = RunParams {
             parallax_version: env!("CARGO_PKG_VERSION").into(),
@@ -47,7 +48,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             image_format: ImageFormat::Png,
             jpeg_quality: 95,
             side_by_side: false,
-            render: RenderSettings { msaa: args.msaa, shadows: true, shadow_map_size: 2048 },
+            render: RenderSettings {
+                msaa: args.msaa,
+                shadows: true,
+                shadow_map_size: 2048,
+            },
             recipe: doc.recipe.clone(),
             adapter: AdapterInfo::from(&adapter),
         };
@@ -65,11 +70,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         drop(maker);
 
         // End-to-end: a real run into a scratch folder.
-        let dir = std::env::temp_dir().join(format!("parallax-bench-generate-{}-{width}x{height}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!(
+            "parallax-bench-generate-{}-{width}x{height}",
+            std::process::id()
+        ));
         let _ = std::fs::remove_dir_all(&dir);
-        let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
-        let summary = dataset::generate::generate(doc.scene.clone(), &run, Shard::WHOLE, &dir, false, renderer, &|_| {})
-            .with_context(|| format!("benchmark run in {} failed", dir.display()))?;
+        let renderer =
+            renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+        let summary = dataset::generate::generate(
+            doc.scene.clone(),
+            &run,
+            Shard::WHOLE,
+            &dir,
+            false,
+            renderer,
+            &|_| {},
+        )
+        .with_context(|| format!("benchmark run in {} failed", dir.display()))?;
         let _ = std::fs::remove_dir_all(&dir);
         let end_to_end = summary.rendered as f64 / summary.wall.as_secs_f64();
         let per_pair_ms = |d: std::time::Duration| 1000.0 * d.as_secs_f64() / args.pairs as f64;

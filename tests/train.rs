@@ -1,0 +1,355 @@
+//! End-to-end tests of `parallax prep`, `train`, `eval` and `predict` on a tiny hand-made
+//! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const W: u32 = 32;
+const H: u32 = 24;
+
+fn parallax(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_parallax"))
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .expect("run parallax")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = parallax(args);
+    assert!(
+        out.status.success(),
+        "parallax {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = parallax(args);
+    assert!(!out.status.success(), "parallax {args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+/// A pair whose views show a bright square: nearer looks bigger and shifts more.
+fn write_pair(root: &Path, index: u64, distance: f64) {
+    let size = (40.0 / distance).round() as i64;
+    let disparity = (24.0 / distance).round() as i64;
+    for (view, shift) in [(1, disparity / 2), (2, -disparity / 2)] {
+        let (cx, cy) = (W as i64 / 2 + shift, H as i64 / 2);
+        let img = image::RgbImage::from_fn(W, H, |x, y| {
+            let inside = (x as i64 - cx).abs() <= size / 2 && (y as i64 - cy).abs() <= size / 2;
+            if inside {
+                image::Rgb([230, 200, 40])
+            } else {
+                image::Rgb([30, 40, 60])
+            }
+        });
+        img.save(root.join(format!("images/{index:06}_{view}.png")))
+            .unwrap();
+    }
+    let cam = |n: u32| {
+        serde_json::json!({
+            "image": format!("images/{index:06}_{n}.png"), "image_size": {"width": W, "height": H},
+            "K": [[30.0, 0.0, 16.0], [0.0, 30.0, 12.0], [0.0, 0.0, 1.0]],
+            "R_world_to_cam": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            "t_world_to_cam": [0.0, 0.0, 0.0], "position_world": [0.0, 0.0, 0.0],
+            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, 0.2, -0.1],
+            "distance_m": distance, "visible_fraction": 1.0
+        })
+    };
+    let label = serde_json::json!({
+        "schema": "parallax.pair/1", "index": index, "seed": 1, "conventions": "test",
+        "target": {"name": "box", "center_world": [0.0, 0.0, 0.0], "size_m": 0.2},
+        "cameras": [cam(1), cam(2)], "distance_m": distance
+    });
+    std::fs::write(
+        root.join(format!("labels/{index:06}.json")),
+        label.to_string(),
+    )
+    .unwrap();
+}
+
+fn make_dataset(root: &Path, n: u64) -> Vec<f64> {
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    std::fs::create_dir_all(root.join("labels")).unwrap();
+    let mut index = String::new();
+    let mut distances = Vec::new();
+    for i in 0..n {
+        let d = 2.0 + (i % 8) as f64 * 0.5;
+        write_pair(root, i, d);
+        distances.push(d);
+        index += &serde_json::json!({
+            "index": i, "label": format!("labels/{i:06}.json"),
+            "images": [format!("images/{i:06}_1.png"), format!("images/{i:06}_2.png")],
+            "distance_m": d, "target": "box"
+        })
+        .to_string();
+        index.push('\n');
+    }
+    std::fs::write(root.join("index.jsonl"), index).unwrap();
+    distances
+}
+
+const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
+  {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
+    vec![
+        "train",
+        "--data",
+        data,
+        "--out",
+        out,
+        "--model",
+        model,
+        "--epochs",
+        epochs,
+        "--batch",
+        "4",
+        "--lr",
+        "0.003",
+        "--no-resize",
+        "--layout",
+        "side-by-side",
+        "--colour",
+        "grey",
+        "--val-fraction",
+        "0",
+        "--quiet",
+        "--checkpoint-every",
+        "3",
+    ]
+}
+
+#[test]
+fn prep_writes_hand_computed_pixels() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.png");
+    // 4×4, value 10·x + 50·y in every channel.
+    image::RgbImage::from_fn(4, 4, |x, y| image::Rgb([(10 * x + 50 * y) as u8; 3]))
+        .save(&a)
+        .unwrap();
+    let out = dir.path().join("out");
+    ok(&[
+        "prep",
+        s(&a),
+        "--out",
+        s(&out),
+        "--no-resize",
+        "--crop",
+        "25",
+        "--alpha",
+        "2",
+        "--beta",
+        "-30",
+        "--colour",
+        "grey",
+    ]);
+    let img = image::open(out.join("a.png")).unwrap().to_luma8();
+    // Crop keeps x, y ∈ {1, 2}: 60, 70 / 110, 120 → |2v − 30| = 90, 110 / 190, 210.
+    assert_eq!((img.width(), img.height()), (2, 2));
+    assert_eq!(img.into_raw(), [90, 110, 190, 210]);
+    ok(&[
+        "prep",
+        s(&a),
+        s(&a),
+        "--pairs",
+        "--out",
+        s(&out),
+        "--size",
+        "2x1",
+    ]);
+    let joined = image::open(out.join("a+a.png")).unwrap().to_luma8();
+    assert_eq!((joined.width(), joined.height()), (4, 1));
+    let e = fails(&["prep", s(&dir.path().join("missing.png")), "--out", s(&out)]);
+    assert!(e.contains("missing.png"), "{e}");
+}
+
+#[test]
+fn train_eval_predict_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let distances = make_dataset(&data, 16);
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, MODEL).unwrap();
+    let run = dir.path().join("run");
+    ok(&train_args(s(&data), s(&run), s(&model), "40"));
+
+    // Over-fitting: the training loss falls at least 10×.
+    let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = metrics
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 40);
+    let (first, last) = (
+        lines[0]["train_loss"].as_f64().unwrap(),
+        lines[39]["train_loss"].as_f64().unwrap(),
+    );
+    assert!(
+        last * 10.0 <= first,
+        "loss fell only from {first} to {last}"
+    );
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["input_shape"], serde_json::json!([1, 24, 64]));
+    assert_eq!(config["prep"]["colour"], "grey");
+    assert!(config["normalisation"]["scale"][0].as_f64().unwrap() > 0.0);
+    for f in [
+        "model.bpk",
+        "model.safetensors",
+        "loss.png",
+        "mape.png",
+        "filters.png",
+        "checkpoint/optim.bpk",
+    ] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+
+    // eval --json equals statistics computed here from predict --json on every pair.
+    let report: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&data),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(report["count"], 16);
+    let mut abs = Vec::new();
+    let mut rel = 0.0;
+    for (i, d) in distances.iter().enumerate() {
+        let p: serde_json::Value = serde_json::from_str(&ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--json",
+            "--left",
+            s(&data.join(format!("images/{i:06}_1.png"))),
+            "--right",
+            s(&data.join(format!("images/{i:06}_2.png"))),
+        ]))
+        .unwrap();
+        let e = (p["distance_m"].as_f64().unwrap() - d).abs();
+        abs.push(e);
+        rel += e / d;
+    }
+    let n = abs.len() as f64;
+    let close = |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() < 1e-5;
+    assert!(close(&report["mape_percent"], 100.0 * rel / n), "{report}");
+    assert!(
+        close(&report["mae_m"], abs.iter().sum::<f64>() / n),
+        "{report}"
+    );
+    assert!(close(
+        &report["rmse_m"],
+        (abs.iter().map(|e| e * e).sum::<f64>() / n).sqrt()
+    ));
+    assert!(close(
+        &report["distance"]["max"],
+        abs.iter().cloned().fold(0.0, f64::max)
+    ));
+    assert!(close(
+        &report["distance"]["min"],
+        abs.iter().cloned().fold(f64::INFINITY, f64::min)
+    ));
+    assert!(report["mape_percent"].as_f64().unwrap() < 10.0, "{report}");
+    let table = ok(&["eval", "--run", s(&run), "--data", s(&data)]);
+    assert!(
+        table.contains("average") && table.contains("MAPE"),
+        "{table}"
+    );
+
+    // Resume: stopping after 5 steps and resuming ends exactly where the full run ended.
+    let part = dir.path().join("part");
+    let mut args = train_args(s(&data), s(&part), s(&model), "40");
+    args.extend(["--stop-after", "5"]);
+    ok(&args);
+    assert!(!part.join("model.safetensors").exists());
+    let resume_args = [
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&part),
+        "--resume",
+        "--quiet",
+    ];
+    ok(&resume_args);
+    assert!(
+        std::fs::read(run.join("model.safetensors")).unwrap()
+            == std::fs::read(part.join("model.safetensors")).unwrap(),
+        "resumed weights differ"
+    );
+    // Fine-tuning from the run with a MAPE goal it already meets stops at the first validation.
+    let tuned = dir.path().join("tuned");
+    let mut args = train_args(s(&data), s(&tuned), s(&model), "5");
+    let vf = args.iter().position(|a| *a == "--val-fraction").unwrap();
+    args[vf + 1] = "0.3";
+    args.extend(["--init", s(&run), "--until-mape", "50"]);
+    let out = parallax(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("reached 50 %"), "{err}");
+    let m = std::fs::read_to_string(tuned.join("metrics.jsonl")).unwrap();
+    assert_eq!(m.lines().count(), 1, "{m}");
+
+    // Errors: a missing run, a mismatched pair, an existing run without --resume.
+    let e = fails(&[
+        "eval",
+        "--run",
+        s(&dir.path().join("nope")),
+        "--data",
+        s(&data),
+    ]);
+    assert!(e.contains("config.json"), "{e}");
+    let small = dir.path().join("small.png");
+    image::RgbImage::new(16, 12).save(&small).unwrap();
+    let e = fails(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&small),
+        "--right",
+        s(&data.join("images/000000_2.png")),
+    ]);
+    assert!(e.contains("differ in size") || e.contains("size"), "{e}");
+    let e = fails(&train_args(s(&data), s(&run), s(&model), "1"));
+    assert!(e.contains("--resume"), "{e}");
+}
+
+#[test]
+fn corrupt_image_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, 6);
+    std::fs::write(data.join("images/000004_1.png"), b"not a png").unwrap();
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, MODEL).unwrap();
+    let out = dir.path().join("run");
+    let e = fails(&train_args(s(&data), s(&out), s(&model), "1"));
+    assert!(e.contains("000004_1.png"), "{e}");
+    let out2 = dir.path().join("run2");
+    let e = fails(&[
+        "train",
+        "--data",
+        s(&dir.path().join("absent")),
+        "--out",
+        s(&out2),
+        "--quiet",
+    ]);
+    assert!(e.contains("absent"), "{e}");
+}

@@ -1,0 +1,606 @@
+//! Setting up a run (pairs, split, normalisation, input shape) and the training loop with
+//! validation, metrics, checkpoints, resume and the MAPE goal.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use dataset::prep::PrepConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::loader::{self, BatchStream, LoaderConfig, Sample};
+use crate::loss::Loss;
+use crate::metrics::{Report, relative_error};
+use crate::model::{ModelSpec, Net};
+use crate::optim::OptimSpec;
+use crate::run::{Progress, RUN_SCHEMA, RunConfig, RunDir, read_model, write_atomic, write_json};
+use crate::target::{Normalisation, Target};
+use crate::{Error, Result};
+
+/// What the user chose for a new run; [`prepare`] completes it into a [`RunConfig`].
+#[derive(Debug, Clone)]
+pub struct RunSetup {
+    /// Dataset folders.
+    pub data: Vec<PathBuf>,
+    /// Preset name or model file name (for the record).
+    pub model_name: String,
+    /// The network.
+    pub model: ModelSpec,
+    /// Preprocessing.
+    pub prep: PrepConfig,
+    /// Target.
+    pub target: Target,
+    /// Loss.
+    pub loss: Loss,
+    /// Optimiser.
+    pub optimiser: OptimSpec,
+    /// Learning rate.
+    pub lr: f64,
+    /// Batch size.
+    pub batch: usize,
+    /// Epochs.
+    pub epochs: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Validation fraction.
+    pub val_fraction: f64,
+    /// Checkpoint interval in steps (0 = epoch ends only).
+    pub checkpoint_every: u64,
+    /// Validation interval in steps (0 = epoch ends only).
+    pub val_every: u64,
+    /// MAPE goal, percent.
+    pub until_mape: Option<f64>,
+    /// Run to take initial weights from.
+    pub init_from: Option<PathBuf>,
+}
+
+/// The pairs of a run, split and with targets.
+pub struct RunData {
+    /// Training samples.
+    pub train: Arc<Vec<Sample>>,
+    /// Validation samples.
+    pub val: Arc<Vec<Sample>>,
+}
+
+/// List the datasets, read targets and split.
+pub fn load_data(data: &[PathBuf], target: Target, val_fraction: f64) -> Result<RunData> {
+    let pairs = dataset::reader::list_pairs_all(data)?;
+    let all = loader::samples(pairs, target)?;
+    let (train, val) = loader::split(all, data, val_fraction);
+    if train.is_empty() {
+        return Err(Error::Invalid(format!(
+            "no training pairs left after holding out {:.0} % for validation",
+            val_fraction * 100.0
+        )));
+    }
+    Ok(RunData {
+        train: Arc::new(train),
+        val: Arc::new(val),
+    })
+}
+
+/// Complete a setup: input shape from the first training image, normalisation from the
+/// training targets, model checked against the input.
+pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
+    if setup.batch == 0 || setup.epochs == 0 {
+        return Err(Error::Invalid(
+            "batch size and epochs must be at least 1".into(),
+        ));
+    }
+    if !(setup.lr.is_finite() && setup.lr > 0.0) {
+        return Err(Error::Invalid("the learning rate must be > 0".into()));
+    }
+    if !(0.0..1.0).contains(&setup.val_fraction) {
+        return Err(Error::Invalid(
+            "the validation fraction must be in [0, 1)".into(),
+        ));
+    }
+    if setup.loss == Loss::Msle && setup.target != Target::Distance {
+        return Err(Error::Invalid(
+            "msle needs positive targets: use it with --target distance".into(),
+        ));
+    }
+    setup.prep.validate()?;
+    let first = &data.train[0].pair.images[0];
+    let size = image::image_dimensions(first).map_err(|e| dataset::Error::Image {
+        path: first.clone(),
+        message: format!("cannot read the image size: {e}"),
+    })?;
+    let input_shape = setup.prep.input_shape(size.0, size.1)?;
+    setup.model.check(input_shape)?;
+    let normalisation = match &setup.init_from {
+        // Fine-tuning keeps the normalisation the weights were trained with.
+        Some(other) => {
+            let other_dir = RunDir::new(other);
+            let base = other_dir.load_config()?;
+            if base.model != setup.model
+                || base.input_shape != input_shape
+                || base.target != setup.target
+            {
+                return Err(Error::Run {
+                    path: other.clone(),
+                    message: format!(
+                        "--init needs the same model, input shape and target: that run has {} with \
+                         input {:?} and target {:?}, this one {} with input {:?} and target {:?}",
+                        base.model_name,
+                        base.input_shape,
+                        base.target,
+                        setup.model_name,
+                        input_shape,
+                        setup.target
+                    ),
+                });
+            }
+            base.normalisation
+        }
+        None => {
+            let targets: Vec<Vec<f64>> = data.train.iter().map(|s| s.target.clone()).collect();
+            Normalisation::fit(
+                &targets,
+                setup.target.outputs(),
+                setup.model.output_activation,
+            )?
+        }
+    };
+    Ok(RunConfig {
+        schema: RUN_SCHEMA.into(),
+        model_name: setup.model_name,
+        model: setup.model,
+        prep: setup.prep,
+        input_shape,
+        target: setup.target,
+        normalisation,
+        loss: setup.loss,
+        optimiser: setup.optimiser,
+        lr: setup.lr,
+        batch: setup.batch,
+        epochs: setup.epochs,
+        seed: setup.seed,
+        val_fraction: setup.val_fraction,
+        checkpoint_every: setup.checkpoint_every,
+        until_mape: setup.until_mape,
+        val_every: setup.val_every,
+        data: setup.data,
+        init_from: setup.init_from,
+        counts: [data.train.len(), data.val.len()],
+    })
+}
+
+/// Progress of one training step, for a progress bar.
+#[derive(Debug, Clone)]
+pub struct StepInfo {
+    /// Epoch (0-based).
+    pub epoch: u64,
+    /// Batch within the epoch (1-based, done).
+    pub batch: usize,
+    /// Batches per epoch.
+    pub batches: usize,
+    /// Steps done.
+    pub step: u64,
+    /// Running mean training loss of this epoch.
+    pub loss: f64,
+    /// Running training MAPE of this epoch, percent.
+    pub mape: f64,
+    /// Training throughput of this session.
+    pub samples_per_s: f64,
+}
+
+/// One line of `metrics.jsonl`, written after every validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsLine {
+    /// Epoch (0-based) the validation happened in.
+    pub epoch: u64,
+    /// Steps done.
+    pub step: u64,
+    /// Whether this closes an epoch.
+    pub epoch_end: bool,
+    /// Mean training loss since the previous line.
+    pub train_loss: f64,
+    /// Training MAPE since the previous line, percent.
+    pub train_mape: f64,
+    /// Validation loss (absent without validation pairs).
+    pub val_loss: Option<f64>,
+    /// Validation MAPE, percent.
+    pub val_mape: Option<f64>,
+    /// Validation MAE, metres.
+    pub val_mae_m: Option<f64>,
+    /// Training seconds so far.
+    pub elapsed_s: f64,
+}
+
+/// Options of one training session that are not part of the run's config.
+#[derive(Debug, Clone, Copy)]
+pub struct SessionOptions {
+    /// Loader threads and prefetch depth.
+    pub loader: LoaderConfig,
+    /// Stop (with a checkpoint) after this many steps in total — to time-box a session; resume
+    /// later with `--resume`.
+    pub stop_after_steps: Option<u64>,
+}
+
+/// How a session ended.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Steps done in total.
+    pub steps: u64,
+    /// Epochs completed.
+    pub epochs: u64,
+    /// Training seconds in total.
+    pub elapsed_s: f64,
+    /// Whether the run is finished (else it was stopped and can be resumed).
+    pub finished: bool,
+    /// Seconds until validation MAPE first reached the goal, if it did.
+    pub goal_reached_s: Option<f64>,
+    /// Last validation MAPE.
+    pub last_val_mape: Option<f64>,
+    /// Last metrics line.
+    pub last: Option<MetricsLine>,
+}
+
+/// Callbacks of a session (progress bar, log lines).
+pub trait Observer {
+    /// After every step.
+    fn step(&mut self, _info: &StepInfo) {}
+    /// After every validation.
+    fn validated(&mut self, _line: &MetricsLine) {}
+}
+
+/// An observer that ignores everything.
+pub struct Quiet;
+impl Observer for Quiet {}
+
+/// The training device: burn's flex CPU backend with autodiff.
+pub fn train_device() -> Device {
+    Device::flex().autodiff()
+}
+
+/// The inference device: flex without autodiff.
+pub fn infer_device() -> Device {
+    Device::flex()
+}
+
+/// Build a fresh model for `config` (seeded), with weights from `init_from` if given.
+pub fn fresh_model(config: &RunConfig, device: &Device) -> Result<Net> {
+    device.seed(config.seed);
+    let net = config
+        .model
+        .build(config.input_shape, config.target.outputs(), device)?;
+    match &config.init_from {
+        Some(other) => {
+            let other = RunDir::new(other);
+            let path = if other.model().is_file() {
+                other.model()
+            } else {
+                other.checkpoint().join("model.bpk")
+            };
+            read_model(net, &path)
+        }
+        None => Ok(net),
+    }
+}
+
+/// Norm tensors (`1 × outputs`) on `device`.
+fn norm_tensors(n: &Normalisation, device: &Device) -> (Tensor<2>, Tensor<2>) {
+    let k = n.scale.len();
+    let t = |v: &[f64]| {
+        Tensor::<2>::from_data(
+            TensorData::new(v.iter().map(|&x| x as f32).collect::<Vec<f32>>(), [1, k]),
+            device,
+        )
+    };
+    (t(&n.scale), t(&n.offset))
+}
+
+/// Input and normalised target tensors of a batch.
+fn batch_tensors(
+    batch: &loader::Batch,
+    config: &RunConfig,
+    device: &Device,
+) -> (Tensor<4>, Tensor<2>) {
+    let [c, h, w] = config.input_shape;
+    let x = Tensor::<4>::from_data(
+        TensorData::new(batch.inputs.clone(), [batch.len, c, h, w]),
+        device,
+    );
+    let k = config.target.outputs();
+    let y = Tensor::<2>::from_data(
+        TensorData::new(
+            config.normalisation.normalise(&batch.targets),
+            [batch.len, k],
+        ),
+        device,
+    );
+    (x, y)
+}
+
+fn tensor_values(t: Tensor<2>) -> Result<Vec<f32>> {
+    t.into_data()
+        .try_into_vec::<f32>()
+        .map_err(|e| Error::Invalid(format!("reading a tensor failed: {e:?}")))
+}
+
+/// Predictions (metres) for samples in order, plus the mean loss.
+pub fn predict_samples(
+    net: &Net,
+    config: &RunConfig,
+    samples: &Arc<Vec<Sample>>,
+    loader: LoaderConfig,
+) -> Result<(Vec<Vec<f64>>, f64)> {
+    let device = infer_device();
+    let net = net.valid();
+    let (scale, offset) = norm_tensors(&config.normalisation, &device);
+    let order: Vec<usize> = (0..samples.len()).collect();
+    let stream = BatchStream::new(
+        samples.clone(),
+        &config.prep,
+        config.input_shape,
+        &order,
+        config.batch,
+        0,
+        loader,
+    );
+    let k = config.target.outputs();
+    let mut preds = Vec::with_capacity(samples.len());
+    let (mut loss_sum, mut n) = (0.0, 0usize);
+    for batch in stream {
+        let batch = batch?;
+        let (x, y) = batch_tensors(&batch, config, &device);
+        let p = net.forward(x);
+        let loss = config
+            .loss
+            .compute(p.clone(), y, scale.clone(), offset.clone())
+            .into_scalar::<f32>() as f64;
+        loss_sum += loss * batch.len as f64;
+        n += batch.len;
+        let values = config.normalisation.denormalise(&tensor_values(p)?);
+        preds.extend(values.chunks(k).map(<[f64]>::to_vec));
+    }
+    Ok((preds, loss_sum / n.max(1) as f64))
+}
+
+/// Evaluate a model on samples: the error report in metres and the mean loss.
+pub fn evaluate(
+    net: &Net,
+    config: &RunConfig,
+    samples: &Arc<Vec<Sample>>,
+    loader: LoaderConfig,
+) -> Result<(Report, f64)> {
+    let (preds, loss) = predict_samples(net, config, samples, loader)?;
+    let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
+    Ok((Report::compute(config.target, &preds, &truths), loss))
+}
+
+/// Train (or resume) the run in `run`. A fresh run writes `config.json` first.
+pub fn train(
+    run: &RunDir,
+    config: &RunConfig,
+    data: &RunData,
+    resume: bool,
+    options: SessionOptions,
+    observer: &mut dyn Observer,
+) -> Result<Summary> {
+    let device = train_device();
+    let mut net = fresh_model(config, &device)?;
+    let mut optim: ModuleOptimizer = config.optimiser.build();
+    let mut progress = Progress {
+        step: 0,
+        epoch: 0,
+        batch_in_epoch: 0,
+        elapsed_s: 0.0,
+        finished: false,
+        loss_sum: 0.0,
+        mape_sum: 0.0,
+        samples: 0,
+    };
+    let mut history: Vec<MetricsLine> = Vec::new();
+    if resume {
+        let (n, o, p) = run.load_checkpoint(net, optim)?;
+        (net, optim, progress) = (n, o, p);
+        // Keep the metrics written up to the checkpoint; later lines are redone.
+        if let Ok(text) = std::fs::read_to_string(run.metrics()) {
+            history = text
+                .lines()
+                .filter_map(|l| serde_json::from_str::<MetricsLine>(l).ok())
+                .filter(|l| l.step <= progress.step)
+                .collect();
+        }
+    } else {
+        std::fs::create_dir_all(&run.root).map_err(Error::io(&run.root))?;
+        write_json(&run.config(), config)?;
+    }
+    write_metrics(&run.metrics(), &history)?;
+    let goal_already = history
+        .iter()
+        .find(|l| goal_met(config, l.val_mape))
+        .map(|l| l.elapsed_s);
+    let mut summary = Summary {
+        steps: progress.step,
+        epochs: progress.epoch,
+        elapsed_s: progress.elapsed_s,
+        finished: progress.finished,
+        goal_reached_s: goal_already,
+        last_val_mape: history.last().and_then(|l| l.val_mape),
+        last: history.last().cloned(),
+    };
+    if progress.finished {
+        return Ok(summary);
+    }
+
+    let (scale, offset) = norm_tensors(&config.normalisation, &device);
+    let k = config.target.outputs();
+    let session_start = Instant::now();
+    let base_elapsed = progress.elapsed_s;
+    let mut session_samples = 0usize;
+    let (mut loss_acc, mut mape_acc, mut seen) =
+        (progress.loss_sum, progress.mape_sum, progress.samples);
+    let batches_per_epoch = data.train.len().div_ceil(config.batch);
+    let mut stopped = false;
+
+    'epochs: while progress.epoch < config.epochs {
+        let order = loader::epoch_order(data.train.len(), config.seed, progress.epoch, true);
+        let stream = BatchStream::new(
+            data.train.clone(),
+            &config.prep,
+            config.input_shape,
+            &order,
+            config.batch,
+            progress.batch_in_epoch as usize,
+            options.loader,
+        );
+        for batch in stream {
+            let batch = batch?;
+            // Dropout draws from burn's global RNG: reseed per step so a resumed run draws
+            // exactly what the uninterrupted one would have.
+            device.seed(loader::splitmix64(
+                config.seed ^ (progress.step + 1).rotate_left(17),
+            ));
+            let (x, y) = batch_tensors(&batch, config, &device);
+            let pred = net.forward(x);
+            let loss = config
+                .loss
+                .compute(pred.clone(), y, scale.clone(), offset.clone());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(config.lr, net, grads);
+            let loss_value = loss.into_scalar::<f32>() as f64;
+            if !loss_value.is_finite() {
+                return Err(Error::Invalid(format!(
+                    "the loss became {loss_value} at step {}: lower --lr or pick another loss",
+                    progress.step + 1
+                )));
+            }
+            let p = config
+                .normalisation
+                .denormalise(&tensor_values(pred.detach())?);
+            let mape: f64 = p
+                .chunks(k)
+                .zip(batch.targets.chunks(k))
+                .map(|(p, t)| relative_error(p, t))
+                .sum();
+            loss_acc += loss_value * batch.len as f64;
+            mape_acc += 100.0 * mape;
+            seen += batch.len;
+            session_samples += batch.len;
+            progress.step += 1;
+            progress.batch_in_epoch += 1;
+            progress.elapsed_s = base_elapsed + session_start.elapsed().as_secs_f64();
+            observer.step(&StepInfo {
+                epoch: progress.epoch,
+                batch: progress.batch_in_epoch as usize,
+                batches: batches_per_epoch,
+                step: progress.step,
+                loss: loss_acc / seen.max(1) as f64,
+                mape: mape_acc / seen.max(1) as f64,
+                samples_per_s: session_samples as f64 / session_start.elapsed().as_secs_f64(),
+            });
+            let epoch_end = progress.batch_in_epoch as usize >= batches_per_epoch;
+            if epoch_end {
+                progress.epoch += 1;
+                progress.batch_in_epoch = 0;
+            }
+            let validate =
+                epoch_end || (config.val_every > 0 && progress.step % config.val_every == 0);
+            if validate {
+                let line = validation_line(
+                    &net,
+                    config,
+                    data,
+                    options.loader,
+                    &progress,
+                    epoch_end,
+                    (loss_acc, mape_acc, seen),
+                )?;
+                (loss_acc, mape_acc, seen) = (0.0, 0.0, 0);
+                if summary.goal_reached_s.is_none() && goal_met(config, line.val_mape) {
+                    summary.goal_reached_s = Some(line.elapsed_s);
+                }
+                summary.last_val_mape = line.val_mape;
+                observer.validated(&line);
+                history.push(line.clone());
+                summary.last = Some(line);
+                write_metrics(&run.metrics(), &history)?;
+            }
+            let goal = summary.goal_reached_s.is_some() && config.until_mape.is_some();
+            let done = goal || progress.epoch >= config.epochs;
+            let stop = options.stop_after_steps.is_some_and(|s| progress.step >= s);
+            let periodic =
+                config.checkpoint_every > 0 && progress.step % config.checkpoint_every == 0;
+            if done {
+                progress.finished = true;
+            }
+            if done || stop || periodic || epoch_end {
+                (progress.loss_sum, progress.mape_sum, progress.samples) =
+                    (loss_acc, mape_acc, seen);
+                run.save_checkpoint(&net, &optim, &progress)?;
+            }
+            if done {
+                break 'epochs;
+            }
+            if stop {
+                stopped = true;
+                break 'epochs;
+            }
+        }
+    }
+    if !stopped {
+        // The last step saved the finished checkpoint; the final weights and plots remain.
+        progress.finished = true;
+        run.save_final(&net.valid())?;
+        crate::plot::write_plots(run, &history, &net)?;
+    }
+    summary.steps = progress.step;
+    summary.epochs = progress.epoch;
+    summary.elapsed_s = progress.elapsed_s;
+    summary.finished = progress.finished;
+    Ok(summary)
+}
+
+fn goal_met(config: &RunConfig, val_mape: Option<f64>) -> bool {
+    matches!((config.until_mape, val_mape), (Some(goal), Some(m)) if m <= goal)
+}
+
+fn validation_line(
+    net: &Net,
+    config: &RunConfig,
+    data: &RunData,
+    loader: LoaderConfig,
+    progress: &Progress,
+    epoch_end: bool,
+    (loss_acc, mape_acc, seen): (f64, f64, usize),
+) -> Result<MetricsLine> {
+    let (val_loss, val_mape, val_mae_m) = if data.val.is_empty() {
+        (None, None, None)
+    } else {
+        let (report, loss) = evaluate(net, config, &data.val, loader)?;
+        (Some(loss), Some(report.mape_percent), Some(report.mae_m))
+    };
+    Ok(MetricsLine {
+        epoch: if epoch_end {
+            progress.epoch - 1
+        } else {
+            progress.epoch
+        },
+        step: progress.step,
+        epoch_end,
+        train_loss: loss_acc / seen.max(1) as f64,
+        train_mape: mape_acc / seen.max(1) as f64,
+        val_loss,
+        val_mape,
+        val_mae_m,
+        elapsed_s: progress.elapsed_s,
+    })
+}
+
+fn write_metrics(path: &Path, lines: &[MetricsLine]) -> Result<()> {
+    let mut text = String::new();
+    for l in lines {
+        text += &serde_json::to_string(l).map_err(|e| Error::Json {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        text.push('\n');
+    }
+    write_atomic(path, text.as_bytes())
+}

@@ -1,0 +1,353 @@
+//! Library-level training tests on a tiny hand-made dataset: over-fitting, save/load round trip,
+//! resume equals an uninterrupted run, loader determinism and errors.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use dataset::prep::{ColourMode, Layout, PrepConfig};
+use trainer::loader::{self, BatchStream, LoaderConfig};
+use trainer::loss::Loss;
+use trainer::model::ModelSpec;
+use trainer::optim::OptimSpec;
+use trainer::run::RunDir;
+use trainer::target::Target;
+use trainer::train::{self, Quiet, RunSetup, SessionOptions};
+
+/// burn's flex RNG is process-global: training tests must not interleave.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+const W: u32 = 32;
+const H: u32 = 24;
+
+/// A pair whose views show a bright square: nearer targets look bigger and shift more
+/// between the views, as in a real stereo pair.
+fn write_pair(root: &Path, index: u64, distance: f64) {
+    let size = (40.0 / distance).round() as i64;
+    let disparity = (24.0 / distance).round() as i64;
+    for (view, shift) in [(1, disparity / 2), (2, -disparity / 2)] {
+        let cx = W as i64 / 2 + shift;
+        let cy = H as i64 / 2;
+        let img = image::RgbImage::from_fn(W, H, |x, y| {
+            let inside = (x as i64 - cx).abs() <= size / 2 && (y as i64 - cy).abs() <= size / 2;
+            if inside {
+                image::Rgb([230, 200, 40])
+            } else {
+                image::Rgb([30, 40, 60])
+            }
+        });
+        img.save(root.join(format!("images/{index:06}_{view}.png")))
+            .unwrap();
+    }
+    let cam = |n: u32| {
+        serde_json::json!({
+            "image": format!("images/{index:06}_{n}.png"), "image_size": {"width": W, "height": H},
+            "K": [[30.0, 0.0, 16.0], [0.0, 30.0, 12.0], [0.0, 0.0, 1.0]],
+            "R_world_to_cam": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            "t_world_to_cam": [0.0, 0.0, 0.0], "position_world": [0.0, 0.0, 0.0],
+            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, 0.2, -0.1],
+            "distance_m": distance
+        })
+    };
+    let label = serde_json::json!({
+        "schema": "parallax.pair/1", "index": index, "seed": 1,
+        "target": {"name": "box", "center_world": [0.0, 0.0, 0.0], "size_m": 0.2},
+        "cameras": [cam(1), cam(2)], "distance_m": distance
+    });
+    std::fs::write(
+        root.join(format!("labels/{index:06}.json")),
+        label.to_string(),
+    )
+    .unwrap();
+}
+
+fn make_dataset(root: &Path, n: u64, first_index: u64) {
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    std::fs::create_dir_all(root.join("labels")).unwrap();
+    let mut index = String::new();
+    for i in first_index..first_index + n {
+        let d = 2.0 + (i % 8) as f64 * 0.5;
+        write_pair(root, i, d);
+        index += &serde_json::json!({
+            "index": i, "label": format!("labels/{i:06}.json"),
+            "images": [format!("images/{i:06}_1.png"), format!("images/{i:06}_2.png")],
+            "distance_m": d, "target": "box"
+        })
+        .to_string();
+        index.push('\n');
+    }
+    std::fs::write(root.join("index.jsonl"), index).unwrap();
+}
+
+fn tiny_model() -> ModelSpec {
+    serde_json::from_str(
+        r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
+        {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"flatten"},
+        {"type":"dense","units":32}],"output_activation":"linear"}"#,
+    )
+    .unwrap()
+}
+
+fn setup(data: Vec<PathBuf>, epochs: u64, val_fraction: f64) -> RunSetup {
+    RunSetup {
+        data,
+        model_name: "tiny".into(),
+        model: tiny_model(),
+        prep: PrepConfig {
+            colour: ColourMode::Grey,
+            resize: None,
+            layout: Layout::SideBySide,
+            ..PrepConfig::default()
+        },
+        target: Target::Distance,
+        loss: Loss::Mse,
+        optimiser: OptimSpec::Adam { weight_decay: 0.0 },
+        lr: 3e-3,
+        batch: 4,
+        epochs,
+        seed: 7,
+        val_fraction,
+        checkpoint_every: 5,
+        val_every: 0,
+        until_mape: None,
+        init_from: None,
+    }
+}
+
+const LOADER: LoaderConfig = LoaderConfig {
+    workers: 2,
+    prefetch: 3,
+};
+
+fn session(stop: Option<u64>) -> SessionOptions {
+    SessionOptions {
+        loader: LOADER,
+        stop_after_steps: stop,
+    }
+}
+
+#[test]
+fn overfits_and_round_trips() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, 16, 0);
+    let s = setup(vec![data.clone()], 40, 0.0);
+    let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
+    let config = train::prepare(s, &run_data).unwrap();
+    assert_eq!(config.input_shape, [1, 24, 64]);
+    let run = RunDir::new(dir.path().join("run"));
+    let summary = train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
+    assert!(summary.finished && summary.steps == 40 * 4);
+    let metrics = std::fs::read_to_string(run.metrics()).unwrap();
+    let lines: Vec<serde_json::Value> = metrics
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 40);
+    let first = lines[0]["train_loss"].as_f64().unwrap();
+    let last = lines[39]["train_loss"].as_f64().unwrap();
+    assert!(
+        last * 10.0 <= first,
+        "loss fell only from {first} to {last}"
+    );
+    for f in trainer::plot::plot_files(&run) {
+        assert!(image::open(&f).is_ok(), "{} is not a PNG", f.display());
+    }
+    // The safetensors header names tensors the PyTorch way, dense weights as [out, in].
+    let st = std::fs::read(run.safetensors()).unwrap();
+    let n = u64::from_le_bytes(st[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&st[8..8 + n]).unwrap();
+    let shape = |k: &str| header[k]["shape"].clone();
+    assert_eq!(
+        shape("features.0.conv.weight"),
+        serde_json::json!([8, 1, 3, 3]),
+        "{header}"
+    );
+    assert_eq!(
+        shape("head.1.linear.weight"),
+        serde_json::json!([1, 32]),
+        "{header}"
+    );
+    assert_eq!(header["head.1.linear.weight"]["dtype"], "F32");
+
+    // Reloaded weights predict exactly what the trained network predicts on the pairs.
+    let trained = trainer::infer::Trained::load(&run.root).unwrap();
+    let report = trained.evaluate(&[data.clone()], LOADER).unwrap();
+    assert_eq!(report.count, 16);
+    assert!(
+        report.mape_percent < 10.0,
+        "over-fitted MAPE {}",
+        report.mape_percent
+    );
+    let again = trainer::infer::Trained::load(&run.root).unwrap();
+    let a = trained
+        .predict(
+            &data.join("images/000003_1.png"),
+            &data.join("images/000003_2.png"),
+        )
+        .unwrap();
+    let b = again
+        .predict(
+            &data.join("images/000003_1.png"),
+            &data.join("images/000003_2.png"),
+        )
+        .unwrap();
+    assert_eq!(a, b);
+    assert!((a.distance_m - 3.5).abs() < 0.5, "{a:?}");
+}
+
+#[test]
+fn resume_equals_uninterrupted() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, 12, 0);
+    let mut s = setup(vec![data.clone()], 3, 0.25);
+    // Dropout and SGD momentum exercise the RNG reseeding and the optimiser state.
+    s.model
+        .layers
+        .push(serde_json::from_str(r#"{"type":"dropout","rate":0.3}"#).unwrap());
+    s.optimiser = OptimSpec::Sgd {
+        momentum: 0.9,
+        nesterov: true,
+        weight_decay: 0.0,
+    };
+    let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
+    let config = train::prepare(s, &run_data).unwrap();
+    let full = RunDir::new(dir.path().join("full"));
+    train::train(&full, &config, &run_data, false, session(None), &mut Quiet).unwrap();
+    let parts = RunDir::new(dir.path().join("parts"));
+    let first = train::train(
+        &parts,
+        &config,
+        &run_data,
+        false,
+        session(Some(4)),
+        &mut Quiet,
+    )
+    .unwrap();
+    assert!(!first.finished && first.steps == 4);
+    assert!(!parts.model().exists());
+    let rest = train::train(&parts, &config, &run_data, true, session(None), &mut Quiet).unwrap();
+    assert!(rest.finished);
+    let a = std::fs::read(full.safetensors()).unwrap();
+    let b = std::fs::read(parts.safetensors()).unwrap();
+    assert!(a == b, "resumed weights differ from the uninterrupted run");
+    // The comparison can fail: another seed gives other weights.
+    let mut other_config = config.clone();
+    other_config.seed += 1;
+    let other = RunDir::new(dir.path().join("other"));
+    train::train(
+        &other,
+        &other_config,
+        &run_data,
+        false,
+        session(None),
+        &mut Quiet,
+    )
+    .unwrap();
+    assert!(std::fs::read(other.safetensors()).unwrap() != a);
+    let strip = |p: PathBuf| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v.as_object_mut().unwrap().remove("elapsed_s");
+                v.to_string()
+            })
+            .collect()
+    };
+    assert_eq!(strip(full.metrics()), strip(parts.metrics()));
+}
+
+#[test]
+fn loader_split_shuffle_and_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d1, d2) = (dir.path().join("a"), dir.path().join("b"));
+    make_dataset(&d1, 10, 0);
+    make_dataset(&d2, 6, 100);
+    let roots = vec![d1.clone(), d2.clone()];
+    let data = train::load_data(&roots, Target::XyzWorld, 0.3).unwrap();
+    assert_eq!(data.train.len() + data.val.len(), 16);
+    assert!(!data.val.is_empty() && data.train.iter().any(|s| s.pair.root == d2));
+    // The split depends only on (dataset position, index): same again, and a pair's side does
+    // not change when the other dataset is dropped.
+    let again = train::load_data(&roots, Target::XyzWorld, 0.3).unwrap();
+    let key = |v: &Vec<loader::Sample>| {
+        v.iter()
+            .map(|s| (s.pair.root.clone(), s.pair.index))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(key(&data.val), key(&again.val));
+    let only_a = train::load_data(&roots[..1], Target::XyzWorld, 0.3).unwrap();
+    assert!(key(&only_a.val).iter().all(|k| key(&data.val).contains(k)));
+    assert_eq!(
+        data.train[0].target,
+        vec![2.0 + (data.train[0].pair.index % 8) as f64 * 0.5, 0.2, -0.1]
+    );
+
+    // Shuffles: same seed and epoch → same order; another epoch → another order.
+    let o1 = loader::epoch_order(50, 3, 0, true);
+    assert_eq!(o1, loader::epoch_order(50, 3, 0, true));
+    assert_ne!(o1, loader::epoch_order(50, 3, 1, true));
+    let mut sorted = o1.clone();
+    sorted.sort();
+    assert_eq!(sorted, (0..50).collect::<Vec<_>>());
+
+    // Batches come out in order with the same content whatever the worker count.
+    let prep = PrepConfig {
+        resize: None,
+        ..PrepConfig::default()
+    };
+    let order = loader::epoch_order(data.train.len(), 5, 0, true);
+    let collect = |workers| {
+        BatchStream::new(
+            data.train.clone(),
+            &prep,
+            [1, 24, 64],
+            &order,
+            3,
+            0,
+            LoaderConfig {
+                workers,
+                prefetch: 2,
+            },
+        )
+        .map(|b| b.unwrap())
+        .map(|b| (b.indices, b.inputs))
+        .collect::<Vec<_>>()
+    };
+    let one = collect(1);
+    assert_eq!(one, collect(3));
+    assert_eq!(
+        one.iter().flat_map(|b| b.0.clone()).collect::<Vec<_>>(),
+        order
+    );
+    // Skipping resumes at the right batch.
+    let skipped: Vec<_> =
+        BatchStream::new(data.train.clone(), &prep, [1, 24, 64], &order, 3, 2, LOADER)
+            .map(|b| b.unwrap().indices)
+            .collect();
+    assert_eq!(
+        skipped,
+        one[2..].iter().map(|b| b.0.clone()).collect::<Vec<_>>()
+    );
+
+    // A corrupt image is reported by name.
+    let bad = d2.join("images/000102_2.png");
+    std::fs::write(&bad, b"garbage").unwrap();
+    let all = Arc::new(
+        loader::samples(
+            dataset::reader::list_pairs_all(&roots).unwrap(),
+            Target::Distance,
+        )
+        .unwrap(),
+    );
+    let order: Vec<usize> = (0..all.len()).collect();
+    let err = BatchStream::new(all, &prep, [1, 24, 64], &order, 4, 0, LOADER)
+        .find_map(|b| b.err())
+        .expect("the corrupt image must fail its batch")
+        .to_string();
+    assert!(err.contains("000102_2.png"), "{err}");
+}
