@@ -12,12 +12,14 @@ pub mod fsio;
 pub mod generate;
 pub mod label;
 pub mod layout;
+pub mod lens;
 pub mod manifest;
 pub mod merge;
 pub mod pair;
 pub mod prep;
 pub mod reader;
 pub mod sampling;
+pub mod sensor;
 pub mod shard;
 pub mod verify;
 

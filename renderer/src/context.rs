@@ -24,7 +24,9 @@ impl std::str::FromStr for Backend {
             "auto" => Ok(Self::Auto),
             "vulkan" | "vk" => Ok(Self::Vulkan),
             "gl" | "gles" | "opengl" => Ok(Self::Gl),
-            other => Err(format!("unknown backend `{other}`: expected auto, vulkan or gl")),
+            other => Err(format!(
+                "unknown backend `{other}`: expected auto, vulkan or gl"
+            )),
         }
     }
 }
@@ -78,8 +80,11 @@ impl Gpu {
             memory_hints: wgpu::MemoryHints::MemoryUsage,
             ..Default::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&descriptor))
-            .map_err(|e| Error::Device { adapter: info.name.clone(), message: e.to_string() })?;
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| Error::Device {
+                adapter: info.name.clone(),
+                message: e.to_string(),
+            })?;
         let errors: Arc<Mutex<Vec<String>>> = Arc::default();
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -96,18 +101,31 @@ impl Gpu {
             },
             // GL reports no driver name; the renderer string starts with it (e.g. `llvmpipe`).
             driver: if info.driver.is_empty() {
-                info.name.split_whitespace().next().unwrap_or_default().to_owned()
+                info.name
+                    .split_whitespace()
+                    .next()
+                    .unwrap_or_default()
+                    .to_owned()
             } else {
                 info.driver.clone()
             },
             driver_info: info.driver_info.clone(),
         };
-        Ok(Self { device, queue, description, limits, errors })
+        Ok(Self {
+            device,
+            queue,
+            description,
+            limits,
+            errors,
+        })
     }
 
     /// Turn any error wgpu reported since the last call into `Error::Gpu`.
     pub fn take_errors(&self) -> Result<()> {
-        let mut list = self.errors.lock().map_err(|_| Error::Gpu("error log poisoned".into()))?;
+        let mut list = self
+            .errors
+            .lock()
+            .map_err(|_| Error::Gpu("error log poisoned".into()))?;
         if list.is_empty() {
             return Ok(());
         }

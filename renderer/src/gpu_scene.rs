@@ -79,7 +79,9 @@ fn validate_mesh(object: &str, mesh: &Mesh) -> Result<()> {
         )));
     }
     if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {
-        return Err(Error::Scene(format!("object `{object}`: index {bad} is out of range for {n} vertices")));
+        return Err(Error::Scene(format!(
+            "object `{object}`: index {bad} is out of range for {n} vertices"
+        )));
     }
     Ok(())
 }
@@ -130,7 +132,10 @@ impl Uploader<'_> {
                 for p in &mesh.positions {
                     let p = Vec3::from(*p);
                     if !p.is_finite() {
-                        return Err(Error::Scene(format!("object `{}`: a vertex position is not finite", object.name)));
+                        return Err(Error::Scene(format!(
+                            "object `{}`: a vertex position is not finite",
+                            object.name
+                        )));
                     }
                     bounds = Some(match bounds {
                         None => (p, p),
@@ -140,9 +145,16 @@ impl Uploader<'_> {
                 meshes.push(index);
             }
             if !object.transform.is_finite() {
-                return Err(Error::Scene(format!("object `{}`: transform is not finite", object.name)));
+                return Err(Error::Scene(format!(
+                    "object `{}`: transform is not finite",
+                    object.name
+                )));
             }
-            objects.push(GpuObject { meshes, transform: object.transform, local_bounds: bounds });
+            objects.push(GpuObject {
+                meshes,
+                transform: object.transform,
+                local_bounds: bounds,
+            });
         }
 
         // Geometry: one interleaved vertex buffer, one u32 index buffer.
@@ -151,7 +163,8 @@ impl Uploader<'_> {
         let vertex_bytes = vertex_count as u64 * VERTEX_STRIDE;
         let index_bytes = index_count as u64 * 4;
         let max_buffer = self.limits.max_buffer_size;
-        if vertex_bytes > max_buffer || index_bytes > max_buffer || index_count > u32::MAX as usize {
+        if vertex_bytes > max_buffer || index_bytes > max_buffer || index_count > u32::MAX as usize
+        {
             return Err(Error::Scene(format!(
                 "{vertex_count} vertices / {index_count} indices exceed this adapter's buffer limit of {max_buffer} bytes"
             )));
@@ -178,21 +191,26 @@ impl Uploader<'_> {
         if index_data.is_empty() {
             index_data.push(0);
         }
-        let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("scene vertices"),
-            contents: bytemuck::cast_slice(&vertex_data),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let indices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("scene indices"),
-            contents: bytemuck::cast_slice(&index_data),
-            usage: wgpu::BufferUsages::INDEX,
-        });
+        let vertices = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("scene vertices"),
+                contents: bytemuck::cast_slice(&vertex_data),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+        let indices = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("scene indices"),
+                contents: bytemuck::cast_slice(&index_data),
+                usage: wgpu::BufferUsages::INDEX,
+            });
 
         // Materials: one uniform block per distinct mesh, at aligned offsets of one buffer.
         let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(1);
         let material_stride = MATERIAL_UNIFORM_SIZE.div_ceil(align) * align;
-        let mut material_data = vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
+        let mut material_data =
+            vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
         for (i, mesh) in distinct.iter().enumerate() {
             let m = &mesh.material;
             let block: [f32; 8] = [
@@ -208,11 +226,13 @@ impl Uploader<'_> {
             let at = i * material_stride as usize;
             material_data[at..at + 32].copy_from_slice(bytemuck::cast_slice(&block));
         }
-        let material_uniforms = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("materials"),
-            contents: &material_data,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let material_uniforms = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("materials"),
+                contents: &material_data,
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
 
         let mut textures: Vec<wgpu::Texture> = Vec::new();
         let mut texture_views: HashMap<*const Texture, usize> = HashMap::new();
@@ -244,20 +264,22 @@ impl Uploader<'_> {
                 },
             };
             let sampler_state = texture.map(|t| t.sampler).unwrap_or_default();
-            let sampler = samplers.entry(sampler_key(&sampler_state)).or_insert_with(|| {
-                self.device.create_sampler(&wgpu::SamplerDescriptor {
-                    label: Some("base colour"),
-                    address_mode_u: address_mode(sampler_state.wrap_u),
-                    address_mode_v: address_mode(sampler_state.wrap_v),
-                    mag_filter: filter_mode(sampler_state.mag_filter),
-                    min_filter: filter_mode(sampler_state.min_filter),
-                    mipmap_filter: match sampler_state.min_filter {
-                        FilterMode::Nearest => wgpu::MipmapFilterMode::Nearest,
-                        FilterMode::Linear => wgpu::MipmapFilterMode::Linear,
-                    },
-                    ..Default::default()
-                })
-            });
+            let sampler = samplers
+                .entry(sampler_key(&sampler_state))
+                .or_insert_with(|| {
+                    self.device.create_sampler(&wgpu::SamplerDescriptor {
+                        label: Some("base colour"),
+                        address_mode_u: address_mode(sampler_state.wrap_u),
+                        address_mode_v: address_mode(sampler_state.wrap_v),
+                        mag_filter: filter_mode(sampler_state.mag_filter),
+                        min_filter: filter_mode(sampler_state.min_filter),
+                        mipmap_filter: match sampler_state.min_filter {
+                            FilterMode::Nearest => wgpu::MipmapFilterMode::Nearest,
+                            FilterMode::Linear => wgpu::MipmapFilterMode::Linear,
+                        },
+                        ..Default::default()
+                    })
+                });
             let material = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
                 layout: &self.layouts.material,
@@ -270,8 +292,14 @@ impl Uploader<'_> {
                             size: wgpu::BufferSize::new(MATERIAL_UNIFORM_SIZE),
                         }),
                     },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[view_index]) },
-                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(sampler) },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&views[view_index]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(sampler),
+                    },
                 ],
             });
             let (first_index, index_count, base_vertex) = ranges[i];
@@ -323,7 +351,9 @@ impl Uploader<'_> {
         let (w, h) = (texture.width, texture.height);
         let max = self.limits.max_texture_dimension_2d;
         if w == 0 || h == 0 || w > max || h > max {
-            return Err(Error::Scene(format!("texture of {w}×{h} pixels: each side must be 1..={max}")));
+            return Err(Error::Scene(format!(
+                "texture of {w}×{h} pixels: each side must be 1..={max}"
+            )));
         }
         if texture.rgba8.len() != w as usize * h as usize * 4 {
             return Err(Error::Scene(format!(
@@ -338,7 +368,11 @@ impl Uploader<'_> {
             self.queue,
             &wgpu::TextureDescriptor {
                 label: Some("base colour texture"),
-                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: chain.len() as u32,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,

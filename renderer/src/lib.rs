@@ -45,7 +45,12 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        Self { msaa: 4, shadows: true, shadow_map_size: 2048, passes: Passes::default() }
+        Self {
+            msaa: 4,
+            shadows: true,
+            shadow_map_size: 2048,
+            passes: Passes::default(),
+        }
     }
 }
 
@@ -62,7 +67,11 @@ pub struct Passes {
 
 impl Default for Passes {
     fn default() -> Self {
-        Self { color: true, depth: true, ids: true }
+        Self {
+            color: true,
+            depth: true,
+            ids: true,
+        }
     }
 }
 

@@ -3,12 +3,20 @@
 
 fn srgb_to_linear(c: u8) -> f32 {
     let c = f32::from(c) / 255.0;
-    if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 fn linear_to_srgb(l: f32) -> u8 {
     let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    let c = if l <= 0.003_130_8 {
+        l * 12.92
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    };
     (c * 255.0 + 0.5) as u8
 }
 
@@ -61,7 +69,10 @@ mod tests {
         let row: Vec<u8> = [0, 255, 0, 255].iter().flat_map(|&v| px(v)).collect();
         let image = [row.clone(), row].concat();
         let chain = mip_chain(&image, 4, 2);
-        assert_eq!(chain.iter().map(Vec::len).collect::<Vec<_>>(), vec![32, 8, 4]);
+        assert_eq!(
+            chain.iter().map(Vec::len).collect::<Vec<_>>(),
+            vec![32, 8, 4]
+        );
         // Half black, half white in linear light is 0.5 → sRGB 188, not 128.
         assert_eq!(&chain[2][..], &[188, 188, 188, 255]);
     }

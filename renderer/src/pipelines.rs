@@ -43,7 +43,12 @@ pub struct Pipelines {
 /// MSAA sample count of the multisampled colour pass.
 pub const MSAA_SAMPLES: u32 = 4;
 
-fn uniform_entry(binding: u32, dynamic: bool, size: u64, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+fn uniform_entry(
+    binding: u32,
+    dynamic: bool,
+    size: u64,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
@@ -70,7 +75,12 @@ impl Layouts {
         let material = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("material"),
             entries: &[
-                uniform_entry(0, false, MATERIAL_UNIFORM_SIZE, wgpu::ShaderStages::FRAGMENT),
+                uniform_entry(
+                    0,
+                    false,
+                    MATERIAL_UNIFORM_SIZE,
+                    wgpu::ShaderStages::FRAGMENT,
+                ),
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
                     visibility: wgpu::ShaderStages::FRAGMENT,
@@ -110,7 +120,12 @@ impl Layouts {
                 },
             ],
         });
-        Self { frame, object, material, shadow }
+        Self {
+            frame,
+            object,
+            material,
+            shadow,
+        }
     }
 }
 
@@ -127,7 +142,10 @@ fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
 }
 
 /// Reversed Z: near maps to 1, so the nearest surface has the *greater* depth.
-fn visibility_depth(bias: wgpu::DepthBiasState, compare: wgpu::CompareFunction) -> Option<wgpu::DepthStencilState> {
+fn visibility_depth(
+    bias: wgpu::DepthBiasState,
+    compare: wgpu::CompareFunction,
+) -> Option<wgpu::DepthStencilState> {
     Some(wgpu::DepthStencilState {
         format: DEPTH_FORMAT,
         depth_write_enabled: Some(true),
@@ -143,7 +161,11 @@ fn primitive(double_sided: bool) -> wgpu::PrimitiveState {
         // Counter-clockwise as seen by the camera (in the image, y down) is the front: WebGPU
         // decides winding in framebuffer coordinates, which share the image's y-down axis.
         front_face: wgpu::FrontFace::Ccw,
-        cull_mode: if double_sided { None } else { Some(wgpu::Face::Back) },
+        cull_mode: if double_sided {
+            None
+        } else {
+            Some(wgpu::Face::Back)
+        },
         ..Default::default()
     }
 }
@@ -188,7 +210,10 @@ impl Pipelines {
                 },
                 primitive,
                 depth_stencil: depth,
-                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
+                multisample: wgpu::MultisampleState {
+                    count: samples,
+                    ..Default::default()
+                },
                 fragment: fs.map(|(entry, targets)| wgpu::FragmentState {
                     module: &module,
                     entry_point: Some(entry),
@@ -220,17 +245,37 @@ impl Pipelines {
             None,
             primitive(true),
             visibility_depth(
-                wgpu::DepthBiasState { constant: 2, slope_scale: 2.0, clamp: 0.0 },
+                wgpu::DepthBiasState {
+                    constant: 2,
+                    slope_scale: 2.0,
+                    clamp: 0.0,
+                },
                 wgpu::CompareFunction::LessEqual,
             ),
             1,
         );
         let variants = |f: &dyn Fn(bool) -> wgpu::RenderPipeline| [f(false), f(true)];
         let labels = variants(&|ds| {
-            make("labels", &shadow_layout, "vs_labels", Some(("fs_labels", &[labels_target.clone()])), primitive(ds), visibility_depth(no_bias, greater), 1)
+            make(
+                "labels",
+                &shadow_layout,
+                "vs_labels",
+                Some(("fs_labels", &[labels_target.clone()])),
+                primitive(ds),
+                visibility_depth(no_bias, greater),
+                1,
+            )
         });
         let color_msaa = variants(&|ds| {
-            make("colour msaa", &color_layout, "vs_color", Some(("fs_color", &[color_target.clone()])), primitive(ds), visibility_depth(no_bias, greater), MSAA_SAMPLES)
+            make(
+                "colour msaa",
+                &color_layout,
+                "vs_color",
+                Some(("fs_color", &[color_target.clone()])),
+                primitive(ds),
+                visibility_depth(no_bias, greater),
+                MSAA_SAMPLES,
+            )
         });
         let color_and_labels = variants(&|ds| {
             make(
@@ -243,6 +288,11 @@ impl Pipelines {
                 1,
             )
         });
-        Self { shadow, labels, color_msaa, color_and_labels }
+        Self {
+            shadow,
+            labels,
+            color_msaa,
+            color_and_labels,
+        }
     }
 }

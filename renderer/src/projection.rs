@@ -55,7 +55,10 @@ mod tests {
     fn pixel_via_clip(camera: &Camera, p: DVec3) -> (DVec2, f64) {
         let clip = projection(camera) * world_to_camera(camera) * p.extend(1.0);
         let ndc = clip.truncate() / clip.w;
-        let (w, h) = (f64::from(camera.intrinsics.width), f64::from(camera.intrinsics.height));
+        let (w, h) = (
+            f64::from(camera.intrinsics.width),
+            f64::from(camera.intrinsics.height),
+        );
         let u = (ndc.x + 1.0) / 2.0 * w - 0.5;
         let v = (1.0 - ndc.y) / 2.0 * h - 0.5;
         (DVec2::new(u, v), ndc.z)
@@ -63,9 +66,25 @@ mod tests {
 
     #[test]
     fn clip_space_reproduces_opencv_projection_with_off_centre_principal_point() {
-        let intrinsics = Intrinsics { width: 317, height: 239, fx: 300.0, fy: 210.0, cx: 120.25, cy: 150.5 };
-        let camera = Camera::look_at(intrinsics, DVec3::new(-1.0, 0.5, 1.2), DVec3::new(3.0, -0.2, 0.4)).unwrap();
-        for p in [DVec3::new(3.0, -0.2, 0.4), DVec3::new(2.0, 0.7, 1.5), DVec3::new(5.0, -1.5, -0.3)] {
+        let intrinsics = Intrinsics {
+            width: 317,
+            height: 239,
+            fx: 300.0,
+            fy: 210.0,
+            cx: 120.25,
+            cy: 150.5,
+        };
+        let camera = Camera::look_at(
+            intrinsics,
+            DVec3::new(-1.0, 0.5, 1.2),
+            DVec3::new(3.0, -0.2, 0.4),
+        )
+        .unwrap();
+        for p in [
+            DVec3::new(3.0, -0.2, 0.4),
+            DVec3::new(2.0, 0.7, 1.5),
+            DVec3::new(5.0, -1.5, -0.3),
+        ] {
             let expected = camera.project(p).unwrap();
             let (got, z_ndc) = pixel_via_clip(&camera, p);
             assert!((got - expected).length() < 1e-9, "{got} vs {expected}");

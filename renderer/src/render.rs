@@ -66,7 +66,10 @@ impl Renderer {
         let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("frame"),
             layout: &layouts.frame,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_uniforms.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_uniforms.as_entire_binding(),
+            }],
         });
         let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow compare"),
@@ -121,10 +124,19 @@ impl Renderer {
         Ok(uploaded)
     }
 
-    fn make_shadow_map(device: &wgpu::Device, layouts: &Layouts, sampler: &wgpu::Sampler, size: u32) -> ShadowMap {
+    fn make_shadow_map(
+        device: &wgpu::Device,
+        layouts: &Layouts,
+        sampler: &wgpu::Sampler,
+        size: u32,
+    ) -> ShadowMap {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow map"),
-            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -137,11 +149,24 @@ impl Renderer {
             label: Some("shadow map"),
             layout: &layouts.shadow,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(sampler),
+                },
             ],
         });
-        ShadowMap { size, view, bind_group, key: None, view_proj: Mat4::IDENTITY, texel_world_size: 0.0 }
+        ShadowMap {
+            size,
+            view,
+            bind_group,
+            key: None,
+            view_proj: Mat4::IDENTITY,
+            texel_world_size: 0.0,
+        }
     }
 
     /// Render one view. Returns the requested images; see [`Frame`].
@@ -154,7 +179,11 @@ impl Renderer {
         let want_labels = passes.depth || passes.ids;
         let msaa = options.msaa;
 
-        if self.targets.as_ref().is_none_or(|t| t.width != width || t.height != height || t.msaa != msaa) {
+        if self
+            .targets
+            .as_ref()
+            .is_none_or(|t| t.width != width || t.height != height || t.msaa != msaa)
+        {
             self.targets = Some(Targets::new(&self.gpu.device, width, height, msaa));
         }
 
@@ -167,7 +196,12 @@ impl Renderer {
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
         };
-        let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("view") });
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("view"),
+            });
 
         if matches!(plan, ShadowPlan::Render) {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -175,7 +209,10 @@ impl Renderer {
                 color_attachments: &[],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &self.shadow.view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 ..Default::default()
@@ -186,27 +223,45 @@ impl Renderer {
         }
 
         let [r, g, b] = scene.background;
-        let background = wgpu::Color { r: f64::from(r), g: f64::from(g), b: f64::from(b), a: 1.0 };
-        let clear_color = wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Store };
+        let background = wgpu::Color {
+            r: f64::from(r),
+            g: f64::from(g),
+            b: f64::from(b),
+            a: 1.0,
+        };
+        let clear_color = wgpu::Operations {
+            load: wgpu::LoadOp::Clear(background),
+            store: wgpu::StoreOp::Store,
+        };
         // Labels clear to 0: id 0 = background (depth is then reported as +inf).
-        let clear_labels = wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
+        let clear_labels = wgpu::Operations {
+            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+            store: wgpu::StoreOp::Store,
+        };
         // Reversed Z: far = 0.
-        let clear_depth = Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Discard });
+        let clear_depth = Some(wgpu::Operations {
+            load: wgpu::LoadOp::Clear(0.0),
+            store: wgpu::StoreOp::Discard,
+        });
         let pipelines = &self.pipelines;
         let shadow_group = &self.shadow.bind_group;
 
         let labels_in_color_pass = msaa == 1 && passes.color;
         if passes.color {
-            let (view_target, resolve, depth_view) = match (&targets.color_msaa, &targets.depth_msaa) {
-                (Some(c), Some(d)) => (c, Some(&targets.color_view), d),
-                _ => (&targets.color_view, None, &targets.depth_view),
-            };
+            let (view_target, resolve, depth_view) =
+                match (&targets.color_msaa, &targets.depth_msaa) {
+                    (Some(c), Some(d)) => (c, Some(&targets.color_view), d),
+                    _ => (&targets.color_view, None, &targets.depth_view),
+                };
             let color_attachment = Some(wgpu::RenderPassColorAttachment {
                 view: view_target,
                 depth_slice: None,
                 resolve_target: resolve,
                 ops: if resolve.is_some() {
-                    wgpu::Operations { load: wgpu::LoadOp::Clear(background), store: wgpu::StoreOp::Discard }
+                    wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(background),
+                        store: wgpu::StoreOp::Discard,
+                    }
                 } else {
                     clear_color
                 },
@@ -220,7 +275,11 @@ impl Renderer {
             let attachments = [color_attachment, labels_attachment];
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("colour"),
-                color_attachments: if labels_in_color_pass { &attachments } else { &attachments[..1] },
+                color_attachments: if labels_in_color_pass {
+                    &attachments
+                } else {
+                    &attachments[..1]
+                },
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: depth_view,
                     depth_ops: clear_depth,
@@ -230,7 +289,11 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
             pass.set_bind_group(3, shadow_group, &[]);
-            let variants = if labels_in_color_pass { &pipelines.color_and_labels } else { &pipelines.color_msaa };
+            let variants = if labels_in_color_pass {
+                &pipelines.color_and_labels
+            } else {
+                &pipelines.color_msaa
+            };
             draw_objects(&mut pass, scene, &visible, true, Some(variants));
         }
         if want_labels && !labels_in_color_pass {
@@ -253,8 +316,15 @@ impl Renderer {
             draw_objects(&mut pass, scene, &visible, false, Some(&pipelines.labels));
         }
 
-        let extent = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
-        let copy = |encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture, buffer: &wgpu::Buffer, bpp: u32| {
+        let extent = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let copy = |encoder: &mut wgpu::CommandEncoder,
+                    texture: &wgpu::Texture,
+                    buffer: &wgpu::Buffer,
+                    bpp: u32| {
             encoder.copy_texture_to_buffer(
                 texture.as_image_copy(),
                 wgpu::TexelCopyBufferInfo {
@@ -294,11 +364,18 @@ impl Renderer {
         let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
         let max = self.max_image_size();
         if w == 0 || h == 0 || w > max || h > max {
-            return Err(Error::ImageSize { width: w, height: h, max });
+            return Err(Error::ImageSize {
+                width: w,
+                height: h,
+                max,
+            });
         }
         let options = view.options;
         if options.msaa != 1 && options.msaa != 4 {
-            return Err(Error::View(format!("msaa must be 1 or 4, got {}", options.msaa)));
+            return Err(Error::View(format!(
+                "msaa must be 1 or 4, got {}",
+                options.msaa
+            )));
         }
         if options.shadows && (options.shadow_map_size == 0 || options.shadow_map_size > max) {
             return Err(Error::View(format!(
@@ -310,12 +387,18 @@ impl Renderer {
         if let Some(t) = view.object_transforms
             && t.len() != n
         {
-            return Err(Error::View(format!("{} object transforms for a scene of {n} objects", t.len())));
+            return Err(Error::View(format!(
+                "{} object transforms for a scene of {n} objects",
+                t.len()
+            )));
         }
         if let Some(v) = view.visible
             && v.len() != n
         {
-            return Err(Error::View(format!("{} visibility flags for a scene of {n} objects", v.len())));
+            return Err(Error::View(format!(
+                "{} visibility flags for a scene of {n} objects",
+                v.len()
+            )));
         }
         validate_lighting(view.lighting)?;
         let transforms: Vec<Mat4> = match view.object_transforms {
@@ -328,9 +411,19 @@ impl Renderer {
         Ok(transforms)
     }
 
-    fn shadow_key(&self, scene: &GpuScene, view: &View, transforms: &[Mat4], visible: &dyn Fn(usize) -> bool) -> ShadowKey {
+    fn shadow_key(
+        &self,
+        scene: &GpuScene,
+        view: &View,
+        transforms: &[Mat4],
+        visible: &dyn Fn(usize) -> bool,
+    ) -> ShadowKey {
         let mut key = ShadowKey::default();
-        key.0.extend([(scene.uid & 0xffff_ffff) as u32, (scene.uid >> 32) as u32, self.shadow.size]);
+        key.0.extend([
+            (scene.uid & 0xffff_ffff) as u32,
+            (scene.uid >> 32) as u32,
+            self.shadow.size,
+        ]);
         if let Some(Light::Sun { direction, .. }) = first_sun(view.lighting) {
             key.push_f32s(&direction.to_array());
         }
@@ -344,7 +437,13 @@ impl Renderer {
     }
 
     /// Decide whether this frame uses no shadows, the cached map, or a fresh one (and fit it).
-    fn plan_shadow(&mut self, scene: &GpuScene, view: &View, transforms: &[Mat4], visible: &dyn Fn(usize) -> bool) -> ShadowPlan {
+    fn plan_shadow(
+        &mut self,
+        scene: &GpuScene,
+        view: &View,
+        transforms: &[Mat4],
+        visible: &dyn Fn(usize) -> bool,
+    ) -> ShadowPlan {
         let options = view.options;
         let Some(Light::Sun { direction, .. }) = first_sun(view.lighting) else {
             return ShadowPlan::Off;
@@ -353,7 +452,12 @@ impl Renderer {
             return ShadowPlan::Off;
         }
         if self.shadow.size != options.shadow_map_size {
-            self.shadow = Self::make_shadow_map(&self.gpu.device, &self.layouts, &self.shadow_sampler, options.shadow_map_size);
+            self.shadow = Self::make_shadow_map(
+                &self.gpu.device,
+                &self.layouts,
+                &self.shadow_sampler,
+                options.shadow_map_size,
+            );
         }
         let key = self.shadow_key(scene, view, transforms, visible);
         if self.shadow.key.as_ref() == Some(&key) {
@@ -381,7 +485,11 @@ impl Renderer {
         self.object_staging.resize(stride * scene.objects.len(), 0);
         for (i, model) in transforms.iter().enumerate() {
             let model_view = projection::model_view(view.camera, model).as_mat4();
-            let normal = if model.determinant().abs() > 1e-20 { model.inverse().transpose() } else { *model };
+            let normal = if model.determinant().abs() > 1e-20 {
+                model.inverse().transpose()
+            } else {
+                *model
+            };
             let mut block = [0u32; 52];
             for (k, m) in [model, &model_view, &normal].iter().enumerate() {
                 for (j, v) in m.to_cols_array().iter().enumerate() {
@@ -392,7 +500,9 @@ impl Renderer {
             self.object_staging[i * stride..][..208].copy_from_slice(bytemuck::cast_slice(&block));
         }
         if !self.object_staging.is_empty() {
-            self.gpu.queue.write_buffer(&scene.object_uniforms, 0, &self.object_staging);
+            self.gpu
+                .queue
+                .write_buffer(&scene.object_uniforms, 0, &self.object_staging);
         }
     }
 
@@ -403,7 +513,12 @@ impl Renderer {
                 block[at + k] = v.to_bits();
             }
         };
-        put(0, &projection::projection(view.camera).as_mat4().to_cols_array());
+        put(
+            0,
+            &projection::projection(view.camera)
+                .as_mat4()
+                .to_cols_array(),
+        );
         put(16, &self.shadow.view_proj.to_cols_array());
         let eye: DVec3 = view.camera.position_world();
         put(32, &eye.as_vec3().extend(1.0).to_array());
@@ -416,46 +531,106 @@ impl Renderer {
         let texel = self.shadow.texel_world_size;
         let on = if shadows_off { 0.0 } else { 1.0 };
         // Normal offset grows with the PCF radius: wider kernels reach further across the surface.
-        put(40, &[on, softness, 1.0 / self.shadow.size as f32, texel * (1.5 + softness)]);
+        put(
+            40,
+            &[
+                on,
+                softness,
+                1.0 / self.shadow.size as f32,
+                texel * (1.5 + softness),
+            ],
+        );
         let mut shadow_index = u32::MAX;
         let mut count = 0usize;
         for light in &view.lighting.lights {
             let base = 48 + count * 16;
             let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
-                Light::Sun { direction, color, intensity, .. } => {
+                Light::Sun {
+                    direction,
+                    color,
+                    intensity,
+                    ..
+                } => {
                     if shadow_index == u32::MAX && !shadows_off {
                         shadow_index = count as u32;
                     }
-                    (0.0, Vec3::ZERO, direction.normalize(), color, intensity, 0.0, 0.0)
+                    (
+                        0.0,
+                        Vec3::ZERO,
+                        direction.normalize(),
+                        color,
+                        intensity,
+                        0.0,
+                        0.0,
+                    )
                 }
-                Light::Point { position, color, intensity } => (1.0, position, Vec3::Z, color, intensity, 0.0, 0.0),
-                Light::Spot { position, direction, color, intensity, inner_angle, outer_angle } => {
+                Light::Point {
+                    position,
+                    color,
+                    intensity,
+                } => (1.0, position, Vec3::Z, color, intensity, 0.0, 0.0),
+                Light::Spot {
+                    position,
+                    direction,
+                    color,
+                    intensity,
+                    inner_angle,
+                    outer_angle,
+                } => {
                     let (ci, co) = (inner_angle.cos(), outer_angle.cos());
                     // smoothstep needs edge0 < edge1; a degenerate cone becomes a hard edge.
                     let co = if co >= ci { ci - 1e-4 } else { co };
-                    (2.0, position, direction.normalize(), color, intensity, ci, co)
+                    (
+                        2.0,
+                        position,
+                        direction.normalize(),
+                        color,
+                        intensity,
+                        ci,
+                        co,
+                    )
                 }
             };
             let pi = std::f32::consts::PI;
             put(base, &[kind, cos_inner, cos_outer, 0.0]);
             put(base + 4, &position.extend(1.0).to_array());
             put(base + 8, &direction.extend(0.0).to_array());
-            put(base + 12, &[color[0] * intensity * pi, color[1] * intensity * pi, color[2] * intensity * pi, 0.0]);
+            put(
+                base + 12,
+                &[
+                    color[0] * intensity * pi,
+                    color[1] * intensity * pi,
+                    color[2] * intensity * pi,
+                    0.0,
+                ],
+            );
             count += 1;
         }
         block[44] = count as u32;
         block[45] = shadow_index;
-        self.gpu.queue.write_buffer(&self.frame_uniforms, 0, bytemuck::cast_slice(&block));
+        self.gpu
+            .queue
+            .write_buffer(&self.frame_uniforms, 0, bytemuck::cast_slice(&block));
     }
 
-    fn read_back(&self, color: bool, depth: bool, ids: bool, width: u32, height: u32) -> Result<Frame> {
+    fn read_back(
+        &self,
+        color: bool,
+        depth: bool,
+        ids: bool,
+        width: u32,
+        height: u32,
+    ) -> Result<Frame> {
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
         };
         let labels = depth || ids;
         let (sender, receiver) = mpsc::channel();
         let mut pending = 0;
-        for (wanted, buffer) in [(color, &targets.color_readback), (labels, &targets.labels_readback)] {
+        for (wanted, buffer) in [
+            (color, &targets.color_readback),
+            (labels, &targets.labels_readback),
+        ] {
             if wanted {
                 let sender = sender.clone();
                 buffer.map_async(wgpu::MapMode::Read, .., move |r| {
@@ -475,7 +650,13 @@ impl Renderer {
                 .map_err(|e| Error::Gpu(format!("mapping a readback buffer: {e}")))?;
         }
         let (w, h) = (width as usize, height as usize);
-        let mut frame = Frame { width, height, rgb: Vec::new(), depth: Vec::new(), ids: Vec::new() };
+        let mut frame = Frame {
+            width,
+            height,
+            rgb: Vec::new(),
+            depth: Vec::new(),
+            ids: Vec::new(),
+        };
         if color {
             let pitch = padded_row_bytes(width, 4) as usize;
             let mapped = targets
@@ -508,7 +689,11 @@ impl Renderer {
                 for px in words.chunks_exact(2) {
                     let id = px[1];
                     if depth {
-                        frame.depth.push(if id == 0 { f32::INFINITY } else { f32::from_bits(px[0]) });
+                        frame.depth.push(if id == 0 {
+                            f32::INFINITY
+                        } else {
+                            f32::from_bits(px[0])
+                        });
                     }
                     if ids {
                         frame.ids.push(id as u16);
@@ -524,22 +709,34 @@ impl Renderer {
 
 /// The sun that casts the shadow map: the first one in the list.
 fn first_sun(lighting: &Lighting) -> Option<&Light> {
-    lighting.lights.iter().find(|l| matches!(l, Light::Sun { .. }))
+    lighting
+        .lights
+        .iter()
+        .find(|l| matches!(l, Light::Sun { .. }))
 }
 
 fn validate_lighting(lighting: &Lighting) -> Result<()> {
     if lighting.lights.len() > MAX_LIGHTS {
-        return Err(Error::View(format!("{} lights, at most {MAX_LIGHTS} are supported", lighting.lights.len())));
+        return Err(Error::View(format!(
+            "{} lights, at most {MAX_LIGHTS} are supported",
+            lighting.lights.len()
+        )));
     }
     let unit = |v: &Vec3| v.is_finite() && v.length() > 1e-6;
     for (i, light) in lighting.lights.iter().enumerate() {
         let ok = match light {
             Light::Sun { direction, .. } => unit(direction),
             Light::Point { position, .. } => position.is_finite(),
-            Light::Spot { position, direction, .. } => position.is_finite() && unit(direction),
+            Light::Spot {
+                position,
+                direction,
+                ..
+            } => position.is_finite() && unit(direction),
         };
         if !ok {
-            return Err(Error::View(format!("light {i} has a non-finite position or a zero direction")));
+            return Err(Error::View(format!(
+                "light {i} has a non-finite position or a zero direction"
+            )));
         }
     }
     Ok(())
@@ -561,7 +758,11 @@ fn draw_objects(
         if !visible(i) {
             continue;
         }
-        pass.set_bind_group(1, &scene.object_bind_group, &[(i as u64 * scene.object_stride) as u32]);
+        pass.set_bind_group(
+            1,
+            &scene.object_bind_group,
+            &[(i as u64 * scene.object_stride) as u32],
+        );
         for &m in &object.meshes {
             let mesh = &scene.meshes[m];
             if mesh.index_count == 0 {
@@ -576,7 +777,11 @@ fn draw_objects(
             if materials {
                 pass.set_bind_group(2, &mesh.material, &[]);
             }
-            pass.draw_indexed(mesh.first_index..mesh.first_index + mesh.index_count, mesh.base_vertex, 0..1);
+            pass.draw_indexed(
+                mesh.first_index..mesh.first_index + mesh.index_count,
+                mesh.base_vertex,
+                0..1,
+            );
         }
     }
 }

@@ -12,10 +12,17 @@ pub struct ShadowProjection {
 /// Fit an orthographic light camera looking along `direction` around the given world boxes.
 /// `None` when there is nothing to cast or receive shadows.
 pub fn fit(direction: Vec3, boxes: &[(Vec3, Vec3)], map_size: u32) -> Option<ShadowProjection> {
-    let (lo, hi) = boxes.iter().copied().reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))?;
+    let (lo, hi) = boxes
+        .iter()
+        .copied()
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))?;
     let radius = ((hi - lo).length() / 2.0).max(1e-3);
     let forward = direction.normalize();
-    let helper = if forward.cross(Vec3::Z).length() > 1e-3 { Vec3::Z } else { Vec3::X };
+    let helper = if forward.cross(Vec3::Z).length() > 1e-3 {
+        Vec3::Z
+    } else {
+        Vec3::X
+    };
     let right = forward.cross(helper).normalize();
     let up = right.cross(forward);
     // Tight bounds of every box corner along the light's right, up and forward axes.
@@ -46,7 +53,10 @@ pub fn fit(direction: Vec3, boxes: &[(Vec3, Vec3)], map_size: u32) -> Option<Sha
     ];
     let view_proj = Mat4::from_cols(rows[0], rows[1], rows[2], rows[3]).transpose();
     let extent = (max.x - min.x).max(max.y - min.y);
-    Some(ShadowProjection { view_proj, texel_world_size: extent / map_size as f32 })
+    Some(ShadowProjection {
+        view_proj,
+        texel_world_size: extent / map_size as f32,
+    })
 }
 /// Transform an object's local box to a world-space axis-aligned box.
 pub fn world_box(transform: &Mat4, (lo, hi): (Vec3, Vec3)) -> (Vec3, Vec3) {
@@ -81,8 +91,15 @@ mod tests {
 
     #[test]
     fn every_box_corner_lands_inside_the_light_frustum() {
-        let boxes = [(Vec3::new(-5.0, -2.0, 0.0), Vec3::new(5.0, 2.0, 3.0)), (Vec3::splat(-1.0), Vec3::splat(1.0))];
-        for dir in [Vec3::new(-0.4, 0.3, -0.87), Vec3::new(0.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -0.1)] {
+        let boxes = [
+            (Vec3::new(-5.0, -2.0, 0.0), Vec3::new(5.0, 2.0, 3.0)),
+            (Vec3::splat(-1.0), Vec3::splat(1.0)),
+        ];
+        for dir in [
+            Vec3::new(-0.4, 0.3, -0.87),
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -0.1),
+        ] {
             let fit = fit(dir, &boxes, 1024).unwrap();
             for k in 0..8 {
                 let (a, b) = boxes[0];
@@ -92,7 +109,10 @@ mod tests {
                     if k & 4 == 0 { a.z } else { b.z },
                 );
                 let p = fit.view_proj.project_point3(c);
-                assert!(p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && (0.0..=1.0).contains(&p.z), "{p} for {dir}");
+                assert!(
+                    p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && (0.0..=1.0).contains(&p.z),
+                    "{p} for {dir}"
+                );
             }
             // A point further along the light direction is deeper in the map.
             let near = fit.view_proj.project_point3(Vec3::ZERO).z;

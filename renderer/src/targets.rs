@@ -31,10 +31,22 @@ pub struct Targets {
     pub labels_readback: wgpu::Buffer,
 }
 
-fn texture(device: &wgpu::Device, label: &str, width: u32, height: u32, samples: u32, format: wgpu::TextureFormat, usage: wgpu::TextureUsages) -> wgpu::Texture {
+fn texture(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    samples: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
         mip_level_count: 1,
         sample_count: samples,
         dimension: wgpu::TextureDimension::D2,
@@ -49,9 +61,28 @@ impl Targets {
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
         let copy = attach | wgpu::TextureUsages::COPY_SRC;
         let (color_msaa, depth_msaa) = if msaa > 1 {
-            let c = texture(device, "colour msaa", width, height, MSAA_SAMPLES, COLOR_FORMAT, attach);
-            let d = texture(device, "depth msaa", width, height, MSAA_SAMPLES, DEPTH_FORMAT, attach);
-            (Some(c.create_view(&Default::default())), Some(d.create_view(&Default::default())))
+            let c = texture(
+                device,
+                "colour msaa",
+                width,
+                height,
+                MSAA_SAMPLES,
+                COLOR_FORMAT,
+                attach,
+            );
+            let d = texture(
+                device,
+                "depth msaa",
+                width,
+                height,
+                MSAA_SAMPLES,
+                DEPTH_FORMAT,
+                attach,
+            );
+            (
+                Some(c.create_view(&Default::default())),
+                Some(d.create_view(&Default::default())),
+            )
         } else {
             (None, None)
         };

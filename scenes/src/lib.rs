@@ -5,6 +5,7 @@
 
 pub mod assets;
 pub mod camera;
+pub mod color;
 pub mod error;
 pub mod gltf_loader;
 pub mod load;
@@ -12,6 +13,7 @@ pub mod mesh_util;
 pub mod model;
 pub mod obj_loader;
 pub mod primitives;
+pub mod procedural;
 pub mod recipe;
 pub mod scene_file;
 

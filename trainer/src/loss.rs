@@ -65,3 +65,30 @@ impl Loss {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::{Device, TensorData};
+
+    fn t(v: &[f32], d: &Device) -> Tensor<2> {
+        Tensor::from_data(TensorData::new(v.to_vec(), [v.len(), 1]), d)
+    }
+
+    #[test]
+    fn losses_match_hand_computed_values() {
+        let d = Device::flex();
+        // Normalised p = [1, 3], t = [2, 2]; metres = 2·x + 1 → p = [3, 7], t = [5, 5].
+        let eval = |loss: Loss| {
+            loss.compute(t(&[1.0, 3.0], &d), t(&[2.0, 2.0], &d), t(&[2.0], &d), t(&[1.0], &d))
+                .into_scalar::<f32>() as f64
+        };
+        assert!((eval(Loss::Mse) - 1.0).abs() < 1e-6);
+        assert!((eval(Loss::Mae) - 1.0).abs() < 1e-6);
+        assert!((eval(Loss::Mape) - 40.0).abs() < 1e-4); // |3−5|/5 = |7−5|/5 = 0.4
+        let msle = ((4f64.ln() - 6f64.ln()).powi(2) + (8f64.ln() - 6f64.ln()).powi(2)) / 2.0;
+        assert!((eval(Loss::Msle) - msle).abs() < 1e-6);
+        assert!((eval(Loss::LogCosh) - 1f64.cosh().ln()).abs() < 1e-6);
+        assert!((eval(Loss::Huber) - 0.5).abs() < 1e-6); // |e| = 1 = δ: 0.5·e²
+    }
+}

@@ -17,7 +17,9 @@ pub fn renderers() -> Vec<(Backend, Renderer)> {
                 eprintln!("testing on {backend:?}: {:?}", r.adapter());
                 out.push((backend, r));
             }
-            Err(Error::NoAdapter) => eprintln!("note: no {backend:?} adapter on this machine; skipping that backend"),
+            Err(Error::NoAdapter) => {
+                eprintln!("note: no {backend:?} adapter on this machine; skipping that backend")
+            }
             Err(e) => panic!("{backend:?}: renderer creation failed: {e}"),
         }
     }
@@ -45,13 +47,30 @@ pub fn scene(objects: Vec<(&str, Mesh, Mat4)>, lighting: Lighting, background: [
 
 /// Flat-coloured material (dielectric).
 pub fn colored(rgb: [f32; 3]) -> Material {
-    Material { base_color: [rgb[0], rgb[1], rgb[2], 1.0], ..Material::default() }
+    Material {
+        base_color: [rgb[0], rgb[1], rgb[2], 1.0],
+        ..Material::default()
+    }
 }
 
 /// Render with default lighting of the scene and the given options.
-pub fn render(renderer: &mut Renderer, gpu: &renderer::GpuScene, scene: &Scene, camera: &Camera, options: &RenderOptions) -> Frame {
-    let view = View { camera, lighting: &scene.lighting, options, object_transforms: None, visible: None };
-    renderer.render(gpu, &view).unwrap_or_else(|e| panic!("render failed: {e}"))
+pub fn render(
+    renderer: &mut Renderer,
+    gpu: &renderer::GpuScene,
+    scene: &Scene,
+    camera: &Camera,
+    options: &RenderOptions,
+) -> Frame {
+    let view = View {
+        camera,
+        lighting: &scene.lighting,
+        options,
+        object_transforms: None,
+        visible: None,
+    };
+    renderer
+        .render(gpu, &view)
+        .unwrap_or_else(|e| panic!("render failed: {e}"))
 }
 
 /// Ray direction in the world for pixel centre (u, v) (not normalised: camera z component = 1).

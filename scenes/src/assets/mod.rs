@@ -2,6 +2,7 @@
 //! *vase with sticks* (see `docs/scene-format.md` for their sizes), and GLB export.
 
 mod glb;
+pub mod checkerboard;
 mod monkey;
 mod surface;
 mod vase;

@@ -58,16 +58,28 @@ fn lighting_state(base: &Lighting, step: usize) -> Lighting {
     for light in &mut lighting.lights {
         if let Light::Sun { direction, .. } = light {
             let (s, c) = angle.sin_cos();
-            *direction = Vec3::new(c * direction.x - s * direction.y, s * direction.x + c * direction.y, direction.z);
+            *direction = Vec3::new(
+                c * direction.x - s * direction.y,
+                s * direction.x + c * direction.y,
+                direction.z,
+            );
         }
     }
     lighting
 }
 
+/// Resident memory of this process in MiB (Linux `/proc/self/statm`; `None` elsewhere).
+fn resident_mib() -> Option<f64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: f64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096.0 / (1024.0 * 1024.0))
+}
+
 /// Run the benchmark.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let doc = match &args.scene {
-        Some(path) => scenes::load_path(path).with_context(|| format!("cannot load scene {}", path.display()))?,
+        Some(path) => scenes::load_path(path)
+            .with_context(|| format!("cannot load scene {}", path.display()))?,
         None => scenes::default_scene().context("cannot load the built-in scene")?,
     };
     let scene = &doc.scene;
@@ -78,24 +90,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let t = Instant::now();
     let gpu_scene = renderer.upload(scene).context("cannot upload the scene")?;
     let upload_ms = t.elapsed().as_secs_f64() * 1e3;
-    let triangles: usize = scene.objects.iter().flat_map(|o| &o.meshes).map(|m| m.indices.len() / 3).sum();
-    println!("adapter: {} ({}, {} {})", adapter.name, adapter.backend, adapter.driver, adapter.driver_info);
+    let triangles: usize = scene
+        .objects
+        .iter()
+        .flat_map(|o| &o.meshes)
+        .map(|m| m.indices.len() / 3)
+        .sum();
+    println!(
+        "adapter: {} ({}, {} {})",
+        adapter.name, adapter.backend, adapter.driver, adapter.driver_info
+    );
     println!(
         "scene: {} — {} objects, {} triangles; upload {upload_ms:.1} ms",
         doc.source_name,
         scene.objects.len(),
         triangles
     );
-    println!("{} views per row; lighting changes every 2 views (the dataset's pattern), so with shadows", args.views);
-    println!("the sun's shadow map is re-rendered for every other view. Times include readback of all passes.");
+    println!(
+        "{} views per row; lighting changes every 2 views (the dataset's pattern), so with shadows",
+        args.views
+    );
+    println!(
+        "the sun's shadow map is re-rendered for every other view. Times include readback of all passes."
+    );
     println!();
-    println!("{:>9}  {:>4}  {:>7}  {:>9}  {:>8}", "size", "msaa", "shadows", "ms/view", "views/s");
+    println!(
+        "{:>9}  {:>4}  {:>7}  {:>9}  {:>8}",
+        "size", "msaa", "shadows", "ms/view", "views/s"
+    );
     for (width, height) in [(320u32, 240u32), (640, 480)] {
         let cameras = cameras(scene, width, height)?;
         for msaa in [1u32, 4] {
             for shadows in [true, false] {
-                let options = RenderOptions { msaa, shadows, ..Default::default() };
-                let states: Vec<Lighting> = (0..args.views.div_ceil(2) + 2).map(|s| lighting_state(&scene.lighting, s)).collect();
+                let options = RenderOptions {
+                    msaa,
+                    shadows,
+                    ..Default::default()
+                };
+                let states: Vec<Lighting> = (0..args.views.div_ceil(2) + 2)
+                    .map(|s| lighting_state(&scene.lighting, s))
+                    .collect();
                 let render = |renderer: &mut Renderer, i: usize| -> anyhow::Result<usize> {
                     let view = View {
                         camera: &cameras[i % cameras.len()],
@@ -109,6 +143,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 };
                 // Warm-up: target allocation, pipeline first use.
                 render(&mut renderer, 0)?;
+                let rss_before = resident_mib();
                 let t = Instant::now();
                 let mut checksum = 0usize;
                 for i in 0..args.views {
@@ -117,13 +152,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let seconds = t.elapsed().as_secs_f64();
                 std::hint::black_box(checksum);
                 let ms = seconds * 1e3 / args.views.max(1) as f64;
+                // Memory before → after the measured views: flat means no per-frame growth.
+                let rss = match (rss_before, resident_mib()) {
+                    (Some(a), Some(b)) => format!("{a:.0}→{b:.0}"),
+                    _ => "-".to_owned(),
+                };
                 println!(
-                    "{:>9}  {:>4}  {:>7}  {:>9.2}  {:>8.1}",
+                    "{:>9}  {:>4}  {:>7}  {:>9.2}  {:>8.1}  {:>10}",
                     format!("{width}×{height}"),
                     msaa,
                     if shadows { "on" } else { "off" },
                     ms,
-                    1e3 / ms
+                    1e3 / ms,
+                    rss
                 );
             }
         }
