@@ -29,10 +29,17 @@ pub fn y_up_to_z_up() -> Mat4 {
 /// [`Object`] (kind `Item`) named after the node (or its mesh, or `nodeN`), made unique with
 /// `-2`, `-3`, ... suffixes.
 pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
-    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    load_gltf_slice(&bytes, path)
+}
+
+/// [`load_gltf`] on bytes already in memory (`.gltf` JSON or `.glb`). `path` names the file in
+/// error messages and its folder resolves relative buffer and image URIs.
+pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
+    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
+    check_container(bytes).map_err(fail)?;
     let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice(&bytes).map_err(|e| fail(format!("not a valid glTF 2.0 file: {e}")))?;
+        gltf::Gltf::from_slice(bytes).map_err(|e| fail(format!("not a valid glTF 2.0 file: {e}")))?;
     let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     check_uris(&document).map_err(fail)?;
     let buffers =
@@ -51,9 +58,19 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
     // Depth-first over the hierarchy with accumulated glTF-frame world transforms.
     let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     stack.reverse();
+    // glTF node hierarchies are trees: a node reached twice (two parents, a cycle, a root listed
+    // twice) is refused, which also bounds the walk — a chain of nodes each listing its child
+    // twice would otherwise be visited 2^depth times.
+    let mut visited = HashSet::new();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > MAX_DEPTH {
             return Err(fail(format!("node hierarchy deeper than {MAX_DEPTH} levels (a cycle?)")));
+        }
+        if !visited.insert(node.index()) {
+            return Err(fail(format!(
+                "node {} is reached twice: glTF requires a tree (each node has at most one parent)",
+                node.index()
+            )));
         }
         let local = Mat4::from_cols_array_2d(&node.transform().matrix());
         let world = parent * local;
@@ -76,7 +93,31 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
             stack.push((child, world, depth + 1));
         }
     }
+    if objects.is_empty() {
+        return Err(fail("no node of the scene has a mesh: nothing to render".into()));
+    }
     Ok(objects)
+}
+
+/// Clearer messages than the gltf crate's for the two commonest broken containers: a file that
+/// is neither GLB nor JSON (the crate reports a JSON error at 1:1) and a truncated GLB.
+fn check_container(bytes: &[u8]) -> std::result::Result<(), String> {
+    const GLB_HEADER: usize = 12;
+    if let Some(header) = bytes.strip_prefix(b"glTF") {
+        if bytes.len() < GLB_HEADER {
+            return Err(format!("truncated GLB: {} bytes, shorter than the 12-byte header", bytes.len()));
+        }
+        let declared = u32::from_le_bytes([header[4], header[5], header[6], header[7]]) as usize;
+        if declared > bytes.len() {
+            return Err(format!("truncated GLB: the header declares {declared} bytes, the file has {}", bytes.len()));
+        }
+        return Ok(());
+    }
+    let first = bytes.iter().copied().find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
+    if first != Some(b'{') {
+        return Err("neither binary glTF (a .glb starts with the magic `glTF`) nor glTF JSON (starts with `{`)".into());
+    }
+    Ok(())
 }
 
 /// Relative URIs must percent-decode to UTF-8 (the gltf crate would panic otherwise).
@@ -254,6 +295,10 @@ impl Loader<'_> {
             .images
             .get(t.source().index())
             .ok_or_else(|| self.fail(format!("texture {} refers to a missing image", t.index())))?;
+        crate::model::check_texture_size(image.width, image.height).map_err(|m| Error::Image {
+            path: self.path.to_path_buf(),
+            message: format!("image {}: {m}", t.source().index()),
+        })?;
         let rgba8 = to_rgba8(image).ok_or_else(|| Error::Image {
             path: self.path.to_path_buf(),
             message: format!("image {} has an unsupported pixel format {:?}", t.source().index(), image.format),

@@ -485,6 +485,8 @@ impl Resolver {
                 None => {
                     let image = image::open(&path)
                         .map_err(|e| self.invalid(format!("{}: texture {}: {e}", ctx("texture"), path.display())))?;
+                    crate::model::check_texture_size(image.width(), image.height())
+                        .map_err(|m| self.invalid(format!("{}: texture {}: {m}", ctx("texture"), path.display())))?;
                     let rgba = image.to_rgba8();
                     let texture = Arc::new(Texture {
                         width: rgba.width(),

@@ -14,24 +14,40 @@ use glam::Vec3;
 use crate::error::{Error, Result};
 use crate::gltf_loader::{unique_name, y_up_to_z_up};
 use crate::mesh_util::{check_mesh, compute_normals, normalize_all, normals_usable, triangulate_polygon};
-use crate::model::{Material, Mesh, Object, ObjectKind, Sampler, Texture};
+use crate::model::{Material, Mesh, Object, ObjectKind, Sampler, Texture, check_texture_size};
 
 /// Load an OBJ file: one [`Object`] per OBJ object/group name, one [`Mesh`] per material
 /// used by it.
 pub fn load_obj(path: &Path) -> Result<Vec<Object>> {
-    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    load_obj_str(&text, path)
+}
+
+/// [`load_obj`] on text already in memory. `path` names the file in error messages and its
+/// folder resolves `mtllib` files.
+pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
+    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).to_path_buf();
 
-    let (models, materials, mtl_files) = match parse(&text, &dir) {
+    let (models, materials, mtl_files) = match parse(text, &dir) {
         // Normal indices that point past the `vn` list: drop all normals and compute them.
-        Err(tobj::LoadError::FaceNormalOutOfBounds) => parse(&strip_face_normals(&text), &dir),
+        Err(tobj::LoadError::FaceNormalOutOfBounds) => parse(&strip_face_normals(text), &dir),
         other => other,
     }
-    .map_err(|e| fail(format!("cannot parse OBJ: {e}")))?;
+    .map_err(|e| match first_bad_number_line(text) {
+        Some(line) => fail(format!("line {line}: cannot parse OBJ: {e}")),
+        None => fail(format!("cannot parse OBJ: {e}")),
+    })?;
     let materials = materials.map_err(|e| {
-        let files: Vec<String> = mtl_files.iter().map(|p| p.display().to_string()).collect();
-        fail(format!("cannot load material library {}: {e}", files.join(", ")))
+        // tobj only says "open file failed": name the library and the OS reason when we can.
+        let unreadable = mtl_files.iter().find_map(|p| std::fs::File::open(p).err().map(|io| (p, io)));
+        match unreadable {
+            Some((file, io)) => fail(format!("cannot load material library {}: {io}", file.display())),
+            None => {
+                let files: Vec<String> = mtl_files.iter().map(|p| p.display().to_string()).collect();
+                fail(format!("cannot load material library {}: {e}", files.join(", ")))
+            }
+        }
     })?;
     // Textures are relative to the MTL file; with several libraries the first one's folder wins.
     let mtl_dir = mtl_files.first().and_then(|p| p.parent()).map(Path::to_path_buf).unwrap_or(dir);
@@ -97,6 +113,16 @@ fn parse(text: &str, dir: &Path) -> std::result::Result<Parsed, tobj::LoadError>
         tobj::load_mtl(&full)
     })?;
     Ok((models, materials, mtl_files.into_inner()))
+}
+
+/// 1-based line of the first `v`, `vn` or `vt` record with a field that is not a number (tobj's
+/// parse errors carry no line).
+fn first_bad_number_line(text: &str) -> Option<usize> {
+    text.lines().enumerate().find_map(|(i, line)| {
+        let mut fields = line.split_whitespace();
+        let numeric = matches!(fields.next(), Some("v" | "vn" | "vt"));
+        (numeric && fields.any(|f| f.parse::<f32>().is_err())).then_some(i + 1)
+    })
 }
 
 /// Rewrite face vertices `v/vt/vn` → `v/vt` and `v//vn` → `v` (normals then get computed).
@@ -203,6 +229,10 @@ fn convert_material(
                         message: format!("map_Kd of material {:?}: {e}", mtl.name),
                     })?
                     .to_rgba8();
+                check_texture_size(image.width(), image.height()).map_err(|m| Error::Image {
+                    path: path.clone(),
+                    message: format!("map_Kd of material {:?}: {m}", mtl.name),
+                })?;
                 let t = Arc::new(Texture {
                     width: image.width(),
                     height: image.height(),
