@@ -188,7 +188,7 @@ impl PrepConfig {
                 width: w,
                 height: h,
                 channels: 1,
-                data: img.pixels().map(|p| grey(p)).collect(),
+                data: img.pixels().map(grey).collect(),
             },
         })
     }

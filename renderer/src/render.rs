@@ -189,6 +189,7 @@ impl Renderer {
 
         let visible = |i: usize| view.visible.is_none_or(|v| v[i]);
         let plan = self.plan_shadow(scene, view, &transforms, &visible);
+        let order = draw_order(scene, view, &transforms, &visible);
 
         self.write_object_uniforms(scene, view, &transforms);
         self.write_frame_uniforms(view, matches!(plan, ShadowPlan::Off));
@@ -219,7 +220,7 @@ impl Renderer {
             });
             pass.set_pipeline(&self.pipelines.shadow);
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &visible, false, None);
+            draw_objects(&mut pass, scene, &order, false, None);
         }
 
         let [r, g, b] = scene.background;
@@ -294,7 +295,7 @@ impl Renderer {
             } else {
                 &pipelines.color_msaa
             };
-            draw_objects(&mut pass, scene, &visible, true, Some(variants));
+            draw_objects(&mut pass, scene, &order, true, Some(variants));
         }
         if want_labels && !labels_in_color_pass {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -313,7 +314,7 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &visible, false, Some(&pipelines.labels));
+            draw_objects(&mut pass, scene, &order, false, Some(&pipelines.labels));
         }
 
         let extent = wgpu::Extent3d {
@@ -742,22 +743,43 @@ fn validate_lighting(lighting: &Lighting) -> Result<()> {
     Ok(())
 }
 
-/// Draw every visible object (binding materials when `materials`). `variants` picks the pipeline per mesh by double-sidedness
+/// Visible objects nearest-first (by bounding-box centre), so early depth rejection skips the
+/// shading of hidden surfaces. Ties keep scene order: the result is deterministic per view.
+fn draw_order(
+    scene: &GpuScene,
+    view: &View,
+    transforms: &[Mat4],
+    visible: &dyn Fn(usize) -> bool,
+) -> Vec<usize> {
+    let eye = view.camera.position_world();
+    let mut keyed: Vec<(f64, usize)> = (0..scene.objects.len())
+        .filter(|&i| visible(i))
+        .map(|i| {
+            let distance = scene.objects[i].local_bounds.map_or(0.0, |b| {
+                let (lo, hi) = shadow::world_box(&transforms[i], b);
+                (((lo + hi) / 2.0).as_dvec3() - eye).length()
+            });
+            (distance, i)
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Draw the given objects in order (binding materials when `materials`). `variants` picks the pipeline per mesh by double-sidedness
 /// (`None`: the caller already set one pipeline, e.g. the shadow pass).
 fn draw_objects(
     pass: &mut wgpu::RenderPass<'_>,
     scene: &GpuScene,
-    visible: &dyn Fn(usize) -> bool,
+    order: &[usize],
     materials: bool,
     variants: Option<&[wgpu::RenderPipeline; 2]>,
 ) {
     pass.set_vertex_buffer(0, scene.vertices.slice(..));
     pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
     let mut current: Option<bool> = None;
-    for (i, object) in scene.objects.iter().enumerate() {
-        if !visible(i) {
-            continue;
-        }
+    for &i in order {
+        let object = &scene.objects[i];
         pass.set_bind_group(
             1,
             &scene.object_bind_group,

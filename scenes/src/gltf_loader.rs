@@ -38,8 +38,13 @@ pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
 pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
     let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
     check_container(bytes).map_err(fail)?;
-    let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice(bytes).map_err(|e| fail(format!("not a valid glTF 2.0 file: {e}")))?;
+    let invalid = |e: gltf::Error| fail(format!("not a valid glTF 2.0 file: {e}"));
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    // The gltf crate's own validation indexes the POSITION accessor unchecked (gltf-json 1.4.1
+    // panics on an out-of-range index, found by fuzzing): check that one first, then validate.
+    let json = document.into_json();
+    check_position_accessors(&json).map_err(fail)?;
+    let document = gltf::Document::from_json(json).map_err(invalid)?;
     let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     check_uris(&document).map_err(fail)?;
     let buffers =
@@ -97,6 +102,25 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
         return Err(fail("no node of the scene has a mesh: nothing to render".into()));
     }
     Ok(objects)
+}
+
+/// Every primitive's POSITION accessor index must exist (see [`load_gltf_slice`]).
+fn check_position_accessors(json: &gltf::json::Root) -> std::result::Result<(), String> {
+    let positions = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = primitive.attributes.get(&positions)
+                && index.value() >= json.accessors.len()
+            {
+                return Err(format!(
+                    "mesh {m} primitive {p}: POSITION refers to accessor {} but the file has {}",
+                    index.value(),
+                    json.accessors.len()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Clearer messages than the gltf crate's for the two commonest broken containers: a file that

@@ -116,7 +116,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if args.pairs {
         anyhow::ensure!(
-            args.inputs.len() % 2 == 0,
+            args.inputs.len().is_multiple_of(2),
             "--pairs needs an even number of images (view 1, view 2, view 1, view 2, ...)"
         );
         for pair in args.inputs.chunks(2) {

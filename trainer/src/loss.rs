@@ -80,8 +80,13 @@ mod tests {
         let d = Device::flex();
         // Normalised p = [1, 3], t = [2, 2]; metres = 2·x + 1 → p = [3, 7], t = [5, 5].
         let eval = |loss: Loss| {
-            loss.compute(t(&[1.0, 3.0], &d), t(&[2.0, 2.0], &d), t(&[2.0], &d), t(&[1.0], &d))
-                .into_scalar::<f32>() as f64
+            loss.compute(
+                t(&[1.0, 3.0], &d),
+                t(&[2.0, 2.0], &d),
+                t(&[2.0], &d),
+                t(&[1.0], &d),
+            )
+            .into_scalar::<f32>() as f64
         };
         assert!((eval(Loss::Mse) - 1.0).abs() < 1e-6);
         assert!((eval(Loss::Mae) - 1.0).abs() < 1e-6);

@@ -492,7 +492,8 @@ pub struct DenseBlock {
     activation: Activation,
 }
 
-/// A layer working on `B × C × H × W` feature maps.
+/// A layer working on `B × C × H × W` feature maps (few per network: size is irrelevant).
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum MapLayer {
     /// Convolution block.

@@ -500,8 +500,8 @@ pub fn train(
                 progress.epoch += 1;
                 progress.batch_in_epoch = 0;
             }
-            let validate =
-                epoch_end || (config.val_every > 0 && progress.step % config.val_every == 0);
+            let validate = epoch_end
+                || (config.val_every > 0 && progress.step.is_multiple_of(config.val_every));
             if validate {
                 let line = validation_line(
                     &net,
@@ -525,8 +525,8 @@ pub fn train(
             let goal = summary.goal_reached_s.is_some() && config.until_mape.is_some();
             let done = goal || progress.epoch >= config.epochs;
             let stop = options.stop_after_steps.is_some_and(|s| progress.step >= s);
-            let periodic =
-                config.checkpoint_every > 0 && progress.step % config.checkpoint_every == 0;
+            let periodic = config.checkpoint_every > 0
+                && progress.step.is_multiple_of(config.checkpoint_every);
             if done {
                 progress.finished = true;
             }

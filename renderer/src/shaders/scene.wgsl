@@ -129,16 +129,19 @@ fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>) -> f32 {
     if radius < 0.25 {
         return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, reference);
     }
-    // 4×4 taps spread over [−radius, radius] texels; each tap is itself a 2×2 bilinear compare.
+    // n×n taps spread over [−radius, radius] texels (n = 2..4 grows with the radius); each tap
+    // is itself a 2×2 bilinear compare, so few taps already give a smooth penumbra.
+    let n = i32(clamp(round(radius) + 1.0, 2.0, 4.0));
+    let half = f32(n - 1) * 0.5;
+    let step = radius * frame.shadow.z / half;
     var lit = 0.0;
-    let step = radius * frame.shadow.z / 1.5;
-    for (var i = 0; i < 4; i++) {
-        for (var j = 0; j < 4; j++) {
-            let offset = vec2<f32>(f32(i) - 1.5, f32(j) - 1.5) * step;
+    for (var i = 0; i < n; i++) {
+        for (var j = 0; j < n; j++) {
+            let offset = vec2<f32>(f32(i) - half, f32(j) - half) * step;
             lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
         }
     }
-    return lit / 16.0;
+    return lit / f32(n * n);
 }
 
 // Lambert diffuse + GGX specular (Smith–Schlick visibility, Schlick Fresnel), times n·l.

@@ -111,17 +111,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.views
     );
     println!(
-        "the sun's shadow map is re-rendered for every other view. Times include readback of all passes."
+        "the sun's shadow map is re-rendered for every other view (`cached`: one lighting state, map"
     );
+    println!("never re-rendered). Times include readback of colour, depth and ids.");
     println!();
     println!(
-        "{:>9}  {:>4}  {:>7}  {:>9}  {:>8}",
-        "size", "msaa", "shadows", "ms/view", "views/s"
+        "{:>9}  {:>4}  {:>7}  {:>9}  {:>8}  {:>10}",
+        "size", "msaa", "shadows", "ms/view", "views/s", "RSS MiB"
     );
     for (width, height) in [(320u32, 240u32), (640, 480)] {
         let cameras = cameras(scene, width, height)?;
         for msaa in [1u32, 4] {
-            for shadows in [true, false] {
+            for (shadows, views_per_lighting) in [(true, 2), (true, usize::MAX), (false, 2)] {
                 let options = RenderOptions {
                     msaa,
                     shadows,
@@ -133,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let render = |renderer: &mut Renderer, i: usize| -> anyhow::Result<usize> {
                     let view = View {
                         camera: &cameras[i % cameras.len()],
-                        lighting: &states[i / 2],
+                        lighting: &states[if views_per_lighting == 2 { i / 2 } else { 0 }],
                         options: &options,
                         object_transforms: None,
                         visible: None,
@@ -161,7 +162,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     "{:>9}  {:>4}  {:>7}  {:>9.2}  {:>8.1}  {:>10}",
                     format!("{width}×{height}"),
                     msaa,
-                    if shadows { "on" } else { "off" },
+                    match (shadows, views_per_lighting) {
+                        (false, _) => "off",
+                        (true, 2) => "on",
+                        _ => "cached",
+                    },
                     ms,
                     1e3 / ms,
                     rss
