@@ -1,6 +1,8 @@
 //! Inputs that once crashed, hung or exhausted memory in a loader (found by the fuzzers in
 //! `tests/fuzz/` or while preparing them), kept minimised under `tests/fixtures/fuzz/TARGET/`.
-//! Each must now load to an error, quickly and without a panic.
+//! Each must now load to an error, quickly and without a panic. (The `obj` and `scene_json`
+//! targets have found nothing yet; their crashers would go in `fuzz/obj/` and `fuzz/scene_json/`
+//! with a test like `gltf_crashers_are_errors`.)
 
 use std::path::{Path, PathBuf};
 
@@ -39,21 +41,10 @@ fn a_node_listed_twice_as_a_child_is_refused_not_walked_exponentially() {
 }
 
 #[test]
-fn obj_crashers_are_errors() {
-    let dir = empty_dir();
-    for file in cases("obj") {
-        let text = String::from_utf8_lossy(&std::fs::read(&file).unwrap()).into_owned();
-        let result = scenes::obj_loader::load_obj_str(&text, &dir.path().join("fuzz.obj"));
-        assert!(result.is_err(), "{} loaded", file.display());
-    }
-}
-
-#[test]
-fn scene_json_crashers_are_errors() {
-    let dir = empty_dir();
-    for file in cases("scene_json") {
-        let text = String::from_utf8_lossy(&std::fs::read(&file).unwrap()).into_owned();
-        let result = scenes::load::load_scene_str(&text, "fuzz.json", dir.path());
-        assert!(result.is_err(), "{} loaded", file.display());
-    }
+fn a_position_accessor_that_does_not_exist_is_an_error() {
+    // gltf-json 1.4.1's validation indexed it unchecked and panicked (fuzzer, gltf target).
+    let file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/gltf/position-accessor-missing-min.gltf");
+    let message = scenes::gltf_loader::load_gltf(&file).unwrap_err().to_string();
+    assert!(message.contains("mesh 0 primitive 0: POSITION refers to accessor 0 but the file has 0"), "{message}");
 }
