@@ -122,7 +122,10 @@ fn plot_curves(
                     if !text {
                         mesh.disable_x_axis().disable_y_axis();
                     } else {
-                        mesh.x_desc("step").y_desc(title);
+                        mesh.x_desc("step")
+                            .y_desc(title)
+                            .x_label_formatter(&|v| format!("{v:.0}"))
+                            .y_label_formatter(&|v| format!("{v:.3}"));
                     }
                     mesh.draw().map_err(|e| err(e.to_string()))?;
                     for (series, colour, name) in
@@ -153,7 +156,7 @@ fn plot_curves(
             if log {
                 draw!(
                     builder
-                        .build_cartesian_2d(0.0..x1, (lo..hi).log_scale())
+                        .build_cartesian_2d(0.0..x1, (lo * 0.8..hi * 1.25).log_scale())
                         .map_err(|e| err(e.to_string()))?
                 );
             } else {
