@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use renderer::{Frame, GpuScene, Passes, RenderOptions, Renderer, View};
 use scenes::recipe::RigKind;
-use scenes::{Camera, Intrinsics, Lighting, Scene};
+use scenes::{Camera, Lighting, Scene};
 
 use crate::clearance::Obstacles;
 use crate::encode;
@@ -56,21 +56,6 @@ pub struct MakeTimings {
     pub other: Duration,
 }
 
-/// Image size for a run: the scene's intrinsics at another size, fitted horizontally (the
-/// focal length scales with the width, as Blender's sensor fit does), square pixels kept.
-pub fn intrinsics_for(scene: &Intrinsics, width: u32, height: u32) -> Intrinsics {
-    let s = f64::from(width) / f64::from(scene.width);
-    let sy = f64::from(height) / f64::from(scene.height);
-    Intrinsics {
-        width,
-        height,
-        fx: scene.fx * s,
-        fy: scene.fy * s,
-        cx: (scene.cx + 0.5) * s - 0.5,
-        cy: (scene.cy + 0.5) * sy - 0.5,
-    }
-}
-
 /// Makes pairs of one dataset: owns the renderer and the uploaded scene.
 pub struct PairMaker {
     scene: Scene,
@@ -90,11 +75,10 @@ pub struct PairMaker {
 impl PairMaker {
     /// Upload the scene and prepare sampling for the run parameters.
     pub fn new(mut renderer: Renderer, scene: Scene, run: &RunParams) -> Result<Self> {
-        let intrinsics = intrinsics_for(
-            &scene.intrinsics,
-            run.image_size.width,
-            run.image_size.height,
-        );
+        // The scene's lens at the run's size: sensor fitted horizontally, square pixels kept.
+        let intrinsics = scene
+            .intrinsics
+            .with_image_size(run.image_size.width, run.image_size.height);
         let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
         let gpu_scene = renderer.upload(&scene)?;
         let RenderSettings {
