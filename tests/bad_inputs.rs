@@ -161,7 +161,7 @@ const CASES: &[Case] = &[
     Case {
         name: "camera file beyond the adapter limit",
         args: &["render-view", "--camera", "{corpus}/camera-huge.json", "--out", "{out}", "--msaa", "1"],
-        expect: &["image size 100000×24 is not supported", "on this adapter"],
+        expect: &["image size 100000×24 is beyond this adapter's limit", "--width/--height"],
         code: 1,
     },
     Case {

@@ -104,6 +104,21 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
     Ok(objects)
 }
 
+/// The component types and shapes glTF allows for the attributes we read; the gltf crate's
+/// readers assume them (and panic on others).
+fn check_type(semantic: &gltf::Semantic, accessor: &gltf::Accessor) -> std::result::Result<(), String> {
+    use gltf::Semantic as S;
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    let (t, d) = (accessor.data_type(), accessor.dimensions());
+    let ok = match semantic {
+        S::Positions | S::Normals => t == T::F32 && d == D::Vec3,
+        S::TexCoords(_) => matches!(t, T::F32 | T::U8 | T::U16) && d == D::Vec2,
+        S::Colors(_) => matches!(t, T::F32 | T::U8 | T::U16) && matches!(d, D::Vec3 | D::Vec4),
+        _ => true, // not read
+    };
+    if ok { Ok(()) } else { Err(format!("component type {t:?} {d:?} is not allowed for this attribute")) }
+}
+
 /// Every primitive's POSITION accessor index must exist (see [`load_gltf_slice`]).
 fn check_position_accessors(json: &gltf::json::Root) -> std::result::Result<(), String> {
     let positions = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
@@ -230,9 +245,21 @@ impl Loader<'_> {
         }
         for (semantic, accessor) in primitive.attributes() {
             self.check_accessor(&accessor, &format!("{what} attribute {semantic:?}"))?;
+            check_type(&semantic, &accessor).map_err(|m| self.fail(format!("{what} attribute {semantic:?}: {m}")))?;
         }
         if let Some(accessor) = primitive.indices() {
             self.check_accessor(&accessor, &format!("{what} indices"))?;
+            use gltf::accessor::{DataType, Dimensions};
+            let ok = matches!(accessor.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                && accessor.dimensions() == Dimensions::Scalar;
+            if !ok {
+                // The gltf crate's reader hits `unreachable!` on other index types (found by fuzzing).
+                return Err(self.fail(format!(
+                    "{what} indices: {:?} {:?} is not allowed (unsigned 8/16/32-bit scalars only)",
+                    accessor.data_type(),
+                    accessor.dimensions()
+                )));
+            }
         }
         let buffers = self.buffers;
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));

@@ -48,3 +48,11 @@ fn a_position_accessor_that_does_not_exist_is_an_error() {
     let message = scenes::gltf_loader::load_gltf(&file).unwrap_err().to_string();
     assert!(message.contains("mesh 0 primitive 0: POSITION refers to accessor 0 but the file has 0"), "{message}");
 }
+
+#[test]
+fn float_indices_are_an_error() {
+    // The gltf crate's index reader hit `unreachable!` on a float index accessor (fuzzer).
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/gltf/float-indices-min.gltf");
+    let message = scenes::gltf_loader::load_gltf(&file).unwrap_err().to_string();
+    assert!(message.contains("mesh 0 primitive 0 indices: F32 Scalar is not allowed"), "{message}");
+}

@@ -58,10 +58,19 @@ fn parse_msaa(text: &str) -> Result<u32, String> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let document = common::load_scene(args.scene.as_deref())?;
     let scene = &document.scene;
-    let camera = choose_camera(&args, scene)?;
-    let out = common::prepare_output_dir(&args.out)?;
-
+    let camera = choose_camera(&args, scene)
+        .with_context(|| format!("cannot set up the camera for {}", document.source_name))?;
     let mut renderer = common::open_renderer(args.backend)?;
+    // Refuse an impossible size before anything is created on disk.
+    let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
+    let max = renderer.max_image_size();
+    if width > max || height > max {
+        anyhow::bail!(
+            "image size {width}×{height} is beyond this adapter's limit of {max} pixels a side \
+             (hint: pass a smaller --width/--height)"
+        );
+    }
+    let out = common::prepare_output_dir(&args.out)?;
     let gpu_scene = renderer.upload(scene).context("cannot upload the scene to the GPU")?;
     let options = renderer::RenderOptions {
         msaa: args.msaa,
