@@ -13,9 +13,16 @@ pub mod train;
 pub mod verify;
 
 /// Print an error with its whole cause chain, as `error: ...` then `  caused by: ...` lines.
+/// A cause whose text the previous line already shows (an I/O error wrapped with its path) is
+/// not repeated.
 pub fn report_error(error: &anyhow::Error) {
     eprintln!("error: {error}");
+    let mut previous = error.to_string();
     for cause in error.chain().skip(1) {
-        eprintln!("  caused by: {cause}");
+        let text = cause.to_string();
+        if !previous.contains(&text) {
+            eprintln!("  caused by: {text}");
+        }
+        previous = text;
     }
 }
