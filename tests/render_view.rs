@@ -170,6 +170,10 @@ fn default_scene_renders_with_automatic_framing() {
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
     let names = read_json(&out.join("ids.json"));
+    let keys: Vec<u64> = names.as_object().unwrap().keys().map(|k| k.parse().unwrap()).collect();
+    let text = std::fs::read_to_string(out.join("ids.json")).unwrap();
+    let first = |id: u64| text.find(&format!("\"{id}\":")).unwrap();
+    assert!(keys.len() > 10 && first(2) < first(10), "ids.json lists ids in numeric order");
     let distinct: std::collections::BTreeSet<u16> = ids.pixels().map(|p| p[0]).collect();
     // The overview sees several rooms' surfaces and objects; every id has a name.
     assert!(distinct.len() > 5, "only ids {distinct:?} visible");

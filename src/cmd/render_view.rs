@@ -90,13 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     write_atomic(&out.join("rgb.png"), &dataset::encode::png_rgb8(&frame.rgb, w, h)?)?;
     write_atomic(&out.join("depth.exr"), &dataset::encode::exr_depth(&frame.depth, w, h)?)?;
     write_atomic(&out.join("ids.png"), &dataset::encode::png_gray16(&frame.ids, w, h)?)?;
-    let names: serde_json::Map<String, serde_json::Value> = scene
-        .objects
-        .iter()
-        .enumerate()
-        .map(|(i, o)| ((i + 1).to_string(), serde_json::Value::from(o.name.clone())))
-        .collect();
-    write_json(&out.join("ids.json"), &serde_json::Value::Object(names))?;
+    write_atomic(&out.join("ids.json"), ids_json(scene)?.as_bytes())?;
     let mut camera_json = serde_json::to_value(camera.to_json())?;
     camera_json["adapter"] = serde_json::to_value(renderer.adapter())?;
     write_json(&out.join("camera.json"), &camera_json)?;
@@ -112,6 +106,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// `{"1": "name", "2": ...}` in id order (a JSON map would sort the keys as text: 1, 10, 2).
+fn ids_json(scene: &Scene) -> anyhow::Result<String> {
+    let mut text = String::from("{\n");
+    for (i, object) in scene.objects.iter().enumerate() {
+        let separator = if i + 1 < scene.objects.len() { "," } else { "" };
+        text += &format!("  \"{}\": {}{separator}\n", i + 1, serde_json::to_string(&object.name)?);
+    }
+    text.push_str("}\n");
+    Ok(text)
 }
 
 fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
