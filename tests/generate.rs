@@ -160,9 +160,9 @@ fn killed_runs_resume_to_the_bytes_of_an_uninterrupted_run() {
     assert_same_tree(&reference, &rerun);
 
     let killed = tmp.path().join("killed");
-    // Kill -9 three times at different moments (during start-up, early, mid-run), then finish
-    // with --resume. `--resume` on a missing or empty folder simply starts.
-    for (round, kill_after) in [(0, 0usize), (1, 2), (2, 12)] {
+    // Kill -9 five times at different moments (during start-up, then after 2, 7, 12 and 20
+    // pairs), then finish with --resume. `--resume` on a missing or empty folder simply starts.
+    for (round, kill_after) in [(0, 0usize), (1, 2), (2, 7), (3, 12), (4, 20)] {
         let mut args: Vec<String> = [
             "generate",
             "--out",
@@ -204,6 +204,12 @@ fn killed_runs_resume_to_the_bytes_of_an_uninterrupted_run() {
     let out = ok(generate(&killed, 40, &["--resume"]));
     assert!(out.contains("already complete"), "{out}");
     assert_same_tree(&reference, &killed);
+    let verified = Command::new(BIN)
+        .args(["verify", killed.to_str().unwrap()])
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap();
+    assert!(verified.status.success(), "{}", String::from_utf8_lossy(&verified.stderr));
 
     // Resuming a finished dataset changes nothing.
     ok(generate(&killed, 40, &["--resume"]));
