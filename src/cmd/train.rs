@@ -189,8 +189,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let config = run
             .load_config()
             .context("--resume needs a run folder written by `parallax train`")?;
-        let data = train::load_data(&config.data, config.target, config.val_fraction)
-            .context("cannot read the training data")?;
+        let data = train::load_data(
+            &config.setup.data,
+            config.setup.target,
+            config.setup.val_fraction,
+        )
+        .context("cannot read the training data")?;
         (config, data)
     } else {
         anyhow::ensure!(
@@ -251,7 +255,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config.input_shape[0],
         config.input_shape[1],
         config.input_shape[2],
-        config.target
+        config.setup.target
     );
     let bar = (!args.quiet).then(|| {
         let b = ProgressBar::new(0);
@@ -264,7 +268,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let mut observer = Bar {
         bar,
-        epochs: config.epochs,
+        epochs: config.setup.epochs,
     };
     let summary = train::train(&run, &config, &data, args.resume, options, &mut observer)
         .with_context(|| format!("training {} failed", args.out.display()))?;
@@ -287,7 +291,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.out.display()
         );
     }
-    if let Some(goal) = config.until_mape {
+    if let Some(goal) = config.setup.until_mape {
         match summary.goal_reached_s {
             Some(t) => eprintln!("validation MAPE reached {goal} % after {t:.1} s of training"),
             None => eprintln!(

@@ -47,7 +47,7 @@ impl Trained {
 
     /// Predict one pair of image files (view 1 = camera 1, view 2 = camera 2).
     pub fn predict(&self, first: &Path, second: &Path) -> Result<Prediction> {
-        let x = self.config.prep.load_pair(first, second)?;
+        let x = self.config.setup.prep.load_pair(first, second)?;
         let [c, h, w] = self.config.input_shape;
         if x.len() != c * h * w {
             let size = image::image_dimensions(first).unwrap_or((0, 0));
@@ -69,7 +69,7 @@ impl Trained {
             .try_into_vec::<f32>()
             .map_err(|e| Error::Invalid(format!("reading the prediction failed: {e:?}")))?;
         let v = self.config.normalisation.denormalise(&out);
-        Ok(match self.config.target {
+        Ok(match self.config.setup.target {
             Target::Distance => Prediction {
                 distance_m: v[0],
                 xyz_m: None,
@@ -90,7 +90,7 @@ impl Trained {
     /// Evaluate on every pair of the given datasets.
     pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Report> {
         let pairs = dataset::reader::list_pairs_all(data)?;
-        let samples = Arc::new(loader::samples(pairs, self.config.target)?);
+        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
         Ok(evaluate(&self.net, &self.config, &samples, loader)?.0)
     }
 }

@@ -20,24 +20,20 @@ use crate::{Error, Result};
 /// The schema tag of `config.json`.
 pub const RUN_SCHEMA: &str = "parallax.run/1";
 
-/// Everything about a run; `config.json`.
+/// What the user chose for a new run; [`prepare`] completes it into a [`RunConfig`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunConfig {
-    /// Always [`RUN_SCHEMA`].
-    pub schema: String,
-    /// Model preset name or the model file it came from.
+pub struct RunSetup {
+    /// Dataset folders.
+    pub data: Vec<PathBuf>,
+    /// Preset name or model file name (for the record).
     pub model_name: String,
-    /// The network layers.
+    /// The network.
     pub model: ModelSpec,
-    /// Preprocessing applied to every pair.
+    /// Preprocessing.
     pub prep: PrepConfig,
-    /// Network input `[channels, height, width]`.
-    pub input_shape: [usize; 3],
-    /// What is predicted.
+    /// Target.
     pub target: Target,
-    /// Target normalisation fitted on the training set.
-    pub normalisation: Normalisation,
-    /// Training loss.
+    /// Loss.
     pub loss: Loss,
     /// Optimiser.
     pub optimiser: OptimSpec,
@@ -45,22 +41,35 @@ pub struct RunConfig {
     pub lr: f64,
     /// Batch size.
     pub batch: usize,
-    /// Epochs to train.
+    /// Epochs.
     pub epochs: u64,
-    /// Seed of initialisation, shuffling and dropout.
+    /// Seed.
     pub seed: u64,
-    /// Fraction of pairs (by index hash) held out for validation.
+    /// Validation fraction.
     pub val_fraction: f64,
-    /// Checkpoint every this many steps (0 = only at epoch ends and the end).
+    /// Checkpoint interval in steps (0 = epoch ends only).
     pub checkpoint_every: u64,
-    /// Stop once validation MAPE ≤ this many percent.
-    pub until_mape: Option<f64>,
-    /// Validate every this many steps as well as at epoch ends (0 = epoch ends only).
+    /// Validation interval in steps (0 = epoch ends only).
     pub val_every: u64,
-    /// Dataset folders trained on.
-    pub data: Vec<PathBuf>,
-    /// Run whose weights initialised this one.
+    /// MAPE goal, percent.
+    pub until_mape: Option<f64>,
+    /// Run to take initial weights from.
     pub init_from: Option<PathBuf>,
+}
+
+/// Everything about a run; `config.json`: the user's choices plus what was derived from the
+/// training data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Always [`RUN_SCHEMA`].
+    pub schema: String,
+    /// What the user chose (its fields sit at the top level of `config.json`).
+    #[serde(flatten)]
+    pub setup: RunSetup,
+    /// Network input `[channels, height, width]`.
+    pub input_shape: [usize; 3],
+    /// Target normalisation fitted on the training set.
+    pub normalisation: Normalisation,
     /// Training pairs and validation pairs.
     pub counts: [usize; 2],
 }
@@ -246,9 +255,11 @@ impl RunDir {
 
     /// Load a run's model for inference on `device`: final weights, else the checkpoint's.
     pub fn load_model(&self, config: &RunConfig, device: &Device) -> Result<Net> {
-        let net = config
-            .model
-            .build(config.input_shape, config.target.outputs(), device)?;
+        let net =
+            config
+                .setup
+                .model
+                .build(config.input_shape, config.setup.target.outputs(), device)?;
         let path = if self.model().is_file() {
             self.model()
         } else if self.checkpoint().join("model.bpk").is_file() {

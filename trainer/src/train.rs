@@ -8,54 +8,16 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
-use dataset::prep::PrepConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::loader::{self, BatchStream, LoaderConfig, Sample};
 use crate::loss::Loss;
 use crate::metrics::{Report, relative_error};
-use crate::model::{ModelSpec, Net};
-use crate::optim::OptimSpec;
+use crate::model::Net;
+pub use crate::run::RunSetup;
 use crate::run::{Progress, RUN_SCHEMA, RunConfig, RunDir, read_model, write_atomic, write_json};
 use crate::target::{Normalisation, Target};
 use crate::{Error, Result};
-
-/// What the user chose for a new run; [`prepare`] completes it into a [`RunConfig`].
-#[derive(Debug, Clone)]
-pub struct RunSetup {
-    /// Dataset folders.
-    pub data: Vec<PathBuf>,
-    /// Preset name or model file name (for the record).
-    pub model_name: String,
-    /// The network.
-    pub model: ModelSpec,
-    /// Preprocessing.
-    pub prep: PrepConfig,
-    /// Target.
-    pub target: Target,
-    /// Loss.
-    pub loss: Loss,
-    /// Optimiser.
-    pub optimiser: OptimSpec,
-    /// Learning rate.
-    pub lr: f64,
-    /// Batch size.
-    pub batch: usize,
-    /// Epochs.
-    pub epochs: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Validation fraction.
-    pub val_fraction: f64,
-    /// Checkpoint interval in steps (0 = epoch ends only).
-    pub checkpoint_every: u64,
-    /// Validation interval in steps (0 = epoch ends only).
-    pub val_every: u64,
-    /// MAPE goal, percent.
-    pub until_mape: Option<f64>,
-    /// Run to take initial weights from.
-    pub init_from: Option<PathBuf>,
-}
 
 /// The pairs of a run, split and with targets.
 pub struct RunData {
@@ -116,18 +78,18 @@ pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
         Some(other) => {
             let other_dir = RunDir::new(other);
             let base = other_dir.load_config()?;
-            if base.model != setup.model
+            if base.setup.model != setup.model
                 || base.input_shape != input_shape
-                || base.target != setup.target
+                || base.setup.target != setup.target
             {
                 return Err(Error::Run {
                     path: other.clone(),
                     message: format!(
                         "--init needs the same model, input shape and target: that run has {} with \
                          input {:?} and target {:?}, this one {} with input {:?} and target {:?}",
-                        base.model_name,
+                        base.setup.model_name,
                         base.input_shape,
-                        base.target,
+                        base.setup.target,
                         setup.model_name,
                         input_shape,
                         setup.target
@@ -147,25 +109,10 @@ pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
     };
     Ok(RunConfig {
         schema: RUN_SCHEMA.into(),
-        model_name: setup.model_name,
-        model: setup.model,
-        prep: setup.prep,
         input_shape,
-        target: setup.target,
         normalisation,
-        loss: setup.loss,
-        optimiser: setup.optimiser,
-        lr: setup.lr,
-        batch: setup.batch,
-        epochs: setup.epochs,
-        seed: setup.seed,
-        val_fraction: setup.val_fraction,
-        checkpoint_every: setup.checkpoint_every,
-        until_mape: setup.until_mape,
-        val_every: setup.val_every,
-        data: setup.data,
-        init_from: setup.init_from,
         counts: [data.train.len(), data.val.len()],
+        setup,
     })
 }
 
@@ -264,11 +211,13 @@ pub fn infer_device() -> Device {
 
 /// Build a fresh model for `config` (seeded), with weights from `init_from` if given.
 pub fn fresh_model(config: &RunConfig, device: &Device) -> Result<Net> {
-    device.seed(config.seed);
-    let net = config
-        .model
-        .build(config.input_shape, config.target.outputs(), device)?;
-    match &config.init_from {
+    device.seed(config.setup.seed);
+    let net =
+        config
+            .setup
+            .model
+            .build(config.input_shape, config.setup.target.outputs(), device)?;
+    match &config.setup.init_from {
         Some(other) => {
             let other = RunDir::new(other);
             let path = if other.model().is_file() {
@@ -305,7 +254,7 @@ fn batch_tensors(
         TensorData::new(batch.inputs.clone(), [batch.len, c, h, w]),
         device,
     );
-    let k = config.target.outputs();
+    let k = config.setup.target.outputs();
     let y = Tensor::<2>::from_data(
         TensorData::new(
             config.normalisation.normalise(&batch.targets),
@@ -335,14 +284,14 @@ pub fn predict_samples(
     let order: Vec<usize> = (0..samples.len()).collect();
     let stream = BatchStream::new(
         samples.clone(),
-        &config.prep,
+        &config.setup.prep,
         config.input_shape,
         &order,
-        config.batch,
+        config.setup.batch,
         0,
         loader,
     );
-    let k = config.target.outputs();
+    let k = config.setup.target.outputs();
     let mut preds = Vec::with_capacity(samples.len());
     let (mut loss_sum, mut n) = (0.0, 0usize);
     for batch in stream {
@@ -350,6 +299,7 @@ pub fn predict_samples(
         let (x, y) = batch_tensors(&batch, config, &device);
         let p = net.forward(x);
         let loss = config
+            .setup
             .loss
             .compute(p.clone(), y, scale.clone(), offset.clone())
             .into_scalar::<f32>() as f64;
@@ -370,7 +320,7 @@ pub fn evaluate(
 ) -> Result<(Report, f64)> {
     let (preds, loss) = predict_samples(net, config, samples, loader)?;
     let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
-    Ok((Report::compute(config.target, &preds, &truths), loss))
+    Ok((Report::compute(config.setup.target, &preds, &truths), loss))
 }
 
 /// Train (or resume) the run in `run`. A fresh run writes `config.json` first.
@@ -384,7 +334,7 @@ pub fn train(
 ) -> Result<Summary> {
     let device = train_device();
     let mut net = fresh_model(config, &device)?;
-    let mut optim: ModuleOptimizer = config.optimiser.build();
+    let mut optim: ModuleOptimizer = config.setup.optimiser.build();
     let mut progress = Progress {
         step: 0,
         epoch: 0,
@@ -430,23 +380,23 @@ pub fn train(
     }
 
     let (scale, offset) = norm_tensors(&config.normalisation, &device);
-    let k = config.target.outputs();
+    let k = config.setup.target.outputs();
     let session_start = Instant::now();
     let base_elapsed = progress.elapsed_s;
     let mut session_samples = 0usize;
     let (mut loss_acc, mut mape_acc, mut seen) =
         (progress.loss_sum, progress.mape_sum, progress.samples);
-    let batches_per_epoch = data.train.len().div_ceil(config.batch);
+    let batches_per_epoch = data.train.len().div_ceil(config.setup.batch);
     let mut stopped = false;
 
-    'epochs: while progress.epoch < config.epochs {
-        let order = loader::epoch_order(data.train.len(), config.seed, progress.epoch, true);
+    'epochs: while progress.epoch < config.setup.epochs {
+        let order = loader::epoch_order(data.train.len(), config.setup.seed, progress.epoch, true);
         let stream = BatchStream::new(
             data.train.clone(),
-            &config.prep,
+            &config.setup.prep,
             config.input_shape,
             &order,
-            config.batch,
+            config.setup.batch,
             progress.batch_in_epoch as usize,
             options.loader,
         );
@@ -455,15 +405,16 @@ pub fn train(
             // Dropout draws from burn's global RNG: reseed per step so a resumed run draws
             // exactly what the uninterrupted one would have.
             device.seed(loader::splitmix64(
-                config.seed ^ (progress.step + 1).rotate_left(17),
+                config.setup.seed ^ (progress.step + 1).rotate_left(17),
             ));
             let (x, y) = batch_tensors(&batch, config, &device);
             let pred = net.forward(x);
             let loss = config
+                .setup
                 .loss
                 .compute(pred.clone(), y, scale.clone(), offset.clone());
             let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(config.lr, net, grads);
+            net = optim.step(config.setup.lr, net, grads);
             let loss_value = loss.into_scalar::<f32>() as f64;
             if !loss_value.is_finite() {
                 return Err(Error::Invalid(format!(
@@ -501,7 +452,8 @@ pub fn train(
                 progress.batch_in_epoch = 0;
             }
             let validate = epoch_end
-                || (config.val_every > 0 && progress.step.is_multiple_of(config.val_every));
+                || (config.setup.val_every > 0
+                    && progress.step.is_multiple_of(config.setup.val_every));
             if validate {
                 let line = validation_line(
                     &net,
@@ -522,11 +474,11 @@ pub fn train(
                 summary.last = Some(line);
                 write_metrics(&run.metrics(), &history)?;
             }
-            let goal = summary.goal_reached_s.is_some() && config.until_mape.is_some();
-            let done = goal || progress.epoch >= config.epochs;
+            let goal = summary.goal_reached_s.is_some() && config.setup.until_mape.is_some();
+            let done = goal || progress.epoch >= config.setup.epochs;
             let stop = options.stop_after_steps.is_some_and(|s| progress.step >= s);
-            let periodic = config.checkpoint_every > 0
-                && progress.step.is_multiple_of(config.checkpoint_every);
+            let periodic = config.setup.checkpoint_every > 0
+                && progress.step.is_multiple_of(config.setup.checkpoint_every);
             if done {
                 progress.finished = true;
             }
@@ -558,7 +510,7 @@ pub fn train(
 }
 
 fn goal_met(config: &RunConfig, val_mape: Option<f64>) -> bool {
-    matches!((config.until_mape, val_mape), (Some(goal), Some(m)) if m <= goal)
+    matches!((config.setup.until_mape, val_mape), (Some(goal), Some(m)) if m <= goal)
 }
 
 fn validation_line(

@@ -235,7 +235,7 @@ fn resume_equals_uninterrupted() {
     assert!(a == b, "resumed weights differ from the uninterrupted run");
     // The comparison can fail: another seed gives other weights.
     let mut other_config = config.clone();
-    other_config.seed += 1;
+    other_config.setup.seed += 1;
     let other = RunDir::new(dir.path().join("other"));
     train::train(
         &other,
