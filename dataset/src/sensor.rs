@@ -221,6 +221,35 @@ pub fn gaussian_blur(rgb: &mut [u8], width: u32, height: u32, sigma_px: f32) -> 
     Ok(())
 }
 
+/// One separable pass over RGB f32 pixels along x (`horizontal`) or y, edges clamped.
+fn convolve_axis(
+    src: &[f32],
+    dst: &mut [f32],
+    w: usize,
+    h: usize,
+    kernel: &[f32],
+    radius: isize,
+    horizontal: bool,
+) {
+    let (len, step) = if horizontal { (w, 1) } else { (h, w) };
+    for y in 0..h {
+        for x in 0..w {
+            let pos = if horizontal { x } else { y } as isize;
+            let base = y * w + x - pos as usize * step;
+            for c in 0..3 {
+                dst[(y * w + x) * 3 + c] = kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| {
+                        let s = (pos + i as isize - radius).clamp(0, len as isize - 1) as usize;
+                        k * src[(base + s * step) * 3 + c]
+                    })
+                    .sum();
+            }
+        }
+    }
+}
+
 fn blur(lin: &mut [f32], w: usize, h: usize, sigma: f32) {
     if sigma == 0.0 {
         return;
@@ -233,36 +262,8 @@ fn blur(lin: &mut [f32], w: usize, h: usize, sigma: f32) {
     kernel.iter_mut().for_each(|k| *k /= total);
     let mut tmp = vec![0.0f32; lin.len()];
     // Horizontal pass into tmp, vertical pass back into lin.
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                tmp[(y * w + x) * 3 + c] = kernel
-                    .iter()
-                    .enumerate()
-                    .map(|(i, k)| {
-                        let sx =
-                            (x as isize + i as isize - radius).clamp(0, w as isize - 1) as usize;
-                        k * lin[(y * w + sx) * 3 + c]
-                    })
-                    .sum();
-            }
-        }
-    }
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                lin[(y * w + x) * 3 + c] = kernel
-                    .iter()
-                    .enumerate()
-                    .map(|(i, k)| {
-                        let sy =
-                            (y as isize + i as isize - radius).clamp(0, h as isize - 1) as usize;
-                        k * tmp[(sy * w + x) * 3 + c]
-                    })
-                    .sum();
-            }
-        }
-    }
+    convolve_axis(lin, &mut tmp, w, h, &kernel, radius, true);
+    convolve_axis(&tmp, lin, w, h, &kernel, radius, false);
 }
 
 /// Vignetting: linear values are multiplied by (1 + a·ρ²)⁻², the cos⁴ law of a pinhole whose
@@ -532,15 +533,18 @@ mod tests {
         img[centre..centre + 3].copy_from_slice(&[255; 3]);
         let mut lin = decode(&img);
         blur(&mut lin, w as usize, h as usize, 2.0);
-        let (mut energy, mut moment) = (0.0f64, 0.0f64);
+        let (mut energy, mut moment, mut moment_y) = (0.0f64, 0.0f64, 0.0f64);
         for y in 0..h {
             for x in 0..w {
                 let v = f64::from(lin[((y * w + x) * 3) as usize]);
                 energy += v;
                 moment += v * (f64::from(x) - 20.0).powi(2);
+                moment_y += v * (f64::from(y) - 20.0).powi(2);
             }
         }
         assert!((energy - 1.0).abs() < 1e-4, "energy {energy}");
+        let spread_y = (moment_y / energy).sqrt();
+        assert!((spread_y - 2.0).abs() < 0.05, "vertical spread {spread_y}");
         assert!(
             ((moment / energy).sqrt() - 2.0).abs() < 0.05,
             "spread {}",

@@ -44,32 +44,31 @@ impl Intrinsics {
         Self::centred(width, height, lens_mm / sensor_width_mm * f64::from(width))
     }
 
-    /// The same field of view at another resolution (focal length and principal point scaled).
+    /// The same field of view at another resolution, as when the images are resampled: `fx, cx`
+    /// scale with the width and `fy, cy` with the height (pixel centres kept: c' = (c+0.5)·s − 0.5).
     pub fn resized(&self, width: u32, height: u32) -> Self {
-        let sx = f64::from(width) / f64::from(self.width);
         let sy = f64::from(height) / f64::from(self.height);
-        Self {
-            width,
-            height,
-            fx: self.fx * sx,
-            fy: self.fy * sy,
-            cx: (self.cx + 0.5) * sx - 0.5,
-            cy: (self.cy + 0.5) * sy - 0.5,
-        }
+        self.scaled(width, height, sy)
     }
 
-    /// The same lens at another image size, keeping square (or whatever) pixel aspect: focal
-    /// lengths scale with the width, as a sensor fitted to the image width; the principal point
-    /// keeps its relative position. Use this for a scene's lens; use [`Self::resized`] for a
-    /// calibrated camera whose images are resampled.
+    /// The same lens at another image size, keeping the pixel aspect: focal lengths scale with
+    /// the width, as a sensor fitted to the image width; the principal point keeps its relative
+    /// position. Use this for a scene's lens; use [`Self::resized`] for a calibrated camera
+    /// whose images are resampled.
     pub fn with_image_size(&self, width: u32, height: u32) -> Self {
+        let sx = f64::from(width) / f64::from(self.width);
+        self.scaled(width, height, sx)
+    }
+
+    /// New size; x scales with the width, `fy` by `fy_scale`, `cy` with the height.
+    fn scaled(&self, width: u32, height: u32, fy_scale: f64) -> Self {
         let sx = f64::from(width) / f64::from(self.width);
         let sy = f64::from(height) / f64::from(self.height);
         Self {
             width,
             height,
             fx: self.fx * sx,
-            fy: self.fy * sx,
+            fy: self.fy * fy_scale,
             cx: (self.cx + 0.5) * sx - 0.5,
             cy: (self.cy + 0.5) * sy - 0.5,
         }
