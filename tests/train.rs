@@ -4,8 +4,9 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-const W: u32 = 32;
-const H: u32 = 24;
+#[path = "../trainer/tests/common/toy_dataset.rs"]
+mod toy_dataset;
+use toy_dataset::make_dataset;
 
 fn parallax(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_parallax"))
@@ -31,66 +32,6 @@ fn fails(args: &[&str]) -> String {
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!err.contains("panicked"), "{err}");
     err
-}
-
-/// A pair whose views show a bright square: nearer looks bigger and shifts more.
-fn write_pair(root: &Path, index: u64, distance: f64) {
-    let size = (40.0 / distance).round() as i64;
-    let disparity = (24.0 / distance).round() as i64;
-    for (view, shift) in [(1, disparity / 2), (2, -disparity / 2)] {
-        let (cx, cy) = (W as i64 / 2 + shift, H as i64 / 2);
-        let img = image::RgbImage::from_fn(W, H, |x, y| {
-            let inside = (x as i64 - cx).abs() <= size / 2 && (y as i64 - cy).abs() <= size / 2;
-            if inside {
-                image::Rgb([230, 200, 40])
-            } else {
-                image::Rgb([30, 40, 60])
-            }
-        });
-        img.save(root.join(format!("images/{index:06}_{view}.png")))
-            .unwrap();
-    }
-    let cam = |n: u32| {
-        serde_json::json!({
-            "image": format!("images/{index:06}_{n}.png"), "image_size": {"width": W, "height": H},
-            "K": [[30.0, 0.0, 16.0], [0.0, 30.0, 12.0], [0.0, 0.0, 1.0]],
-            "R_world_to_cam": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-            "t_world_to_cam": [0.0, 0.0, 0.0], "position_world": [0.0, 0.0, 0.0],
-            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, 0.2, -0.1],
-            "distance_m": distance, "visible_fraction": 1.0
-        })
-    };
-    let label = serde_json::json!({
-        "schema": "parallax.pair/1", "index": index, "seed": 1, "conventions": "test",
-        "target": {"name": "box", "center_world": [0.0, 0.0, 0.0], "size_m": 0.2},
-        "cameras": [cam(1), cam(2)], "distance_m": distance
-    });
-    std::fs::write(
-        root.join(format!("labels/{index:06}.json")),
-        label.to_string(),
-    )
-    .unwrap();
-}
-
-fn make_dataset(root: &Path, n: u64) -> Vec<f64> {
-    std::fs::create_dir_all(root.join("images")).unwrap();
-    std::fs::create_dir_all(root.join("labels")).unwrap();
-    let mut index = String::new();
-    let mut distances = Vec::new();
-    for i in 0..n {
-        let d = 2.0 + (i % 8) as f64 * 0.5;
-        write_pair(root, i, d);
-        distances.push(d);
-        index += &serde_json::json!({
-            "index": i, "label": format!("labels/{i:06}.json"),
-            "images": [format!("images/{i:06}_1.png"), format!("images/{i:06}_2.png")],
-            "distance_m": d, "target": "box"
-        })
-        .to_string();
-        index.push('\n');
-    }
-    std::fs::write(root.join("index.jsonl"), index).unwrap();
-    distances
 }
 
 const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
@@ -176,7 +117,7 @@ fn prep_writes_hand_computed_pixels() {
 fn train_eval_predict_resume() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    let distances = make_dataset(&data, 16);
+    let distances = make_dataset(&data, 16, 0);
     let model = dir.path().join("model.json");
     std::fs::write(&model, MODEL).unwrap();
     let run = dir.path().join("run");
@@ -335,7 +276,7 @@ fn train_eval_predict_resume() {
 fn corrupt_image_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    make_dataset(&data, 6);
+    make_dataset(&data, 6, 0);
     std::fs::write(data.join("images/000004_1.png"), b"not a png").unwrap();
     let model = dir.path().join("model.json");
     std::fs::write(&model, MODEL).unwrap();

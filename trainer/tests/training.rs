@@ -1,7 +1,7 @@
 //! Library-level training tests on a tiny hand-made dataset: over-fitting, save/load round trip,
 //! resume equals an uninterrupted run, loader determinism and errors.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use dataset::prep::{ColourMode, Layout, PrepConfig};
@@ -16,67 +16,9 @@ use trainer::train::{self, Quiet, RunSetup, SessionOptions};
 /// burn's flex RNG is process-global: training tests must not interleave.
 static SERIAL: Mutex<()> = Mutex::new(());
 
-const W: u32 = 32;
-const H: u32 = 24;
-
-/// A pair whose views show a bright square: nearer targets look bigger and shift more
-/// between the views, as in a real stereo pair.
-fn write_pair(root: &Path, index: u64, distance: f64) {
-    let size = (40.0 / distance).round() as i64;
-    let disparity = (24.0 / distance).round() as i64;
-    for (view, shift) in [(1, disparity / 2), (2, -disparity / 2)] {
-        let cx = W as i64 / 2 + shift;
-        let cy = H as i64 / 2;
-        let img = image::RgbImage::from_fn(W, H, |x, y| {
-            let inside = (x as i64 - cx).abs() <= size / 2 && (y as i64 - cy).abs() <= size / 2;
-            if inside {
-                image::Rgb([230, 200, 40])
-            } else {
-                image::Rgb([30, 40, 60])
-            }
-        });
-        img.save(root.join(format!("images/{index:06}_{view}.png")))
-            .unwrap();
-    }
-    let cam = |n: u32| {
-        serde_json::json!({
-            "image": format!("images/{index:06}_{n}.png"), "image_size": {"width": W, "height": H},
-            "K": [[30.0, 0.0, 16.0], [0.0, 30.0, 12.0], [0.0, 0.0, 1.0]],
-            "R_world_to_cam": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-            "t_world_to_cam": [0.0, 0.0, 0.0], "position_world": [0.0, 0.0, 0.0],
-            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, 0.2, -0.1],
-            "distance_m": distance
-        })
-    };
-    let label = serde_json::json!({
-        "schema": "parallax.pair/1", "index": index, "seed": 1,
-        "target": {"name": "box", "center_world": [0.0, 0.0, 0.0], "size_m": 0.2},
-        "cameras": [cam(1), cam(2)], "distance_m": distance
-    });
-    std::fs::write(
-        root.join(format!("labels/{index:06}.json")),
-        label.to_string(),
-    )
-    .unwrap();
-}
-
-fn make_dataset(root: &Path, n: u64, first_index: u64) {
-    std::fs::create_dir_all(root.join("images")).unwrap();
-    std::fs::create_dir_all(root.join("labels")).unwrap();
-    let mut index = String::new();
-    for i in first_index..first_index + n {
-        let d = 2.0 + (i % 8) as f64 * 0.5;
-        write_pair(root, i, d);
-        index += &serde_json::json!({
-            "index": i, "label": format!("labels/{i:06}.json"),
-            "images": [format!("images/{i:06}_1.png"), format!("images/{i:06}_2.png")],
-            "distance_m": d, "target": "box"
-        })
-        .to_string();
-        index.push('\n');
-    }
-    std::fs::write(root.join("index.jsonl"), index).unwrap();
-}
+#[path = "common/toy_dataset.rs"]
+mod toy_dataset;
+use toy_dataset::make_dataset;
 
 fn tiny_model() -> ModelSpec {
     serde_json::from_str(
