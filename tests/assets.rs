@@ -1,15 +1,10 @@
 //! End-to-end test of `parallax assets export`: the built-in assets as `.glb` files that parallax
 //! itself loads and renders.
 
-use std::process::Command;
+mod common;
+use common::parallax;
 
-fn parallax(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_parallax"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .expect("the parallax binary runs")
-}
+
 
 #[test]
 fn exported_assets_load_and_render_as_one_framed_object() {

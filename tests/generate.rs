@@ -1,5 +1,8 @@
 //! End-to-end tests of `parallax generate`, `merge` and `verify` (small images, few pairs).
 
+mod common;
+use common::parallax;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -7,13 +10,6 @@ use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
-fn parallax(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .expect("run parallax")
-}
 
 fn generate(out: &Path, pairs: u32, extra: &[&str]) -> Output {
     let pairs = pairs.to_string();

@@ -1,7 +1,9 @@
 //! End-to-end tests of `parallax render-view`: files written, camera used, geometry in the image.
 
+mod common;
+use common::parallax;
+
 use std::path::Path;
-use std::process::Command;
 
 /// A 1 m cube centred at world (4, 0.5, 1) as OBJ text. OBJ files are read as Y up (like
 /// Blender's exporter), so each world point (x, y, z) is written as (x, z, −y).
@@ -16,13 +18,6 @@ fn cube_obj() -> String {
     text + "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
 }
 
-fn parallax(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_parallax"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .expect("the parallax binary runs")
-}
 
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

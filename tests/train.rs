@@ -1,20 +1,15 @@
 //! End-to-end tests of `parallax prep`, `train`, `eval` and `predict` on a tiny hand-made
 //! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
 
+mod common;
+use common::parallax;
+
 use std::path::Path;
-use std::process::{Command, Output};
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 use toy_dataset::make_dataset;
 
-fn parallax(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parallax"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .expect("run parallax")
-}
 
 fn ok(args: &[&str]) -> String {
     let out = parallax(args);
