@@ -6,6 +6,7 @@
 pub mod assets;
 pub mod camera;
 pub mod color;
+pub mod distribution;
 pub mod error;
 pub mod gltf_loader;
 pub mod load;
@@ -18,6 +19,7 @@ pub mod recipe;
 pub mod scene_file;
 
 pub use camera::{Camera, Intrinsics};
+pub use distribution::Distribution;
 pub use error::{Error, Result};
 pub use load::{SceneDocument, default_scene, load_path, load_scene_str};
 pub use model::{FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture, WrapMode};
