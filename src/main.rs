@@ -33,6 +33,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Predict distance for one image pair.
     Predict(cmd::predict::Args),
+    /// Reproduce one of the thesis's experiments: data, training, evaluation, report.
+    Experiment(cmd::experiment::Args),
     /// Print performance figures.
     #[command(subcommand)]
     Bench(cmd::bench::Command),
@@ -50,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => cmd::train::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Predict(args) => cmd::predict::run(args),
+        Command::Experiment(args) => cmd::experiment::run(args),
         Command::Bench(command) => cmd::bench::run(command),
     };
     match result {

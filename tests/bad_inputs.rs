@@ -5,6 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+#[path = "../trainer/tests/common/toy_dataset.rs"]
+mod toy_dataset;
+
 /// One bad input: what to run and what stderr must contain.
 struct Case {
     /// Short name shown on failure.
@@ -69,7 +72,7 @@ const CASES: &[Case] = &[
     scene_case!(
         "unknown built-in",
         "scene-unknown-builtin.json",
-        ["unknown built-in mesh \"teapot\" (known: monkey-head, vase)"]
+        ["unknown built-in mesh \"teapot\" (known: monkey-head, vase"]
     ),
     scene_case!(
         "mesh missing",
@@ -341,4 +344,709 @@ fn corpus_is_complete_and_small() {
         total += entry.metadata().unwrap().len();
     }
     assert!(total < 200_000, "corpus is {total} bytes");
+}
+
+// --- generate, train, eval, predict, prep ------------------------------------------------------
+//
+// These need datasets and a trained run; `Fixture` builds them once in a temporary folder (a
+// toy dataset, one broken copy of it per fault, a 1-epoch run on it, a 1-pair generated
+// dataset). `{fx}` in a case's arguments is that folder, `{corpus}` the corpus, `{out}` a fresh
+// output folder.
+
+/// One bad input for the dataset and training commands.
+struct PipelineCase {
+    /// Short name shown on failure.
+    name: &'static str,
+    /// Arguments after `parallax`.
+    args: &'static [&'static str],
+    /// Substrings stderr must contain.
+    expect: &'static [&'static str],
+    /// Exit code (1: parallax, 2: clap).
+    code: i32,
+    /// Files a failed run may leave in `{out}`: only what `--resume` can use.
+    may_leave: &'static [&'static str],
+}
+
+/// A failed `train` may leave the run's `config.json` and an empty `metrics.jsonl`: `--resume`
+/// starts the run from them once the data is fixed.
+const RUN_START: &[&str] = &["config.json", "metrics.jsonl"];
+
+/// `train` with the fixture's tiny model on a dataset of 32×24 views.
+macro_rules! train_case {
+    ($name:literal, $data:literal, [$($extra:literal),*], [$($expect:literal),+ $(,)?], $leave:expr) => {
+        PipelineCase {
+            name: $name,
+            args: &["train", "--data", concat!("{fx}/", $data), "--out", "{out}", "--model",
+                    "{fx}/model.json", "--epochs", "1", "--batch", "4", "--no-resize", "--layout",
+                    "side-by-side", "--colour", "grey", "--quiet", $($extra),*],
+            expect: &[$($expect),+],
+            code: 1,
+            may_leave: $leave,
+        }
+    };
+}
+
+/// `generate` of one small pair into `{out}`, plus `$extra`.
+macro_rules! generate_case {
+    ($name:literal, [$($extra:literal),*], [$($expect:literal),+ $(,)?], $code:literal) => {
+        PipelineCase {
+            name: $name,
+            args: &["generate", "--width", "32", "--height", "24", "--msaa", "1", "--quiet",
+                    $($extra),*],
+            expect: &[$($expect),+],
+            code: $code,
+            may_leave: &[],
+        }
+    };
+}
+
+const PIPELINE_CASES: &[PipelineCase] = &[
+    // generate: flags.
+    generate_case!("--pairs 0", ["--out", "{out}", "--pairs", "0"], ["--pairs must be at least 1"], 1),
+    generate_case!(
+        "--shard 3/2",
+        ["--out", "{out}", "--pairs", "4", "--shard", "3/2"],
+        ["--shard", "shard must be K/N with 0 <= K < N (K is 0-based), got `3/2`"],
+        2
+    ),
+    generate_case!("--shard 0/0", ["--out", "{out}", "--pairs", "4", "--shard", "0/0"], ["got `0/0`"], 2),
+    generate_case!(
+        "--quality 0",
+        ["--out", "{out}", "--pairs", "1", "--format", "jpeg", "--quality", "0"],
+        ["--quality", "0 is not in 1..=100"],
+        2
+    ),
+    PipelineCase {
+        name: "--width 0",
+        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "0", "--height", "24", "--quiet"],
+        expect: &["--width and --height must be at least 1"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "resolution beyond the adapter",
+        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "100000", "--height", "24", "--quiet"],
+        expect: &["image size 100000×24 exceeds this adapter's limit of 16384 pixels per side"],
+        code: 1,
+        may_leave: &[],
+    },
+    generate_case!(
+        "generate: scene missing",
+        ["{fx}/no-such-scene.json", "--out", "{out}", "--pairs", "1"],
+        ["cannot load scene", "no-such-scene.json", "No such file or directory"],
+        1
+    ),
+    generate_case!(
+        "generate: broken scene",
+        ["{corpus}/scene-syntax.json", "--out", "{out}", "--pairs", "1"],
+        ["scene-syntax.json:4:2: trailing comma"],
+        1
+    ),
+    generate_case!(
+        "generate: out is a file",
+        ["--out", "{fx}/a-file.txt", "--pairs", "1"],
+        ["a-file.txt: is a file, not a folder"],
+        1
+    ),
+    generate_case!(
+        "generate: out below a file",
+        ["--out", "{fx}/a-file.txt/ds", "--pairs", "1"],
+        ["a-file.txt/ds", "Not a directory"],
+        1
+    ),
+    // --resume on a dataset started with other settings ({fx}/gen: seed 1, 1 pair, 32×24).
+    generate_case!(
+        "--resume, other seed",
+        ["--out", "{fx}/gen", "--pairs", "1", "--seed", "2", "--resume"],
+        ["gen: --resume: this folder was started with different settings (seed)"],
+        1
+    ),
+    generate_case!(
+        "--resume, other scene",
+        ["{fx}/other-scene.json", "--out", "{fx}/gen", "--pairs", "1", "--seed", "1", "--resume"],
+        ["gen: --resume: this folder was started with different settings (scene)"],
+        1
+    ),
+    generate_case!(
+        "--resume, other pair count",
+        ["--out", "{fx}/gen", "--pairs", "3", "--seed", "1", "--resume"],
+        ["different settings (pairs)"],
+        1
+    ),
+    // train: datasets with a broken file.
+    train_case!(
+        "train: corrupt image",
+        "corrupt-image",
+        [],
+        ["corrupt-image/images/000003_1.png: cannot decode image", "Format error decoding Png"],
+        RUN_START
+    ),
+    train_case!(
+        "train: unsupported image format",
+        "bmp-image",
+        [],
+        ["bmp-image/images/000003_1.png: cannot decode image: The image format Bmp is not supported"],
+        RUN_START
+    ),
+    train_case!(
+        "train: left and right of different sizes",
+        "left-right-sizes",
+        [],
+        ["left-right-sizes/images/000003_2.png: does not match", "000003_1.png", "differ in size", "16×12×1"],
+        RUN_START
+    ),
+    train_case!(
+        "train: a pair of another size than the dataset",
+        "pair-size",
+        [],
+        ["pair-size/images/000003_1.png: after preprocessing the pair is 384 values, the network expects 1×24×64"],
+        RUN_START
+    ),
+    train_case!(
+        "train: image missing",
+        "image-missing",
+        [],
+        ["image-missing/images/000005_2.png: No such file or directory"],
+        RUN_START
+    ),
+    train_case!(
+        "train: corrupt label",
+        "corrupt-label",
+        ["--target", "xyz-world"],
+        ["corrupt-label/labels/000003.json: not a valid pair label: EOF while parsing"],
+        &[]
+    ),
+    train_case!(
+        "train: label missing",
+        "label-missing",
+        ["--target", "xyz-world"],
+        ["label-missing/labels/000003.json: No such file or directory"],
+        &[]
+    ),
+    train_case!(
+        "train: label with a negative distance",
+        "label-negative",
+        ["--target", "xyz-world"],
+        ["label-negative/labels/000003.json: distance_m = -2 must be a finite number of metres >= 0"],
+        &[]
+    ),
+    train_case!(
+        "train: corrupt index.jsonl",
+        "corrupt-index",
+        [],
+        ["corrupt-index/index.jsonl: line 3, column 22: EOF while parsing a value"],
+        &[]
+    ),
+    train_case!(
+        "train: index.jsonl leaving the dataset",
+        "index-escape",
+        [],
+        ["index-escape/index.jsonl: line 2: path \"../../x.png\" must be relative to the dataset folder"],
+        &[]
+    ),
+    train_case!("train: empty index.jsonl", "empty-index", [], ["empty-index: the dataset has no pairs"], &[]),
+    train_case!(
+        "train: neither index.jsonl nor labels/",
+        "no-index",
+        [],
+        ["no-index: neither index.jsonl nor a readable labels/ folder"],
+        &[]
+    ),
+    train_case!(
+        "train: data is a file",
+        "a-file.txt",
+        [],
+        ["a-file.txt: not a folder (expected a parallax dataset"],
+        &[]
+    ),
+    // train: flags.
+    PipelineCase {
+        name: "train: --batch 0",
+        args: &["train", "--data", "{fx}/data", "--out", "{out}", "--batch", "0", "--quiet"],
+        expect: &["batch size and epochs must be at least 1"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "train: --epochs 0",
+        args: &["train", "--data", "{fx}/data", "--out", "{out}", "--epochs", "0", "--quiet"],
+        expect: &["batch size and epochs must be at least 1"],
+        code: 1,
+        may_leave: &[],
+    },
+    train_case!("train: --lr NaN", "data", ["--lr", "NaN"], ["the learning rate must be > 0"], &[]),
+    train_case!(
+        "train: --val-fraction 1",
+        "data",
+        ["--val-fraction", "1"],
+        ["no training pairs left after holding out 100 % for validation"],
+        &[]
+    ),
+    train_case!("train: --init not a run", "data", ["--init", "{fx}/data"], ["--init", "data: no config.json"], &[]),
+    PipelineCase {
+        name: "train: --resume on a folder that is no run",
+        args: &["train", "--data", "{fx}/data", "--out", "{fx}/data", "--resume", "--quiet"],
+        expect: &["--resume needs a run folder", "data: no config.json: not a training run folder"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "train: new run into an existing run",
+        args: &["train", "--data", "{fx}/data", "--out", "{fx}/run", "--quiet"],
+        expect: &["run already holds a run: continue it with --resume"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        // The message says only "File exists (os error 17)" (src/cmd/train.rs): named, but unclear.
+        name: "train: out is a file",
+        args: &["train", "--data", "{fx}/data", "--out", "{fx}/a-file.txt", "--quiet"],
+        expect: &["training", "a-file.txt"],
+        code: 1,
+        may_leave: &[],
+    },
+    // eval.
+    PipelineCase {
+        name: "eval: corrupt image",
+        args: &["eval", "--run", "{fx}/run", "--data", "{fx}/corrupt-image"],
+        expect: &["corrupt-image/images/000003_1.png: cannot decode image"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "eval: dataset of another image size",
+        args: &["eval", "--run", "{fx}/run", "--data", "{fx}/pair-size"],
+        expect: &["pair-size/images/000003_1.png: after preprocessing the pair is 384 values"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "eval: corrupt index.jsonl",
+        args: &["eval", "--run", "{fx}/run", "--data", "{fx}/corrupt-index"],
+        expect: &["corrupt-index/index.jsonl: line 3"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "eval: run is no run",
+        args: &["eval", "--run", "{fx}/data", "--data", "{fx}/data"],
+        expect: &["cannot load the run", "data: no config.json"],
+        code: 1,
+        may_leave: &[],
+    },
+    // predict.
+    PipelineCase {
+        name: "predict: corrupt image",
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/run",
+            "--left",
+            "{corpus}/corrupt.png",
+            "--right",
+            "{fx}/data/images/000000_2.png",
+        ],
+        expect: &["corrupt.png: cannot decode image", "Format error decoding Png"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "predict: unsupported format",
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/run",
+            "--left",
+            "{fx}/data/images/000000_1.png",
+            "--right",
+            "{corpus}/image.bmp",
+        ],
+        expect: &["image.bmp: cannot decode image: The image format Bmp is not supported"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "predict: image missing",
+        args: &["predict", "--run", "{fx}/run", "--left", "{fx}/nope.png", "--right", "{fx}/data/images/000000_2.png"],
+        expect: &["nope.png: No such file or directory"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "predict: left and right of different sizes",
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/run",
+            "--left",
+            "{fx}/data/images/000003_1.png",
+            "--right",
+            "{fx}/left-right-sizes/images/000003_2.png",
+        ],
+        expect: &["left-right-sizes/images/000003_2.png: is 16×12 but", "000003_1.png is 32×24"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "predict: images of another size than the run's",
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/run",
+            "--left",
+            "{fx}/pair-size/images/000003_1.png",
+            "--right",
+            "{fx}/pair-size/images/000003_2.png",
+        ],
+        expect: &["pair-size/images/000003_1.png: a 16×12 image", "the run's network takes 1×24×64"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "predict: run is no run",
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/a-file.txt",
+            "--left",
+            "{fx}/data/images/000000_1.png",
+            "--right",
+            "{fx}/data/images/000000_2.png",
+        ],
+        expect: &["cannot load the run", "a-file.txt: no config.json"],
+        code: 1,
+        may_leave: &[],
+    },
+    // prep.
+    PipelineCase {
+        name: "prep: corrupt image",
+        args: &["prep", "{corpus}/corrupt.png", "--out", "{out}"],
+        expect: &["corrupt.png: cannot decode image", "Format error decoding Png"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: unsupported format",
+        args: &["prep", "{corpus}/image.bmp", "--out", "{out}"],
+        expect: &["image.bmp: cannot decode image: The image format Bmp is not supported"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: image missing",
+        args: &["prep", "{fx}/nope.png", "--out", "{out}"],
+        expect: &["nope.png: No such file or directory"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: --pairs with an odd count",
+        args: &[
+            "prep",
+            "--pairs",
+            "{fx}/data/images/000000_1.png",
+            "{fx}/data/images/000000_2.png",
+            "{fx}/data/images/000001_1.png",
+            "--out",
+            "{out}",
+        ],
+        expect: &["--pairs needs an even number of images"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: --size 0x0",
+        args: &["prep", "--size", "0x0", "{fx}/data/images/000000_1.png", "--out", "{out}"],
+        expect: &["--size \"0x0\": expected WIDTHxHEIGHT with positive integers"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: --crop 60",
+        args: &["prep", "--crop", "60", "{fx}/data/images/000000_1.png", "--out", "{out}"],
+        expect: &["crop margin must be in [0, 50) percent"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "prep: out is a file",
+        args: &["prep", "{fx}/data/images/000000_1.png", "--out", "{fx}/a-file.txt"],
+        expect: &["cannot create the output folder", "a-file.txt"],
+        code: 1,
+        may_leave: &[],
+    },
+];
+
+/// The tiny network of the fixture's run.
+const TINY_MODEL: &str =
+    r#"{"layers":[{"type":"conv","filters":4,"kernel":3},{"type":"pool"},{"type":"dense","units":8}]}"#;
+
+/// Breaks one copy of the toy dataset in one way.
+type Breaker<'a> = &'a dyn Fn(&Path);
+
+/// Build the datasets and runs the pipeline cases refer to; returns the folder.
+fn pipeline_fixture() -> tempfile::TempDir {
+    let fx = tempfile::tempdir().unwrap();
+    let root = fx.path();
+    let data = root.join("data");
+    toy_dataset::make_dataset(&data, 8, 0);
+    std::fs::write(root.join("model.json"), TINY_MODEL).unwrap();
+    std::fs::write(root.join("a-file.txt"), "precious\n").unwrap();
+    // A valid scene other than the built-in one.
+    std::fs::write(root.join("other-scene.json"), r#"{"objects": [{"name": "v", "mesh": "builtin:vase"}]}"#).unwrap();
+    let small = |path: PathBuf| image::RgbImage::new(16, 12).save(path).unwrap();
+    let edit_index = |dir: &Path, line: usize, f: &dyn Fn(&str) -> String| {
+        let path = dir.join("index.jsonl");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<String> =
+            text.lines().enumerate().map(|(i, l)| if i == line { f(l) } else { l.to_string() }).collect();
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    };
+    let corpus = corpus();
+    let variants: [(&str, Breaker); 12] = [
+        ("corrupt-image", &|d| {
+            std::fs::copy(corpus.join("corrupt.png"), d.join("images/000003_1.png")).unwrap();
+        }),
+        ("bmp-image", &|d| {
+            std::fs::copy(corpus.join("image.bmp"), d.join("images/000003_1.png")).unwrap();
+        }),
+        ("left-right-sizes", &|d| small(d.join("images/000003_2.png"))),
+        ("pair-size", &|d| {
+            small(d.join("images/000003_1.png"));
+            small(d.join("images/000003_2.png"));
+        }),
+        ("image-missing", &|d| std::fs::remove_file(d.join("images/000005_2.png")).unwrap()),
+        ("corrupt-label", &|d| {
+            std::fs::write(d.join("labels/000003.json"), r#"{"schema": "parallax.pair/1", "#).unwrap()
+        }),
+        ("label-missing", &|d| std::fs::remove_file(d.join("labels/000003.json")).unwrap()),
+        ("label-negative", &|d| {
+            let path = d.join("labels/000003.json");
+            let mut label: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+            label["distance_m"] = serde_json::json!(-2.0);
+            std::fs::write(&path, label.to_string()).unwrap();
+        }),
+        ("corrupt-index", &|d| edit_index(d, 2, &|_| r#"{"index": 2, "label": "#.to_string())),
+        ("index-escape", &|d| edit_index(d, 1, &|l| l.replace("images/000001_2.png", "../../x.png"))),
+        ("empty-index", &|d| std::fs::write(d.join("index.jsonl"), "").unwrap()),
+        ("no-index", &|d| {
+            std::fs::remove_file(d.join("index.jsonl")).unwrap();
+            std::fs::remove_dir_all(d.join("labels")).unwrap();
+        }),
+    ];
+    for (name, break_it) in variants {
+        let dir = root.join(name);
+        toy_dataset::make_dataset(&dir, 8, 0);
+        break_it(&dir);
+    }
+    let s = |p: PathBuf| p.to_str().unwrap().to_string();
+    let ok = |args: Vec<String>| {
+        let out = run(&args, None);
+        assert!(out.status.success(), "fixture: parallax {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    ok([
+        "train",
+        "--data",
+        &s(data.clone()),
+        "--out",
+        &s(root.join("run")),
+        "--model",
+        &s(root.join("model.json")),
+        "--epochs",
+        "1",
+        "--batch",
+        "4",
+        "--no-resize",
+        "--layout",
+        "side-by-side",
+        "--colour",
+        "grey",
+        "--quiet",
+    ]
+    .map(String::from)
+    .to_vec());
+    ok([
+        "generate",
+        "--out",
+        &s(root.join("gen")),
+        "--pairs",
+        "1",
+        "--seed",
+        "1",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--msaa",
+        "1",
+        "--quiet",
+    ]
+    .map(String::from)
+    .to_vec());
+    fx
+}
+
+#[test]
+fn bad_datasets_images_and_flags_fail_cleanly() {
+    let fx = pipeline_fixture();
+    let corpus = corpus();
+    let mut failures = Vec::new();
+    for case in PIPELINE_CASES {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("out");
+        let args: Vec<String> = case
+            .args
+            .iter()
+            .map(|a| {
+                a.replace("{corpus}", corpus.to_str().unwrap())
+                    .replace("{fx}", fx.path().to_str().unwrap())
+                    .replace("{out}", out.to_str().unwrap())
+            })
+            .collect();
+        let output = run(&args, None);
+        // Leftovers a resume can use are allowed; anything else is a torn output.
+        let kept = tmp.path().join("kept");
+        std::fs::create_dir(&kept).unwrap();
+        for name in case.may_leave {
+            if out.join(name).is_file() {
+                std::fs::rename(out.join(name), kept.join(name)).unwrap();
+            }
+        }
+        failures.extend(problems(case.name, &output, case.code, case.expect, &out));
+    }
+    // Inputs named by the cases were not modified.
+    assert_eq!(std::fs::read_to_string(fx.path().join("a-file.txt")).unwrap(), "precious\n");
+    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn train_after_fixing_the_data_resumes_from_what_a_failed_run_left() {
+    // A run that stopped on a corrupt image leaves config.json (and an empty metrics.jsonl);
+    // once the image is fixed, `--resume` trains it to the end.
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    toy_dataset::make_dataset(&data, 8, 0);
+    let good = std::fs::read(data.join("images/000003_1.png")).unwrap();
+    std::fs::copy(corpus().join("corrupt.png"), data.join("images/000003_1.png")).unwrap();
+    let model = tmp.path().join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run_dir = tmp.path().join("run");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let train: Vec<String> = [
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&run_dir),
+        "--model",
+        &s(&model),
+        "--epochs",
+        "2",
+        "--batch",
+        "4",
+        "--no-resize",
+        "--layout",
+        "side-by-side",
+        "--colour",
+        "grey",
+        "--quiet",
+    ]
+    .map(String::from)
+    .to_vec();
+    let failed = run(&train, None);
+    assert_eq!(failed.status.code(), Some(1));
+    std::fs::write(data.join("images/000003_1.png"), good).unwrap();
+    let resumed =
+        run(&["train", "--data", &s(&data), "--out", &s(&run_dir), "--resume", "--quiet"].map(String::from), None);
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let metrics = std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap();
+    assert_eq!(metrics.lines().count(), 2, "{metrics}");
+    assert!(run_dir.join("model.safetensors").is_file());
+}
+
+#[test]
+fn unwritable_output_folders_are_clear_errors() {
+    // A read-only tmpfs (root, as on CI, where chmod does not stop writes); else chmod 555.
+    let tmp = tempfile::tempdir().unwrap();
+    let ro = tmp.path().join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "ro,size=64k", "tmpfs"])
+        .arg(&ro)
+        .status()
+        .is_ok_and(|s| s.success());
+    let is_root = {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0) == 0
+    };
+    let fault = if mounted {
+        "Read-only file system"
+    } else if !is_root {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+        "Permission denied"
+    } else {
+        println!("SKIPPED: root without permission to mount a read-only tmpfs: no unwritable folder to test");
+        return;
+    };
+    let data = tmp.path().join("data");
+    toy_dataset::make_dataset(&data, 4, 0);
+    let s = |p: PathBuf| p.to_str().unwrap().to_string();
+    let cases: Vec<(&str, Vec<String>)> = vec![
+        (
+            "generate",
+            [
+                "generate",
+                "--out",
+                &s(ro.join("ds")),
+                "--pairs",
+                "1",
+                "--width",
+                "32",
+                "--height",
+                "24",
+                "--msaa",
+                "1",
+                "--quiet",
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+        (
+            "train",
+            [
+                "train",
+                "--data",
+                &s(data.clone()),
+                "--out",
+                &s(ro.join("run")),
+                "--epochs",
+                "1",
+                "--no-resize",
+                "--quiet",
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+        (
+            "prep",
+            ["prep", &s(data.join("images/000000_1.png")), "--out", &s(ro.join("prep"))].map(String::from).to_vec(),
+        ),
+        (
+            "render-view",
+            ["render-view", "--out", &s(ro.join("view")), "--width", "32", "--height", "24", "--msaa", "1"]
+                .map(String::from)
+                .to_vec(),
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (name, args) in cases {
+        let output = run(&args, None);
+        let target = args.iter().position(|a| a == "--out").map(|i| args[i + 1].clone()).unwrap();
+        failures.extend(problems(name, &output, 1, &[&target, fault], Path::new(&target)));
+    }
+    if mounted {
+        let _ = Command::new("umount").arg(&ro).status();
+    }
+    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
 }

@@ -30,16 +30,21 @@ pub fn is_temp_name(name: &str) -> bool {
 ///
 /// No fsync: the guarantee is against a killed process (the page cache survives), which is
 /// what `--resume` promises; syncing every small file would cost more than the rendering.
+/// On failure (a full disk: "No space left on device"; a `ulimit -f`: "File too large") the
+/// temporary file is deleted, so it neither takes the space nor is mistaken for output; the
+/// error names the final path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let temp = temp_path(path);
-    let io = |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut file = fs::File::create(&temp).map_err(io)?;
-    file.write_all(bytes).map_err(io)?;
-    drop(file);
-    fs::rename(&temp, path).map_err(io)
+    let written = fs::File::create(&temp)
+        .and_then(|mut file| file.write_all(bytes))
+        .and_then(|()| fs::rename(&temp, path));
+    written.map_err(|source| {
+        let _ = fs::remove_file(&temp);
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
 }
 
 /// Create a folder and its parents.
@@ -104,6 +109,22 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.json")]);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        // Renaming a file over a non-empty folder fails after the temporary file was written.
+        let path = dir.path().join("busy");
+        fs::create_dir(&path).unwrap();
+        fs::write(path.join("inside"), b"x").unwrap();
+        let e = write_atomic(&path, b"data").unwrap_err().to_string();
+        assert!(e.contains("busy"), "{e}");
+        let names: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("busy")]);
     }
 
     #[test]

@@ -81,6 +81,9 @@ pub fn generate(
             "run.adapter does not describe the renderer passed to generate".into(),
         ));
     }
+    // The scene and recipe are checked (and assets loaded) before the folder is touched, so a
+    // mistake in the scene file leaves no half-started run behind.
+    let mut maker = PairMaker::new(renderer, scene, run)?;
     prepare_folder(out, run, shard, resume)?;
     let indices: Vec<u64> = shard.indices(run.pairs).collect();
     // A pair is complete when its label exists: the label is always its last file written.
@@ -97,7 +100,6 @@ pub fn generate(
         done: indices.len() as u64 - todo.len() as u64,
     });
 
-    let mut maker = PairMaker::new(renderer, scene, run)?;
     let mut summary = Summary {
         pairs: indices.len() as u64,
         resumed: (indices.len() - todo.len()) as u64,

@@ -45,6 +45,18 @@ pub struct PairLabel {
     pub attempts: u32,
     /// Rejected draws of this pair, by reason.
     pub rejections: BTreeMap<String, u32>,
+    /// Every value `recipe.randomize` drew for this pair (absent without randomisation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub randomization: Option<crate::randomize::RandomizationLabel>,
+    /// The swept parameter's value (absent without `recipe.sweep`); `eval --by sweep_value`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_value: Option<f64>,
+    /// The pair's place in the sweep (absent without `recipe.sweep`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<crate::randomize::SweepLabel>,
+    /// The checkerboard's inner corners (only with `recipe.calibration`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<crate::optics::CalibrationLabel>,
 }
 
 /// The target object of a pair.
@@ -98,7 +110,8 @@ pub struct CameraLabel {
     /// Camera matrix, row-major.
     #[serde(rename = "K")]
     pub k: [[f64; 3]; 3],
-    /// Lens distortion (k1, k2, p1, p2, k3): zero, renders are ideal pinhole images.
+    /// Lens distortion (k1, k2, p1, p2, k3), OpenCV's order: exactly the coefficients the image
+    /// was rendered with (zero without a `recipe.lens`: ideal pinhole images).
     pub dist_coeffs: [f64; 5],
     /// Rotation world → camera, row-major.
     #[serde(rename = "R_world_to_cam")]
@@ -119,6 +132,13 @@ pub struct CameraLabel {
     pub visible_fraction: f64,
     /// Number of visible target pixels.
     pub target_pixels: u64,
+    /// Sensor effects applied to this view's image (only with `recipe.sensor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<crate::optics::SensorLabel>,
+    /// Pixels (x, y) of the board's inner corners in this (distorted) image, in the order of
+    /// `calibration.corners_world` (only with `recipe.calibration`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board_corners_px: Option<Vec<[f64; 2]>>,
 }
 
 impl CameraLabel {
@@ -153,6 +173,8 @@ impl CameraLabel {
             target_pixel: pixel,
             visible_fraction: 0.0,
             target_pixels: 0,
+            sensor: None,
+            board_corners_px: None,
         }
     }
 }

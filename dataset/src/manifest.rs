@@ -27,6 +27,20 @@ pub struct SceneInfo {
     pub text: String,
 }
 
+impl SceneInfo {
+    /// The folder relative paths of the recipe (distractor meshes, `textures_dir`) are resolved
+    /// against: the scene file's folder, or `.` for the built-in scene.
+    pub fn base_dir(&self) -> std::path::PathBuf {
+        if self.source == scenes::load::DEFAULT_SCENE_NAME {
+            return ".".into();
+        }
+        match Path::new(&self.source).parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => ".".into(),
+        }
+    }
+}
+
 /// The renderer adapter (`renderer::AdapterDescription`, as plain data).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AdapterInfo {

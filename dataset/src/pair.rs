@@ -9,7 +9,13 @@
 //! 3. `target_occluded`: more than `max_occluded_percent` of those pixels are hidden by other
 //!    geometry in the full render;
 //! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
-//!    (or lies outside the image) in a view.
+//!    (or lies outside the image) in a view;
+//! 5. `board_corner_not_visible` (`recipe.calibration` only): a board corner is not on the board
+//!    at least 2 px inside a view.
+//!
+//! With a `recipe.lens` every render (target-only and full) is a margin render warped to the
+//! distorted image before these checks, and projections go through the lens
+//! ([`crate::optics`]); `recipe.sensor` effects are applied to an accepted pair's colour images.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -26,6 +32,9 @@ use crate::label::{
 };
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
+use crate::optics::{self, Optics};
+use crate::randomize::draw::randomize_rng;
+use crate::randomize::{PairDraw, Randomizer};
 use crate::sampling::{Draw, Sampler, sample_rng};
 
 /// Rejection reasons, as written in labels and the manifest.
@@ -68,18 +77,26 @@ pub struct PairMaker {
     solo: RenderOptions,
     seed: u64,
     format: ImageFormat,
+    randomizer: Randomizer,
+    optics: Optics,
     /// Accumulated timings.
     pub timings: MakeTimings,
 }
 
 impl PairMaker {
     /// Upload the scene and prepare sampling for the run parameters.
-    pub fn new(mut renderer: Renderer, scene: Scene, run: &RunParams) -> Result<Self> {
-        // The scene's lens at the run's size: sensor fitted horizontally, square pixels kept.
-        let intrinsics = scene
-            .intrinsics
-            .with_image_size(run.image_size.width, run.image_size.height);
+    pub fn new(mut renderer: Renderer, mut scene: Scene, run: &RunParams) -> Result<Self> {
+        // The recipe's lens at the run's size; without one the scene's (sensor fitted
+        // horizontally, square pixels kept).
+        let (width, height) = (run.image_size.width, run.image_size.height);
+        let (intrinsics, _) = optics::lens_at_size(&run.recipe.lens, &scene.intrinsics, width, height)?;
         let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
+        let optics = Optics::new(&run.recipe, &scene, &run.scene.text, sampler.targets(), width, height)?;
+        // Obstacles are the scene's own geometry: distractors are placed clear of the cameras.
+        let obstacles = Obstacles::new(&scene);
+        let base_dir = run.scene.base_dir();
+        let mut randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
+        randomizer.upload_textures(run.seed, &base_dir, &mut renderer)?;
         let gpu_scene = renderer.upload(&scene)?;
         let RenderSettings {
             msaa,
@@ -103,7 +120,9 @@ impl PairMaker {
             },
         };
         Ok(Self {
-            obstacles: Obstacles::new(&scene),
+            obstacles,
+            randomizer,
+            optics,
             lighting: scene.lighting.clone(),
             scene,
             gpu_scene,
@@ -139,15 +158,32 @@ impl PairMaker {
 
     fn make_inner(&mut self, index: u64) -> Result<MadePair> {
         let validity = self.sampler.recipe().validity.clone();
-        let mut rng = sample_rng(self.seed, index);
-        let slot = self.sampler.pair_target(index, &mut rng);
+        // With a sweep, dataset pair `index` re-renders camera pair `camera_pair` (same RNGs).
+        let (camera_pair, value_index) = self.randomizer.split_index(index);
+        let mut rng = sample_rng(self.seed, camera_pair);
+        let mut random = randomize_rng(self.seed, camera_pair);
+        let slot = self.sampler.pair_target(camera_pair, &mut rng);
+        let pair = self.randomizer.draw_pair(
+            &self.scene,
+            &self.lighting,
+            self.sampler.intrinsics(),
+            self.sampler.recipe().baseline_m,
+            self.sampler.target_center(slot),
+            camera_pair,
+            value_index,
+            &mut random,
+        )?;
         let mut rejections: BTreeMap<String, u32> = BTreeMap::new();
         let reject = |rejections: &mut BTreeMap<String, u32>, reason: &str| {
             *rejections.entry(reason.to_string()).or_insert(0) += 1
         };
         let (solo, full) = (self.solo.clone(), self.full.clone());
-        for attempt in 1..=validity.max_attempts {
-            let draw = self.sampler.draw(slot, &mut rng)?;
+        for attempt_no in 1..=validity.max_attempts {
+            let mut draw = match self.optics.calibration() {
+                Some(board) => board.draw(slot, &pair.intrinsics, &mut rng)?,
+                None => self.sampler.draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)?,
+            };
+            let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
             let scaled = Some((draw.target, draw.pivot, draw.scale));
             if draw.cameras.iter().any(|c| {
                 self.obstacles
@@ -157,7 +193,11 @@ impl PairMaker {
                 reject(&mut rejections, REJECTION_REASONS[0]);
                 continue;
             }
-            let transforms = draw.object_transforms(&self.scene);
+            let (transforms, full_visible) = self.randomizer.transforms_and_visibility(
+                &self.scene,
+                draw.object_transforms(&self.scene),
+                &attempt,
+            );
             let target_id = (draw.target + 1) as u16;
 
             let visible: Vec<bool> = (0..self.scene.objects.len())
@@ -166,7 +206,7 @@ impl PairMaker {
             let t = Instant::now();
             let mut solo_pixels = [0u64; 2];
             for (k, camera) in draw.cameras.iter().enumerate() {
-                let frame = self.render(camera, &solo, transforms.as_deref(), Some(&visible))?;
+                let frame = self.render(camera, &solo, transforms.as_deref(), Some(&visible), None)?;
                 solo_pixels[k] = count(&frame.ids, target_id);
             }
             self.timings.solo_renders += t.elapsed();
@@ -180,8 +220,9 @@ impl PairMaker {
 
             // Both full views back to back: the renderer reuses the sun's shadow map.
             let t = Instant::now();
-            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), None)?;
-            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), None)?;
+            let (vis, lit) = (full_visible.as_deref(), Some(&pair));
+            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), vis, lit)?;
+            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), vis, lit)?;
             self.timings.full_renders += t.elapsed();
             let frames = [f1, f2];
             let visible_pixels = [
@@ -196,11 +237,27 @@ impl PairMaker {
                 reject(&mut rejections, REJECTION_REASONS[2]);
                 continue;
             }
-            if (0..2).any(|k| !centre_on_target(&draw.cameras[k], &frames[k], &draw, target_id)) {
+            if (0..2).any(|k| !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], &draw, target_id)) {
                 reject(&mut rejections, REJECTION_REASONS[3]);
                 continue;
             }
-            let label = self.label(index, &draw, attempt, rejections, fractions, visible_pixels);
+            if let Some(board) = self.optics.calibration() {
+                let project = |c: &Camera, p| self.optics.project(c, p);
+                if (0..2).any(|k| !board.corners_visible(&draw, &draw.cameras[k], &frames[k], project)) {
+                    reject(&mut rejections, optics::calibration::CORNER_REJECTION);
+                    continue;
+                }
+            }
+            let mut frames = frames;
+            let sensor = optics::effects::apply_to_views(self.optics.sensor(), self.seed, camera_pair, &mut frames)?;
+            let mut label = self.label(index, &draw, attempt_no, rejections, fractions, visible_pixels)?;
+            for (c, s) in label.cameras.iter_mut().zip(sensor.iter().flatten()) {
+                c.sensor = Some(*s);
+            }
+            label.lighting = LightingLabel::from(&pair.lighting);
+            label.randomization = self.randomizer.label(&self.scene, &pair, &attempt);
+            label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
+            label.sweep = pair.sweep.clone();
             return Ok(MadePair { label, frames });
         }
         Err(Error::TooManyRejections {
@@ -220,15 +277,17 @@ impl PairMaker {
         options: &RenderOptions,
         transforms: Option<&[glam::Mat4]>,
         visible: Option<&[bool]>,
+        pair: Option<&PairDraw>,
     ) -> Result<Frame> {
-        let view = View {
-            camera,
-            lighting: &self.lighting,
-            options,
-            object_transforms: transforms,
-            visible,
-        };
-        Ok(self.renderer.render(&self.gpu_scene, &view)?)
+        // Target-only id renders use neither lights nor materials.
+        let lighting = pair.map_or(&self.lighting, |p| &p.lighting);
+        let materials = pair.map_or(&[][..], |p| p.materials.as_slice());
+        let (renderer, gpu_scene) = (&mut self.renderer, &self.gpu_scene);
+        // With a lens: a pinhole margin render, warped to the distorted image.
+        self.optics.render_view(camera, |camera| {
+            let view = View { camera, lighting, options, object_transforms: transforms, visible, materials };
+            Ok(renderer.render(gpu_scene, &view)?)
+        })
     }
 
     fn label(
@@ -239,7 +298,7 @@ impl PairMaker {
         rejections: BTreeMap<String, u32>,
         fractions: [f64; 2],
         pixels: [u64; 2],
-    ) -> PairLabel {
+    ) -> Result<PairLabel> {
         let paths = PairPaths::new(index, self.format);
         let recipe = self.sampler.recipe();
         let parallel = recipe.rig == RigKind::Parallel;
@@ -256,6 +315,17 @@ impl PairMaker {
                 );
                 c.visible_fraction = fractions[k];
                 c.target_pixels = pixels[k];
+                // The distorted image's pixel labels: OpenCV's projectPoints(K, dist_coeffs).
+                if self.optics.distorts() {
+                    c.dist_coeffs = self.optics.dist().to_opencv();
+                    if let Some(px) = self.optics.project(&draw.cameras[k], draw.target_center) {
+                        c.target_pixel = px.to_array();
+                    }
+                }
+                if let Some(corners) = self.optics.calibration().and_then(|b| b.corners_world(draw.target)) {
+                    let project = |p| self.optics.project(&draw.cameras[k], p).map_or([f64::NAN; 2], |px| px.to_array());
+                    c.board_corners_px = Some(corners.iter().map(|&p| project(p)).collect());
+                }
                 if parallel {
                     c.disparity = Some(paths.disparity_png[k].clone());
                     c.disparity_pfm = Some(paths.disparity_pfm[k].clone());
@@ -266,7 +336,12 @@ impl PairMaker {
         let (r, t) = draw.relative_pose();
         let b = draw.target_bounds;
         let extent = b.max - b.min;
-        PairLabel {
+        let calibration = match self.optics.calibration() {
+            Some(board) => board.label(draw)?,
+            None => None,
+        };
+        let kind = if calibration.is_some() { "calibration" } else if parallel { "parallel" } else { "converged" };
+        Ok(PairLabel {
             schema: PAIR_SCHEMA.into(),
             index,
             seed: self.seed,
@@ -280,7 +355,7 @@ impl PairMaker {
                 scale: draw.scale,
             },
             rig: RigLabel {
-                kind: if parallel { "parallel" } else { "converged" }.into(),
+                kind: kind.into(),
                 baseline_m: (draw.cameras[1].position_world() - draw.cameras[0].position_world())
                     .length(),
                 r_2_from_1: scenes::camera::rows(r),
@@ -291,7 +366,11 @@ impl PairMaker {
             lighting: LightingLabel::from(&self.lighting),
             attempts,
             rejections,
-        }
+            randomization: None,
+            sweep_value: None,
+            sweep: None,
+            calibration,
+        })
     }
 }
 
@@ -299,9 +378,9 @@ fn count(ids: &[u16], id: u16) -> u64 {
     ids.iter().filter(|&&v| v == id).count() as u64
 }
 
-/// Whether the target centre projects onto a target pixel of `frame`.
-fn centre_on_target(camera: &Camera, frame: &Frame, draw: &Draw, id: u16) -> bool {
-    let Some(px) = camera.project(draw.target_center) else {
+/// Whether the target centre projects (through the lens) onto a target pixel of `frame`.
+fn centre_on_target(optics: &Optics, camera: &Camera, frame: &Frame, draw: &Draw, id: u16) -> bool {
+    let Some(px) = optics.project(camera, draw.target_center) else {
         return false;
     };
     let (u, v) = (px.x.round(), px.y.round());

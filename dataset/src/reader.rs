@@ -143,18 +143,44 @@ pub fn list_pairs_all(roots: &[PathBuf]) -> Result<Vec<PairEntry>> {
 }
 
 fn read_index(root: &Path, index_path: &Path) -> Result<Vec<PairEntry>> {
-    let text = std::fs::read_to_string(index_path).map_err(|source| Error::Io {
+    let bytes = std::fs::read(index_path).map_err(|source| Error::Io {
         path: index_path.to_path_buf(),
         source,
+    })?;
+    parse_index(&bytes, root, index_path)
+}
+
+/// Parse the bytes of an `index.jsonl` (`index_path` names it in errors); paths are joined to
+/// `root`. Blank lines are skipped; every other line must be one pair, with relative paths that
+/// stay inside the dataset and a finite, non-negative distance.
+pub fn parse_index(bytes: &[u8], root: &Path, index_path: &Path) -> Result<Vec<PairEntry>> {
+    let text = std::str::from_utf8(bytes).map_err(|e| Error::Json {
+        path: index_path.to_path_buf(),
+        message: format!("not UTF-8 text ({e})"),
     })?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(n, line)| {
-            let l: IndexLine = serde_json::from_str(line).map_err(|e| Error::Json {
+            let bad = |message: String| Error::Json {
                 path: index_path.to_path_buf(),
-                message: format!("line {}: {e}", n + 1),
+                message: format!("line {}: {message}", n + 1),
+            };
+            let l: IndexLine = serde_json::from_str(line).map_err(|e| {
+                // serde_json counts lines within the one line given: report the column only.
+                let message = e.to_string();
+                let fault = message
+                    .rsplit_once(" at line ")
+                    .map_or(message.as_str(), |(fault, _)| fault);
+                Error::Json {
+                    path: index_path.to_path_buf(),
+                    message: format!("line {}, column {}: {fault}", n + 1, e.column()),
+                }
             })?;
+            check_distance(l.distance_m).map_err(&bad)?;
+            for p in [&l.label, &l.images[0], &l.images[1]] {
+                check_relative(p).map_err(&bad)?;
+            }
             Ok(PairEntry {
                 root: root.to_path_buf(),
                 index: l.index,
@@ -165,6 +191,36 @@ fn read_index(root: &Path, index_path: &Path) -> Result<Vec<PairEntry>> {
             })
         })
         .collect()
+}
+
+/// A distance the trainer can learn from: finite and not negative.
+fn check_distance(d: f64) -> std::result::Result<(), String> {
+    if d.is_finite() && d >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "distance_m = {d} must be a finite number of metres >= 0"
+        ))
+    }
+}
+
+/// A path inside the dataset: not empty, relative, without `..` (so a label cannot make the
+/// trainer read files outside the dataset folder).
+fn check_relative(p: &str) -> std::result::Result<(), String> {
+    let path = Path::new(p);
+    let escapes = path.components().any(|c| {
+        !matches!(
+            c,
+            std::path::Component::Normal(_) | std::path::Component::CurDir
+        )
+    });
+    if p.is_empty() || escapes {
+        Err(format!(
+            "path {p:?} must be relative to the dataset folder, without \"..\""
+        ))
+    } else {
+        Ok(())
+    }
 }
 
 fn scan_labels(root: &Path) -> Result<Vec<PairEntry>> {
@@ -204,18 +260,40 @@ pub fn load_label(path: &Path) -> Result<PairLabel> {
         path: path.to_path_buf(),
         source,
     })?;
-    let label: PairLabel = serde_json::from_slice(&bytes).map_err(|e| Error::Json {
+    parse_label(&bytes, path)
+}
+
+/// Parse and check the bytes of a label file (`path` names it in errors): the schema, a
+/// finite non-negative distance per camera and for the pair, relative image paths inside the
+/// dataset, finite target vectors.
+pub fn parse_label(bytes: &[u8], path: &Path) -> Result<PairLabel> {
+    let bad = |message: String| Error::Json {
         path: path.to_path_buf(),
-        message: format!("not a valid pair label: {e}"),
-    })?;
+        message,
+    };
+    let label: PairLabel =
+        serde_json::from_slice(bytes).map_err(|e| bad(format!("not a valid pair label: {e}")))?;
     if label.schema != PAIR_SCHEMA {
-        return Err(Error::Json {
-            path: path.to_path_buf(),
-            message: format!(
-                "schema is {:?}, this reader understands {PAIR_SCHEMA:?}",
-                label.schema
-            ),
-        });
+        return Err(bad(format!(
+            "schema is {:?}, this reader understands {PAIR_SCHEMA:?}",
+            label.schema
+        )));
+    }
+    check_distance(label.distance_m).map_err(&bad)?;
+    for (n, cam) in label.cameras.iter().enumerate() {
+        let field = |m: String| bad(format!("cameras[{n}]: {m}"));
+        check_distance(cam.distance_m).map_err(field)?;
+        check_relative(&cam.image).map_err(field)?;
+        let vectors = [
+            ("target_in_cam", cam.target_in_cam),
+            ("target_offset_world", cam.target_offset_world),
+        ];
+        if let Some((name, v)) = vectors
+            .iter()
+            .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err(field(format!("{name} = {v:?} must be finite")));
+        }
     }
     Ok(label)
 }
@@ -286,7 +364,10 @@ mod tests {
         let p = dir.path().join("index.jsonl");
         std::fs::write(&p, "{\"index\":0}\n").unwrap();
         let e = list_pairs(dir.path()).unwrap_err().to_string();
-        assert!(e.contains("index.jsonl") && e.contains("line 1"), "{e}");
+        assert!(
+            e.contains("index.jsonl: line 1, column 11: missing field `label`"),
+            "{e}"
+        );
         let l = dir.path().join("bad.json");
         std::fs::write(&l, label_json(0, 1.0).replace("parallax.pair/1", "other/9")).unwrap();
         let e = load_label(&l).unwrap_err().to_string();
@@ -295,5 +376,54 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("missing"), "{e}");
+    }
+
+    #[test]
+    fn values_and_paths_are_checked() {
+        let p = Path::new("labels/000000.json");
+        let good = label_json(0, 1.5);
+        assert!(parse_label(good.as_bytes(), p).is_ok());
+        for (bad, fault) in [
+            (
+                good.replace("\"distance_m\":1.5}", "\"distance_m\":-1}"),
+                "distance_m = -1",
+            ),
+            (
+                good.replace("images/000000_2.png", "../../etc/passwd"),
+                "cameras[1]",
+            ),
+            (
+                good.replace("images/000000_1.png", "/etc/passwd"),
+                "cameras[0]",
+            ),
+            (
+                good.replace("[0.1,0.2,1.5]", "[0.1,0.2,1e999]"),
+                "not a valid pair label",
+            ),
+            ("\u{0}".repeat(3), "not a valid pair label"),
+        ] {
+            let e = parse_label(bad.as_bytes(), p).unwrap_err().to_string();
+            assert!(e.contains("000000.json") && e.contains(fault), "{e}");
+        }
+        let root = Path::new("/data");
+        let line = |label: &str, d: &str| {
+            format!(
+                "\n{{\"index\":3,\"label\":\"{label}\",\"images\":[\"a.png\",\"b.png\"],\"distance_m\":{d},\"target\":\"t\"}}\n"
+            )
+        };
+        let ok = parse_index(line("labels/x.json", "2").as_bytes(), root, p).unwrap();
+        assert_eq!(ok[0].label, root.join("labels/x.json"));
+        for (text, fault) in [
+            (line("../x.json", "2"), "line 2: path \"../x.json\""),
+            (line("", "2"), "line 2: path \"\""),
+            (line("x.json", "-0.5"), "line 2: distance_m = -0.5"),
+        ] {
+            let e = parse_index(text.as_bytes(), root, p)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(fault), "{e}");
+        }
+        let e = parse_index(b"\xff\xfe", root, p).unwrap_err().to_string();
+        assert!(e.contains("UTF-8"), "{e}");
     }
 }

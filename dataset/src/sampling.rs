@@ -44,7 +44,9 @@ pub fn resolve_targets(scene: &Scene, targets: &Targets) -> Result<Vec<usize>> {
     } else {
         for pattern in &targets.objects {
             let matches = |name: &str| match pattern.strip_suffix('*') {
-                Some(prefix) => name.starts_with(prefix),
+                // A wildcard never picks the pedestal an object stands on ("NAME/pedestal");
+                // naming one exactly still can.
+                Some(prefix) => name.starts_with(prefix) && !name.ends_with("/pedestal"),
                 None => name == pattern,
             };
             let found: Vec<usize> = scene
@@ -183,8 +185,31 @@ impl Sampler {
         }
     }
 
+    /// The intrinsics cameras get (before any focal-length jitter).
+    pub fn intrinsics(&self) -> &Intrinsics {
+        &self.intrinsics
+    }
+
+    /// Unscaled world bounds centre of target `slot` (a position in `targets()`).
+    pub fn target_center(&self, slot: usize) -> DVec3 {
+        let b = self.target_bounds[slot];
+        (b.min + b.max) / 2.0
+    }
+
     /// Draw one attempt for target `slot` (a position in `targets()`).
     pub fn draw(&self, slot: usize, rng: &mut ChaCha8Rng) -> Result<Draw> {
+        self.draw_with(slot, rng, self.recipe.baseline_m, &self.intrinsics)
+    }
+
+    /// [`Sampler::draw`] with a per-pair baseline and intrinsics (camera jitter); the same RNG
+    /// draws in the same order.
+    pub fn draw_with(
+        &self,
+        slot: usize,
+        rng: &mut ChaCha8Rng,
+        baseline_m: f64,
+        intrinsics: &Intrinsics,
+    ) -> Result<Draw> {
         let r = &self.recipe;
         let scale = match &r.target_scale {
             ScaleVariation::None => 1.0,
@@ -209,29 +234,29 @@ impl Sampler {
         let x = uniform(rng, x_min, x_max);
         let y1 = uniform(rng, t.y - r.y_half_range_m, t.y + r.y_half_range_m);
         let y2 = if y1 - t.y < 0.0 {
-            y1 + r.baseline_m
+            y1 + baseline_m
         } else {
-            y1 - r.baseline_m
+            y1 - baseline_m
         };
         let z = uniform(rng, r.z_range_m[0], r.z_range_m[1]);
         let thesis_positions = [DVec3::new(x, y1, z), DVec3::new(x, y2, z)];
 
         let cameras = match r.rig {
             RigKind::Converged => [
-                Camera::look_at(self.intrinsics, thesis_positions[0], t)?,
-                Camera::look_at(self.intrinsics, thesis_positions[1], t)?,
+                Camera::look_at(*intrinsics, thesis_positions[0], t)?,
+                Camera::look_at(*intrinsics, thesis_positions[1], t)?,
             ],
             RigKind::Parallel => {
                 let centre = (thesis_positions[0] + thesis_positions[1]) / 2.0;
-                let aim = Camera::look_at(self.intrinsics, centre, t)?;
+                let aim = Camera::look_at(*intrinsics, centre, t)?;
                 let rot = aim.r_world_to_cam;
                 let right = rot.row(0);
                 let at = |eye: DVec3| Camera {
-                    intrinsics: self.intrinsics,
+                    intrinsics: *intrinsics,
                     r_world_to_cam: rot,
                     t_world_to_cam: -(rot * eye),
                 };
-                let half = right * (r.baseline_m / 2.0);
+                let half = right * (baseline_m / 2.0);
                 [at(centre - half), at(centre + half)]
             }
         };
@@ -295,6 +320,18 @@ mod tests {
                 .to_string()
                 .contains("cat")
         );
+    }
+
+    #[test]
+    fn wildcards_skip_pedestals_but_exact_names_pick_them() {
+        let mut s = scene();
+        let mut pedestal = s.objects[1].clone();
+        pedestal.name = "monkey_a/pedestal".into();
+        s.objects.push(pedestal);
+        let wildcard = Targets { objects: vec!["monkey*".into()], ..Targets::default() };
+        assert_eq!(resolve_targets(&s, &wildcard).unwrap(), vec![0]);
+        let exact = Targets { objects: vec!["monkey_a/pedestal".into()], ..Targets::default() };
+        assert_eq!(resolve_targets(&s, &exact).unwrap(), vec![3]);
     }
 
     /// 1 000 sampled pairs: every camera in the thesis's ranges, baseline exactly 1 m, both

@@ -33,6 +33,9 @@ pub enum Error {
     /// A scene cannot be uploaded (bad mesh data, too large).
     #[error("scene cannot be uploaded: {0}")]
     Scene(String),
+    /// A texture passed to `Renderer::upload_texture` cannot be uploaded.
+    #[error("texture cannot be uploaded: {0}")]
+    Texture(String),
     /// The view passed to `render` is inconsistent with the scene or the options.
     #[error("invalid view: {0}")]
     View(String),

@@ -36,7 +36,12 @@ pub(crate) struct GpuMesh {
     pub index_count: u32,
     pub base_vertex: i32,
     pub double_sided: bool,
+    /// Watertight and outward-facing: only its light-facing side needs to cast shadows.
+    pub closed: bool,
     pub material: wgpu::BindGroup,
+    /// The material's texture (white when it has none) and sampler, for overrides that keep it.
+    pub texture_view: wgpu::TextureView,
+    pub sampler: wgpu::Sampler,
 }
 
 /// One scene object: meshes it draws, default transform and local bounds (for shadow fitting).
@@ -213,18 +218,15 @@ impl Uploader<'_> {
             vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
         for (i, mesh) in distinct.iter().enumerate() {
             let m = &mesh.material;
-            let block: [f32; 8] = [
-                m.base_color[0],
-                m.base_color[1],
-                m.base_color[2],
-                m.base_color[3],
+            let block = material_block(
+                m.base_color,
                 m.metallic,
                 m.roughness,
-                if m.double_sided { 1.0 } else { 0.0 },
-                0.0,
-            ];
+                m.double_sided,
+                [1.0, 1.0],
+            );
             let at = i * material_stride as usize;
-            material_data[at..at + 32].copy_from_slice(bytemuck::cast_slice(&block));
+            material_data[at..at + block.len() * 4].copy_from_slice(bytemuck::cast_slice(&block));
         }
         let material_uniforms = self
             .device
@@ -237,7 +239,7 @@ impl Uploader<'_> {
         let mut textures: Vec<wgpu::Texture> = Vec::new();
         let mut texture_views: HashMap<*const Texture, usize> = HashMap::new();
         let mut views: Vec<wgpu::TextureView> = Vec::new();
-        let white = self.upload_texture(&Texture {
+        let white = self.texture(&Texture {
             width: 1,
             height: 1,
             rgba8: vec![255; 4],
@@ -255,7 +257,7 @@ impl Uploader<'_> {
                 Some(t) => match texture_views.get(&Arc::as_ptr(t)) {
                     Some(&v) => v,
                     None => {
-                        let uploaded = self.upload_texture(t)?;
+                        let uploaded = self.texture(t)?;
                         views.push(uploaded.create_view(&Default::default()));
                         textures.push(uploaded);
                         texture_views.insert(Arc::as_ptr(t), views.len() - 1);
@@ -266,20 +268,7 @@ impl Uploader<'_> {
             let sampler_state = texture.map(|t| t.sampler).unwrap_or_default();
             let sampler = samplers
                 .entry(sampler_key(&sampler_state))
-                .or_insert_with(|| {
-                    self.device.create_sampler(&wgpu::SamplerDescriptor {
-                        label: Some("base colour"),
-                        address_mode_u: address_mode(sampler_state.wrap_u),
-                        address_mode_v: address_mode(sampler_state.wrap_v),
-                        mag_filter: filter_mode(sampler_state.mag_filter),
-                        min_filter: filter_mode(sampler_state.min_filter),
-                        mipmap_filter: match sampler_state.min_filter {
-                            FilterMode::Nearest => wgpu::MipmapFilterMode::Nearest,
-                            FilterMode::Linear => wgpu::MipmapFilterMode::Linear,
-                        },
-                        ..Default::default()
-                    })
-                });
+                .or_insert_with(|| create_sampler(self.device, &sampler_state));
             let material = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
                 layout: &self.layouts.material,
@@ -308,7 +297,10 @@ impl Uploader<'_> {
                 index_count,
                 base_vertex,
                 double_sided: mesh.material.double_sided,
+                closed: is_closed_outward(mesh),
                 material,
+                texture_view: views[view_index].clone(),
+                sampler: sampler.clone(),
             });
         }
 
@@ -347,41 +339,148 @@ impl Uploader<'_> {
         })
     }
 
-    fn upload_texture(&self, texture: &Texture) -> Result<wgpu::Texture> {
-        let (w, h) = (texture.width, texture.height);
-        let max = self.limits.max_texture_dimension_2d;
-        if w == 0 || h == 0 || w > max || h > max {
-            return Err(Error::Scene(format!(
-                "texture of {w}×{h} pixels: each side must be 1..={max}"
-            )));
+    fn texture(&self, texture: &Texture) -> Result<wgpu::Texture> {
+        create_texture(self.device, self.queue, self.limits, texture).map_err(Error::Scene)
+    }
+}
+
+/// Whether every edge is shared by exactly one triangle in each direction (a watertight,
+/// consistently wound surface, vertices matched by position) and the enclosed volume is
+/// positive (faces point outward). Only then is the surface nearest to the sun always a face
+/// turned toward it. Any doubt answers `false`, which is always correct, just slower.
+fn is_closed_outward(mesh: &Mesh) -> bool {
+    if mesh.indices.is_empty() {
+        return false;
+    }
+    let position = |i: u32| mesh.positions[i as usize];
+    let key = |p: [f32; 3]| p.map(|c| (c + 0.0).to_bits());
+    let mut edges: HashMap<([u32; 3], [u32; 3]), i32> = HashMap::new();
+    let mut volume = 0.0f64;
+    for tri in mesh.indices.chunks_exact(3) {
+        let p = [position(tri[0]), position(tri[1]), position(tri[2])];
+        let k = p.map(key);
+        if k[0] == k[1] || k[1] == k[2] || k[2] == k[0] {
+            return false;
         }
-        if texture.rgba8.len() != w as usize * h as usize * 4 {
-            return Err(Error::Scene(format!(
-                "texture of {w}×{h} pixels has {} bytes, expected {} (RGBA8)",
-                texture.rgba8.len(),
-                w as usize * h as usize * 4
-            )));
+        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+            *edges.entry((k[a], k[b])).or_default() += 1;
         }
-        let chain = crate::mips::mip_chain(&texture.rgba8, w, h);
-        let data: Vec<u8> = chain.concat();
-        Ok(self.device.create_texture_with_data(
-            self.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("base colour texture"),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: chain.len() as u32,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba8UnormSrgb,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
+        let [a, b, c] = p.map(|v| glam::DVec3::from(v.map(f64::from)));
+        volume += a.dot(b.cross(c));
+    }
+    volume > 0.0
+        && edges
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+}
+
+/// The `Material` uniform block of `scene.wgsl`: base colour, (metallic, roughness,
+/// double-sided), (uv scale).
+pub(crate) fn material_block(
+    base_color: [f32; 4],
+    metallic: f32,
+    roughness: f32,
+    double_sided: bool,
+    uv_scale: [f32; 2],
+) -> [f32; 12] {
+    [
+        base_color[0],
+        base_color[1],
+        base_color[2],
+        base_color[3],
+        metallic,
+        roughness,
+        if double_sided { 1.0 } else { 0.0 },
+        0.0,
+        uv_scale[0],
+        uv_scale[1],
+        0.0,
+        0.0,
+    ]
+}
+
+/// A sampler for a scene sampler state (mipmaps filtered like the minification filter).
+pub(crate) fn create_sampler(device: &wgpu::Device, state: &Sampler) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("base colour"),
+        address_mode_u: address_mode(state.wrap_u),
+        address_mode_v: address_mode(state.wrap_v),
+        mag_filter: filter_mode(state.mag_filter),
+        min_filter: filter_mode(state.min_filter),
+        mipmap_filter: match state.min_filter {
+            FilterMode::Nearest => wgpu::MipmapFilterMode::Nearest,
+            FilterMode::Linear => wgpu::MipmapFilterMode::Linear,
+        },
+        ..Default::default()
+    })
+}
+
+/// Upload an sRGB base-colour texture with its CPU-built mip chain; `Err` says what is wrong.
+pub(crate) fn create_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    limits: &wgpu::Limits,
+    texture: &Texture,
+) -> std::result::Result<wgpu::Texture, String> {
+    let (w, h) = (texture.width, texture.height);
+    let max = limits.max_texture_dimension_2d;
+    if w == 0 || h == 0 || w > max || h > max {
+        return Err(format!(
+            "texture of {w}×{h} pixels: each side must be 1..={max}"
+        ));
+    }
+    if texture.rgba8.len() != w as usize * h as usize * 4 {
+        return Err(format!(
+            "texture of {w}×{h} pixels has {} bytes, expected {} (RGBA8)",
+            texture.rgba8.len(),
+            w as usize * h as usize * 4
+        ));
+    }
+    let chain = crate::mips::mip_chain(&texture.rgba8, w, h);
+    let data: Vec<u8> = chain.concat();
+    Ok(device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some("base colour texture"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
             },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            &data,
-        ))
+            mip_level_count: chain.len() as u32,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        &data,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use scenes::{Material, primitives};
+
+    use super::is_closed_outward;
+
+    #[test]
+    fn boxes_are_closed_planes_and_inverted_boxes_are_not() {
+        let cube = primitives::cuboid([1.0, 2.0, 0.5], Material::default());
+        assert!(is_closed_outward(&cube));
+        assert!(!is_closed_outward(&primitives::plane(
+            2.0,
+            2.0,
+            Material::default()
+        )));
+        let mut inverted = cube.clone();
+        for tri in inverted.indices.chunks_exact_mut(3) {
+            tri.swap(1, 2);
+        }
+        assert!(!is_closed_outward(&inverted), "inside-out box");
+        let mut holed = cube;
+        holed.indices.truncate(holed.indices.len() - 3);
+        assert!(!is_closed_outward(&holed), "box missing a triangle");
     }
 }

@@ -7,7 +7,7 @@
 //! let mut renderer = Renderer::new(Backend::Auto)?;
 //! let gpu_scene = renderer.upload(scene)?;
 //! let options = RenderOptions::default();
-//! let view = View { camera, lighting: &scene.lighting, options: &options, object_transforms: None, visible: None };
+//! let view = View { camera, lighting: &scene.lighting, options: &options, object_transforms: None, visible: None, materials: &[] };
 //! let frame = renderer.render(&gpu_scene, &view)?;
 //! assert_eq!(frame.rgb.len(), (frame.width * frame.height * 3) as usize);
 //! # Ok(()) }
@@ -18,6 +18,7 @@
 mod context;
 mod error;
 mod gpu_scene;
+mod materials;
 mod mips;
 mod pipelines;
 pub mod projection;
@@ -28,6 +29,7 @@ mod targets;
 pub use context::{AdapterDescription, Backend};
 pub use error::{Error, Result};
 pub use gpu_scene::GpuScene;
+pub use materials::{MaterialOverride, TextureChoice, TextureId};
 pub use render::Renderer;
 
 /// How a view is rendered.
@@ -90,6 +92,9 @@ pub struct View<'a> {
     /// Per-object visibility (same length as `scene.objects`); hidden objects are not drawn
     /// and cast no shadow.
     pub visible: Option<&'a [bool]>,
+    /// Material replacements for this view only (colour pass; depth, ids and shadows are
+    /// unaffected); empty = the scene's own materials. At most one per (object, mesh).
+    pub materials: &'a [MaterialOverride],
 }
 
 /// The images of one view. Pixel `(u, v)` is at index `v * width + u` (top row first).

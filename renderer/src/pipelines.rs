@@ -18,7 +18,7 @@ pub const FRAME_UNIFORM_SIZE: u64 = 64 * 2 + 16 * 4 + MAX_LIGHTS as u64 * 64;
 /// Size of one `Object` uniform block.
 pub const OBJECT_UNIFORM_SIZE: u64 = 64 * 3 + 16;
 /// Size of one `Material` uniform block.
-pub const MATERIAL_UNIFORM_SIZE: u64 = 32;
+pub const MATERIAL_UNIFORM_SIZE: u64 = 48;
 /// Lights a frame can hold (`MAX_LIGHTS` in the shader).
 pub const MAX_LIGHTS: usize = 16;
 
@@ -32,7 +32,9 @@ pub struct Layouts {
 
 /// Every pipeline; index `[double_sided as usize]` picks the culling variant.
 pub struct Pipelines {
-    pub shadow: wgpu::RenderPipeline,
+    /// Shadow casters: `[0]` draws only faces turned toward the light (for closed, outward
+    /// meshes: the same depth map at about half the fragments), `[1]` draws every face.
+    pub shadow: [wgpu::RenderPipeline; 2],
     pub labels: [wgpu::RenderPipeline; 2],
     /// 4× multisampled colour only.
     pub color_msaa: [wgpu::RenderPipeline; 2],
@@ -75,12 +77,8 @@ impl Layouts {
         let material = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("material"),
             entries: &[
-                uniform_entry(
-                    0,
-                    false,
-                    MATERIAL_UNIFORM_SIZE,
-                    wgpu::ShaderStages::FRAGMENT,
-                ),
+                // Dynamic: per-view overrides live at per-view offsets of one buffer.
+                uniform_entry(0, true, MATERIAL_UNIFORM_SIZE, wgpu::ShaderStages::FRAGMENT),
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
                     visibility: wgpu::ShaderStages::FRAGMENT,
@@ -238,22 +236,34 @@ impl Pipelines {
         let greater = wgpu::CompareFunction::Greater;
         // Shadow casters: no culling (open meshes and single planes must cast too) and a
         // slope-scaled bias against acne on surfaces grazing the light.
-        let shadow = make(
-            "shadow",
-            &shadow_layout,
-            "vs_shadow",
-            None,
-            primitive(true),
-            visibility_depth(
-                wgpu::DepthBiasState {
-                    constant: 2,
-                    slope_scale: 2.0,
-                    clamp: 0.0,
+        // Shadow casters: a slope-scaled bias against acne on surfaces grazing the light. Open
+        // meshes and single planes must cast from both sides; closed ones only need the side
+        // facing the light, the nearest to it.
+        let shadow_bias = wgpu::DepthBiasState {
+            constant: 2,
+            slope_scale: 2.0,
+            clamp: 0.0,
+        };
+        let shadow = [false, true].map(|all_faces| {
+            make(
+                "shadow",
+                &shadow_layout,
+                "vs_shadow",
+                None,
+                wgpu::PrimitiveState {
+                    // Culling back faces as seen from the light keeps the faces turned toward
+                    // it (tests check the image equals the all-faces one).
+                    cull_mode: if all_faces {
+                        None
+                    } else {
+                        Some(wgpu::Face::Back)
+                    },
+                    ..primitive(true)
                 },
-                wgpu::CompareFunction::LessEqual,
-            ),
-            1,
-        );
+                visibility_depth(shadow_bias, wgpu::CompareFunction::LessEqual),
+                1,
+            )
+        });
         let variants = |f: &dyn Fn(bool) -> wgpu::RenderPipeline| [f(false), f(true)];
         let labels = variants(&|ds| {
             make(

@@ -8,11 +8,15 @@ use scenes::{Light, Lighting};
 use crate::context::{AdapterDescription, Backend, Gpu};
 use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuScene, Uploader};
+use crate::materials::{MaterialBindings, Overrides, TextureSlots};
 use crate::pipelines::{DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines};
 use crate::projection;
 use crate::shadow::{self, ShadowKey};
 use crate::targets::{Targets, padded_row_bytes};
-use crate::{Frame, View};
+use crate::{Frame, TextureId, View};
+
+/// Bytes a pixel of the largest readback buffer (the labels target: depth bits + ids).
+const READBACK_BYTES_PER_PIXEL: u32 = 8;
 
 /// The sun shadow map and what it currently holds.
 struct ShadowMap {
@@ -39,6 +43,10 @@ pub struct Renderer {
     next_scene_uid: u64,
     /// CPU staging for the object uniforms, reused between frames.
     object_staging: Vec<u8>,
+    /// Textures uploaded for material overrides.
+    textures: TextureSlots,
+    /// Uniform slots and bind groups of per-view material overrides.
+    overrides: Overrides,
 }
 
 /// Result of the shadow pass decision for one frame.
@@ -82,6 +90,8 @@ impl Renderer {
         });
         // A 1×1 map until shadows are first needed, so the colour pipeline always has one bound.
         let shadow = Self::make_shadow_map(device, &layouts, &shadow_sampler, 1);
+        let overrides = Overrides::new(device, &gpu.queue, &gpu.limits)?;
+        gpu.queue.submit([]);
         gpu.take_errors()?;
         Ok(Self {
             gpu,
@@ -94,6 +104,8 @@ impl Renderer {
             targets: None,
             next_scene_uid: 1,
             object_staging: Vec::new(),
+            textures: TextureSlots::new(),
+            overrides,
         })
     }
 
@@ -105,6 +117,33 @@ impl Renderer {
     /// Largest supported image side in pixels.
     pub fn max_image_size(&self) -> u32 {
         self.gpu.limits.max_texture_dimension_2d
+    }
+
+    /// Check that `width`×`height` images can be rendered and read back on this adapter: each
+    /// side in `1..=`[`Renderer::max_image_size`], and the largest readback buffer (depth + ids,
+    /// 8 bytes a pixel, rows padded to 256 bytes) within the device's `max_buffer_size`.
+    /// Call it before creating any output, so a too-large size is an error, not a wgpu
+    /// validation failure at the first frame.
+    pub fn check_image_size(&self, width: u32, height: u32) -> Result<()> {
+        let max = self.max_image_size();
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(Error::ImageSize { width, height, max });
+        }
+        let needed = u64::from(padded_row_bytes(width, READBACK_BYTES_PER_PIXEL)) * u64::from(height);
+        let limit = self.gpu.limits.max_buffer_size;
+        if needed > limit {
+            // The largest square image whose padded readback still fits (rows of 8-byte pixels).
+            let side = ((limit / u64::from(READBACK_BYTES_PER_PIXEL)) as f64).sqrt() as u64;
+            let side = (side / 64 * 64).min(u64::from(max));
+            return Err(Error::View(format!(
+                "image size {width}×{height} needs a {needed}-byte readback buffer ({} MiB), more than \
+                 this adapter's max_buffer_size of {limit} bytes ({} MiB); about {side}×{side} \
+                 pixels is the largest square image it can read back",
+                needed >> 20,
+                limit >> 20
+            )));
+        }
+        Ok(())
     }
 
     /// Upload a scene once; render it with [`Renderer::render`] as often as needed.
@@ -122,6 +161,29 @@ impl Renderer {
         self.gpu.queue.submit([]);
         self.gpu.take_errors()?;
         Ok(uploaded)
+    }
+
+    /// Upload a texture for [`crate::MaterialOverride`]s (`TextureChoice::Use`). It is sampled
+    /// with `texture.sampler` and gets a mip chain like scene textures. Lives until
+    /// [`Renderer::release_texture`] (or the renderer is dropped).
+    pub fn upload_texture(&mut self, texture: &scenes::Texture) -> Result<TextureId> {
+        let id =
+            self.textures
+                .upload(&self.gpu.device, &self.gpu.queue, &self.gpu.limits, texture)?;
+        self.gpu.queue.submit([]);
+        if let Err(e) = self.gpu.take_errors() {
+            self.release_texture(id);
+            return Err(e);
+        }
+        Ok(id)
+    }
+
+    /// Free a texture from [`Renderer::upload_texture`], GPU memory included. Rendering with a
+    /// released id afterwards is an `Error::View`; releasing twice does nothing.
+    pub fn release_texture(&mut self, id: TextureId) {
+        if self.textures.release(id) {
+            self.overrides.forget_texture(id);
+        }
     }
 
     fn make_shadow_map(
@@ -190,9 +252,26 @@ impl Renderer {
         let visible = |i: usize| view.visible.is_none_or(|v| v[i]);
         let plan = self.plan_shadow(scene, view, &transforms, &visible);
         let order = draw_order(scene, view, &transforms, &visible);
+        let resolved = if passes.color {
+            self.overrides.prepare(
+                &self.gpu.device,
+                &self.gpu.queue,
+                &self.layouts,
+                scene,
+                view.materials,
+                &self.textures,
+            )?
+        } else {
+            Vec::new()
+        };
 
         self.write_object_uniforms(scene, view, &transforms);
         self.write_frame_uniforms(view, matches!(plan, ShadowPlan::Off));
+        let materials = if resolved.is_empty() {
+            MaterialBindings::none()
+        } else {
+            self.overrides.bindings(&resolved)
+        };
 
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
@@ -218,9 +297,14 @@ impl Renderer {
                 }),
                 ..Default::default()
             });
-            pass.set_pipeline(&self.pipelines.shadow);
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &order, false, None);
+            draw_shadow_casters(
+                &mut pass,
+                scene,
+                &order,
+                &transforms,
+                &self.pipelines.shadow,
+            );
         }
 
         let [r, g, b] = scene.background;
@@ -295,7 +379,7 @@ impl Renderer {
             } else {
                 &pipelines.color_msaa
             };
-            draw_objects(&mut pass, scene, &order, true, Some(variants));
+            draw_objects(&mut pass, scene, &order, Some(&materials), Some(variants));
         }
         if want_labels && !labels_in_color_pass {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -314,7 +398,7 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &order, false, Some(&pipelines.labels));
+            draw_objects(&mut pass, scene, &order, None, Some(&pipelines.labels));
         }
 
         let extent = wgpu::Extent3d {
@@ -363,14 +447,8 @@ impl Renderer {
         let camera = view.camera;
         camera.validate().map_err(|e| Error::View(e.to_string()))?;
         let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        self.check_image_size(w, h)?;
         let max = self.max_image_size();
-        if w == 0 || h == 0 || w > max || h > max {
-            return Err(Error::ImageSize {
-                width: w,
-                height: h,
-                max,
-            });
-        }
         let options = view.options;
         if options.msaa != 1 && options.msaa != 4 {
             return Err(Error::View(format!(
@@ -402,6 +480,7 @@ impl Renderer {
             )));
         }
         validate_lighting(view.lighting)?;
+        Overrides::validate(scene, view.materials, &self.textures)?;
         let transforms: Vec<Mat4> = match view.object_transforms {
             Some(t) => t.to_vec(),
             None => scene.objects.iter().map(|o| o.transform).collect(),
@@ -766,13 +845,52 @@ fn draw_order(
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// Draw the given objects in order (binding materials when `materials`). `variants` picks the pipeline per mesh by double-sidedness
+/// Draw the shadow casters: closed meshes under a transform that keeps their winding cast from
+/// their light-facing side only (same depth map, half the fragments), all others from both.
+fn draw_shadow_casters(
+    pass: &mut wgpu::RenderPass<'_>,
+    scene: &GpuScene,
+    order: &[usize],
+    transforms: &[Mat4],
+    pipelines: &[wgpu::RenderPipeline; 2],
+) {
+    pass.set_vertex_buffer(0, scene.vertices.slice(..));
+    pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+    let mut current: Option<usize> = None;
+    for &i in order {
+        pass.set_bind_group(
+            1,
+            &scene.object_bind_group,
+            &[(i as u64 * scene.object_stride) as u32],
+        );
+        let keeps_winding = transforms[i].determinant() > 0.0;
+        for &m in &scene.objects[i].meshes {
+            let mesh = &scene.meshes[m];
+            if mesh.index_count == 0 {
+                continue;
+            }
+            let variant = usize::from(!(mesh.closed && keeps_winding));
+            if current != Some(variant) {
+                pass.set_pipeline(&pipelines[variant]);
+                current = Some(variant);
+            }
+            pass.draw_indexed(
+                mesh.first_index..mesh.first_index + mesh.index_count,
+                mesh.base_vertex,
+                0..1,
+            );
+        }
+    }
+}
+
+/// Draw the given objects in order (binding materials when `materials`: the scene's, or the
+/// view's override of that object's mesh). `variants` picks the pipeline per mesh by double-sidedness
 /// (`None`: the caller already set one pipeline, e.g. the shadow pass).
 fn draw_objects(
     pass: &mut wgpu::RenderPass<'_>,
     scene: &GpuScene,
     order: &[usize],
-    materials: bool,
+    materials: Option<&MaterialBindings<'_>>,
     variants: Option<&[wgpu::RenderPipeline; 2]>,
 ) {
     pass.set_vertex_buffer(0, scene.vertices.slice(..));
@@ -785,7 +903,7 @@ fn draw_objects(
             &scene.object_bind_group,
             &[(i as u64 * scene.object_stride) as u32],
         );
-        for &m in &object.meshes {
+        for (position, &m) in object.meshes.iter().enumerate() {
             let mesh = &scene.meshes[m];
             if mesh.index_count == 0 {
                 continue;
@@ -796,8 +914,11 @@ fn draw_objects(
                 pass.set_pipeline(&variants[usize::from(mesh.double_sided)]);
                 current = Some(mesh.double_sided);
             }
-            if materials {
-                pass.set_bind_group(2, &mesh.material, &[]);
+            if let Some(materials) = materials {
+                match materials.get(i, position) {
+                    Some((group, offset)) => pass.set_bind_group(2, group, &[offset]),
+                    None => pass.set_bind_group(2, &mesh.material, &[0]),
+                }
             }
             pass.draw_indexed(
                 mesh.first_index..mesh.first_index + mesh.index_count,
@@ -805,5 +926,100 @@ fn draw_objects(
                 0..1,
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::DVec3;
+    use scenes::{Camera, Intrinsics, Material, Object, ObjectKind, Scene, Texture, primitives};
+
+    use super::*;
+    use crate::{MaterialOverride, RenderOptions, TextureChoice};
+
+    /// Thousands of views each with a fresh texture must not accumulate textures, slots or bind
+    /// groups (the dataset uploads a procedural texture per sample).
+    #[test]
+    fn upload_render_release_loop_does_not_grow() {
+        let mut renderer = match Renderer::new(Backend::Auto) {
+            Ok(r) => r,
+            Err(Error::NoAdapter) => panic!("no adapter: the renderer tests need Vulkan or GL"),
+            Err(e) => panic!("{e}"),
+        };
+        let cube = Arc::new(primitives::cuboid([1.0; 3], Material::default()));
+        let scene = Scene {
+            objects: (0..2)
+                .map(|k| Object {
+                    name: format!("cube {k}"),
+                    meshes: vec![cube.clone()],
+                    transform: Mat4::from_translation(Vec3::new(0.0, 2.0 * k as f32 - 1.0, 0.0)),
+                    kind: ObjectKind::Item,
+                })
+                .collect(),
+            lighting: Lighting::default(),
+            background: [0.0; 3],
+            intrinsics: Intrinsics::centred(16, 12, 12.0),
+        };
+        let gpu = renderer.upload(&scene).unwrap();
+        let camera = Camera::look_at(
+            Intrinsics::centred(16, 12, 12.0),
+            DVec3::new(-5.0, 0.0, 1.0),
+            DVec3::ZERO,
+        )
+        .unwrap();
+        let options = RenderOptions {
+            msaa: 1,
+            shadow_map_size: 64,
+            ..Default::default()
+        };
+        for k in 0..300u32 {
+            let texture = Texture {
+                width: 8,
+                height: 8,
+                rgba8: vec![(k % 251) as u8; 256],
+                sampler: Default::default(),
+            };
+            let id = renderer.upload_texture(&texture).unwrap();
+            let materials = [
+                MaterialOverride {
+                    object: 0,
+                    mesh: 0,
+                    base_color: [1.0; 4],
+                    metallic: 0.0,
+                    roughness: 0.5,
+                    texture: TextureChoice::Use(id),
+                    uv_scale: [2.0, 2.0],
+                },
+                MaterialOverride {
+                    object: 1,
+                    mesh: 0,
+                    base_color: [0.5; 4],
+                    metallic: 0.0,
+                    roughness: 0.5,
+                    texture: if k % 2 == 0 {
+                        TextureChoice::Keep
+                    } else {
+                        TextureChoice::Remove
+                    },
+                    uv_scale: [1.0, 1.0],
+                },
+            ];
+            let view = View {
+                camera: &camera,
+                lighting: &scene.lighting,
+                options: &options,
+                object_transforms: None,
+                visible: None,
+                materials: &materials,
+            };
+            renderer.render(&gpu, &view).unwrap();
+            renderer.release_texture(id);
+        }
+        assert_eq!(renderer.textures.live(), 0);
+        assert_eq!(renderer.textures.allocated(), 1);
+        // Keep (this scene's mesh) and Remove; the released textures' groups are gone.
+        assert_eq!(renderer.overrides.cached_groups(), 2);
     }
 }

@@ -164,6 +164,7 @@ fn per_view_transform_override_and_visibility_are_honoured() {
             options: &options,
             object_transforms: Some(&transforms),
             visible: Some(&visible),
+            materials: &[],
         };
         let frame = r.render(&gpu, &view).unwrap();
         assert!(frame.rgb.is_empty(), "colour pass was not requested");

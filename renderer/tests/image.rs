@@ -257,6 +257,7 @@ fn shadows_darken_the_floor_under_the_box_and_follow_the_sun() {
                     options: &options,
                     object_transforms: None,
                     visible: None,
+                    materials: &[],
                 },
             )
             .unwrap();
@@ -284,6 +285,7 @@ fn shadows_darken_the_floor_under_the_box_and_follow_the_sun() {
                     options: &options,
                     object_transforms: Some(&moved),
                     visible: None,
+                    materials: &[],
                 },
             )
             .unwrap();
@@ -429,6 +431,7 @@ fn bad_views_are_errors_not_panics() {
             options: &options,
             object_transforms: None,
             visible: None,
+            materials: &[],
         };
         assert!(
             matches!(r.render(&gpu, &view), Err(Error::ImageSize { .. })),
@@ -450,6 +453,7 @@ fn bad_views_are_errors_not_panics() {
             options: &msaa2,
             object_transforms: None,
             visible: None,
+            materials: &[],
         };
         assert!(
             matches!(r.render(&gpu, &view), Err(Error::View(_))),
@@ -462,6 +466,7 @@ fn bad_views_are_errors_not_panics() {
             options: &options,
             object_transforms: Some(&short),
             visible: None,
+            materials: &[],
         };
         assert!(
             matches!(r.render(&gpu, &view), Err(Error::View(_))),
@@ -474,8 +479,102 @@ fn bad_views_are_errors_not_panics() {
             options: &options,
             object_transforms: None,
             visible: None,
+            materials: &[],
         };
         assert_eq!(r.render(&gpu, &ok).unwrap().ids.len(), 256);
         assert!(!r.adapter().name.is_empty());
+    }
+}
+
+/// Closed meshes cast shadows from their light-facing side only (half the shadow-map
+/// fragments); the map, and so the image, must be the one every face would give. The same box
+/// with a hidden stray triangle inside is no longer closed and takes the all-faces path.
+#[test]
+fn closed_meshes_cast_the_same_shadows_as_open_ones() {
+    let lighting = Lighting {
+        lights: vec![Light::Sun {
+            direction: Vec3::new(1.0, 0.5, -0.6).normalize(),
+            color: [1.0; 3],
+            intensity: 1.0,
+            softness: 1.5,
+        }],
+        ambient: [0.1; 3],
+    };
+    let closed = primitives::cuboid([0.6, 0.6, 0.6], colored([0.3, 0.3, 0.8]));
+    let mut open = closed.clone();
+    let base = open.positions.len() as u32;
+    for p in [[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.05, 0.0]] {
+        open.positions.push(p);
+        open.normals.push([0.0, 0.0, 1.0]);
+        open.uvs.push([0.0, 0.0]);
+        open.colors.push([1.0; 4]);
+    }
+    open.indices.extend([base, base + 1, base + 2]);
+    // Resting on the floor: casting from the wrong side would shrink the shadow to the footprint.
+    let on_floor = Mat4::from_translation(Vec3::new(0.0, 0.0, 0.3));
+    let make = |mesh: Mesh| {
+        scene(
+            vec![
+                (
+                    "floor",
+                    primitives::plane(6.0, 6.0, colored([0.8; 3])),
+                    Mat4::IDENTITY,
+                ),
+                ("box", mesh, on_floor),
+                (
+                    "tilted box",
+                    primitives::cuboid([0.4, 0.4, 0.4], colored([0.8, 0.3, 0.3])),
+                    Mat4::from_translation(Vec3::new(-1.2, 0.8, 0.5))
+                        * Mat4::from_rotation_z(0.5)
+                        * Mat4::from_rotation_x(0.4),
+                ),
+            ],
+            lighting.clone(),
+            [0.0; 3],
+        )
+    };
+    let (closed_scene, open_scene) = (make(closed), make(open));
+    let camera = Camera::look_at(
+        Intrinsics::centred(160, 120, 110.0),
+        DVec3::new(-2.5, -1.5, 2.5),
+        DVec3::new(0.3, 0.2, 0.2),
+    )
+    .unwrap();
+    for (backend, mut r) in renderers() {
+        let options = RenderOptions {
+            shadow_map_size: 512,
+            ..Default::default()
+        };
+        let closed_gpu = r.upload(&closed_scene).unwrap();
+        let open_gpu = r.upload(&open_scene).unwrap();
+        let a = render(&mut r, &closed_gpu, &closed_scene, &camera, &options);
+        let b = render(&mut r, &open_gpu, &open_scene, &camera, &options);
+        let unshadowed = render(
+            &mut r,
+            &closed_gpu,
+            &closed_scene,
+            &camera,
+            &RenderOptions {
+                shadows: false,
+                ..options.clone()
+            },
+        );
+        let differing = a.rgb.iter().zip(&b.rgb).filter(|(x, y)| x != y).count();
+        let shadowed = a
+            .rgb
+            .iter()
+            .zip(&unshadowed.rgb)
+            .filter(|(x, y)| x != y)
+            .count();
+        assert!(
+            shadowed > 500,
+            "{backend:?}: only {shadowed} shadowed values"
+        );
+        // Equal up to depth-test ties where a front and a back face meet on the silhouette
+        // (3 values here; culling the wrong side changes 45).
+        assert!(
+            differing <= 12,
+            "{backend:?}: {differing} colour values differ"
+        );
     }
 }

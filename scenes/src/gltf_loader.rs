@@ -44,11 +44,13 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
     // panics on an out-of-range index, found by fuzzing): check that one first, then validate.
     let json = document.into_json();
     check_position_accessors(&json).map_err(fail)?;
+    check_image_sources(&json).map_err(fail)?;
     let document = gltf::Document::from_json(json).map_err(invalid)?;
     let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     check_uris(&document).map_err(fail)?;
     let buffers =
         gltf::import_buffers(&document, Some(base), blob).map_err(|e| fail(format!("cannot load buffer data: {e}")))?;
+    check_image_views(&document, &buffers).map_err(fail)?;
     let images =
         gltf::import_images(&document, Some(base), &buffers).map_err(|e| fail(format!("cannot load images: {e}")))?;
     let mut loader =
@@ -131,6 +133,50 @@ fn check_position_accessors(json: &gltf::json::Root) -> std::result::Result<(), 
                     "mesh {m} primitive {p}: POSITION refers to accessor {} but the file has {}",
                     index.value(),
                     json.accessors.len()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// glTF 2.0 requires each image to have exactly one of `uri` and `bufferView`, and a `mimeType`
+/// with `bufferView`. The gltf crate's `Image::source()` unwraps these (found by fuzzing) and
+/// its validation does not check them, so they are checked on the raw JSON first.
+fn check_image_sources(json: &gltf::json::Root) -> std::result::Result<(), String> {
+    for (i, image) in json.images.iter().enumerate() {
+        match (&image.uri, &image.buffer_view) {
+            (None, None) => {
+                return Err(format!("images[{i}] has neither `uri` nor `bufferView` (glTF requires exactly one)"));
+            }
+            (Some(_), Some(_)) => {
+                return Err(format!("images[{i}] has both `uri` and `bufferView` (glTF requires exactly one)"));
+            }
+            (None, Some(_)) if image.mime_type.is_none() => {
+                return Err(format!("images[{i}] has a `bufferView` but no `mimeType` (glTF requires one)"));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// An image stored in a buffer view must lie inside its buffer's data: the gltf crate slices
+/// `data[offset..offset + length]` unchecked when it decodes the image.
+fn check_image_views(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> std::result::Result<(), String> {
+    for image in document.images() {
+        // check_image_sources made `source()` safe: a bufferView always comes with a mimeType.
+        if let gltf::image::Source::View { view, .. } = image.source() {
+            let available = buffers.get(view.buffer().index()).map_or(0, |b| b.0.len());
+            let end = view.offset().checked_add(view.length());
+            if end.is_none_or(|end| end > available) {
+                return Err(format!(
+                    "images[{}]: buffer view {} (bytes {}..+{}) lies outside buffer {} ({available} bytes)",
+                    image.index(),
+                    view.index(),
+                    view.offset(),
+                    view.length(),
+                    view.buffer().index()
                 ));
             }
         }
@@ -412,4 +458,52 @@ fn to_rgba8(image: &gltf::image::Data) -> Option<Vec<u8>> {
         Format::R32G32B32FLOAT => px(12, &|c| [fl(c, 0), fl(c, 1), fl(c, 2), 255]),
         Format::R32G32B32A32FLOAT => px(16, &|c| [fl(c, 0), fl(c, 1), fl(c, 2), fl(c, 3)]),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Load a `.gltf` JSON text from memory (no external files).
+    fn load(json: &str) -> Result<Vec<Object>> {
+        load_gltf_slice(json.as_bytes(), Path::new("/nowhere/t.gltf"))
+    }
+
+    fn message(json: &str) -> String {
+        load(json).expect_err("the file must be refused").to_string()
+    }
+
+    #[test]
+    fn an_image_without_uri_or_buffer_view_is_an_error() {
+        // Minimised fuzz crasher: `Image::source()` unwrapped the missing `uri`.
+        let m = message(r#"{"asset":{"version":"2.0"},"images":[{}]}"#);
+        assert!(m.contains("t.gltf"), "{m}");
+        assert!(m.contains("images[0] has neither `uri` nor `bufferView`"), "{m}");
+    }
+
+    #[test]
+    fn an_image_with_both_sources_or_no_mime_type_is_an_error() {
+        let buffer = r#""buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+            "bufferViews":[{"buffer":0,"byteLength":4}]"#;
+        let both = format!(
+            r#"{{"asset":{{"version":"2.0"}},{buffer},
+            "images":[{{"uri":"a.png"}},{{"uri":"a.png","bufferView":0,"mimeType":"image/png"}}]}}"#
+        );
+        let m = message(&both);
+        assert!(m.contains("images[1] has both `uri` and `bufferView`"), "{m}");
+        let no_mime = format!(r#"{{"asset":{{"version":"2.0"}},{buffer},"images":[{{"bufferView":0}}]}}"#);
+        let m = message(&no_mime);
+        assert!(m.contains("images[0] has a `bufferView` but no `mimeType`"), "{m}");
+    }
+
+    #[test]
+    fn an_image_view_beyond_its_buffer_is_an_error() {
+        // The crate slices the buffer unchecked when decoding the image.
+        let json = r#"{"asset":{"version":"2.0"},
+            "buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+            "bufferViews":[{"buffer":0,"byteOffset":2,"byteLength":100}],
+            "images":[{"bufferView":0,"mimeType":"image/png"}]}"#;
+        let m = message(json);
+        assert!(m.contains("images[0]: buffer view 0 (bytes 2..+100) lies outside buffer 0 (4 bytes)"), "{m}");
+    }
 }

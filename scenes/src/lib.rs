@@ -16,6 +16,7 @@ pub mod obj_loader;
 pub mod primitives;
 pub mod procedural;
 pub mod recipe;
+pub mod recipe_optics;
 pub mod scene_file;
 
 pub use camera::{Camera, Intrinsics};

@@ -409,6 +409,19 @@ impl Resolver {
     /// The object's meshes in its own frame: a built-in asset or a mesh file with every node's
     /// transform baked in (so the object is one instance, one id).
     fn object_meshes(&mut self, spec: &ObjectSpec) -> Result<Vec<Arc<Mesh>>> {
+        // A board's meshes depend on its `checkerboard` entry, so they bypass the cache by name.
+        if spec.mesh == assets::checkerboard::MESH_NAME {
+            let board = spec.checkerboard.unwrap_or_default();
+            return assets::checkerboard::board_meshes(&board)
+                .map_err(|e| self.invalid(format!("object {:?}: {e}", spec.name)));
+        }
+        if spec.checkerboard.is_some() {
+            return Err(self.invalid(format!(
+                "object {:?}: `checkerboard` goes with \"mesh\": \"{}\"",
+                spec.name,
+                assets::checkerboard::MESH_NAME
+            )));
+        }
         if let Some(cached) = self.meshes.get(&spec.mesh) {
             return Ok(cached.clone());
         }
@@ -416,7 +429,7 @@ impl Resolver {
         let meshes = if let Some(builtin) = spec.mesh.strip_prefix("builtin:") {
             assets::builtin(builtin).ok_or_else(|| {
                 self.invalid(format!(
-                    "object {name:?}: unknown built-in mesh {builtin:?} (known: {})",
+                    "object {name:?}: unknown built-in mesh {builtin:?} (known: {}, checkerboard)",
                     assets::BUILTIN_NAMES.join(", ")
                 ))
             })?

@@ -6,6 +6,14 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod randomize;
+pub mod sweep;
+
+pub use randomize::Randomize;
+pub use sweep::{Sweep, SweepParameter};
+
+pub use crate::recipe_optics::{CalibrationPoses, LensSpec, SensorSpec};
+
 /// How camera pairs are sampled from a scene, and when a sample is rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -29,6 +37,21 @@ pub struct Recipe {
     pub target_scale: ScaleVariation,
     /// Rejection rules that keep broken samples out of the dataset.
     pub validity: Validity,
+    /// Per-pair domain randomisation (`docs/randomization.md`); empty = none.
+    #[serde(skip_serializing_if = "Randomize::is_empty")]
+    pub randomize: Randomize,
+    /// Render every camera pair once per value of one lighting parameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<Sweep>,
+    /// Render every view through this lens (`docs/lens-and-sensor.md`); empty = the scene's pinhole.
+    #[serde(skip_serializing_if = "LensSpec::is_empty")]
+    pub lens: LensSpec,
+    /// Sensor effects applied last to every colour image; empty = none.
+    #[serde(skip_serializing_if = "SensorSpec::is_empty")]
+    pub sensor: SensorSpec,
+    /// Pose the cameras around a checkerboard target instead of the thesis rig.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationPoses>,
 }
 
 impl Default for Recipe {
@@ -43,6 +66,11 @@ impl Default for Recipe {
             z_range_m: [0.75, 2.0],
             target_scale: ScaleVariation::None,
             validity: Validity::default(),
+            randomize: Randomize::default(),
+            sweep: None,
+            lens: LensSpec::default(),
+            sensor: SensorSpec::default(),
+            calibration: None,
         }
     }
 }
@@ -122,6 +150,11 @@ impl Default for Validity {
 }
 
 impl Recipe {
+    /// Labelled pairs rendered per camera pair: the sweep's value count, or 1 without a sweep.
+    pub fn renders_per_camera_pair(&self) -> u64 {
+        self.sweep.as_ref().map_or(1, |s| s.values.len().max(1) as u64)
+    }
+
     /// Check the numbers for consistency; the message names the offending field.
     pub fn validate(&self) -> Result<(), String> {
         let finite_pos = |v: f64| v.is_finite() && v > 0.0;
@@ -166,6 +199,15 @@ impl Recipe {
         }
         if v.max_attempts == 0 {
             return Err("recipe.validity.max_attempts must be at least 1".into());
+        }
+        self.randomize.validate()?;
+        if let Some(s) = &self.sweep {
+            s.validate()?;
+        }
+        self.lens.validate()?;
+        self.sensor.validate()?;
+        if let Some(c) = &self.calibration {
+            c.validate()?;
         }
         Ok(())
     }

@@ -151,6 +151,8 @@ pub struct ObjectSpec {
     pub material: Option<MaterialSpec>,
     /// A box pedestal under the object.
     pub pedestal: Option<PedestalSpec>,
+    /// Pattern of a `builtin:checkerboard` mesh (default: 9 × 6 inner corners, 25 mm squares).
+    pub checkerboard: Option<crate::assets::checkerboard::CheckerboardSpec>,
 }
 
 /// A box pedestal that reaches from `base_z` up to the object's lowest point.

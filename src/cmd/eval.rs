@@ -21,20 +21,50 @@ pub struct Args {
     /// Image decoding threads.
     #[arg(long, default_value_t = 2)]
     pub workers: usize,
+    /// Also report the errors per value of this label field (dotted path, e.g. sweep_value,
+    /// target.name, target.size_m, randomization.sun.elevation_deg) and plot them.
+    #[arg(long, value_name = "KEY")]
+    pub by: Option<String>,
+    /// With --by: where to write the plot of MAPE and MAE against the key's value
+    /// (default RUN/eval_by_KEY.png).
+    #[arg(long, value_name = "FILE", requires = "by")]
+    pub plot: Option<PathBuf>,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let trained = Trained::load(&args.run)
         .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    let loader = LoaderConfig {
+        workers: args.workers.max(1),
+        prefetch: 4,
+    };
+    if let Some(key) = &args.by {
+        let report = trained
+            .evaluate_by(&args.data, key, loader)
+            .with_context(|| format!("evaluation by {key:?} failed"))?;
+        let plot = args
+            .plot
+            .clone()
+            .unwrap_or_else(|| args.run.join(trainer::plot::grouped_plot_name(key)));
+        if let Some(parent) = plot.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create the folder {} for --plot", parent.display()))?;
+        }
+        trainer::plot::plot_grouped(&plot, &report)
+            .with_context(|| format!("cannot write the plot {}", plot.display()))?;
+        if args.json {
+            let mut value = serde_json::to_value(&report)?;
+            value["plot"] = serde_json::Value::String(plot.display().to_string());
+            println!("{value}");
+        } else {
+            print!("{}", report.table());
+            println!("\nplot: {}", plot.display());
+        }
+        return Ok(());
+    }
     let report = trained
-        .evaluate(
-            &args.data,
-            LoaderConfig {
-                workers: args.workers.max(1),
-                prefetch: 4,
-            },
-        )
+        .evaluate(&args.data, loader)
         .context("evaluation failed")?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);

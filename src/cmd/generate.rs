@@ -20,7 +20,8 @@ pub struct Args {
     /// Output folder (new or empty; or an interrupted run's folder with --resume).
     #[arg(long)]
     pub out: PathBuf,
-    /// Number of pairs of the whole dataset (all shards together).
+    /// Number of camera pairs of the whole dataset (all shards together); with a recipe
+    /// `sweep` of V values the dataset holds N × V labelled pairs.
     #[arg(long)]
     pub pairs: u64,
     /// Dataset seed: pair i draws from its own RNG seeded from (seed, i).
@@ -81,6 +82,22 @@ pub fn load_scene(scene: Option<&Path>) -> anyhow::Result<SceneDocument> {
     }
 }
 
+/// [`renderer::Renderer::check_image_size`] with a hint for the command line (shared with
+/// `render-view`).
+pub fn check_image_size(
+    renderer: &renderer::Renderer,
+    width: u32,
+    height: u32,
+) -> anyhow::Result<()> {
+    let hint = "hint: pass a smaller --width/--height";
+    match renderer.check_image_size(width, height) {
+        Ok(()) => Ok(()),
+        // The renderer files a readback-size fault as an invalid view; here it is a flag error.
+        Err(renderer::Error::View(message)) => anyhow::bail!("{message} ({hint})"),
+        Err(e) => anyhow::bail!("{e} ({hint})"),
+    }
+}
+
 /// SHA-256 of a text, hex.
 pub fn sha256_text(text: &str) -> String {
     dataset::fsio::sha256_hex(text.as_bytes())
@@ -100,6 +117,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if width == 0 || height == 0 {
         anyhow::bail!("--width and --height must be at least 1");
     }
+    // With a sweep, --pairs counts camera pairs; each is rendered once per sweep value.
+    let per_camera_pair = doc.recipe.renders_per_camera_pair();
+    let labelled_pairs = args.pairs.checked_mul(per_camera_pair).with_context(|| {
+        format!("--pairs {} × {per_camera_pair} sweep values is too many pairs", args.pairs)
+    })?;
     let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
     let max = renderer.max_image_size();
     if width > max || height > max {
@@ -107,6 +129,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "image size {width}×{height} exceeds this adapter's limit of {max} pixels per side"
         );
     }
+    // Also the readback buffer limit, before dataset::generate creates the output folder.
+    check_image_size(&renderer, width, height)?;
     let run = RunParams {
         parallax_version: env!("CARGO_PKG_VERSION").into(),
         scene: SceneInfo {
@@ -115,7 +139,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             text: doc.text.clone(),
         },
         seed: args.seed,
-        pairs: args.pairs,
+        pairs: labelled_pairs,
         image_size: ImageSize { width, height },
         image_format: match args.format {
             FormatArg::Png => ImageFormat::Png,
@@ -160,10 +184,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         renderer,
         &on_progress,
     )
-    .with_context(|| format!("cannot generate the dataset in {}", args.out.display()))?;
+    .map_err(|e| {
+        let e = anyhow::Error::from(e);
+        let what = format!("cannot generate the dataset in {}", args.out.display());
+        if is_out_of_space(&e) {
+            // Every file under its final name is whole, so --resume continues where it stopped.
+            e.context(format!(
+                "{what}: the disk is full (hint: free some space, then rerun with --resume)"
+            ))
+        } else {
+            e.context(what)
+        }
+    })?;
     bar.finish_and_clear();
     print_summary(&args.out, &summary, &adapter, shard);
     Ok(())
+}
+
+/// Whether an error was caused by a full disk, a quota or a file-size limit (ENOSPC, EDQUOT,
+/// EFBIG), which freeing space and `--resume` get past.
+fn is_out_of_space(error: &anyhow::Error) -> bool {
+    use std::io::ErrorKind;
+    error.chain().any(|cause| {
+        cause.downcast_ref::<std::io::Error>().is_some_and(|io| {
+            matches!(
+                io.kind(),
+                ErrorKind::StorageFull | ErrorKind::QuotaExceeded | ErrorKind::FileTooLarge
+            )
+        })
+    })
 }
 
 fn secs(d: Duration) -> f64 {

@@ -4,6 +4,7 @@ pub mod assets;
 pub mod bench;
 pub mod common;
 pub mod eval;
+pub mod experiment;
 pub mod generate;
 pub mod merge;
 pub mod predict;

@@ -20,15 +20,30 @@ pub struct Args {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub photo: super::prep::PhotoArgs,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let trained = Trained::load(&args.run)
         .with_context(|| format!("cannot load the run {}", args.run.display()))?;
-    let p = trained
-        .predict(&args.left, &args.right)
-        .context("prediction failed")?;
+    let steps = args.photo.steps()?;
+    let p = if steps.is_identity() {
+        trained.predict(&args.left, &args.right)
+    } else {
+        trained.predict_photos(&args.left, &args.right, &steps)
+    }
+    .with_context(|| {
+        if steps.is_identity() {
+            "prediction failed".to_string()
+        } else {
+            format!(
+                "prediction failed; {}",
+                super::prep::photo_context(&steps, &args.photo)
+            )
+        }
+    })?;
     if args.json {
         println!("{}", serde_json::to_string(&p)?);
     } else {

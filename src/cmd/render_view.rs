@@ -70,6 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
              (hint: pass a smaller --width/--height)"
         );
     }
+    super::generate::check_image_size(&renderer, width, height)?;
     let out = common::prepare_output_dir(&args.out)?;
     let gpu_scene = renderer.upload(scene).context("cannot upload the scene to the GPU")?;
     let options = renderer::RenderOptions {
@@ -83,6 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         options: &options,
         object_transforms: None,
         visible: None,
+        materials: &[],
     };
     let frame = renderer.render(&gpu_scene, &view).context("rendering failed")?;
 

@@ -10,6 +10,7 @@ use trainer::loss::Loss;
 use trainer::model::ModelSpec;
 use trainer::optim::OptimSpec;
 use trainer::run::RunDir;
+use trainer::schedule::LrSchedule;
 use trainer::target::Target;
 use trainer::train::{self, MetricsLine, Observer, RunSetup, SessionOptions, StepInfo};
 
@@ -24,9 +25,10 @@ pub struct Args {
     /// Run folder to write (config.json, metrics.jsonl, checkpoint/, model.*, plots).
     #[arg(long)]
     pub out: PathBuf,
-    /// Preset (parallax, thesis-a, thesis-b) or a JSON model file.
-    #[arg(long, default_value = "parallax")]
-    pub model: String,
+    /// Preset (parallax, thesis-a, thesis-b) or a JSON model file [default: parallax, or with
+    /// --init the model, preprocessing and target of that run].
+    #[arg(long)]
+    pub model: Option<String>,
     /// distance | xyz-world | xyz-camera (default: xyz-world for thesis-b, else distance).
     #[arg(long, value_parser = ["distance", "xyz-world", "xyz-camera"])]
     pub target: Option<String>,
@@ -39,6 +41,9 @@ pub struct Args {
     /// Learning rate (default 0.001; 0.01 for sgd).
     #[arg(long)]
     pub lr: Option<f64>,
+    /// constant | cosine (decays to 1 % of --lr at the last step).
+    #[arg(long, default_value = "constant", value_parser = ["constant", "cosine"])]
+    pub lr_schedule: String,
     /// sgd | adam | adamw | rmsprop | adagrad.
     #[arg(long, default_value = "adam", value_parser = ["sgd", "adam", "adamw", "rmsprop", "adagrad"])]
     pub optimiser: String,
@@ -177,6 +182,13 @@ impl Observer for Bar {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Before the (slow) data loading: a file as --out would only fail at the first write.
+    if args.out.exists() && !args.out.is_dir() {
+        anyhow::bail!(
+            "--out {} exists and is not a folder: pick a folder for the run",
+            args.out.display()
+        );
+    }
     let run = RunDir::new(&args.out);
     let options = SessionOptions {
         loader: LoaderConfig {
@@ -202,7 +214,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "{} already holds a run: continue it with --resume or pick another --out",
             args.out.display()
         );
-        let (model_name, model, prep, default_target) = model_and_defaults(&args.model)?;
+        let init_config = match &args.init {
+            Some(init) => Some(
+                RunDir::new(init)
+                    .load_config()
+                    .with_context(|| format!("--init {}: not a run folder", init.display()))?,
+            ),
+            None => None,
+        };
+        // Fine-tuning continues the other run's network: its model, preprocessing and target
+        // are the defaults, so `--init RUN --data NEW` is enough.
+        let (model_name, model, prep, default_target) = match (&args.model, &init_config) {
+            (None, Some(c)) => (
+                c.setup.model_name.clone(),
+                c.setup.model.clone(),
+                c.setup.prep.clone(),
+                c.setup.target,
+            ),
+            (model, _) => model_and_defaults(model.as_deref().unwrap_or("parallax"))?,
+        };
         let prep = args.prep.apply(prep)?;
         let target = args
             .target
@@ -219,11 +249,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.weight_decay,
         )
         .context("unknown optimiser")?;
-        if let Some(init) = &args.init {
-            RunDir::new(init)
-                .load_config()
-                .with_context(|| format!("--init {}: not a run folder", init.display()))?;
-        }
         let setup = RunSetup {
             data: args.data.clone(),
             model_name,
@@ -233,6 +258,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             loss: parse_loss(&args.loss),
             optimiser,
             lr,
+            lr_schedule: match args.lr_schedule.as_str() {
+                "cosine" => LrSchedule::Cosine,
+                _ => LrSchedule::Constant,
+            },
             batch: args.batch,
             epochs: args.epochs,
             seed: args.seed,

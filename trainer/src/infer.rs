@@ -5,14 +5,16 @@ use std::sync::Arc;
 
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
+use dataset::prep::photo::PhotoSteps;
 use serde::Serialize;
 
+use crate::group::{self, GroupedReport};
 use crate::loader::{self, LoaderConfig};
 use crate::metrics::Report;
 use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
 use crate::target::Target;
-use crate::train::{evaluate, infer_device};
+use crate::train::{evaluate, infer_device, predict_samples};
 use crate::{Error, Result};
 
 /// A trained run ready for inference.
@@ -47,16 +49,54 @@ impl Trained {
 
     /// Predict one pair of image files (view 1 = camera 1, view 2 = camera 2).
     pub fn predict(&self, first: &Path, second: &Path) -> Result<Prediction> {
-        let x = self.config.setup.prep.load_pair(first, second)?;
+        self.predict_photos(first, second, &PhotoSteps::default())
+    }
+
+    /// Predict one pair of photo files: the photo steps (undistort, rotate, aspect crop,
+    /// resize) first, then the run's preprocessing. The two files must have the same size.
+    pub fn predict_photos(
+        &self,
+        first: &Path,
+        second: &Path,
+        steps: &PhotoSteps,
+    ) -> Result<Prediction> {
+        let [a, b] = steps.load_pair(first, second)?;
+        let prep = &self.config.setup.prep;
+        let named = |path: &Path, e: dataset::Error| match e {
+            dataset::Error::InvalidArgument(message) => dataset::Error::Image {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        };
+        let va = prep.prepare_view(&a).map_err(|e| named(first, e))?;
+        let vb = prep.prepare_view(&b).map_err(|e| named(second, e))?;
+        let x = prep.combine(&va, &vb)?;
         let [c, h, w] = self.config.input_shape;
         if x.len() != c * h * w {
-            let size = image::image_dimensions(first).unwrap_or((0, 0));
+            let hint = if steps.is_identity() {
+                "use images of the size the run was trained on"
+            } else {
+                "resize the photos to the size the run was trained on (--photo-size WxH)"
+            };
             return Err(Error::Invalid(format!(
-                "{}: a {}×{} image preprocesses to {} values but the run's network takes \
-                 {c}×{h}×{w}; use images of the size the run was trained on",
+                "{}: a {}×{} image (after the photo steps) preprocesses to {} values but the \
+                 run's network takes {c}×{h}×{w}; {hint}",
                 first.display(),
-                size.0,
-                size.1,
+                a.width(),
+                a.height(),
+                x.len()
+            )));
+        }
+        self.predict_input(x)
+    }
+
+    /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`).
+    pub fn predict_input(&self, x: Vec<f32>) -> Result<Prediction> {
+        let [c, h, w] = self.config.input_shape;
+        if x.len() != c * h * w {
+            return Err(Error::Invalid(format!(
+                "input has {} values but the run's network takes {c}×{h}×{w}",
                 x.len()
             )));
         }
@@ -92,5 +132,32 @@ impl Trained {
         let pairs = dataset::reader::list_pairs_all(data)?;
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
         Ok(evaluate(&self.net, &self.config, &samples, loader)?.0)
+    }
+
+    /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
+    /// [`crate::group`]). Every label is read first, so a missing key fails before any
+    /// prediction.
+    pub fn evaluate_by(
+        &self,
+        data: &[PathBuf],
+        key: &str,
+        loader: LoaderConfig,
+    ) -> Result<GroupedReport> {
+        group::check_key(key)?;
+        let pairs = dataset::reader::list_pairs_all(data)?;
+        let values = pairs
+            .iter()
+            .map(|p| group::read_value(&p.label, key))
+            .collect::<Result<Vec<_>>>()?;
+        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
+        let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
+        let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
+        Ok(GroupedReport::compute(
+            self.config.setup.target,
+            key,
+            &values,
+            &preds,
+            &truths,
+        ))
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod error;
+pub mod group;
 pub mod infer;
 pub mod loader;
 pub mod loss;
@@ -12,6 +13,8 @@ pub mod model;
 pub mod optim;
 pub mod plot;
 pub mod run;
+pub mod scatter;
+pub mod schedule;
 pub mod target;
 pub mod train;
 

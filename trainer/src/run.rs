@@ -37,8 +37,11 @@ pub struct RunSetup {
     pub loss: Loss,
     /// Optimiser.
     pub optimiser: OptimSpec,
-    /// Learning rate.
+    /// Learning rate (of the first step, for a decaying schedule).
     pub lr: f64,
+    /// How the learning rate changes over the run (absent in older configs: constant).
+    #[serde(default)]
+    pub lr_schedule: crate::schedule::LrSchedule,
     /// Batch size.
     pub batch: usize,
     /// Epochs.
@@ -98,15 +101,40 @@ pub struct Progress {
     pub samples: usize,
 }
 
-/// Write bytes to `path` via a temporary file in the same folder.
+impl Progress {
+    /// The progress of a run that has not taken a step yet.
+    pub fn start() -> Self {
+        Self {
+            step: 0,
+            epoch: 0,
+            batch_in_epoch: 0,
+            elapsed_s: 0.0,
+            finished: false,
+            loss_sum: 0.0,
+            mape_sum: 0.0,
+            samples: 0,
+        }
+    }
+}
+
+/// Write bytes to `path` via a temporary file in the same folder. On failure (e.g. "No space
+/// left on device") the temporary file is deleted and the error names it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp"));
-    std::fs::write(&tmp, bytes).map_err(Error::io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(Error::io(path))
+    let removing = |e: std::io::Error| {
+        let _ = std::fs::remove_file(&tmp);
+        e
+    };
+    std::fs::write(&tmp, bytes)
+        .map_err(removing)
+        .map_err(Error::io(&tmp))?;
+    std::fs::rename(&tmp, path)
+        .map_err(removing)
+        .map_err(Error::io(path))
 }
 
 /// Write `value` as pretty JSON, atomically.
@@ -181,7 +209,10 @@ impl RunDir {
     }
 
     /// Save the model (burnpack + safetensors) and optimiser with their progress as one
-    /// checkpoint: written to a fresh folder, then swapped in by renames.
+    /// checkpoint: written to a fresh folder, then swapped in by renames, so `checkpoint/` (or,
+    /// for the instant between the two renames, `.checkpoint.old/`) always holds a complete
+    /// checkpoint. A `finished` checkpoint writes the final weights first: a run killed right
+    /// after it still has them.
     pub fn save_checkpoint(
         &self,
         net: &Net,
@@ -191,20 +222,35 @@ impl RunDir {
         let dir = self.checkpoint();
         let tmp = self.root.join(".checkpoint.tmp");
         let old = self.root.join(".checkpoint.old");
+        if !dir.is_dir() && old.is_dir() {
+            // A save was killed between its renames: the old checkpoint is the only complete
+            // one, so put it back rather than delete it.
+            std::fs::rename(&old, &dir).map_err(Error::io(&old))?;
+        }
         for d in [&tmp, &old] {
             if d.exists() {
                 std::fs::remove_dir_all(d).map_err(Error::io(d))?;
             }
         }
-        std::fs::create_dir_all(&tmp).map_err(Error::io(&tmp))?;
-        write_model(net, &tmp.join("model.bpk"))?;
-        let optim_path = tmp.join("optim.bpk");
-        let bytes = optim.into_bytes().map_err(|e| Error::Record {
-            path: optim_path.clone(),
-            message: e.to_string(),
-        })?;
-        write_atomic(&optim_path, &bytes)?;
-        write_json(&tmp.join("progress.json"), progress)?;
+        if progress.finished {
+            self.save_final(&net.valid())?;
+        }
+        let written = (|| {
+            std::fs::create_dir_all(&tmp).map_err(Error::io(&tmp))?;
+            write_model(net, &tmp.join("model.bpk"))?;
+            let optim_path = tmp.join("optim.bpk");
+            let bytes = optim.into_bytes().map_err(|e| Error::Record {
+                path: optim_path.clone(),
+                message: e.to_string(),
+            })?;
+            write_atomic(&optim_path, &bytes)?;
+            write_json(&tmp.join("progress.json"), progress)
+        })();
+        if written.is_err() {
+            // E.g. a full disk: free the space; the previous checkpoint stays in place.
+            let _ = std::fs::remove_dir_all(&tmp);
+        }
+        written?;
         if dir.exists() {
             std::fs::rename(&dir, &old).map_err(Error::io(&dir))?;
         }
@@ -217,6 +263,8 @@ impl RunDir {
 
     /// Load the checkpoint into `net` and `optim`. Falls back to the previous checkpoint if a
     /// crash happened between the two renames of [`save_checkpoint`](Self::save_checkpoint).
+    /// A run that has `config.json` but no complete checkpoint yet (it was stopped before its
+    /// first one) resumes from the start: `net` and `optim` as given, zero progress.
     pub fn load_checkpoint(
         &self,
         net: Net,
@@ -227,6 +275,8 @@ impl RunDir {
             let old = self.root.join(".checkpoint.old");
             if old.is_dir() {
                 dir = old;
+            } else if self.config().is_file() {
+                return Ok((net, optim, Progress::start()));
             } else {
                 return Err(Error::Run {
                     path: self.root.clone(),

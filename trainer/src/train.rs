@@ -414,7 +414,9 @@ pub fn train(
                 .loss
                 .compute(pred.clone(), y, scale.clone(), offset.clone());
             let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(config.setup.lr, net, grads);
+            let total_steps = config.setup.epochs * batches_per_epoch as u64;
+            let lr = config.setup.lr_schedule.rate(config.setup.lr, progress.step, total_steps);
+            net = optim.step(lr, net, grads);
             let loss_value = loss.into_scalar::<f32>() as f64;
             if !loss_value.is_finite() {
                 return Err(Error::Invalid(format!(

@@ -52,6 +52,7 @@ fn setup(data: Vec<PathBuf>, epochs: u64, val_fraction: f64) -> RunSetup {
         val_every: 0,
         until_mape: None,
         init_from: None,
+        lr_schedule: trainer::schedule::LrSchedule::Constant,
     }
 }
 

@@ -39,6 +39,8 @@ struct Material {
     base_color: vec4<f32>,
     // x: metallic, y: perceptual roughness, z: double-sided (1/0).
     params: vec4<f32>,
+    // xy: UV scale (per-view overrides tile textures; 1 = unchanged).
+    uv_scale: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -113,35 +115,53 @@ fn vs_color(v: VertexIn) -> ColorOut {
     return out;
 }
 
-fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>) -> f32 {
-    if frame.shadow.x < 0.5 {
-        return 1.0;
+// Software rasterisers (llvmpipe, which Mesa's lavapipe uses) run both sides of every `if`
+// with lanes masked off; only a loop stops once no lane needs another iteration. So the shadow
+// taps are one loop whose per-fragment length is 0 where no lookup is needed (shadows off,
+// outside the map, surface facing away from the sun) and 4 where the kernel's corner taps
+// agree (fully lit or fully shadowed, far from a penumbra).
+
+// Offset in taps of tap `t` of an n×n kernel: the four corners first, then the other cells in
+// row-major order.
+fn kernel_cell(t: i32, n: i32) -> vec2<i32> {
+    let last = n - 1;
+    if t < 4 {
+        return vec2<i32>(select(0, last, (t & 1) == 1), select(0, last, t >= 2));
     }
+    // Row-major index among all cells, skipping the corners 0, n−1, n(n−1), n²−1.
+    let k = t - 4;
+    let m = k + select(select(3, 2, k < n - 2 + n * (n - 2)), 1, k < n - 2);
+    return vec2<i32>(m % n, m / n);
+}
+
+fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>, wanted: bool) -> f32 {
     // Normal offset keeps lit surfaces from shadowing themselves (acne).
     let p = frame.shadow_view_proj * vec4<f32>(world_position + normal * frame.shadow.w, 1.0);
     let ndc = p.xyz / p.w;
     let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
-    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0 {
-        return 1.0;
-    }
+    let inside = all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)) && ndc.z <= 1.0;
+    let on = wanted && frame.shadow.x >= 0.5 && inside;
     let reference = ndc.z - 0.0005;
     let radius = frame.shadow.y;
-    if radius < 0.25 {
-        return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, reference);
-    }
-    // n×n taps spread over [−radius, radius] texels (n = 2..4 grows with the radius); each tap
-    // is itself a 2×2 bilinear compare, so few taps already give a smooth penumbra.
-    let n = i32(clamp(round(radius) + 1.0, 2.0, 4.0));
+    // n×n taps spread over [−radius, radius] texels (n = 2..4 grows with the radius; one tap
+    // when the radius is below a quarter texel); each tap is itself a 2×2 bilinear compare, so
+    // few taps already give a smooth penumbra.
+    let n = select(i32(clamp(round(radius) + 1.0, 2.0, 4.0)), 1, radius < 0.25);
     let half = f32(n - 1) * 0.5;
-    let step = radius * frame.shadow.z / half;
+    let step = select(radius * frame.shadow.z / max(half, 0.5), 0.0, n == 1);
+    let count = select(0, n * n, on);
     var lit = 0.0;
-    for (var i = 0; i < n; i++) {
-        for (var j = 0; j < n; j++) {
-            let offset = vec2<f32>(f32(i) - half, f32(j) - half) * step;
-            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
+    var used = 0.0;
+    for (var t = 0; t < count; t++) {
+        if t == 4 && (lit == 0.0 || lit == 4.0) {
+            break;
         }
+        let cell = kernel_cell(t, n);
+        let offset = (vec2<f32>(cell) - vec2<f32>(half)) * step;
+        lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
+        used += 1.0;
     }
-    return lit / f32(n * n);
+    return select(1.0, lit / max(used, 1.0), on);
 }
 
 // Lambert diffuse + GGX specular (Smith–Schlick visibility, Schlick Fresnel), times n·l.
@@ -173,7 +193,7 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         // Only double-sided materials reach here with back faces (others are culled).
         n = -n;
     }
-    let texel = textureSample(base_texture, base_sampler, in.uv);
+    let texel = textureSample(base_texture, base_sampler, in.uv * material.uv_scale.xy);
     let base = (material.base_color * texel * in.color).rgb;
     let metallic = clamp(material.params.x, 0.0, 1.0);
     let roughness = clamp(material.params.y, 0.0, 1.0);
@@ -181,6 +201,11 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
     let f0 = mix(vec3<f32>(0.04), base, metallic);
     var color = frame.ambient.rgb * (base * (1.0 - metallic) + f0);
     let count = min(frame.counts.x, MAX_LIGHTS);
+    // The shadow sun's lookups, once, outside the light loop (see `shadow_factor`). A surface
+    // facing away from the sun gets nothing from it, so it needs no lookup.
+    let sun = min(frame.counts.y, MAX_LIGHTS - 1u);
+    let facing_sun = dot(n, -frame.lights[sun].direction.xyz) > 0.0;
+    let shadow = shadow_factor(in.world_position, n, frame.counts.y < count && facing_sun);
     for (var i = 0u; i < count; i++) {
         let light = frame.lights[i];
         let kind = light.kind.x;
@@ -189,7 +214,7 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         if kind < 0.5 {
             l = -light.direction.xyz;
             if i == frame.counts.y {
-                radiance *= shadow_factor(in.world_position, n);
+                radiance *= shadow;
             }
         } else {
             let to_light = light.position.xyz - in.world_position;

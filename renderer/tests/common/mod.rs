@@ -67,6 +67,7 @@ pub fn render(
         options,
         object_transforms: None,
         visible: None,
+        materials: &[],
     };
     renderer
         .render(gpu, &view)

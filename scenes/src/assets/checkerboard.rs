@@ -14,13 +14,23 @@
 //! OpenCV's usual object points `(c·s, r·s, 0)` are the same corners in a frame with its origin
 //! at corner (0, 0), x along +X and y along −Y (so its z is −Z, pointing into the board).
 
+use std::sync::Arc;
+
 use glam::Vec3;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::model::{Material, Mesh};
 
-/// Size and pattern of a calibration checkerboard.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The mesh name of a board in a scene file (`"mesh": "builtin:checkerboard"`); the object's
+/// optional `checkerboard` entry is its [`CheckerboardSpec`] (default: [`Default`]).
+pub const MESH_NAME: &str = "builtin:checkerboard";
+
+/// Size and pattern of a calibration checkerboard (scene-file form:
+/// `{"inner_cols": 9, "inner_rows": 6, "square_m": 0.025, "border_m": 0.025}`, each key
+/// optional).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CheckerboardSpec {
     /// Inner corners per row (OpenCV's `patternSize.width`), ≥ 2.
     pub inner_cols: u32,
@@ -70,6 +80,11 @@ impl CheckerboardSpec {
             )));
         }
         Ok(())
+    }
+
+    /// The square side as written in the scene file, in `f64` (0.025, not the nearest `f32`).
+    pub fn square_m_f64(&self) -> f64 {
+        as_written(self.square_m)
     }
 
     /// Full board size (width along X, height along Y) including the border, metres.
@@ -131,6 +146,46 @@ pub fn checkerboard(spec: &CheckerboardSpec) -> Result<Vec<Mesh>> {
         push_quad(&mut white, [-x0, -y0], [hx, y0], [bw, bh]);
     }
     Ok(vec![black, white])
+}
+
+/// The board's meshes shared behind `Arc`s, as a scene object holds them.
+pub fn board_meshes(spec: &CheckerboardSpec) -> Result<Vec<Arc<Mesh>>> {
+    Ok(checkerboard(spec)?.into_iter().map(Arc::new).collect())
+}
+
+/// OpenCV's object points of the inner corners, `(c·s, r·s, 0)` for corner (r, c), row-major:
+/// the board frame moved to corner (0, 0) with y along −Y (module docs).
+pub fn opencv_object_points(spec: &CheckerboardSpec) -> Result<Vec<[f64; 3]>> {
+    spec.validate()?;
+    let s = as_written(spec.square_m);
+    Ok((0..spec.inner_rows)
+        .flat_map(|r| (0..spec.inner_cols).map(move |c| [f64::from(c) * s, f64::from(r) * s, 0.0]))
+        .collect())
+}
+
+/// Inner-corner positions in the board frame in `f64`, with the square size as written in the
+/// scene file (0.025, not the nearest `f32`), row-major (module docs).
+pub fn inner_corners_f64(spec: &CheckerboardSpec) -> Result<Vec<[f64; 3]>> {
+    spec.validate()?;
+    let s = as_written(spec.square_m);
+    let half_c = f64::from(spec.inner_cols - 1) / 2.0;
+    let half_r = f64::from(spec.inner_rows - 1) / 2.0;
+    Ok((0..spec.inner_rows)
+        .flat_map(|r| {
+            (0..spec.inner_cols).map(move |c| {
+                [
+                    (f64::from(c) - half_c) * s,
+                    (half_r - f64::from(r)) * s,
+                    0.0,
+                ]
+            })
+        })
+        .collect())
+}
+
+/// The decimal value an `f32` was written as (its shortest round-trip form), as `f64`.
+fn as_written(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(f64::from(v))
 }
 
 /// Inner-corner positions in the board frame, row-major (module docs), `inner_cols ×
@@ -287,6 +342,58 @@ mod tests {
                     .flatten()
                     .all(|u| (-1e-6..=1.0 + 1e-6).contains(u))
             );
+        }
+    }
+
+    #[test]
+    fn scene_files_place_configured_boards_and_reject_stray_specs() {
+        let text = r#"{"objects": [
+            {"name": "a", "mesh": "builtin:checkerboard", "position": [1, 0, 0],
+             "checkerboard": {"inner_cols": 5, "inner_rows": 3, "square_m": 0.04, "border_m": 0.02}},
+            {"name": "b", "mesh": "builtin:checkerboard"}]}"#;
+        let doc =
+            crate::load::load_scene_str(text, "boards.json", std::path::Path::new(".")).unwrap();
+        let quads_of = |i: usize| {
+            doc.scene.objects[i]
+                .meshes
+                .iter()
+                .map(|m| m.indices.len() / 6)
+                .sum::<usize>()
+        };
+        assert_eq!(
+            quads_of(0),
+            6 * 4 + 4,
+            "5 × 3 inner corners: 6 × 4 squares + border"
+        );
+        assert_eq!(quads_of(1), 10 * 7 + 4, "default 9 × 6 board");
+        let (lo, hi) = doc.scene.objects[0].world_bounds().unwrap();
+        assert!((hi.x - lo.x - 0.28).abs() < 1e-5 && (lo.x + hi.x - 2.0).abs() < 1e-5);
+        let stray = r#"{"objects": [{"name": "m", "mesh": "builtin:vase", "checkerboard": {}}]}"#;
+        let err = crate::load::load_scene_str(stray, "s.json", std::path::Path::new("."))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("builtin:checkerboard"), "{err}");
+        let bad = r#"{"objects": [{"name": "m", "mesh": "builtin:checkerboard", "checkerboard": {"inner_cols": 1}}]}"#;
+        let err = crate::load::load_scene_str(bad, "s.json", std::path::Path::new("."))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("inner corners"), "{err}");
+        let unknown = r#"{"objects": [{"name": "m", "mesh": "builtin:checkerboard", "checkerboard": {"cols": 4}}]}"#;
+        assert!(crate::load::load_scene_str(unknown, "s.json", std::path::Path::new(".")).is_err());
+    }
+
+    #[test]
+    fn f64_corners_and_object_points_use_the_square_as_written() {
+        let c = inner_corners_f64(&spec()).unwrap();
+        assert_eq!(c[0], [-2.0 * 0.04, 0.04, 0.0]);
+        let o = opencv_object_points(&spec()).unwrap();
+        assert_eq!(
+            (o[1], o[5], o.len()),
+            ([0.04, 0.0, 0.0], [0.0, 0.04, 0.0], 15)
+        );
+        assert_eq!(spec().square_m_f64(), 0.04);
+        for (a, b) in c.iter().zip(inner_corners(&spec()).unwrap()) {
+            assert!((a[0] - f64::from(b.x)).abs() < 1e-7 && (a[1] - f64::from(b.y)).abs() < 1e-7);
         }
     }
 

@@ -2,6 +2,7 @@
 
 pub mod generate;
 pub mod render;
+pub mod soak;
 pub mod train;
 
 /// What to benchmark.
@@ -11,6 +12,8 @@ pub enum Command {
     Generate(generate::Args),
     /// Renderer ms per view at 320×240 and 640×480, MSAA 1/4, shadows on/off.
     Render(render::Args),
+    /// Memory soak: 5 000 views in one process, resident memory every 500 and its growth.
+    Soak(soak::Args),
     /// Trainer samples/s (train and inference) of thesis-a and thesis-b at batch 20.
     Train(train::Args),
 }
@@ -20,6 +23,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Generate(args) => generate::run(args),
         Command::Render(args) => render::run(args),
+        Command::Soak(args) => soak::run(args),
         Command::Train(args) => train::run(args),
     }
 }

@@ -138,6 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         options: &options,
                         object_transforms: None,
                         visible: None,
+                        materials: &[],
                     };
                     let frame = renderer.render(&gpu_scene, &view)?;
                     Ok(frame.rgb.len() + frame.depth.len() + frame.ids.len())

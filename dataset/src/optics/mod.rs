@@ -1,0 +1,267 @@
+//! Generation glue of the recipe sections `lens`, `sensor` and `calibration`
+//! (`docs/lens-and-sensor.md`).
+//!
+//! * **Lens**: every view is rendered as a pinhole image with [`crate::lens::Lens::render_intrinsics`]
+//!   (a margin render) and warped to the distorted frame — colour bilinear, depth and ids
+//!   nearest — by one [`crate::lens::WarpMap`] per distinct camera geometry (cached, see
+//!   [`warp`]). The generator's validity checks then run on the warped ids, and every pixel
+//!   label (target centre, board corners) is [`crate::lens::Lens::project`], i.e. OpenCV's
+//!   `projectPoints(K, dist_coeffs)`.
+//! * **Sensor**: [`effects`] draws each view's effects from the pair's own sensor RNG stream and
+//!   applies them last, to the colour image only.
+//! * **Calibration**: [`calibration`] poses each camera around a checkerboard target and labels
+//!   the board's inner corners.
+//!
+//! With empty `lens` and `sensor` sections and no `calibration`, nothing here draws a random
+//! number or touches a pixel: datasets are byte for byte those rendered without this module.
+
+pub mod calibration;
+pub mod effects;
+pub mod warp;
+
+use glam::{DVec2, DVec3};
+use renderer::Frame;
+use scenes::recipe::{Recipe, RigKind};
+use scenes::{Camera, Intrinsics, Scene};
+
+use crate::error::{Error, Result};
+use crate::lens::{DistCoeffs, Lens, lens_preset};
+
+pub use calibration::{BoardTarget, CalibrationLabel};
+pub use effects::{SENSOR_STREAM, SensorLabel, sensor_rng};
+pub use warp::WarpCache;
+
+/// The lens, sensor and calibration setup of one dataset.
+#[derive(Debug)]
+pub struct Optics {
+    /// Intrinsics of the lens at the run's image size (cameras start from these).
+    intrinsics: Intrinsics,
+    /// The distortion used for every view.
+    dist: DistCoeffs,
+    /// Margin-render scale.
+    scale: f64,
+    /// Undistorted radius up to which the coefficients are one-to-one.
+    fold_radius: f64,
+    /// Warp maps by camera geometry (empty for a pinhole lens).
+    warps: WarpCache,
+    /// Per-view sensor effects.
+    sensor: scenes::recipe::SensorSpec,
+    /// The checkerboard and its pose ranges (`recipe.calibration`).
+    calibration: Option<BoardTarget>,
+}
+
+impl Optics {
+    /// Resolve the recipe's lens at the run's image size, check the sections, and find the
+    /// calibration board (from `scene_text`, the scene file's JSON) when `calibration` is set.
+    /// `targets` are the sampler's target object indices.
+    pub fn new(
+        recipe: &Recipe,
+        scene: &Scene,
+        scene_text: &str,
+        targets: &[usize],
+        width: u32,
+        height: u32,
+    ) -> Result<Self> {
+        recipe.lens.validate().map_err(Error::InvalidArgument)?;
+        recipe.sensor.validate().map_err(Error::InvalidArgument)?;
+        let (intrinsics, dist) = lens_at_size(&recipe.lens, &scene.intrinsics, width, height)?;
+        // Check now (folding, render size) so a bad lens fails before the first pair.
+        let lens = Lens::new(intrinsics, dist)?;
+        if !dist.is_zero() {
+            lens.render_intrinsics(recipe.lens.render_scale())?;
+            if recipe.rig == RigKind::Parallel {
+                return Err(Error::InvalidArgument(format!(
+                    "recipe.rig \"parallel\" writes disparity, which is defined for rectified pinhole images only, \
+                     but recipe.lens distorts them (dist_coeffs {:?}): remove the lens or use rig \"converged\"",
+                    dist.to_opencv()
+                )));
+            }
+        }
+        let calibration = match &recipe.calibration {
+            None => None,
+            Some(poses) => Some(BoardTarget::new(recipe, poses, scene, scene_text, targets)?),
+        };
+        Ok(Self {
+            intrinsics,
+            dist,
+            scale: recipe.lens.render_scale(),
+            fold_radius: lens.valid_radius(),
+            warps: WarpCache::default(),
+            sensor: recipe.sensor.clone(),
+            calibration,
+        })
+    }
+
+    /// Intrinsics of the lens at the run's image size: the sampler's cameras get these.
+    pub fn intrinsics(&self) -> Intrinsics {
+        self.intrinsics
+    }
+
+    /// The distortion coefficients every view is rendered with.
+    pub fn dist(&self) -> &DistCoeffs {
+        &self.dist
+    }
+
+    /// Whether views are warped (non-zero distortion).
+    pub fn distorts(&self) -> bool {
+        !self.dist.is_zero()
+    }
+
+    /// The calibration board, when the recipe poses cameras around one.
+    pub fn calibration(&self) -> Option<&BoardTarget> {
+        self.calibration.as_ref()
+    }
+
+    /// The recipe's sensor section.
+    pub fn sensor(&self) -> &scenes::recipe::SensorSpec {
+        &self.sensor
+    }
+
+    /// Pixel of a world point in `camera`'s (distorted) image: OpenCV's `projectPoints` with
+    /// the camera's K and this lens's `dist_coeffs`; `None` behind the camera or beyond the
+    /// lens's fold.
+    pub fn project(&self, camera: &Camera, p_world: DVec3) -> Option<DVec2> {
+        let p = camera.world_to_cam(p_world);
+        if !self.distorts() {
+            return camera.project(p_world);
+        }
+        // As `Lens::project`: the fold radius depends on the coefficients only.
+        if p.z <= 0.0 || DVec2::new(p.x / p.z, p.y / p.z).length() >= self.fold_radius {
+            return None;
+        }
+        crate::lens::project_point(p, &camera.intrinsics, &self.dist)
+    }
+
+    /// Render `camera`'s view through the lens: `render` draws a pinhole frame for the camera
+    /// it is given; with distortion that camera is the margin render's and the frame is
+    /// warped to `camera`'s image.
+    pub fn render_view(
+        &mut self,
+        camera: &Camera,
+        render: impl FnOnce(&Camera) -> Result<Frame>,
+    ) -> Result<Frame> {
+        if !self.distorts() {
+            return render(camera);
+        }
+        let warp = self.warps.get(&camera.intrinsics, &self.dist, self.scale)?;
+        let margin = Camera {
+            intrinsics: *warp.render(),
+            ..*camera
+        };
+        let frame = render(&margin)?;
+        warp.apply(&frame)
+    }
+}
+
+/// The lens's intrinsics at the run's image size and its coefficients: a preset's own focal
+/// length per width; explicit `dist_coeffs` with `fx`/`fy`/`cx`/`cy` (pixels at the scene
+/// camera's size, defaults the scene camera's) scaled like the scene camera; an empty section
+/// the scene camera itself.
+pub fn lens_at_size(
+    spec: &scenes::recipe::LensSpec,
+    scene: &Intrinsics,
+    width: u32,
+    height: u32,
+) -> Result<(Intrinsics, DistCoeffs)> {
+    if let Some(name) = &spec.preset {
+        let preset = lens_preset(name)
+            .map_err(|e| Error::InvalidArgument(format!("recipe.lens.preset: {e}")))?;
+        return Ok((preset.intrinsics(width, height), preset.dist));
+    }
+    let dist = match &spec.dist_coeffs {
+        Some(values) => DistCoeffs::from_opencv(values)?,
+        None => DistCoeffs::ZERO,
+    };
+    let fx = spec.fx.unwrap_or(scene.fx);
+    let k = Intrinsics {
+        fx,
+        fy: spec.fy.or(spec.fx).unwrap_or(scene.fy),
+        cx: spec.cx.unwrap_or(scene.cx),
+        cy: spec.cy.unwrap_or(scene.cy),
+        ..*scene
+    };
+    Ok((k.with_image_size(width, height), dist))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scenes::recipe::LensSpec;
+
+    fn scene_k() -> Intrinsics {
+        Intrinsics::from_lens(640, 480, 50.0, 36.0)
+    }
+
+    #[test]
+    fn empty_lens_is_the_scene_camera_at_the_run_size() {
+        let (k, d) = lens_at_size(&LensSpec::default(), &scene_k(), 160, 120).unwrap();
+        assert_eq!(k, scene_k().with_image_size(160, 120));
+        assert!(d.is_zero());
+    }
+
+    #[test]
+    fn presets_and_explicit_coefficients_resolve() {
+        let drone = LensSpec {
+            preset: Some("drone-wide".into()),
+            ..LensSpec::default()
+        };
+        let (k, d) = lens_at_size(&drone, &scene_k(), 160, 120).unwrap();
+        assert_eq!((k.fx, k.fy, k.cx, k.cy), (88.0, 88.0, 79.5, 59.5));
+        assert_eq!(d.to_opencv(), [-0.2, 0.03, 0.0004, -0.0002, 0.0]);
+        let explicit = LensSpec {
+            dist_coeffs: Some(vec![-0.1, 0.01, 0.0, 0.0]),
+            fx: Some(400.0),
+            cx: Some(320.0),
+            ..LensSpec::default()
+        };
+        let (k, d) = lens_at_size(&explicit, &scene_k(), 320, 240).unwrap();
+        // Given at the scene's 640×480, halved with the image; fy defaults to fx.
+        assert_eq!((k.fx, k.fy, k.cx, k.cy), (200.0, 200.0, 159.75, 119.5));
+        assert_eq!(d.to_opencv(), [-0.1, 0.01, 0.0, 0.0, 0.0]);
+        let unknown = LensSpec {
+            preset: Some("fisheye".into()),
+            ..LensSpec::default()
+        };
+        let err = lens_at_size(&unknown, &scene_k(), 160, 120)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("fisheye") && err.contains("drone-wide"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn distortion_with_the_parallel_rig_is_refused() {
+        let scene = Scene {
+            objects: vec![],
+            lighting: scenes::Lighting::default(),
+            background: [0.0; 3],
+            intrinsics: scene_k(),
+        };
+        let recipe = Recipe {
+            rig: RigKind::Parallel,
+            lens: LensSpec {
+                preset: Some("webcam".into()),
+                ..LensSpec::default()
+            },
+            ..Recipe::default()
+        };
+        let err = Optics::new(&recipe, &scene, "{}", &[], 160, 120)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("disparity") && err.contains("parallel"),
+            "{err}"
+        );
+        // A pinhole preset keeps disparity meaningful.
+        let pinhole = Recipe {
+            lens: LensSpec {
+                preset: Some("pinhole".into()),
+                ..LensSpec::default()
+            },
+            ..recipe
+        };
+        assert!(Optics::new(&pinhole, &scene, "{}", &[], 160, 120).is_ok());
+    }
+}

@@ -1,0 +1,273 @@
+//! `parallax experiment NAME`: reproduce one of the thesis's experiments end to end —
+//! generate its data, train, evaluate — and write a report (Markdown + PNG plots) to a folder.
+//!
+//! Each step runs as a child `parallax` command in the experiment folder, so the report lists
+//! commands a user can repeat by hand, with the wall time and peak memory of each.
+
+mod first_results;
+mod lighting;
+mod machine;
+mod report;
+mod runner;
+mod simulated_photo;
+mod unseen_object;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+
+use crate::cmd::common::BackendArg;
+use runner::Runner;
+
+/// The experiments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Name {
+    /// Thesis §4.3.5: 2 500 pairs of one object, greyscale; thesis-a beside parallax.
+    FirstResults,
+    /// Thesis §5 (Experiment 1): train on monkey heads of five sizes, test on the unseen vase,
+    /// then fine-tune on the vase until validation MAPE < 15 %.
+    UnseenObject,
+    /// Thesis §6 (Experiment 2), simulated: held-out distorted, noisy "drone photos" through the
+    /// real-photo path, with and without domain randomisation in training.
+    SimulatedPhoto,
+    /// A sun-elevation sweep evaluated per elevation (`eval --by sweep_value`), fixed-sun
+    /// training against random-sun training.
+    Lighting,
+}
+
+/// Arguments of `parallax experiment`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Which experiment to run.
+    #[arg(value_enum)]
+    pub name: Name,
+    /// Folder for its scene files, datasets, runs, plots and `report.md` (must be new or empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of everything (datasets use SEED, SEED+1000, ...; training uses SEED).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Epochs of parallax's own network (default: the experiment's, stated in its report).
+    #[arg(long)]
+    pub epochs: Option<u64>,
+    /// A tiny smoke run (a few pairs, one epoch) that checks the pipeline, not the numbers.
+    #[arg(long)]
+    pub quick: bool,
+    /// Graphics backend for generation.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+}
+
+/// Sizes of an experiment: the documented defaults, or tiny ones for `--quick`.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Smoke-run sizes.
+    pub quick: bool,
+}
+
+impl Settings {
+    /// A pair count: the full one, or a few for a quick run.
+    pub fn pairs(&self, full: u64) -> u64 {
+        if self.quick { (full / 100).clamp(6, 30) } else { full }
+    }
+
+    /// An epoch count: the full one, or 1 for a quick run.
+    pub fn epochs(&self, full: u64) -> u64 {
+        if self.quick { 1 } else { full }
+    }
+}
+
+/// An experiment in progress: its folder, seed and the steps run so far.
+pub struct Plan {
+    /// The experiment folder.
+    pub dir: PathBuf,
+    /// The experiment's seed.
+    pub seed: u64,
+    /// Epoch override for parallax's own network.
+    pub epochs: Option<u64>,
+    /// Sizes.
+    pub settings: Settings,
+    backend: BackendArg,
+    runner: Runner,
+}
+
+/// Image size every experiment renders at (the networks read 64×48 views).
+const RENDER_SIZE: (u32, u32) = (128, 96);
+
+impl Plan {
+    /// Write one of the shipped experiment scene files into `scenes/` and return its path
+    /// relative to the experiment folder.
+    pub fn write_scene(&self, name: &str) -> anyhow::Result<String> {
+        let text = scene_text(name).with_context(|| format!("no shipped experiment scene {name}"))?;
+        let rel = format!("scenes/{name}");
+        let path = self.dir.join(&rel);
+        std::fs::create_dir_all(self.dir.join("scenes"))
+            .with_context(|| format!("cannot create {}", self.dir.join("scenes").display()))?;
+        dataset::fsio::write_atomic(&path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(rel)
+    }
+
+    /// `parallax generate SCENE --out OUT --pairs N --seed S` at the experiments' image size.
+    pub fn generate(&mut self, title: &str, scene: &str, out: &str, pairs: u64, seed: u64) -> anyhow::Result<()> {
+        let (w, h) = RENDER_SIZE;
+        let args = vec![
+            "generate".into(), scene.into(), "--out".into(), out.into(), "--pairs".into(), pairs.to_string(),
+            "--seed".into(), seed.to_string(), "--width".into(), w.to_string(), "--height".into(), h.to_string(),
+            "--backend".into(), backend_name(self.backend),
+        ];
+        self.runner.run(title, &args).map(|_| ())
+    }
+
+    /// `parallax train --data D... --out RUN --seed SEED EXTRA...`.
+    pub fn train(&mut self, title: &str, run: &str, data: &[&str], extra: &[&str]) -> anyhow::Result<()> {
+        let mut args: Vec<String> = vec!["train".into(), "--out".into(), run.into()];
+        for d in data {
+            args.extend(["--data".into(), d.to_string()]);
+        }
+        args.extend(["--seed".into(), self.seed.to_string(), "--quiet".into()]);
+        args.extend(extra.iter().map(|s| s.to_string()));
+        self.runner.run(title, &args).map(|_| ())
+    }
+
+    /// `parallax eval --run RUN --data D... --json`, parsed.
+    pub fn eval(&mut self, title: &str, run: &str, data: &[&str]) -> anyhow::Result<report::EvalNumbers> {
+        let mut args: Vec<String> = vec!["eval".into(), "--run".into(), run.into(), "--json".into()];
+        for d in data {
+            args.extend(["--data".into(), d.to_string()]);
+        }
+        report::EvalNumbers::parse(&self.runner.run(title, &args)?)
+    }
+
+    /// Run any `parallax` subcommand as a step; returns its stdout.
+    pub fn run_step(&mut self, title: &str, args: &[&str]) -> anyhow::Result<String> {
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        self.runner.run(title, &args)
+    }
+
+    /// The command line of the last step run.
+    pub fn last_command(&self) -> String {
+        self.runner.records.last().map(|r| r.command.clone()).unwrap_or_default()
+    }
+
+    /// Predict every pair of a photo dataset through the real-photo path — undistorted with the
+    /// calibration in its own label (`K`, `dist_coeffs`), as `parallax predict --calibration
+    /// LABEL` does, or as taken — and compare with the labelled distances. With `undistort`, also
+    /// writes `plots/NAME-photos.png` (NAME = the run folder's name).
+    pub fn predict_photo_set(&self, run: &str, photos: &str, undistort: bool) -> anyhow::Result<report::EvalNumbers> {
+        use dataset::prep::photo::{LensSource, PhotoSteps};
+        let trained = trainer::infer::Trained::load(&self.dir.join(run))
+            .with_context(|| format!("cannot load the run {run}"))?;
+        let pairs = dataset::reader::list_pairs(&self.dir.join(photos)).context("cannot list the photo pairs")?;
+        let (mut preds, mut truths, mut points) = (Vec::new(), Vec::new(), Vec::new());
+        for p in &pairs {
+            let steps = PhotoSteps {
+                undistort: if undistort { Some(LensSource::from_calibration_file(&p.label)?) } else { None },
+                ..PhotoSteps::default()
+            };
+            let predicted = trained
+                .predict_photos(&p.images[0], &p.images[1], &steps)
+                .with_context(|| format!("cannot predict photo pair {}", p.label.display()))?;
+            preds.push(vec![predicted.distance_m]);
+            truths.push(vec![p.distance_m]);
+            points.push((p.distance_m, predicted.distance_m));
+        }
+        if undistort {
+            let name = Path::new(run).file_name().and_then(|n| n.to_str()).unwrap_or("run");
+            let png = self.dir.join(format!("plots/{name}-photos.png"));
+            std::fs::create_dir_all(self.dir.join("plots")).context("cannot create plots/")?;
+            trainer::scatter::plot_scatter(&png, &format!("{run} on the undistorted photos"), &points)?;
+        }
+        let report = trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
+        Ok(serde_json::from_value(serde_json::to_value(&report)?)?)
+    }
+
+    /// Plot predicted against true distance of a run on datasets, as a PNG in the folder.
+    pub fn scatter(&self, run: &str, data: &[&str], png: &str) -> anyhow::Result<()> {
+        let trained = trainer::infer::Trained::load(&self.dir.join(run))
+            .with_context(|| format!("cannot load the run {run}"))?;
+        let roots: Vec<PathBuf> = data.iter().map(|d| self.dir.join(d)).collect();
+        let pairs = dataset::reader::list_pairs_all(&roots).context("cannot list the test pairs")?;
+        let mut points = Vec::with_capacity(pairs.len());
+        for p in &pairs {
+            let predicted = trained
+                .predict(&p.images[0], &p.images[1])
+                .with_context(|| format!("cannot predict pair {}", p.label.display()))?;
+            points.push((p.distance_m, predicted.distance_m));
+        }
+        let path = self.dir.join(png);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        trainer::scatter::plot_scatter(&path, &format!("{run}: predicted vs true distance"), &points)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(())
+    }
+}
+
+/// The `--backend` value as typed on the command line.
+fn backend_name(backend: BackendArg) -> String {
+    use clap::ValueEnum;
+    backend.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_else(|| "auto".into())
+}
+
+/// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
+fn scene_text(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "thesis-rooms.json" => scenes::load::DEFAULT_SCENE_TEXT,
+        "photo-train-randomized.json" => include_str!("../../../scenes/scenes/experiments/photo-train-randomized.json"),
+        "photo-test.json" => include_str!("../../../scenes/scenes/experiments/photo-test.json"),
+        "lighting-randomized.json" => include_str!("../../../scenes/scenes/experiments/lighting-randomized.json"),
+        "lighting-sweep.json" => include_str!("../../../scenes/scenes/experiments/lighting-sweep.json"),
+        "first-results.json" => include_str!("../../../scenes/scenes/experiments/first-results.json"),
+        "monkey-sizes.json" => include_str!("../../../scenes/scenes/experiments/monkey-sizes.json"),
+        "monkey-randomized.json" => include_str!("../../../scenes/scenes/experiments/monkey-randomized.json"),
+        "vase-sizes.json" => include_str!("../../../scenes/scenes/experiments/vase-sizes.json"),
+        _ => return None,
+    })
+}
+
+/// Run the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    prepare_dir(&args.out)?;
+    let mut plan = Plan {
+        dir: args.out.clone(),
+        seed: args.seed,
+        epochs: args.epochs,
+        settings: Settings { quick: args.quick },
+        backend: args.backend,
+        runner: Runner::new(&args.out)?,
+    };
+    let mut report = match args.name {
+        Name::FirstResults => first_results::run(&mut plan)?,
+        Name::UnseenObject => unseen_object::run(&mut plan)?,
+        Name::SimulatedPhoto => simulated_photo::run(&mut plan)?,
+        Name::Lighting => lighting::run(&mut plan)?,
+    };
+    report.steps(&plan.runner);
+    report.write(&plan.dir)?;
+    eprintln!(
+        "\nreport: {} ({:.1} min in total)",
+        plan.dir.join("report.md").display(),
+        plan.runner.total_wall_s() / 60.0
+    );
+    Ok(())
+}
+
+/// Create the experiment folder, refusing one that already holds files (an experiment's
+/// steps would otherwise mix with an earlier run's).
+fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            bail!("--out {} exists and is not a folder", dir.display());
+        }
+        let mut entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+        if entries.next().is_some() {
+            bail!(
+                "--out {} is not empty\n  hint: give a new folder; every step of an experiment writes into it",
+                dir.display()
+            );
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}

@@ -1,0 +1,161 @@
+//! The Markdown report of an experiment: header (version, seeds, machine), result sections,
+//! the table of steps with wall time and peak memory, written atomically as `report.md`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Context;
+
+use super::machine;
+use super::runner::Runner;
+
+/// The numbers `parallax eval --json` prints.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct EvalNumbers {
+    /// Pairs evaluated.
+    pub count: usize,
+    /// Mean absolute percentage error.
+    pub mape_percent: f64,
+    /// Mean absolute error over all predicted values, metres.
+    pub mae_m: f64,
+    /// Root mean squared error, metres.
+    pub rmse_m: f64,
+    /// Per-axis statistics (x, y, z runs).
+    pub per_axis: Option<PerAxis>,
+    /// Distance statistics (distance runs).
+    pub distance: Option<Stats>,
+}
+
+/// Average, minimum and maximum absolute error, metres.
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+pub struct Stats {
+    /// Mean absolute error.
+    pub avg: f64,
+    /// Smallest absolute error.
+    pub min: f64,
+    /// Largest absolute error.
+    pub max: f64,
+}
+
+/// Statistics per axis.
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+pub struct PerAxis {
+    /// x.
+    pub x: Stats,
+    /// y.
+    pub y: Stats,
+    /// z.
+    pub z: Stats,
+}
+
+impl EvalNumbers {
+    /// Parse the output of `parallax eval --json`.
+    pub fn parse(stdout: &str) -> anyhow::Result<EvalNumbers> {
+        serde_json::from_str(stdout.trim()).with_context(|| format!("unexpected output of eval --json: {stdout}"))
+    }
+}
+
+/// A report being written.
+pub struct Report {
+    text: String,
+}
+
+impl Report {
+    /// Start a report: title, what it reproduces, version, seed and machine.
+    pub fn new(title: &str, reproduces: &str, seed: u64, settings: &str) -> Report {
+        let mut text = String::new();
+        let _ = writeln!(text, "# {title}\n\n{reproduces}\n");
+        let _ = writeln!(text, "- parallax {}", env!("CARGO_PKG_VERSION"));
+        let _ = writeln!(text, "- seed {seed} (datasets and training derive their seeds from it; see the steps)");
+        let _ = writeln!(text, "- settings: {settings}");
+        let _ = writeln!(text, "- machine: {}\n", machine::describe());
+        Report { text }
+    }
+
+    /// Append a Markdown section.
+    pub fn section(&mut self, heading: &str, body: &str) {
+        let _ = writeln!(self.text, "## {heading}\n\n{}\n", body.trim_end());
+    }
+
+    /// Append the table of steps with their commands, wall times and peak memory.
+    pub fn steps(&mut self, runner: &Runner) {
+        let mut body = String::from(
+            "Every step is a `parallax` command run in this folder; run them by hand to repeat a step.\n\n\
+             | step | wall time | peak memory | command |\n|---|---:|---:|---|\n",
+        );
+        for r in &runner.records {
+            let _ = writeln!(
+                body,
+                "| {} | {:.1} s | {:.0} MiB | `{}` |",
+                r.title, r.wall_s, r.peak_rss_mib, r.command
+            );
+        }
+        let _ = writeln!(
+            body,
+            "| **total** | **{:.1} s** ({:.1} min) | **{:.0} MiB** (largest) | |",
+            runner.total_wall_s(),
+            runner.total_wall_s() / 60.0,
+            runner.peak_rss_mib()
+        );
+        self.section("Steps, time and memory", &body);
+    }
+
+    /// Write `report.md` into `dir` (temporary name, then rename).
+    pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
+        let path = dir.join("report.md");
+        dataset::fsio::write_atomic(&path, self.text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(())
+    }
+}
+
+/// One Markdown table row of an evaluation: MAPE, MAE, RMSE and per-axis averages.
+pub fn eval_row(name: &str, e: &EvalNumbers) -> String {
+    let axes = match (&e.per_axis, &e.distance) {
+        (Some(a), _) => format!("{:.3} / {:.3} / {:.3}", a.x.avg, a.y.avg, a.z.avg),
+        (None, Some(d)) => format!("distance {:.3} (max {:.3})", d.avg, d.max),
+        (None, None) => "–".into(),
+    };
+    format!(
+        "| {name} | {} | {:.2} % | {:.3} m | {:.3} m | {axes} |",
+        e.count, e.mape_percent, e.mae_m, e.rmse_m
+    )
+}
+
+/// Header of the table whose rows [`eval_row`] makes.
+pub const EVAL_HEADER: &str =
+    "| model | test pairs | MAPE | MAE | RMSE | avg abs error x / y / z (m) |\n|---|---:|---:|---:|---:|---|";
+
+/// The Table 5.1 layout (average/minimum/maximum error per axis and the mean of the three).
+pub fn table_5_1(e: &EvalNumbers) -> Option<String> {
+    let a = e.per_axis?;
+    let mut t = String::from("| | x | y | z | average |\n|---|---:|---:|---:|---:|\n");
+    for (name, get) in [
+        ("average error", (|s: Stats| s.avg) as fn(Stats) -> f64),
+        ("minimum error", |s: Stats| s.min),
+        ("maximum error", |s: Stats| s.max),
+    ] {
+        let (x, y, z) = (get(a.x), get(a.y), get(a.z));
+        let _ = writeln!(t, "| {name} | {x:.3} | {y:.3} | {z:.3} | {:.3} |", (x + y + z) / 3.0);
+    }
+    Some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const EVAL: &str = r#"{"count":4,"mape_percent":12.5,"mae_m":0.3,"rmse_m":0.4,
+        "per_axis":{"x":{"avg":0.3,"min":0.1,"max":0.6},"y":{"avg":0.2,"min":0.0,"max":0.3},
+                    "z":{"avg":0.4,"min":0.2,"max":0.9}}}"#;
+
+    #[test]
+    fn eval_output_parses_into_rows_and_table_5_1() {
+        let e = EvalNumbers::parse(EVAL).unwrap();
+        assert_eq!(eval_row("m", &e), "| m | 4 | 12.50 % | 0.300 m | 0.400 m | 0.300 / 0.200 / 0.400 |");
+        let t = table_5_1(&e).unwrap();
+        assert!(t.contains("| average error | 0.300 | 0.200 | 0.400 | 0.300 |"), "{t}");
+        assert!(t.contains("| maximum error | 0.600 | 0.300 | 0.900 | 0.600 |"), "{t}");
+        assert!(EvalNumbers::parse("not json").is_err());
+    }
+}

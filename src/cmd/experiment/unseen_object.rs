@@ -1,0 +1,182 @@
+//! Experiment `unseen-object` (thesis §5, Experiment 1): train on monkey heads of five sizes
+//! (500 pairs each), evaluate on the never-seen vase (5 × 50 pairs) — the thesis's Table 5.1 —
+//! then fine-tune on vase pairs until the validation MAPE is below 15 % and report the time and
+//! pair count.
+
+use std::path::Path;
+
+use anyhow::Context;
+
+use super::report::{EVAL_HEADER, Report, eval_row, table_5_1};
+use super::{Plan, Settings};
+
+/// Unseen-object average error target, metres (issue 7).
+const TARGET_ERROR_M: f64 = 0.25;
+/// Fine-tune time target on 2 CPU cores, seconds (issue 7).
+const TARGET_FINE_TUNE_S: f64 = 20.0;
+/// The thesis's fine-tune goal: validation MAPE below this, percent.
+const FINE_TUNE_MAPE: f64 = 15.0;
+
+/// Run the experiment; returns its report.
+pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
+    let s = plan.settings;
+    let monkeys = plan.write_scene("monkey-sizes.json")?;
+    let randomized = plan.write_scene("monkey-randomized.json")?;
+    let vases = plan.write_scene("vase-sizes.json")?;
+    plan.generate("generate monkey training pairs (5 sizes × 500)", &monkeys, "data/monkey", s.pairs(2500), plan.seed)?;
+    plan.generate(
+        "generate randomised monkey training pairs (5 sizes × 500)",
+        &randomized,
+        "data/monkey-random",
+        s.pairs(2500),
+        plan.seed + 3000,
+    )?;
+    plan.generate("generate vase test pairs (5 sizes × 50)", &vases, "data/vase-test", s.pairs(250), plan.seed + 1000)?;
+    plan.generate("generate vase fine-tune pairs", &vases, "data/vase-train", s.pairs(1500), plan.seed + 2000)?;
+
+    let thesis_epochs = s.epochs(8);
+    plan.train("train thesis-b on monkeys", "runs/thesis-b", &["data/monkey"], &[
+        "--model", "thesis-b", "--target", "xyz-world", "--epochs", &thesis_epochs.to_string(),
+    ])?;
+    let thesis = plan.eval("evaluate thesis-b on the unseen vase", "runs/thesis-b", &["data/vase-test"])?;
+    let thesis_ft = fine_tune(plan, "thesis-b")?;
+
+    let ours_epochs = s.epochs(plan.epochs.unwrap_or(12));
+    plan.train("train parallax on randomised monkeys", "runs/parallax", &["data/monkey-random"], &[
+        "--model", "parallax", "--target", "xyz-world", "--epochs", &ours_epochs.to_string(),
+        "--lr-schedule", "cosine",
+    ])?;
+    let ours = plan.eval("evaluate parallax on the unseen vase", "runs/parallax", &["data/vase-test"])?;
+    let ours_ft = fine_tune(plan, "parallax")?;
+    plan.scatter("runs/parallax", &["data/vase-test"], "plots/parallax-vase-scatter.png")?;
+
+    let mut report = Report::new(
+        "Experiment 1: an unseen object (thesis §5)",
+        "The thesis trained its colour x, y, z network (Fig. 4.13) on 2 500 pairs of monkey heads \
+         of five sizes and tested it on a vase it had never seen (5 × 50 pairs): average error \
+         2.215 m (Table 5.1). Fine-tuning on vase images reached a MAPE below 15 % after 40.62 s \
+         and 1 220 images on an RTX 2080 Ti. Here thesis-b trains on the same plain monkey pairs; \
+         parallax's network trains on monkey pairs with domain randomisation (lighting, colours, \
+         wall and floor textures, box and monkey-head distractors, camera aim jitter — \
+         `scenes/monkey-randomized.json`), which the thesis recommends (§5.4). No vase appears in \
+         any training pair.",
+        plan.seed,
+        &settings_line(&s, thesis_epochs, ours_epochs),
+    );
+    report.section("Unseen vase, before fine-tuning", &format!(
+        "{EVAL_HEADER}\n{}\n{}\n| thesis (Table 5.1) | 250 | – | 2.215 m | – | 3.023 / 0.443 / 3.180 |\n\n\
+         Target: average error ≤ {TARGET_ERROR_M} m on the unseen object — **{}** ({:.3} m).",
+        eval_row("thesis-b (parallax trainer)", &thesis),
+        eval_row("parallax", &ours),
+        if ours.mae_m <= TARGET_ERROR_M { "met" } else { "missed" },
+        ours.mae_m,
+    ));
+    for (name, e) in [("thesis-b", &thesis), ("parallax", &ours)] {
+        if let Some(t) = table_5_1(e) {
+            report.section(&format!("Table 5.1 layout, {name} (metres)"), &t);
+        }
+    }
+    report.section("Fine-tuning on vase pairs until validation MAPE < 15 %", &format!(
+        "| model | reached | training time | pairs seen | final validation MAPE |\n|---|---|---:|---:|---:|\n{}\n{}\n\
+         | thesis (RTX 2080 Ti) | yes | 40.62 s | 1 220 | < 15 % |\n\n\
+         Target: ≤ {TARGET_FINE_TUNE_S} s on 2 CPU cores — **{}**.",
+        thesis_ft.row("thesis-b"),
+        ours_ft.row("parallax"),
+        if ours_ft.reached && ours_ft.seconds <= TARGET_FINE_TUNE_S { "met" } else { "missed" },
+    ));
+    report.section(
+        "Plots",
+        "Fine-tuning curves (thesis Fig. 5.1): ![thesis-b](runs/thesis-b-vase/mape.png) \
+         ![parallax](runs/parallax-vase/mape.png)\n\n\
+         parallax before fine-tuning, predicted against true distance on the vase: \
+         ![scatter](plots/parallax-vase-scatter.png)",
+    );
+    Ok(report)
+}
+
+fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
+    format!(
+        "{} plain and {} randomised monkey pairs, {} vase test pairs, {} vase fine-tune pairs, \
+         128×96 renders; thesis-b \
+         {thesis_epochs} epochs (colour 64×48 side by side, x y z in world axes, Adam 1e-3, batch \
+         20); parallax {ours_epochs} epochs (grey 64×48 as channels, cosine decay); fine-tuning \
+         validates every 5 steps{}",
+        s.pairs(2500),
+        s.pairs(2500),
+        s.pairs(250),
+        s.pairs(1500),
+        if s.quick { " — QUICK SMOKE RUN, numbers are meaningless" } else { "" }
+    )
+}
+
+/// How a fine-tune went.
+struct FineTune {
+    reached: bool,
+    seconds: f64,
+    pairs_seen: u64,
+    final_mape: Option<f64>,
+}
+
+impl FineTune {
+    fn row(&self, name: &str) -> String {
+        format!(
+            "| {name} | {} | {:.1} s | {} | {} |",
+            if self.reached { "yes" } else { "no" },
+            self.seconds,
+            self.pairs_seen,
+            self.final_mape.map(|m| format!("{m:.2} %")).unwrap_or_else(|| "–".into())
+        )
+    }
+}
+
+/// Fine-tune `runs/NAME` on the vase pairs until validation MAPE < 15 % (at most 10 epochs).
+fn fine_tune(plan: &mut Plan, name: &str) -> anyhow::Result<FineTune> {
+    let run = format!("runs/{name}-vase");
+    let init = format!("runs/{name}");
+    let epochs = plan.settings.epochs(10).to_string();
+    plan.train(&format!("fine-tune {name} on vases"), &run, &["data/vase-train"], &[
+        "--init", &init, "--until-mape", &FINE_TUNE_MAPE.to_string(), "--val-every", "5", "--epochs", &epochs,
+    ])?;
+    read_fine_tune(&plan.dir.join(&run).join("metrics.jsonl"))
+}
+
+/// The first metrics line whose validation MAPE is below the goal (or the last line).
+fn read_fine_tune(metrics: &Path) -> anyhow::Result<FineTune> {
+    let text = std::fs::read_to_string(metrics).with_context(|| format!("cannot read {}", metrics.display()))?;
+    let mut last = None;
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let v: serde_json::Value =
+            serde_json::from_str(line).with_context(|| format!("bad line in {}", metrics.display()))?;
+        let mape = v["val_mape"].as_f64();
+        let record = FineTune {
+            reached: mape.is_some_and(|m| m < FINE_TUNE_MAPE),
+            seconds: v["elapsed_s"].as_f64().unwrap_or(0.0),
+            pairs_seen: v["step"].as_u64().unwrap_or(0) * 20,
+            final_mape: mape.or(last.as_ref().and_then(|l: &FineTune| l.final_mape)),
+        };
+        if record.reached {
+            return Ok(record);
+        }
+        last = Some(record);
+    }
+    last.with_context(|| format!("{} has no metrics", metrics.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_line_below_the_goal_is_the_fine_tune_result() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("metrics.jsonl");
+        std::fs::write(&path, concat!(
+            r#"{"epoch":0,"step":5,"train_loss":1,"train_mape":40,"val_mape":30.0,"elapsed_s":2.0}"#, "\n",
+            r#"{"epoch":0,"step":10,"train_loss":1,"train_mape":20,"val_mape":14.0,"elapsed_s":4.5}"#, "\n",
+            r#"{"epoch":0,"step":15,"train_loss":1,"train_mape":10,"val_mape":9.0,"elapsed_s":7.0}"#, "\n",
+        )).unwrap();
+        let ft = read_fine_tune(&path).unwrap();
+        assert!(ft.reached);
+        assert_eq!((ft.seconds, ft.pairs_seen, ft.final_mape), (4.5, 200, Some(14.0)));
+    }
+}
