@@ -111,6 +111,12 @@ const CASES: &[Case] = &[
         "scene-texture-too-wide.json",
         ["too-wide.png", "image is 20000×1 pixels; each side must be 1..=16384"]
     ),
+    // Minimised fuzz crasher: an image with neither `uri` nor `bufferView` panicked in the gltf crate.
+    scene_case!(
+        "glTF image without a source",
+        "../fuzz/regressions/gltf/image-without-source.gltf",
+        ["images[0] has neither `uri` nor `bufferView`"]
+    ),
     scene_case!("unsupported extension", "mesh.stl", ["unsupported file type \".stl\""]),
     scene_case!("scene is a directory", "a-folder.glb", ["is a directory, not a file"]),
     // glTF.
@@ -165,6 +171,12 @@ const CASES: &[Case] = &[
         name: "camera file beyond the adapter limit",
         args: &["render-view", "--camera", "{corpus}/camera-huge.json", "--out", "{out}", "--msaa", "1"],
         expect: &["image size 100000×24 is beyond this adapter's limit", "--width/--height"],
+        code: 1,
+    },
+    Case {
+        name: "readback buffer beyond the adapter",
+        args: &["render-view", "--out", "{out}", "--width", "16384", "--height", "16384", "--msaa", "1"],
+        expect: &["image size 16384×16384 needs a 2147483648-byte readback buffer", "--width/--height"],
         code: 1,
     },
     Case {
@@ -307,24 +319,31 @@ fn absurd_vertex_count_is_refused_before_allocating() {
 #[test]
 fn unreadable_mesh_is_a_clear_error() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    // Root reads files whatever their mode bits, so the case cannot be produced as root.
+    let tmp = tempfile::tempdir().unwrap();
+    let render = |mesh: &Path, expect: &[&str]| {
+        let out = tmp.path().join("out");
+        let args: Vec<String> =
+            ["render-view", "--scene", mesh.to_str().unwrap(), "--out", out.to_str().unwrap(), "--msaa", "1"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        let output = run(&args, None);
+        let wrong = problems("unreadable mesh", &output, 1, expect, &out);
+        assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    };
+    // A file whose reads fail even for root: /proc/self/mem has no mapping at offset 0.
+    let broken = tmp.path().join("broken.obj");
+    std::os::unix::fs::symlink("/proc/self/mem", &broken).unwrap();
+    render(&broken, &["broken.obj", "Input/output error"]);
+    // A file without read permission (root reads those anyway, so only as another user).
     if std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0) == 0 {
-        println!("note: running as root, which can read a chmod 000 file: unreadable-mesh case skipped");
+        println!("note: running as root, which can read a chmod 000 file: permission case skipped");
         return;
     }
-    let tmp = tempfile::tempdir().unwrap();
     let mesh = tmp.path().join("locked.obj");
     std::fs::write(&mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     std::fs::set_permissions(&mesh, std::fs::Permissions::from_mode(0o000)).unwrap();
-    let out = tmp.path().join("out");
-    let args: Vec<String> =
-        ["render-view", "--scene", mesh.to_str().unwrap(), "--out", out.to_str().unwrap(), "--msaa", "1"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-    let output = run(&args, None);
-    let wrong = problems("unreadable mesh", &output, 1, &["locked.obj", "Permission denied"], &out);
-    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    render(&mesh, &["locked.obj", "Permission denied"]);
 }
 
 #[test]
@@ -427,6 +446,20 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         name: "resolution beyond the adapter",
         args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "100000", "--height", "24", "--quiet"],
         expect: &["image size 100000×24 exceeds this adapter's limit of 16384 pixels per side"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        // Each side is within the adapter's 16384, but the 8-byte-a-pixel readback buffer
+        // (2 GiB) is not within lavapipe's max_buffer_size (2 GiB − 1): refused before the
+        // output folder exists, not a wgpu validation error after it is laid out.
+        name: "readback buffer beyond the adapter",
+        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "16384", "--height", "16384", "--quiet"],
+        expect: &[
+            "image size 16384×16384 needs a 2147483648-byte readback buffer",
+            "max_buffer_size of",
+            "--width/--height",
+        ],
         code: 1,
         may_leave: &[],
     },
@@ -598,10 +631,17 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         may_leave: &[],
     },
     PipelineCase {
-        // The message says only "File exists (os error 17)" (src/cmd/train.rs): named, but unclear.
+        // Checked before the data is loaded: a missing --data is not reached.
         name: "train: out is a file",
-        args: &["train", "--data", "{fx}/data", "--out", "{fx}/a-file.txt", "--quiet"],
-        expect: &["training", "a-file.txt"],
+        args: &["train", "--data", "{fx}/no-such-data", "--out", "{fx}/a-file.txt", "--quiet"],
+        expect: &["--out", "a-file.txt exists and is not a folder"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
+        name: "train: --resume, out is a file",
+        args: &["train", "--data", "{fx}/data", "--out", "{fx}/a-file.txt", "--resume", "--quiet"],
+        expect: &["--out", "a-file.txt exists and is not a folder"],
         code: 1,
         may_leave: &[],
     },
@@ -771,7 +811,7 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     PipelineCase {
         name: "prep: out is a file",
         args: &["prep", "{fx}/data/images/000000_1.png", "--out", "{fx}/a-file.txt"],
-        expect: &["cannot create the output folder", "a-file.txt"],
+        expect: &["--out", "a-file.txt exists and is not a folder"],
         code: 1,
         may_leave: &[],
     },

@@ -238,6 +238,12 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
     let out = disk.dir.join("ds");
     let failed = disk.run_limited(&generate_args(&out));
     assert_clear_failure(&failed, &out, disk.fault());
+    // The binary recognises ENOSPC / EFBIG and says how to continue.
+    let err = String::from_utf8_lossy(&failed.stderr);
+    assert!(
+        err.contains("(hint: free some space, then rerun with --resume)"),
+        "stderr lacks the resume hint: {err}"
+    );
     assert!(
         !out.join("manifest.json").exists(),
         "a manifest for an incomplete dataset"

@@ -4,7 +4,7 @@
 //! label without the key must be named in the error.
 
 mod common;
-use common::parallax;
+use common::{parallax, parallax_ok as ok, path_str as s, predicted_distance};
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -12,19 +12,7 @@ use std::path::Path;
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
-fn ok(args: &[&str]) -> String {
-    let out = parallax(args);
-    assert!(
-        out.status.success(),
-        "parallax {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 const SWEEP: [f64; 3] = [10.0, 45.0, 80.0];
 
@@ -86,18 +74,7 @@ fn eval_by_matches_per_pair_predictions() {
     let mut by_sweep: BTreeMap<u64, Hand> = BTreeMap::new();
     let mut by_name: BTreeMap<&str, Hand> = BTreeMap::new();
     for (i, d) in distances.iter().enumerate() {
-        let p: serde_json::Value = serde_json::from_str(&ok(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--json",
-            "--left",
-            s(&data.join(format!("images/{i:06}_1.png"))),
-            "--right",
-            s(&data.join(format!("images/{i:06}_2.png"))),
-        ]))
-        .unwrap();
-        let e = (p["distance_m"].as_f64().unwrap() - d).abs();
+        let e = (predicted_distance(&run, &data, i) - d).abs();
         for h in [
             by_sweep.entry(SWEEP[i % 3] as u64).or_default(),
             by_name

@@ -64,11 +64,17 @@ fn gltf_crashers_are_errors() {
             Ok(Err(e)) => {
                 let message = e.to_string();
                 if !message.contains(&name) {
-                    failures.push(format!("{name}: the error does not name the file: {message}"));
+                    failures.push(format!(
+                        "{name}: the error does not name the file: {message}"
+                    ));
                 }
                 // Both crashers are an image with neither `uri` nor `bufferView`.
-                if name.starts_with("image-without-source") && !message.contains("images[0] has neither") {
-                    failures.push(format!("{name}: the error does not name images[0]: {message}"));
+                if name.starts_with("image-without-source")
+                    && !message.contains("images[0] has neither")
+                {
+                    failures.push(format!(
+                        "{name}: the error does not name images[0]: {message}"
+                    ));
                 }
             }
         }

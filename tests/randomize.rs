@@ -1,9 +1,8 @@
 //! End-to-end tests of `recipe.randomize` and `recipe.sweep` (small images, few pairs).
 
 mod common;
-use common::parallax;
+use common::{file_tree as tree, parallax, succeeded as ok};
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -15,15 +14,6 @@ const THESIS: &str = concat!(
     "/scenes/scenes/thesis-rooms.json"
 );
 
-fn ok(output: Output) -> String {
-    assert!(
-        output.status.success(),
-        "parallax failed: {}\n{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
 
 fn generate(
     scene: Option<&Path>,
@@ -65,26 +55,6 @@ fn thesis_with_recipe(dir: &Path, name: &str, recipe: Value) -> PathBuf {
     path
 }
 
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                walk(root, &path, out);
-            } else {
-                let rel = path
-                    .strip_prefix(root)
-                    .unwrap()
-                    .to_string_lossy()
-                    .replace('\\', "/");
-                out.insert(rel, std::fs::read(&path).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
-}
 
 fn labels(dir: &Path) -> Vec<Value> {
     let mut names: Vec<PathBuf> = std::fs::read_dir(dir.join("labels"))

@@ -5,7 +5,7 @@
 //! options must agree with `predict` on those pinhole images.
 
 mod common;
-use common::parallax;
+use common::{parallax_fails as fails, parallax_ok as ok, path_str as s};
 
 use std::path::{Path, PathBuf};
 
@@ -15,27 +15,8 @@ use dataset::sensor::SensorEffects;
 use image::RgbImage;
 use scenes::Intrinsics;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
-fn ok(args: &[&str]) -> String {
-    let out = parallax(args);
-    assert!(
-        out.status.success(),
-        "parallax {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
-fn fails(args: &[&str]) -> String {
-    let out = parallax(args);
-    assert!(!out.status.success(), "parallax {args:?} should fail");
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
 
 /// Photo size and the drone lens (fx = 0.55 · 160 = 88 px).
 const PHOTO: (u32, u32) = (160, 120);

@@ -2,39 +2,19 @@
 //! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
 
 mod common;
-use common::parallax;
+use common::{parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
 
-use std::path::Path;
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 use toy_dataset::make_dataset;
 
 
-fn ok(args: &[&str]) -> String {
-    let out = parallax(args);
-    assert!(
-        out.status.success(),
-        "parallax {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
-fn fails(args: &[&str]) -> String {
-    let out = parallax(args);
-    assert!(!out.status.success(), "parallax {args:?} should fail");
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
 
 const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
   {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
     vec![
@@ -163,18 +143,7 @@ fn train_eval_predict_resume() {
     let mut abs = Vec::new();
     let mut rel = 0.0;
     for (i, d) in distances.iter().enumerate() {
-        let p: serde_json::Value = serde_json::from_str(&ok(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--json",
-            "--left",
-            s(&data.join(format!("images/{i:06}_1.png"))),
-            "--right",
-            s(&data.join(format!("images/{i:06}_2.png"))),
-        ]))
-        .unwrap();
-        let e = (p["distance_m"].as_f64().unwrap() - d).abs();
+        let e = (predicted_distance(&run, &data, i) - d).abs();
         abs.push(e);
         rel += e / d;
     }

@@ -208,9 +208,10 @@ fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
             !killed.join("model.safetensors").exists(),
             "attempt {attempt}: the run reached its last checkpoint during the kills; make it longer"
         );
-        if attempt == 4 && killed.join("checkpoint").is_dir() {
+        if attempt == 4 && killed.join("checkpoint").is_dir() && !killed.join(".checkpoint.old").exists() {
             // The on-disk state of a kill between the two renames of a checkpoint swap (a
             // window of microseconds, too short to hit by polling): only `.checkpoint.old/`.
+            // (When `.checkpoint.old/` already exists the kill landed inside the swap itself.)
             std::fs::rename(killed.join("checkpoint"), killed.join(".checkpoint.old")).unwrap();
         }
     }

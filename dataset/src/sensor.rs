@@ -322,8 +322,9 @@ pub fn jpeg_round_trip(rgb: &[u8], width: u32, height: u32, quality: u8) -> Resu
     Ok(decoded.to_rgb8().into_raw())
 }
 
-/// A camera's sensor effects; [`Default`] is a perfect sensor (no change).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A camera's sensor effects; [`Default`] is a perfect sensor (no change). Labels write the
+/// values used as each camera's `sensor` object (`null` = that effect off).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SensorEffects {
     /// Exposure change in stops (linear ×2^ev), [-10, 10].
     pub exposure_ev: f32,

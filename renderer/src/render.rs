@@ -129,7 +129,8 @@ impl Renderer {
         if width == 0 || height == 0 || width > max || height > max {
             return Err(Error::ImageSize { width, height, max });
         }
-        let needed = u64::from(padded_row_bytes(width, READBACK_BYTES_PER_PIXEL)) * u64::from(height);
+        let needed =
+            u64::from(padded_row_bytes(width, READBACK_BYTES_PER_PIXEL)) * u64::from(height);
         let limit = self.gpu.limits.max_buffer_size;
         if needed > limit {
             // The largest square image whose padded readback still fits (rows of 8-byte pixels).

@@ -120,7 +120,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // With a sweep, --pairs counts camera pairs; each is rendered once per sweep value.
     let per_camera_pair = doc.recipe.renders_per_camera_pair();
     let labelled_pairs = args.pairs.checked_mul(per_camera_pair).with_context(|| {
-        format!("--pairs {} × {per_camera_pair} sweep values is too many pairs", args.pairs)
+        format!(
+            "--pairs {} × {per_camera_pair} sweep values is too many pairs",
+            args.pairs
+        )
     })?;
     let renderer = renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
     let max = renderer.max_image_size();
@@ -187,13 +190,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .map_err(|e| {
         let e = anyhow::Error::from(e);
         let what = format!("cannot generate the dataset in {}", args.out.display());
-        if is_out_of_space(&e) {
+        match out_of_space(&e) {
             // Every file under its final name is whole, so --resume continues where it stopped.
-            e.context(format!(
-                "{what}: the disk is full (hint: free some space, then rerun with --resume)"
-            ))
-        } else {
-            e.context(what)
+            Some(fault) => e.context(format!(
+                "{what}: {fault} (hint: free some space, then rerun with --resume)"
+            )),
+            None => e.context(what),
         }
     })?;
     bar.finish_and_clear();
@@ -201,18 +203,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Whether an error was caused by a full disk, a quota or a file-size limit (ENOSPC, EDQUOT,
-/// EFBIG), which freeing space and `--resume` get past.
-fn is_out_of_space(error: &anyhow::Error) -> bool {
+/// What ran out, when an error was caused by a full disk, a quota or a file-size limit
+/// (ENOSPC, EDQUOT, EFBIG): freeing space (or raising the limit) and `--resume` get past it.
+fn out_of_space(error: &anyhow::Error) -> Option<&'static str> {
     use std::io::ErrorKind;
-    error.chain().any(|cause| {
-        cause.downcast_ref::<std::io::Error>().is_some_and(|io| {
-            matches!(
-                io.kind(),
-                ErrorKind::StorageFull | ErrorKind::QuotaExceeded | ErrorKind::FileTooLarge
-            )
-        })
-    })
+    error.chain().find_map(
+        |cause| match cause.downcast_ref::<std::io::Error>()?.kind() {
+            ErrorKind::StorageFull => Some("the disk is full"),
+            ErrorKind::QuotaExceeded => Some("the disk quota is used up"),
+            ErrorKind::FileTooLarge => Some("a file-size limit was reached"),
+            _ => None,
+        },
+    )
 }
 
 fn secs(d: Duration) -> f64 {

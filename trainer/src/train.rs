@@ -335,16 +335,7 @@ pub fn train(
     let device = train_device();
     let mut net = fresh_model(config, &device)?;
     let mut optim: ModuleOptimizer = config.setup.optimiser.build();
-    let mut progress = Progress {
-        step: 0,
-        epoch: 0,
-        batch_in_epoch: 0,
-        elapsed_s: 0.0,
-        finished: false,
-        loss_sum: 0.0,
-        mape_sum: 0.0,
-        samples: 0,
-    };
+    let mut progress = Progress::start();
     let mut history: Vec<MetricsLine> = Vec::new();
     if resume {
         let (n, o, p) = run.load_checkpoint(net, optim)?;

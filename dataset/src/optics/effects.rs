@@ -13,7 +13,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use renderer::Frame;
 use scenes::recipe::SensorSpec;
-use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::randomize::draw::draw_opt;
@@ -28,36 +27,6 @@ pub fn sensor_rng(seed: u64, camera_pair: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(camera_pair)));
     rng.set_stream(SENSOR_STREAM);
     rng
-}
-
-/// The sensor effects applied to one view, as written to its camera label (`sensor`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SensorLabel {
-    /// Exposure change in stops.
-    pub exposure_ev: f32,
-    /// Share of light lost in the corners.
-    pub vignette: f32,
-    /// Gaussian blur σ, pixels.
-    pub blur_sigma_px: f32,
-    /// Photons at white for shot noise; `null` = no shot noise.
-    pub photons_at_white: Option<f32>,
-    /// Read noise σ, 8-bit grey levels.
-    pub noise_sigma: f32,
-    /// JPEG quality of the re-encoding; `null` = none.
-    pub jpeg_quality: Option<u8>,
-}
-
-impl From<&SensorEffects> for SensorLabel {
-    fn from(e: &SensorEffects) -> Self {
-        Self {
-            exposure_ev: e.exposure_ev,
-            vignette: e.vignette,
-            blur_sigma_px: e.blur_sigma_px,
-            photons_at_white: e.photons_at_white,
-            noise_sigma: e.noise_sigma,
-            jpeg_quality: e.jpeg_quality,
-        }
-    }
 }
 
 /// Draw one view's effects (absent fields are off and draw nothing).
@@ -87,7 +56,7 @@ pub fn apply_to_views(
     seed: u64,
     camera_pair: u64,
     frames: &mut [Frame; 2],
-) -> Result<Option<[SensorLabel; 2]>> {
+) -> Result<Option<[SensorEffects; 2]>> {
     if spec.is_empty() {
         return Ok(None);
     }
@@ -96,7 +65,7 @@ pub fn apply_to_views(
     for (frame, e) in frames.iter_mut().zip(&effects) {
         frame.rgb = e.apply(&frame.rgb, frame.width, frame.height, &mut rng)?;
     }
-    Ok(Some(effects.each_ref().map(SensorLabel::from)))
+    Ok(Some(effects))
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ use crate::error::{Error, Result};
 use crate::lens::{DistCoeffs, Lens, lens_preset};
 
 pub use calibration::{BoardTarget, CalibrationLabel};
-pub use effects::{SENSOR_STREAM, SensorLabel, sensor_rng};
+pub use effects::{SENSOR_STREAM, sensor_rng};
 pub use warp::WarpCache;
 
 /// The lens, sensor and calibration setup of one dataset.
