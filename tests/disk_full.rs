@@ -16,6 +16,9 @@ use std::process::{Command, Output};
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 
+mod common;
+use common::{TINY_MODEL, file_tree as tree};
+
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
 /// How a small disk is made.
@@ -142,27 +145,6 @@ fn ok(output: Output) {
     );
 }
 
-/// Every file under `dir`: relative path → bytes.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                walk(root, &path, out);
-            } else {
-                let rel = path
-                    .strip_prefix(root)
-                    .unwrap()
-                    .to_string_lossy()
-                    .into_owned();
-                out.insert(rel, std::fs::read(&path).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
-}
 
 /// Space a tree takes on tmpfs (whole 4 KiB pages per file).
 fn pages_bytes(files: &BTreeMap<String, Vec<u8>>) -> u64 {
@@ -285,8 +267,6 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
     ok(run(&["verify", out.to_str().unwrap(), "--quiet"]));
 }
 
-const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
-  {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
 
 fn train_args<'a>(data: &'a Path, out: &'a Path, model: &'a Path) -> Vec<&'a str> {
     vec![
@@ -322,7 +302,7 @@ fn train_on_a_full_disk_fails_cleanly_and_resumes() {
     let data = tmp.path().join("data");
     toy_dataset::make_dataset(&data, 12, 0);
     let model = tmp.path().join("model.json");
-    std::fs::write(&model, MODEL).unwrap();
+    std::fs::write(&model, TINY_MODEL).unwrap();
     let reference = tmp.path().join("reference");
     ok(run(&train_args(&data, &reference, &model)));
     let checkpoint = tree(&reference.join("checkpoint"));

@@ -2,7 +2,7 @@
 //! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
 
 mod common;
-use common::{parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
+use common::{TINY_MODEL, parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
 
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
@@ -12,8 +12,6 @@ use toy_dataset::make_dataset;
 
 
 
-const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
-  {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
 
 
 fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
@@ -94,7 +92,7 @@ fn train_eval_predict_resume() {
     let data = dir.path().join("data");
     let distances = make_dataset(&data, 16, 0);
     let model = dir.path().join("model.json");
-    std::fs::write(&model, MODEL).unwrap();
+    std::fs::write(&model, TINY_MODEL).unwrap();
     let run = dir.path().join("run");
     ok(&train_args(s(&data), s(&run), s(&model), "40"));
 
@@ -243,7 +241,7 @@ fn corrupt_image_is_named() {
     make_dataset(&data, 6, 0);
     std::fs::write(data.join("images/000004_1.png"), b"not a png").unwrap();
     let model = dir.path().join("model.json");
-    std::fs::write(&model, MODEL).unwrap();
+    std::fs::write(&model, TINY_MODEL).unwrap();
     let out = dir.path().join("run");
     let e = fails(&train_args(s(&data), s(&out), s(&model), "1"));
     assert!(e.contains("000004_1.png"), "{e}");

@@ -14,13 +14,13 @@ use toy_dataset::make_dataset;
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
+mod common;
+use common::path_str as s;
+
 /// Big enough that a checkpoint write takes a measurable time (≈ 2.5 MB with Adam state: a few ms).
 const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
   {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":128}]}"#;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// `train` of 10 epochs × 4 steps (14 training pairs, batch 4), a checkpoint after every step,
 /// validation every epoch.

@@ -80,3 +80,7 @@ pub fn file_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     walk(dir, dir, &mut out);
     out
 }
+
+/// A tiny convolutional network (JSON model config) that trains in seconds in the tests.
+pub const TINY_MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
+  {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;

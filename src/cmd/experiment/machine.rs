@@ -18,6 +18,14 @@ pub fn describe() -> String {
     )
 }
 
+/// The 1, 5 and 15-minute load averages ("unknown" where /proc is missing): wall times of a
+/// loaded machine are not those of an idle one.
+pub fn load_average() -> String {
+    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let parts: Vec<&str> = text.split_whitespace().take(3).collect();
+    if parts.len() == 3 { parts.join(" / ") } else { "unknown".into() }
+}
+
 /// The value of `key: value` in a `/proc` text file.
 fn field(text: &str, key: &str) -> Option<String> {
     text.lines().find_map(|line| {

@@ -68,7 +68,8 @@ impl Report {
         let _ = writeln!(text, "- parallax {}", env!("CARGO_PKG_VERSION"));
         let _ = writeln!(text, "- seed {seed} (datasets and training derive their seeds from it; see the steps)");
         let _ = writeln!(text, "- settings: {settings}");
-        let _ = writeln!(text, "- machine: {}\n", machine::describe());
+        let _ = writeln!(text, "- machine: {}", machine::describe());
+        let _ = writeln!(text, "- load average (1 / 5 / 15 min) at the start: {}\n", machine::load_average());
         Report { text }
     }
 
@@ -81,21 +82,28 @@ impl Report {
     pub fn steps(&mut self, runner: &Runner) {
         let mut body = String::from(
             "Every step is a `parallax` command run in this folder; run them by hand to repeat a step.\n\n\
-             | step | wall time | peak memory | command |\n|---|---:|---:|---|\n",
+             | step | wall time | CPU time | peak memory | command |\n|---|---:|---:|---:|---|\n",
         );
         for r in &runner.records {
             let _ = writeln!(
                 body,
-                "| {} | {:.1} s | {:.0} MiB | `{}` |",
-                r.title, r.wall_s, r.peak_rss_mib, r.command
+                "| {} | {:.1} s | {:.1} s | {:.0} MiB | `{}` |",
+                r.title, r.wall_s, r.cpu_s, r.peak_rss_mib, r.command
             );
         }
         let _ = writeln!(
             body,
-            "| **total** | **{:.1} s** ({:.1} min) | **{:.0} MiB** (largest) | |",
+            "| **total** | **{:.1} s** ({:.1} min) | **{:.1} s** | **{:.0} MiB** (largest) | |",
             runner.total_wall_s(),
             runner.total_wall_s() / 60.0,
+            runner.total_cpu_s(),
             runner.peak_rss_mib()
+        );
+        let _ = writeln!(
+            body,
+            "\nLoad average (1 / 5 / 15 min) at the end: {}. CPU time is user + system time of the \
+             step's process; on a busy machine the wall time grows but the CPU time barely does.",
+            machine::load_average()
         );
         self.section("Steps, time and memory", &body);
     }

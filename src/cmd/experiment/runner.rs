@@ -17,6 +17,9 @@ pub struct StepRecord {
     pub command: String,
     /// Wall-clock time, seconds.
     pub wall_s: f64,
+    /// CPU time of the child (user + system), seconds: unlike the wall time, it hardly depends
+    /// on what else the machine is doing.
+    pub cpu_s: f64,
     /// Peak resident memory of the child process, MiB.
     pub peak_rss_mib: f64,
 }
@@ -49,7 +52,7 @@ impl Runner {
             .stderr(Stdio::inherit())
             .spawn()
             .with_context(|| format!("cannot start step {title:?}"))?;
-        let (output, peak_rss_kib, success) = wait_with_peak_memory(child)
+        let (output, usage, success) = wait_with_usage(child)
             .with_context(|| format!("step {title:?} could not be waited for"))?;
         let wall_s = started.elapsed().as_secs_f64();
         if !success {
@@ -59,7 +62,8 @@ impl Runner {
             title: title.to_string(),
             command,
             wall_s,
-            peak_rss_mib: peak_rss_kib as f64 / 1024.0,
+            cpu_s: usage.cpu_s,
+            peak_rss_mib: usage.peak_rss_kib as f64 / 1024.0,
         });
         Ok(output)
     }
@@ -69,15 +73,28 @@ impl Runner {
         self.records.iter().map(|r| r.wall_s).sum()
     }
 
+    /// Total CPU time of all steps, seconds.
+    pub fn total_cpu_s(&self) -> f64 {
+        self.records.iter().map(|r| r.cpu_s).sum()
+    }
+
     /// Largest peak memory of any step, MiB.
     pub fn peak_rss_mib(&self) -> f64 {
         self.records.iter().map(|r| r.peak_rss_mib).fold(0.0, f64::max)
     }
 }
 
+/// What a finished child used.
+struct Usage {
+    /// User + system CPU time, seconds.
+    cpu_s: f64,
+    /// Peak resident set size, KiB.
+    peak_rss_kib: i64,
+}
+
 /// Read the child's stdout to the end, then reap it with `wait4`, which (unlike
-/// `std::process::Child::wait`) also returns the child's own peak resident set size.
-fn wait_with_peak_memory(mut child: std::process::Child) -> anyhow::Result<(String, i64, bool)> {
+/// `std::process::Child::wait`) also returns the child's own CPU time and peak resident set size.
+fn wait_with_usage(mut child: std::process::Child) -> anyhow::Result<(String, Usage, bool)> {
     use std::io::Read;
     let mut output = String::new();
     if let Some(mut stdout) = child.stdout.take() {
@@ -100,8 +117,10 @@ fn wait_with_peak_memory(mut child: std::process::Child) -> anyhow::Result<(Stri
         }
     }
     let success = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     // Linux reports ru_maxrss in KiB.
-    Ok((output, usage.ru_maxrss, success))
+    let used = Usage { cpu_s: seconds(usage.ru_utime) + seconds(usage.ru_stime), peak_rss_kib: usage.ru_maxrss };
+    Ok((output, used, success))
 }
 
 /// Quote an argument for a POSIX shell when it needs it.
