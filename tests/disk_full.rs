@@ -17,7 +17,7 @@ use std::process::{Command, Output};
 mod toy_dataset;
 
 mod common;
-use common::{TINY_MODEL, file_tree as tree};
+use common::{TINY_MODEL, TINY_TRAINING, file_tree as tree};
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
@@ -269,7 +269,7 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
 
 
 fn train_args<'a>(data: &'a Path, out: &'a Path, model: &'a Path) -> Vec<&'a str> {
-    vec![
+    let mut args = vec![
         "train",
         "--data",
         data.to_str().unwrap(),
@@ -279,21 +279,14 @@ fn train_args<'a>(data: &'a Path, out: &'a Path, model: &'a Path) -> Vec<&'a str
         model.to_str().unwrap(),
         "--epochs",
         "3",
-        "--batch",
-        "4",
-        "--lr",
-        "0.003",
-        "--no-resize",
-        "--layout",
-        "side-by-side",
-        "--colour",
-        "grey",
         "--val-fraction",
         "0",
         "--checkpoint-every",
         "2",
         "--quiet",
-    ]
+    ];
+    args.extend(TINY_TRAINING);
+    args
 }
 
 #[test]

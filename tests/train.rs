@@ -2,7 +2,7 @@
 //! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
 
 mod common;
-use common::{TINY_MODEL, parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
+use common::{TINY_MODEL, TINY_TRAINING, parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
 
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
@@ -15,7 +15,7 @@ use toy_dataset::make_dataset;
 
 
 fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
-    vec![
+    let mut args = vec![
         "train",
         "--data",
         data,
@@ -25,21 +25,14 @@ fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) 
         model,
         "--epochs",
         epochs,
-        "--batch",
-        "4",
-        "--lr",
-        "0.003",
-        "--no-resize",
-        "--layout",
-        "side-by-side",
-        "--colour",
-        "grey",
         "--val-fraction",
         "0",
         "--quiet",
         "--checkpoint-every",
         "3",
-    ]
+    ];
+    args.extend(TINY_TRAINING);
+    args
 }
 
 #[test]

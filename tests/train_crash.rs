@@ -15,7 +15,7 @@ use toy_dataset::make_dataset;
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
 mod common;
-use common::path_str as s;
+use common::{TINY_TRAINING, path_str as s};
 
 /// Big enough that a checkpoint write takes a measurable time (≈ 2.5 MB with Adam state: a few ms).
 const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
@@ -43,15 +43,6 @@ fn spawn_train(data: &Path, out: &Path, model: &Path) -> Child {
             s(model),
             "--epochs",
             "10",
-            "--batch",
-            "4",
-            "--lr",
-            "0.003",
-            "--no-resize",
-            "--layout",
-            "side-by-side",
-            "--colour",
-            "grey",
             "--val-fraction",
             "0.25",
             "--checkpoint-every",
@@ -59,6 +50,7 @@ fn spawn_train(data: &Path, out: &Path, model: &Path) -> Child {
             "--seed",
             "3",
         ]);
+        args.extend(TINY_TRAINING);
     }
     Command::new(BIN)
         .args(&args)

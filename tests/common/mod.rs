@@ -84,3 +84,8 @@ pub fn file_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 /// A tiny convolutional network (JSON model config) that trains in seconds in the tests.
 pub const TINY_MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
   {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
+
+/// Training flags of the tiny tests: small batches, the toy views at full size, grey, side by
+/// side.
+pub const TINY_TRAINING: [&str; 9] =
+    ["--batch", "4", "--lr", "0.003", "--no-resize", "--layout", "side-by-side", "--colour", "grey"];
