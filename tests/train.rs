@@ -9,11 +9,6 @@ use common::{TINY_MODEL, TINY_TRAINING, parallax, parallax_fails as fails, paral
 mod toy_dataset;
 use toy_dataset::make_dataset;
 
-
-
-
-
-
 fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
     let mut args = vec![
         "train",
@@ -185,7 +180,8 @@ fn train_eval_predict_resume() {
             == std::fs::read(part.join("model.safetensors")).unwrap(),
         "resumed weights differ"
     );
-    // Fine-tuning from the run with a MAPE goal it already meets stops at the first validation.
+    // Fine-tuning from the run with a MAPE goal it already meets stops at the validation of
+    // step 0, before any training, and keeps the weights it started from.
     let tuned = dir.path().join("tuned");
     let mut args = train_args(s(&data), s(&tuned), s(&model), "5");
     let vf = args.iter().position(|a| *a == "--val-fraction").unwrap();
@@ -198,9 +194,27 @@ fn train_eval_predict_resume() {
         String::from_utf8_lossy(&out.stderr)
     );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("reached 50 %"), "{err}");
+    assert!(err.contains("reached 50 % after 0.0 s"), "{err}");
     let m = std::fs::read_to_string(tuned.join("metrics.jsonl")).unwrap();
     assert_eq!(m.lines().count(), 1, "{m}");
+    let first: serde_json::Value = serde_json::from_str(m.lines().next().unwrap()).unwrap();
+    assert_eq!(first["step"], 0, "{m}");
+    assert!(first["train_loss"].is_null() && first["val_mape"].as_f64().unwrap() <= 50.0, "{m}");
+    assert!(
+        std::fs::read(run.join("model.safetensors")).unwrap()
+            == std::fs::read(tuned.join("model.safetensors")).unwrap(),
+        "a fine-tune that did not train changed the weights"
+    );
+    // A goal it does not meet yet: the step-0 line first, then training goes on.
+    let tuning = dir.path().join("tuning");
+    let mut args = train_args(s(&data), s(&tuning), s(&model), "1");
+    args[vf + 1] = "0.3";
+    args.extend(["--init", s(&run), "--until-mape", "0.000001", "--val-every", "2"]);
+    ok(&args);
+    let m = std::fs::read_to_string(tuning.join("metrics.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = m.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(lines.len() >= 2 && lines[0]["step"] == 0 && lines[1]["step"] == 2, "{m}");
+    assert!(lines[1]["train_loss"].is_number(), "{m}");
 
     // Errors: a missing run, a mismatched pair, an existing run without --resume.
     let e = fails(&[
@@ -248,4 +262,46 @@ fn corrupt_image_is_named() {
         "--quiet",
     ]);
     assert!(e.contains("absent"), "{e}");
+}
+
+#[test]
+fn camera_axes_runs_also_report_world_axes() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, 8, 0);
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run = dir.path().join("run");
+    let mut args = train_args(s(&data), s(&run), s(&model), "3");
+    args.extend(["--target", "xyz-camera"]);
+    ok(&args);
+    let report: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--run", s(&run), "--data", s(&data), "--json"])).unwrap();
+    // By hand: each camera-axes prediction turned with the toy camera's rotation (camera x =
+    // world −y, y = world −z, z = world +x) against the label's world offset (d, −0.1, 0.05).
+    let mut sums = [0.0f64; 3];
+    for i in 0..8 {
+        let out = ok(&[
+            "predict", "--run", s(&run), "--json",
+            "--left", s(&data.join(format!("images/{i:06}_1.png"))),
+            "--right", s(&data.join(format!("images/{i:06}_2.png"))),
+        ]);
+        let p: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(p["frame"], "camera2");
+        let c: Vec<f64> = p["xyz_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let d = 2.0 + (i % 8) as f64 * 0.5;
+        let world = [c[2], -c[0], -c[1]];
+        for (k, truth) in [d, -0.1, 0.05].iter().enumerate() {
+            sums[k] += (world[k] - truth).abs();
+        }
+    }
+    let w = &report["per_axis_world"];
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let got = w[axis]["avg"].as_f64().unwrap();
+        assert!((got - sums[k] / 8.0).abs() < 1e-4, "{axis}: {got} vs {} in {report}", sums[k] / 8.0);
+    }
+    // The camera-axes statistics stay where they were.
+    assert!(report["per_axis"]["z"]["avg"].is_number(), "{report}");
+    let table = ok(&["eval", "--run", s(&run), "--data", s(&data)]);
+    assert!(table.contains("in world axes"), "{table}");
 }

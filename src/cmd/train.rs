@@ -165,12 +165,14 @@ impl Observer for Bar {
             (Some(v), Some(m)) => format!("val loss {v:.4}  val MAPE {m:.2} %"),
             _ => "no validation pairs".into(),
         };
+        let train = match (l.train_loss, l.train_mape) {
+            (Some(v), Some(m)) => format!("train loss {v:.4}  MAPE {m:.2} %"),
+            _ => "before training".into(),
+        };
         let line = format!(
-            "epoch {:>3} step {:>6}: train loss {:.4}  MAPE {:.2} %  {val}  ({:.1} s)",
+            "epoch {:>3} step {:>6}: {train}  {val}  ({:.1} s)",
             l.epoch + 1,
             l.step,
-            l.train_loss,
-            l.train_mape,
             l.elapsed_s
         );
         match &self.bar {

@@ -10,11 +10,11 @@ use serde::Serialize;
 
 use crate::group::{self, GroupedReport};
 use crate::loader::{self, LoaderConfig};
-use crate::metrics::Report;
+use crate::metrics::{Report, per_axis};
 use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
-use crate::target::Target;
-use crate::train::{evaluate, infer_device, predict_samples};
+use crate::target::{Target, camera2_to_world};
+use crate::train::{infer_device, predict_samples};
 use crate::{Error, Result};
 
 /// A trained run ready for inference.
@@ -130,8 +130,22 @@ impl Trained {
     /// Evaluate on every pair of the given datasets.
     pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Report> {
         let pairs = dataset::reader::list_pairs_all(data)?;
-        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        Ok(evaluate(&self.net, &self.config, &samples, loader)?.0)
+        let target = self.config.setup.target;
+        let samples = Arc::new(loader::samples(pairs, target)?);
+        let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
+        let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
+        let mut report = Report::compute(target, &preds, &truths);
+        if target == Target::XyzCamera {
+            let mut world_preds = Vec::with_capacity(preds.len());
+            let mut world_truths = Vec::with_capacity(preds.len());
+            for (s, p) in samples.iter().zip(&preds) {
+                let label = s.pair.load_label()?;
+                world_preds.push(camera2_to_world(&label, &s.pair.label, p)?.to_vec());
+                world_truths.push(label.cameras[1].target_offset_world.to_vec());
+            }
+            report.per_axis_world = Some(per_axis(&world_preds, &world_truths));
+        }
+        Ok(report)
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see

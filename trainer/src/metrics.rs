@@ -45,6 +45,21 @@ pub struct Report {
     /// Distance statistics (distance target).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub distance: Option<ErrorStats>,
+    /// Camera-axes runs evaluated on labelled pairs: the per-axis errors again in world axes
+    /// (each prediction turned with camera 2's known orientation), comparable with the
+    /// thesis's x, y, z.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_axis_world: Option<PerAxis>,
+}
+
+/// Average, minimum and maximum absolute error of each of three axes.
+pub fn per_axis(preds: &[Vec<f64>], truths: &[Vec<f64>]) -> PerAxis {
+    let axis = |k: usize| stats(preds.iter().zip(truths).map(move |(p, t)| (p[k] - t[k]).abs()));
+    PerAxis {
+        x: axis(0),
+        y: axis(1),
+        z: axis(2),
+    }
 }
 
 fn stats(errors: impl Iterator<Item = f64> + Clone) -> ErrorStats {
@@ -79,17 +94,13 @@ impl Report {
         let rmse_m = (abs.map(|e| e * e).sum::<f64>() / values).sqrt();
         let mape_percent =
             100.0 * rows().map(|(p, t)| relative_error(p, t)).sum::<f64>() / count.max(1) as f64;
-        let axis = |k: usize| stats(rows().map(move |(p, t)| (p[k] - t[k]).abs()));
+        let (preds, truths) = (&preds[..count], &truths[..count]);
         let (per_axis, distance) = match target {
-            Target::Distance => (None, Some(axis(0))),
-            Target::XyzWorld | Target::XyzCamera => (
-                Some(PerAxis {
-                    x: axis(0),
-                    y: axis(1),
-                    z: axis(2),
-                }),
+            Target::Distance => (
                 None,
+                Some(stats(preds.iter().zip(truths).map(|(p, t)| (p[0] - t[0]).abs()))),
             ),
+            Target::XyzWorld | Target::XyzCamera => (Some(per_axis(preds, truths)), None),
         };
         Report {
             count,
@@ -98,6 +109,7 @@ impl Report {
             rmse_m,
             per_axis,
             distance,
+            per_axis_world: None,
         }
     }
 
@@ -132,6 +144,19 @@ impl Report {
                     );
                 }
             }
+        }
+        if let Some(a) = &self.per_axis_world {
+            s.push_str("\nin world axes (camera-2 predictions turned by its known orientation)\n");
+            for (name, e) in [("x", a.x), ("y", a.y), ("z", a.z)] {
+                s.push_str(&format!(
+                    "{:<14}{name:<9}{:>9.3}   min {:.3}   max {:.3}\n",
+                    if name == "x" { "average" } else { "" },
+                    e.avg,
+                    e.min,
+                    e.max
+                ));
+            }
+            row(&mut s, "", "mean", (a.x.avg + a.y.avg + a.z.avg) / 3.0);
         }
         if let Some(d) = &self.distance {
             row(&mut s, "average", "distance", d.avg);

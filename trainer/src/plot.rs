@@ -41,7 +41,7 @@ pub(crate) fn font_available() -> bool {
 
 /// Write `loss.png`, `mape.png` and `filters.png` into the run folder.
 pub fn write_plots(run: &RunDir, history: &[MetricsLine], net: &Net) -> Result<()> {
-    let curve = |get: fn(&MetricsLine) -> (f64, Option<f64>)| -> Vec<(f64, f64, Option<f64>)> {
+    let curve = |get: fn(&MetricsLine) -> (Option<f64>, Option<f64>)| -> Vec<(f64, Option<f64>, Option<f64>)> {
         history
             .iter()
             .map(|l| {
@@ -75,7 +75,7 @@ pub(crate) fn save_png(path: &Path, image: &RgbImage) -> Result<()> {
 fn plot_curves(
     path: &Path,
     title: &str,
-    points: &[(f64, f64, Option<f64>)],
+    points: &[(f64, Option<f64>, Option<f64>)],
     log: bool,
 ) -> Result<()> {
     let (w, h) = (800u32, 500u32);
@@ -84,7 +84,7 @@ fn plot_curves(
     let finite = |v: f64| v.is_finite() && (!log || v > 0.0);
     let values: Vec<f64> = points
         .iter()
-        .flat_map(|p| [Some(p.1), p.2])
+        .flat_map(|p| [p.1, p.2])
         .flatten()
         .filter(|&v| finite(v))
         .collect();
@@ -111,8 +111,7 @@ fn plot_curves(
             }
             let train: Vec<(f64, f64)> = points
                 .iter()
-                .filter(|p| finite(p.1))
-                .map(|p| (p.0, p.1))
+                .filter_map(|p| p.1.filter(|&v| finite(v)).map(|v| (p.0, v)))
                 .collect();
             let val: Vec<(f64, f64)> = points
                 .iter()

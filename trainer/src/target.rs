@@ -43,6 +43,30 @@ impl Target {
     }
 }
 
+/// Camera-2 axes to world axes for one pair: `R_world_to_camᵀ · v`, with camera 2's rotation
+/// from the label — the attitude a drone knows from its IMU and compass, not a fact about
+/// the target. Lets a camera-axes run report errors along the thesis's world x, y, z.
+pub fn camera2_to_world(label: &PairLabel, path: &std::path::Path, v: &[f64]) -> Result<[f64; 3]> {
+    let bad = || {
+        Error::Invalid(format!(
+            "{}: cameras[1].R_world_to_cam is not a 3×3 matrix of numbers",
+            path.display()
+        ))
+    };
+    let rows = label.cameras[1].r_world_to_cam.as_array().ok_or_else(bad)?;
+    if rows.len() != 3 || v.len() != 3 {
+        return Err(bad());
+    }
+    let mut r = [[0.0f64; 3]; 3];
+    for (i, row) in rows.iter().enumerate() {
+        let row = row.as_array().filter(|r| r.len() == 3).ok_or_else(bad)?;
+        for (j, x) in row.iter().enumerate() {
+            r[i][j] = x.as_f64().ok_or_else(bad)?;
+        }
+    }
+    Ok(std::array::from_fn(|j| (0..3).map(|i| r[i][j] * v[i]).sum()))
+}
+
 /// Affine per-output normalisation `normalised = (metres − offset) / scale`, chosen from the
 /// training set so that targets sit well inside the output activation's range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,6 +144,29 @@ impl Normalisation {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn camera_axes_turn_into_world_axes() {
+        // Camera looking along world +x: camera x = world −y, y = world −z, z = world +x.
+        let cam = r#"{"image": "a.png", "image_size": {"width": 4, "height": 4},
+            "K": [[1, 0, 2], [0, 1, 2], [0, 0, 1]],
+            "R_world_to_cam": [[0, -1, 0], [0, 0, -1], [1, 0, 0]],
+            "t_world_to_cam": [0, 0, 0], "position_world": [0, 0, 0],
+            "target_in_cam": [0, 0, 1], "target_offset_world": [1, 0, 0], "distance_m": 1}"#;
+        let text = format!(
+            r#"{{"schema": "parallax.pair/1", "index": 0, "seed": 1, "conventions": "",
+            "target": {{"name": "t", "center_world": [1, 0, 0], "size_m": 0.1}},
+            "cameras": [{cam}, {cam}], "distance_m": 1}}"#
+        );
+        let path = std::path::Path::new("labels/000000.json");
+        let label = dataset::reader::parse_label(text.as_bytes(), path).unwrap();
+        let w = camera2_to_world(&label, path, &[0.1, -0.05, 4.0]).unwrap();
+        assert_eq!(w, [4.0, -0.1, 0.05]);
+        let broken = text.replace("[[0, -1, 0], [0, 0, -1], [1, 0, 0]]", "[[0, -1], [0, 0, -1], [1, 0, 0]]");
+        let label = dataset::reader::parse_label(broken.as_bytes(), path).unwrap();
+        let e = camera2_to_world(&label, path, &[0.0; 3]).unwrap_err().to_string();
+        assert!(e.contains("000000.json") && e.contains("3×3"), "{e}");
+    }
 
     #[test]
     fn sigmoid_targets_stay_inside_the_range() {

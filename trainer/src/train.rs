@@ -144,10 +144,11 @@ pub struct MetricsLine {
     pub step: u64,
     /// Whether this closes an epoch.
     pub epoch_end: bool,
-    /// Mean training loss since the previous line.
-    pub train_loss: f64,
-    /// Training MAPE since the previous line, percent.
-    pub train_mape: f64,
+    /// Mean training loss since the previous line (absent on the line of step 0, which
+    /// `--until-mape` writes before any training).
+    pub train_loss: Option<f64>,
+    /// Training MAPE since the previous line, percent (absent on step 0).
+    pub train_mape: Option<f64>,
     /// Validation loss (absent without validation pairs).
     pub val_loss: Option<f64>,
     /// Validation MAPE, percent.
@@ -369,6 +370,27 @@ pub fn train(
     if progress.finished {
         return Ok(summary);
     }
+    if !resume && config.setup.until_mape.is_some() {
+        // The goal may hold before any training (a fine-tune from weights that already
+        // generalise): measure the starting point, and stop at once if it is met.
+        let line = validation_line(&net, config, data, options.loader, &progress, false, (0.0, 0.0, 0))?;
+        observer.validated(&line);
+        summary.last_val_mape = line.val_mape;
+        if goal_met(config, line.val_mape) {
+            summary.goal_reached_s = Some(0.0);
+        }
+        history.push(line.clone());
+        summary.last = Some(line);
+        write_metrics(&run.metrics(), &history)?;
+        if summary.goal_reached_s.is_some() {
+            progress.finished = true;
+            run.save_checkpoint(&net, &optim, &progress)?;
+            run.save_final(&net.valid())?;
+            crate::plot::write_plots(run, &history, &net)?;
+            summary.finished = true;
+            return Ok(summary);
+        }
+    }
 
     let (scale, offset) = norm_tensors(&config.normalisation, &device);
     let k = config.setup.target.outputs();
@@ -529,8 +551,8 @@ fn validation_line(
         },
         step: progress.step,
         epoch_end,
-        train_loss: loss_acc / seen.max(1) as f64,
-        train_mape: mape_acc / seen.max(1) as f64,
+        train_loss: (seen > 0).then(|| loss_acc / seen as f64),
+        train_mape: (seen > 0).then(|| mape_acc / seen as f64),
         val_loss,
         val_mape,
         val_mae_m,

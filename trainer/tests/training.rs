@@ -227,7 +227,7 @@ fn loader_split_shuffle_and_errors() {
     assert!(key(&only_a.val).iter().all(|k| key(&data.val).contains(k)));
     assert_eq!(
         data.train[0].target,
-        vec![2.0 + (data.train[0].pair.index % 8) as f64 * 0.5, 0.2, -0.1]
+        vec![2.0 + (data.train[0].pair.index % 8) as f64 * 0.5, -0.1, 0.05]
     );
 
     // Shuffles: same seed and epoch → same order; another epoch → another order.

@@ -21,7 +21,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     ])?;
     let thesis = plan.eval("evaluate thesis-a", "runs/thesis-a", &["data/test"])?;
 
-    let ours_epochs = s.epochs(plan.epochs.unwrap_or(24));
+    let ours_epochs = s.epochs(plan.epochs.unwrap_or(16));
     plan.train("train parallax", "runs/parallax", &["data/train"], &[
         "--model", "parallax", "--epochs", &ours_epochs.to_string(), "--lr-schedule", "cosine",
     ])?;

@@ -24,6 +24,9 @@ pub struct EvalNumbers {
     pub per_axis: Option<PerAxis>,
     /// Distance statistics (distance runs).
     pub distance: Option<Stats>,
+    /// Camera-axes runs: the per-axis errors in world axes.
+    #[serde(default)]
+    pub per_axis_world: Option<PerAxis>,
 }
 
 /// Average, minimum and maximum absolute error, metres.
@@ -49,6 +52,16 @@ pub struct PerAxis {
 }
 
 impl EvalNumbers {
+    /// The thesis's Table 5.1 "average": the mean over x, y, z of the average absolute error in
+    /// world axes (for distance runs, the average distance error).
+    pub fn average_error_m(&self) -> f64 {
+        match (&self.per_axis_world, &self.per_axis, &self.distance) {
+            (Some(a), _, _) | (None, Some(a), _) => (a.x.avg + a.y.avg + a.z.avg) / 3.0,
+            (None, None, Some(d)) => d.avg,
+            (None, None, None) => self.mae_m,
+        }
+    }
+
     /// Parse the output of `parallax eval --json`.
     pub fn parse(stdout: &str) -> anyhow::Result<EvalNumbers> {
         serde_json::from_str(stdout.trim()).with_context(|| format!("unexpected output of eval --json: {stdout}"))
@@ -118,8 +131,9 @@ impl Report {
 }
 
 /// One Markdown table row of an evaluation: MAPE, MAE, RMSE and per-axis averages.
+/// x, y, z are in world axes (for camera-axes runs: turned by camera 2's known orientation).
 pub fn eval_row(name: &str, e: &EvalNumbers) -> String {
-    let axes = match (&e.per_axis, &e.distance) {
+    let axes = match (e.per_axis_world.as_ref().or(e.per_axis.as_ref()), &e.distance) {
         (Some(a), _) => format!("{:.3} / {:.3} / {:.3}", a.x.avg, a.y.avg, a.z.avg),
         (None, Some(d)) => format!("distance {:.3} (max {:.3})", d.avg, d.max),
         (None, None) => "–".into(),
@@ -134,9 +148,10 @@ pub fn eval_row(name: &str, e: &EvalNumbers) -> String {
 pub const EVAL_HEADER: &str =
     "| model | test pairs | MAPE | MAE | RMSE | avg abs error x / y / z (m) |\n|---|---:|---:|---:|---:|---|";
 
-/// The Table 5.1 layout (average/minimum/maximum error per axis and the mean of the three).
+/// The Table 5.1 layout (average/minimum/maximum error per axis and the mean of the three),
+/// in world axes like the thesis's.
 pub fn table_5_1(e: &EvalNumbers) -> Option<String> {
-    let a = e.per_axis?;
+    let a = e.per_axis_world.or(e.per_axis)?;
     let mut t = String::from("| | x | y | z | average |\n|---|---:|---:|---:|---:|\n");
     for (name, get) in [
         ("average error", (|s: Stats| s.avg) as fn(Stats) -> f64),
@@ -164,6 +179,14 @@ mod tests {
         let t = table_5_1(&e).unwrap();
         assert!(t.contains("| average error | 0.300 | 0.200 | 0.400 | 0.300 |"), "{t}");
         assert!(t.contains("| maximum error | 0.600 | 0.300 | 0.900 | 0.600 |"), "{t}");
+        assert!((e.average_error_m() - 0.3).abs() < 1e-12);
         assert!(EvalNumbers::parse("not json").is_err());
+        // A camera-axes run: rows and table use its world-axes errors.
+        let cam = EVAL.strip_suffix('}').unwrap().to_string()
+            + r#","per_axis_world":{"x":{"avg":0.6,"min":0,"max":1},"y":{"avg":0.3,"min":0,"max":1},"z":{"avg":0.0,"min":0,"max":0}}}"#;
+        let e = EvalNumbers::parse(&cam).unwrap();
+        assert!(eval_row("m", &e).ends_with("| 0.600 / 0.300 / 0.000 |"));
+        assert!((e.average_error_m() - 0.3).abs() < 1e-12);
+        assert!(table_5_1(&e).unwrap().contains("| average error | 0.600 | 0.300 | 0.000 | 0.300 |"));
     }
 }

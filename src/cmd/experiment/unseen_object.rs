@@ -42,8 +42,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(12));
+    // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
+    // x = ±9 m face each other), so the network predicts what the image shows and eval turns
+    // it into world axes with the camera's known orientation.
     plan.train("train parallax on randomised monkeys", "runs/parallax", &["data/monkey-random"], &[
-        "--model", "parallax", "--target", "xyz-world", "--epochs", &ours_epochs.to_string(),
+        "--model", "parallax", "--target", "xyz-camera", "--epochs", &ours_epochs.to_string(),
         "--lr-schedule", "cosine",
     ])?;
     let ours = plan.eval("evaluate parallax on the unseen vase", "runs/parallax", &["data/vase-test"])?;
@@ -59,17 +62,22 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          parallax's network trains on monkey pairs with domain randomisation (lighting, colours, \
          wall and floor textures, box and monkey-head distractors, camera aim jitter — \
          `scenes/monkey-randomized.json`), which the thesis recommends (§5.4). No vase appears in \
-         any training pair.",
+         any training pair. thesis-b predicts x, y, z in world axes as the thesis did; parallax \
+         predicts them in camera 2's axes (the world x sign cannot be seen once the sun is \
+         randomised: the two rooms face each other) and every error below is in world axes, the \
+         prediction turned by camera 2's known orientation (a drone's IMU and compass).",
         plan.seed,
         &settings_line(&s, thesis_epochs, ours_epochs),
     );
     report.section("Unseen vase, before fine-tuning", &format!(
         "{EVAL_HEADER}\n{}\n{}\n| thesis (Table 5.1) | 250 | – | 2.215 m | – | 3.023 / 0.443 / 3.180 |\n\n\
-         Target: average error ≤ {TARGET_ERROR_M} m on the unseen object — **{}** ({:.3} m).",
+         Target: average error (the mean of the x, y, z averages) ≤ {TARGET_ERROR_M} m on the \
+         unseen object — **{}** ({:.3} m; thesis-b {:.3} m).",
         eval_row("thesis-b (parallax trainer)", &thesis),
         eval_row("parallax", &ours),
-        if ours.mae_m <= TARGET_ERROR_M { "met" } else { "missed" },
-        ours.mae_m,
+        if ours.average_error_m() <= TARGET_ERROR_M { "met" } else { "missed" },
+        ours.average_error_m(),
+        thesis.average_error_m(),
     ));
     for (name, e) in [("thesis-b", &thesis), ("parallax", &ours)] {
         if let Some(t) = table_5_1(e) {
@@ -77,8 +85,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         }
     }
     report.section("Fine-tuning on vase pairs until validation MAPE < 15 %", &format!(
-        "| model | reached | training time | pairs seen | final validation MAPE |\n|---|---|---:|---:|---:|\n{}\n{}\n\
-         | thesis (RTX 2080 Ti) | yes | 40.62 s | 1 220 | < 15 % |\n\n\
+        "| model | validation MAPE before | reached | training time | pairs seen | validation MAPE at the end |\n\
+         |---|---:|---|---:|---:|---:|\n{}\n{}\n\
+         | thesis (RTX 2080 Ti) | – | yes | 40.62 s | 1 220 | < 15 % |\n\n\
+         The validation set is the vase fine-tune set's held-out tenth; it is measured once before \
+         the first step, so a network that already generalises stops at 0 s. \
          Target: ≤ {TARGET_FINE_TUNE_S} s on 2 CPU cores — **{}**.",
         thesis_ft.row("thesis-b"),
         ours_ft.row("parallax"),
@@ -99,7 +110,7 @@ fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
         "{} plain and {} randomised monkey pairs, {} vase test pairs, {} vase fine-tune pairs, \
          128×96 renders; thesis-b \
          {thesis_epochs} epochs (colour 64×48 side by side, x y z in world axes, Adam 1e-3, batch \
-         20); parallax {ours_epochs} epochs (grey 64×48 as channels, cosine decay); fine-tuning \
+         20); parallax {ours_epochs} epochs (grey 64×48 as channels, x y z in camera-2 axes, cosine decay); fine-tuning \
          validates every 5 steps{}",
         s.pairs(2500),
         s.pairs(2500),
@@ -115,12 +126,15 @@ struct FineTune {
     seconds: f64,
     pairs_seen: u64,
     final_mape: Option<f64>,
+    /// Validation MAPE of the starting weights (the step-0 line).
+    start_mape: Option<f64>,
 }
 
 impl FineTune {
     fn row(&self, name: &str) -> String {
         format!(
-            "| {name} | {} | {:.1} s | {} | {} |",
+            "| {name} | {} | {} | {:.1} s | {} | {} |",
+            self.start_mape.map(|m| format!("{m:.2} %")).unwrap_or_else(|| "–".into()),
             if self.reached { "yes" } else { "no" },
             self.seconds,
             self.pairs_seen,
@@ -144,15 +158,20 @@ fn fine_tune(plan: &mut Plan, name: &str) -> anyhow::Result<FineTune> {
 fn read_fine_tune(metrics: &Path) -> anyhow::Result<FineTune> {
     let text = std::fs::read_to_string(metrics).with_context(|| format!("cannot read {}", metrics.display()))?;
     let mut last = None;
+    let mut start_mape = None;
     for line in text.lines().filter(|l| !l.trim().is_empty()) {
         let v: serde_json::Value =
             serde_json::from_str(line).with_context(|| format!("bad line in {}", metrics.display()))?;
         let mape = v["val_mape"].as_f64();
+        if v["step"].as_u64() == Some(0) {
+            start_mape = mape;
+        }
         let record = FineTune {
             reached: mape.is_some_and(|m| m < FINE_TUNE_MAPE),
             seconds: v["elapsed_s"].as_f64().unwrap_or(0.0),
             pairs_seen: v["step"].as_u64().unwrap_or(0) * 20,
             final_mape: mape.or(last.as_ref().and_then(|l: &FineTune| l.final_mape)),
+            start_mape,
         };
         if record.reached {
             return Ok(record);
@@ -171,12 +190,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("metrics.jsonl");
         std::fs::write(&path, concat!(
+            r#"{"epoch":0,"step":0,"train_loss":null,"train_mape":null,"val_mape":31.0,"elapsed_s":0.0}"#, "\n",
             r#"{"epoch":0,"step":5,"train_loss":1,"train_mape":40,"val_mape":30.0,"elapsed_s":2.0}"#, "\n",
             r#"{"epoch":0,"step":10,"train_loss":1,"train_mape":20,"val_mape":14.0,"elapsed_s":4.5}"#, "\n",
             r#"{"epoch":0,"step":15,"train_loss":1,"train_mape":10,"val_mape":9.0,"elapsed_s":7.0}"#, "\n",
         )).unwrap();
         let ft = read_fine_tune(&path).unwrap();
         assert!(ft.reached);
-        assert_eq!((ft.seconds, ft.pairs_seen, ft.final_mape), (4.5, 200, Some(14.0)));
+        assert_eq!((ft.seconds, ft.pairs_seen, ft.final_mape, ft.start_mape), (4.5, 200, Some(14.0), Some(31.0)));
     }
 }

@@ -31,9 +31,11 @@ pub fn write_pair(root: &Path, index: u64, distance: f64) {
         serde_json::json!({
             "image": format!("images/{index:06}_{n}.png"), "image_size": {"width": W, "height": H},
             "K": [[30.0, 0.0, 16.0], [0.0, 30.0, 12.0], [0.0, 0.0, 1.0]],
-            "R_world_to_cam": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            // A camera at the origin looking along world +x (Z up): camera x = world −y,
+            // camera y = world −z, so target_offset_world = Rᵀ · target_in_cam.
+            "R_world_to_cam": [[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]],
             "t_world_to_cam": [0.0, 0.0, 0.0], "position_world": [0.0, 0.0, 0.0],
-            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, 0.2, -0.1],
+            "target_in_cam": [0.1, -0.05, distance], "target_offset_world": [distance, -0.1, 0.05],
             "distance_m": distance, "visible_fraction": 1.0
         })
     };
