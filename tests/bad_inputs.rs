@@ -443,6 +443,13 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         may_leave: &[],
     },
     PipelineCase {
+        name: "--render-threads 0",
+        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "32", "--height", "24", "--render-threads", "0", "--quiet"],
+        expect: &["--render-threads must be between 1 and 16, got 0"],
+        code: 1,
+        may_leave: &[],
+    },
+    PipelineCase {
         name: "resolution beyond the adapter",
         args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "100000", "--height", "24", "--quiet"],
         expect: &["image size 100000×24 exceeds this adapter's limit of 16384 pixels per side"],

@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
-
 fn generate(out: &Path, pairs: u32, extra: &[&str]) -> Output {
     let pairs = pairs.to_string();
     let mut args = vec![
@@ -25,8 +24,6 @@ fn generate(out: &Path, pairs: u32, extra: &[&str]) -> Output {
     args.extend_from_slice(extra);
     parallax(&args)
 }
-
-
 
 fn assert_same_tree(a: &Path, b: &Path) {
     let (ta, tb) = (tree(a), tree(b));
@@ -85,6 +82,13 @@ fn three_shards_merge_to_the_bytes_of_one_run() {
     ]));
     assert!(out.contains("7 pairs"), "{out}");
     assert_same_tree(&single, &merged);
+    // The number of render threads (default 2) changes nothing either.
+    let one_thread = tmp.path().join("one-thread");
+    ok(generate(&one_thread, 7, &["--side-by-side", "--render-threads", "1"]));
+    let three = tmp.path().join("three-threads");
+    ok(generate(&three, 7, &["--side-by-side", "--render-threads", "3"]));
+    assert_same_tree(&single, &one_thread);
+    assert_same_tree(&single, &three);
 
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(single.join("manifest.json")).unwrap()).unwrap();

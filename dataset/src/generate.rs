@@ -1,7 +1,10 @@
 //! `parallax generate`: render a dataset (or one shard of it) into a folder, resumably.
 //!
-//! The render thread makes pairs in ascending index order and hands them through a bounded
-//! queue to a writer thread that encodes, hashes and writes them, so both cores stay busy.
+//! Render threads (one renderer each) take the next pair index from a shared counter and hand
+//! finished pairs through a bounded queue to a writer thread that encodes, hashes and writes
+//! them. Several render threads matter even on two cores: a software renderer leaves a core
+//! idle while one view's commands are recorded, submitted and read back, and a second renderer
+//! fills those gaps (two measured ≈ 1.8× one on lavapipe at 320×240).
 //! A pair's label is written last; on `--resume` a pair whose label exists is complete, every
 //! other pair is rendered again (its files are overwritten with identical bytes). The manifest
 //! and index are built at the end from the labels in index order, so nothing depends on timing.
@@ -10,6 +13,9 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 use std::time::{Duration, Instant};
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crossbeam_channel::bounded;
 use scenes::Scene;
@@ -54,7 +60,7 @@ pub struct Summary {
     pub draws: u64,
     /// Rejections by reason (all pairs of the folder).
     pub rejections: BTreeMap<String, u64>,
-    /// Where the render thread's time went.
+    /// Where the render threads' time went (summed over the threads).
     pub make: MakeTimings,
     /// Writer thread: encoding.
     pub encode: Duration,
@@ -64,26 +70,37 @@ pub struct Summary {
     pub wall: Duration,
 }
 
-/// Generate (or resume) the pairs of `shard` in folder `out`. `run.adapter` must describe
-/// `renderer`'s adapter (it is compared on resume and recorded in the manifest).
+/// Generate (or resume) the pairs of `shard` in folder `out`, one render thread per renderer
+/// (at least one). `run.adapter` must describe every renderer's adapter (it is compared on
+/// resume and recorded in the manifest). The bytes written do not depend on the number of
+/// renderers: pair `i` is made only from its own RNG.
 pub fn generate(
     scene: Scene,
     run: &RunParams,
     shard: Shard,
     out: &Path,
     resume: bool,
-    renderer: renderer::Renderer,
+    renderers: Vec<renderer::Renderer>,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Summary> {
     let started = Instant::now();
-    if crate::manifest::AdapterInfo::from(renderer.adapter()) != run.adapter {
+    if renderers.is_empty() {
+        return Err(Error::InvalidArgument("generate needs at least one renderer".into()));
+    }
+    if renderers
+        .iter()
+        .any(|r| crate::manifest::AdapterInfo::from(r.adapter()) != run.adapter)
+    {
         return Err(Error::InvalidArgument(
-            "run.adapter does not describe the renderer passed to generate".into(),
+            "run.adapter does not describe the renderers passed to generate".into(),
         ));
     }
     // The scene and recipe are checked (and assets loaded) before the folder is touched, so a
     // mistake in the scene file leaves no half-started run behind.
-    let mut maker = PairMaker::new(renderer, scene, run)?;
+    let mut makers = renderers
+        .into_iter()
+        .map(|r| PairMaker::new(r, scene.clone(), run))
+        .collect::<Result<Vec<_>>>()?;
     prepare_folder(out, run, shard, resume)?;
     let indices: Vec<u64> = shard.indices(run.pairs).collect();
     // A pair is complete when its label exists: the label is always its last file written.
@@ -128,21 +145,46 @@ pub fn generate(
                 Ok((hashes, encode_time, write_time))
             },
         );
-        let mut render_error = None;
-        for &index in &todo {
-            match maker.make(index) {
-                Ok(pair) => {
-                    if sender.send(pair).is_err() {
-                        break; // the writer failed: its error is reported below
+        // Render threads share one counter over `todo`; the first failure (lowest index)
+        // is reported and stops the others at their next pair.
+        let next = AtomicUsize::new(0);
+        let stop = AtomicBool::new(false);
+        let failure: Mutex<Option<(u64, Error)>> = Mutex::new(None);
+        let rendered = AtomicUsize::new(0);
+        std::thread::scope(|renderers| {
+            for maker in makers.iter_mut() {
+                let (sender, todo, next, stop, failure, rendered) =
+                    (sender.clone(), &todo, &next, &stop, &failure, &rendered);
+                renderers.spawn(move || {
+                    while !stop.load(Ordering::Relaxed) {
+                        let Some(&index) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                            break;
+                        };
+                        match maker.make(index) {
+                            Ok(pair) => {
+                                if sender.send(pair).is_err() {
+                                    break; // the writer failed: its error is reported below
+                                }
+                                rendered.fetch_add(1, Ordering::Relaxed);
+                            }
+                            Err(e) => {
+                                stop.store(true, Ordering::Relaxed);
+                                let mut slot = failure.lock().unwrap_or_else(|p| p.into_inner());
+                                if slot.as_ref().is_none_or(|(i, _)| index < *i) {
+                                    *slot = Some((index, e));
+                                }
+                                break;
+                            }
+                        }
                     }
-                    summary.rendered += 1;
-                }
-                Err(e) => {
-                    render_error = Some(e);
-                    break;
-                }
+                });
             }
-        }
+        });
+        summary.rendered = rendered.into_inner() as u64;
+        let render_error = failure
+            .into_inner()
+            .unwrap_or_else(|p| p.into_inner())
+            .map(|(_, e)| e);
         drop(sender);
         let joined = writer
             .join()
@@ -157,7 +199,11 @@ pub fn generate(
         Ok(())
     });
     writer_result?;
-    summary.make = maker.timings.clone();
+    for maker in &makers {
+        summary.make.solo_renders += maker.timings.solo_renders;
+        summary.make.full_renders += maker.timings.full_renders;
+        summary.make.other += maker.timings.other;
+    }
 
     progress(Progress::Finalising);
     let manifest = finalise(out, run, shard, &indices, &hashes)?;

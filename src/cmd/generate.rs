@@ -57,6 +57,10 @@ pub struct Args {
     /// Render without the sun's shadow map.
     #[arg(long)]
     pub no_shadows: bool,
+    /// Render threads, each with its own renderer (the output does not depend on it). Two keep
+    /// both cores of a 2-core machine busy with a software renderer; more cost memory.
+    #[arg(long, default_value_t = 2)]
+    pub render_threads: usize,
     /// Do not show the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -160,6 +164,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let adapter = renderer.adapter().clone();
+    let renderers = start_renderers(renderer, args.render_threads, args.backend)?;
 
     let bar = ProgressBar::hidden();
     if !args.quiet {
@@ -184,7 +189,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         shard,
         &args.out,
         args.resume,
-        renderer,
+        renderers,
         &on_progress,
     )
     .map_err(|e| {
@@ -270,4 +275,23 @@ pub fn print_summary(
         secs(s.encode),
         secs(s.write)
     );
+}
+
+/// `first` plus `threads − 1` more renderers on the same backend (one per render thread).
+pub fn start_renderers(
+    first: renderer::Renderer,
+    threads: usize,
+    backend: renderer::Backend,
+) -> anyhow::Result<Vec<renderer::Renderer>> {
+    if !(1..=16).contains(&threads) {
+        anyhow::bail!("--render-threads must be between 1 and 16, got {threads}");
+    }
+    let mut renderers = vec![first];
+    for _ in 1..threads {
+        renderers.push(
+            renderer::Renderer::new(backend)
+                .context("cannot start another renderer for --render-threads")?,
+        );
+    }
+    Ok(renderers)
 }

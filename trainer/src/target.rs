@@ -67,6 +67,9 @@ pub fn camera2_to_world(label: &PairLabel, path: &std::path::Path, v: &[f64]) ->
     Ok(std::array::from_fn(|j| (0..3).map(|i| r[i][j] * v[i]).sum()))
 }
 
+/// Smallest normalisation scale, metres.
+const MIN_SCALE_M: f64 = 0.01;
+
 /// Affine per-output normalisation `normalised = (metres − offset) / scale`, chosen from the
 /// training set so that targets sit well inside the output activation's range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,7 +101,10 @@ impl Normalisation {
             let n = targets.len() as f64;
             let mean = col.clone().sum::<f64>() / n;
             let std = (col.map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-            let spread = if max > min { max - min } else { 1.0 };
+            // Never divide by less than a centimetre: a target that is constant up to float
+            // noise (x, y in camera axes when the cameras aim at the target) would otherwise be
+            // blown up into noise the loss chases.
+            let spread = (max - min).max(MIN_SCALE_M);
             let (o, s) = match (lo.is_finite(), hi.is_finite()) {
                 (true, true) => {
                     // [min, max] → [lo + 5 %, hi − 5 %] of the range.
@@ -110,7 +116,7 @@ impl Normalisation {
                     let s = spread / 0.9;
                     (min - (lo + 0.1) * s, s)
                 }
-                _ => (mean, if std > 0.0 { std } else { 1.0 }),
+                _ => (mean, std.max(MIN_SCALE_M)),
             };
             offset.push(o);
             scale.push(s);
@@ -181,6 +187,13 @@ mod tests {
         assert!((back[1] - 10.0).abs() < 1e-5);
         let n = Normalisation::fit(&t, 1, Activation::Linear).unwrap();
         assert!((n.offset[0] - 16.0 / 3.0).abs() < 1e-12);
+        // A constant (or float-noise) target keeps a scale of at least 1 cm.
+        let noise: Vec<Vec<f64>> = [1e-17, -2e-17, 3e-17].iter().map(|&v| vec![v]).collect();
+        let n = Normalisation::fit(&noise, 1, Activation::Linear).unwrap();
+        assert_eq!(n.scale[0], 0.01);
+        assert!(n.normalise(&[0.005])[0] < 0.6);
+        let n = Normalisation::fit(&noise, 1, Activation::Sigmoid).unwrap();
+        assert!((n.scale[0] - 0.01 / 0.9).abs() < 1e-12);
         let n = Normalisation::fit(&t, 1, Activation::Relu).unwrap();
         let z = n.normalise(&[2.0, 10.0]);
         assert!(

@@ -1,5 +1,6 @@
 //! `parallax bench generate`: dataset generation speed (pairs/s) at 320×240 and 640×480,
-//! render-only (sampling, validity renders, full renders) and end-to-end (files written).
+//! render-only on one render thread (sampling, validity renders, full renders) and end-to-end
+//! with `--render-threads` (files written).
 
 use std::time::Instant;
 
@@ -22,6 +23,9 @@ pub struct Args {
     /// Graphics backend: auto, vulkan or gl.
     #[arg(long, default_value = "auto")]
     pub backend: renderer::Backend,
+    /// Render threads of the end-to-end run (as `generate --render-threads`).
+    #[arg(long, default_value_t = 2)]
+    pub render_threads: usize,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -77,13 +81,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let _ = std::fs::remove_dir_all(&dir);
         let renderer =
             renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
+        let renderers =
+            crate::cmd::generate::start_renderers(renderer, args.render_threads, args.backend)?;
         let summary = dataset::generate::generate(
             doc.scene.clone(),
             &run,
             Shard::WHOLE,
             &dir,
             false,
-            renderer,
+            renderers,
             &|_| {},
         )
         .with_context(|| format!("benchmark run in {} failed", dir.display()))?;
@@ -94,9 +100,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let key = format!("{width}x{height}");
         if !args.json {
             println!(
-                "{key}: end-to-end {end_to_end:.1} pairs/s, render-only {render_only:.1} pairs/s  \
+                "{key}: end-to-end {end_to_end:.1} pairs/s ({} render threads), render-only {render_only:.1} pairs/s (one thread)  \
                  (per pair: target-only renders {:.1} ms, full renders {:.1} ms, sampling/checks {:.1} ms; \
                  writer thread: encode {:.1} ms, write+hash {:.1} ms; {} draws for {} pairs) on {} ({}), msaa {}",
+                args.render_threads,
                 per_pair_ms(timings.solo_renders),
                 per_pair_ms(timings.full_renders),
                 per_pair_ms(timings.other),
@@ -114,6 +121,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             serde_json::json!({
                 "end_to_end_pairs_per_s": end_to_end,
                 "render_only_pairs_per_s": render_only,
+                "render_threads": args.render_threads,
                 "ms_per_pair": {
                     "target_only_renders": per_pair_ms(timings.solo_renders),
                     "full_renders": per_pair_ms(timings.full_renders),

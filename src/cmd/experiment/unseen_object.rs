@@ -41,11 +41,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis = plan.eval("evaluate thesis-b on the unseen vase", "runs/thesis-b", &["data/vase-test"])?;
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
-    let ours_epochs = s.epochs(plan.epochs.unwrap_or(12));
+    let ours_epochs = s.epochs(plan.epochs.unwrap_or(6));
     // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
     // x = ±9 m face each other), so the network predicts what the image shows and eval turns
     // it into world axes with the camera's known orientation.
-    plan.train("train parallax on randomised monkeys", "runs/parallax", &["data/monkey-random"], &[
+    plan.train("train parallax on plain and randomised monkeys", "runs/parallax", &["data/monkey", "data/monkey-random"], &[
         "--model", "parallax", "--target", "xyz-camera", "--epochs", &ours_epochs.to_string(),
         "--lr-schedule", "cosine",
     ])?;
@@ -59,7 +59,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          of five sizes and tested it on a vase it had never seen (5 × 50 pairs): average error \
          2.215 m (Table 5.1). Fine-tuning on vase images reached a MAPE below 15 % after 40.62 s \
          and 1 220 images on an RTX 2080 Ti. Here thesis-b trains on the same plain monkey pairs; \
-         parallax's network trains on monkey pairs with domain randomisation (lighting, colours, \
+         parallax's network trains on those and as many monkey pairs with domain randomisation (lighting, colours, \
          wall and floor textures, box and monkey-head distractors, camera aim jitter — \
          `scenes/monkey-randomized.json`), which the thesis recommends (§5.4). No vase appears in \
          any training pair. thesis-b predicts x, y, z in world axes as the thesis did; parallax \
