@@ -81,8 +81,7 @@ impl Report {
         let _ = writeln!(text, "- parallax {}", env!("CARGO_PKG_VERSION"));
         let _ = writeln!(text, "- seed {seed} (datasets and training derive their seeds from it; see the steps)");
         let _ = writeln!(text, "- settings: {settings}");
-        let _ = writeln!(text, "- machine: {}", machine::describe());
-        let _ = writeln!(text, "- load average (1 / 5 / 15 min) at the start: {}\n", machine::load_average());
+        let _ = writeln!(text, "- machine: {}\n", machine::describe());
         Report { text }
     }
 
@@ -114,8 +113,10 @@ impl Report {
         );
         let _ = writeln!(
             body,
-            "\nLoad average (1 / 5 / 15 min) at the end: {}. CPU time is user + system time of the \
-             step's process; on a busy machine the wall time grows but the CPU time barely does.",
+            "\nLoad average (1 / 5 / 15 min) before the first step: {}; after the last: {}. CPU time \
+             is user + system time of the step's process; on a busy machine the wall time grows but \
+             the CPU time barely does.",
+            runner.load_at_start,
             machine::load_average()
         );
         self.section("Steps, time and memory", &body);

@@ -30,13 +30,15 @@ pub struct Runner {
     dir: PathBuf,
     /// Every step run so far, in order.
     pub records: Vec<StepRecord>,
+    /// The load average when the runner was made (before the first step).
+    pub load_at_start: String,
 }
 
 impl Runner {
     /// A runner for the experiment folder `dir`, using this very binary.
     pub fn new(dir: &Path) -> anyhow::Result<Runner> {
         let exe = std::env::current_exe().context("cannot find the parallax executable")?;
-        Ok(Runner { exe, dir: dir.to_path_buf(), records: Vec::new() })
+        Ok(Runner { exe, dir: dir.to_path_buf(), records: Vec::new(), load_at_start: super::machine::load_average() })
     }
 
     /// Run `parallax ARGS...` in the experiment folder; its stderr (progress bars) goes to the
