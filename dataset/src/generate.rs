@@ -4,7 +4,7 @@
 //! finished pairs through a bounded queue to a writer thread that encodes, hashes and writes
 //! them. Several render threads matter even on two cores: a software renderer leaves a core
 //! idle while one view's commands are recorded, submitted and read back, and a second renderer
-//! fills those gaps (two measured ≈ 1.8× one on lavapipe at 320×240).
+//! fills those gaps (+33 % pairs/s on lavapipe at 320×240 without MSAA).
 //! A pair's label is written last; on `--resume` a pair whose label exists is complete, every
 //! other pair is rendered again (its files are overwritten with identical bytes). The manifest
 //! and index are built at the end from the labels in index order, so nothing depends on timing.
@@ -12,10 +12,9 @@
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
-use std::time::{Duration, Instant};
-
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 use crossbeam_channel::bounded;
 use scenes::Scene;
