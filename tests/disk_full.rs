@@ -17,7 +17,7 @@ use std::process::{Command, Output};
 mod toy_dataset;
 
 mod common;
-use common::{TINY_MODEL, TINY_TRAINING, file_tree as tree};
+use common::{TINY_MODEL, TINY_TRAINING, assert_same_files, file_tree as tree};
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
@@ -252,18 +252,7 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
     let mut args = generate_args(&out);
     args.push("--resume");
     ok(run(&args));
-    let resumed = tree(&out);
-    assert_eq!(
-        resumed.keys().collect::<Vec<_>>(),
-        files.keys().collect::<Vec<_>>(),
-        "same files as the uninterrupted run"
-    );
-    for (path, bytes) in &files {
-        assert!(
-            &resumed[path] == bytes,
-            "{path} differs from the uninterrupted run's"
-        );
-    }
+    assert_same_files(&files, &tree(&out), "the uninterrupted run against the resumed one");
     ok(run(&["verify", out.to_str().unwrap(), "--quiet"]));
 }
 

@@ -1,7 +1,7 @@
 //! End-to-end tests of `parallax generate`, `merge` and `verify` (small images, few pairs).
 
 mod common;
-use common::{file_tree as tree, parallax, succeeded as ok};
+use common::{assert_same_files, file_tree as tree, parallax, succeeded as ok};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -26,20 +26,7 @@ fn generate(out: &Path, pairs: u32, extra: &[&str]) -> Output {
 }
 
 fn assert_same_tree(a: &Path, b: &Path) {
-    let (ta, tb) = (tree(a), tree(b));
-    assert_eq!(
-        ta.keys().collect::<Vec<_>>(),
-        tb.keys().collect::<Vec<_>>(),
-        "same file names"
-    );
-    for (path, bytes) in &ta {
-        assert!(
-            bytes == &tb[path],
-            "{path} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
+    assert_same_files(&tree(a), &tree(b), &format!("{} against {}", a.display(), b.display()));
 }
 
 fn labels_in(dir: &Path) -> usize {

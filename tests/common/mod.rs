@@ -81,6 +81,19 @@ pub fn file_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
+/// Assert that two file trees (see [`file_tree`]) hold the same names and bytes; `what` names
+/// the two sides in the failure message.
+pub fn assert_same_files(expected: &BTreeMap<String, Vec<u8>>, actual: &BTreeMap<String, Vec<u8>>, what: &str) {
+    assert_eq!(
+        expected.keys().collect::<Vec<_>>(),
+        actual.keys().collect::<Vec<_>>(),
+        "same file names ({what})"
+    );
+    for (path, bytes) in expected {
+        assert!(&actual[path] == bytes, "{path} differs ({what})");
+    }
+}
+
 /// A tiny convolutional network (JSON model config) that trains in seconds in the tests.
 pub const TINY_MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
   {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":32}]}"#;
