@@ -199,8 +199,7 @@ pub fn generate(
     });
     writer_result?;
     for maker in &makers {
-        summary.make.solo_renders += maker.timings.solo_renders;
-        summary.make.full_renders += maker.timings.full_renders;
+        summary.make.renders += maker.timings.renders;
         summary.make.other += maker.timings.other;
     }
 

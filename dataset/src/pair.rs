@@ -4,8 +4,8 @@
 //! Validity (in this order, each failure counted by reason and re-drawn from the same RNG):
 //! 1. `camera_in_geometry`: a camera centre inside or within `camera_margin_m` of geometry
 //!    (analytic, see [`crate::clearance`]);
-//! 2. `target_too_small`: the target alone (everything else hidden) covers fewer than
-//!    `min_target_pixels` pixels in a view;
+//! 2. `target_too_small`: the target's silhouette (the target alone, everything else ignored)
+//!    covers fewer than `min_target_pixels` pixels in a view;
 //! 3. `target_occluded`: more than `max_occluded_percent` of those pixels are hidden by other
 //!    geometry in the full render;
 //! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
@@ -13,7 +13,10 @@
 //! 5. `board_corner_not_visible` (`recipe.calibration` only): a board corner is not on the board
 //!    at least 2 px inside a view.
 //!
-//! With a `recipe.lens` every render (target-only and full) is a margin render warped to the
+//! Each view is one render: colour, depth and ids, plus the target's silhouette drawn in the
+//! same submission ([`Passes::silhouette`]) — cheaper than a separate target-only render.
+//!
+//! With a `recipe.lens` every render is a margin render warped to the
 //! distorted image before these checks, and projections go through the lens
 //! ([`crate::optics`]); `recipe.sensor` effects are applied to an accepted pair's colour images.
 
@@ -57,10 +60,8 @@ pub struct MadePair {
 /// Where the time of making pairs went (console summary and benchmark only).
 #[derive(Debug, Clone, Default)]
 pub struct MakeTimings {
-    /// Target-only id renders (visibility reference).
-    pub solo_renders: Duration,
-    /// Full colour + depth + id renders.
-    pub full_renders: Duration,
+    /// Full renders: colour, depth, ids and the target's silhouette.
+    pub renders: Duration,
     /// Everything else (sampling, clearance, pixel statistics, labels).
     pub other: Duration,
 }
@@ -74,7 +75,6 @@ pub struct PairMaker {
     obstacles: Obstacles,
     lighting: Lighting,
     full: RenderOptions,
-    solo: RenderOptions,
     seed: u64,
     format: ImageFormat,
     randomizer: Randomizer,
@@ -109,16 +109,6 @@ impl PairMaker {
             shadow_map_size,
             passes: Passes::default(),
         };
-        let solo = RenderOptions {
-            msaa: 1,
-            shadows: false,
-            shadow_map_size,
-            passes: Passes {
-                color: false,
-                depth: false,
-                ids: true,
-            },
-        };
         Ok(Self {
             obstacles,
             randomizer,
@@ -129,7 +119,6 @@ impl PairMaker {
             renderer,
             sampler,
             full,
-            solo,
             seed: run.seed,
             format: run.image_format,
             timings: MakeTimings::default(),
@@ -149,9 +138,9 @@ impl PairMaker {
     /// Make pair `index`: draws from its own RNG until a draw passes every check.
     pub fn make(&mut self, index: u64) -> Result<MadePair> {
         let started = Instant::now();
-        let (solo0, full0) = (self.timings.solo_renders, self.timings.full_renders);
+        let full0 = self.timings.renders;
         let result = self.make_inner(index);
-        let rendering = (self.timings.solo_renders - solo0) + (self.timings.full_renders - full0);
+        let rendering = self.timings.renders - full0;
         self.timings.other += started.elapsed().saturating_sub(rendering);
         result
     }
@@ -177,7 +166,7 @@ impl PairMaker {
         let reject = |rejections: &mut BTreeMap<String, u32>, reason: &str| {
             *rejections.entry(reason.to_string()).or_insert(0) += 1
         };
-        let (solo, full) = (self.solo.clone(), self.full.clone());
+        let mut full = self.full.clone();
         for attempt_no in 1..=validity.max_attempts {
             let mut draw = match self.optics.calibration() {
                 Some(board) => board.draw(slot, &pair.intrinsics, &mut rng)?,
@@ -200,36 +189,29 @@ impl PairMaker {
             );
             let target_id = (draw.target + 1) as u16;
 
-            let visible: Vec<bool> = (0..self.scene.objects.len())
-                .map(|i| i == draw.target)
-                .collect();
+            // Both views back to back: the renderer reuses the sun's shadow map.
+            full.passes.silhouette = Some(draw.target);
             let t = Instant::now();
-            let mut solo_pixels = [0u64; 2];
-            for (k, camera) in draw.cameras.iter().enumerate() {
-                let frame = self.render(camera, &solo, transforms.as_deref(), Some(&visible), None)?;
-                solo_pixels[k] = count(&frame.ids, target_id);
-            }
-            self.timings.solo_renders += t.elapsed();
-            if solo_pixels
+            let (vis, lit) = (full_visible.as_deref(), Some(&pair));
+            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), vis, lit)?;
+            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), vis, lit)?;
+            self.timings.renders += t.elapsed();
+            let mut frames = [f1, f2];
+            // The silhouettes are only the reference for these counts: not kept in the pair.
+            let silhouette_pixels =
+                frames.each_mut().map(|f| count(&std::mem::take(&mut f.silhouette), target_id));
+            if silhouette_pixels
                 .iter()
                 .any(|&n| n < u64::from(validity.min_target_pixels))
             {
                 reject(&mut rejections, REJECTION_REASONS[1]);
                 continue;
             }
-
-            // Both full views back to back: the renderer reuses the sun's shadow map.
-            let t = Instant::now();
-            let (vis, lit) = (full_visible.as_deref(), Some(&pair));
-            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), vis, lit)?;
-            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), vis, lit)?;
-            self.timings.full_renders += t.elapsed();
-            let frames = [f1, f2];
             let visible_pixels = [
                 count(&frames[0].ids, target_id),
                 count(&frames[1].ids, target_id),
             ];
-            let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / solo_pixels[k] as f64);
+            let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / silhouette_pixels[k] as f64);
             if fractions
                 .iter()
                 .any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent)
@@ -248,7 +230,6 @@ impl PairMaker {
                     continue;
                 }
             }
-            let mut frames = frames;
             let sensor = optics::effects::apply_to_views(self.optics.sensor(), self.seed, camera_pair, &mut frames)?;
             let mut label = self.label(index, &draw, attempt_no, rejections, fractions, visible_pixels)?;
             for (c, s) in label.cameras.iter_mut().zip(sensor.iter().flatten()) {

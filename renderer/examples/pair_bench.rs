@@ -1,10 +1,10 @@
 //! Renderer-only pair throughput on the built-in thesis rooms, the way `parallax generate`
-//! renders a pair: per view a target-only ids render (validity) and a full colour + depth + ids
-//! render; the lighting changes every pair, so the sun's shadow map is drawn once per pair.
+//! renders a pair: per view one colour + depth + ids render with the target's silhouette
+//! (validity); the lighting changes every pair, so the sun's shadow map is drawn once per pair.
 //!
 //! `cargo run --release -p renderer --example pair_bench -- [PAIRS] [WIDTH HEIGHT] [MSAA] [SHADOWS 0/1] [vulkan|gl] [vary|fixed]`
 //!
-//! Prints pairs/s and the split between the solo and full renders. Cameras follow the thesis rig
+//! Prints pairs/s, wall and process-CPU ms per pair. Cameras follow the thesis rig
 //! (X 0.6–8.6 m in front of the target, 1 m baseline, Z 0.75–2 m) from a fixed LCG, so runs are
 //! comparable.
 
@@ -79,27 +79,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             color: true,
             depth: !color_only,
             ids: !color_only,
-        },
-        ..Default::default()
-    };
-    let solo = RenderOptions {
-        msaa: 1,
-        shadows: false,
-        passes: Passes {
-            color: false,
-            depth: false,
-            ids: true,
+            silhouette: None,
         },
         ..Default::default()
     };
     let mut rng = Lcg(7);
     let mut checksum = 0u64;
-    let (mut solo_time, mut full_time) = (Duration::ZERO, Duration::ZERO);
+    let mut render_time = Duration::ZERO;
     let mut cpu_start = 0.0;
     for p in 0..pairs + 2 {
         if p == 2 {
             // Two warm-up pairs: target allocation and first pipeline use.
-            (solo_time, full_time) = (Duration::ZERO, Duration::ZERO);
+            render_time = Duration::ZERO;
             cpu_start = cpu_seconds();
         }
         let (target, centre) = targets[p % targets.len()];
@@ -133,49 +124,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
         }
-        let visible: Vec<bool> = (0..scene.objects.len()).map(|i| i == target).collect();
+        let mut options = full.clone();
+        options.passes.silhouette = (!color_only).then_some(target);
         let t = Instant::now();
         for camera in &cameras {
             let view = View {
                 camera,
                 lighting: &lighting,
-                options: &solo,
-                object_transforms: None,
-                visible: Some(&visible),
-                materials: &[],
-            };
-            let frame = renderer.render(&gpu, &view)?;
-            checksum += frame
-                .ids
-                .iter()
-                .filter(|&&id| id as usize == target + 1)
-                .count() as u64;
-        }
-        solo_time += t.elapsed();
-        let t = Instant::now();
-        for camera in &cameras {
-            let view = View {
-                camera,
-                lighting: &lighting,
-                options: &full,
+                options: &options,
                 object_transforms: None,
                 visible: None,
                 materials: &[],
             };
             let frame = renderer.render(&gpu, &view)?;
             checksum += frame.rgb.iter().map(|&b| u64::from(b)).sum::<u64>();
+            checksum += frame.silhouette.iter().filter(|&&id| id != 0).count() as u64;
         }
-        full_time += t.elapsed();
+        render_time += t.elapsed();
     }
     let cpu_ms = (cpu_seconds() - cpu_start) * 1e3 / pairs as f64;
-    let total = solo_time + full_time;
+    let total = render_time;
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "{width}x{height} msaa {msaa} shadows {shadows} {backend:?}: {:.1} pairs/s ({:.1} ms/pair: solo {:.1}, full {:.1}; CPU {cpu_ms:.1} ms/pair) checksum {checksum} load {}",
+        "{width}x{height} msaa {msaa} shadows {shadows} {backend:?}: {:.1} pairs/s ({:.1} ms/pair; CPU {cpu_ms:.1} ms/pair) checksum {checksum} load {}",
         pairs as f64 / total.as_secs_f64(),
         total.as_secs_f64() * 1e3 / pairs as f64,
-        solo_time.as_secs_f64() * 1e3 / pairs as f64,
-        full_time.as_secs_f64() * 1e3 / pairs as f64,
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()

@@ -65,6 +65,11 @@ pub struct Passes {
     pub depth: bool,
     /// Instance ids.
     pub ids: bool,
+    /// Also draw this object (scene index) alone into [`Frame::silhouette`]: every pixel its
+    /// geometry covers, whatever hides it and whatever `View::visible` says. Drawn in the same
+    /// submission as the other passes, it replaces a separate target-only render when
+    /// measuring how much of an object is occluded.
+    pub silhouette: Option<usize>,
 }
 
 impl Default for Passes {
@@ -73,6 +78,7 @@ impl Default for Passes {
             color: true,
             depth: true,
             ids: true,
+            silhouette: None,
         }
     }
 }
@@ -111,6 +117,9 @@ pub struct Frame {
     pub depth: Vec<f32>,
     /// Instance ids: 0 = background, object `i` → `i + 1` (empty unless the id pass ran).
     pub ids: Vec<u16>,
+    /// The [`Passes::silhouette`] object's id (index + 1) where its geometry covers the pixel
+    /// centre, ignoring occluders; 0 elsewhere (empty unless requested).
+    pub silhouette: Vec<u16>,
 }
 
 impl Frame {

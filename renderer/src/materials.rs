@@ -317,11 +317,17 @@ impl Overrides {
         let mut resolved = Vec::with_capacity(overrides.len());
         for (k, o) in overrides.iter().enumerate() {
             let mesh = &scene.meshes[scene.objects[o.object].meshes[o.mesh]];
+            let textured = match o.texture {
+                crate::TextureChoice::Keep => mesh.textured,
+                crate::TextureChoice::Remove => false,
+                crate::TextureChoice::Use(_) => true,
+            };
             let block = material_block(
                 o.base_color,
                 o.metallic,
                 o.roughness,
                 mesh.double_sided,
+                textured,
                 o.uv_scale,
             );
             self.staging[k * stride..][..block.len() * 4]

@@ -1,5 +1,7 @@
-//! Bind group layouts and the render pipelines (created once per renderer).
+//! Bind group layouts and the render pipelines: most created once per renderer, the lit colour
+//! ones per light configuration on first use.
 
+use std::collections::HashMap;
 use std::num::NonZeroU64;
 
 /// Colour target: 8-bit sRGB (the hardware encodes linear shader output).
@@ -7,6 +9,8 @@ pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrg
 /// Label target: x = planar depth as f32 bits, y = instance id. GL cannot render R32Float, and
 /// integer targets are never multisampled, so labels are exact at pixel centres.
 pub const LABELS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
+/// Silhouette target: the object's instance id where it covers the pixel (ids are u16).
+pub const SILHOUETTE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Uint;
 /// Visibility depth buffer and shadow map format.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -36,10 +40,28 @@ pub struct Pipelines {
     /// meshes: the same depth map at about half the fragments), `[1]` draws every face.
     pub shadow: [wgpu::RenderPipeline; 2],
     pub labels: [wgpu::RenderPipeline; 2],
-    /// 4× multisampled colour only.
-    pub color_msaa: [wgpu::RenderPipeline; 2],
-    /// Single-sample colour + labels in one pass.
-    pub color_and_labels: [wgpu::RenderPipeline; 2],
+    /// One object's ids with no depth test (no depth attachment at all).
+    pub silhouette: [wgpu::RenderPipeline; 2],
+    /// Lit colour pipelines by configuration, compiled on first use.
+    color: HashMap<ColorKey, [wgpu::RenderPipeline; 2]>,
+    module: wgpu::ShaderModule,
+    color_layout: wgpu::PipelineLayout,
+}
+
+/// What a lit colour pipeline is specialised for. The light counts are the shader's `SUNS` and
+/// `LOCAL_LIGHTS` override constants: llvmpipe runs a loop's body at least once even when no
+/// lane needs it, and with constant counts the compiler unrolls the light loops (about a fifth
+/// of the CPU time of a colour view in the thesis rooms, one sun).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ColorKey {
+    /// `true`: 4× multisampled colour only; `false`: single-sample colour + labels in one pass.
+    pub msaa: bool,
+    /// Sun lights (they come first in the frame's light list).
+    pub suns: u32,
+    /// Point and spot lights, after the suns.
+    pub local_lights: u32,
+    /// Whether the frame uses the sun's shadow map (the shader's `SHADOWS`).
+    pub shadows: bool,
 }
 
 /// MSAA sample count of the multisampled colour pass.
@@ -189,7 +211,6 @@ impl Pipelines {
             ],
             immediate_size: 0,
         });
-        let vertex_buffers = [Some(vertex_layout())];
         let make = |label: &str,
                     layout: &wgpu::PipelineLayout,
                     vs: &str,
@@ -197,45 +218,24 @@ impl Pipelines {
                     primitive: wgpu::PrimitiveState,
                     depth: Option<wgpu::DepthStencilState>,
                     samples: u32| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers: &vertex_buffers,
+            build(
+                device,
+                &module,
+                Stage {
+                    label,
+                    layout,
+                    vs,
+                    fs,
+                    constants: &[],
                 },
                 primitive,
-                depth_stencil: depth,
-                multisample: wgpu::MultisampleState {
-                    count: samples,
-                    ..Default::default()
-                },
-                fragment: fs.map(|(entry, targets)| wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+                depth,
+                samples,
+            )
         };
-        let color_target = Some(wgpu::ColorTargetState {
-            format: COLOR_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
-        let labels_target = Some(wgpu::ColorTargetState {
-            format: LABELS_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
+        let labels_target = target(LABELS_FORMAT);
         let no_bias = wgpu::DepthBiasState::default();
         let greater = wgpu::CompareFunction::Greater;
-        // Shadow casters: no culling (open meshes and single planes must cast too) and a
-        // slope-scaled bias against acne on surfaces grazing the light.
         // Shadow casters: a slope-scaled bias against acne on surfaces grazing the light. Open
         // meshes and single planes must cast from both sides; closed ones only need the side
         // facing the light, the nearest to it.
@@ -276,33 +276,123 @@ impl Pipelines {
                 1,
             )
         });
-        let color_msaa = variants(&|ds| {
+        let silhouette_target = target(SILHOUETTE_FORMAT);
+        // The labels vertex shader, as target-only id renders used: the same clip positions,
+        // so the same covered pixels.
+        let silhouette = variants(&|ds| {
             make(
-                "colour msaa",
-                &color_layout,
-                "vs_color",
-                Some(("fs_color", &[color_target.clone()])),
+                "silhouette",
+                &shadow_layout,
+                "vs_labels",
+                Some(("fs_silhouette", &[silhouette_target.clone()])),
                 primitive(ds),
-                visibility_depth(no_bias, greater),
-                MSAA_SAMPLES,
-            )
-        });
-        let color_and_labels = variants(&|ds| {
-            make(
-                "colour + labels",
-                &color_layout,
-                "vs_color",
-                Some(("fs_both", &[color_target.clone(), labels_target.clone()])),
-                primitive(ds),
-                visibility_depth(no_bias, greater),
+                None,
                 1,
             )
         });
         Self {
             shadow,
             labels,
-            color_msaa,
-            color_and_labels,
+            silhouette,
+            color: HashMap::new(),
+            module,
+            color_layout,
         }
     }
+
+    /// The lit colour pipelines for `key` (`[double_sided as usize]`), compiled on first use.
+    /// Pipelines are reference-counted handles: the clones share the compiled pipeline.
+    pub fn color(&mut self, device: &wgpu::Device, key: ColorKey) -> [wgpu::RenderPipeline; 2] {
+        let (module, layout) = (&self.module, &self.color_layout);
+        self.color
+            .entry(key)
+            .or_insert_with(|| {
+                let constants = [
+                    ("SUNS", f64::from(key.suns)),
+                    ("LOCAL_LIGHTS", f64::from(key.local_lights)),
+                    ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
+                ];
+                let color = target(COLOR_FORMAT);
+                let (label, fs, targets, samples) = if key.msaa {
+                    ("colour msaa", "fs_color", vec![color], MSAA_SAMPLES)
+                } else {
+                    ("colour + labels", "fs_both", vec![color, target(LABELS_FORMAT)], 1)
+                };
+                [false, true].map(|double_sided| {
+                    build(
+                        device,
+                        module,
+                        Stage {
+                            label,
+                            layout,
+                            vs: "vs_color",
+                            fs: Some((fs, &targets)),
+                            constants: &constants,
+                        },
+                        primitive(double_sided),
+                        visibility_depth(wgpu::DepthBiasState::default(), wgpu::CompareFunction::Greater),
+                        samples,
+                    )
+                })
+            })
+            .clone()
+    }
+}
+
+/// A colour target written whole, without blending.
+fn target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState {
+        format,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })
+}
+
+/// The shader stages of a pipeline.
+struct Stage<'a> {
+    label: &'a str,
+    layout: &'a wgpu::PipelineLayout,
+    vs: &'a str,
+    /// Fragment entry point and targets; `None` for depth-only pipelines.
+    fs: Option<(&'a str, &'a [Option<wgpu::ColorTargetState>])>,
+    /// Override constants of the fragment stage.
+    constants: &'a [(&'a str, f64)],
+}
+
+fn build(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    stage: Stage<'_>,
+    primitive: wgpu::PrimitiveState,
+    depth: Option<wgpu::DepthStencilState>,
+    samples: u32,
+) -> wgpu::RenderPipeline {
+    let vertex_buffers = [Some(vertex_layout())];
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(stage.label),
+        layout: Some(stage.layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(stage.vs),
+            compilation_options: Default::default(),
+            buffers: &vertex_buffers,
+        },
+        primitive,
+        depth_stencil: depth,
+        multisample: wgpu::MultisampleState {
+            count: samples,
+            ..Default::default()
+        },
+        fragment: stage.fs.map(|(entry, targets)| wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: stage.constants,
+                ..Default::default()
+            },
+            targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
 }

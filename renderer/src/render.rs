@@ -9,11 +9,11 @@ use crate::context::{AdapterDescription, Backend, Gpu};
 use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuScene, Uploader};
 use crate::materials::{MaterialBindings, Overrides, TextureSlots};
-use crate::pipelines::{DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines};
+use crate::pipelines::{ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines};
 use crate::projection;
 use crate::shadow::{self, ShadowKey};
 use crate::targets::{Targets, padded_row_bytes};
-use crate::{Frame, TextureId, View};
+use crate::{Frame, Passes, TextureId, View};
 
 /// Bytes a pixel of the largest readback buffer (the labels target: depth bits + ids).
 const READBACK_BYTES_PER_PIXEL: u32 = 8;
@@ -274,6 +274,17 @@ impl Renderer {
             self.overrides.bindings(&resolved)
         };
 
+        let labels_in_color_pass = msaa == 1 && passes.color;
+        let color_pipelines = passes.color.then(|| {
+            let suns = view.lighting.lights.iter().filter(|l| matches!(l, Light::Sun { .. })).count();
+            let key = ColorKey {
+                msaa: !labels_in_color_pass,
+                suns: suns as u32,
+                local_lights: (view.lighting.lights.len() - suns) as u32,
+                shadows: !matches!(plan, ShadowPlan::Off),
+            };
+            self.pipelines.color(&self.gpu.device, key)
+        });
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
         };
@@ -332,8 +343,7 @@ impl Renderer {
         let pipelines = &self.pipelines;
         let shadow_group = &self.shadow.bind_group;
 
-        let labels_in_color_pass = msaa == 1 && passes.color;
-        if passes.color {
+        if let Some(variants) = &color_pipelines {
             let (view_target, resolve, depth_view) =
                 match (&targets.color_msaa, &targets.depth_msaa) {
                     (Some(c), Some(d)) => (c, Some(&targets.color_view), d),
@@ -375,11 +385,6 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
             pass.set_bind_group(3, shadow_group, &[]);
-            let variants = if labels_in_color_pass {
-                &pipelines.color_and_labels
-            } else {
-                &pipelines.color_msaa
-            };
             draw_objects(&mut pass, scene, &order, Some(&materials), Some(variants));
         }
         if want_labels && !labels_in_color_pass {
@@ -400,6 +405,21 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
             draw_objects(&mut pass, scene, &order, None, Some(&pipelines.labels));
+        }
+        if let Some(object) = passes.silhouette {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("silhouette"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &targets.silhouette_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear_labels,
+                })],
+                depth_stencil_attachment: None,
+                ..Default::default()
+            });
+            pass.set_bind_group(0, &self.frame_bind_group, &[]);
+            draw_objects(&mut pass, scene, &[object], None, Some(&pipelines.silhouette));
         }
 
         let extent = wgpu::Extent3d {
@@ -430,9 +450,12 @@ impl Renderer {
         if want_labels {
             copy(&mut encoder, &targets.labels, &targets.labels_readback, 8);
         }
+        if passes.silhouette.is_some() {
+            copy(&mut encoder, &targets.silhouette, &targets.silhouette_readback, 2);
+        }
         self.gpu.queue.submit([encoder.finish()]);
 
-        let frame = self.read_back(passes.color, passes.depth, passes.ids, width, height);
+        let frame = self.read_back(passes, width, height);
         // Errors wgpu reported for this frame win over a readback failure they caused.
         self.gpu.take_errors()?;
         let frame = frame?;
@@ -464,6 +487,13 @@ impl Renderer {
             )));
         }
         let n = scene.objects.len();
+        if let Some(i) = options.passes.silhouette
+            && i >= n
+        {
+            return Err(Error::View(format!(
+                "silhouette of object {i} in a scene of {n} objects"
+            )));
+        }
         if let Some(t) = view.object_transforms
             && t.len() != n
         {
@@ -623,7 +653,11 @@ impl Renderer {
         );
         let mut shadow_index = u32::MAX;
         let mut count = 0usize;
-        for light in &view.lighting.lights {
+        // Suns first (the shader has one loop per kind); the first sun is the shadow caster.
+        let is_sun = |l: &&Light| matches!(l, Light::Sun { .. });
+        let lights = &view.lighting.lights;
+        let suns = lights.iter().filter(is_sun).count();
+        for light in lights.iter().filter(is_sun).chain(lights.iter().filter(|l| !is_sun(l))) {
             let base = 48 + count * 16;
             let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
                 Light::Sun {
@@ -689,28 +723,29 @@ impl Renderer {
         }
         block[44] = count as u32;
         block[45] = shadow_index;
+        block[46] = suns as u32;
         self.gpu
             .queue
             .write_buffer(&self.frame_uniforms, 0, bytemuck::cast_slice(&block));
     }
 
-    fn read_back(
-        &self,
-        color: bool,
-        depth: bool,
-        ids: bool,
-        width: u32,
-        height: u32,
-    ) -> Result<Frame> {
+    fn read_back(&self, passes: Passes, width: u32, height: u32) -> Result<Frame> {
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
         };
+        let Passes {
+            color,
+            depth,
+            ids,
+            silhouette,
+        } = passes;
         let labels = depth || ids;
         let (sender, receiver) = mpsc::channel();
         let mut pending = 0;
         for (wanted, buffer) in [
             (color, &targets.color_readback),
             (labels, &targets.labels_readback),
+            (silhouette.is_some(), &targets.silhouette_readback),
         ] {
             if wanted {
                 let sender = sender.clone();
@@ -737,6 +772,7 @@ impl Renderer {
             rgb: Vec::new(),
             depth: Vec::new(),
             ids: Vec::new(),
+            silhouette: Vec::new(),
         };
         if color {
             let pitch = padded_row_bytes(width, 4) as usize;
@@ -783,6 +819,21 @@ impl Renderer {
             }
             drop(mapped);
             targets.labels_readback.unmap();
+        }
+        if silhouette.is_some() {
+            let pitch = padded_row_bytes(width, 2) as usize;
+            let mapped = targets
+                .silhouette_readback
+                .get_mapped_range(..)
+                .map_err(|e| Error::Gpu(format!("reading the silhouette: {e}")))?;
+            frame.silhouette.reserve_exact(w * h);
+            for row in mapped.chunks_exact(pitch) {
+                frame
+                    .silhouette
+                    .extend(row[..w * 2].chunks_exact(2).map(|b| u16::from_ne_bytes([b[0], b[1]])));
+            }
+            drop(mapped);
+            targets.silhouette_readback.unmap();
         }
         Ok(frame)
     }

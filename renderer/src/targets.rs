@@ -1,7 +1,7 @@
 //! Size-dependent render targets and readback buffers, kept between frames and recreated only
 //! when the image size or the MSAA count changes.
 
-use crate::pipelines::{COLOR_FORMAT, DEPTH_FORMAT, LABELS_FORMAT, MSAA_SAMPLES};
+use crate::pipelines::{COLOR_FORMAT, DEPTH_FORMAT, LABELS_FORMAT, MSAA_SAMPLES, SILHOUETTE_FORMAT};
 
 /// Row pitch of texture→buffer copies (wgpu requires multiples of 256 bytes).
 pub fn padded_row_bytes(width: u32, bytes_per_pixel: u32) -> u32 {
@@ -27,8 +27,12 @@ pub struct Targets {
     pub labels_view: wgpu::TextureView,
     /// Single-sample visibility depth (labels pass, and colour pass without MSAA).
     pub depth_view: wgpu::TextureView,
+    /// One object's silhouette (ids), single-sample.
+    pub silhouette: wgpu::Texture,
+    pub silhouette_view: wgpu::TextureView,
     pub color_readback: wgpu::Buffer,
     pub labels_readback: wgpu::Buffer,
+    pub silhouette_readback: wgpu::Buffer,
 }
 
 fn texture(
@@ -89,6 +93,7 @@ impl Targets {
         let color = texture(device, "colour", width, height, 1, COLOR_FORMAT, copy);
         let labels = texture(device, "labels", width, height, 1, LABELS_FORMAT, copy);
         let depth = texture(device, "depth", width, height, 1, DEPTH_FORMAT, attach);
+        let silhouette = texture(device, "silhouette", width, height, 1, SILHOUETTE_FORMAT, copy);
         let readback = |label: &str, bytes_per_pixel: u32| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -108,8 +113,11 @@ impl Targets {
             labels_view: labels.create_view(&Default::default()),
             labels,
             depth_view: depth.create_view(&Default::default()),
+            silhouette_view: silhouette.create_view(&Default::default()),
+            silhouette,
             color_readback: readback("colour readback", 4),
             labels_readback: readback("labels readback", 8),
+            silhouette_readback: readback("silhouette readback", 2),
         }
     }
 }

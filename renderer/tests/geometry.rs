@@ -153,6 +153,7 @@ fn per_view_transform_override_and_visibility_are_honoured() {
             color: false,
             depth: true,
             ids: true,
+            silhouette: None,
         },
         ..Default::default()
     };
@@ -405,5 +406,154 @@ fn renderer_material(c: [f32; 3]) -> scenes::Material {
         base_color: [c[0], c[1], c[2], 1.0],
         metallic: 1.0,
         ..Default::default()
+    }
+}
+
+/// The silhouette pass sees the whole object whatever hides it: it equals a render of the
+/// object alone, pixel for pixel, at both MSAA counts, on a width whose readback rows are padded.
+#[test]
+fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
+    let Some(monkey) = scenes::assets::builtin("monkey-head") else {
+        panic!("the monkey head is built in");
+    };
+    let monkey = (*monkey[0]).clone();
+    let scene = scene(
+        vec![
+            (
+                "monkey",
+                monkey,
+                Mat4::from_scale_rotation_translation(
+                    Vec3::splat(0.8),
+                    Quat::from_rotation_z(-90f32.to_radians()),
+                    Vec3::new(3.0, 0.0, 0.5),
+                ),
+            ),
+            // In front of the monkey's left half.
+            (
+                "occluder",
+                primitives::cuboid([0.1, 0.4, 0.8], colored([0.2, 0.8, 0.2])),
+                Mat4::from_translation(Vec3::new(2.0, 0.25, 0.5)),
+            ),
+            // Facing away from the camera: only drawn because it is double-sided.
+            (
+                "double-sided plane",
+                primitives::plane(
+                    0.5,
+                    0.5,
+                    scenes::Material {
+                        double_sided: true,
+                        ..colored([0.5, 0.5, 0.9])
+                    },
+                ),
+                Mat4::from_rotation_translation(
+                    Quat::from_rotation_y(90f32.to_radians()),
+                    Vec3::new(3.5, -0.9, 0.4),
+                ),
+            ),
+        ],
+        Lighting::default(),
+        [0.1, 0.1, 0.1],
+    );
+    let camera = Camera::look_at(
+        Intrinsics::centred(500, 120, 200.0),
+        DVec3::new(0.0, 0.0, 0.6),
+        DVec3::new(3.0, 0.0, 0.5),
+    )
+    .unwrap();
+    let options = |msaa: u32, passes: Passes| RenderOptions {
+        msaa,
+        shadow_map_size: 256,
+        passes,
+        ..Default::default()
+    };
+    let ids_only = Passes {
+        color: false,
+        depth: false,
+        ids: true,
+        silhouette: None,
+    };
+    for (backend, mut r) in renderers() {
+        let gpu = r.upload(&scene).unwrap();
+        for object in [0usize, 2] {
+            let id = object as u16 + 1;
+            let alone: Vec<bool> = (0..3).map(|i| i == object).collect();
+            let solo = r
+                .render(
+                    &gpu,
+                    &View {
+                        camera: &camera,
+                        lighting: &scene.lighting,
+                        options: &options(1, ids_only),
+                        object_transforms: None,
+                        visible: Some(&alone),
+                        materials: &[],
+                    },
+                )
+                .unwrap();
+            let expected: Vec<u16> = solo.ids.iter().map(|&v| if v == id { id } else { 0 }).collect();
+            let covered = expected.iter().filter(|&&v| v == id).count();
+            assert!(covered > 500, "{backend:?}: object {object} covers only {covered} px");
+            for msaa in [1, 4] {
+                let passes = Passes {
+                    silhouette: Some(object),
+                    ..Passes::default()
+                };
+                let frame = render(&mut r, &gpu, &scene, &camera, &options(msaa, passes));
+                let what = format!("{backend:?} msaa {msaa} object {object}");
+                assert_eq!(frame.silhouette.len(), 500 * 120, "{what}");
+                assert!(
+                    frame.silhouette == expected,
+                    "{what}: {} of {} pixels differ from the target-only render",
+                    frame.silhouette.iter().zip(&expected).filter(|(a, b)| a != b).count(),
+                    expected.len()
+                );
+                // Every visible pixel of the object is in its silhouette.
+                let visible = frame.ids.iter().filter(|&&v| v == id).count();
+                assert!(
+                    frame.ids.iter().zip(&frame.silhouette).all(|(&v, &s)| v != id || s == id),
+                    "{what}: a visible pixel lies outside the silhouette"
+                );
+                if object == 0 {
+                    assert!(
+                        visible * 10 < covered * 9,
+                        "{what}: the occluder should hide over 10 % ({visible} of {covered} visible)"
+                    );
+                }
+            }
+            // Hidden from the view, the object still has its silhouette; no other pass needed.
+            let hidden: Vec<bool> = (0..3).map(|i| i != object).collect();
+            let only = Passes {
+                color: false,
+                depth: false,
+                ids: false,
+                silhouette: Some(object),
+            };
+            let frame = r
+                .render(
+                    &gpu,
+                    &View {
+                        camera: &camera,
+                        lighting: &scene.lighting,
+                        options: &options(1, only),
+                        object_transforms: None,
+                        visible: Some(&hidden),
+                        materials: &[],
+                    },
+                )
+                .unwrap();
+            assert!(frame.ids.is_empty() && frame.rgb.is_empty(), "{backend:?}: passes not asked for");
+            assert_eq!(frame.silhouette, expected, "{backend:?}: silhouette of a hidden object");
+        }
+        let bad = options(1, Passes { silhouette: Some(3), ..Passes::default() });
+        let view = View {
+            camera: &camera,
+            lighting: &scene.lighting,
+            options: &bad,
+            object_transforms: None,
+            visible: None,
+            materials: &[],
+        };
+        let err = r.render(&gpu, &view).unwrap_err().to_string();
+        assert!(err.contains("silhouette of object 3"), "{backend:?}: {err}");
     }
 }

@@ -346,6 +346,7 @@ fn renders_are_deterministic_and_independent_of_previous_views() {
                     color: false,
                     depth: false,
                     ids: true,
+                    silhouette: None,
                 },
                 ..Default::default()
             },

@@ -51,8 +51,10 @@ pub struct Args {
     /// Graphics backend: auto (Vulkan, then GL), vulkan or gl.
     #[arg(long, default_value = "auto")]
     pub backend: renderer::Backend,
-    /// Colour samples per pixel (1 or 4).
-    #[arg(long, default_value_t = 4)]
+    /// Colour samples per pixel (1 or 4). With 1 every colour pixel shows the surface its depth
+    /// and id labels name (labels are sampled at pixel centres); 4 smooths object edges in the
+    /// colour images at about 2.5× the render time.
+    #[arg(long, default_value_t = 1)]
     pub msaa: u32,
     /// Render without the sun's shadow map.
     #[arg(long)]
@@ -268,9 +270,8 @@ pub fn print_summary(
         reasons.join(", ")
     );
     println!(
-        "time: target-only renders {:.2} s, full renders {:.2} s, sampling/checks {:.2} s; writer: encode {:.2} s, write+hash {:.2} s",
-        secs(s.make.solo_renders),
-        secs(s.make.full_renders),
+        "time: renders {:.2} s, sampling/checks {:.2} s; writer: encode {:.2} s, write+hash {:.2} s",
+        secs(s.make.renders),
         secs(s.make.other),
         secs(s.encode),
         secs(s.write)

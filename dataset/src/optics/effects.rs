@@ -94,6 +94,7 @@ mod tests {
             rgb,
             depth: vec![],
             ids: vec![],
+            silhouette: vec![],
         };
         [f.clone(), f]
     }

@@ -43,8 +43,8 @@ impl LensWarp {
         &self.render
     }
 
-    /// Warp a margin-render frame to the distorted image: colour bilinear, depth and ids
-    /// nearest (passes that did not run stay empty).
+    /// Warp a margin-render frame to the distorted image: colour bilinear, depth, ids and the
+    /// silhouette nearest (passes that did not run stay empty).
     pub fn apply(&self, frame: &Frame) -> Result<Frame> {
         if (frame.width, frame.height) != (self.render.width, self.render.height) {
             return Err(Error::InvalidArgument(format!(
@@ -62,17 +62,20 @@ impl LensWarp {
         } else {
             warp_depth(&self.map, &frame.depth)?
         };
-        let ids = if frame.ids.is_empty() {
-            Vec::new()
-        } else {
-            warp_ids(&self.map, &frame.ids)?
+        let nearest = |labels: &[u16]| {
+            if labels.is_empty() {
+                Ok(Vec::new())
+            } else {
+                warp_ids(&self.map, labels)
+            }
         };
         Ok(Frame {
             width: self.map.width(),
             height: self.map.height(),
             rgb,
             depth,
-            ids,
+            ids: nearest(&frame.ids)?,
+            silhouette: nearest(&frame.silhouette)?,
         })
     }
 }
@@ -157,8 +160,10 @@ mod tests {
             rgb: vec![7; 3 * n],
             depth: (0..n).map(|i| i as f32).collect(),
             ids: (0..n).map(|i| (i % 5) as u16).collect(),
+            silhouette: (0..n).map(|i| (i % 5) as u16).collect(),
         };
         let out = a.apply(&frame).unwrap();
+        assert_eq!(out.silhouette, out.ids, "the silhouette is warped like the ids");
         assert_eq!((out.width, out.height), (64, 48));
         assert!(out.rgb.iter().all(|&v| v == 7), "a flat colour stays flat");
         // Nearest sampling: every warped depth and id exists in the source, paired.
@@ -168,10 +173,12 @@ mod tests {
         let ids_only = Frame {
             rgb: vec![],
             depth: vec![],
+            silhouette: vec![],
             ..frame.clone()
         };
         let out = a.apply(&ids_only).unwrap();
-        assert!(out.rgb.is_empty() && out.depth.is_empty() && out.ids.len() == 64 * 48);
+        assert!(out.rgb.is_empty() && out.depth.is_empty() && out.silhouette.is_empty());
+        assert_eq!(out.ids.len(), 64 * 48);
         let wrong = Frame {
             width: r.width - 1,
             ..frame

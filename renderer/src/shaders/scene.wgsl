@@ -1,8 +1,15 @@
-// Scene shaders: shadow map, lit colour, and labels (planar depth bits + instance id).
+// Scene shaders: shadow map, lit colour, labels (planar depth bits + instance id), silhouettes.
 // Conventions: see docs/renderer.md. All colour maths in linear RGB; the colour target is sRGB.
 
 const PI: f32 = 3.14159265358979;
 const MAX_LIGHTS: u32 = 16u;
+// Light counts each colour pipeline is compiled for (`pipelines::ColorKey`): constant loop
+// counts let the compiler unroll the light loops, which llvmpipe would otherwise run at least
+// once even with no light of that kind.
+override SUNS: u32 = 0u;
+override LOCAL_LIGHTS: u32 = 0u;
+// Whether the frame has a shadow map: without one the lookups compile away.
+override SHADOWS: bool = false;
 
 struct Light {
     // x: kind (0 sun, 1 point, 2 spot), y: cos(inner angle), z: cos(outer angle).
@@ -21,7 +28,9 @@ struct Frame {
     ambient: vec4<f32>,
     // x: shadows on (1/0), y: PCF radius in texels, z: 1 / map size, w: normal offset (m).
     shadow: vec4<f32>,
-    // x: light count, y: index of the shadow-casting sun.
+    // x: light count, y: index of the shadow-casting sun (0, or none: u32 max), z: number of
+    // suns. Suns come first in `lights` (the shadow-casting one at 0), then point and spot
+    // lights.
     counts: vec4<u32>,
     lights: array<Light, MAX_LIGHTS>,
 }
@@ -37,7 +46,7 @@ struct Object {
 
 struct Material {
     base_color: vec4<f32>,
-    // x: metallic, y: perceptual roughness, z: double-sided (1/0).
+    // x: metallic, y: perceptual roughness, z: double-sided (1/0), w: textured (1/0).
     params: vec4<f32>,
     // xy: UV scale (per-view overrides tile textures; 1 = unchanged).
     uv_scale: vec4<f32>,
@@ -89,6 +98,12 @@ fn fs_labels(in: LabelsOut) -> @location(0) vec2<u32> {
     return vec2<u32>(bitcast<u32>(in.z_cam), in.id);
 }
 
+// One object's silhouette: its id wherever it covers the pixel, drawn with no depth test.
+@fragment
+fn fs_silhouette(in: LabelsOut) -> @location(0) u32 {
+    return in.id;
+}
+
 // ---------------------------------------------------------------- colour
 
 struct ColorOut {
@@ -116,23 +131,12 @@ fn vs_color(v: VertexIn) -> ColorOut {
 }
 
 // Software rasterisers (llvmpipe, which Mesa's lavapipe uses) run both sides of every `if`
-// with lanes masked off; only a loop stops once no lane needs another iteration. So the shadow
-// taps are one loop whose per-fragment length is 0 where no lookup is needed (shadows off,
-// outside the map, surface facing away from the sun) and 4 where the kernel's corner taps
-// agree (fully lit or fully shadowed, far from a penumbra).
-
-// Offset in taps of tap `t` of an n×n kernel: the four corners first, then the other cells in
-// row-major order.
-fn kernel_cell(t: i32, n: i32) -> vec2<i32> {
-    let last = n - 1;
-    if t < 4 {
-        return vec2<i32>(select(0, last, (t & 1) == 1), select(0, last, t >= 2));
-    }
-    // Row-major index among all cells, skipping the corners 0, n−1, n(n−1), n²−1.
-    let k = t - 4;
-    let m = k + select(select(3, 2, k < n - 2 + n * (n - 2)), 1, k < n - 2);
-    return vec2<i32>(m % n, m / n);
-}
+// with lanes masked off, even when the condition is uniform; a loop runs as many iterations as
+// its busiest lane needs, but at least one (measured: an empty loop costs one masked pass
+// through its body). So the shadow
+// taps are loops whose per-fragment length is 0 where no lookup is needed (shadows off,
+// outside the map, surface facing away from the sun), 4 corner taps where those agree (fully
+// lit or fully shadowed, far from a penumbra) and the whole kernel only in a penumbra.
 
 fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>, wanted: bool) -> f32 {
     // Normal offset keeps lit surfaces from shadowing themselves (acne).
@@ -140,26 +144,39 @@ fn shadow_factor(world_position: vec3<f32>, normal: vec3<f32>, wanted: bool) -> 
     let ndc = p.xyz / p.w;
     let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
     let inside = all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)) && ndc.z <= 1.0;
-    let on = wanted && frame.shadow.x >= 0.5 && inside;
+    let on = SHADOWS && wanted && frame.shadow.x >= 0.5 && inside;
     let reference = ndc.z - 0.0005;
     let radius = frame.shadow.y;
     // n×n taps spread over [−radius, radius] texels (n = 2..4 grows with the radius; one tap
     // when the radius is below a quarter texel); each tap is itself a 2×2 bilinear compare, so
     // few taps already give a smooth penumbra.
     let n = select(i32(clamp(round(radius) + 1.0, 2.0, 4.0)), 1, radius < 0.25);
-    let half = f32(n - 1) * 0.5;
+    let last = n - 1;
+    let half = f32(last) * 0.5;
     let step = select(radius * frame.shadow.z / max(half, 0.5), 0.0, n == 1);
-    let count = select(0, n * n, on);
     var lit = 0.0;
     var used = 0.0;
-    for (var t = 0; t < count; t++) {
-        if t == 4 && (lit == 0.0 || lit == 4.0) {
-            break;
-        }
-        let cell = kernel_cell(t, n);
+    // The kernel's corners first (the only tap when n = 1)...
+    let corners = select(0, min(n * n, 4), on);
+    for (var t = 0; t < corners; t++) {
+        let cell = vec2<i32>(select(0, last, (t & 1) == 1), select(0, last, t >= 2));
         let offset = (vec2<f32>(cell) - vec2<f32>(half)) * step;
         lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
         used += 1.0;
+    }
+    // ...then, only where they disagree (a penumbra), the other cells in row-major order.
+    // Cells are counted row by row: a division or modulo per tap would be emulated lane by
+    // lane in software.
+    let rows = select(0, n, on && n > 2 && lit > 0.0 && lit < 4.0);
+    for (var row = 0; row < rows; row++) {
+        for (var col = 0; col < n; col++) {
+            if (row == 0 || row == last) && (col == 0 || col == last) {
+                continue;
+            }
+            let offset = (vec2<f32>(f32(col), f32(row)) - vec2<f32>(half)) * step;
+            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, reference);
+            used += 1.0;
+        }
     }
     return select(1.0, lit / max(used, 1.0), on);
 }
@@ -181,7 +198,10 @@ fn shade(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, base: vec3<f32>, metallic: f3
     let k = a * 0.5;
     let g = (n_dot_v / (n_dot_v * (1.0 - k) + k)) * (n_dot_l / (n_dot_l * (1.0 - k) + k));
     let f0 = mix(vec3<f32>(0.04), base, metallic);
-    let f = f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - v_dot_h, 5.0);
+    // (1 − v·h)⁵ by multiplication: a software `pow` is an exp2 and a log2.
+    let x = 1.0 - v_dot_h;
+    let x2 = x * x;
+    let f = f0 + (vec3<f32>(1.0) - f0) * (x2 * x2 * x);
     let specular = d * g * f / max(4.0 * n_dot_l * n_dot_v, 1e-4);
     let diffuse = (vec3<f32>(1.0) - f) * (1.0 - metallic) * base / PI;
     return (diffuse + specular) * n_dot_l;
@@ -193,39 +213,39 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         // Only double-sided materials reach here with back faces (others are culled).
         n = -n;
     }
-    let texel = textureSample(base_texture, base_sampler, in.uv * material.uv_scale.xy);
+    // Untextured materials skip the fetch (it would return the white texel's 1.0): a loop of
+    // length 0 runs its body once, masked, which measured cheaper than an unconditional fetch;
+    // an `if` would always fetch on llvmpipe (see `shadow_factor`).
+    var texel = vec4<f32>(1.0);
+    let fetches = select(0, 1, material.params.w > 0.5);
+    for (var i = 0; i < fetches; i++) {
+        texel = textureSample(base_texture, base_sampler, in.uv * material.uv_scale.xy);
+    }
     let base = (material.base_color * texel * in.color).rgb;
     let metallic = clamp(material.params.x, 0.0, 1.0);
     let roughness = clamp(material.params.y, 0.0, 1.0);
     let v = normalize(frame.camera_position.xyz - in.world_position);
     let f0 = mix(vec3<f32>(0.04), base, metallic);
     var color = frame.ambient.rgb * (base * (1.0 - metallic) + f0);
-    let count = min(frame.counts.x, MAX_LIGHTS);
     // The shadow sun's lookups, once, outside the light loop (see `shadow_factor`). A surface
     // facing away from the sun gets nothing from it, so it needs no lookup.
-    let sun = min(frame.counts.y, MAX_LIGHTS - 1u);
-    let facing_sun = dot(n, -frame.lights[sun].direction.xyz) > 0.0;
-    let shadow = shadow_factor(in.world_position, n, frame.counts.y < count && facing_sun);
-    for (var i = 0u; i < count; i++) {
+    let facing_sun = SUNS > 0u && dot(n, -frame.lights[0].direction.xyz) > 0.0;
+    let shadow = shadow_factor(in.world_position, n, frame.counts.y == 0u && facing_sun);
+    // One loop per kind of light instead of an `if` on the kind (llvmpipe would run the code
+    // of every kind for every light), each with a constant count (see `SUNS`).
+    for (var i = 0u; i < min(SUNS, MAX_LIGHTS); i++) {
         let light = frame.lights[i];
-        let kind = light.kind.x;
-        var l: vec3<f32>;
-        var radiance = light.radiance.rgb;
-        if kind < 0.5 {
-            l = -light.direction.xyz;
-            if i == frame.counts.y {
-                radiance *= shadow;
-            }
-        } else {
-            let to_light = light.position.xyz - in.world_position;
-            let d2 = max(dot(to_light, to_light), 1e-8);
-            l = to_light * inverseSqrt(d2);
-            radiance /= d2;
-            if kind > 1.5 {
-                let cos_axis = dot(-l, light.direction.xyz);
-                radiance *= smoothstep(light.kind.z, light.kind.y, cos_axis);
-            }
-        }
+        let radiance = light.radiance.rgb * select(1.0, shadow, i == frame.counts.y);
+        color += radiance * shade(n, v, -light.direction.xyz, base, metallic, roughness);
+    }
+    for (var i = SUNS; i < min(SUNS + LOCAL_LIGHTS, MAX_LIGHTS); i++) {
+        let light = frame.lights[i];
+        let to_light = light.position.xyz - in.world_position;
+        let d2 = max(dot(to_light, to_light), 1e-8);
+        let l = to_light * inverseSqrt(d2);
+        // Spot lights (kind 2) fade across their cone; point lights (kind 1) shine everywhere.
+        let cone = smoothstep(light.kind.z, light.kind.y, dot(-l, light.direction.xyz));
+        let radiance = light.radiance.rgb / d2 * select(1.0, cone, light.kind.x > 1.5);
         color += radiance * shade(n, v, l, base, metallic, roughness);
     }
     return color;

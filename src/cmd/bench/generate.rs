@@ -17,8 +17,8 @@ pub struct Args {
     /// Pairs per measurement.
     #[arg(long, default_value_t = 60)]
     pub pairs: u64,
-    /// Colour samples per pixel (1 or 4).
-    #[arg(long, default_value_t = 4)]
+    /// Colour samples per pixel (1 or 4), as `generate --msaa`.
+    #[arg(long, default_value_t = 1)]
     pub msaa: u32,
     /// Graphics backend: auto, vulkan or gl.
     #[arg(long, default_value = "auto")]
@@ -101,11 +101,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if !args.json {
             println!(
                 "{key}: end-to-end {end_to_end:.1} pairs/s ({} render threads), render-only {render_only:.1} pairs/s (one thread)  \
-                 (per pair: target-only renders {:.1} ms, full renders {:.1} ms, sampling/checks {:.1} ms; \
+                 (per pair: renders {:.1} ms, sampling/checks {:.1} ms; \
                  writer thread: encode {:.1} ms, write+hash {:.1} ms; {} draws for {} pairs) on {} ({}), msaa {}",
                 args.render_threads,
-                per_pair_ms(timings.solo_renders),
-                per_pair_ms(timings.full_renders),
+                per_pair_ms(timings.renders),
                 per_pair_ms(timings.other),
                 per_pair_ms(summary.encode),
                 per_pair_ms(summary.write),
@@ -123,8 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "render_only_pairs_per_s": render_only,
                 "render_threads": args.render_threads,
                 "ms_per_pair": {
-                    "target_only_renders": per_pair_ms(timings.solo_renders),
-                    "full_renders": per_pair_ms(timings.full_renders),
+                    "renders": per_pair_ms(timings.renders),
                     "sampling_and_checks": per_pair_ms(timings.other),
                     "encode": per_pair_ms(summary.encode),
                     "write_and_hash": per_pair_ms(summary.write),

@@ -108,13 +108,14 @@ impl Plan {
         Ok(rel)
     }
 
-    /// `parallax generate SCENE --out OUT --pairs N --seed S` at the experiments' image size.
+    /// `parallax generate SCENE --out OUT --pairs N --seed S` at the experiments' image size,
+    /// 4× MSAA as in the documented runs (made before `generate` defaulted to 1).
     pub fn generate(&mut self, title: &str, scene: &str, out: &str, pairs: u64, seed: u64) -> anyhow::Result<()> {
         let (w, h) = RENDER_SIZE;
         let args = vec![
             "generate".into(), scene.into(), "--out".into(), out.into(), "--pairs".into(), pairs.to_string(),
             "--seed".into(), seed.to_string(), "--width".into(), w.to_string(), "--height".into(), h.to_string(),
-            "--backend".into(), backend_name(self.backend),
+            "--backend".into(), backend_name(self.backend), "--msaa".into(), "4".into(),
         ];
         self.runner.run(title, &args).map(|_| ())
     }
