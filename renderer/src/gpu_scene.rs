@@ -42,7 +42,8 @@ pub(crate) struct GpuMesh {
     /// The material's texture (white when it has none) and sampler, for overrides that keep it.
     pub texture_view: wgpu::TextureView,
     pub sampler: wgpu::Sampler,
-    /// Whether the material has a texture of its own (`texture_view` is not the white texel).
+    /// Whether the material has a texture of its own (`texture_view` is not the white texel):
+    /// picks the lit pipeline that samples it.
     pub textured: bool,
 }
 
@@ -225,7 +226,6 @@ impl Uploader<'_> {
                 m.metallic,
                 m.roughness,
                 m.double_sided,
-                m.base_color_texture.is_some(),
                 [1.0, 1.0],
             );
             let at = i * material_stride as usize;
@@ -379,14 +379,12 @@ fn is_closed_outward(mesh: &Mesh) -> bool {
 }
 
 /// The `Material` uniform block of `scene.wgsl`: base colour, (metallic, roughness,
-/// double-sided, textured), (uv scale). Untextured materials skip the texture fetch, whose
-/// result would be the white texel's 1.0 anyway.
+/// double-sided), (uv scale).
 pub(crate) fn material_block(
     base_color: [f32; 4],
     metallic: f32,
     roughness: f32,
     double_sided: bool,
-    textured: bool,
     uv_scale: [f32; 2],
 ) -> [f32; 12] {
     [
@@ -397,7 +395,7 @@ pub(crate) fn material_block(
         metallic,
         roughness,
         if double_sided { 1.0 } else { 0.0 },
-        if textured { 1.0 } else { 0.0 },
+        0.0,
         uv_scale[0],
         uv_scale[1],
         0.0,

@@ -177,6 +177,7 @@ pub(crate) struct Resolved {
     mesh: usize,
     key: GroupKey,
     offset: u32,
+    textured: bool,
 }
 
 /// The overrides' uniform buffer and bind-group cache.
@@ -327,7 +328,6 @@ impl Overrides {
                 o.metallic,
                 o.roughness,
                 mesh.double_sided,
-                textured,
                 o.uv_scale,
             );
             self.staging[k * stride..][..block.len() * 4]
@@ -387,6 +387,7 @@ impl Overrides {
                 mesh: o.mesh,
                 key,
                 offset,
+                textured,
             });
         }
         queue.write_buffer(&self.buffer, 0, &self.staging);
@@ -401,7 +402,7 @@ impl Overrides {
                 .filter_map(|r| {
                     self.groups
                         .get(&r.key)
-                        .map(|g| ((r.object, r.mesh), (g, r.offset)))
+                        .map(|g| ((r.object, r.mesh), (g, r.offset, r.textured)))
                 })
                 .collect(),
         }
@@ -416,7 +417,7 @@ impl Overrides {
 
 /// The material to bind for each drawn mesh of one view.
 pub(crate) struct MaterialBindings<'a> {
-    overrides: HashMap<(usize, usize), (&'a wgpu::BindGroup, u32)>,
+    overrides: HashMap<(usize, usize), (&'a wgpu::BindGroup, u32, bool)>,
 }
 
 impl<'a> MaterialBindings<'a> {
@@ -427,8 +428,9 @@ impl<'a> MaterialBindings<'a> {
         }
     }
 
-    /// Bind group and dynamic offset for mesh position `mesh` of `object` (`None`: the scene's).
-    pub fn get(&self, object: usize, mesh: usize) -> Option<(&'a wgpu::BindGroup, u32)> {
+    /// Bind group, dynamic offset and whether it has a texture, for mesh position `mesh` of
+    /// `object` (`None`: the scene's material).
+    pub fn get(&self, object: usize, mesh: usize) -> Option<(&'a wgpu::BindGroup, u32, bool)> {
         if self.overrides.is_empty() {
             return None;
         }

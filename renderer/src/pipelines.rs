@@ -42,16 +42,17 @@ pub struct Pipelines {
     pub labels: [wgpu::RenderPipeline; 2],
     /// One object's ids with no depth test (no depth attachment at all).
     pub silhouette: [wgpu::RenderPipeline; 2],
-    /// Lit colour pipelines by configuration, compiled on first use.
-    color: HashMap<ColorKey, [wgpu::RenderPipeline; 2]>,
+    /// Lit colour pipelines by configuration and `[variant]`, compiled on first use.
+    color: HashMap<(ColorKey, usize), wgpu::RenderPipeline>,
     module: wgpu::ShaderModule,
     color_layout: wgpu::PipelineLayout,
 }
 
-/// What a lit colour pipeline is specialised for. The light counts are the shader's `SUNS` and
-/// `LOCAL_LIGHTS` override constants: llvmpipe runs a loop's body at least once even when no
-/// lane needs it, and with constant counts the compiler unrolls the light loops (about a fifth
-/// of the CPU time of a colour view in the thesis rooms, one sun).
+/// What the lit colour pipelines of a frame are specialised for. The light counts are the
+/// shader's `SUNS` and `LOCAL_LIGHTS` override constants: llvmpipe runs a loop's body at least
+/// once even when no lane needs it, and with constant counts the compiler unrolls the light
+/// loops (about a fifth of the CPU time of a colour view in the thesis rooms, one sun). Per
+/// mesh a [`lit_variant`] adds culling and `TEXTURED`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ColorKey {
     /// `true`: 4× multisampled colour only; `false`: single-sample colour + labels in one pass.
@@ -300,17 +301,19 @@ impl Pipelines {
         }
     }
 
-    /// The lit colour pipelines for `key` (`[double_sided as usize]`), compiled on first use.
-    /// Pipelines are reference-counted handles: the clones share the compiled pipeline.
-    pub fn color(&mut self, device: &wgpu::Device, key: ColorKey) -> [wgpu::RenderPipeline; 2] {
+    /// The lit colour pipeline for `key` and [`lit_variant`] `variant`, compiled on first use.
+    /// Pipelines are reference-counted handles: the clone shares the compiled pipeline.
+    pub fn color(&mut self, device: &wgpu::Device, key: ColorKey, variant: usize) -> wgpu::RenderPipeline {
         let (module, layout) = (&self.module, &self.color_layout);
         self.color
-            .entry(key)
+            .entry((key, variant))
             .or_insert_with(|| {
+                let flag = |on: bool| if on { 1.0 } else { 0.0 };
                 let constants = [
                     ("SUNS", f64::from(key.suns)),
                     ("LOCAL_LIGHTS", f64::from(key.local_lights)),
-                    ("SHADOWS", if key.shadows { 1.0 } else { 0.0 }),
+                    ("SHADOWS", flag(key.shadows)),
+                    ("TEXTURED", flag(variant & 2 != 0)),
                 ];
                 let color = target(COLOR_FORMAT);
                 let (label, fs, targets, samples) = if key.msaa {
@@ -318,25 +321,29 @@ impl Pipelines {
                 } else {
                     ("colour + labels", "fs_both", vec![color, target(LABELS_FORMAT)], 1)
                 };
-                [false, true].map(|double_sided| {
-                    build(
-                        device,
-                        module,
-                        Stage {
-                            label,
-                            layout,
-                            vs: "vs_color",
-                            fs: Some((fs, &targets)),
-                            constants: &constants,
-                        },
-                        primitive(double_sided),
-                        visibility_depth(wgpu::DepthBiasState::default(), wgpu::CompareFunction::Greater),
-                        samples,
-                    )
-                })
+                build(
+                    device,
+                    module,
+                    Stage {
+                        label,
+                        layout,
+                        vs: "vs_color",
+                        fs: Some((fs, &targets)),
+                        constants: &constants,
+                    },
+                    primitive(variant & 1 != 0),
+                    visibility_depth(wgpu::DepthBiasState::default(), wgpu::CompareFunction::Greater),
+                    samples,
+                )
             })
             .clone()
     }
+}
+
+/// Index of the lit colour pipeline variant of a mesh: culling (double-sided) and whether its
+/// material samples a texture (`TEXTURED`; untextured ones compile the fetch away).
+pub fn lit_variant(double_sided: bool, textured: bool) -> usize {
+    usize::from(double_sided) | usize::from(textured) << 1
 }
 
 /// A colour target written whole, without blending.

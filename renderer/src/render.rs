@@ -9,7 +9,9 @@ use crate::context::{AdapterDescription, Backend, Gpu};
 use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuScene, Uploader};
 use crate::materials::{MaterialBindings, Overrides, TextureSlots};
-use crate::pipelines::{ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines};
+use crate::pipelines::{
+    ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines, lit_variant,
+};
 use crate::projection;
 use crate::shadow::{self, ShadowKey};
 use crate::targets::{Targets, padded_row_bytes};
@@ -283,7 +285,13 @@ impl Renderer {
                 local_lights: (view.lighting.lights.len() - suns) as u32,
                 shadows: !matches!(plan, ShadowPlan::Off),
             };
-            self.pipelines.color(&self.gpu.device, key)
+            let mut table: [Option<wgpu::RenderPipeline>; 4] = Default::default();
+            for variant in lit_variants(scene, &order, &materials) {
+                if table[variant].is_none() {
+                    table[variant] = Some(self.pipelines.color(&self.gpu.device, key, variant));
+                }
+            }
+            table
         });
         let Some(targets) = self.targets.as_ref() else {
             return Err(Error::Gpu("render targets missing".into()));
@@ -385,7 +393,7 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
             pass.set_bind_group(3, shadow_group, &[]);
-            draw_objects(&mut pass, scene, &order, Some(&materials), Some(variants));
+            draw_objects(&mut pass, scene, &order, Some(&materials), Pick::Lit(variants));
         }
         if want_labels && !labels_in_color_pass {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -404,7 +412,7 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &order, None, Some(&pipelines.labels));
+            draw_objects(&mut pass, scene, &order, None, Pick::Sides(&pipelines.labels));
         }
         if let Some(object) = passes.silhouette {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -419,7 +427,7 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &[object], None, Some(&pipelines.silhouette));
+            draw_objects(&mut pass, scene, &[object], None, Pick::Sides(&pipelines.silhouette));
         }
 
         let extent = wgpu::Extent3d {
@@ -935,19 +943,50 @@ fn draw_shadow_casters(
     }
 }
 
+/// How [`draw_objects`] picks each mesh's pipeline.
+enum Pick<'a> {
+    /// `[double_sided as usize]` (labels, silhouette).
+    Sides(&'a [wgpu::RenderPipeline; 2]),
+    /// `[lit_variant(double_sided, textured)]` for the lit colour pass; filled for every
+    /// variant the pass draws (see [`lit_variants`]).
+    Lit(&'a [Option<wgpu::RenderPipeline>; 4]),
+}
+
+/// The lit variant of every mesh `draw_objects` draws, in drawing order: the textured flag
+/// comes from the view's override when there is one, else from the scene's material.
+fn lit_variants<'s>(
+    scene: &'s GpuScene,
+    order: &'s [usize],
+    materials: &'s MaterialBindings<'_>,
+) -> impl Iterator<Item = usize> + 's {
+    order.iter().flat_map(move |&i| {
+        scene.objects[i]
+            .meshes
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| scene.meshes[**m].index_count > 0)
+            .map(move |(position, &m)| {
+                let mesh = &scene.meshes[m];
+                let textured = materials
+                    .get(i, position)
+                    .map_or(mesh.textured, |(_, _, textured)| textured);
+                lit_variant(mesh.double_sided, textured)
+            })
+    })
+}
+
 /// Draw the given objects in order (binding materials when `materials`: the scene's, or the
-/// view's override of that object's mesh). `variants` picks the pipeline per mesh by double-sidedness
-/// (`None`: the caller already set one pipeline, e.g. the shadow pass).
+/// view's override of that object's mesh), each mesh with the pipeline `pick` names.
 fn draw_objects(
     pass: &mut wgpu::RenderPass<'_>,
     scene: &GpuScene,
     order: &[usize],
     materials: Option<&MaterialBindings<'_>>,
-    variants: Option<&[wgpu::RenderPipeline; 2]>,
+    pick: Pick<'_>,
 ) {
     pass.set_vertex_buffer(0, scene.vertices.slice(..));
     pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
-    let mut current: Option<bool> = None;
+    let mut current: Option<usize> = None;
     for &i in order {
         let object = &scene.objects[i];
         pass.set_bind_group(
@@ -960,17 +999,30 @@ fn draw_objects(
             if mesh.index_count == 0 {
                 continue;
             }
-            if let Some(variants) = variants
-                && current != Some(mesh.double_sided)
-            {
-                pass.set_pipeline(&variants[usize::from(mesh.double_sided)]);
-                current = Some(mesh.double_sided);
-            }
-            if let Some(materials) = materials {
-                match materials.get(i, position) {
-                    Some((group, offset)) => pass.set_bind_group(2, group, &[offset]),
-                    None => pass.set_bind_group(2, &mesh.material, &[0]),
+            let material = materials.map(|m| m.get(i, position));
+            let (variant, pipeline) = match pick {
+                Pick::Sides(pipelines) => {
+                    let k = usize::from(mesh.double_sided);
+                    (k, Some(&pipelines[k]))
                 }
+                Pick::Lit(pipelines) => {
+                    let textured = material
+                        .flatten()
+                        .map_or(mesh.textured, |(_, _, textured)| textured);
+                    let k = lit_variant(mesh.double_sided, textured);
+                    (k, pipelines[k].as_ref())
+                }
+            };
+            if current != Some(variant)
+                && let Some(pipeline) = pipeline
+            {
+                pass.set_pipeline(pipeline);
+                current = Some(variant);
+            }
+            match material {
+                Some(Some((group, offset, _))) => pass.set_bind_group(2, group, &[offset]),
+                Some(None) => pass.set_bind_group(2, &mesh.material, &[0]),
+                None => {}
             }
             pass.draw_indexed(
                 mesh.first_index..mesh.first_index + mesh.index_count,

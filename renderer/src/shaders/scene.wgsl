@@ -10,6 +10,8 @@ override SUNS: u32 = 0u;
 override LOCAL_LIGHTS: u32 = 0u;
 // Whether the frame has a shadow map: without one the lookups compile away.
 override SHADOWS: bool = false;
+// Whether the drawn material has a texture: without one the fetch compiles away.
+override TEXTURED: bool = true;
 
 struct Light {
     // x: kind (0 sun, 1 point, 2 spot), y: cos(inner angle), z: cos(outer angle).
@@ -46,7 +48,7 @@ struct Object {
 
 struct Material {
     base_color: vec4<f32>,
-    // x: metallic, y: perceptual roughness, z: double-sided (1/0), w: textured (1/0).
+    // x: metallic, y: perceptual roughness, z: double-sided (1/0).
     params: vec4<f32>,
     // xy: UV scale (per-view overrides tile textures; 1 = unchanged).
     uv_scale: vec4<f32>,
@@ -213,12 +215,9 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         // Only double-sided materials reach here with back faces (others are culled).
         n = -n;
     }
-    // Untextured materials skip the fetch (it would return the white texel's 1.0): a loop of
-    // length 0 runs its body once, masked, which measured cheaper than an unconditional fetch;
-    // an `if` would always fetch on llvmpipe (see `shadow_factor`).
+    // Untextured materials skip the fetch (it would return the white texel's 1.0).
     var texel = vec4<f32>(1.0);
-    let fetches = select(0, 1, material.params.w > 0.5);
-    for (var i = 0; i < fetches; i++) {
+    if TEXTURED {
         texel = textureSample(base_texture, base_sampler, in.uv * material.uv_scale.xy);
     }
     let base = (material.base_color * texel * in.color).rgb;
