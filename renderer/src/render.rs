@@ -7,7 +7,7 @@ use scenes::{Light, Lighting};
 
 use crate::context::{AdapterDescription, Backend, Gpu};
 use crate::error::{Error, Result};
-use crate::gpu_scene::{GpuScene, Uploader};
+use crate::gpu_scene::{GpuMesh, GpuScene, Uploader};
 use crate::materials::{MaterialBindings, Overrides, TextureSlots};
 use crate::pipelines::{
     ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines, lit_variant,
@@ -952,8 +952,7 @@ enum Pick<'a> {
     Lit(&'a [Option<wgpu::RenderPipeline>; 4]),
 }
 
-/// The lit variant of every mesh `draw_objects` draws, in drawing order: the textured flag
-/// comes from the view's override when there is one, else from the scene's material.
+/// The lit variant of every mesh `draw_objects` draws, in drawing order.
 fn lit_variants<'s>(
     scene: &'s GpuScene,
     order: &'s [usize],
@@ -967,12 +966,15 @@ fn lit_variants<'s>(
             .filter(|(_, m)| scene.meshes[**m].index_count > 0)
             .map(move |(position, &m)| {
                 let mesh = &scene.meshes[m];
-                let textured = materials
-                    .get(i, position)
-                    .map_or(mesh.textured, |(_, _, textured)| textured);
-                lit_variant(mesh.double_sided, textured)
+                lit_variant(mesh.double_sided, samples_texture(materials.get(i, position), mesh))
             })
     })
+}
+
+/// Whether a mesh is drawn with a texture: the view's override says so when there is one
+/// (`binding`, from [`MaterialBindings::get`]), else the scene's material.
+fn samples_texture(binding: Option<(&wgpu::BindGroup, u32, bool)>, mesh: &GpuMesh) -> bool {
+    binding.map_or(mesh.textured, |(_, _, textured)| textured)
 }
 
 /// Draw the given objects in order (binding materials when `materials`: the scene's, or the
@@ -1006,10 +1008,7 @@ fn draw_objects(
                     (k, Some(&pipelines[k]))
                 }
                 Pick::Lit(pipelines) => {
-                    let textured = material
-                        .flatten()
-                        .map_or(mesh.textured, |(_, _, textured)| textured);
-                    let k = lit_variant(mesh.double_sided, textured);
+                    let k = lit_variant(mesh.double_sided, samples_texture(material.flatten(), mesh));
                     (k, pipelines[k].as_ref())
                 }
             };
