@@ -370,12 +370,7 @@ impl Renderer {
                     clear_color
                 },
             });
-            let labels_attachment = Some(wgpu::RenderPassColorAttachment {
-                view: &targets.labels_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: clear_labels,
-            });
+            let labels_attachment = attachment(&targets.labels_view, clear_labels);
             let attachments = [color_attachment, labels_attachment];
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("colour"),
@@ -398,12 +393,7 @@ impl Renderer {
         if want_labels && !labels_in_color_pass {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("labels"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &targets.labels_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear_labels,
-                })],
+                color_attachments: &[attachment(&targets.labels_view, clear_labels)],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.depth_view,
                     depth_ops: clear_depth,
@@ -417,12 +407,7 @@ impl Renderer {
         if let Some(object) = passes.silhouette {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("silhouette"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &targets.silhouette_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: clear_labels,
-                })],
+                color_attachments: &[attachment(&targets.silhouette_view, clear_labels)],
                 depth_stencil_attachment: None,
                 ..Default::default()
             });
@@ -845,6 +830,19 @@ impl Renderer {
         }
         Ok(frame)
     }
+}
+
+/// A single-sample colour attachment (no resolve).
+fn attachment(
+    view: &wgpu::TextureView,
+    ops: wgpu::Operations<wgpu::Color>,
+) -> Option<wgpu::RenderPassColorAttachment<'_>> {
+    Some(wgpu::RenderPassColorAttachment {
+        view,
+        depth_slice: None,
+        resolve_target: None,
+        ops,
+    })
 }
 
 /// The sun that casts the shadow map: the first one in the list.

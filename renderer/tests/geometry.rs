@@ -409,6 +409,23 @@ fn renderer_material(c: [f32; 3]) -> scenes::Material {
     }
 }
 
+/// A view of `scene` showing only the objects `visible` marks.
+fn masked_view<'a>(
+    camera: &'a Camera,
+    scene: &'a scenes::Scene,
+    options: &'a RenderOptions,
+    visible: &'a [bool],
+) -> View<'a> {
+    View {
+        camera,
+        lighting: &scene.lighting,
+        options,
+        object_transforms: None,
+        visible: Some(visible),
+        materials: &[],
+    }
+}
+
 /// The silhouette pass sees the whole object whatever hides it: it equals a render of the
 /// object alone, pixel for pixel, at both MSAA counts, on a width whose readback rows are padded.
 #[test]
@@ -478,17 +495,7 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
             let id = object as u16 + 1;
             let alone: Vec<bool> = (0..3).map(|i| i == object).collect();
             let solo = r
-                .render(
-                    &gpu,
-                    &View {
-                        camera: &camera,
-                        lighting: &scene.lighting,
-                        options: &options(1, ids_only),
-                        object_transforms: None,
-                        visible: Some(&alone),
-                        materials: &[],
-                    },
-                )
+                .render(&gpu, &masked_view(&camera, &scene, &options(1, ids_only), &alone))
                 .unwrap();
             let expected: Vec<u16> = solo.ids.iter().map(|&v| if v == id { id } else { 0 }).collect();
             let covered = expected.iter().filter(|&&v| v == id).count();
@@ -529,17 +536,7 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
                 silhouette: Some(object),
             };
             let frame = r
-                .render(
-                    &gpu,
-                    &View {
-                        camera: &camera,
-                        lighting: &scene.lighting,
-                        options: &options(1, only),
-                        object_transforms: None,
-                        visible: Some(&hidden),
-                        materials: &[],
-                    },
-                )
+                .render(&gpu, &masked_view(&camera, &scene, &options(1, only), &hidden))
                 .unwrap();
             assert!(frame.ids.is_empty() && frame.rgb.is_empty(), "{backend:?}: passes not asked for");
             assert_eq!(frame.silhouette, expected, "{backend:?}: silhouette of a hidden object");

@@ -11,15 +11,6 @@ use scenes::{Camera, Intrinsics, Light, Lighting, Material, primitives};
 const D: f32 = 4.0;
 const BASE: f32 = 0.5;
 
-fn srgb_u8(linear: f32) -> u8 {
-    let c = if linear <= 0.003_130_8 {
-        linear * 12.92
-    } else {
-        1.055 * linear.powf(1.0 / 2.4) - 0.055
-    };
-    (c.clamp(0.0, 1.0) * 255.0).round() as u8
-}
-
 /// Linear colour of a grey dielectric (roughness 1) lit head-on (n = l = v): Lambert
 /// (1 − F)·base/π plus GGX with D = 1/π, G = 1, F = 0.04, over 4 — times the light's
 /// radiance (colour × intensity × π, over d² for point and spot lights).
@@ -109,7 +100,7 @@ fn point_spot_and_sun_light_add_up_in_any_order() {
             let gpu = r.upload(&scene).unwrap();
             let frame = render(&mut r, &gpu, &scene, &camera, &options);
             let i = frame.index(16, 12) * 3;
-            let want = srgb_u8(*expected);
+            let want = srgb(*expected);
             for c in 0..3 {
                 assert!(
                     frame.rgb[i + c].abs_diff(want) <= 1,

@@ -152,15 +152,6 @@ fn rgb(frame: &Frame, u: u32, v: u32) -> [u8; 3] {
     [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]]
 }
 
-fn srgb(linear: f32) -> u8 {
-    let c = if linear <= 0.003_130_8 {
-        linear * 12.92
-    } else {
-        1.055 * linear.powf(1.0 / 2.4) - 0.055
-    };
-    (c.clamp(0.0, 1.0) * 255.0).round() as u8
-}
-
 /// Whether some pixel within one pixel of (u, v) shows object id `id`.
 fn near_id(frame: &Frame, u: u32, v: u32, id: u16) -> bool {
     (u.saturating_sub(1)..=(u + 1).min(frame.width - 1)).any(|x| {

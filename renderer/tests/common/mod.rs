@@ -45,6 +45,16 @@ pub fn scene(objects: Vec<(&str, Mesh, Mat4)>, lighting: Lighting, background: [
     }
 }
 
+/// A linear colour value as the 8-bit sRGB the colour pass stores (the standard transfer curve).
+pub fn srgb(linear: f32) -> u8 {
+    let c = if linear <= 0.003_130_8 {
+        linear * 12.92
+    } else {
+        1.055 * linear.powf(1.0 / 2.4) - 0.055
+    };
+    (c.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
 /// Flat-coloured material (dielectric).
 pub fn colored(rgb: [f32; 3]) -> Material {
     Material {
