@@ -417,12 +417,8 @@ fn masked_view<'a>(
     visible: &'a [bool],
 ) -> View<'a> {
     View {
-        camera,
-        lighting: &scene.lighting,
-        options,
-        object_transforms: None,
         visible: Some(visible),
-        materials: &[],
+        ..scene_view(camera, scene, options)
     }
 }
 
@@ -542,15 +538,7 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
             assert_eq!(frame.silhouette, expected, "{backend:?}: silhouette of a hidden object");
         }
         let bad = options(1, Passes { silhouette: Some(3), ..Passes::default() });
-        let view = View {
-            camera: &camera,
-            lighting: &scene.lighting,
-            options: &bad,
-            object_transforms: None,
-            visible: None,
-            materials: &[],
-        };
-        let err = r.render(&gpu, &view).unwrap_err().to_string();
+        let err = r.render(&gpu, &scene_view(&camera, &scene, &bad)).unwrap_err().to_string();
         assert!(err.contains("silhouette of object 3"), "{backend:?}: {err}");
     }
 }

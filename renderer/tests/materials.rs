@@ -118,12 +118,8 @@ fn view<'a>(
     materials: &'a [MaterialOverride],
 ) -> View<'a> {
     View {
-        camera,
-        lighting: &scene.lighting,
-        options,
-        object_transforms: None,
-        visible: None,
         materials,
+        ..scene_view(camera, scene, options)
     }
 }
 

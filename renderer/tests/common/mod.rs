@@ -63,6 +63,18 @@ pub fn colored(rgb: [f32; 3]) -> Material {
     }
 }
 
+/// A view of `scene` with its own lighting and transforms, every object visible, no overrides.
+pub fn scene_view<'a>(camera: &'a Camera, scene: &'a Scene, options: &'a RenderOptions) -> View<'a> {
+    View {
+        camera,
+        lighting: &scene.lighting,
+        options,
+        object_transforms: None,
+        visible: None,
+        materials: &[],
+    }
+}
+
 /// Render with default lighting of the scene and the given options.
 pub fn render(
     renderer: &mut Renderer,
@@ -71,14 +83,7 @@ pub fn render(
     camera: &Camera,
     options: &RenderOptions,
 ) -> Frame {
-    let view = View {
-        camera,
-        lighting: &scene.lighting,
-        options,
-        object_transforms: None,
-        visible: None,
-        materials: &[],
-    };
+    let view = scene_view(camera, scene, options);
     renderer
         .render(gpu, &view)
         .unwrap_or_else(|e| panic!("render failed: {e}"))
