@@ -2,8 +2,11 @@
 //! backend, trained from parallax datasets with a streaming loader, checkpoints that resume
 //! bit-identically, evaluation in metres and single-pair prediction.
 
+mod batch_parallel;
 pub mod bench;
 pub mod error;
+pub mod fast_conv;
+pub mod fast_pool;
 pub mod group;
 pub mod infer;
 pub mod loader;

@@ -533,14 +533,14 @@ impl Net {
         for layer in &self.features {
             x = match layer {
                 MapLayer::Conv(b) => {
-                    let y = b.conv.forward(x);
+                    let y = crate::fast_conv::conv2d(&b.conv, x);
                     let y = match &b.norm {
                         Some(n) => n.forward(y),
                         None => y,
                     };
                     b.activation.apply(y)
                 }
-                MapLayer::MaxPool(p) => p.forward(x),
+                MapLayer::MaxPool(p) => crate::fast_pool::max_pool2d(p, x),
                 MapLayer::AvgPool(p) => p.forward(x),
                 MapLayer::GlobalAvgPool(p) => p.forward(x),
                 MapLayer::Dropout(d) => d.forward(x),

@@ -115,7 +115,7 @@ fn overfits_and_round_trips() {
 
     // Reloaded weights predict exactly what the trained network predicts on the pairs.
     let trained = trainer::infer::Trained::load(&run.root).unwrap();
-    let report = trained.evaluate(&[data.clone()], LOADER).unwrap();
+    let report = trained.evaluate(std::slice::from_ref(&data), LOADER).unwrap();
     assert_eq!(report.count, 16);
     assert!(
         report.mape_percent < 10.0,

@@ -1,0 +1,347 @@
+//! Stride-1 2-D convolution on plain `f32` slices in NCHW layout: forward, and the weight, bias
+//! and input gradients, as per-sample im2col + `gemm` calls spread over the batch.
+//!
+//! Determinism: every sample is computed on one thread with a single-threaded gemm, and the
+//! weight and bias gradients are summed from per-sample partials in sample order, so the result
+//! does not depend on the number of threads or on which thread took which sample.
+
+use crate::batch_parallel::for_each_sample;
+
+/// Sizes of one convolution (stride 1, dilation 1, one group).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConvShape {
+    /// Batch size.
+    pub batch: usize,
+    /// Input channels.
+    pub cin: usize,
+    /// Input height.
+    pub h: usize,
+    /// Input width.
+    pub w: usize,
+    /// Output channels.
+    pub cout: usize,
+    /// Kernel height.
+    pub kh: usize,
+    /// Kernel width.
+    pub kw: usize,
+    /// Zero rows added above and below.
+    pub pad_h: usize,
+    /// Zero columns added left and right.
+    pub pad_w: usize,
+}
+
+impl ConvShape {
+    /// Output height.
+    pub fn oh(&self) -> usize {
+        self.h + 2 * self.pad_h + 1 - self.kh
+    }
+    /// Output width.
+    pub fn ow(&self) -> usize {
+        self.w + 2 * self.pad_w + 1 - self.kw
+    }
+    /// Length of one im2col column (`cin · kh · kw`).
+    fn k(&self) -> usize {
+        self.cin * self.kh * self.kw
+    }
+    fn in_len(&self) -> usize {
+        self.cin * self.h * self.w
+    }
+    fn out_hw(&self) -> usize {
+        self.oh() * self.ow()
+    }
+}
+
+/// Gradients of one convolution.
+#[derive(Debug)]
+pub struct ConvGrads {
+    /// Gradient of the input (`batch × cin × h × w`), when asked for.
+    pub x: Option<Vec<f32>>,
+    /// Gradient of the weight (`cout × cin × kh × kw`).
+    pub weight: Vec<f32>,
+    /// Gradient of the bias (`cout`).
+    pub bias: Vec<f32>,
+}
+
+/// `y = conv(x, weight) + bias`, `batch × cout × oh × ow`.
+pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (k, hw) = (s.k(), s.out_hw());
+    let mut y = vec![0.0f32; s.batch * s.cout * hw];
+    for_each_sample(
+        &mut [(y.as_mut_slice(), s.cout * hw)],
+        k * hw,
+        |b, outs, col| {
+            let [yb] = outs else { unreachable!() };
+            im2col(&x[b * s.in_len()..(b + 1) * s.in_len()], s, col);
+            for (row, &v) in yb.chunks_exact_mut(hw).zip(bias) {
+                row.fill(v);
+            }
+            // y_b[cout, hw] += W[cout, k] · col[k, hw]
+            // SAFETY: the three matrices lie inside `yb`, `weight` and `col` with these strides.
+            unsafe {
+                matmul(
+                    s.cout,
+                    hw,
+                    k,
+                    yb.as_mut_ptr(),
+                    hw,
+                    true,
+                    (weight.as_ptr(), k as isize, 1),
+                    (col.as_ptr(), hw as isize, 1),
+                );
+            }
+        },
+    );
+    y
+}
+
+/// Gradients of [`forward`] given the output gradient `dy`; the input gradient only when
+/// `need_x` (not for the network's input image).
+pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bool) -> ConvGrads {
+    let (k, hw) = (s.k(), s.out_hw());
+    let wlen = s.cout * k;
+    let mut dw_parts = vec![0.0f32; s.batch * wlen];
+    let mut db_parts = vec![0.0f32; s.batch * s.cout];
+    let mut dx = vec![0.0f32; if need_x { s.batch * s.in_len() } else { 0 }];
+    let dx_len = if need_x { s.in_len() } else { 0 };
+    {
+        let mut outs: Vec<(&mut [f32], usize)> = vec![
+            (dw_parts.as_mut_slice(), wlen),
+            (db_parts.as_mut_slice(), s.cout),
+        ];
+        if need_x {
+            outs.push((dx.as_mut_slice(), dx_len));
+        }
+        for_each_sample(&mut outs, k * hw + s.in_len(), |b, outs, scratch| {
+            let dyb = &dy[b * s.cout * hw..(b + 1) * s.cout * hw];
+            let (dwb, rest) = outs.split_first_mut().unwrap_or_else(|| unreachable!());
+            let (col, xcl) = scratch.split_at_mut(k * hw);
+            // The weight gradient sums over output positions, so it wants the patches as rows
+            // (`hw × k`, contiguous along k): with the `k × hw` im2col layout gemm had to gather
+            // the big operand while packing, and this product took ~3× the forward's time.
+            to_channels_last(&x[b * s.in_len()..(b + 1) * s.in_len()], s, xcl);
+            im2row(xcl, s, col);
+            // dW_b[cout, (ky,kx,c)] = dy_b[cout, hw] · rows[hw, (ky,kx,c)]
+            // SAFETY: matrices inside `dwb`, `dyb`, `col` with these strides.
+            unsafe {
+                matmul(
+                    s.cout,
+                    k,
+                    hw,
+                    dwb.as_mut_ptr(),
+                    k,
+                    false,
+                    (dyb.as_ptr(), hw as isize, 1),
+                    (col.as_ptr(), k as isize, 1),
+                );
+            }
+            for (d, row) in rest[0].iter_mut().zip(dyb.chunks_exact(hw)) {
+                *d = lane_sum(row);
+            }
+            if let Some(dxb) = rest.get_mut(1) {
+                // dcol[k, hw] = Wᵀ[k, cout] · dy_b[cout, hw], then scatter-add into dx_b.
+                // SAFETY: matrices inside `col`, `weight`, `dyb` with these strides.
+                unsafe {
+                    matmul(
+                        k,
+                        hw,
+                        s.cout,
+                        col.as_mut_ptr(),
+                        hw,
+                        false,
+                        (weight.as_ptr(), 1, k as isize),
+                        (dyb.as_ptr(), hw as isize, 1),
+                    );
+                }
+                col2im_add(col, s, dxb);
+            }
+        });
+    }
+    ConvGrads {
+        x: need_x.then_some(dx),
+        weight: kernel_major(&sum_parts(&dw_parts, wlen), s),
+        bias: sum_parts(&db_parts, s.cout),
+    }
+}
+
+/// Sum of `v` in a fixed order that vectorises: 16 interleaved partial sums, then those in
+/// order (a plain sequential sum is one long dependency chain — ~3 % of a step in the profile).
+fn lane_sum(v: &[f32]) -> f32 {
+    const LANES: usize = 16;
+    let mut acc = [0.0f32; LANES];
+    let chunks = v.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    acc.iter().sum::<f32>() + tail.iter().sum::<f32>()
+}
+
+/// Sum `parts` (consecutive blocks of `len`) block by block, in order.
+fn sum_parts(parts: &[f32], len: usize) -> Vec<f32> {
+    let mut total = vec![0.0f32; len];
+    for part in parts.chunks_exact(len) {
+        for (t, p) in total.iter_mut().zip(part) {
+            *t += p;
+        }
+    }
+    total
+}
+
+/// Weight gradient from `cout × (ky, kx, c)` (the [`im2row`] order) to burn's
+/// `cout × (c, ky, kx)`.
+fn kernel_major(dw: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (taps, k) = (s.kh * s.kw, s.k());
+    let mut out = vec![0.0f32; dw.len()];
+    for (src, dst) in dw.chunks_exact(k).zip(out.chunks_exact_mut(k)) {
+        for (t, px) in src.chunks_exact(s.cin).enumerate() {
+            for (c, &v) in px.iter().enumerate() {
+                dst[c * taps + t] = v;
+            }
+        }
+    }
+    out
+}
+
+/// One sample's `cin × h × w` input as `h × w × cin` (channels last).
+fn to_channels_last(x: &[f32], s: &ConvShape, out: &mut [f32]) {
+    let hw = s.h * s.w;
+    for (p, px) in out[..s.in_len()].chunks_exact_mut(s.cin).enumerate() {
+        for (c, v) in px.iter_mut().enumerate() {
+            *v = x[c * hw + p];
+        }
+    }
+}
+
+/// Patch rows from a channels-last sample: `rows[(oy,ox), (ky,kx,c)] = x[c, oy+ky−pad_h,
+/// ox+kx−pad_w]`, zero outside. Each `(oy, ox, ky)` is one contiguous copy of `kw·cin` values.
+fn im2row(xcl: &[f32], s: &ConvShape, rows: &mut [f32]) {
+    let (ow, cin, k) = (s.ow(), s.cin, s.k());
+    let seg = s.kw * cin;
+    for (p, row) in rows.chunks_exact_mut(k).enumerate() {
+        let (oy, ox) = (p / ow, p % ow);
+        // Kernel columns kx whose input column ox + kx − pad_w lies inside 0..w.
+        let lo = s.pad_w.saturating_sub(ox).min(s.kw);
+        let hi = (s.w + s.pad_w).saturating_sub(ox).min(s.kw).max(lo);
+        for (ky, part) in row.chunks_exact_mut(seg).enumerate() {
+            let iy = oy + ky;
+            if iy < s.pad_h || iy - s.pad_h >= s.h || lo == hi {
+                part.fill(0.0);
+                continue;
+            }
+            let start = ((iy - s.pad_h) * s.w + ox + lo - s.pad_w) * cin;
+            part[..lo * cin].fill(0.0);
+            part[hi * cin..].fill(0.0);
+            part[lo * cin..hi * cin].copy_from_slice(&xcl[start..start + (hi - lo) * cin]);
+        }
+    }
+}
+
+/// Fill `col` (`k × oh·ow`, row `(c, ky, kx)`, column `(oy, ox)`) from one sample's
+/// `cin × h × w` input: `col[(c,ky,kx), (oy,ox)] = x[c, oy+ky−pad_h, ox+kx−pad_w]`, zero outside.
+fn im2col(x: &[f32], s: &ConvShape, col: &mut [f32]) {
+    let (oh, ow) = (s.oh(), s.ow());
+    let mut rows = col.chunks_exact_mut(oh * ow);
+    for c in 0..s.cin {
+        let plane = &x[c * s.h * s.w..(c + 1) * s.h * s.w];
+        for ky in 0..s.kh {
+            for kx in 0..s.kw {
+                let Some(row) = rows.next() else { return };
+                let (lo, hi) = valid_range(kx, s.pad_w, s.w, ow);
+                for (oy, out) in row.chunks_exact_mut(ow).enumerate() {
+                    let iy = oy + ky;
+                    if iy < s.pad_h || iy - s.pad_h >= s.h || lo >= hi {
+                        out.fill(0.0);
+                        continue;
+                    }
+                    let src = &plane[(iy - s.pad_h) * s.w..(iy - s.pad_h + 1) * s.w];
+                    out[..lo].fill(0.0);
+                    out[hi..].fill(0.0);
+                    out[lo..hi].copy_from_slice(&src[lo + kx - s.pad_w..hi + kx - s.pad_w]);
+                }
+            }
+        }
+    }
+}
+
+/// The inverse scatter of [`im2col`]: `dx[c, iy, ix] += col[(c,ky,kx), (oy,ox)]`.
+fn col2im_add(col: &[f32], s: &ConvShape, dx: &mut [f32]) {
+    let (oh, ow) = (s.oh(), s.ow());
+    let mut rows = col.chunks_exact(oh * ow);
+    for c in 0..s.cin {
+        let plane = &mut dx[c * s.h * s.w..(c + 1) * s.h * s.w];
+        for ky in 0..s.kh {
+            for kx in 0..s.kw {
+                let Some(row) = rows.next() else { return };
+                let (lo, hi) = valid_range(kx, s.pad_w, s.w, ow);
+                if lo >= hi {
+                    continue;
+                }
+                for (oy, src) in row.chunks_exact(ow).enumerate() {
+                    let iy = oy + ky;
+                    if iy < s.pad_h || iy - s.pad_h >= s.h {
+                        continue;
+                    }
+                    let dst = &mut plane[(iy - s.pad_h) * s.w..(iy - s.pad_h + 1) * s.w];
+                    for (d, v) in dst[lo + kx - s.pad_w..hi + kx - s.pad_w]
+                        .iter_mut()
+                        .zip(&src[lo..hi])
+                    {
+                        *d += v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Output columns `ox` in `lo..hi` whose input column `ox + kx − pad` lies inside `0..w`.
+fn valid_range(kx: usize, pad: usize, w: usize, ow: usize) -> (usize, usize) {
+    let lo = pad.saturating_sub(kx).min(ow);
+    let hi = (w + pad).saturating_sub(kx).min(ow);
+    (lo, hi.max(lo))
+}
+
+/// `dst[m × n] (+)= lhs[m × k] · rhs[k × n]`, row-major `dst` with row stride `dst_rs`;
+/// `lhs` and `rhs` given as (pointer, row stride, column stride). Single-threaded: the batch is
+/// what runs in parallel.
+///
+/// # Safety
+/// Every addressed element must lie inside the buffers behind the pointers.
+#[allow(clippy::too_many_arguments)]
+unsafe fn matmul(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: *mut f32,
+    dst_rs: usize,
+    accumulate: bool,
+    lhs: (*const f32, isize, isize),
+    rhs: (*const f32, isize, isize),
+) {
+    // SAFETY: forwarded from the caller.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst,
+            1,
+            dst_rs as isize,
+            accumulate,
+            lhs.0,
+            lhs.2,
+            lhs.1,
+            rhs.0,
+            rhs.2,
+            rhs.1,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
