@@ -60,7 +60,7 @@ pub struct MadePair {
 /// Where the time of making pairs went (console summary and benchmark only).
 #[derive(Debug, Clone, Default)]
 pub struct MakeTimings {
-    /// Full renders: colour, depth, ids and the target's silhouette.
+    /// Renders of both views: colour, depth, ids and the target's silhouette.
     pub renders: Duration,
     /// Everything else (sampling, clearance, pixel statistics, labels).
     pub other: Duration,
@@ -138,9 +138,9 @@ impl PairMaker {
     /// Make pair `index`: draws from its own RNG until a draw passes every check.
     pub fn make(&mut self, index: u64) -> Result<MadePair> {
         let started = Instant::now();
-        let full0 = self.timings.renders;
+        let renders0 = self.timings.renders;
         let result = self.make_inner(index);
-        let rendering = self.timings.renders - full0;
+        let rendering = self.timings.renders - renders0;
         self.timings.other += started.elapsed().saturating_sub(rendering);
         result
     }
