@@ -35,26 +35,55 @@ macro_rules! scene_case {
 
 const CASES: &[Case] = &[
     // Scene JSON: syntax and type errors carry file:line:column.
-    scene_case!("json syntax", "scene-syntax.json", ["scene-syntax.json:4:2:", "trailing comma"]),
-    scene_case!("unknown key", "scene-unknown-key.json", ["scene-unknown-key.json:2:9:", "unknown field `objcts`"]),
+    scene_case!(
+        "json syntax",
+        "scene-syntax.json",
+        ["scene-syntax.json:4:2:", "trailing comma"]
+    ),
+    scene_case!(
+        "unknown key",
+        "scene-unknown-key.json",
+        ["scene-unknown-key.json:2:9:", "unknown field `objcts`"]
+    ),
     scene_case!(
         "wrong type",
         "scene-wrong-type.json",
-        ["scene-wrong-type.json:2:21:", "invalid type: string \"blue\""]
+        [
+            "scene-wrong-type.json:2:21:",
+            "invalid type: string \"blue\""
+        ]
     ),
     scene_case!(
         "NaN as a string",
         "scene-nan-string.json",
-        ["scene-nan-string.json:2:21:", "invalid type: string \"NaN\""]
+        [
+            "scene-nan-string.json:2:21:",
+            "invalid type: string \"NaN\""
+        ]
     ),
-    scene_case!("NaN literal", "scene-nan-literal.json", ["scene-nan-literal.json:2:17:", "expected value"]),
-    scene_case!("1e999", "scene-huge-literal.json", ["scene-huge-literal.json:2:21:", "number out of range"]),
+    scene_case!(
+        "NaN literal",
+        "scene-nan-literal.json",
+        ["scene-nan-literal.json:2:17:", "expected value"]
+    ),
+    scene_case!(
+        "1e999",
+        "scene-huge-literal.json",
+        ["scene-huge-literal.json:2:21:", "number out of range"]
+    ),
     scene_case!(
         "negative width",
         "scene-negative-width.json",
-        ["scene-negative-width.json:2:23:", "invalid value: integer `-5`"]
+        [
+            "scene-negative-width.json:2:23:",
+            "invalid value: integer `-5`"
+        ]
     ),
-    scene_case!("missing name", "scene-missing-name.json", ["scene-missing-name.json:5:3:", "missing field `name`"]),
+    scene_case!(
+        "missing name",
+        "scene-missing-name.json",
+        ["scene-missing-name.json:5:3:", "missing field `name`"]
+    ),
     // Scene content errors name the file and the field.
     scene_case!(
         "negative scale",
@@ -66,9 +95,21 @@ const CASES: &[Case] = &[
         "scene-huge-position.json",
         ["position[0] = 1000000000 must be a finite number in [-100000, 100000]"]
     ),
-    scene_case!("huge camera width", "scene-huge-width.json", ["camera.width = 100000 must be in 1..=16384"]),
-    scene_case!("empty name", "scene-empty-name.json", ["object name \" \": must not be empty"]),
-    scene_case!("duplicate name", "scene-duplicate-name.json", ["duplicate name \"twin\""]),
+    scene_case!(
+        "huge camera width",
+        "scene-huge-width.json",
+        ["camera.width = 100000 must be in 1..=16384"]
+    ),
+    scene_case!(
+        "empty name",
+        "scene-empty-name.json",
+        ["object name \" \": must not be empty"]
+    ),
+    scene_case!(
+        "duplicate name",
+        "scene-duplicate-name.json",
+        ["duplicate name \"twin\""]
+    ),
     scene_case!(
         "unknown built-in",
         "scene-unknown-builtin.json",
@@ -79,7 +120,11 @@ const CASES: &[Case] = &[
         "scene-mesh-missing.json",
         ["no-such-mesh.glb cannot be read: No such file or directory"]
     ),
-    scene_case!("mesh is a directory", "scene-mesh-directory.json", ["a-folder.glb is a directory, not a file"]),
+    scene_case!(
+        "mesh is a directory",
+        "scene-mesh-directory.json",
+        ["a-folder.glb is a directory, not a file"]
+    ),
     scene_case!(
         "mesh under a file",
         "scene-mesh-not-dir-parent.json",
@@ -88,14 +133,25 @@ const CASES: &[Case] = &[
     scene_case!(
         "broken mesh in a scene",
         "scene-mesh-bad-gltf.json",
-        ["object \"m\"", "gltf-wrong-magic.glb", "neither binary glTF"]
+        [
+            "object \"m\"",
+            "gltf-wrong-magic.glb",
+            "neither binary glTF"
+        ]
     ),
     scene_case!(
         "texture missing",
         "scene-texture-missing.json",
-        ["r/floor: material.texture", "no-such-texture.png: No such file"]
+        [
+            "r/floor: material.texture",
+            "no-such-texture.png: No such file"
+        ]
     ),
-    scene_case!("texture corrupt", "scene-texture-corrupt.json", ["corrupt.png", "Format error decoding Png"]),
+    scene_case!(
+        "texture corrupt",
+        "scene-texture-corrupt.json",
+        ["corrupt.png", "Format error decoding Png"]
+    ),
     scene_case!(
         "texture format",
         "scene-texture-unsupported.json",
@@ -109,7 +165,10 @@ const CASES: &[Case] = &[
     scene_case!(
         "texture too wide",
         "scene-texture-too-wide.json",
-        ["too-wide.png", "image is 20000×1 pixels; each side must be 1..=16384"]
+        [
+            "too-wide.png",
+            "image is 20000×1 pixels; each side must be 1..=16384"
+        ]
     ),
     // Minimised fuzz crasher: an image with neither `uri` nor `bufferView` panicked in the gltf crate.
     scene_case!(
@@ -117,12 +176,32 @@ const CASES: &[Case] = &[
         "../fuzz/regressions/gltf/image-without-source.gltf",
         ["images[0] has neither `uri` nor `bufferView`"]
     ),
-    scene_case!("unsupported extension", "mesh.stl", ["unsupported file type \".stl\""]),
-    scene_case!("scene is a directory", "a-folder.glb", ["is a directory, not a file"]),
+    scene_case!(
+        "unsupported extension",
+        "mesh.stl",
+        ["unsupported file type \".stl\""]
+    ),
+    scene_case!(
+        "scene is a directory",
+        "a-folder.glb",
+        ["is a directory, not a file"]
+    ),
     // glTF.
-    scene_case!("glb truncated", "gltf-truncated.glb", ["truncated GLB: the header declares"]),
-    scene_case!("glb wrong magic", "gltf-wrong-magic.glb", ["neither binary glTF"]),
-    scene_case!("glb bad JSON chunk", "gltf-bad-json-chunk.glb", ["not a valid glTF 2.0 file", "line 1 column 43"]),
+    scene_case!(
+        "glb truncated",
+        "gltf-truncated.glb",
+        ["truncated GLB: the header declares"]
+    ),
+    scene_case!(
+        "glb wrong magic",
+        "gltf-wrong-magic.glb",
+        ["neither binary glTF"]
+    ),
+    scene_case!(
+        "glb bad JSON chunk",
+        "gltf-bad-json-chunk.glb",
+        ["not a valid glTF 2.0 file", "line 1 column 43"]
+    ),
     scene_case!(
         "accessor out of bounds",
         "gltf-accessor-oob.gltf",
@@ -133,91 +212,244 @@ const CASES: &[Case] = &[
         "gltf-index-oob.gltf",
         ["mesh 0 primitive 0: index 7 is out of range for 3 vertices"]
     ),
-    scene_case!("NaN positions", "gltf-nan-positions.gltf", ["mesh 0 primitive 0: a vertex position is not finite"]),
-    scene_case!("partial triangle", "gltf-partial-triangle.gltf", ["index count 2 is not a multiple of 3"]),
-    scene_case!("zero triangles", "gltf-zero-triangles.gltf", ["no node of the scene has a mesh"]),
-    scene_case!("10^9 vertices", "gltf-absurd-count.gltf", ["accessor count 1000000000 is outside 1..=16777216"]),
-    scene_case!("12 GB buffer", "gltf-absurd-buffer.gltf", ["cannot load buffer data: No such file"]),
+    scene_case!(
+        "NaN positions",
+        "gltf-nan-positions.gltf",
+        ["mesh 0 primitive 0: a vertex position is not finite"]
+    ),
+    scene_case!(
+        "partial triangle",
+        "gltf-partial-triangle.gltf",
+        ["index count 2 is not a multiple of 3"]
+    ),
+    scene_case!(
+        "zero triangles",
+        "gltf-zero-triangles.gltf",
+        ["no node of the scene has a mesh"]
+    ),
+    scene_case!(
+        "10^9 vertices",
+        "gltf-absurd-count.gltf",
+        ["accessor count 1000000000 is outside 1..=16777216"]
+    ),
+    scene_case!(
+        "12 GB buffer",
+        "gltf-absurd-buffer.gltf",
+        ["cannot load buffer data: No such file"]
+    ),
     // OBJ. A missing MTL or texture is an error (not a warning): a silently grey object would
     // label a dataset with the wrong look.
-    scene_case!("OBJ bad number", "obj-bad-number.obj", ["line 2: cannot parse OBJ: position parse error"]),
-    scene_case!("OBJ index out of range", "obj-index-oob.obj", ["face vertex index out of bounds"]),
-    scene_case!("OBJ NaN", "obj-nan.obj", ["a vertex position is not finite"]),
+    scene_case!(
+        "OBJ bad number",
+        "obj-bad-number.obj",
+        ["line 2: cannot parse OBJ: position parse error"]
+    ),
+    scene_case!(
+        "OBJ index out of range",
+        "obj-index-oob.obj",
+        ["face vertex index out of bounds"]
+    ),
+    scene_case!(
+        "OBJ NaN",
+        "obj-nan.obj",
+        ["a vertex position is not finite"]
+    ),
     scene_case!("OBJ no faces", "obj-no-faces.obj", ["contains no faces"]),
-    scene_case!("OBJ not UTF-8", "obj-not-utf8.obj", ["stream did not contain valid UTF-8"]),
+    scene_case!(
+        "OBJ not UTF-8",
+        "obj-not-utf8.obj",
+        ["stream did not contain valid UTF-8"]
+    ),
     scene_case!(
         "MTL missing",
         "obj-missing-mtl.obj",
-        ["cannot load material library", "no-such-library.mtl: No such file or directory"]
+        [
+            "cannot load material library",
+            "no-such-library.mtl: No such file or directory"
+        ]
     ),
     scene_case!(
         "MTL texture missing",
         "obj-missing-texture.obj",
-        ["no-such-texture.png", "map_Kd of material \"red\": No such file"]
+        [
+            "no-such-texture.png",
+            "map_Kd of material \"red\": No such file"
+        ]
     ),
     scene_case!(
         "MTL texture corrupt",
         "obj-corrupt-texture.obj",
-        ["corrupt.png", "map_Kd of material \"red\": Format error decoding Png"]
+        [
+            "corrupt.png",
+            "map_Kd of material \"red\": Format error decoding Png"
+        ]
     ),
     // Flags.
     Case {
         name: "width beyond the limit",
-        args: &["render-view", "--out", "{out}", "--width", "100000", "--height", "24", "--msaa", "1"],
+        args: &[
+            "render-view",
+            "--out",
+            "{out}",
+            "--width",
+            "100000",
+            "--height",
+            "24",
+            "--msaa",
+            "1",
+        ],
         expect: &["--width", "100000 is not in 1..=16384"],
         code: 2,
     },
     Case {
         name: "camera file beyond the adapter limit",
-        args: &["render-view", "--camera", "{corpus}/camera-huge.json", "--out", "{out}", "--msaa", "1"],
-        expect: &["image size 100000×24 is beyond this adapter's limit", "--width/--height"],
+        args: &[
+            "render-view",
+            "--camera",
+            "{corpus}/camera-huge.json",
+            "--out",
+            "{out}",
+            "--msaa",
+            "1",
+        ],
+        expect: &[
+            "image size 100000×24 is beyond this adapter's limit",
+            "--width/--height",
+        ],
         code: 1,
     },
     Case {
         name: "readback buffer beyond the adapter",
-        args: &["render-view", "--out", "{out}", "--width", "16384", "--height", "16384", "--msaa", "1"],
-        expect: &["image size 16384×16384 needs a 2147483648-byte readback buffer", "--width/--height"],
+        args: &[
+            "render-view",
+            "--out",
+            "{out}",
+            "--width",
+            "16384",
+            "--height",
+            "16384",
+            "--msaa",
+            "1",
+        ],
+        expect: &[
+            "image size 16384×16384 needs a 2147483648-byte readback buffer",
+            "--width/--height",
+        ],
         code: 1,
     },
     Case {
         name: "msaa 3",
-        args: &["render-view", "--out", "{out}", "--width", "32", "--height", "24", "--msaa", "3"],
+        args: &[
+            "render-view",
+            "--out",
+            "{out}",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--msaa",
+            "3",
+        ],
         expect: &["--msaa", "MSAA must be 1 or 4, got `3`"],
         code: 2,
     },
     Case {
         name: "eye without look-at",
-        args: &["render-view", "--out", "{out}", "--width", "32", "--height", "24", "--eye", "1,2,3"],
+        args: &[
+            "render-view",
+            "--out",
+            "{out}",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--eye",
+            "1,2,3",
+        ],
         expect: &["required arguments were not provided", "--look-at"],
         code: 2,
     },
     Case {
         name: "eye with two numbers",
-        args: &["render-view", "--out", "{out}", "--eye", "1,2", "--look-at", "0,0,0"],
-        expect: &["--eye", "expected X,Y,Z (three comma-separated numbers), got `1,2`"],
+        args: &[
+            "render-view",
+            "--out",
+            "{out}",
+            "--eye",
+            "1,2",
+            "--look-at",
+            "0,0,0",
+        ],
+        expect: &[
+            "--eye",
+            "expected X,Y,Z (three comma-separated numbers), got `1,2`",
+        ],
         code: 2,
     },
     Case {
         name: "out is a file",
-        args: &["render-view", "--out", "{tmp}/a-file.txt", "--width", "32", "--height", "24", "--msaa", "1"],
+        args: &[
+            "render-view",
+            "--out",
+            "{tmp}/a-file.txt",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--msaa",
+            "1",
+        ],
         expect: &["a-file.txt exists and is not a folder"],
         code: 1,
     },
     Case {
         name: "out below a file",
-        args: &["render-view", "--out", "{tmp}/a-file.txt/sub", "--width", "32", "--height", "24", "--msaa", "1"],
-        expect: &["cannot create output folder", "a-file.txt/sub", "Not a directory"],
+        args: &[
+            "render-view",
+            "--out",
+            "{tmp}/a-file.txt/sub",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--msaa",
+            "1",
+        ],
+        expect: &[
+            "cannot create output folder",
+            "a-file.txt/sub",
+            "Not a directory",
+        ],
         code: 1,
     },
     Case {
         name: "camera not a rotation",
-        args: &["render-view", "--camera", "{corpus}/camera-not-rotation.json", "--out", "{out}", "--msaa", "1"],
-        expect: &["camera-not-rotation.json: invalid camera", "must be a rotation matrix"],
+        args: &[
+            "render-view",
+            "--camera",
+            "{corpus}/camera-not-rotation.json",
+            "--out",
+            "{out}",
+            "--msaa",
+            "1",
+        ],
+        expect: &[
+            "camera-not-rotation.json: invalid camera",
+            "must be a rotation matrix",
+        ],
         code: 1,
     },
     Case {
         name: "camera file garbage",
-        args: &["render-view", "--camera", "{corpus}/camera-garbage.json", "--out", "{out}", "--msaa", "1"],
+        args: &[
+            "render-view",
+            "--camera",
+            "{corpus}/camera-garbage.json",
+            "--out",
+            "{out}",
+            "--msaa",
+            "1",
+        ],
         expect: &["camera-garbage.json: not a camera file", "line 1 column 16"],
         code: 1,
     },
@@ -240,16 +472,28 @@ fn run(args: &[String], vmem_kib: Option<u64>) -> Output {
         None => Command::new(exe),
         Some(kib) => {
             let mut c = Command::new("sh");
-            c.arg("-c").arg(format!("ulimit -v {kib} && exec \"$0\" \"$@\"")).arg(exe);
+            c.arg("-c")
+                .arg(format!("ulimit -v {kib} && exec \"$0\" \"$@\""))
+                .arg(exe);
             c
         }
     };
-    command.args(args).env("NODEVICE_SELECT", "1").output().expect("the parallax binary runs")
+    command
+        .args(args)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .expect("the parallax binary runs")
 }
 
 /// Check one failed run: exit code, expected messages, no panic. Returns a description of
 /// everything wrong (empty when the case passes).
-fn problems(case_name: &str, output: &Output, code: i32, expect: &[&str], out: &Path) -> Vec<String> {
+fn problems(
+    case_name: &str,
+    output: &Output,
+    code: i32,
+    expect: &[&str],
+    out: &Path,
+) -> Vec<String> {
     let stderr = String::from_utf8_lossy(&output.stderr);
     let mut wrong = Vec::new();
     if output.status.code() != Some(code) {
@@ -264,13 +508,17 @@ fn problems(case_name: &str, output: &Output, code: i32, expect: &[&str], out: &
         wrong.push("stderr shows a panic".into());
     }
     if out.exists() {
-        let left: Vec<_> =
-            std::fs::read_dir(out).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+        let left: Vec<_> = std::fs::read_dir(out)
+            .map(|d| d.flatten().map(|e| e.file_name()).collect())
+            .unwrap_or_default();
         if !left.is_empty() {
             wrong.push(format!("files left in the output folder: {left:?}"));
         }
     }
-    wrong.iter().map(|w| format!("[{case_name}] {w}\n  stderr: {stderr}")).collect()
+    wrong
+        .iter()
+        .map(|w| format!("[{case_name}] {w}\n  stderr: {stderr}"))
+        .collect()
 }
 
 #[test]
@@ -294,9 +542,19 @@ fn every_bad_input_fails_cleanly() {
         let output = run(&args, None);
         failures.extend(problems(case.name, &output, case.code, case.expect, &out));
         // A file given where a folder was expected is never touched.
-        assert_eq!(std::fs::read_to_string(&file).unwrap(), "precious\n", "[{}] overwrote a file", case.name);
+        assert_eq!(
+            std::fs::read_to_string(&file).unwrap(),
+            "precious\n",
+            "[{}] overwrote a file",
+            case.name
+        );
     }
-    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} problem(s):\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -306,13 +564,26 @@ fn absurd_vertex_count_is_refused_before_allocating() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let scene = corpus().join("gltf-absurd-count.gltf");
-    let args: Vec<String> =
-        ["render-view", "--scene", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--msaa", "1"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let args: Vec<String> = [
+        "render-view",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--msaa",
+        "1",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     let output = run(&args, Some(1 << 20));
-    let wrong = problems("absurd count under ulimit -v", &output, 1, &["accessor count 1000000000 is outside"], &out);
+    let wrong = problems(
+        "absurd count under ulimit -v",
+        &output,
+        1,
+        &["accessor count 1000000000 is outside"],
+        &out,
+    );
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
@@ -322,11 +593,18 @@ fn unreadable_mesh_is_a_clear_error() {
     let tmp = tempfile::tempdir().unwrap();
     let render = |mesh: &Path, expect: &[&str]| {
         let out = tmp.path().join("out");
-        let args: Vec<String> =
-            ["render-view", "--scene", mesh.to_str().unwrap(), "--out", out.to_str().unwrap(), "--msaa", "1"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
+        let args: Vec<String> = [
+            "render-view",
+            "--scene",
+            mesh.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--msaa",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         let output = run(&args, None);
         let wrong = problems("unreadable mesh", &output, 1, expect, &out);
         assert!(wrong.is_empty(), "{}", wrong.join("\n"));
@@ -336,7 +614,11 @@ fn unreadable_mesh_is_a_clear_error() {
     std::os::unix::fs::symlink("/proc/self/mem", &broken).unwrap();
     render(&broken, &["broken.obj", "Input/output error"]);
     // A file without read permission (root reads those anyway, so only as another user).
-    if std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0) == 0 {
+    if std::fs::metadata("/proc/self")
+        .map(|m| m.uid())
+        .unwrap_or(0)
+        == 0
+    {
         println!("note: running as root, which can read a chmod 000 file: permission case skipped");
         return;
     }
@@ -355,7 +637,11 @@ fn corpus_is_complete_and_small() {
     for case in CASES {
         for arg in case.args {
             if let Some(rel) = arg.strip_prefix("{corpus}/") {
-                assert!(corpus.join(rel).exists(), "[{}] corpus file {rel} is missing", case.name);
+                assert!(
+                    corpus.join(rel).exists(),
+                    "[{}] corpus file {rel} is missing",
+                    case.name
+                );
             }
         }
     }
@@ -421,37 +707,78 @@ macro_rules! generate_case {
 
 const PIPELINE_CASES: &[PipelineCase] = &[
     // generate: flags.
-    generate_case!("--pairs 0", ["--out", "{out}", "--pairs", "0"], ["--pairs must be at least 1"], 1),
+    generate_case!(
+        "--pairs 0",
+        ["--out", "{out}", "--pairs", "0"],
+        ["--pairs must be at least 1"],
+        1
+    ),
     generate_case!(
         "--shard 3/2",
         ["--out", "{out}", "--pairs", "4", "--shard", "3/2"],
-        ["--shard", "shard must be K/N with 0 <= K < N (K is 0-based), got `3/2`"],
+        [
+            "--shard",
+            "shard must be K/N with 0 <= K < N (K is 0-based), got `3/2`"
+        ],
         2
     ),
-    generate_case!("--shard 0/0", ["--out", "{out}", "--pairs", "4", "--shard", "0/0"], ["got `0/0`"], 2),
+    generate_case!(
+        "--shard 0/0",
+        ["--out", "{out}", "--pairs", "4", "--shard", "0/0"],
+        ["got `0/0`"],
+        2
+    ),
     generate_case!(
         "--quality 0",
-        ["--out", "{out}", "--pairs", "1", "--format", "jpeg", "--quality", "0"],
+        [
+            "--out",
+            "{out}",
+            "--pairs",
+            "1",
+            "--format",
+            "jpeg",
+            "--quality",
+            "0"
+        ],
         ["--quality", "0 is not in 1..=100"],
         2
     ),
     PipelineCase {
         name: "--width 0",
-        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "0", "--height", "24", "--quiet"],
+        args: &[
+            "generate", "--out", "{out}", "--pairs", "1", "--width", "0", "--height", "24",
+            "--quiet",
+        ],
         expect: &["--width and --height must be at least 1"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "--render-threads 0",
-        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "32", "--height", "24", "--render-threads", "0", "--quiet"],
+        args: &[
+            "generate",
+            "--out",
+            "{out}",
+            "--pairs",
+            "1",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--render-threads",
+            "0",
+            "--quiet",
+        ],
         expect: &["--render-threads must be between 1 and 16, got 0"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "resolution beyond the adapter",
-        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "100000", "--height", "24", "--quiet"],
+        args: &[
+            "generate", "--out", "{out}", "--pairs", "1", "--width", "100000", "--height", "24",
+            "--quiet",
+        ],
         expect: &["image size 100000×24 exceeds this adapter's limit of 16384 pixels per side"],
         code: 1,
         may_leave: &[],
@@ -461,7 +788,10 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         // (2 GiB) is not within lavapipe's max_buffer_size (2 GiB − 1): refused before the
         // output folder exists, not a wgpu validation error after it is laid out.
         name: "readback buffer beyond the adapter",
-        args: &["generate", "--out", "{out}", "--pairs", "1", "--width", "16384", "--height", "16384", "--quiet"],
+        args: &[
+            "generate", "--out", "{out}", "--pairs", "1", "--width", "16384", "--height", "16384",
+            "--quiet",
+        ],
         expect: &[
             "image size 16384×16384 needs a 2147483648-byte readback buffer",
             "max_buffer_size of",
@@ -473,12 +803,22 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     generate_case!(
         "generate: scene missing",
         ["{fx}/no-such-scene.json", "--out", "{out}", "--pairs", "1"],
-        ["cannot load scene", "no-such-scene.json", "No such file or directory"],
+        [
+            "cannot load scene",
+            "no-such-scene.json",
+            "No such file or directory"
+        ],
         1
     ),
     generate_case!(
         "generate: broken scene",
-        ["{corpus}/scene-syntax.json", "--out", "{out}", "--pairs", "1"],
+        [
+            "{corpus}/scene-syntax.json",
+            "--out",
+            "{out}",
+            "--pairs",
+            "1"
+        ],
         ["scene-syntax.json:4:2: trailing comma"],
         1
     ),
@@ -497,19 +837,32 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     // --resume on a dataset started with other settings ({fx}/gen: seed 1, 1 pair, 32×24).
     generate_case!(
         "--resume, other seed",
-        ["--out", "{fx}/gen", "--pairs", "1", "--seed", "2", "--resume"],
+        [
+            "--out", "{fx}/gen", "--pairs", "1", "--seed", "2", "--resume"
+        ],
         ["gen: --resume: this folder was started with different settings (seed)"],
         1
     ),
     generate_case!(
         "--resume, other scene",
-        ["{fx}/other-scene.json", "--out", "{fx}/gen", "--pairs", "1", "--seed", "1", "--resume"],
+        [
+            "{fx}/other-scene.json",
+            "--out",
+            "{fx}/gen",
+            "--pairs",
+            "1",
+            "--seed",
+            "1",
+            "--resume"
+        ],
         ["gen: --resume: this folder was started with different settings (scene)"],
         1
     ),
     generate_case!(
         "--resume, other pair count",
-        ["--out", "{fx}/gen", "--pairs", "3", "--seed", "1", "--resume"],
+        [
+            "--out", "{fx}/gen", "--pairs", "3", "--seed", "1", "--resume"
+        ],
         ["different settings (pairs)"],
         1
     ),
@@ -518,28 +871,40 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         "train: corrupt image",
         "corrupt-image",
         [],
-        ["corrupt-image/images/000003_1.png: cannot decode image", "Format error decoding Png"],
+        [
+            "corrupt-image/images/000003_1.png: cannot decode image",
+            "Format error decoding Png"
+        ],
         RUN_START
     ),
     train_case!(
         "train: unsupported image format",
         "bmp-image",
         [],
-        ["bmp-image/images/000003_1.png: cannot decode image: The image format Bmp is not supported"],
+        [
+            "bmp-image/images/000003_1.png: cannot decode image: The image format Bmp is not supported"
+        ],
         RUN_START
     ),
     train_case!(
         "train: left and right of different sizes",
         "left-right-sizes",
         [],
-        ["left-right-sizes/images/000003_2.png: does not match", "000003_1.png", "differ in size", "16×12×1"],
+        [
+            "left-right-sizes/images/000003_2.png: does not match",
+            "000003_1.png",
+            "differ in size",
+            "16×12×1"
+        ],
         RUN_START
     ),
     train_case!(
         "train: a pair of another size than the dataset",
         "pair-size",
         [],
-        ["pair-size/images/000003_1.png: after preprocessing the pair is 384 values, the network expects 1×24×64"],
+        [
+            "pair-size/images/000003_1.png: after preprocessing the pair is 384 values, the network expects 1×24×64"
+        ],
         RUN_START
     ),
     train_case!(
@@ -567,7 +932,9 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         "train: label with a negative distance",
         "label-negative",
         ["--target", "xyz-world"],
-        ["label-negative/labels/000003.json: distance_m = -2 must be a finite number of metres >= 0"],
+        [
+            "label-negative/labels/000003.json: distance_m = -2 must be a finite number of metres >= 0"
+        ],
         &[]
     ),
     train_case!(
@@ -581,10 +948,18 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         "train: index.jsonl leaving the dataset",
         "index-escape",
         [],
-        ["index-escape/index.jsonl: line 2: path \"../../x.png\" must be relative to the dataset folder"],
+        [
+            "index-escape/index.jsonl: line 2: path \"../../x.png\" must be relative to the dataset folder"
+        ],
         &[]
     ),
-    train_case!("train: empty index.jsonl", "empty-index", [], ["empty-index: the dataset has no pairs"], &[]),
+    train_case!(
+        "train: empty index.jsonl",
+        "empty-index",
+        [],
+        ["empty-index: the dataset has no pairs"],
+        &[]
+    ),
     train_case!(
         "train: neither index.jsonl nor labels/",
         "no-index",
@@ -602,19 +977,43 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     // train: flags.
     PipelineCase {
         name: "train: --batch 0",
-        args: &["train", "--data", "{fx}/data", "--out", "{out}", "--batch", "0", "--quiet"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/data",
+            "--out",
+            "{out}",
+            "--batch",
+            "0",
+            "--quiet",
+        ],
         expect: &["batch size and epochs must be at least 1"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "train: --epochs 0",
-        args: &["train", "--data", "{fx}/data", "--out", "{out}", "--epochs", "0", "--quiet"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/data",
+            "--out",
+            "{out}",
+            "--epochs",
+            "0",
+            "--quiet",
+        ],
         expect: &["batch size and epochs must be at least 1"],
         code: 1,
         may_leave: &[],
     },
-    train_case!("train: --lr NaN", "data", ["--lr", "NaN"], ["the learning rate must be > 0"], &[]),
+    train_case!(
+        "train: --lr NaN",
+        "data",
+        ["--lr", "NaN"],
+        ["the learning rate must be > 0"],
+        &[]
+    ),
     train_case!(
         "train: --val-fraction 1",
         "data",
@@ -622,17 +1021,41 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         ["no training pairs left after holding out 100 % for validation"],
         &[]
     ),
-    train_case!("train: --init not a run", "data", ["--init", "{fx}/data"], ["--init", "data: no config.json"], &[]),
+    train_case!(
+        "train: --init not a run",
+        "data",
+        ["--init", "{fx}/data"],
+        ["--init", "data: no config.json"],
+        &[]
+    ),
     PipelineCase {
         name: "train: --resume on a folder that is no run",
-        args: &["train", "--data", "{fx}/data", "--out", "{fx}/data", "--resume", "--quiet"],
-        expect: &["--resume needs a run folder", "data: no config.json: not a training run folder"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/data",
+            "--out",
+            "{fx}/data",
+            "--resume",
+            "--quiet",
+        ],
+        expect: &[
+            "--resume needs a run folder",
+            "data: no config.json: not a training run folder",
+        ],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "train: new run into an existing run",
-        args: &["train", "--data", "{fx}/data", "--out", "{fx}/run", "--quiet"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/data",
+            "--out",
+            "{fx}/run",
+            "--quiet",
+        ],
         expect: &["run already holds a run: continue it with --resume"],
         code: 1,
         may_leave: &[],
@@ -640,14 +1063,29 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     PipelineCase {
         // Checked before the data is loaded: a missing --data is not reached.
         name: "train: out is a file",
-        args: &["train", "--data", "{fx}/no-such-data", "--out", "{fx}/a-file.txt", "--quiet"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/no-such-data",
+            "--out",
+            "{fx}/a-file.txt",
+            "--quiet",
+        ],
         expect: &["--out", "a-file.txt exists and is not a folder"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "train: --resume, out is a file",
-        args: &["train", "--data", "{fx}/data", "--out", "{fx}/a-file.txt", "--resume", "--quiet"],
+        args: &[
+            "train",
+            "--data",
+            "{fx}/data",
+            "--out",
+            "{fx}/a-file.txt",
+            "--resume",
+            "--quiet",
+        ],
         expect: &["--out", "a-file.txt exists and is not a folder"],
         code: 1,
         may_leave: &[],
@@ -693,7 +1131,10 @@ const PIPELINE_CASES: &[PipelineCase] = &[
             "--right",
             "{fx}/data/images/000000_2.png",
         ],
-        expect: &["corrupt.png: cannot decode image", "Format error decoding Png"],
+        expect: &[
+            "corrupt.png: cannot decode image",
+            "Format error decoding Png",
+        ],
         code: 1,
         may_leave: &[],
     },
@@ -714,7 +1155,15 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     },
     PipelineCase {
         name: "predict: image missing",
-        args: &["predict", "--run", "{fx}/run", "--left", "{fx}/nope.png", "--right", "{fx}/data/images/000000_2.png"],
+        args: &[
+            "predict",
+            "--run",
+            "{fx}/run",
+            "--left",
+            "{fx}/nope.png",
+            "--right",
+            "{fx}/data/images/000000_2.png",
+        ],
         expect: &["nope.png: No such file or directory"],
         code: 1,
         may_leave: &[],
@@ -730,7 +1179,10 @@ const PIPELINE_CASES: &[PipelineCase] = &[
             "--right",
             "{fx}/left-right-sizes/images/000003_2.png",
         ],
-        expect: &["left-right-sizes/images/000003_2.png: is 16×12 but", "000003_1.png is 32×24"],
+        expect: &[
+            "left-right-sizes/images/000003_2.png: is 16×12 but",
+            "000003_1.png is 32×24",
+        ],
         code: 1,
         may_leave: &[],
     },
@@ -745,7 +1197,10 @@ const PIPELINE_CASES: &[PipelineCase] = &[
             "--right",
             "{fx}/pair-size/images/000003_2.png",
         ],
-        expect: &["pair-size/images/000003_1.png: a 16×12 image", "the run's network takes 1×24×64"],
+        expect: &[
+            "pair-size/images/000003_1.png: a 16×12 image",
+            "the run's network takes 1×24×64",
+        ],
         code: 1,
         may_leave: &[],
     },
@@ -768,7 +1223,10 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     PipelineCase {
         name: "prep: corrupt image",
         args: &["prep", "{corpus}/corrupt.png", "--out", "{out}"],
-        expect: &["corrupt.png: cannot decode image", "Format error decoding Png"],
+        expect: &[
+            "corrupt.png: cannot decode image",
+            "Format error decoding Png",
+        ],
         code: 1,
         may_leave: &[],
     },
@@ -803,21 +1261,40 @@ const PIPELINE_CASES: &[PipelineCase] = &[
     },
     PipelineCase {
         name: "prep: --size 0x0",
-        args: &["prep", "--size", "0x0", "{fx}/data/images/000000_1.png", "--out", "{out}"],
+        args: &[
+            "prep",
+            "--size",
+            "0x0",
+            "{fx}/data/images/000000_1.png",
+            "--out",
+            "{out}",
+        ],
         expect: &["--size \"0x0\": expected WIDTHxHEIGHT with positive integers"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "prep: --crop 60",
-        args: &["prep", "--crop", "60", "{fx}/data/images/000000_1.png", "--out", "{out}"],
+        args: &[
+            "prep",
+            "--crop",
+            "60",
+            "{fx}/data/images/000000_1.png",
+            "--out",
+            "{out}",
+        ],
         expect: &["crop margin must be in [0, 50) percent"],
         code: 1,
         may_leave: &[],
     },
     PipelineCase {
         name: "prep: out is a file",
-        args: &["prep", "{fx}/data/images/000000_1.png", "--out", "{fx}/a-file.txt"],
+        args: &[
+            "prep",
+            "{fx}/data/images/000000_1.png",
+            "--out",
+            "{fx}/a-file.txt",
+        ],
         expect: &["--out", "a-file.txt exists and is not a folder"],
         code: 1,
         may_leave: &[],
@@ -825,8 +1302,7 @@ const PIPELINE_CASES: &[PipelineCase] = &[
 ];
 
 /// The tiny network of the fixture's run.
-const TINY_MODEL: &str =
-    r#"{"layers":[{"type":"conv","filters":4,"kernel":3},{"type":"pool"},{"type":"dense","units":8}]}"#;
+const TINY_MODEL: &str = r#"{"layers":[{"type":"conv","filters":4,"kernel":3},{"type":"pool"},{"type":"dense","units":8}]}"#;
 
 /// Breaks one copy of the toy dataset in one way.
 type Breaker<'a> = &'a dyn Fn(&Path);
@@ -840,13 +1316,20 @@ fn pipeline_fixture() -> tempfile::TempDir {
     std::fs::write(root.join("model.json"), TINY_MODEL).unwrap();
     std::fs::write(root.join("a-file.txt"), "precious\n").unwrap();
     // A valid scene other than the built-in one.
-    std::fs::write(root.join("other-scene.json"), r#"{"objects": [{"name": "v", "mesh": "builtin:vase"}]}"#).unwrap();
+    std::fs::write(
+        root.join("other-scene.json"),
+        r#"{"objects": [{"name": "v", "mesh": "builtin:vase"}]}"#,
+    )
+    .unwrap();
     let small = |path: PathBuf| image::RgbImage::new(16, 12).save(path).unwrap();
     let edit_index = |dir: &Path, line: usize, f: &dyn Fn(&str) -> String| {
         let path = dir.join("index.jsonl");
         let text = std::fs::read_to_string(&path).unwrap();
-        let lines: Vec<String> =
-            text.lines().enumerate().map(|(i, l)| if i == line { f(l) } else { l.to_string() }).collect();
+        let lines: Vec<String> = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| if i == line { f(l) } else { l.to_string() })
+            .collect();
         std::fs::write(&path, lines.join("\n") + "\n").unwrap();
     };
     let corpus = corpus();
@@ -857,25 +1340,42 @@ fn pipeline_fixture() -> tempfile::TempDir {
         ("bmp-image", &|d| {
             std::fs::copy(corpus.join("image.bmp"), d.join("images/000003_1.png")).unwrap();
         }),
-        ("left-right-sizes", &|d| small(d.join("images/000003_2.png"))),
+        ("left-right-sizes", &|d| {
+            small(d.join("images/000003_2.png"))
+        }),
         ("pair-size", &|d| {
             small(d.join("images/000003_1.png"));
             small(d.join("images/000003_2.png"));
         }),
-        ("image-missing", &|d| std::fs::remove_file(d.join("images/000005_2.png")).unwrap()),
-        ("corrupt-label", &|d| {
-            std::fs::write(d.join("labels/000003.json"), r#"{"schema": "parallax.pair/1", "#).unwrap()
+        ("image-missing", &|d| {
+            std::fs::remove_file(d.join("images/000005_2.png")).unwrap()
         }),
-        ("label-missing", &|d| std::fs::remove_file(d.join("labels/000003.json")).unwrap()),
+        ("corrupt-label", &|d| {
+            std::fs::write(
+                d.join("labels/000003.json"),
+                r#"{"schema": "parallax.pair/1", "#,
+            )
+            .unwrap()
+        }),
+        ("label-missing", &|d| {
+            std::fs::remove_file(d.join("labels/000003.json")).unwrap()
+        }),
         ("label-negative", &|d| {
             let path = d.join("labels/000003.json");
-            let mut label: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+            let mut label: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
             label["distance_m"] = serde_json::json!(-2.0);
             std::fs::write(&path, label.to_string()).unwrap();
         }),
-        ("corrupt-index", &|d| edit_index(d, 2, &|_| r#"{"index": 2, "label": "#.to_string())),
-        ("index-escape", &|d| edit_index(d, 1, &|l| l.replace("images/000001_2.png", "../../x.png"))),
-        ("empty-index", &|d| std::fs::write(d.join("index.jsonl"), "").unwrap()),
+        ("corrupt-index", &|d| {
+            edit_index(d, 2, &|_| r#"{"index": 2, "label": "#.to_string())
+        }),
+        ("index-escape", &|d| {
+            edit_index(d, 1, &|l| l.replace("images/000001_2.png", "../../x.png"))
+        }),
+        ("empty-index", &|d| {
+            std::fs::write(d.join("index.jsonl"), "").unwrap()
+        }),
         ("no-index", &|d| {
             std::fs::remove_file(d.join("index.jsonl")).unwrap();
             std::fs::remove_dir_all(d.join("labels")).unwrap();
@@ -889,7 +1389,11 @@ fn pipeline_fixture() -> tempfile::TempDir {
     let s = |p: PathBuf| p.to_str().unwrap().to_string();
     let ok = |args: Vec<String>| {
         let out = run(&args, None);
-        assert!(out.status.success(), "fixture: parallax {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "fixture: parallax {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     };
     ok([
         "train",
@@ -962,8 +1466,16 @@ fn bad_datasets_images_and_flags_fail_cleanly() {
         failures.extend(problems(case.name, &output, case.code, case.expect, &out));
     }
     // Inputs named by the cases were not modified.
-    assert_eq!(std::fs::read_to_string(fx.path().join("a-file.txt")).unwrap(), "precious\n");
-    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
+    assert_eq!(
+        std::fs::read_to_string(fx.path().join("a-file.txt")).unwrap(),
+        "precious\n"
+    );
+    assert!(
+        failures.is_empty(),
+        "{} problem(s):\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -974,7 +1486,11 @@ fn train_after_fixing_the_data_resumes_from_what_a_failed_run_left() {
     let data = tmp.path().join("data");
     toy_dataset::make_dataset(&data, 8, 0);
     let good = std::fs::read(data.join("images/000003_1.png")).unwrap();
-    std::fs::copy(corpus().join("corrupt.png"), data.join("images/000003_1.png")).unwrap();
+    std::fs::copy(
+        corpus().join("corrupt.png"),
+        data.join("images/000003_1.png"),
+    )
+    .unwrap();
     let model = tmp.path().join("model.json");
     std::fs::write(&model, TINY_MODEL).unwrap();
     let run_dir = tmp.path().join("run");
@@ -1003,9 +1519,24 @@ fn train_after_fixing_the_data_resumes_from_what_a_failed_run_left() {
     let failed = run(&train, None);
     assert_eq!(failed.status.code(), Some(1));
     std::fs::write(data.join("images/000003_1.png"), good).unwrap();
-    let resumed =
-        run(&["train", "--data", &s(&data), "--out", &s(&run_dir), "--resume", "--quiet"].map(String::from), None);
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let resumed = run(
+        &[
+            "train",
+            "--data",
+            &s(&data),
+            "--out",
+            &s(&run_dir),
+            "--resume",
+            "--quiet",
+        ]
+        .map(String::from),
+        None,
+    );
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
     let metrics = std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap();
     assert_eq!(metrics.lines().count(), 2, "{metrics}");
     assert!(run_dir.join("model.safetensors").is_file());
@@ -1024,7 +1555,10 @@ fn unwritable_output_folders_are_clear_errors() {
         .is_ok_and(|s| s.success());
     let is_root = {
         use std::os::unix::fs::MetadataExt;
-        std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0) == 0
+        std::fs::metadata("/proc/self")
+            .map(|m| m.uid())
+            .unwrap_or(0)
+            == 0
     };
     let fault = if mounted {
         "Read-only file system"
@@ -1033,7 +1567,9 @@ fn unwritable_output_folders_are_clear_errors() {
         std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
         "Permission denied"
     } else {
-        println!("SKIPPED: root without permission to mount a read-only tmpfs: no unwritable folder to test");
+        println!(
+            "SKIPPED: root without permission to mount a read-only tmpfs: no unwritable folder to test"
+        );
         return;
     };
     let data = tmp.path().join("data");
@@ -1077,23 +1613,55 @@ fn unwritable_output_folders_are_clear_errors() {
         ),
         (
             "prep",
-            ["prep", &s(data.join("images/000000_1.png")), "--out", &s(ro.join("prep"))].map(String::from).to_vec(),
+            [
+                "prep",
+                &s(data.join("images/000000_1.png")),
+                "--out",
+                &s(ro.join("prep")),
+            ]
+            .map(String::from)
+            .to_vec(),
         ),
         (
             "render-view",
-            ["render-view", "--out", &s(ro.join("view")), "--width", "32", "--height", "24", "--msaa", "1"]
-                .map(String::from)
-                .to_vec(),
+            [
+                "render-view",
+                "--out",
+                &s(ro.join("view")),
+                "--width",
+                "32",
+                "--height",
+                "24",
+                "--msaa",
+                "1",
+            ]
+            .map(String::from)
+            .to_vec(),
         ),
     ];
     let mut failures = Vec::new();
     for (name, args) in cases {
         let output = run(&args, None);
-        let target = args.iter().position(|a| a == "--out").map(|i| args[i + 1].clone()).unwrap();
-        failures.extend(problems(name, &output, 1, &[&target, fault], Path::new(&target)));
+        let target = args
+            .iter()
+            .position(|a| a == "--out")
+            .map(|i| args[i + 1].clone())
+            .unwrap();
+        failures.extend(problems(
+            name,
+            &output,
+            1,
+            &[&target, fault],
+            Path::new(&target),
+        ));
     }
     if mounted {
         let _ = Command::new("umount").arg(&ro).status();
     }
-    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} problem(s):\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

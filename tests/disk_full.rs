@@ -145,7 +145,6 @@ fn ok(output: Output) {
     );
 }
 
-
 /// Space a tree takes on tmpfs (whole 4 KiB pages per file).
 fn pages_bytes(files: &BTreeMap<String, Vec<u8>>) -> u64 {
     files
@@ -252,10 +251,13 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
     let mut args = generate_args(&out);
     args.push("--resume");
     ok(run(&args));
-    assert_same_files(&files, &tree(&out), "the uninterrupted run against the resumed one");
+    assert_same_files(
+        &files,
+        &tree(&out),
+        "the uninterrupted run against the resumed one",
+    );
     ok(run(&["verify", out.to_str().unwrap(), "--quiet"]));
 }
-
 
 fn train_args<'a>(data: &'a Path, out: &'a Path, model: &'a Path) -> Vec<&'a str> {
     let mut args = vec![

@@ -12,8 +12,6 @@ use std::path::Path;
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 
-
-
 const SWEEP: [f64; 3] = [10.0, 45.0, 80.0];
 
 /// Add `sweep_value` (10, 45, 80 by pair index mod 3) and a target name (box / vase by index

@@ -9,9 +9,20 @@ use common::parallax;
 fn run_quick(name: &str) -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("exp");
-    let result = parallax(&["experiment", name, "--quick", "--out", out.to_str().unwrap(), "--seed", "3"]);
+    let result = parallax(&[
+        "experiment",
+        name,
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--seed",
+        "3",
+    ]);
     let stderr = String::from_utf8_lossy(&result.stderr);
-    assert!(result.status.success(), "experiment {name} failed:\n{stderr}");
+    assert!(
+        result.status.success(),
+        "experiment {name} failed:\n{stderr}"
+    );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     (dir, report)
 }
@@ -20,7 +31,9 @@ fn run_quick(name: &str) -> (tempfile::TempDir, String) {
 fn assert_images_exist(root: &std::path::Path, report: &str) {
     let mut count = 0;
     for part in report.split("](").skip(1) {
-        let Some(path) = part.split(')').next() else { continue };
+        let Some(path) = part.split(')').next() else {
+            continue;
+        };
         if !path.ends_with(".png") {
             continue;
         }
@@ -35,17 +48,33 @@ fn assert_images_exist(root: &std::path::Path, report: &str) {
 fn first_results_writes_a_report_with_both_models_steps_and_plots() {
     let (dir, report) = run_quick("first-results");
     let root = dir.path().join("exp");
-    for needle in ["| thesis-a (parallax trainer) | 6 |", "| parallax | 6 |", "11.1–16.5 %", "QUICK SMOKE RUN",
+    for needle in [
+        "| thesis-a (parallax trainer) | 6 |",
+        "| parallax | 6 |",
+        "11.1–16.5 %",
+        "QUICK SMOKE RUN",
         "parallax generate scenes/first-results.json --out data/train --pairs 25 --seed 3",
-        "parallax train --out runs/parallax", "**total**", "logical cores"] {
-        assert!(report.contains(needle), "report lacks {needle:?}:\n{report}");
+        "parallax train --out runs/parallax",
+        "**total**",
+        "logical cores",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
     }
     assert_images_exist(&root, &report);
     // The steps' datasets and runs are left for the user to inspect.
     assert!(root.join("data/test/manifest.json").is_file());
     assert!(root.join("runs/thesis-a/config.json").is_file());
     // Re-running into the same folder is refused instead of mixing two runs.
-    let again = parallax(&["experiment", "first-results", "--quick", "--out", root.to_str().unwrap()]);
+    let again = parallax(&[
+        "experiment",
+        "first-results",
+        "--quick",
+        "--out",
+        root.to_str().unwrap(),
+    ]);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("is not empty"));
 }
@@ -54,10 +83,20 @@ fn first_results_writes_a_report_with_both_models_steps_and_plots() {
 fn unseen_object_reports_table_5_1_and_both_fine_tunes() {
     let (dir, report) = run_quick("unseen-object");
     let root = dir.path().join("exp");
-    for needle in ["Table 5.1 layout, thesis-b", "Table 5.1 layout, parallax", "| average error |",
-        "| thesis (Table 5.1) | 250 | – | 2.215 m |", "| thesis-b | ", "| parallax | ", "40.62 s",
-        "fine-tune parallax on vases"] {
-        assert!(report.contains(needle), "report lacks {needle:?}:\n{report}");
+    for needle in [
+        "Table 5.1 layout, thesis-b",
+        "Table 5.1 layout, parallax",
+        "| average error |",
+        "| thesis (Table 5.1) | 250 | – | 2.215 m |",
+        "| thesis-b | ",
+        "| parallax | ",
+        "40.62 s",
+        "fine-tune parallax on vases",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
     }
     assert_images_exist(&root, &report);
     // Fine-tuning started from the monkey weights.
@@ -69,10 +108,18 @@ fn unseen_object_reports_table_5_1_and_both_fine_tunes() {
 fn simulated_photo_compares_plain_and_randomised_training_through_the_photo_path() {
     let (dir, report) = run_quick("simulated-photo");
     let root = dir.path().join("exp");
-    for needle in ["| trained on plain renders, photos undistorted |", "| trained on randomised renders, photos as taken |",
-        "3.45 m predicted for 0.13 m", "Domain randomisation changes the photo MAPE",
-        "--calibration photos/labels/000000.json", "distance"] {
-        assert!(report.contains(needle), "report lacks {needle:?}:\n{report}");
+    for needle in [
+        "| trained on plain renders, photos undistorted |",
+        "| trained on randomised renders, photos as taken |",
+        "3.45 m predicted for 0.13 m",
+        "Domain randomisation changes the photo MAPE",
+        "--calibration photos/labels/000000.json",
+        "distance",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
     }
     assert_images_exist(&root, &report);
     // The photos really are distorted: their labels carry the lens.
@@ -84,9 +131,18 @@ fn simulated_photo_compares_plain_and_randomised_training_through_the_photo_path
 fn lighting_reports_the_error_per_sun_elevation_for_both_networks() {
     let (dir, report) = run_quick("lighting");
     let root = dir.path().join("exp");
-    for needle in ["| 10° |", "| 80° |", "fixed-sun MAPE", "random-sun MAPE", "(best elevation)",
-        "--by sweep_value"] {
-        assert!(report.contains(needle), "report lacks {needle:?}:\n{report}");
+    for needle in [
+        "| 10° |",
+        "| 80° |",
+        "fixed-sun MAPE",
+        "random-sun MAPE",
+        "(best elevation)",
+        "--by sweep_value",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
     }
     assert_images_exist(&root, &report);
 }

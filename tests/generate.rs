@@ -26,7 +26,11 @@ fn generate(out: &Path, pairs: u32, extra: &[&str]) -> Output {
 }
 
 fn assert_same_tree(a: &Path, b: &Path) {
-    assert_same_files(&tree(a), &tree(b), &format!("{} against {}", a.display(), b.display()));
+    assert_same_files(
+        &tree(a),
+        &tree(b),
+        &format!("{} against {}", a.display(), b.display()),
+    );
 }
 
 fn labels_in(dir: &Path) -> usize {
@@ -71,9 +75,17 @@ fn three_shards_merge_to_the_bytes_of_one_run() {
     assert_same_tree(&single, &merged);
     // The number of render threads (default 2) changes nothing either.
     let one_thread = tmp.path().join("one-thread");
-    ok(generate(&one_thread, 7, &["--side-by-side", "--render-threads", "1"]));
+    ok(generate(
+        &one_thread,
+        7,
+        &["--side-by-side", "--render-threads", "1"],
+    ));
     let three = tmp.path().join("three-threads");
-    ok(generate(&three, 7, &["--side-by-side", "--render-threads", "3"]));
+    ok(generate(
+        &three,
+        7,
+        &["--side-by-side", "--render-threads", "3"],
+    ));
     assert_same_tree(&single, &one_thread);
     assert_same_tree(&single, &three);
 
@@ -165,7 +177,11 @@ fn killed_runs_resume_to_the_bytes_of_an_uninterrupted_run() {
         .env("NODEVICE_SELECT", "1")
         .output()
         .unwrap();
-    assert!(verified.status.success(), "{}", String::from_utf8_lossy(&verified.stderr));
+    assert!(
+        verified.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verified.stderr)
+    );
 
     // Resuming a finished dataset changes nothing.
     ok(generate(&killed, 40, &["--resume"]));

@@ -14,7 +14,6 @@ const THESIS: &str = concat!(
     "/scenes/scenes/thesis-rooms.json"
 );
 
-
 fn generate(
     scene: Option<&Path>,
     out: &Path,
@@ -54,7 +53,6 @@ fn thesis_with_recipe(dir: &Path, name: &str, recipe: Value) -> PathBuf {
     std::fs::write(&path, serde_json::to_string_pretty(&scene).unwrap()).unwrap();
     path
 }
-
 
 fn labels(dir: &Path) -> Vec<Value> {
     let mut names: Vec<PathBuf> = std::fs::read_dir(dir.join("labels"))

@@ -15,9 +15,6 @@ use dataset::sensor::SensorEffects;
 use image::RgbImage;
 use scenes::Intrinsics;
 
-
-
-
 /// Photo size and the drone lens (fx = 0.55 · 160 = 88 px).
 const PHOTO: (u32, u32) = (160, 120);
 

@@ -10,14 +10,19 @@ use std::path::Path;
 fn cube_obj() -> String {
     let mut text = String::new();
     for (x, y, z) in [
-        (3.5, 0.0, 0.5), (4.5, 0.0, 0.5), (4.5, 1.0, 0.5), (3.5, 1.0, 0.5),
-        (3.5, 0.0, 1.5), (4.5, 0.0, 1.5), (4.5, 1.0, 1.5), (3.5, 1.0, 1.5),
+        (3.5, 0.0, 0.5),
+        (4.5, 0.0, 0.5),
+        (4.5, 1.0, 0.5),
+        (3.5, 1.0, 0.5),
+        (3.5, 0.0, 1.5),
+        (4.5, 0.0, 1.5),
+        (4.5, 1.0, 1.5),
+        (3.5, 1.0, 1.5),
     ] {
         text += &format!("v {x} {z} {}\n", -y);
     }
     text + "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
 }
-
 
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -33,8 +38,14 @@ fn vector(value: &serde_json::Value) -> [f64; 3] {
 
 /// Project with the K, R, t stored in `camera.json`, exactly as a user would.
 fn project(camera: &serde_json::Value, p: [f64; 3]) -> (f64, f64, f64) {
-    let (k, r, t) = (matrix(&camera["K"]), matrix(&camera["R_world_to_cam"]), vector(&camera["t_world_to_cam"]));
-    let c: Vec<f64> = (0..3).map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i]).collect();
+    let (k, r, t) = (
+        matrix(&camera["K"]),
+        matrix(&camera["R_world_to_cam"]),
+        vector(&camera["t_world_to_cam"]),
+    );
+    let c: Vec<f64> = (0..3)
+        .map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i])
+        .collect();
     let u = k[0][0] * c[0] / c[2] + k[0][1] * c[1] / c[2] + k[0][2];
     let v = k[1][1] * c[1] / c[2] + k[1][2];
     (u, v, c[2])
@@ -47,16 +58,37 @@ fn renders_a_cube_where_the_written_camera_says() {
     std::fs::write(&obj, cube_obj()).unwrap();
     let out = dir.path().join("view");
     let result = parallax(&[
-        "render-view", "--scene", obj.to_str().unwrap(), "--eye", "0,0.2,1.3", "--look-at", "4,0.5,1",
-        "--width", "161", "--height", "97", "--out", out.to_str().unwrap(), "--msaa", "1",
+        "render-view",
+        "--scene",
+        obj.to_str().unwrap(),
+        "--eye",
+        "0,0.2,1.3",
+        "--look-at",
+        "4,0.5,1",
+        "--width",
+        "161",
+        "--height",
+        "97",
+        "--out",
+        out.to_str().unwrap(),
+        "--msaa",
+        "1",
     ]);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
 
     let camera = read_json(&out.join("camera.json"));
     assert_eq!(camera["image_size"]["width"], 161);
     assert!(camera["adapter"]["backend"].is_string());
     let ids_names = read_json(&out.join("ids.json"));
-    assert_eq!(ids_names.as_object().unwrap().len(), 1, "one object, one id");
+    assert_eq!(
+        ids_names.as_object().unwrap().len(),
+        1,
+        "one object, one id"
+    );
 
     let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
     let rgb = image::open(out.join("rgb.png")).unwrap().into_rgb8();
@@ -70,7 +102,10 @@ fn renders_a_cube_where_the_written_camera_says() {
     let depth = read_depth(&out.join("depth.exr"));
     let d = f64::from(depth[(vi * 161 + ui) as usize]);
     let (_, _, z_at_pixel) = unproject_plane_x(&camera, 3.5, ui as f64, vi as f64);
-    assert!((d - z_at_pixel).abs() / z_at_pixel < 1e-4, "depth {d} vs analytic {z_at_pixel} (centre z {z})");
+    assert!(
+        (d - z_at_pixel).abs() / z_at_pixel < 1e-4,
+        "depth {d} vs analytic {z_at_pixel} (centre z {z})"
+    );
     // Far outside the cube's projection: background id and infinite depth.
     assert_eq!(ids.get_pixel(0, 0)[0], 0);
     assert!(depth[0].is_infinite());
@@ -78,11 +113,19 @@ fn renders_a_cube_where_the_written_camera_says() {
 
 /// Planar depth of the ray through pixel (u, v) hitting the world plane x = x0.
 fn unproject_plane_x(camera: &serde_json::Value, x0: f64, u: f64, v: f64) -> (f64, f64, f64) {
-    let (k, r, t) = (matrix(&camera["K"]), matrix(&camera["R_world_to_cam"]), vector(&camera["t_world_to_cam"]));
+    let (k, r, t) = (
+        matrix(&camera["K"]),
+        matrix(&camera["R_world_to_cam"]),
+        vector(&camera["t_world_to_cam"]),
+    );
     let ray_cam = [(u - k[0][2]) / k[0][0], (v - k[1][2]) / k[1][1], 1.0];
     // World ray direction R^T ray_cam, camera centre −R^T t.
-    let dir: Vec<f64> = (0..3).map(|j| (0..3).map(|i| r[i][j] * ray_cam[i]).sum()).collect();
-    let centre: Vec<f64> = (0..3).map(|j| -(0..3).map(|i| r[i][j] * t[i]).sum::<f64>()).collect();
+    let dir: Vec<f64> = (0..3)
+        .map(|j| (0..3).map(|i| r[i][j] * ray_cam[i]).sum())
+        .collect();
+    let centre: Vec<f64> = (0..3)
+        .map(|j| -(0..3).map(|i| r[i][j] * t[i]).sum::<f64>())
+        .collect();
     let s = (x0 - centre[0]) / dir[0];
     (centre[1] + s * dir[1], centre[2] + s * dir[2], s)
 }
@@ -112,12 +155,24 @@ fn camera_file_with_extra_keys_is_used_as_given() {
     std::fs::write(&cam_path, camera).unwrap();
     let out = dir.path().join("view");
     let result = parallax(&[
-        "render-view", "--scene", obj.to_str().unwrap(), "--camera", cam_path.to_str().unwrap(),
-        "--out", out.to_str().unwrap(),
+        "render-view",
+        "--scene",
+        obj.to_str().unwrap(),
+        "--camera",
+        cam_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
     ]);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let written = read_json(&out.join("camera.json"));
-    assert_eq!(matrix(&written["K"]), [[60.0, 0.0, 40.5], [0.0, 55.0, 20.25], [0.0, 0.0, 1.0]]);
+    assert_eq!(
+        matrix(&written["K"]),
+        [[60.0, 0.0, 40.5], [0.0, 55.0, 20.25], [0.0, 0.0, 1.0]]
+    );
     // The cube's axis (y = 0.5, z = 1) projects to the off-centre principal point (40.5, 20.25).
     let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
     assert_eq!(ids.get_pixel(40, 20)[0], 1);
@@ -129,12 +184,28 @@ fn camera_file_with_extra_keys_is_used_as_given() {
     // --width rescales a calibrated camera as a resampled image: fx, cx scale; fy, cy do not.
     let wide = dir.path().join("wide");
     let result = parallax(&[
-        "render-view", "--scene", obj.to_str().unwrap(), "--camera", cam_path.to_str().unwrap(),
-        "--width", "128", "--out", wide.to_str().unwrap(), "--msaa", "1",
+        "render-view",
+        "--scene",
+        obj.to_str().unwrap(),
+        "--camera",
+        cam_path.to_str().unwrap(),
+        "--width",
+        "128",
+        "--out",
+        wide.to_str().unwrap(),
+        "--msaa",
+        "1",
     ]);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let written = read_json(&wide.join("camera.json"));
-    assert_eq!(matrix(&written["K"]), [[120.0, 0.0, 81.5], [0.0, 55.0, 20.25], [0.0, 0.0, 1.0]]);
+    assert_eq!(
+        matrix(&written["K"]),
+        [[120.0, 0.0, 81.5], [0.0, 55.0, 20.25], [0.0, 0.0, 1.0]]
+    );
     let ids = image::open(wide.join("ids.png")).unwrap().into_luma16();
     assert_eq!(ids.dimensions(), (128, 48));
     assert_eq!(ids.get_pixel(81, 20)[0], 1);
@@ -148,12 +219,20 @@ fn bad_camera_file_is_a_clear_error() {
     let cam_path = dir.path().join("cam.json");
     std::fs::write(&cam_path, r#"{"image_size": {"width": 64, "height": 48}}"#).unwrap();
     let result = parallax(&[
-        "render-view", "--scene", obj.to_str().unwrap(), "--camera", cam_path.to_str().unwrap(),
-        "--out", dir.path().join("v").to_str().unwrap(),
+        "render-view",
+        "--scene",
+        obj.to_str().unwrap(),
+        "--camera",
+        cam_path.to_str().unwrap(),
+        "--out",
+        dir.path().join("v").to_str().unwrap(),
     ]);
     assert!(!result.status.success());
     let stderr = String::from_utf8_lossy(&result.stderr);
-    assert!(stderr.contains("cam.json") && stderr.contains('K'), "{stderr}");
+    assert!(
+        stderr.contains("cam.json") && stderr.contains('K'),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
@@ -161,14 +240,34 @@ fn bad_camera_file_is_a_clear_error() {
 fn default_scene_renders_with_automatic_framing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("overview");
-    let result = parallax(&["render-view", "--width", "120", "--height", "80", "--out", out.to_str().unwrap()]);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let result = parallax(&[
+        "render-view",
+        "--width",
+        "120",
+        "--height",
+        "80",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
     let names = read_json(&out.join("ids.json"));
-    let keys: Vec<u64> = names.as_object().unwrap().keys().map(|k| k.parse().unwrap()).collect();
+    let keys: Vec<u64> = names
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.parse().unwrap())
+        .collect();
     let text = std::fs::read_to_string(out.join("ids.json")).unwrap();
     let first = |id: u64| text.find(&format!("\"{id}\":")).unwrap();
-    assert!(keys.len() > 10 && first(2) < first(10), "ids.json lists ids in numeric order");
+    assert!(
+        keys.len() > 10 && first(2) < first(10),
+        "ids.json lists ids in numeric order"
+    );
     let distinct: std::collections::BTreeSet<u16> = ids.pixels().map(|p| p[0]).collect();
     // The overview sees several rooms' surfaces and objects; every id has a name.
     assert!(distinct.len() > 5, "only ids {distinct:?} visible");

@@ -2,8 +2,10 @@
 //! dataset (PNG views + label JSON + index.jsonl written here, not by `parallax generate`).
 
 mod common;
-use common::{TINY_MODEL, TINY_TRAINING, parallax, parallax_fails as fails, parallax_ok as ok, path_str as s, predicted_distance};
-
+use common::{
+    TINY_MODEL, TINY_TRAINING, parallax, parallax_fails as fails, parallax_ok as ok, path_str as s,
+    predicted_distance,
+};
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
@@ -199,7 +201,10 @@ fn train_eval_predict_resume() {
     assert_eq!(m.lines().count(), 1, "{m}");
     let first: serde_json::Value = serde_json::from_str(m.lines().next().unwrap()).unwrap();
     assert_eq!(first["step"], 0, "{m}");
-    assert!(first["train_loss"].is_null() && first["val_mape"].as_f64().unwrap() <= 50.0, "{m}");
+    assert!(
+        first["train_loss"].is_null() && first["val_mape"].as_f64().unwrap() <= 50.0,
+        "{m}"
+    );
     assert!(
         std::fs::read(run.join("model.safetensors")).unwrap()
             == std::fs::read(tuned.join("model.safetensors")).unwrap(),
@@ -209,11 +214,24 @@ fn train_eval_predict_resume() {
     let tuning = dir.path().join("tuning");
     let mut args = train_args(s(&data), s(&tuning), s(&model), "1");
     args[vf + 1] = "0.3";
-    args.extend(["--init", s(&run), "--until-mape", "0.000001", "--val-every", "2"]);
+    args.extend([
+        "--init",
+        s(&run),
+        "--until-mape",
+        "0.000001",
+        "--val-every",
+        "2",
+    ]);
     ok(&args);
     let m = std::fs::read_to_string(tuning.join("metrics.jsonl")).unwrap();
-    let lines: Vec<serde_json::Value> = m.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    assert!(lines.len() >= 2 && lines[0]["step"] == 0 && lines[1]["step"] == 2, "{m}");
+    let lines: Vec<serde_json::Value> = m
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(
+        lines.len() >= 2 && lines[0]["step"] == 0 && lines[1]["step"] == 2,
+        "{m}"
+    );
     assert!(lines[1]["train_loss"].is_number(), "{m}");
 
     // Errors: a missing run, a mismatched pair, an existing run without --resume.
@@ -275,20 +293,37 @@ fn camera_axes_runs_also_report_world_axes() {
     let mut args = train_args(s(&data), s(&run), s(&model), "3");
     args.extend(["--target", "xyz-camera"]);
     ok(&args);
-    let report: serde_json::Value =
-        serde_json::from_str(&ok(&["eval", "--run", s(&run), "--data", s(&data), "--json"])).unwrap();
+    let report: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&data),
+        "--json",
+    ]))
+    .unwrap();
     // By hand: each camera-axes prediction turned with the toy camera's rotation (camera x =
     // world −y, y = world −z, z = world +x) against the label's world offset (d, −0.1, 0.05).
     let mut sums = [0.0f64; 3];
     for i in 0..8 {
         let out = ok(&[
-            "predict", "--run", s(&run), "--json",
-            "--left", s(&data.join(format!("images/{i:06}_1.png"))),
-            "--right", s(&data.join(format!("images/{i:06}_2.png"))),
+            "predict",
+            "--run",
+            s(&run),
+            "--json",
+            "--left",
+            s(&data.join(format!("images/{i:06}_1.png"))),
+            "--right",
+            s(&data.join(format!("images/{i:06}_2.png"))),
         ]);
         let p: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(p["frame"], "camera2");
-        let c: Vec<f64> = p["xyz_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let c: Vec<f64> = p["xyz_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         let d = 2.0 + (i % 8) as f64 * 0.5;
         let world = [c[2], -c[0], -c[1]];
         for (k, truth) in [d, -0.1, 0.05].iter().enumerate() {
@@ -298,7 +333,11 @@ fn camera_axes_runs_also_report_world_axes() {
     let w = &report["per_axis_world"];
     for (k, axis) in ["x", "y", "z"].iter().enumerate() {
         let got = w[axis]["avg"].as_f64().unwrap();
-        assert!((got - sums[k] / 8.0).abs() < 1e-4, "{axis}: {got} vs {} in {report}", sums[k] / 8.0);
+        assert!(
+            (got - sums[k] / 8.0).abs() < 1e-4,
+            "{axis}: {got} vs {} in {report}",
+            sums[k] / 8.0
+        );
     }
     // The camera-axes statistics stay where they were.
     assert!(report["per_axis"]["z"]["avg"].is_number(), "{report}");

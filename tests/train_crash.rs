@@ -21,7 +21,6 @@ use common::{TINY_TRAINING, path_str as s};
 const MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3},{"type":"pool"},
   {"type":"conv","filters":16,"kernel":3},{"type":"pool"},{"type":"dense","units":128}]}"#;
 
-
 /// `train` of 10 epochs × 4 steps (14 training pairs, batch 4), a checkpoint after every step,
 /// validation every epoch.
 fn spawn_train(data: &Path, out: &Path, model: &Path) -> Child {
@@ -200,7 +199,10 @@ fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
             !killed.join("model.safetensors").exists(),
             "attempt {attempt}: the run reached its last checkpoint during the kills; make it longer"
         );
-        if attempt == 4 && killed.join("checkpoint").is_dir() && !killed.join(".checkpoint.old").exists() {
+        if attempt == 4
+            && killed.join("checkpoint").is_dir()
+            && !killed.join(".checkpoint.old").exists()
+        {
             // The on-disk state of a kill between the two renames of a checkpoint swap (a
             // window of microseconds, too short to hit by polling): only `.checkpoint.old/`.
             // (When `.checkpoint.old/` already exists the kill landed inside the swap itself.)

@@ -84,7 +84,9 @@ pub fn generate(
 ) -> Result<Summary> {
     let started = Instant::now();
     if renderers.is_empty() {
-        return Err(Error::InvalidArgument("generate needs at least one renderer".into()));
+        return Err(Error::InvalidArgument(
+            "generate needs at least one renderer".into(),
+        ));
     }
     if renderers
         .iter()

@@ -89,9 +89,17 @@ impl PairMaker {
         // The recipe's lens at the run's size; without one the scene's (sensor fitted
         // horizontally, square pixels kept).
         let (width, height) = (run.image_size.width, run.image_size.height);
-        let (intrinsics, _) = optics::lens_at_size(&run.recipe.lens, &scene.intrinsics, width, height)?;
+        let (intrinsics, _) =
+            optics::lens_at_size(&run.recipe.lens, &scene.intrinsics, width, height)?;
         let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
-        let optics = Optics::new(&run.recipe, &scene, &run.scene.text, sampler.targets(), width, height)?;
+        let optics = Optics::new(
+            &run.recipe,
+            &scene,
+            &run.scene.text,
+            sampler.targets(),
+            width,
+            height,
+        )?;
         // Obstacles are the scene's own geometry: distractors are placed clear of the cameras.
         let obstacles = Obstacles::new(&scene);
         let base_dir = run.scene.base_dir();
@@ -170,7 +178,10 @@ impl PairMaker {
         for attempt_no in 1..=validity.max_attempts {
             let mut draw = match self.optics.calibration() {
                 Some(board) => board.draw(slot, &pair.intrinsics, &mut rng)?,
-                None => self.sampler.draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)?,
+                None => {
+                    self.sampler
+                        .draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)?
+                }
             };
             let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
             let scaled = Some((draw.target, draw.pivot, draw.scale));
@@ -198,8 +209,9 @@ impl PairMaker {
             self.timings.renders += t.elapsed();
             let mut frames = [f1, f2];
             // The silhouettes are only the reference for these counts: not kept in the pair.
-            let silhouette_pixels =
-                frames.each_mut().map(|f| count(&std::mem::take(&mut f.silhouette), target_id));
+            let silhouette_pixels = frames
+                .each_mut()
+                .map(|f| count(&std::mem::take(&mut f.silhouette), target_id));
             if silhouette_pixels
                 .iter()
                 .any(|&n| n < u64::from(validity.min_target_pixels))
@@ -219,19 +231,35 @@ impl PairMaker {
                 reject(&mut rejections, REJECTION_REASONS[2]);
                 continue;
             }
-            if (0..2).any(|k| !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], &draw, target_id)) {
+            if (0..2).any(|k| {
+                !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], &draw, target_id)
+            }) {
                 reject(&mut rejections, REJECTION_REASONS[3]);
                 continue;
             }
             if let Some(board) = self.optics.calibration() {
                 let project = |c: &Camera, p| self.optics.project(c, p);
-                if (0..2).any(|k| !board.corners_visible(&draw, &draw.cameras[k], &frames[k], project)) {
+                if (0..2)
+                    .any(|k| !board.corners_visible(&draw, &draw.cameras[k], &frames[k], project))
+                {
                     reject(&mut rejections, optics::calibration::CORNER_REJECTION);
                     continue;
                 }
             }
-            let sensor = optics::effects::apply_to_views(self.optics.sensor(), self.seed, camera_pair, &mut frames)?;
-            let mut label = self.label(index, &draw, attempt_no, rejections, fractions, visible_pixels)?;
+            let sensor = optics::effects::apply_to_views(
+                self.optics.sensor(),
+                self.seed,
+                camera_pair,
+                &mut frames,
+            )?;
+            let mut label = self.label(
+                index,
+                &draw,
+                attempt_no,
+                rejections,
+                fractions,
+                visible_pixels,
+            )?;
             for (c, s) in label.cameras.iter_mut().zip(sensor.iter().flatten()) {
                 c.sensor = Some(*s);
             }
@@ -266,7 +294,14 @@ impl PairMaker {
         let (renderer, gpu_scene) = (&mut self.renderer, &self.gpu_scene);
         // With a lens: a pinhole margin render, warped to the distorted image.
         self.optics.render_view(camera, |camera| {
-            let view = View { camera, lighting, options, object_transforms: transforms, visible, materials };
+            let view = View {
+                camera,
+                lighting,
+                options,
+                object_transforms: transforms,
+                visible,
+                materials,
+            };
             Ok(renderer.render(gpu_scene, &view)?)
         })
     }
@@ -303,8 +338,16 @@ impl PairMaker {
                         c.target_pixel = px.to_array();
                     }
                 }
-                if let Some(corners) = self.optics.calibration().and_then(|b| b.corners_world(draw.target)) {
-                    let project = |p| self.optics.project(&draw.cameras[k], p).map_or([f64::NAN; 2], |px| px.to_array());
+                if let Some(corners) = self
+                    .optics
+                    .calibration()
+                    .and_then(|b| b.corners_world(draw.target))
+                {
+                    let project = |p| {
+                        self.optics
+                            .project(&draw.cameras[k], p)
+                            .map_or([f64::NAN; 2], |px| px.to_array())
+                    };
                     c.board_corners_px = Some(corners.iter().map(|&p| project(p)).collect());
                 }
                 if parallel {
@@ -321,7 +364,13 @@ impl PairMaker {
             Some(board) => board.label(draw)?,
             None => None,
         };
-        let kind = if calibration.is_some() { "calibration" } else if parallel { "parallel" } else { "converged" };
+        let kind = if calibration.is_some() {
+            "calibration"
+        } else if parallel {
+            "parallel"
+        } else {
+            "converged"
+        };
         Ok(PairLabel {
             schema: PAIR_SCHEMA.into(),
             index,

@@ -328,9 +328,15 @@ mod tests {
         let mut pedestal = s.objects[1].clone();
         pedestal.name = "monkey_a/pedestal".into();
         s.objects.push(pedestal);
-        let wildcard = Targets { objects: vec!["monkey*".into()], ..Targets::default() };
+        let wildcard = Targets {
+            objects: vec!["monkey*".into()],
+            ..Targets::default()
+        };
         assert_eq!(resolve_targets(&s, &wildcard).unwrap(), vec![0]);
-        let exact = Targets { objects: vec!["monkey_a/pedestal".into()], ..Targets::default() };
+        let exact = Targets {
+            objects: vec!["monkey_a/pedestal".into()],
+            ..Targets::default()
+        };
         assert_eq!(resolve_targets(&s, &exact).unwrap(), vec![3]);
     }
 

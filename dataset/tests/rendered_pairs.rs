@@ -48,7 +48,16 @@ fn make(dir: &Path, recipe: Recipe, pairs: u64) -> (Vec<PairLabel>, Manifest) {
         AdapterInfo::from(renderer.adapter()),
         &doc.text,
     );
-    generate(doc.scene, &run, Shard::WHOLE, dir, false, vec![renderer], &|_| {}).unwrap();
+    generate(
+        doc.scene,
+        &run,
+        Shard::WHOLE,
+        dir,
+        false,
+        vec![renderer],
+        &|_| {},
+    )
+    .unwrap();
     let manifest: Manifest =
         serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
     let labels = (0..pairs)

@@ -303,7 +303,12 @@ impl Pipelines {
 
     /// The lit colour pipeline for `key` and [`lit_variant`] `variant`, compiled on first use.
     /// Pipelines are reference-counted handles: the clone shares the compiled pipeline.
-    pub fn color(&mut self, device: &wgpu::Device, key: ColorKey, variant: usize) -> wgpu::RenderPipeline {
+    pub fn color(
+        &mut self,
+        device: &wgpu::Device,
+        key: ColorKey,
+        variant: usize,
+    ) -> wgpu::RenderPipeline {
         let (module, layout) = (&self.module, &self.color_layout);
         self.color
             .entry((key, variant))
@@ -319,7 +324,12 @@ impl Pipelines {
                 let (label, fs, targets, samples) = if key.msaa {
                     ("colour msaa", "fs_color", vec![color], MSAA_SAMPLES)
                 } else {
-                    ("colour + labels", "fs_both", vec![color, target(LABELS_FORMAT)], 1)
+                    (
+                        "colour + labels",
+                        "fs_both",
+                        vec![color, target(LABELS_FORMAT)],
+                        1,
+                    )
                 };
                 build(
                     device,
@@ -332,7 +342,10 @@ impl Pipelines {
                         constants: &constants,
                     },
                     primitive(variant & 1 != 0),
-                    visibility_depth(wgpu::DepthBiasState::default(), wgpu::CompareFunction::Greater),
+                    visibility_depth(
+                        wgpu::DepthBiasState::default(),
+                        wgpu::CompareFunction::Greater,
+                    ),
                     samples,
                 )
             })

@@ -278,7 +278,12 @@ impl Renderer {
 
         let labels_in_color_pass = msaa == 1 && passes.color;
         let color_pipelines = passes.color.then(|| {
-            let suns = view.lighting.lights.iter().filter(|l| matches!(l, Light::Sun { .. })).count();
+            let suns = view
+                .lighting
+                .lights
+                .iter()
+                .filter(|l| matches!(l, Light::Sun { .. }))
+                .count();
             let key = ColorKey {
                 msaa: !labels_in_color_pass,
                 suns: suns as u32,
@@ -388,7 +393,13 @@ impl Renderer {
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
             pass.set_bind_group(3, shadow_group, &[]);
-            draw_objects(&mut pass, scene, &order, Some(&materials), Pick::Lit(variants));
+            draw_objects(
+                &mut pass,
+                scene,
+                &order,
+                Some(&materials),
+                Pick::Lit(variants),
+            );
         }
         if want_labels && !labels_in_color_pass {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -402,7 +413,13 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &order, None, Pick::Sides(&pipelines.labels));
+            draw_objects(
+                &mut pass,
+                scene,
+                &order,
+                None,
+                Pick::Sides(&pipelines.labels),
+            );
         }
         if let Some(object) = passes.silhouette {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -412,7 +429,13 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            draw_objects(&mut pass, scene, &[object], None, Pick::Sides(&pipelines.silhouette));
+            draw_objects(
+                &mut pass,
+                scene,
+                &[object],
+                None,
+                Pick::Sides(&pipelines.silhouette),
+            );
         }
 
         let extent = wgpu::Extent3d {
@@ -444,7 +467,12 @@ impl Renderer {
             copy(&mut encoder, &targets.labels, &targets.labels_readback, 8);
         }
         if passes.silhouette.is_some() {
-            copy(&mut encoder, &targets.silhouette, &targets.silhouette_readback, 2);
+            copy(
+                &mut encoder,
+                &targets.silhouette,
+                &targets.silhouette_readback,
+                2,
+            );
         }
         self.gpu.queue.submit([encoder.finish()]);
 
@@ -650,7 +678,11 @@ impl Renderer {
         let is_sun = |l: &&Light| matches!(l, Light::Sun { .. });
         let lights = &view.lighting.lights;
         let suns = lights.iter().filter(is_sun).count();
-        for light in lights.iter().filter(is_sun).chain(lights.iter().filter(|l| !is_sun(l))) {
+        for light in lights
+            .iter()
+            .filter(is_sun)
+            .chain(lights.iter().filter(|l| !is_sun(l)))
+        {
             let base = 48 + count * 16;
             let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
                 Light::Sun {
@@ -821,9 +853,11 @@ impl Renderer {
                 .map_err(|e| Error::Gpu(format!("reading the silhouette: {e}")))?;
             frame.silhouette.reserve_exact(w * h);
             for row in mapped.chunks_exact(pitch) {
-                frame
-                    .silhouette
-                    .extend(row[..w * 2].chunks_exact(2).map(|b| u16::from_ne_bytes([b[0], b[1]])));
+                frame.silhouette.extend(
+                    row[..w * 2]
+                        .chunks_exact(2)
+                        .map(|b| u16::from_ne_bytes([b[0], b[1]])),
+                );
             }
             drop(mapped);
             targets.silhouette_readback.unmap();
@@ -964,7 +998,10 @@ fn lit_variants<'s>(
             .filter(|(_, m)| scene.meshes[**m].index_count > 0)
             .map(move |(position, &m)| {
                 let mesh = &scene.meshes[m];
-                lit_variant(mesh.double_sided, samples_texture(materials.get(i, position), mesh))
+                lit_variant(
+                    mesh.double_sided,
+                    samples_texture(materials.get(i, position), mesh),
+                )
             })
     })
 }
@@ -1006,7 +1043,8 @@ fn draw_objects(
                     (k, Some(&pipelines[k]))
                 }
                 Pick::Lit(pipelines) => {
-                    let k = lit_variant(mesh.double_sided, samples_texture(material.flatten(), mesh));
+                    let k =
+                        lit_variant(mesh.double_sided, samples_texture(material.flatten(), mesh));
                     (k, pipelines[k].as_ref())
                 }
             };

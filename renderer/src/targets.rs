@@ -1,7 +1,9 @@
 //! Size-dependent render targets and readback buffers, kept between frames and recreated only
 //! when the image size or the MSAA count changes.
 
-use crate::pipelines::{COLOR_FORMAT, DEPTH_FORMAT, LABELS_FORMAT, MSAA_SAMPLES, SILHOUETTE_FORMAT};
+use crate::pipelines::{
+    COLOR_FORMAT, DEPTH_FORMAT, LABELS_FORMAT, MSAA_SAMPLES, SILHOUETTE_FORMAT,
+};
 
 /// Row pitch of texture→buffer copies (wgpu requires multiples of 256 bytes).
 pub fn padded_row_bytes(width: u32, bytes_per_pixel: u32) -> u32 {
@@ -93,7 +95,15 @@ impl Targets {
         let color = texture(device, "colour", width, height, 1, COLOR_FORMAT, copy);
         let labels = texture(device, "labels", width, height, 1, LABELS_FORMAT, copy);
         let depth = texture(device, "depth", width, height, 1, DEPTH_FORMAT, attach);
-        let silhouette = texture(device, "silhouette", width, height, 1, SILHOUETTE_FORMAT, copy);
+        let silhouette = texture(
+            device,
+            "silhouette",
+            width,
+            height,
+            1,
+            SILHOUETTE_FORMAT,
+            copy,
+        );
         let readback = |label: &str, bytes_per_pixel: u32| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),

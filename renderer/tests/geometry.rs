@@ -491,11 +491,21 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
             let id = object as u16 + 1;
             let alone: Vec<bool> = (0..3).map(|i| i == object).collect();
             let solo = r
-                .render(&gpu, &masked_view(&camera, &scene, &options(1, ids_only), &alone))
+                .render(
+                    &gpu,
+                    &masked_view(&camera, &scene, &options(1, ids_only), &alone),
+                )
                 .unwrap();
-            let expected: Vec<u16> = solo.ids.iter().map(|&v| if v == id { id } else { 0 }).collect();
+            let expected: Vec<u16> = solo
+                .ids
+                .iter()
+                .map(|&v| if v == id { id } else { 0 })
+                .collect();
             let covered = expected.iter().filter(|&&v| v == id).count();
-            assert!(covered > 500, "{backend:?}: object {object} covers only {covered} px");
+            assert!(
+                covered > 500,
+                "{backend:?}: object {object} covers only {covered} px"
+            );
             for msaa in [1, 4] {
                 let passes = Passes {
                     silhouette: Some(object),
@@ -507,13 +517,22 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
                 assert!(
                     frame.silhouette == expected,
                     "{what}: {} of {} pixels differ from the target-only render",
-                    frame.silhouette.iter().zip(&expected).filter(|(a, b)| a != b).count(),
+                    frame
+                        .silhouette
+                        .iter()
+                        .zip(&expected)
+                        .filter(|(a, b)| a != b)
+                        .count(),
                     expected.len()
                 );
                 // Every visible pixel of the object is in its silhouette.
                 let visible = frame.ids.iter().filter(|&&v| v == id).count();
                 assert!(
-                    frame.ids.iter().zip(&frame.silhouette).all(|(&v, &s)| v != id || s == id),
+                    frame
+                        .ids
+                        .iter()
+                        .zip(&frame.silhouette)
+                        .all(|(&v, &s)| v != id || s == id),
                     "{what}: a visible pixel lies outside the silhouette"
                 );
                 if object == 0 {
@@ -532,13 +551,31 @@ fn silhouette_equals_a_target_only_render_and_ignores_occluders() {
                 silhouette: Some(object),
             };
             let frame = r
-                .render(&gpu, &masked_view(&camera, &scene, &options(1, only), &hidden))
+                .render(
+                    &gpu,
+                    &masked_view(&camera, &scene, &options(1, only), &hidden),
+                )
                 .unwrap();
-            assert!(frame.ids.is_empty() && frame.rgb.is_empty(), "{backend:?}: passes not asked for");
-            assert_eq!(frame.silhouette, expected, "{backend:?}: silhouette of a hidden object");
+            assert!(
+                frame.ids.is_empty() && frame.rgb.is_empty(),
+                "{backend:?}: passes not asked for"
+            );
+            assert_eq!(
+                frame.silhouette, expected,
+                "{backend:?}: silhouette of a hidden object"
+            );
         }
-        let bad = options(1, Passes { silhouette: Some(3), ..Passes::default() });
-        let err = r.render(&gpu, &scene_view(&camera, &scene, &bad)).unwrap_err().to_string();
+        let bad = options(
+            1,
+            Passes {
+                silhouette: Some(3),
+                ..Passes::default()
+            },
+        );
+        let err = r
+            .render(&gpu, &scene_view(&camera, &scene, &bad))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("silhouette of object 3"), "{backend:?}: {err}");
     }
 }

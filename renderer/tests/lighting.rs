@@ -63,8 +63,7 @@ fn point_spot_and_sun_light_add_up_in_any_order() {
         DVec3::new(f64::from(D), 0.0, 0.0),
     )
     .unwrap();
-    let transform =
-        Mat4::from_rotation_translation(Quat::IDENTITY, Vec3::new(D + 0.05, 0.0, 0.0));
+    let transform = Mat4::from_rotation_translation(Quat::IDENTITY, Vec3::new(D + 0.05, 0.0, 0.0));
     let options = RenderOptions {
         msaa: 1,
         shadows: false,
@@ -83,7 +82,12 @@ fn point_spot_and_sun_light_add_up_in_any_order() {
         ),
         (
             "spot, point, sun, spot turned away",
-            vec![spot(0.8, Vec3::X), point(0.5), sun(0.4), spot(0.8, -Vec3::X)],
+            vec![
+                spot(0.8, Vec3::X),
+                point(0.5),
+                sun(0.4),
+                spot(0.8, -Vec3::X),
+            ],
             head_on(0.5, 1.0) + head_on(0.4, 1.0) + head_on(0.8, 4.0),
         ),
     ];

@@ -115,7 +115,11 @@ impl Camera {
         let y = z.cross(x);
         // Rows of R are the camera axes expressed in world coordinates.
         let r = DMat3::from_cols(x, y, z).transpose();
-        Ok(Self { intrinsics, r_world_to_cam: r, t_world_to_cam: -(r * eye) })
+        Ok(Self {
+            intrinsics,
+            r_world_to_cam: r,
+            t_world_to_cam: -(r * eye),
+        })
     }
 
     /// Camera centre in world coordinates.
@@ -142,10 +146,14 @@ impl Camera {
     pub fn validate(&self) -> Result<()> {
         let i = &self.intrinsics;
         if i.width == 0 || i.height == 0 {
-            return Err(Error::Value("camera image size must be at least 1×1".into()));
+            return Err(Error::Value(
+                "camera image size must be at least 1×1".into(),
+            ));
         }
         if !(i.fx.is_finite() && i.fy.is_finite() && i.fx > 0.0 && i.fy > 0.0) {
-            return Err(Error::Value("camera focal lengths must be finite and positive".into()));
+            return Err(Error::Value(
+                "camera focal lengths must be finite and positive".into(),
+            ));
         }
         if !(i.cx.is_finite() && i.cy.is_finite()) {
             return Err(Error::Value("camera principal point must be finite".into()));
@@ -154,9 +162,14 @@ impl Camera {
             return Err(Error::Value("camera translation must be finite".into()));
         }
         let r = self.r_world_to_cam;
-        let err = (r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = (r * r.transpose() - DMat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
         if !err.is_finite() || err > 1e-4 || (r.determinant() - 1.0).abs() > 1e-4 {
-            return Err(Error::Value("camera R_world_to_cam must be a rotation matrix (orthonormal, det +1)".into()));
+            return Err(Error::Value(
+                "camera R_world_to_cam must be a rotation matrix (orthonormal, det +1)".into(),
+            ));
         }
         Ok(())
     }
@@ -164,7 +177,10 @@ impl Camera {
     /// The camera as its JSON file form.
     pub fn to_json(&self) -> CameraJson {
         CameraJson {
-            image_size: ImageSize { width: self.intrinsics.width, height: self.intrinsics.height },
+            image_size: ImageSize {
+                width: self.intrinsics.width,
+                height: self.intrinsics.height,
+            },
             k: rows(self.intrinsics.k()),
             r_world_to_cam: rows(self.r_world_to_cam),
             t_world_to_cam: self.t_world_to_cam.to_array(),
@@ -175,7 +191,9 @@ impl Camera {
     pub fn from_json(json: &CameraJson) -> Result<Self> {
         let k = json.k;
         if k[0][1] != 0.0 || k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] {
-            return Err(Error::Value("K must be [[fx,0,cx],[0,fy,cy],[0,0,1]] (no skew)".into()));
+            return Err(Error::Value(
+                "K must be [[fx,0,cx],[0,fy,cy],[0,0,1]] (no skew)".into(),
+            ));
         }
         let r = json.r_world_to_cam;
         let camera = Self {
@@ -231,7 +249,8 @@ mod tests {
 
     #[test]
     fn look_at_along_plus_x_has_right_minus_y_and_down_minus_z() {
-        let cam = Camera::look_at(Intrinsics::centred(64, 48, 50.0), DVec3::ZERO, DVec3::X).unwrap();
+        let cam =
+            Camera::look_at(Intrinsics::centred(64, 48, 50.0), DVec3::ZERO, DVec3::X).unwrap();
         let p = cam.world_to_cam(DVec3::new(1.0, -0.1, -0.2));
         assert!((p - DVec3::new(0.1, 0.2, 1.0)).length() < 1e-12);
         assert!(cam.validate().is_ok());
@@ -240,7 +259,8 @@ mod tests {
     #[test]
     fn target_projects_to_principal_point_and_json_round_trips() {
         let i = Intrinsics::from_lens(320, 240, 50.0, 36.0);
-        let cam = Camera::look_at(i, DVec3::new(1.0, 2.0, 1.5), DVec3::new(8.0, -1.0, 0.4)).unwrap();
+        let cam =
+            Camera::look_at(i, DVec3::new(1.0, 2.0, 1.5), DVec3::new(8.0, -1.0, 0.4)).unwrap();
         let px = cam.project(DVec3::new(8.0, -1.0, 0.4)).unwrap();
         assert!((px - DVec2::new(159.5, 119.5)).length() < 1e-9);
         assert!((cam.position_world() - DVec3::new(1.0, 2.0, 1.5)).length() < 1e-12);
@@ -257,7 +277,10 @@ mod tests {
         assert!((tall.fx - 50.0 / 36.0 * 300.0).abs() < 1e-9);
         assert!((tall.cx - 149.5).abs() < 1e-12 && (tall.cy - 199.5).abs() < 1e-12);
         let resampled = lens.resized(320, 120);
-        assert!((resampled.fy - lens.fy / 4.0).abs() < 1e-9 && (resampled.fx - lens.fx / 2.0).abs() < 1e-9);
+        assert!(
+            (resampled.fy - lens.fy / 4.0).abs() < 1e-9
+                && (resampled.fx - lens.fx / 2.0).abs() < 1e-9
+        );
     }
 
     #[test]

@@ -55,12 +55,15 @@ impl Distribution {
         match self {
             Distribution::Fixed(v) => (*v, *v),
             Distribution::Uniform { min, max } => (*min, *max),
-            Distribution::Normal { min, max, .. } => {
-                (min.unwrap_or(f64::NEG_INFINITY), max.unwrap_or(f64::INFINITY))
-            }
+            Distribution::Normal { min, max, .. } => (
+                min.unwrap_or(f64::NEG_INFINITY),
+                max.unwrap_or(f64::INFINITY),
+            ),
             Distribution::Choice(values) => values
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v))),
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(*v), hi.max(*v))
+                }),
         }
     }
 
@@ -74,25 +77,40 @@ impl Distribution {
     pub fn validate(&self, field: &str) -> Result<(), String> {
         let finite = |v: f64| v.is_finite();
         match self {
-            Distribution::Fixed(v) if !finite(*v) => Err(format!("{field} must be a finite number, got {v}")),
-            Distribution::Uniform { min, max } if !(finite(*min) && finite(*max) && min <= max) => {
-                Err(format!("{field}.uniform must be [min, max] with finite min <= max, got [{min}, {max}]"))
+            Distribution::Fixed(v) if !finite(*v) => {
+                Err(format!("{field} must be a finite number, got {v}"))
             }
-            Distribution::Normal { mean, std, min, max } => {
+            Distribution::Uniform { min, max } if !(finite(*min) && finite(*max) && min <= max) => {
+                Err(format!(
+                    "{field}.uniform must be [min, max] with finite min <= max, got [{min}, {max}]"
+                ))
+            }
+            Distribution::Normal {
+                mean,
+                std,
+                min,
+                max,
+            } => {
                 if !(finite(*mean) && finite(*std) && *std >= 0.0) {
-                    return Err(format!("{field}.normal needs a finite mean and std >= 0, got {mean} and {std}"));
+                    return Err(format!(
+                        "{field}.normal needs a finite mean and std >= 0, got {mean} and {std}"
+                    ));
                 }
                 if min.is_some_and(|v| !finite(v)) || max.is_some_and(|v| !finite(v)) {
                     return Err(format!("{field}.normal min and max must be finite"));
                 }
                 if let (Some(lo), Some(hi)) = (min, max) {
                     if lo > hi {
-                        return Err(format!("{field}.normal needs min <= max, got {lo} and {hi}"));
+                        return Err(format!(
+                            "{field}.normal needs min <= max, got {lo} and {hi}"
+                        ));
                     }
                 }
                 Ok(())
             }
-            Distribution::Choice(values) if values.is_empty() => Err(format!("{field}.choice must list at least one value")),
+            Distribution::Choice(values) if values.is_empty() => {
+                Err(format!("{field}.choice must list at least one value"))
+            }
             Distribution::Choice(values) if !values.iter().all(|v| finite(*v)) => {
                 Err(format!("{field}.choice values must be finite numbers"))
             }
@@ -105,7 +123,9 @@ impl Distribution {
         self.validate(field)?;
         let (a, b) = self.support();
         if a < lo || b > hi {
-            return Err(format!("{field} must stay within [{lo}, {hi}], but its draws span [{a}, {b}]"));
+            return Err(format!(
+                "{field} must stay within [{lo}, {hi}], but its draws span [{a}, {b}]"
+            ));
         }
         Ok(())
     }
@@ -151,9 +171,17 @@ impl<'de> Deserialize<'de> for Distribution {
         Ok(match form {
             Form::Number(v) | Form::Tagged(Tagged::Fixed(v)) => Distribution::Fixed(v),
             Form::Tagged(Tagged::Uniform([min, max])) => Distribution::Uniform { min, max },
-            Form::Tagged(Tagged::Normal(NormalForm { mean, std, min, max })) => {
-                Distribution::Normal { mean, std, min, max }
-            }
+            Form::Tagged(Tagged::Normal(NormalForm {
+                mean,
+                std,
+                min,
+                max,
+            })) => Distribution::Normal {
+                mean,
+                std,
+                min,
+                max,
+            },
             Form::Tagged(Tagged::Choice(values)) => Distribution::Choice(values),
         })
     }
@@ -164,9 +192,17 @@ impl Serialize for Distribution {
         let form = match self {
             Distribution::Fixed(v) => Form::Number(*v),
             Distribution::Uniform { min, max } => Form::Tagged(Tagged::Uniform([*min, *max])),
-            Distribution::Normal { mean, std, min, max } => {
-                Form::Tagged(Tagged::Normal(NormalForm { mean: *mean, std: *std, min: *min, max: *max }))
-            }
+            Distribution::Normal {
+                mean,
+                std,
+                min,
+                max,
+            } => Form::Tagged(Tagged::Normal(NormalForm {
+                mean: *mean,
+                std: *std,
+                min: *min,
+                max: *max,
+            })),
             Distribution::Choice(values) => Form::Tagged(Tagged::Choice(values.clone())),
         };
         form.serialize(serializer)
@@ -186,12 +222,26 @@ mod tests {
         let cases = [
             ("1.5", Distribution::Fixed(1.5)),
             (r#"{"fixed": 2}"#, Distribution::Fixed(2.0)),
-            (r#"{"uniform": [0, 360]}"#, Distribution::Uniform { min: 0.0, max: 360.0 }),
+            (
+                r#"{"uniform": [0, 360]}"#,
+                Distribution::Uniform {
+                    min: 0.0,
+                    max: 360.0,
+                },
+            ),
             (
                 r#"{"normal": {"mean": 1, "std": 0.5, "max": 2}}"#,
-                Distribution::Normal { mean: 1.0, std: 0.5, min: None, max: Some(2.0) },
+                Distribution::Normal {
+                    mean: 1.0,
+                    std: 0.5,
+                    min: None,
+                    max: Some(2.0),
+                },
             ),
-            (r#"{"choice": [10, 20]}"#, Distribution::Choice(vec![10.0, 20.0])),
+            (
+                r#"{"choice": [10, 20]}"#,
+                Distribution::Choice(vec![10.0, 20.0]),
+            ),
         ];
         for (text, want) in cases {
             let got = parse(text).unwrap();
@@ -203,7 +253,12 @@ mod tests {
 
     #[test]
     fn bad_shapes_get_a_message_listing_the_forms() {
-        for text in [r#""big""#, r#"{"uniform": [1]}"#, r#"{"gauss": 1}"#, r#"{"normal": {"mean": 1}}"#] {
+        for text in [
+            r#""big""#,
+            r#"{"uniform": [1]}"#,
+            r#"{"gauss": 1}"#,
+            r#"{"normal": {"mean": 1}}"#,
+        ] {
             let err = parse(text).unwrap_err();
             assert!(err.contains("expected a distribution"), "{text}: {err}");
         }
@@ -211,19 +266,49 @@ mod tests {
 
     #[test]
     fn support_and_validation() {
-        assert_eq!(Distribution::Choice(vec![3.0, -1.0, 2.0]).support(), (-1.0, 3.0));
+        assert_eq!(
+            Distribution::Choice(vec![3.0, -1.0, 2.0]).support(),
+            (-1.0, 3.0)
+        );
         assert!(Distribution::Fixed(4.0).is_fixed());
         assert!(!Distribution::Uniform { min: 0.0, max: 1.0 }.is_fixed());
         let reversed = Distribution::Uniform { min: 2.0, max: 1.0 };
-        assert!(reversed.validate("recipe.x").unwrap_err().contains("recipe.x.uniform"));
-        let negative_std = Distribution::Normal { mean: 0.0, std: -1.0, min: None, max: None };
+        assert!(
+            reversed
+                .validate("recipe.x")
+                .unwrap_err()
+                .contains("recipe.x.uniform")
+        );
+        let negative_std = Distribution::Normal {
+            mean: 0.0,
+            std: -1.0,
+            min: None,
+            max: None,
+        };
         assert!(negative_std.validate("s").is_err());
         assert!(Distribution::Choice(vec![]).validate("c").is_err());
-        let wide = Distribution::Uniform { min: -10.0, max: 100.0 };
-        assert!(wide.validate_within("elevation", 0.0, 90.0).unwrap_err().contains("[-10, 100]"));
-        let unclamped = Distribution::Normal { mean: 45.0, std: 5.0, min: None, max: None };
+        let wide = Distribution::Uniform {
+            min: -10.0,
+            max: 100.0,
+        };
+        assert!(
+            wide.validate_within("elevation", 0.0, 90.0)
+                .unwrap_err()
+                .contains("[-10, 100]")
+        );
+        let unclamped = Distribution::Normal {
+            mean: 45.0,
+            std: 5.0,
+            min: None,
+            max: None,
+        };
         assert!(unclamped.validate_within("elevation", 0.0, 90.0).is_err());
-        let clamped = Distribution::Normal { mean: 45.0, std: 5.0, min: Some(0.0), max: Some(90.0) };
+        let clamped = Distribution::Normal {
+            mean: 45.0,
+            std: 5.0,
+            min: Some(0.0),
+            max: Some(90.0),
+        };
         assert!(clamped.validate_within("elevation", 0.0, 90.0).is_ok());
     }
 }

@@ -12,7 +12,9 @@ use glam::{Mat4, Vec4};
 use gltf::mesh::Mode;
 
 use crate::error::{Error, Result};
-use crate::mesh_util::{check_mesh, compute_normals, normalize_all, normals_usable, reverse_winding};
+use crate::mesh_util::{
+    check_mesh, compute_normals, normalize_all, normals_usable, reverse_winding,
+};
 use crate::model::{FilterMode, Material, Mesh, Object, ObjectKind, Sampler, Texture, WrapMode};
 
 /// Largest number of elements accepted in one accessor (checked before anything is allocated).
@@ -29,32 +31,47 @@ pub fn y_up_to_z_up() -> Mat4 {
 /// [`Object`] (kind `Item`) named after the node (or its mesh, or `nodeN`), made unique with
 /// `-2`, `-3`, ... suffixes.
 pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     load_gltf_slice(&bytes, path)
 }
 
 /// [`load_gltf`] on bytes already in memory (`.gltf` JSON or `.glb`). `path` names the file in
 /// error messages and its folder resolves relative buffer and image URIs.
 pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
-    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
+    let fail = |message: String| Error::Mesh {
+        path: path.to_path_buf(),
+        message,
+    };
     check_container(bytes).map_err(fail)?;
     let invalid = |e: gltf::Error| fail(format!("not a valid glTF 2.0 file: {e}"));
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
     // The gltf crate's own validation indexes the POSITION accessor unchecked (gltf-json 1.4.1
     // panics on an out-of-range index, found by fuzzing): check that one first, then validate.
     let json = document.into_json();
     check_position_accessors(&json).map_err(fail)?;
     check_image_sources(&json).map_err(fail)?;
     let document = gltf::Document::from_json(json).map_err(invalid)?;
-    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     check_uris(&document).map_err(fail)?;
-    let buffers =
-        gltf::import_buffers(&document, Some(base), blob).map_err(|e| fail(format!("cannot load buffer data: {e}")))?;
+    let buffers = gltf::import_buffers(&document, Some(base), blob)
+        .map_err(|e| fail(format!("cannot load buffer data: {e}")))?;
     check_image_views(&document, &buffers).map_err(fail)?;
-    let images =
-        gltf::import_images(&document, Some(base), &buffers).map_err(|e| fail(format!("cannot load images: {e}")))?;
-    let mut loader =
-        Loader { path, buffers: &buffers, images: &images, meshes: HashMap::new(), textures: HashMap::new() };
+    let images = gltf::import_images(&document, Some(base), &buffers)
+        .map_err(|e| fail(format!("cannot load images: {e}")))?;
+    let mut loader = Loader {
+        path,
+        buffers: &buffers,
+        images: &images,
+        meshes: HashMap::new(),
+        textures: HashMap::new(),
+    };
 
     let scene = document
         .default_scene()
@@ -63,7 +80,8 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
     let mut objects = Vec::new();
     let mut used_names = HashSet::new();
     // Depth-first over the hierarchy with accumulated glTF-frame world transforms.
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
+        scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     stack.reverse();
     // glTF node hierarchies are trees: a node reached twice (two parents, a cycle, a root listed
     // twice) is refused, which also bounds the walk — a chain of nodes each listing its child
@@ -71,7 +89,9 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
     let mut visited = HashSet::new();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > MAX_DEPTH {
-            return Err(fail(format!("node hierarchy deeper than {MAX_DEPTH} levels (a cycle?)")));
+            return Err(fail(format!(
+                "node hierarchy deeper than {MAX_DEPTH} levels (a cycle?)"
+            )));
         }
         if !visited.insert(node.index()) {
             return Err(fail(format!(
@@ -82,7 +102,10 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
         let local = Mat4::from_cols_array_2d(&node.transform().matrix());
         let world = parent * local;
         if !world.is_finite() {
-            return Err(fail(format!("node {} has a non-finite transform", node.index())));
+            return Err(fail(format!(
+                "node {} has a non-finite transform",
+                node.index()
+            )));
         }
         if let Some(mesh) = node.mesh() {
             let mirrored = world.determinant() < 0.0;
@@ -93,7 +116,12 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
                 .map(str::to_string)
                 .unwrap_or_else(|| format!("node{}", node.index()));
             let name = unique_name(&base_name, &mut used_names);
-            objects.push(Object { name, meshes, transform: y_up_to_z_up() * world, kind: ObjectKind::Item });
+            objects.push(Object {
+                name,
+                meshes,
+                transform: y_up_to_z_up() * world,
+                kind: ObjectKind::Item,
+            });
         }
         let children: Vec<_> = node.children().collect();
         for child in children.into_iter().rev() {
@@ -101,14 +129,19 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
         }
     }
     if objects.is_empty() {
-        return Err(fail("no node of the scene has a mesh: nothing to render".into()));
+        return Err(fail(
+            "no node of the scene has a mesh: nothing to render".into(),
+        ));
     }
     Ok(objects)
 }
 
 /// The component types and shapes glTF allows for the attributes we read; the gltf crate's
 /// readers assume them (and panic on others).
-fn check_type(semantic: &gltf::Semantic, accessor: &gltf::Accessor) -> std::result::Result<(), String> {
+fn check_type(
+    semantic: &gltf::Semantic,
+    accessor: &gltf::Accessor,
+) -> std::result::Result<(), String> {
     use gltf::Semantic as S;
     use gltf::accessor::{DataType as T, Dimensions as D};
     let (t, d) = (accessor.data_type(), accessor.dimensions());
@@ -118,7 +151,13 @@ fn check_type(semantic: &gltf::Semantic, accessor: &gltf::Accessor) -> std::resu
         S::Colors(_) => matches!(t, T::F32 | T::U8 | T::U16) && matches!(d, D::Vec3 | D::Vec4),
         _ => true, // not read
     };
-    if ok { Ok(()) } else { Err(format!("component type {t:?} {d:?} is not allowed for this attribute")) }
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "component type {t:?} {d:?} is not allowed for this attribute"
+        ))
+    }
 }
 
 /// Every primitive's POSITION accessor index must exist (see [`load_gltf_slice`]).
@@ -147,13 +186,19 @@ fn check_image_sources(json: &gltf::json::Root) -> std::result::Result<(), Strin
     for (i, image) in json.images.iter().enumerate() {
         match (&image.uri, &image.buffer_view) {
             (None, None) => {
-                return Err(format!("images[{i}] has neither `uri` nor `bufferView` (glTF requires exactly one)"));
+                return Err(format!(
+                    "images[{i}] has neither `uri` nor `bufferView` (glTF requires exactly one)"
+                ));
             }
             (Some(_), Some(_)) => {
-                return Err(format!("images[{i}] has both `uri` and `bufferView` (glTF requires exactly one)"));
+                return Err(format!(
+                    "images[{i}] has both `uri` and `bufferView` (glTF requires exactly one)"
+                ));
             }
             (None, Some(_)) if image.mime_type.is_none() => {
-                return Err(format!("images[{i}] has a `bufferView` but no `mimeType` (glTF requires one)"));
+                return Err(format!(
+                    "images[{i}] has a `bufferView` but no `mimeType` (glTF requires one)"
+                ));
             }
             _ => {}
         }
@@ -163,7 +208,10 @@ fn check_image_sources(json: &gltf::json::Root) -> std::result::Result<(), Strin
 
 /// An image stored in a buffer view must lie inside its buffer's data: the gltf crate slices
 /// `data[offset..offset + length]` unchecked when it decodes the image.
-fn check_image_views(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> std::result::Result<(), String> {
+fn check_image_views(
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+) -> std::result::Result<(), String> {
     for image in document.images() {
         // check_image_sources made `source()` safe: a bufferView always comes with a mimeType.
         if let gltf::image::Source::View { view, .. } = image.source() {
@@ -190,15 +238,24 @@ fn check_container(bytes: &[u8]) -> std::result::Result<(), String> {
     const GLB_HEADER: usize = 12;
     if let Some(header) = bytes.strip_prefix(b"glTF") {
         if bytes.len() < GLB_HEADER {
-            return Err(format!("truncated GLB: {} bytes, shorter than the 12-byte header", bytes.len()));
+            return Err(format!(
+                "truncated GLB: {} bytes, shorter than the 12-byte header",
+                bytes.len()
+            ));
         }
         let declared = u32::from_le_bytes([header[4], header[5], header[6], header[7]]) as usize;
         if declared > bytes.len() {
-            return Err(format!("truncated GLB: the header declares {declared} bytes, the file has {}", bytes.len()));
+            return Err(format!(
+                "truncated GLB: the header declares {declared} bytes, the file has {}",
+                bytes.len()
+            ));
         }
         return Ok(());
     }
-    let first = bytes.iter().copied().find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
+    let first = bytes
+        .iter()
+        .copied()
+        .find(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF);
     if first != Some(b'{') {
         return Err("neither binary glTF (a .glb starts with the magic `glTF`) nor glTF JSON (starts with `{`)".into());
     }
@@ -224,7 +281,11 @@ fn check_uris(document: &gltf::Document) -> std::result::Result<(), String> {
         let mut i = 0;
         while i < bytes.len() {
             let hex = |b: u8| (b as char).to_digit(16);
-            match (bytes[i], bytes.get(i + 1).copied().and_then(hex), bytes.get(i + 2).copied().and_then(hex)) {
+            match (
+                bytes[i],
+                bytes.get(i + 1).copied().and_then(hex),
+                bytes.get(i + 2).copied().and_then(hex),
+            ) {
                 (b'%', Some(h), Some(l)) => {
                     decoded.push((h * 16 + l) as u8);
                     i += 3;
@@ -264,7 +325,10 @@ struct Loader<'a> {
 
 impl Loader<'_> {
     fn fail(&self, message: String) -> Error {
-        Error::Mesh { path: self.path.to_path_buf(), message }
+        Error::Mesh {
+            path: self.path.to_path_buf(),
+            message,
+        }
     }
 
     /// All primitives of a glTF mesh (cached; a mirrored copy has reversed winding).
@@ -287,17 +351,23 @@ impl Loader<'_> {
     fn primitive(&mut self, mesh: &gltf::Mesh, primitive: &gltf::Primitive) -> Result<Mesh> {
         let what = format!("mesh {} primitive {}", mesh.index(), primitive.index());
         if primitive.mode() != Mode::Triangles {
-            return Err(self.fail(format!("{what}: mode {:?} is not supported (only TRIANGLES)", primitive.mode())));
+            return Err(self.fail(format!(
+                "{what}: mode {:?} is not supported (only TRIANGLES)",
+                primitive.mode()
+            )));
         }
         for (semantic, accessor) in primitive.attributes() {
             self.check_accessor(&accessor, &format!("{what} attribute {semantic:?}"))?;
-            check_type(&semantic, &accessor).map_err(|m| self.fail(format!("{what} attribute {semantic:?}: {m}")))?;
+            check_type(&semantic, &accessor)
+                .map_err(|m| self.fail(format!("{what} attribute {semantic:?}: {m}")))?;
         }
         if let Some(accessor) = primitive.indices() {
             self.check_accessor(&accessor, &format!("{what} indices"))?;
             use gltf::accessor::{DataType, Dimensions};
-            let ok = matches!(accessor.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
-                && accessor.dimensions() == Dimensions::Scalar;
+            let ok = matches!(
+                accessor.data_type(),
+                DataType::U8 | DataType::U16 | DataType::U32
+            ) && accessor.dimensions() == Dimensions::Scalar;
             if !ok {
                 // The gltf crate's reader hits `unreachable!` on other index types (found by fuzzing).
                 return Err(self.fail(format!(
@@ -318,22 +388,38 @@ impl Loader<'_> {
             Some(ix) => ix.into_u32().collect(),
             None => (0..n as u32).collect(),
         };
-        let mut normals: Vec<[f32; 3]> = reader.read_normals().map(|it| it.collect()).unwrap_or_default();
+        let mut normals: Vec<[f32; 3]> = reader
+            .read_normals()
+            .map(|it| it.collect())
+            .unwrap_or_default();
         if normals_usable(&normals, n) {
             normalize_all(&mut normals);
         } else {
             normals = compute_normals(&positions, &indices);
         }
-        let mut uvs: Vec<[f32; 2]> = reader.read_tex_coords(0).map(|t| t.into_f32().collect()).unwrap_or_default();
+        let mut uvs: Vec<[f32; 2]> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().collect())
+            .unwrap_or_default();
         if uvs.len() != n {
             uvs = vec![[0.0; 2]; n];
         }
-        let mut colors: Vec<[f32; 4]> = reader.read_colors(0).map(|c| c.into_rgba_f32().collect()).unwrap_or_default();
+        let mut colors: Vec<[f32; 4]> = reader
+            .read_colors(0)
+            .map(|c| c.into_rgba_f32().collect())
+            .unwrap_or_default();
         if colors.len() != n {
             colors = vec![[1.0; 4]; n];
         }
         let material = self.material(&primitive.material())?;
-        let mesh = Mesh { positions, normals, uvs, colors, indices, material };
+        let mesh = Mesh {
+            positions,
+            normals,
+            uvs,
+            colors,
+            indices,
+            material,
+        };
         check_mesh(&mesh).map_err(|m| self.fail(format!("{what}: {m}")))?;
         Ok(mesh)
     }
@@ -342,7 +428,9 @@ impl Loader<'_> {
     fn check_accessor(&self, accessor: &gltf::Accessor, what: &str) -> Result<()> {
         let count = accessor.count();
         if count == 0 || count > MAX_ACCESSOR_COUNT {
-            return Err(self.fail(format!("{what}: accessor count {count} is outside 1..={MAX_ACCESSOR_COUNT}")));
+            return Err(self.fail(format!(
+                "{what}: accessor count {count} is outside 1..={MAX_ACCESSOR_COUNT}"
+            )));
         }
         if accessor.sparse().is_some() {
             return Err(self.fail(format!("{what}: sparse accessors are not supported")));
@@ -356,7 +444,10 @@ impl Loader<'_> {
             .checked_mul(count - 1)
             .and_then(|v| v.checked_add(elem))
             .and_then(|v| v.checked_add(accessor.offset()));
-        let buffer_len = self.buffers.get(view.buffer().index()).map_or(0, |b| b.0.len());
+        let buffer_len = self
+            .buffers
+            .get(view.buffer().index())
+            .map_or(0, |b| b.0.len());
         let view_end = view.offset().checked_add(view.length());
         match (needed, view_end) {
             (Some(need), Some(end)) if need <= view.length() && end <= buffer_len => Ok(()),
@@ -398,7 +489,11 @@ impl Loader<'_> {
         })?;
         let rgba8 = to_rgba8(image).ok_or_else(|| Error::Image {
             path: self.path.to_path_buf(),
-            message: format!("image {} has an unsupported pixel format {:?}", t.source().index(), image.format),
+            message: format!(
+                "image {} has an unsupported pixel format {:?}",
+                t.source().index(),
+                image.format
+            ),
         })?;
         if rgba8.len() != image.width as usize * image.height as usize * 4 {
             return Err(Error::Image {
@@ -406,7 +501,12 @@ impl Loader<'_> {
                 message: format!("image {} has an inconsistent size", t.source().index()),
             });
         }
-        let tex = Arc::new(Texture { width: image.width, height: image.height, rgba8, sampler: sampler(&t.sampler()) });
+        let tex = Arc::new(Texture {
+            width: image.width,
+            height: image.height,
+            rgba8,
+            sampler: sampler(&t.sampler()),
+        });
         self.textures.insert(key, tex.clone());
         Ok(tex)
     }
@@ -426,9 +526,11 @@ fn sampler(s: &gltf::texture::Sampler) -> Sampler {
             _ => FilterMode::Linear,
         },
         min_filter: match s.min_filter() {
-            Some(MinFilter::Nearest | MinFilter::NearestMipmapNearest | MinFilter::NearestMipmapLinear) => {
-                FilterMode::Nearest
-            }
+            Some(
+                MinFilter::Nearest
+                | MinFilter::NearestMipmapNearest
+                | MinFilter::NearestMipmapLinear,
+            ) => FilterMode::Nearest,
             _ => FilterMode::Linear,
         },
         wrap_u: wrap(s.wrap_s()),
@@ -440,7 +542,9 @@ fn sampler(s: &gltf::texture::Sampler) -> Sampler {
 fn to_rgba8(image: &gltf::image::Data) -> Option<Vec<u8>> {
     use gltf::image::Format;
     let p = &image.pixels;
-    let px = |chunk: usize, f: &dyn Fn(&[u8]) -> [u8; 4]| -> Vec<u8> { p.chunks_exact(chunk).flat_map(f).collect() };
+    let px = |chunk: usize, f: &dyn Fn(&[u8]) -> [u8; 4]| -> Vec<u8> {
+        p.chunks_exact(chunk).flat_map(f).collect()
+    };
     let hi = |c: &[u8], k: usize| c[2 * k + 1]; // little-endian u16: high byte second
     let fl = |c: &[u8], k: usize| {
         let v = f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
@@ -470,7 +574,9 @@ mod tests {
     }
 
     fn message(json: &str) -> String {
-        load(json).expect_err("the file must be refused").to_string()
+        load(json)
+            .expect_err("the file must be refused")
+            .to_string()
     }
 
     #[test]
@@ -478,7 +584,10 @@ mod tests {
         // Minimised fuzz crasher: `Image::source()` unwrapped the missing `uri`.
         let m = message(r#"{"asset":{"version":"2.0"},"images":[{}]}"#);
         assert!(m.contains("t.gltf"), "{m}");
-        assert!(m.contains("images[0] has neither `uri` nor `bufferView`"), "{m}");
+        assert!(
+            m.contains("images[0] has neither `uri` nor `bufferView`"),
+            "{m}"
+        );
     }
 
     #[test]
@@ -490,10 +599,17 @@ mod tests {
             "images":[{{"uri":"a.png"}},{{"uri":"a.png","bufferView":0,"mimeType":"image/png"}}]}}"#
         );
         let m = message(&both);
-        assert!(m.contains("images[1] has both `uri` and `bufferView`"), "{m}");
-        let no_mime = format!(r#"{{"asset":{{"version":"2.0"}},{buffer},"images":[{{"bufferView":0}}]}}"#);
+        assert!(
+            m.contains("images[1] has both `uri` and `bufferView`"),
+            "{m}"
+        );
+        let no_mime =
+            format!(r#"{{"asset":{{"version":"2.0"}},{buffer},"images":[{{"bufferView":0}}]}}"#);
         let m = message(&no_mime);
-        assert!(m.contains("images[0] has a `bufferView` but no `mimeType`"), "{m}");
+        assert!(
+            m.contains("images[0] has a `bufferView` but no `mimeType`"),
+            "{m}"
+        );
     }
 
     #[test]
@@ -504,6 +620,9 @@ mod tests {
             "bufferViews":[{"buffer":0,"byteOffset":2,"byteLength":100}],
             "images":[{"bufferView":0,"mimeType":"image/png"}]}"#;
         let m = message(json);
-        assert!(m.contains("images[0]: buffer view 0 (bytes 2..+100) lies outside buffer 0 (4 bytes)"), "{m}");
+        assert!(
+            m.contains("images[0]: buffer view 0 (bytes 2..+100) lies outside buffer 0 (4 bytes)"),
+            "{m}"
+        );
     }
 }

@@ -23,4 +23,7 @@ pub use camera::{Camera, Intrinsics};
 pub use distribution::Distribution;
 pub use error::{Error, Result};
 pub use load::{SceneDocument, default_scene, load_path, load_scene_str};
-pub use model::{FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture, WrapMode};
+pub use model::{
+    FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture,
+    WrapMode,
+};

@@ -15,8 +15,8 @@ use crate::model::{Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler,
 use crate::primitives;
 use crate::recipe::Recipe;
 use crate::scene_file::{
-    BoxSpec, CameraSpec, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec, SceneFile, SurfaceSpec,
-    default_background,
+    BoxSpec, CameraSpec, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec, SceneFile,
+    SurfaceSpec, default_background,
 };
 use crate::{gltf_loader, obj_loader};
 
@@ -58,16 +58,26 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
     let ext = extension(path);
     match ext.as_str() {
         "json" => {
-            let text =
-                std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+            let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
             let base = path.parent().unwrap_or(Path::new("."));
-            let base = if base.as_os_str().is_empty() { Path::new(".") } else { base };
+            let base = if base.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                base
+            };
             let mut doc = load_scene_str(&text, &path.display().to_string(), base)?;
             doc.path = Some(path.to_path_buf());
             Ok(doc)
         }
         "gltf" | "glb" | "obj" => {
-            let objects = if ext == "obj" { obj_loader::load_obj(path)? } else { gltf_loader::load_gltf(path)? };
+            let objects = if ext == "obj" {
+                obj_loader::load_obj(path)?
+            } else {
+                gltf_loader::load_gltf(path)?
+            };
             let scene = Scene {
                 objects,
                 lighting: Lighting::default(),
@@ -94,7 +104,11 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
             path: path.to_path_buf(),
             message: format!(
                 "unsupported file type {:?}: expected a scene .json or a .gltf, .glb or .obj mesh",
-                if ext.is_empty() { "(no extension)".to_string() } else { format!(".{ext}") }
+                if ext.is_empty() {
+                    "(no extension)".to_string()
+                } else {
+                    format!(".{ext}")
+                }
             ),
         }),
     }
@@ -105,9 +119,19 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
 pub fn load_scene_str(text: &str, name: &str, base_dir: &Path) -> Result<SceneDocument> {
     let file = PathBuf::from(name);
     let spec: SceneFile = serde_json::from_str(text).map_err(|e| json_error(&file, &e))?;
-    let mut resolver = Resolver { file, base_dir: base_dir.to_path_buf(), ..Resolver::default() };
+    let mut resolver = Resolver {
+        file,
+        base_dir: base_dir.to_path_buf(),
+        ..Resolver::default()
+    };
     let scene = resolver.scene(&spec)?;
-    Ok(SceneDocument { scene, recipe: spec.recipe, text: text.to_string(), path: None, source_name: name.to_string() })
+    Ok(SceneDocument {
+        scene,
+        recipe: spec.recipe,
+        text: text.to_string(),
+        path: None,
+        source_name: name.to_string(),
+    })
 }
 
 /// The built-in default scene, the thesis's Figure 4.1 (`scenes/scenes/thesis-rooms.json`).
@@ -122,14 +146,23 @@ pub fn default_intrinsics() -> Intrinsics {
 
 /// Lower-case extension of a path ("" when none).
 fn extension(path: &Path) -> String {
-    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
 }
 
 /// Fail with a clear message unless `path` is an existing regular file.
 fn check_regular_file(path: &Path) -> Result<()> {
-    let meta = std::fs::metadata(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    let meta = std::fs::metadata(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     if meta.is_dir() {
-        return Err(Error::Invalid { path: path.to_path_buf(), message: "is a directory, not a file".into() });
+        return Err(Error::Invalid {
+            path: path.to_path_buf(),
+            message: "is a directory, not a file".into(),
+        });
     }
     Ok(())
 }
@@ -142,7 +175,12 @@ fn json_error(file: &Path, e: &serde_json::Error) -> Error {
         Some(i) => full[..i].to_string(),
         None => full,
     };
-    Error::Json { path: file.to_path_buf(), line: e.line(), column: e.column(), message }
+    Error::Json {
+        path: file.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message,
+    }
 }
 
 /// Resolves a parsed scene file into model types, with caches for meshes and textures.
@@ -156,7 +194,10 @@ struct Resolver {
 
 impl Resolver {
     fn invalid(&self, message: impl Into<String>) -> Error {
-        Error::Invalid { path: self.file.clone(), message: message.into() }
+        Error::Invalid {
+            path: self.file.clone(),
+            message: message.into(),
+        }
     }
 
     fn scene(&mut self, spec: &SceneFile) -> Result<Scene> {
@@ -174,7 +215,12 @@ impl Resolver {
         for object in &spec.objects {
             self.object(object, &mut objects)?;
         }
-        Ok(Scene { objects, lighting, background, intrinsics })
+        Ok(Scene {
+            objects,
+            lighting,
+            background,
+            intrinsics,
+        })
     }
 
     /// Room and object names: non-empty, no `/` (it separates generated parts), unique.
@@ -188,7 +234,9 @@ impl Resolver {
         for (what, name) in names {
             check_name(name).map_err(|m| self.invalid(format!("{what} name {name:?}: {m}")))?;
             if !seen.insert(name) {
-                return Err(self.invalid(format!("duplicate name {name:?}: room and object names must be unique")));
+                return Err(self.invalid(format!(
+                    "duplicate name {name:?}: room and object names must be unique"
+                )));
             }
         }
         Ok(())
@@ -199,11 +247,19 @@ impl Resolver {
         let height = c.height.unwrap_or(480);
         for (what, v) in [("width", width), ("height", height)] {
             if v == 0 || v > MAX_IMAGE_SIDE {
-                return Err(self.invalid(format!("camera.{what} = {v} must be in 1..={MAX_IMAGE_SIDE}")));
+                return Err(self.invalid(format!(
+                    "camera.{what} = {v} must be in 1..={MAX_IMAGE_SIDE}"
+                )));
             }
         }
-        match (c.focal_px, c.lens_mm.is_some() || c.sensor_width_mm.is_some()) {
-            (Some(_), true) => Err(self.invalid("camera: give either focal_px or lens_mm/sensor_width_mm, not both")),
+        match (
+            c.focal_px,
+            c.lens_mm.is_some() || c.sensor_width_mm.is_some(),
+        ) {
+            (Some(_), true) => {
+                Err(self
+                    .invalid("camera: give either focal_px or lens_mm/sensor_width_mm, not both"))
+            }
             (Some(f), false) => {
                 self.positive(f, "camera.focal_px", 1e7)?;
                 Ok(Intrinsics::centred(width, height, f))
@@ -219,11 +275,21 @@ impl Resolver {
     }
 
     fn lighting(&self, specs: &[LightSpec]) -> Result<Lighting> {
-        let mut lighting = Lighting { lights: Vec::new(), ambient: [0.0; 3] };
+        let mut lighting = Lighting {
+            lights: Vec::new(),
+            ambient: [0.0; 3],
+        };
         for (i, spec) in specs.iter().enumerate() {
             let what = format!("lights[{i}]");
             match spec {
-                LightSpec::Sun { direction, azimuth_deg, elevation_deg, color, intensity, softness } => {
+                LightSpec::Sun {
+                    direction,
+                    azimuth_deg,
+                    elevation_deg,
+                    color,
+                    intensity,
+                    softness,
+                } => {
                     let direction = match (direction, azimuth_deg, elevation_deg) {
                         (Some(d), None, None) => self.direction(d, &format!("{what}.direction"))?,
                         (None, Some(az), Some(el)) => {
@@ -231,7 +297,8 @@ impl Resolver {
                             self.finite_in(*el, &format!("{what}.elevation_deg"), -90.0, 90.0)?;
                             let (az, el) = (az.to_radians(), el.to_radians());
                             // The sun stands at (az, el); its light travels the opposite way.
-                            -DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()).as_vec3()
+                            -DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())
+                                .as_vec3()
                         }
                         _ => {
                             return Err(self.invalid(format!(
@@ -243,16 +310,31 @@ impl Resolver {
                         direction,
                         color: self.light_color(color, &what)?,
                         intensity: self.intensity(*intensity, 3.0, &what)?,
-                        softness: self.finite_in(softness.unwrap_or(1.0), &format!("{what}.softness"), 0.0, 64.0)?
-                            as f32,
+                        softness: self.finite_in(
+                            softness.unwrap_or(1.0),
+                            &format!("{what}.softness"),
+                            0.0,
+                            64.0,
+                        )? as f32,
                     });
                 }
-                LightSpec::Point { position, color, intensity } => lighting.lights.push(Light::Point {
+                LightSpec::Point {
+                    position,
+                    color,
+                    intensity,
+                } => lighting.lights.push(Light::Point {
                     position: self.point(position, &format!("{what}.position"))?,
                     color: self.light_color(color, &what)?,
                     intensity: self.intensity(*intensity, 10.0, &what)?,
                 }),
-                LightSpec::Spot { position, direction, color, intensity, inner_angle_deg, outer_angle_deg } => {
+                LightSpec::Spot {
+                    position,
+                    direction,
+                    color,
+                    intensity,
+                    inner_angle_deg,
+                    outer_angle_deg,
+                } => {
                     let inner = inner_angle_deg.unwrap_or(20.0);
                     let outer = outer_angle_deg.unwrap_or(30.0);
                     self.finite_in(inner, &format!("{what}.inner_angle_deg"), 0.0, 89.0)?;
@@ -291,16 +373,24 @@ impl Resolver {
         for (i, wall) in room.walls.iter().enumerate() {
             let name = match &wall.name {
                 Some(n) => {
-                    check_name(n).map_err(|m| self.invalid(format!("room {:?} wall name {n:?}: {m}", room.name)))?;
+                    check_name(n).map_err(|m| {
+                        self.invalid(format!("room {:?} wall name {n:?}: {m}", room.name))
+                    })?;
                     if n == "floor" || n == "ceiling" {
-                        return Err(self.invalid(format!("room {:?}: a wall cannot be called {n:?}", room.name)));
+                        return Err(self.invalid(format!(
+                            "room {:?}: a wall cannot be called {n:?}",
+                            room.name
+                        )));
                     }
                     n.clone()
                 }
                 None => format!("wall{i}"),
             };
             if !wall_names.insert(name.clone()) {
-                return Err(self.invalid(format!("room {:?}: duplicate wall name {name:?}", room.name)));
+                return Err(self.invalid(format!(
+                    "room {:?}: duplicate wall name {name:?}",
+                    room.name
+                )));
             }
             self.surface(&format!("{}/{name}", room.name), wall, out)?;
         }
@@ -317,7 +407,12 @@ impl Resolver {
             (None, Some(p)) => self.plane_mesh(p, name, material)?,
             _ => return Err(self.invalid(format!("{name}: give exactly one of `box` or `plane`"))),
         };
-        out.push(Object { name: name.to_string(), meshes: vec![Arc::new(mesh)], transform, kind: ObjectKind::Room });
+        out.push(Object {
+            name: name.to_string(),
+            meshes: vec![Arc::new(mesh)],
+            transform,
+            kind: ObjectKind::Room,
+        });
         Ok(())
     }
 
@@ -329,7 +424,10 @@ impl Resolver {
             return Err(self.invalid(format!("{name}: box.max must exceed box.min on every axis")));
         }
         // A unit-free box of the right size, placed by a pure translation.
-        Ok((primitives::cuboid(size.to_array(), material), Mat4::from_translation((lo + hi) / 2.0)))
+        Ok((
+            primitives::cuboid(size.to_array(), material),
+            Mat4::from_translation((lo + hi) / 2.0),
+        ))
     }
 
     fn plane_mesh(&self, p: &PlaneSpec, name: &str, material: Material) -> Result<(Mesh, Mat4)> {
@@ -341,7 +439,11 @@ impl Resolver {
         // size[0] runs along the horizontal u = up × normal (x for floors and ceilings),
         // size[1] along v = normal × u (straight up for a vertical wall).
         let u = Vec3::Z.cross(normal);
-        let u = if u.length() < 1e-6 { Vec3::X } else { u.normalize() };
+        let u = if u.length() < 1e-6 {
+            Vec3::X
+        } else {
+            u.normalize()
+        };
         let v = normal.cross(u);
         let rotation = Quat::from_mat3(&glam::Mat3::from_cols(u, v, normal));
         let mesh = primitives::plane(p.size[0] as f32, p.size[1] as f32, material);
@@ -353,7 +455,9 @@ impl Resolver {
         let ctx = |m: &str| format!("object {name:?}: {m}");
         let position = self.point(&spec.position, &ctx("position"))?;
         let rotation = match (spec.rotation_deg, spec.quaternion) {
-            (Some(_), Some(_)) => return Err(self.invalid(ctx("give rotation_deg or quaternion, not both"))),
+            (Some(_), Some(_)) => {
+                return Err(self.invalid(ctx("give rotation_deg or quaternion, not both")));
+            }
             (Some(deg), None) => {
                 self.finite_in(deg, &ctx("rotation_deg"), -36000.0, 36000.0)?;
                 Quat::from_rotation_z(deg.to_radians() as f32)
@@ -361,7 +465,9 @@ impl Resolver {
             (None, Some(q)) => {
                 let q = glam::DQuat::from_array(q);
                 if !q.is_finite() || (q.length() - 1.0).abs() > 1e-3 {
-                    return Err(self.invalid(ctx("quaternion [x, y, z, w] must be finite with unit length")));
+                    return Err(self.invalid(ctx(
+                        "quaternion [x, y, z, w] must be finite with unit length",
+                    )));
                 }
                 q.normalize().as_quat()
             }
@@ -372,15 +478,29 @@ impl Resolver {
         let mut meshes = self.object_meshes(spec)?;
         if let Some(m) = &spec.material {
             let material = self.material(m, Material::default(), name)?;
-            meshes =
-                meshes.iter().map(|mesh| Arc::new(Mesh { material: material.clone(), ..(**mesh).clone() })).collect();
+            meshes = meshes
+                .iter()
+                .map(|mesh| {
+                    Arc::new(Mesh {
+                        material: material.clone(),
+                        ..(**mesh).clone()
+                    })
+                })
+                .collect();
         }
-        let transform = Mat4::from_scale_rotation_translation(Vec3::splat(scale as f32), rotation, position);
-        let object = Object { name: name.clone(), meshes, transform, kind: ObjectKind::Item };
+        let transform =
+            Mat4::from_scale_rotation_translation(Vec3::splat(scale as f32), rotation, position);
+        let object = Object {
+            name: name.clone(),
+            meshes,
+            transform,
+            kind: ObjectKind::Item,
+        };
         let bounds = object.world_bounds();
         out.push(object);
         if let Some(p) = &spec.pedestal {
-            let (lo, _) = bounds.ok_or_else(|| self.invalid(ctx("has no vertices to stand on a pedestal")))?;
+            let (lo, _) = bounds
+                .ok_or_else(|| self.invalid(ctx("has no vertices to stand on a pedestal")))?;
             let size = p.size.unwrap_or([0.3, 0.3]);
             for (k, v) in size.iter().enumerate() {
                 self.positive(*v, &ctx(&format!("pedestal.size[{k}]")), MAX_LENGTH)?;
@@ -389,12 +509,19 @@ impl Resolver {
             self.finite_in(base, &ctx("pedestal.base_z"), -MAX_LENGTH, MAX_LENGTH)?;
             let height = f64::from(lo.z) - base;
             if height < 1e-3 {
-                return Err(self
-                    .invalid(ctx(&format!("lowest point z = {:.3} m is not above pedestal.base_z = {base} m", lo.z))));
+                return Err(self.invalid(ctx(&format!(
+                    "lowest point z = {:.3} m is not above pedestal.base_z = {base} m",
+                    lo.z
+                ))));
             }
-            let default = Material { base_color: [0.7, 0.7, 0.7, 1.0], roughness: 0.8, ..Material::default() };
+            let default = Material {
+                base_color: [0.7, 0.7, 0.7, 1.0],
+                roughness: 0.8,
+                ..Material::default()
+            };
             let material = self.material(&p.material, default, name)?;
-            let mesh = primitives::cuboid([size[0] as f32, size[1] as f32, height as f32], material);
+            let mesh =
+                primitives::cuboid([size[0] as f32, size[1] as f32, height as f32], material);
             let centre = Vec3::new(position.x, position.y, (base + height / 2.0) as f32);
             out.push(Object {
                 name: format!("{name}/pedestal"),
@@ -436,12 +563,16 @@ impl Resolver {
         } else {
             let path = self.base_dir.join(&spec.mesh);
             let meta = std::fs::metadata(&path).map_err(|e| {
-                self.invalid(format!("object {name:?}: mesh file {} cannot be read: {e}", path.display()))
+                self.invalid(format!(
+                    "object {name:?}: mesh file {} cannot be read: {e}",
+                    path.display()
+                ))
             })?;
             if meta.is_dir() {
-                return Err(
-                    self.invalid(format!("object {name:?}: mesh {} is a directory, not a file", path.display()))
-                );
+                return Err(self.invalid(format!(
+                    "object {name:?}: mesh {} is a directory, not a file",
+                    path.display()
+                )));
             }
             let objects = match extension(&path).as_str() {
                 "gltf" | "glb" => gltf_loader::load_gltf(&path),
@@ -456,10 +587,17 @@ impl Resolver {
             .map_err(|e| self.invalid(format!("object {name:?}: {e}")))?;
             let meshes: Vec<Arc<Mesh>> = objects
                 .iter()
-                .flat_map(|o| o.meshes.iter().map(move |m| Arc::new(bake_transform(m, o.transform))))
+                .flat_map(|o| {
+                    o.meshes
+                        .iter()
+                        .map(move |m| Arc::new(bake_transform(m, o.transform)))
+                })
                 .collect();
             if meshes.is_empty() {
-                return Err(self.invalid(format!("object {name:?}: {} contains no meshes", path.display())));
+                return Err(self.invalid(format!(
+                    "object {name:?}: {} contains no meshes",
+                    path.display()
+                )));
             }
             meshes
         };
@@ -496,10 +634,22 @@ impl Resolver {
             let texture = match self.textures.get(&path) {
                 Some(t) => t.clone(),
                 None => {
-                    let image = image::open(&path)
-                        .map_err(|e| self.invalid(format!("{}: texture {}: {e}", ctx("texture"), path.display())))?;
-                    crate::model::check_texture_size(image.width(), image.height())
-                        .map_err(|m| self.invalid(format!("{}: texture {}: {m}", ctx("texture"), path.display())))?;
+                    let image = image::open(&path).map_err(|e| {
+                        self.invalid(format!(
+                            "{}: texture {}: {e}",
+                            ctx("texture"),
+                            path.display()
+                        ))
+                    })?;
+                    crate::model::check_texture_size(image.width(), image.height()).map_err(
+                        |m| {
+                            self.invalid(format!(
+                                "{}: texture {}: {m}",
+                                ctx("texture"),
+                                path.display()
+                            ))
+                        },
+                    )?;
                     let rgba = image.to_rgba8();
                     let texture = Arc::new(Texture {
                         width: rgba.width(),
@@ -524,7 +674,12 @@ impl Resolver {
     }
 
     fn intensity(&self, v: Option<f64>, default: f64, what: &str) -> Result<f32> {
-        Ok(self.finite_in(v.unwrap_or(default), &format!("{what}.intensity"), 0.0, MAX_INTENSITY)? as f32)
+        Ok(self.finite_in(
+            v.unwrap_or(default),
+            &format!("{what}.intensity"),
+            0.0,
+            MAX_INTENSITY,
+        )? as f32)
     }
 
     fn color3(&self, c: &[f64; 3], what: &str, max: f64) -> Result<[f32; 3]> {
@@ -545,21 +700,27 @@ impl Resolver {
     fn direction(&self, d: &[f64; 3], what: &str) -> Result<Vec3> {
         let v = DVec3::from_array(*d);
         if !v.is_finite() || v.length() < 1e-9 || v.abs().max_element() > MAX_LENGTH {
-            return Err(self.invalid(format!("{what} must be a finite, non-zero vector, got {d:?}")));
+            return Err(self.invalid(format!(
+                "{what} must be a finite, non-zero vector, got {d:?}"
+            )));
         }
         Ok(v.normalize().as_vec3())
     }
 
     fn positive(&self, v: f64, what: &str, max: f64) -> Result<f64> {
         if !(v.is_finite() && v > 0.0 && v <= max) {
-            return Err(self.invalid(format!("{what} = {v} must be a finite number in (0, {max}]")));
+            return Err(self.invalid(format!(
+                "{what} = {v} must be a finite number in (0, {max}]"
+            )));
         }
         Ok(v)
     }
 
     fn finite_in(&self, v: f64, what: &str, lo: f64, hi: f64) -> Result<f64> {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            return Err(self.invalid(format!("{what} = {v} must be a finite number in [{lo}, {hi}]")));
+            return Err(self.invalid(format!(
+                "{what} = {v} must be a finite number in [{lo}, {hi}]"
+            )));
         }
         Ok(v)
     }

@@ -14,7 +14,11 @@ pub fn compute_normals(positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]>
         if a >= positions.len() || b >= positions.len() || c >= positions.len() {
             continue;
         }
-        let (pa, pb, pc) = (Vec3::from(positions[a]), Vec3::from(positions[b]), Vec3::from(positions[c]));
+        let (pa, pb, pc) = (
+            Vec3::from(positions[a]),
+            Vec3::from(positions[b]),
+            Vec3::from(positions[c]),
+        );
         // The cross product's length is twice the area: larger faces weigh more.
         let n = (pb - pa).cross(pc - pa);
         if n.is_finite() {
@@ -26,7 +30,11 @@ pub fn compute_normals(positions: &[[f32; 3]], indices: &[u32]) -> Vec<[f32; 3]>
     acc.into_iter()
         .map(|n| {
             let n = n.normalize_or_zero();
-            if n == Vec3::ZERO { [0.0, 0.0, 1.0] } else { n.to_array() }
+            if n == Vec3::ZERO {
+                [0.0, 0.0, 1.0]
+            } else {
+                n.to_array()
+            }
         })
         .collect()
 }
@@ -70,7 +78,11 @@ pub fn triangulate_polygon(polygon: &[Vec3]) -> Vec<[usize; 3]> {
     let mut normal = Vec3::ZERO;
     for i in 0..n {
         let (p, q) = (polygon[i], polygon[(i + 1) % n]);
-        normal += Vec3::new((p.y - q.y) * (p.z + q.z), (p.z - q.z) * (p.x + q.x), (p.x - q.x) * (p.y + q.y));
+        normal += Vec3::new(
+            (p.y - q.y) * (p.z + q.z),
+            (p.z - q.z) * (p.x + q.x),
+            (p.x - q.x) * (p.y + q.y),
+        );
     }
     let normal = normal.normalize_or_zero();
     if normal == Vec3::ZERO {
@@ -79,18 +91,28 @@ pub fn triangulate_polygon(polygon: &[Vec3]) -> Vec<[usize; 3]> {
     // Project onto a 2-D basis (u, v) with u × v = normal, so the polygon is counter-clockwise.
     let u = normal.any_orthonormal_vector();
     let v = normal.cross(u);
-    let pts: Vec<Vec2> = polygon.iter().map(|p| Vec2::new(p.dot(u), p.dot(v))).collect();
+    let pts: Vec<Vec2> = polygon
+        .iter()
+        .map(|p| Vec2::new(p.dot(u), p.dot(v)))
+        .collect();
     let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp_dot(c - a);
 
     let mut remaining: Vec<usize> = (0..n).collect();
     let mut out = Vec::with_capacity(n - 2);
-    let scale = pts.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element())).max(1e-30);
+    let scale = pts
+        .iter()
+        .fold(0.0f32, |m, p| m.max(p.abs().max_element()))
+        .max(1e-30);
     let eps = 1e-7 * scale * scale;
     while remaining.len() > 3 {
         let m = remaining.len();
         let mut clipped = false;
         for k in 0..m {
-            let (ia, ib, ic) = (remaining[(k + m - 1) % m], remaining[k], remaining[(k + 1) % m]);
+            let (ia, ib, ic) = (
+                remaining[(k + m - 1) % m],
+                remaining[k],
+                remaining[(k + 1) % m],
+            );
             let (a, b, c) = (pts[ia], pts[ib], pts[ic]);
             if cross(a, b, c) <= eps {
                 continue; // reflex or degenerate corner: not an ear
@@ -132,7 +154,9 @@ pub fn bake_transform(mesh: &Mesh, transform: Mat4) -> Mesh {
         *p = transform.transform_point3(Vec3::from(*p)).to_array();
     }
     for n in &mut out.normals {
-        *n = (normal_matrix * Vec3::from(*n)).normalize_or(Vec3::Z).to_array();
+        *n = (normal_matrix * Vec3::from(*n))
+            .normalize_or(Vec3::Z)
+            .to_array();
     }
     if transform.determinant() < 0.0 {
         reverse_winding(&mut out.indices);
@@ -160,7 +184,10 @@ pub fn check_mesh(mesh: &Mesh) -> Result<(), String> {
         ));
     }
     if !mesh.indices.len().is_multiple_of(3) {
-        return Err(format!("index count {} is not a multiple of 3", mesh.indices.len()));
+        return Err(format!(
+            "index count {} is not a multiple of 3",
+            mesh.indices.len()
+        ));
     }
     if let Some(bad) = mesh.indices.iter().find(|&&i| i as usize >= n) {
         return Err(format!("index {bad} is out of range for {n} vertices"));
@@ -187,7 +214,10 @@ mod tests {
     use super::*;
 
     fn area2(p: &[Vec2]) -> f32 {
-        (0..p.len()).map(|i| p[i].perp_dot(p[(i + 1) % p.len()])).sum::<f32>() / 2.0
+        (0..p.len())
+            .map(|i| p[i].perp_dot(p[(i + 1) % p.len()]))
+            .sum::<f32>()
+            / 2.0
     }
 
     #[test]
@@ -203,15 +233,26 @@ mod tests {
         let poly: Vec<Vec3> = poly2.iter().map(|p| p.extend(0.0)).collect();
         let tris = triangulate_polygon(&poly);
         assert_eq!(tris.len(), 4);
-        let total: f32 = tris.iter().map(|t| area2(&[poly2[t[0]], poly2[t[1]], poly2[t[2]]])).sum();
+        let total: f32 = tris
+            .iter()
+            .map(|t| area2(&[poly2[t[0]], poly2[t[1]], poly2[t[2]]]))
+            .sum();
         assert!((total - 3.0).abs() < 1e-6, "area {total}");
         // Every triangle is counter-clockwise (positive area), i.e. none folds outside.
-        assert!(tris.iter().all(|t| area2(&[poly2[t[0]], poly2[t[1]], poly2[t[2]]]) > 0.0));
+        assert!(
+            tris.iter()
+                .all(|t| area2(&[poly2[t[0]], poly2[t[1]], poly2[t[2]]]) > 0.0)
+        );
     }
 
     #[test]
     fn computed_normals_of_a_flat_quad_face_up() {
-        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let p = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
         let n = compute_normals(&p, &[0, 1, 2, 0, 2, 3]);
         assert!(n.iter().all(|n| (Vec3::from(*n) - Vec3::Z).length() < 1e-6));
     }

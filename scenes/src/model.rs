@@ -108,7 +108,9 @@ pub const MAX_TEXTURE_SIDE: u32 = 16384;
 /// `Err` with a message when a decoded image is too large to be a texture.
 pub fn check_texture_size(width: u32, height: u32) -> Result<(), String> {
     if width == 0 || height == 0 || width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
-        return Err(format!("image is {width}×{height} pixels; each side must be 1..={MAX_TEXTURE_SIDE}"));
+        return Err(format!(
+            "image is {width}×{height} pixels; each side must be 1..={MAX_TEXTURE_SIDE}"
+        ));
     }
     Ok(())
 }

@@ -13,21 +13,33 @@ use glam::Vec3;
 
 use crate::error::{Error, Result};
 use crate::gltf_loader::{unique_name, y_up_to_z_up};
-use crate::mesh_util::{check_mesh, compute_normals, normalize_all, normals_usable, triangulate_polygon};
+use crate::mesh_util::{
+    check_mesh, compute_normals, normalize_all, normals_usable, triangulate_polygon,
+};
 use crate::model::{Material, Mesh, Object, ObjectKind, Sampler, Texture, check_texture_size};
 
 /// Load an OBJ file: one [`Object`] per OBJ object/group name, one [`Mesh`] per material
 /// used by it.
 pub fn load_obj(path: &Path) -> Result<Vec<Object>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     load_obj_str(&text, path)
 }
 
 /// [`load_obj`] on text already in memory. `path` names the file in error messages and its
 /// folder resolves `mtllib` files.
 pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
-    let fail = |message: String| Error::Mesh { path: path.to_path_buf(), message };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).to_path_buf();
+    let fail = |message: String| Error::Mesh {
+        path: path.to_path_buf(),
+        message,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .to_path_buf();
 
     let (models, materials, mtl_files) = match parse(text, &dir) {
         // Normal indices that point past the `vn` list: drop all normals and compute them.
@@ -40,17 +52,30 @@ pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
     })?;
     let materials = materials.map_err(|e| {
         // tobj only says "open file failed": name the library and the OS reason when we can.
-        let unreadable = mtl_files.iter().find_map(|p| std::fs::File::open(p).err().map(|io| (p, io)));
+        let unreadable = mtl_files
+            .iter()
+            .find_map(|p| std::fs::File::open(p).err().map(|io| (p, io)));
         match unreadable {
-            Some((file, io)) => fail(format!("cannot load material library {}: {io}", file.display())),
+            Some((file, io)) => fail(format!(
+                "cannot load material library {}: {io}",
+                file.display()
+            )),
             None => {
-                let files: Vec<String> = mtl_files.iter().map(|p| p.display().to_string()).collect();
-                fail(format!("cannot load material library {}: {e}", files.join(", ")))
+                let files: Vec<String> =
+                    mtl_files.iter().map(|p| p.display().to_string()).collect();
+                fail(format!(
+                    "cannot load material library {}: {e}",
+                    files.join(", ")
+                ))
             }
         }
     })?;
     // Textures are relative to the MTL file; with several libraries the first one's folder wins.
-    let mtl_dir = mtl_files.first().and_then(|p| p.parent()).map(Path::to_path_buf).unwrap_or(dir);
+    let mtl_dir = mtl_files
+        .first()
+        .and_then(|p| p.parent())
+        .map(Path::to_path_buf)
+        .unwrap_or(dir);
 
     let mut converted: HashMap<Option<usize>, Material> = HashMap::new();
     let mut textures: HashMap<PathBuf, Arc<Texture>> = HashMap::new();
@@ -69,16 +94,22 @@ pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
                 m
             }
         };
-        let Some(mesh) =
-            convert_mesh(&model.mesh, material).map_err(|m| fail(format!("object {:?}: {m}", model.name)))?
+        let Some(mesh) = convert_mesh(&model.mesh, material)
+            .map_err(|m| fail(format!("object {:?}: {m}", model.name)))?
         else {
             continue;
         };
         // tobj starts a new model at every `usemtl`: consecutive models with one name form one object.
         match objects.last_mut() {
-            Some(object) if last_name.as_deref() == Some(model.name.as_str()) => object.meshes.push(Arc::new(mesh)),
+            Some(object) if last_name.as_deref() == Some(model.name.as_str()) => {
+                object.meshes.push(Arc::new(mesh))
+            }
             _ => {
-                let base = if model.name.is_empty() { "object".to_string() } else { model.name.clone() };
+                let base = if model.name.is_empty() {
+                    "object".to_string()
+                } else {
+                    model.name.clone()
+                };
                 objects.push(Object {
                     name: unique_name(&base, &mut used),
                     meshes: vec![Arc::new(mesh)],
@@ -95,7 +126,11 @@ pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
     Ok(objects)
 }
 
-type Parsed = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>, Vec<PathBuf>);
+type Parsed = (
+    Vec<tobj::Model>,
+    std::result::Result<Vec<tobj::Material>, tobj::LoadError>,
+    Vec<PathBuf>,
+);
 
 /// Run tobj on the text, resolving `mtllib` against the OBJ's folder and remembering the files.
 #[allow(clippy::field_reassign_with_default)]
@@ -130,7 +165,10 @@ fn strip_face_normals(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for line in text.lines() {
         let trimmed = line.trim_start();
-        if let Some(rest) = trimmed.strip_prefix("f ").or_else(|| trimmed.strip_prefix("f\t")) {
+        if let Some(rest) = trimmed
+            .strip_prefix("f ")
+            .or_else(|| trimmed.strip_prefix("f\t"))
+        {
             out.push('f');
             for vertex in rest.split_whitespace() {
                 let parts: Vec<&str> = vertex.split('/').collect();
@@ -157,7 +195,11 @@ fn strip_face_normals(text: &str) -> String {
 /// normals computed when missing or partial. `None` for a mesh without faces.
 fn convert_mesh(m: &tobj::Mesh, material: Material) -> std::result::Result<Option<Mesh>, String> {
     let n = m.positions.len() / 3;
-    let positions: Vec<[f32; 3]> = m.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+    let positions: Vec<[f32; 3]> = m
+        .positions
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
     let mut indices = Vec::with_capacity(m.indices.len());
     if m.face_arities.is_empty() {
         indices.extend_from_slice(&m.indices);
@@ -165,11 +207,17 @@ fn convert_mesh(m: &tobj::Mesh, material: Material) -> std::result::Result<Optio
         let mut start = 0usize;
         for &arity in &m.face_arities {
             let end = start + arity as usize;
-            let face = m.indices.get(start..end).ok_or("face list is shorter than its arities")?;
+            let face = m
+                .indices
+                .get(start..end)
+                .ok_or("face list is shorter than its arities")?;
             if face.iter().any(|&i| i as usize >= n) {
                 return Err("face index out of range".into());
             }
-            let polygon: Vec<Vec3> = face.iter().map(|&i| Vec3::from(positions[i as usize])).collect();
+            let polygon: Vec<Vec3> = face
+                .iter()
+                .map(|&i| Vec3::from(positions[i as usize]))
+                .collect();
             for t in triangulate_polygon(&polygon) {
                 indices.extend(t.map(|k| face[k]));
             }
@@ -179,23 +227,40 @@ fn convert_mesh(m: &tobj::Mesh, material: Material) -> std::result::Result<Optio
     if indices.is_empty() {
         return Ok(None);
     }
-    let mut normals: Vec<[f32; 3]> = m.normals.chunks_exact(3).map(|v| [v[0], v[1], v[2]]).collect();
+    let mut normals: Vec<[f32; 3]> = m
+        .normals
+        .chunks_exact(3)
+        .map(|v| [v[0], v[1], v[2]])
+        .collect();
     if normals_usable(&normals, n) {
         normalize_all(&mut normals);
     } else {
         normals = compute_normals(&positions, &indices);
     }
     let uvs: Vec<[f32; 2]> = if m.texcoords.len() == 2 * n {
-        m.texcoords.chunks_exact(2).map(|t| [t[0], 1.0 - t[1]]).collect()
+        m.texcoords
+            .chunks_exact(2)
+            .map(|t| [t[0], 1.0 - t[1]])
+            .collect()
     } else {
         vec![[0.0; 2]; n]
     };
     let colors: Vec<[f32; 4]> = if m.vertex_color.len() == 3 * n {
-        m.vertex_color.chunks_exact(3).map(|c| [c[0], c[1], c[2], 1.0]).collect()
+        m.vertex_color
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2], 1.0])
+            .collect()
     } else {
         vec![[1.0; 4]; n]
     };
-    let mesh = Mesh { positions, normals, uvs, colors, indices, material };
+    let mesh = Mesh {
+        positions,
+        normals,
+        uvs,
+        colors,
+        indices,
+        material,
+    };
     check_mesh(&mesh)?;
     Ok(Some(mesh))
 }
@@ -208,7 +273,13 @@ fn convert_material(
 ) -> Result<Material> {
     let mut m = Material::default();
     if let Some(kd) = mtl.diffuse {
-        m.base_color = [kd[0], kd[1], kd[2], 1.0].map(|c| if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.8 });
+        m.base_color = [kd[0], kd[1], kd[2], 1.0].map(|c| {
+            if c.is_finite() {
+                c.clamp(0.0, 1.0)
+            } else {
+                0.8
+            }
+        });
     }
     if let Some(d) = mtl.dissolve.filter(|d| d.is_finite()) {
         m.base_color[3] = d.clamp(0.0, 1.0);
@@ -251,7 +322,11 @@ fn convert_material(
 /// The file name of a `map_Kd` value, skipping leading options such as `-bm 1` or `-s 1 1 1`.
 fn texture_file_name(value: &str) -> String {
     let value = value.trim();
-    if value.starts_with('-') { value.split_whitespace().last().unwrap_or("").to_string() } else { value.to_string() }
+    if value.starts_with('-') {
+        value.split_whitespace().last().unwrap_or("").to_string()
+    } else {
+        value.to_string()
+    }
 }
 
 /// Windows-style separators → `/`, and a leading `./` dropped.

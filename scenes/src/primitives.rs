@@ -15,7 +15,10 @@ pub fn cuboid(size: [f32; 3], material: Material) -> Mesh {
         ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
         ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
     ];
-    let mut mesh = Mesh { material, ..Mesh::default() };
+    let mut mesh = Mesh {
+        material,
+        ..Mesh::default()
+    };
     for (n, u, v) in faces {
         let base = mesh.positions.len() as u32;
         for (su, sv) in [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
@@ -25,7 +28,8 @@ pub fn cuboid(size: [f32; 3], material: Material) -> Mesh {
             mesh.uvs.push([(su + 1.0) / 2.0, (1.0 - sv) / 2.0]);
             mesh.colors.push([1.0; 4]);
         }
-        mesh.indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+        mesh.indices
+            .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
     }
     mesh
 }
@@ -34,7 +38,12 @@ pub fn cuboid(size: [f32; 3], material: Material) -> Mesh {
 pub fn plane(width: f32, depth: f32, material: Material) -> Mesh {
     let (hx, hy) = (width / 2.0, depth / 2.0);
     Mesh {
-        positions: vec![[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]],
+        positions: vec![
+            [-hx, -hy, 0.0],
+            [hx, -hy, 0.0],
+            [hx, hy, 0.0],
+            [-hx, hy, 0.0],
+        ],
         normals: vec![[0.0, 0.0, 1.0]; 4],
         uvs: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
         colors: vec![[1.0; 4]; 4],
@@ -58,7 +67,10 @@ mod tests {
             assert!(face_normal.dot(Vec3::from(m.normals[t[0] as usize])) > 0.999);
             assert!(face_normal.dot(centre) > 0.0, "normal points outward");
         }
-        let max = m.positions.iter().fold(Vec3::ZERO, |acc, p| acc.max(Vec3::from(*p)));
+        let max = m
+            .positions
+            .iter()
+            .fold(Vec3::ZERO, |acc, p| acc.max(Vec3::from(*p)));
         assert_eq!(max, Vec3::new(1.0, 2.0, 3.0));
     }
 }

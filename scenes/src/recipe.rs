@@ -145,53 +145,80 @@ pub struct Validity {
 
 impl Default for Validity {
     fn default() -> Self {
-        Self { camera_margin_m: 0.1, min_target_pixels: 20, max_occluded_percent: 25.0, max_attempts: 200 }
+        Self {
+            camera_margin_m: 0.1,
+            min_target_pixels: 20,
+            max_occluded_percent: 25.0,
+            max_attempts: 200,
+        }
     }
 }
 
 impl Recipe {
     /// Labelled pairs rendered per camera pair: the sweep's value count, or 1 without a sweep.
     pub fn renders_per_camera_pair(&self) -> u64 {
-        self.sweep.as_ref().map_or(1, |s| s.values.len().max(1) as u64)
+        self.sweep
+            .as_ref()
+            .map_or(1, |s| s.values.len().max(1) as u64)
     }
 
     /// Check the numbers for consistency; the message names the offending field.
     pub fn validate(&self) -> Result<(), String> {
         let finite_pos = |v: f64| v.is_finite() && v > 0.0;
         if !finite_pos(self.baseline_m) {
-            return Err(format!("recipe.baseline_m must be positive, got {}", self.baseline_m));
+            return Err(format!(
+                "recipe.baseline_m must be positive, got {}",
+                self.baseline_m
+            ));
         }
-        if !(self.x_near_m.is_finite() && self.x_far_m.is_finite() && self.x_near_m >= 0.0 && self.x_near_m <= self.x_far_m) {
+        if !(self.x_near_m.is_finite()
+            && self.x_far_m.is_finite()
+            && self.x_near_m >= 0.0
+            && self.x_near_m <= self.x_far_m)
+        {
             return Err(format!(
                 "recipe.x_near_m and x_far_m must satisfy 0 <= x_near_m <= x_far_m, got {} and {}",
                 self.x_near_m, self.x_far_m
             ));
         }
         if !(self.y_half_range_m.is_finite() && self.y_half_range_m >= 0.0) {
-            return Err(format!("recipe.y_half_range_m must be >= 0, got {}", self.y_half_range_m));
+            return Err(format!(
+                "recipe.y_half_range_m must be >= 0, got {}",
+                self.y_half_range_m
+            ));
         }
         let [z0, z1] = self.z_range_m;
         if !(z0.is_finite() && z1.is_finite() && z0 <= z1) {
-            return Err(format!("recipe.z_range_m must be [min, max] with min <= max, got [{z0}, {z1}]"));
+            return Err(format!(
+                "recipe.z_range_m must be [min, max] with min <= max, got [{z0}, {z1}]"
+            ));
         }
         match &self.target_scale {
             ScaleVariation::None => {}
             ScaleVariation::Uniform { min, max } => {
                 if !(finite_pos(*min) && finite_pos(*max) && min <= max) {
-                    return Err(format!("recipe.target_scale.uniform needs 0 < min <= max, got {min} and {max}"));
+                    return Err(format!(
+                        "recipe.target_scale.uniform needs 0 < min <= max, got {min} and {max}"
+                    ));
                 }
             }
             ScaleVariation::Choice(list) => {
                 if list.is_empty() || !list.iter().all(|s| finite_pos(*s)) {
-                    return Err("recipe.target_scale.choice must list positive scale factors".into());
+                    return Err(
+                        "recipe.target_scale.choice must list positive scale factors".into(),
+                    );
                 }
             }
         }
         let v = &self.validity;
         if !(v.camera_margin_m.is_finite() && v.camera_margin_m >= 0.0) {
-            return Err(format!("recipe.validity.camera_margin_m must be >= 0, got {}", v.camera_margin_m));
+            return Err(format!(
+                "recipe.validity.camera_margin_m must be >= 0, got {}",
+                v.camera_margin_m
+            ));
         }
-        if !(v.max_occluded_percent.is_finite() && (0.0..=100.0).contains(&v.max_occluded_percent)) {
+        if !(v.max_occluded_percent.is_finite() && (0.0..=100.0).contains(&v.max_occluded_percent))
+        {
             return Err(format!(
                 "recipe.validity.max_occluded_percent must be in [0, 100], got {}",
                 v.max_occluded_percent
@@ -221,7 +248,10 @@ mod tests {
     fn empty_section_is_the_thesis_recipe() {
         let r: Recipe = serde_json::from_str("{}").unwrap();
         assert_eq!(r, Recipe::default());
-        assert_eq!((r.x_near_m, r.x_far_m, r.y_half_range_m, r.z_range_m), (0.6, 8.6, 1.85, [0.75, 2.0]));
+        assert_eq!(
+            (r.x_near_m, r.x_far_m, r.y_half_range_m, r.z_range_m),
+            (0.6, 8.6, 1.85, [0.75, 2.0])
+        );
         assert_eq!(r.baseline_m, 1.0);
         assert!(r.validate().is_ok());
     }
@@ -238,17 +268,29 @@ mod tests {
         assert_eq!(r.target_scale, ScaleVariation::Choice(vec![0.5, 1.0]));
         assert_eq!(r.validity.min_target_pixels, 5);
         assert_eq!(r.validity.max_attempts, Validity::default().max_attempts);
-        let err = serde_json::from_str::<Recipe>(r#"{"baseline":1}"#).unwrap_err().to_string();
+        let err = serde_json::from_str::<Recipe>(r#"{"baseline":1}"#)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("baseline"), "{err}");
-        let u: Recipe = serde_json::from_str(r#"{"target_scale":{"uniform":{"min":0.5,"max":2}}}"#).unwrap();
-        assert_eq!(u.target_scale, ScaleVariation::Uniform { min: 0.5, max: 2.0 });
+        let u: Recipe =
+            serde_json::from_str(r#"{"target_scale":{"uniform":{"min":0.5,"max":2}}}"#).unwrap();
+        assert_eq!(
+            u.target_scale,
+            ScaleVariation::Uniform { min: 0.5, max: 2.0 }
+        );
     }
 
     #[test]
     fn inconsistent_numbers_are_named() {
-        let r = Recipe { x_near_m: 9.0, ..Recipe::default() };
+        let r = Recipe {
+            x_near_m: 9.0,
+            ..Recipe::default()
+        };
         assert!(r.validate().unwrap_err().contains("x_near_m"));
-        let r = Recipe { z_range_m: [2.0, 1.0], ..Recipe::default() };
+        let r = Recipe {
+            z_range_m: [2.0, 1.0],
+            ..Recipe::default()
+        };
         assert!(r.validate().unwrap_err().contains("z_range_m"));
     }
 }

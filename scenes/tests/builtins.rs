@@ -12,7 +12,9 @@ use scenes::gltf_loader::load_gltf;
 use scenes::{Mesh, mesh_util};
 
 fn bounds(meshes: &[std::sync::Arc<Mesh>]) -> (Vec3, Vec3) {
-    let pts = meshes.iter().flat_map(|m| m.positions.iter().map(|p| Vec3::from(*p)));
+    let pts = meshes
+        .iter()
+        .flat_map(|m| m.positions.iter().map(|p| Vec3::from(*p)));
     pts.fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| (lo.min(p), hi.max(p)))
 }
 
@@ -25,10 +27,20 @@ fn assert_watertight(mesh: &Mesh, what: &str) {
         }
     }
     for (&(a, b), &count) in &edges {
-        assert_eq!(count, 1, "{what}: edge {a}-{b} used {count} times in one direction");
-        assert_eq!(edges.get(&(b, a)), Some(&1), "{what}: edge {a}-{b} has no twin (hole)");
+        assert_eq!(
+            count, 1,
+            "{what}: edge {a}-{b} used {count} times in one direction"
+        );
+        assert_eq!(
+            edges.get(&(b, a)),
+            Some(&1),
+            "{what}: edge {a}-{b} has no twin (hole)"
+        );
     }
-    assert!(assets::signed_volume(&mesh.positions, &mesh.indices) > 0.0, "{what}: wound outward");
+    assert!(
+        assets::signed_volume(&mesh.positions, &mesh.indices) > 0.0,
+        "{what}: wound outward"
+    );
 }
 
 fn triangle_count(meshes: &[std::sync::Arc<Mesh>]) -> usize {
@@ -41,7 +53,11 @@ fn every_listed_builtin_exists_and_unknown_ones_do_not() {
         let meshes = assets::builtin(name).unwrap();
         for m in &meshes {
             mesh_util::check_mesh(m).unwrap();
-            assert!(m.normals.iter().all(|n| (Vec3::from(*n).length() - 1.0).abs() < 1e-4));
+            assert!(
+                m.normals
+                    .iter()
+                    .all(|n| (Vec3::from(*n).length() - 1.0).abs() < 1e-4)
+            );
         }
     }
     assert!(assets::builtin("teapot").is_none());
@@ -57,7 +73,10 @@ fn monkey_head_is_unit_wide_closed_and_has_1_to_5k_triangles() {
     assert!(close((lo + hi) / 2.0, Vec3::ZERO, 1e-5), "centred");
     // Plausible head proportions: shallower and lower than it is wide (ears stick out).
     let size = hi - lo;
-    assert!(size.y > 0.45 && size.y < 0.9 && size.z > 0.5 && size.z < 0.9, "{size}");
+    assert!(
+        size.y > 0.45 && size.y < 0.9 && size.z > 0.5 && size.z < 0.9,
+        "{size}"
+    );
     for (i, m) in meshes.iter().enumerate() {
         assert_watertight(m, &format!("monkey mesh {i}"));
     }
@@ -70,15 +89,30 @@ fn monkey_head_faces_minus_y() {
     // The muzzle sticks out at the front: the frontmost point is near the middle in x and below
     // the eyes, and the head reaches further forward from the skull centre than backward.
     let head = &meshes[0];
-    let front = head.positions.iter().map(|p| Vec3::from(*p)).min_by(|a, b| a.y.total_cmp(&b.y)).unwrap();
-    assert!(front.x.abs() < 0.1 && front.z < 0.0, "frontmost point {front}");
+    let front = head
+        .positions
+        .iter()
+        .map(|p| Vec3::from(*p))
+        .min_by(|a, b| a.y.total_cmp(&b.y))
+        .unwrap();
+    assert!(
+        front.x.abs() < 0.1 && front.z < 0.0,
+        "frontmost point {front}"
+    );
     assert_eq!(front.y, lo.y);
     // Eyes: two balls on the front half, one on each side, above the muzzle.
     let eyes = &meshes[1];
-    let (left, right): (Vec<Vec3>, Vec<Vec3>) = eyes.positions.iter().map(|p| Vec3::from(*p)).partition(|p| p.x < 0.0);
+    let (left, right): (Vec<Vec3>, Vec<Vec3>) = eyes
+        .positions
+        .iter()
+        .map(|p| Vec3::from(*p))
+        .partition(|p| p.x < 0.0);
     for side in [&left, &right] {
         let c = side.iter().copied().sum::<Vec3>() / side.len() as f32;
-        assert!(c.y < (lo.y + hi.y) / 2.0 - 0.1, "eye centre {c} is on the front");
+        assert!(
+            c.y < (lo.y + hi.y) / 2.0 - 0.1,
+            "eye centre {c} is on the front"
+        );
         assert!(c.z > front.z, "eyes above the muzzle");
     }
     // Surface facing −Y outweighs surface facing +Y in the front view: project area onto XZ
@@ -93,7 +127,12 @@ fn monkey_head_faces_minus_y() {
         .sum();
     assert!(front_facing > 0.0);
     // Ears: the widest points are at the sides, not at the front.
-    let side = head.positions.iter().map(|p| Vec3::from(*p)).max_by(|a, b| a.x.total_cmp(&b.x)).unwrap();
+    let side = head
+        .positions
+        .iter()
+        .map(|p| Vec3::from(*p))
+        .max_by(|a, b| a.x.total_cmp(&b.x))
+        .unwrap();
     assert!(side.y > front.y + 0.25, "ear tip {side} is behind the face");
 }
 
@@ -129,7 +168,10 @@ fn vase_is_unit_tall_closed_walled_and_open_at_the_top() {
     // Looking straight down anywhere inside the mouth, the first thing hit is the inner bottom:
     // nothing covers the opening.
     let (mouth, neck) = assets::opening_radii(height);
-    assert!(neck > 0.1 * height && neck < mouth, "neck {neck}, mouth {mouth}");
+    assert!(
+        neck > 0.1 * height && neck < mouth,
+        "neck {neck}, mouth {mouth}"
+    );
     // (Off the axis itself, where every bottom fan triangle meets.)
     for k in 1..=12 {
         let a = k as f32 * 0.5;
@@ -169,26 +211,48 @@ fn vase_has_three_thin_sticks_at_distinct_tilts_through_the_mouth() {
     for (i, stick) in meshes[1..].iter().enumerate() {
         assert_watertight(stick, &format!("stick {i}"));
         // Revolved cylinders keep their two cap centres as first and last vertex.
-        let (a, b) = (Vec3::from(stick.positions[0]), Vec3::from(*stick.positions.last().unwrap()));
+        let (a, b) = (
+            Vec3::from(stick.positions[0]),
+            Vec3::from(*stick.positions.last().unwrap()),
+        );
         let axis = (b - a).normalize();
         let tilt = axis.z.acos().to_degrees();
-        assert!((tilt - STICK_TILTS_DEG[i]).abs() < 0.05, "stick {i}: {tilt}°");
+        assert!(
+            (tilt - STICK_TILTS_DEG[i]).abs() < 0.05,
+            "stick {i}: {tilt}°"
+        );
         tilts.push(tilt);
         // Thin: the stick's radius is well under 2 % of the vase height.
-        let r = stick.positions.iter().map(|p| (Vec3::from(*p) - a).reject_from(axis).length()).fold(0.0, f32::max);
+        let r = stick
+            .positions
+            .iter()
+            .map(|p| (Vec3::from(*p) - a).reject_from(axis).length())
+            .fold(0.0, f32::max);
         assert!(r < 0.02, "radius {r}");
         // It rises above the vase and crosses the rim plane inside the mouth.
         assert!(b.z > bhi.z + 0.1);
         let at_rim = a + axis * ((bhi.z - a.z) / axis.z);
-        assert!(at_rim.truncate().length() + r < mouth, "stick {i} leaves through the mouth: {at_rim}");
+        assert!(
+            at_rim.truncate().length() + r < mouth,
+            "stick {i} leaves through the mouth: {at_rim}"
+        );
         // ...and from its foot inside the vase to its tip it never passes through the body wall.
-        let crossings = triangles(&meshes[0]).iter().filter(|t| segment_hits(a, b, t)).count();
+        let crossings = triangles(&meshes[0])
+            .iter()
+            .filter(|t| segment_hits(a, b, t))
+            .count();
         assert_eq!(crossings, 0, "stick {i} pierces the vase body");
-        assert!(a.truncate().length() + r < neck * 2.0, "foot of stick {i} stands inside the vase");
+        assert!(
+            a.truncate().length() + r < neck * 2.0,
+            "foot of stick {i} stands inside the vase"
+        );
     }
     for i in 0..3 {
         for j in i + 1..3 {
-            assert!((tilts[i] - tilts[j]).abs() > 3.0, "tilts {tilts:?} must differ");
+            assert!(
+                (tilts[i] - tilts[j]).abs() > 3.0,
+                "tilts {tilts:?} must differ"
+            );
         }
     }
 }

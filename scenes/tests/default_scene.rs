@@ -21,8 +21,15 @@ fn overlaps(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> bool {
 
 /// The thesis's camera range for a target at (tx, ty): X from 0.6 to 8.6 m back toward x = 0.
 fn camera_box(t: Vec3) -> (Vec3, Vec3) {
-    let (x0, x1) = if t.x > 0.0 { (t.x - 8.6, t.x - 0.6) } else { (t.x + 0.6, t.x + 8.6) };
-    (Vec3::new(x0, t.y - 1.85, 0.75), Vec3::new(x1, t.y + 1.85, 2.0))
+    let (x0, x1) = if t.x > 0.0 {
+        (t.x - 8.6, t.x - 0.6)
+    } else {
+        (t.x + 0.6, t.x + 8.6)
+    };
+    (
+        Vec3::new(x0, t.y - 1.85, 0.75),
+        Vec3::new(x1, t.y + 1.85, 2.0),
+    )
 }
 
 #[test]
@@ -31,9 +38,19 @@ fn default_scene_has_six_targets_on_pedestals_and_one_sun() {
     assert_eq!(doc.source_name, "builtin:thesis-rooms");
     assert!(doc.path.is_none());
     let scene = &doc.scene;
-    let suns = scene.lighting.lights.iter().filter(|l| matches!(l, Light::Sun { .. })).count();
+    let suns = scene
+        .lighting
+        .lights
+        .iter()
+        .filter(|l| matches!(l, Light::Sun { .. }))
+        .count();
     assert_eq!(suns, 1);
-    let tris: usize = scene.objects.iter().flat_map(|o| &o.meshes).map(|m| m.indices.len() / 3).sum();
+    let tris: usize = scene
+        .objects
+        .iter()
+        .flat_map(|o| &o.meshes)
+        .map(|m| m.indices.len() / 3)
+        .sum();
     assert!(tris < 40_000, "{tris} triangles");
     let mut sides = [0, 0];
     for (name, size) in TARGETS {
@@ -45,12 +62,24 @@ fn default_scene_has_six_targets_on_pedestals_and_one_sun() {
         sides[(centre.x < 0.0) as usize] += 1;
         let (lo, hi) = target.world_bounds().unwrap();
         // Facing the cameras (toward x = 0): the monkey's width lies along y; vase height = size.
-        let measured = if name == "vase" { hi.z - lo.z } else { hi.y - lo.y };
+        let measured = if name == "vase" {
+            hi.z - lo.z
+        } else {
+            hi.y - lo.y
+        };
         assert!((measured - size).abs() < 1e-3, "{name}: {measured} m");
         let facing = target.transform.transform_vector3(-Vec3::Y).normalize();
-        assert!(facing.x * centre.x.signum() < -0.99, "{name} faces {facing}");
-        let (plo, phi) = object(&scene.objects, &format!("{name}/pedestal")).world_bounds().unwrap();
-        assert!(plo.z.abs() < 1e-6 && (phi.z - lo.z).abs() < 1e-4, "{name} stands on its pedestal");
+        assert!(
+            facing.x * centre.x.signum() < -0.99,
+            "{name} faces {facing}"
+        );
+        let (plo, phi) = object(&scene.objects, &format!("{name}/pedestal"))
+            .world_bounds()
+            .unwrap();
+        assert!(
+            plo.z.abs() < 1e-6 && (phi.z - lo.z).abs() < 1e-4,
+            "{name} stands on its pedestal"
+        );
     }
     assert_eq!(sides, [3, 3], "three rooms on each side of x = 0");
 }
@@ -59,12 +88,18 @@ fn default_scene_has_six_targets_on_pedestals_and_one_sun() {
 fn every_camera_range_lies_inside_its_room_clear_of_walls_and_pedestals() {
     let scene = default_scene().unwrap().scene;
     for (name, _) in TARGETS {
-        let t = object(&scene.objects, name).transform.transform_point3(Vec3::ZERO);
+        let t = object(&scene.objects, name)
+            .transform
+            .transform_point3(Vec3::ZERO);
         let (lo, hi) = camera_box(t);
         let grown = (lo - Vec3::splat(0.1), hi + Vec3::splat(0.1));
         for o in &scene.objects {
             let b = o.world_bounds().unwrap();
-            assert!(!overlaps(grown, b), "{name}: camera range (+0.1 m) {grown:?} touches {} {b:?}", o.name);
+            assert!(
+                !overlaps(grown, b),
+                "{name}: camera range (+0.1 m) {grown:?} touches {} {b:?}",
+                o.name
+            );
         }
         // Inside its room: above that room's floor, and walls surround it on all four sides.
         let floor = scene
@@ -75,7 +110,11 @@ fn every_camera_range_lies_inside_its_room_clear_of_walls_and_pedestals() {
             .find(|(_, (flo, fhi))| flo.x <= t.x && t.x <= fhi.x && flo.y <= t.y && t.y <= fhi.y)
             .expect("a floor under the target");
         let (flo, fhi) = floor.1;
-        assert!(flo.x <= lo.x && hi.x <= fhi.x && flo.y <= lo.y && hi.y <= fhi.y, "{name} over {}", floor.0.name);
+        assert!(
+            flo.x <= lo.x && hi.x <= fhi.x && flo.y <= lo.y && hi.y <= fhi.y,
+            "{name} over {}",
+            floor.0.name
+        );
         let room = floor.0.name.trim_end_matches("/floor");
         let walls: Vec<_> = scene
             .objects
@@ -97,7 +136,11 @@ fn every_camera_range_lies_inside_its_room_clear_of_walls_and_pedestals() {
                 } else {
                     whi.y <= lo.y
                 };
-                let spans = if dir.x != 0.0 { wlo.y <= lo.y && whi.y >= hi.y } else { wlo.x <= lo.x && whi.x >= hi.x };
+                let spans = if dir.x != 0.0 {
+                    wlo.y <= lo.y && whi.y >= hi.y
+                } else {
+                    wlo.x <= lo.x && whi.x >= hi.x
+                };
                 ahead && spans && wlo.z <= lo.z && whi.z >= hi.z + 0.5 && (centre.z > 0.0)
             })
         };
@@ -117,7 +160,10 @@ fn rooms_have_their_own_colours() {
         .map(|o| {
             let room = o.name.trim_end_matches("/floor");
             let wall = object(&scene.objects, &format!("{room}/wall-north"));
-            (o.meshes[0].material.base_color, wall.meshes[0].material.base_color)
+            (
+                o.meshes[0].material.base_color,
+                wall.meshes[0].material.base_color,
+            )
         })
         .collect();
     assert_eq!(colours.len(), 6);

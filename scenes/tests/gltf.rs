@@ -10,11 +10,17 @@ use scenes::{Error, FilterMode, WrapMode};
 #[test]
 fn y_up_to_z_up_maps_x_y_z_to_x_minus_z_y() {
     let c = y_up_to_z_up();
-    assert_eq!(c.transform_point3(Vec3::new(1.0, 2.0, 3.0)), Vec3::new(1.0, -3.0, 2.0));
+    assert_eq!(
+        c.transform_point3(Vec3::new(1.0, 2.0, 3.0)),
+        Vec3::new(1.0, -3.0, 2.0)
+    );
     // glTF up (+Y) becomes our up (+Z); glTF forward (+Z) becomes −Y.
     assert_eq!(c.transform_vector3(Vec3::Y), Vec3::Z);
     assert_eq!(c.transform_vector3(Vec3::Z), -Vec3::Y);
-    assert!((c.determinant() - 1.0).abs() < 1e-6, "a rotation, not a mirror");
+    assert!(
+        (c.determinant() - 1.0).abs() < 1e-6,
+        "a rotation, not a mirror"
+    );
 }
 
 #[test]
@@ -38,7 +44,10 @@ fn matrix_and_trs_nodes_give_the_same_transform_and_names_are_made_unique() {
     let objects = load_gltf(&fixture("hierarchy.gltf")).unwrap();
     let names: Vec<&str> = objects.iter().map(|o| o.name.as_str()).collect();
     assert_eq!(names, ["child", "child-2", "flat", "indexed"]);
-    let (a, b) = (object(&objects, "child").transform, object(&objects, "child-2").transform);
+    let (a, b) = (
+        object(&objects, "child").transform,
+        object(&objects, "child-2").transform,
+    );
     assert!(a.abs_diff_eq(b, 1e-6), "TRS {a} vs matrix {b}");
     assert!(!a.abs_diff_eq(Mat4::IDENTITY, 0.1));
 }
@@ -48,7 +57,11 @@ fn missing_normals_are_computed_unit_and_face_aligned() {
     let objects = load_gltf(&fixture("hierarchy.gltf")).unwrap();
     let flat = object(&objects, "flat");
     let mesh = &flat.meshes[0];
-    assert_eq!(mesh.indices, [0, 1, 2, 3, 4, 5], "non-indexed primitive gets sequential indices");
+    assert_eq!(
+        mesh.indices,
+        [0, 1, 2, 3, 4, 5],
+        "non-indexed primitive gets sequential indices"
+    );
     for t in mesh.indices.chunks_exact(3) {
         let tri = [0, 1, 2].map(|k| Vec3::from(mesh.positions[t[k] as usize]));
         let face = face_cross(&tri).normalize();
@@ -59,7 +72,9 @@ fn missing_normals_are_computed_unit_and_face_aligned() {
         }
     }
     // The quad faces glTF +Y, i.e. our world up.
-    let world = flat.transform.transform_vector3(Vec3::from(mesh.normals[0]));
+    let world = flat
+        .transform
+        .transform_vector3(Vec3::from(mesh.normals[0]));
     assert!(close(world, Vec3::Z, 1e-5), "{world}");
 }
 
@@ -73,14 +88,21 @@ fn u8_u16_u32_indices_give_the_same_triangles() {
         assert_eq!(triangles(m), triangles(&indexed.meshes[0]));
     }
     // The same quad as the non-indexed one: equal total area 1.
-    let area: f32 = triangles(&indexed.meshes[0]).iter().map(|t| face_cross(t).length() / 2.0).sum();
+    let area: f32 = triangles(&indexed.meshes[0])
+        .iter()
+        .map(|t| face_cross(t).length() / 2.0)
+        .sum();
     assert!((area - 1.0).abs() < 1e-6);
 }
 
 #[test]
 fn embedded_external_and_glb_buffers_give_the_same_mesh() {
     let load = |f: &str| load_gltf(&fixture(f)).unwrap();
-    let (a, b, c) = (load("quad_embedded.gltf"), load("quad_external.gltf"), load("quad.glb"));
+    let (a, b, c) = (
+        load("quad_embedded.gltf"),
+        load("quad_external.gltf"),
+        load("quad.glb"),
+    );
     for other in [&b, &c] {
         assert_eq!(other.len(), 1);
         assert_eq!(other[0].name, "quad-node");
@@ -101,15 +123,28 @@ fn embedded_external_and_glb_buffers_give_the_same_mesh() {
     assert!((m.material.metallic - 0.3).abs() < 1e-6 && (m.material.roughness - 0.7).abs() < 1e-6);
     assert!(m.material.double_sided);
     // Node translation (0, 0, −1) in glTF is (0, 1, 0) in our Z-up world.
-    assert!(close(a[0].transform.transform_point3(Vec3::ZERO), Vec3::new(0.0, 1.0, 0.0), 1e-6));
+    assert!(close(
+        a[0].transform.transform_point3(Vec3::ZERO),
+        Vec3::new(0.0, 1.0, 0.0),
+        1e-6
+    ));
 }
 
 #[test]
 fn base_color_texture_is_decoded_with_its_sampler() {
     let objects = load_gltf(&fixture("textured.gltf")).unwrap();
-    let tex = objects[0].meshes[0].material.base_color_texture.clone().expect("texture");
+    let tex = objects[0].meshes[0]
+        .material
+        .base_color_texture
+        .clone()
+        .expect("texture");
     assert_eq!((tex.width, tex.height), (2, 2));
-    assert_eq!(tex.rgba8, [255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255]);
+    assert_eq!(
+        tex.rgba8,
+        [
+            255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255
+        ]
+    );
     assert_eq!(tex.sampler.mag_filter, FilterMode::Nearest);
     assert_eq!(tex.sampler.min_filter, FilterMode::Nearest);
     assert_eq!(tex.sampler.wrap_u, WrapMode::ClampToEdge);
@@ -121,7 +156,10 @@ fn non_triangle_primitives_are_refused_naming_the_file() {
     let err = load_gltf(&fixture("lines.gltf")).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, Error::Mesh { .. }), "{msg}");
-    assert!(msg.contains("lines.gltf") && msg.contains("TRIANGLES"), "{msg}");
+    assert!(
+        msg.contains("lines.gltf") && msg.contains("TRIANGLES"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -129,12 +167,18 @@ fn absurd_accessor_counts_are_refused_before_allocating() {
     let err = load_gltf(&fixture("absurd.gltf")).unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("absurd.gltf"), "{msg}");
-    assert!(msg.contains("4000000000") && msg.contains("outside"), "{msg}");
+    assert!(
+        msg.contains("4000000000") && msg.contains("outside"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn missing_file_and_garbage_are_errors() {
-    assert!(matches!(load_gltf(&fixture("nope.glb")), Err(Error::Io { .. })));
+    assert!(matches!(
+        load_gltf(&fixture("nope.glb")),
+        Err(Error::Io { .. })
+    ));
     let err = load_gltf(&fixture("quads.obj")).unwrap_err();
     assert!(err.to_string().contains("quads.obj"));
 }
@@ -143,20 +187,29 @@ fn missing_file_and_garbage_are_errors() {
 fn textured_mesh_round_trips_through_glb_export() {
     let objects = load_gltf(&fixture("textured.gltf")).unwrap();
     // Bake the node transform so the exported mesh is in our Z-up world frame.
-    let mesh = std::sync::Arc::new(scenes::mesh_util::bake_transform(&objects[0].meshes[0], objects[0].transform));
+    let mesh = std::sync::Arc::new(scenes::mesh_util::bake_transform(
+        &objects[0].meshes[0],
+        objects[0].transform,
+    ));
     let bytes = scenes::assets::export_glb_named("textured", std::slice::from_ref(&mesh)).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("t.glb");
     std::fs::write(&path, bytes).unwrap();
     let back = load_gltf(&path).unwrap();
     let b = &back[0].meshes[0];
-    let (t0, t1) =
-        (mesh.material.base_color_texture.as_ref().unwrap(), b.material.base_color_texture.as_ref().unwrap());
+    let (t0, t1) = (
+        mesh.material.base_color_texture.as_ref().unwrap(),
+        b.material.base_color_texture.as_ref().unwrap(),
+    );
     assert_eq!(t0.rgba8, t1.rgba8);
     assert_eq!(t0.sampler, t1.sampler);
     assert_eq!(mesh.uvs, b.uvs);
     assert_eq!(mesh.material.double_sided, b.material.double_sided);
     for (p, q) in mesh.positions.iter().zip(&b.positions) {
-        assert!(close(back[0].transform.transform_point3(Vec3::from(*q)), Vec3::from(*p), 1e-6));
+        assert!(close(
+            back[0].transform.transform_point3(Vec3::from(*q)),
+            Vec3::from(*p),
+            1e-6
+        ));
     }
 }

@@ -22,7 +22,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
 }
 
 fn export(dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output folder {}", dir.display()))?;
     for name in scenes::assets::BUILTIN_NAMES {
         let Some(meshes) = scenes::assets::builtin(name) else {
             bail!("built-in asset {name:?} is listed but not available (a bug in parallax)");
@@ -36,7 +37,11 @@ fn export(dir: &Path) -> anyhow::Result<()> {
         std::fs::rename(&tmp, &path)
             .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
         let triangles: usize = meshes.iter().map(|m| m.indices.len() / 3).sum();
-        println!("{}  ({triangles} triangles, {} bytes)", path.display(), bytes.len());
+        println!(
+            "{}  ({triangles} triangles, {} bytes)",
+            path.display(),
+            bytes.len()
+        );
     }
     Ok(())
 }

@@ -48,11 +48,17 @@ pub fn load_scene(path: Option<&Path>) -> anyhow::Result<scenes::load::SceneDocu
 pub fn parse_vec3(text: &str) -> Result<DVec3, String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [x, y, z] = parts.as_slice() else {
-        return Err(format!("expected X,Y,Z (three comma-separated numbers), got `{text}`"));
+        return Err(format!(
+            "expected X,Y,Z (three comma-separated numbers), got `{text}`"
+        ));
     };
     let parse = |s: &str| -> Result<f64, String> {
         let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-        if v.is_finite() { Ok(v) } else { Err(format!("`{s}` is not finite")) }
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{s}` is not finite"))
+        }
     };
     Ok(DVec3::new(parse(x)?, parse(y)?, parse(z)?))
 }

@@ -48,8 +48,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .clone()
             .unwrap_or_else(|| args.run.join(trainer::plot::grouped_plot_name(key)));
         if let Some(parent) = plot.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("cannot create the folder {} for --plot", parent.display()))?;
+            std::fs::create_dir_all(parent).with_context(|| {
+                format!("cannot create the folder {} for --plot", parent.display())
+            })?;
         }
         trainer::plot::plot_grouped(&plot, &report)
             .with_context(|| format!("cannot write the plot {}", plot.display()))?;

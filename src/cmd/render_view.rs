@@ -72,7 +72,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     super::generate::check_image_size(&renderer, width, height)?;
     let out = common::prepare_output_dir(&args.out)?;
-    let gpu_scene = renderer.upload(scene).context("cannot upload the scene to the GPU")?;
+    let gpu_scene = renderer
+        .upload(scene)
+        .context("cannot upload the scene to the GPU")?;
     let options = renderer::RenderOptions {
         msaa: args.msaa,
         shadows: !args.no_shadows,
@@ -86,12 +88,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         visible: None,
         materials: &[],
     };
-    let frame = renderer.render(&gpu_scene, &view).context("rendering failed")?;
+    let frame = renderer
+        .render(&gpu_scene, &view)
+        .context("rendering failed")?;
 
     let (w, h) = (frame.width, frame.height);
-    write_atomic(&out.join("rgb.png"), &dataset::encode::png_rgb8(&frame.rgb, w, h)?)?;
-    write_atomic(&out.join("depth.exr"), &dataset::encode::exr_depth(&frame.depth, w, h)?)?;
-    write_atomic(&out.join("ids.png"), &dataset::encode::png_gray16(&frame.ids, w, h)?)?;
+    write_atomic(
+        &out.join("rgb.png"),
+        &dataset::encode::png_rgb8(&frame.rgb, w, h)?,
+    )?;
+    write_atomic(
+        &out.join("depth.exr"),
+        &dataset::encode::exr_depth(&frame.depth, w, h)?,
+    )?;
+    write_atomic(
+        &out.join("ids.png"),
+        &dataset::encode::png_gray16(&frame.ids, w, h)?,
+    )?;
     write_atomic(&out.join("ids.json"), ids_json(scene)?.as_bytes())?;
     let mut camera_json = serde_json::to_value(camera.to_json())?;
     camera_json["adapter"] = serde_json::to_value(renderer.adapter())?;
@@ -115,7 +128,11 @@ fn ids_json(scene: &Scene) -> anyhow::Result<String> {
     let mut text = String::from("{\n");
     for (i, object) in scene.objects.iter().enumerate() {
         let separator = if i + 1 < scene.objects.len() { "," } else { "" };
-        text += &format!("  \"{}\": {}{separator}\n", i + 1, serde_json::to_string(&object.name)?);
+        text += &format!(
+            "  \"{}\": {}{separator}\n",
+            i + 1,
+            serde_json::to_string(&object.name)?
+        );
     }
     text.push_str("}\n");
     Ok(text)
@@ -128,12 +145,18 @@ fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    dataset::fsio::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    dataset::fsio::write_atomic(path, bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The camera from `--camera`, `--eye/--look-at`, or one that frames the whole scene.
 fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
-    let size = |i: &Intrinsics| (args.width.unwrap_or(i.width), args.height.unwrap_or(i.height));
+    let size = |i: &Intrinsics| {
+        (
+            args.width.unwrap_or(i.width),
+            args.height.unwrap_or(i.height),
+        )
+    };
     if let Some(path) = &args.camera {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read camera file {}", path.display()))?;
@@ -173,5 +196,9 @@ fn framing_camera(intrinsics: Intrinsics, scene: &Scene) -> anyhow::Result<Camer
     let half_fov_y = (f64::from(intrinsics.height) / 2.0 / intrinsics.fy).atan();
     let distance = radius / half_fov_x.min(half_fov_y).sin() * 1.02;
     let direction = DVec3::new(-0.55, -0.45, 0.7).normalize();
-    Ok(Camera::look_at(intrinsics, centre + direction * distance, centre)?)
+    Ok(Camera::look_at(
+        intrinsics,
+        centre + direction * distance,
+        centre,
+    )?)
 }

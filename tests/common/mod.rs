@@ -29,7 +29,11 @@ pub fn succeeded(output: Output) -> String {
 /// Run `parallax ARGS`, assert success, return stdout.
 pub fn parallax_ok(args: &[&str]) -> String {
     let out = parallax(args);
-    assert!(out.status.success(), "parallax {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "parallax {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
@@ -71,7 +75,11 @@ pub fn file_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             if path.is_dir() {
                 walk(root, &path, out);
             } else {
-                let rel = path.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = path
+                    .strip_prefix(root)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 out.insert(rel, std::fs::read(&path).unwrap());
             }
         }
@@ -83,7 +91,11 @@ pub fn file_tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// Assert that two file trees (see [`file_tree`]) hold the same names and bytes; `what` names
 /// the two sides in the failure message.
-pub fn assert_same_files(expected: &BTreeMap<String, Vec<u8>>, actual: &BTreeMap<String, Vec<u8>>, what: &str) {
+pub fn assert_same_files(
+    expected: &BTreeMap<String, Vec<u8>>,
+    actual: &BTreeMap<String, Vec<u8>>,
+    what: &str,
+) {
     assert_eq!(
         expected.keys().collect::<Vec<_>>(),
         actual.keys().collect::<Vec<_>>(),
@@ -100,5 +112,14 @@ pub const TINY_MODEL: &str = r#"{"layers":[{"type":"conv","filters":8,"kernel":3
 
 /// Training flags of the tiny tests: small batches, the toy views at full size, grey, side by
 /// side.
-pub const TINY_TRAINING: [&str; 9] =
-    ["--batch", "4", "--lr", "0.003", "--no-resize", "--layout", "side-by-side", "--colour", "grey"];
+pub const TINY_TRAINING: [&str; 9] = [
+    "--batch",
+    "4",
+    "--lr",
+    "0.003",
+    "--no-resize",
+    "--layout",
+    "side-by-side",
+    "--colour",
+    "grey",
+];

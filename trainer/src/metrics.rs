@@ -54,7 +54,14 @@ pub struct Report {
 
 /// Average, minimum and maximum absolute error of each of three axes.
 pub fn per_axis(preds: &[Vec<f64>], truths: &[Vec<f64>]) -> PerAxis {
-    let axis = |k: usize| stats(preds.iter().zip(truths).map(move |(p, t)| (p[k] - t[k]).abs()));
+    let axis = |k: usize| {
+        stats(
+            preds
+                .iter()
+                .zip(truths)
+                .map(move |(p, t)| (p[k] - t[k]).abs()),
+        )
+    };
     PerAxis {
         x: axis(0),
         y: axis(1),
@@ -98,7 +105,9 @@ impl Report {
         let (per_axis, distance) = match target {
             Target::Distance => (
                 None,
-                Some(stats(preds.iter().zip(truths).map(|(p, t)| (p[0] - t[0]).abs()))),
+                Some(stats(
+                    preds.iter().zip(truths).map(|(p, t)| (p[0] - t[0]).abs()),
+                )),
             ),
             Target::XyzWorld | Target::XyzCamera => (Some(per_axis(preds, truths)), None),
         };

@@ -23,7 +23,11 @@ impl LrSchedule {
         match self {
             LrSchedule::Constant => lr,
             LrSchedule::Cosine => {
-                let progress = if total_steps <= 1 { 1.0 } else { (step as f64 / (total_steps - 1) as f64).min(1.0) };
+                let progress = if total_steps <= 1 {
+                    1.0
+                } else {
+                    (step as f64 / (total_steps - 1) as f64).min(1.0)
+                };
                 let floor = lr * COSINE_FLOOR;
                 floor + 0.5 * (lr - floor) * (1.0 + (std::f64::consts::PI * progress).cos())
             }
@@ -41,7 +45,10 @@ mod tests {
         assert_eq!(s.rate(1e-3, 0, 101), 1e-3);
         assert!((s.rate(1e-3, 50, 101) - (1e-5 + 0.5 * (1e-3 - 1e-5))).abs() < 1e-15);
         assert!((s.rate(1e-3, 100, 101) - 1e-5).abs() < 1e-15);
-        assert!((s.rate(1e-3, 500, 101) - 1e-5).abs() < 1e-15, "steps past the end stay at the floor");
+        assert!(
+            (s.rate(1e-3, 500, 101) - 1e-5).abs() < 1e-15,
+            "steps past the end stay at the floor"
+        );
         let rates: Vec<f64> = (0..101).map(|i| s.rate(1e-3, i, 101)).collect();
         assert!(rates.windows(2).all(|w| w[1] <= w[0]), "monotone decay");
     }
@@ -50,6 +57,9 @@ mod tests {
     fn constant_is_constant_and_configs_without_the_field_read_as_constant() {
         assert_eq!(LrSchedule::Constant.rate(0.01, 7, 10), 0.01);
         assert_eq!(LrSchedule::default(), LrSchedule::Constant);
-        assert_eq!(serde_json::from_str::<LrSchedule>("\"cosine\"").unwrap(), LrSchedule::Cosine);
+        assert_eq!(
+            serde_json::from_str::<LrSchedule>("\"cosine\"").unwrap(),
+            LrSchedule::Cosine
+        );
     }
 }

@@ -64,7 +64,9 @@ pub fn camera2_to_world(label: &PairLabel, path: &std::path::Path, v: &[f64]) ->
             r[i][j] = x.as_f64().ok_or_else(bad)?;
         }
     }
-    Ok(std::array::from_fn(|j| (0..3).map(|i| r[i][j] * v[i]).sum()))
+    Ok(std::array::from_fn(|j| {
+        (0..3).map(|i| r[i][j] * v[i]).sum()
+    }))
 }
 
 /// Smallest normalisation scale, metres.
@@ -168,9 +170,14 @@ mod tests {
         let label = dataset::reader::parse_label(text.as_bytes(), path).unwrap();
         let w = camera2_to_world(&label, path, &[0.1, -0.05, 4.0]).unwrap();
         assert_eq!(w, [4.0, -0.1, 0.05]);
-        let broken = text.replace("[[0, -1, 0], [0, 0, -1], [1, 0, 0]]", "[[0, -1], [0, 0, -1], [1, 0, 0]]");
+        let broken = text.replace(
+            "[[0, -1, 0], [0, 0, -1], [1, 0, 0]]",
+            "[[0, -1], [0, 0, -1], [1, 0, 0]]",
+        );
         let label = dataset::reader::parse_label(broken.as_bytes(), path).unwrap();
-        let e = camera2_to_world(&label, path, &[0.0; 3]).unwrap_err().to_string();
+        let e = camera2_to_world(&label, path, &[0.0; 3])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("000000.json") && e.contains("3×3"), "{e}");
     }
 

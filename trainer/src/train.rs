@@ -373,7 +373,15 @@ pub fn train(
     if !resume && config.setup.until_mape.is_some() {
         // The goal may hold before any training (a fine-tune from weights that already
         // generalise): measure the starting point, and stop at once if it is met.
-        let line = validation_line(&net, config, data, options.loader, &progress, false, (0.0, 0.0, 0))?;
+        let line = validation_line(
+            &net,
+            config,
+            data,
+            options.loader,
+            &progress,
+            false,
+            (0.0, 0.0, 0),
+        )?;
         observer.validated(&line);
         summary.last_val_mape = line.val_mape;
         if goal_met(config, line.val_mape) {
@@ -428,7 +436,10 @@ pub fn train(
                 .compute(pred.clone(), y, scale.clone(), offset.clone());
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             let total_steps = config.setup.epochs * batches_per_epoch as u64;
-            let lr = config.setup.lr_schedule.rate(config.setup.lr, progress.step, total_steps);
+            let lr = config
+                .setup
+                .lr_schedule
+                .rate(config.setup.lr, progress.step, total_steps);
             net = optim.step(lr, net, grads);
             let loss_value = loss.into_scalar::<f32>() as f64;
             if !loss_value.is_finite() {

@@ -115,7 +115,9 @@ fn overfits_and_round_trips() {
 
     // Reloaded weights predict exactly what the trained network predicts on the pairs.
     let trained = trainer::infer::Trained::load(&run.root).unwrap();
-    let report = trained.evaluate(std::slice::from_ref(&data), LOADER).unwrap();
+    let report = trained
+        .evaluate(std::slice::from_ref(&data), LOADER)
+        .unwrap();
     assert_eq!(report.count, 16);
     assert!(
         report.mape_percent < 10.0,
@@ -227,7 +229,11 @@ fn loader_split_shuffle_and_errors() {
     assert!(key(&only_a.val).iter().all(|k| key(&data.val).contains(k)));
     assert_eq!(
         data.train[0].target,
-        vec![2.0 + (data.train[0].pair.index % 8) as f64 * 0.5, -0.1, 0.05]
+        vec![
+            2.0 + (data.train[0].pair.index % 8) as f64 * 0.5,
+            -0.1,
+            0.05
+        ]
     );
 
     // Shuffles: same seed and epoch → same order; another epoch → another order.

@@ -163,7 +163,10 @@ mod tests {
             silhouette: (0..n).map(|i| (i % 5) as u16).collect(),
         };
         let out = a.apply(&frame).unwrap();
-        assert_eq!(out.silhouette, out.ids, "the silhouette is warped like the ids");
+        assert_eq!(
+            out.silhouette, out.ids,
+            "the silhouette is warped like the ids"
+        );
         assert_eq!((out.width, out.height), (64, 48));
         assert!(out.rgb.iter().all(|&v| v == 7), "a flat colour stays flat");
         // Nearest sampling: every warped depth and id exists in the source, paired.

@@ -392,11 +392,22 @@ mod tests {
         let (lo, hi) = object.world_bounds().unwrap();
         assert!((lo - Vec3::new(-0.25, -0.125, 0.0)).length() < 1e-6, "{lo}");
         assert!((hi - Vec3::new(0.25, 0.125, 1.0)).length() < 1e-6, "{hi}");
-        let c = Chosen { slot: 0, mesh: 0, size_m: 2.0, yaw_deg: 90.0 };
+        let c = Chosen {
+            slot: 0,
+            mesh: 0,
+            size_m: 2.0,
+            yaw_deg: 90.0,
+        };
         let b = pool.placed_bounds(&c, DVec3::new(1.0, 1.0, 0.5));
         // Size 2 m, turned 90° about Z: x and y extents swap.
-        assert!((b.min - DVec3::new(0.75, 0.5, 0.5)).length() < 1e-5, "{b:?}");
-        assert!((b.max - DVec3::new(1.25, 1.5, 2.5)).length() < 1e-5, "{b:?}");
+        assert!(
+            (b.min - DVec3::new(0.75, 0.5, 0.5)).length() < 1e-5,
+            "{b:?}"
+        );
+        assert!(
+            (b.max - DVec3::new(1.25, 1.5, 2.5)).length() < 1e-5,
+            "{b:?}"
+        );
     }
 
     #[test]

@@ -443,15 +443,24 @@ mod tests {
     /// of its distribution (no rendering: draws only).
     #[test]
     fn every_drawn_value_of_the_example_lies_in_its_support() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/examples/randomized.json");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenes/examples/randomized.json"
+        );
         let doc = scenes::load_path(Path::new(path)).unwrap();
         let mut scene = doc.scene.clone();
         let intrinsics = scene.intrinsics.with_image_size(64, 48);
         let sampler = Sampler::new(&scene, &doc.recipe, intrinsics).unwrap();
         let mut randomizer = Randomizer::prepare(&doc.recipe, &mut scene, Path::new(".")).unwrap();
         let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
-        randomizer.upload_textures(7, Path::new("."), &mut renderer).unwrap();
-        assert_eq!(randomizer.bank.as_ref().unwrap().len(), 32, "4 kinds × pool of 8");
+        randomizer
+            .upload_textures(7, Path::new("."), &mut renderer)
+            .unwrap();
+        assert_eq!(
+            randomizer.bank.as_ref().unwrap().len(),
+            32,
+            "4 kinds × pool of 8"
+        );
         let r = &doc.recipe.randomize;
         let within = |d: &scenes::Distribution, v: f64, what: &str| {
             let (lo, hi) = d.support();
@@ -462,40 +471,96 @@ mod tests {
             let (mut rng, mut random) = (sample_rng(7, c), randomize_rng(7, c));
             let slot = sampler.pair_target(c, &mut rng);
             let pair = randomizer
-                .draw_pair(&scene, &scene.lighting, &intrinsics, 1.0, sampler.target_center(slot), c, None, &mut random)
+                .draw_pair(
+                    &scene,
+                    &scene.lighting,
+                    &intrinsics,
+                    1.0,
+                    sampler.target_center(slot),
+                    c,
+                    None,
+                    &mut random,
+                )
                 .unwrap();
-            let mut draw = sampler.draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics).unwrap();
+            let mut draw = sampler
+                .draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)
+                .unwrap();
             let attempt = randomizer.draw_attempt(&pair, &mut draw, &mut random);
             let label = randomizer.label(&scene, &pair, &attempt).unwrap();
             let (sun, s) = (label.sun.unwrap(), r.sun.as_ref().unwrap());
-            within(s.azimuth_deg.as_ref().unwrap(), sun.azimuth_deg, "sun.azimuth_deg");
-            within(s.elevation_deg.as_ref().unwrap(), sun.elevation_deg, "sun.elevation_deg");
-            within(s.intensity.as_ref().unwrap(), sun.intensity, "sun.intensity");
-            within(s.kelvin.as_ref().unwrap(), sun.kelvin.unwrap(), "sun.kelvin");
+            within(
+                s.azimuth_deg.as_ref().unwrap(),
+                sun.azimuth_deg,
+                "sun.azimuth_deg",
+            );
+            within(
+                s.elevation_deg.as_ref().unwrap(),
+                sun.elevation_deg,
+                "sun.elevation_deg",
+            );
+            within(
+                s.intensity.as_ref().unwrap(),
+                sun.intensity,
+                "sun.intensity",
+            );
+            within(
+                s.kelvin.as_ref().unwrap(),
+                sun.kelvin.unwrap(),
+                "sun.kelvin",
+            );
             within(s.softness.as_ref().unwrap(), sun.softness, "sun.softness");
             let (amb, a) = (label.ambient.unwrap(), r.ambient.as_ref().unwrap());
-            within(a.intensity.as_ref().unwrap(), amb.intensity, "ambient.intensity");
-            within(a.kelvin.as_ref().unwrap(), amb.kelvin.unwrap(), "ambient.kelvin");
+            within(
+                a.intensity.as_ref().unwrap(),
+                amb.intensity,
+                "ambient.intensity",
+            );
+            within(
+                a.kelvin.as_ref().unwrap(),
+                amb.kelvin.unwrap(),
+                "ambient.kelvin",
+            );
             let p = r.point_lights.as_ref().unwrap();
             let lights = label.point_lights.unwrap();
             within(&p.count, lights.len() as f64, "point_lights.count");
             let region = lighting::room_light_region(&pair.room.unwrap());
             for l in &lights {
                 within(&p.intensity, l.intensity, "point_lights.intensity");
-                within(p.kelvin.as_ref().unwrap(), l.kelvin.unwrap(), "point_lights.kelvin");
+                within(
+                    p.kelvin.as_ref().unwrap(),
+                    l.kelvin.unwrap(),
+                    "point_lights.kelvin",
+                );
                 for k in 0..3 {
                     assert!(l.position[k] >= region.min[k] && l.position[k] <= region.max[k]);
                 }
             }
             let (cam, j) = (label.camera.unwrap(), r.camera.as_ref().unwrap());
-            within(j.baseline_m.as_ref().unwrap(), cam.baseline_m.unwrap(), "camera.baseline_m");
-            within(j.focal_scale.as_ref().unwrap(), cam.focal_scale.unwrap(), "camera.focal_scale");
+            within(
+                j.baseline_m.as_ref().unwrap(),
+                cam.baseline_m.unwrap(),
+                "camera.baseline_m",
+            );
+            within(
+                j.focal_scale.as_ref().unwrap(),
+                cam.focal_scale.unwrap(),
+                "camera.focal_scale",
+            );
             for aim in cam.aim {
                 within(j.yaw_deg.as_ref().unwrap(), aim.yaw_deg, "camera.yaw_deg");
-                within(j.pitch_deg.as_ref().unwrap(), aim.pitch_deg, "camera.pitch_deg");
-                within(j.roll_deg.as_ref().unwrap(), aim.roll_deg, "camera.roll_deg");
+                within(
+                    j.pitch_deg.as_ref().unwrap(),
+                    aim.pitch_deg,
+                    "camera.pitch_deg",
+                );
+                within(
+                    j.roll_deg.as_ref().unwrap(),
+                    aim.roll_deg,
+                    "camera.roll_deg",
+                );
             }
-            let baseline = (draw.cameras[1].position_world() - draw.cameras[0].position_world()).length();
+            let baseline =
+                (draw.cameras[1].position_world() - draw.cameras[0].position_world()).length();
             assert!((baseline - cam.baseline_m.unwrap()).abs() < 1e-9);
             for m in label.materials.unwrap() {
                 let rule = &r.materials[m.rule];
@@ -515,7 +580,9 @@ mod tests {
                     textured += 1;
                     let rule = rule.texture.as_ref().unwrap();
                     within(&rule.tile_m, t.tile_m, "tile_m");
-                    assert!(t.info.index < rule.pool_size as usize && rule.kinds.contains(&t.info.kind));
+                    assert!(
+                        t.info.index < rule.pool_size as usize && rule.kinds.contains(&t.info.kind)
+                    );
                     assert!(m.texture_draw.unwrap() < rule.probability);
                 }
             }

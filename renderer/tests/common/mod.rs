@@ -64,7 +64,11 @@ pub fn colored(rgb: [f32; 3]) -> Material {
 }
 
 /// A view of `scene` with its own lighting and transforms, every object visible, no overrides.
-pub fn scene_view<'a>(camera: &'a Camera, scene: &'a Scene, options: &'a RenderOptions) -> View<'a> {
+pub fn scene_view<'a>(
+    camera: &'a Camera,
+    scene: &'a Scene,
+    options: &'a RenderOptions,
+) -> View<'a> {
     View {
         camera,
         lighting: &scene.lighting,

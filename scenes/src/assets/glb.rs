@@ -39,9 +39,12 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
     const UNSIGNED_INT: u32 = 5125;
 
     for (index, mesh) in meshes.iter().enumerate() {
-        crate::mesh_util::check_mesh(mesh).map_err(|m| Error::Value(format!("cannot export mesh {index}: {m}")))?;
+        crate::mesh_util::check_mesh(mesh)
+            .map_err(|m| Error::Value(format!("cannot export mesh {index}: {m}")))?;
         if mesh.positions.is_empty() || mesh.indices.is_empty() {
-            return Err(Error::Value(format!("cannot export mesh {index}: it has no triangles")));
+            return Err(Error::Value(format!(
+                "cannot export mesh {index}: it has no triangles"
+            )));
         }
         let to_y_up = |v: &[f32; 3]| [v[0], v[2], -v[1]];
         let positions: Vec<[f32; 3]> = mesh.positions.iter().map(to_y_up).collect();
@@ -56,7 +59,8 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
         let n = positions.len();
         let mut attribute = |bin: &mut Vec<u8>, data: Vec<u8>, kind: &str, extra: Value| -> usize {
             let view = push_view(bin, &data, Some(ARRAY_BUFFER));
-            let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": n, "type": kind});
+            let mut a =
+                json!({"bufferView": view, "componentType": FLOAT, "count": n, "type": kind});
             if let Value::Object(map) = extra {
                 for (k, v) in map {
                     a[k] = v;
@@ -65,10 +69,30 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
             accessors.push(a);
             accessors.len() - 1
         };
-        let pos = attribute(&mut bin, f32_bytes(positions.iter().flatten()), "VEC3", json!({"min": lo, "max": hi}));
-        let nor = attribute(&mut bin, f32_bytes(normals.iter().flatten()), "VEC3", json!({}));
-        let uv = attribute(&mut bin, f32_bytes(mesh.uvs.iter().flatten()), "VEC2", json!({}));
-        let col = attribute(&mut bin, f32_bytes(mesh.colors.iter().flatten()), "VEC4", json!({}));
+        let pos = attribute(
+            &mut bin,
+            f32_bytes(positions.iter().flatten()),
+            "VEC3",
+            json!({"min": lo, "max": hi}),
+        );
+        let nor = attribute(
+            &mut bin,
+            f32_bytes(normals.iter().flatten()),
+            "VEC3",
+            json!({}),
+        );
+        let uv = attribute(
+            &mut bin,
+            f32_bytes(mesh.uvs.iter().flatten()),
+            "VEC2",
+            json!({}),
+        );
+        let col = attribute(
+            &mut bin,
+            f32_bytes(mesh.colors.iter().flatten()),
+            "VEC4",
+            json!({}),
+        );
         let index_bytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = push_view(&mut bin, &index_bytes, Some(ELEMENT_ARRAY_BUFFER));
         accessors.push(
@@ -117,13 +141,14 @@ pub fn export_glb_named(name: &str, meshes: &[Arc<Mesh>]) -> Result<Vec<u8>> {
         doc["textures"] = json!(textures);
         doc["samplers"] = json!(samplers);
     }
-    let mut json_bytes = serde_json::to_vec(&doc).map_err(|e| Error::Value(format!("cannot encode glTF JSON: {e}")))?;
+    let mut json_bytes = serde_json::to_vec(&doc)
+        .map_err(|e| Error::Value(format!("cannot encode glTF JSON: {e}")))?;
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
     let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let total =
-        u32::try_from(total).map_err(|_| Error::Value("meshes are too large for one GLB file (4 GiB)".into()))?;
+    let total = u32::try_from(total)
+        .map_err(|_| Error::Value("meshes are too large for one GLB file (4 GiB)".into()))?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -145,7 +170,12 @@ fn encode_png(tex: &Texture) -> Result<Vec<u8>> {
     use image::ImageEncoder;
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
-        .write_image(&tex.rgba8, tex.width, tex.height, image::ExtendedColorType::Rgba8)
+        .write_image(
+            &tex.rgba8,
+            tex.width,
+            tex.height,
+            image::ExtendedColorType::Rgba8,
+        )
         .map_err(|e| Error::Value(format!("cannot encode texture as PNG: {e}")))?;
     Ok(png)
 }

@@ -11,8 +11,16 @@ use crate::model::{Material, Mesh};
 
 /// Skin and eye materials.
 fn materials() -> (Material, Material) {
-    let skin = Material { base_color: [0.62, 0.42, 0.26, 1.0], roughness: 0.55, ..Material::default() };
-    let eye = Material { base_color: [0.04, 0.04, 0.05, 1.0], roughness: 0.15, ..Material::default() };
+    let skin = Material {
+        base_color: [0.62, 0.42, 0.26, 1.0],
+        roughness: 0.55,
+        ..Material::default()
+    };
+    let eye = Material {
+        base_color: [0.04, 0.04, 0.05, 1.0],
+        roughness: 0.15,
+        ..Material::default()
+    };
     (skin, eye)
 }
 

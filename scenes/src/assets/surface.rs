@@ -12,7 +12,12 @@ use crate::model::{Material, Mesh};
 /// A closed shell: `point(theta, phi)` gives the surface point for longitude `theta` ∈ [0, 2π)
 /// around +Z and colatitude `phi` ∈ [0, π] (0 = top pole). `segments` longitudes, `rings`
 /// latitude bands.
-pub fn shell(segments: usize, rings: usize, material: Material, point: impl Fn(f32, f32) -> Vec3) -> Mesh {
+pub fn shell(
+    segments: usize,
+    rings: usize,
+    material: Material,
+    point: impl Fn(f32, f32) -> Vec3,
+) -> Mesh {
     let mut positions = vec![point(0.0, 0.0)];
     for r in 1..rings {
         let phi = PI * r as f32 / rings as f32;
@@ -27,7 +32,11 @@ pub fn shell(segments: usize, rings: usize, material: Material, point: impl Fn(f
     let mut indices = Vec::new();
     for s in 0..segments {
         indices.extend([0, profile_index(0, s), profile_index(0, s + 1)]);
-        indices.extend([bottom, profile_index(ring_rows - 1, s + 1), profile_index(ring_rows - 1, s)]);
+        indices.extend([
+            bottom,
+            profile_index(ring_rows - 1, s + 1),
+            profile_index(ring_rows - 1, s),
+        ]);
     }
     for row in 0..ring_rows - 1 {
         for s in 0..segments {
@@ -36,7 +45,11 @@ pub fn shell(segments: usize, rings: usize, material: Material, point: impl Fn(f
             indices.extend([a, c, d, a, d, b]);
         }
     }
-    finish(positions.iter().map(|p| p.to_array()).collect(), indices, material)
+    finish(
+        positions.iter().map(|p| p.to_array()).collect(),
+        indices,
+        material,
+    )
 }
 
 /// A closed surface of revolution about +Z: `profile` is a list of (radius, z) points whose
@@ -77,7 +90,14 @@ fn finish(positions: Vec<[f32; 3]>, mut indices: Vec<u32>, material: Material) -
     }
     let normals = compute_normals(&positions, &indices);
     let n = positions.len();
-    Mesh { positions, normals, uvs: vec![[0.0; 2]; n], colors: vec![[1.0; 4]; n], indices, material }
+    Mesh {
+        positions,
+        normals,
+        uvs: vec![[0.0; 2]; n],
+        colors: vec![[1.0; 4]; n],
+        indices,
+        material,
+    }
 }
 
 /// Signed volume enclosed by a triangle list (positive when wound outward).

@@ -21,17 +21,36 @@ pub const STICK_TILTS_DEG: [f32; 3] = [3.0, 8.0, 13.0];
 /// Outer radius of the body at height `z` ∈ [0, 1]: Catmull-Rom through a hand-drawn profile
 /// (foot, round belly, narrow neck, flared lip).
 fn outer_radius(z: f32) -> f32 {
-    const KEYS: [(f32, f32); 7] =
-        [(0.0, 0.20), (0.1, 0.27), (0.35, 0.33), (0.6, 0.24), (0.8, 0.13), (0.92, 0.14), (1.0, 0.18)];
+    const KEYS: [(f32, f32); 7] = [
+        (0.0, 0.20),
+        (0.1, 0.27),
+        (0.35, 0.33),
+        (0.6, 0.24),
+        (0.8, 0.13),
+        (0.92, 0.14),
+        (1.0, 0.18),
+    ];
     let z = z.clamp(0.0, 1.0);
-    let i = KEYS.iter().rposition(|k| k.0 <= z).unwrap_or(0).min(KEYS.len() - 2);
-    let (p0, p1, p2, p3) = (KEYS[i.saturating_sub(1)], KEYS[i], KEYS[i + 1], KEYS[(i + 2).min(KEYS.len() - 1)]);
+    let i = KEYS
+        .iter()
+        .rposition(|k| k.0 <= z)
+        .unwrap_or(0)
+        .min(KEYS.len() - 2);
+    let (p0, p1, p2, p3) = (
+        KEYS[i.saturating_sub(1)],
+        KEYS[i],
+        KEYS[i + 1],
+        KEYS[(i + 2).min(KEYS.len() - 1)],
+    );
     let t = (z - p1.0) / (p2.0 - p1.0);
     // Tangents from the neighbouring keys (non-uniform Catmull-Rom, in z).
     let m1 = (p2.1 - p0.1) / (p2.0 - p0.0).max(1e-6) * (p2.0 - p1.0);
     let m2 = (p3.1 - p1.1) / (p3.0 - p1.0).max(1e-6) * (p2.0 - p1.0);
     let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * p1.1 + (t3 - 2.0 * t2 + t) * m1 + (-2.0 * t3 + 3.0 * t2) * p2.1 + (t3 - t2) * m2
+    (2.0 * t3 - 3.0 * t2 + 1.0) * p1.1
+        + (t3 - 2.0 * t2 + t) * m1
+        + (-2.0 * t3 + 3.0 * t2) * p2.1
+        + (t3 - t2) * m2
 }
 
 /// Inner radius of the rim and of the narrowest point of the neck, in the normalised frame of
@@ -47,7 +66,11 @@ pub fn opening_radii(body_height: f32) -> (f32, f32) {
 /// The closed (radius, z) profile: bottom centre → foot → outside up → rounded lip → inside
 /// down → inner bottom centre.
 fn profile() -> Vec<(f32, f32)> {
-    let mut p = vec![(0.0, 0.0), (outer_radius(0.0) - 0.015, 0.0), (outer_radius(0.0) - 0.004, 0.004)];
+    let mut p = vec![
+        (0.0, 0.0),
+        (outer_radius(0.0) - 0.015, 0.0),
+        (outer_radius(0.0) - 0.004, 0.004),
+    ];
     let steps = 18;
     for k in 1..=steps {
         let z = 0.015 + (BODY_HEIGHT - 0.015) * k as f32 / steps as f32;
@@ -56,7 +79,10 @@ fn profile() -> Vec<(f32, f32)> {
     let top = outer_radius(BODY_HEIGHT);
     for k in 1..5 {
         let a = std::f32::consts::PI * k as f32 / 5.0;
-        p.push((top - WALL / 2.0 + WALL / 2.0 * a.cos(), BODY_HEIGHT + WALL / 2.0 * a.sin()));
+        p.push((
+            top - WALL / 2.0 + WALL / 2.0 * a.cos(),
+            BODY_HEIGHT + WALL / 2.0 * a.sin(),
+        ));
     }
     for k in (0..=steps).rev() {
         let z = WALL + (BODY_HEIGHT - WALL) * k as f32 / steps as f32;
@@ -69,7 +95,11 @@ fn profile() -> Vec<(f32, f32)> {
 /// One capped cylinder from `base` along unit `axis` with `length`.
 fn stick(base: Vec3, axis: Vec3, length: f32, material: Material) -> Mesh {
     let r = STICK_RADIUS;
-    let mut m = revolve(&[(0.0, 0.0), (r, 0.0), (r, length), (0.0, length)], 8, material);
+    let mut m = revolve(
+        &[(0.0, 0.0), (r, 0.0), (r, length), (0.0, length)],
+        8,
+        material,
+    );
     let rot = Mat3::from_quat(glam::Quat::from_rotation_arc(Vec3::Z, axis));
     for p in &mut m.positions {
         *p = (base + rot * Vec3::from(*p)).to_array();
@@ -82,8 +112,16 @@ fn stick(base: Vec3, axis: Vec3, length: f32, material: Material) -> Mesh {
 
 /// Build the vase meshes: `[body, stick0, stick1, stick2]`, normalised (see the module docs).
 pub fn vase() -> Vec<Mesh> {
-    let ceramic = Material { base_color: [0.13, 0.28, 0.55, 1.0], roughness: 0.3, ..Material::default() };
-    let wood = Material { base_color: [0.42, 0.27, 0.13, 1.0], roughness: 0.85, ..Material::default() };
+    let ceramic = Material {
+        base_color: [0.13, 0.28, 0.55, 1.0],
+        roughness: 0.3,
+        ..Material::default()
+    };
+    let wood = Material {
+        base_color: [0.42, 0.27, 0.13, 1.0],
+        roughness: 0.85,
+        ..Material::default()
+    };
     let body = revolve(&profile(), 40, ceramic.clone());
     let neck_z = 0.8;
     let mut parts = vec![body];

@@ -354,7 +354,11 @@ impl Randomize {
         for (i, m) in self.materials.iter().enumerate() {
             m.validate(&format!("{p}.materials[{i}]"), self.textures_dir.is_some())?;
         }
-        if self.textures_dir.as_ref().is_some_and(|d| d.trim().is_empty()) {
+        if self
+            .textures_dir
+            .as_ref()
+            .is_some_and(|d| d.trim().is_empty())
+        {
             return Err(format!("{p}.textures_dir must not be empty"));
         }
         if let Some(d) = &self.distractors {

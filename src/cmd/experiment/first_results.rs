@@ -11,20 +11,50 @@ const TARGET_MAPE: f64 = 3.0;
 pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let s = plan.settings;
     let scene = plan.write_scene("first-results.json")?;
-    plan.generate("generate training pairs", &scene, "data/train", s.pairs(2500), plan.seed)?;
-    plan.generate("generate held-out test pairs", &scene, "data/test", s.pairs(250), plan.seed + 1000)?;
+    plan.generate(
+        "generate training pairs",
+        &scene,
+        "data/train",
+        s.pairs(2500),
+        plan.seed,
+    )?;
+    plan.generate(
+        "generate held-out test pairs",
+        &scene,
+        "data/test",
+        s.pairs(250),
+        plan.seed + 1000,
+    )?;
 
     // The thesis's network with the thesis's input (grey 64×48 views side by side).
     let thesis_epochs = s.epochs(10);
-    plan.train("train thesis-a", "runs/thesis-a", &["data/train"], &[
-        "--model", "thesis-a", "--epochs", &thesis_epochs.to_string(),
-    ])?;
+    plan.train(
+        "train thesis-a",
+        "runs/thesis-a",
+        &["data/train"],
+        &[
+            "--model",
+            "thesis-a",
+            "--epochs",
+            &thesis_epochs.to_string(),
+        ],
+    )?;
     let thesis = plan.eval("evaluate thesis-a", "runs/thesis-a", &["data/test"])?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(16));
-    plan.train("train parallax", "runs/parallax", &["data/train"], &[
-        "--model", "parallax", "--epochs", &ours_epochs.to_string(), "--lr-schedule", "cosine",
-    ])?;
+    plan.train(
+        "train parallax",
+        "runs/parallax",
+        &["data/train"],
+        &[
+            "--model",
+            "parallax",
+            "--epochs",
+            &ours_epochs.to_string(),
+            "--lr-schedule",
+            "cosine",
+        ],
+    )?;
     let ours = plan.eval("evaluate parallax", "runs/parallax", &["data/test"])?;
 
     let mut report = Report::new(
@@ -44,7 +74,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          parallax: ![parallax MAPE](runs/parallax/mape.png)\n\n\
          Predicted against true distance on the test pairs: ![scatter](plots/parallax-scatter.png)",
     );
-    plan.scatter("runs/parallax", &["data/test"], "plots/parallax-scatter.png")?;
+    plan.scatter(
+        "runs/parallax",
+        &["data/test"],
+        "plots/parallax-scatter.png",
+    )?;
     Ok(report)
 }
 
@@ -55,12 +89,20 @@ fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
          1e-3 with cosine decay, batch 20, grey 64×48 stacked as channels){}",
         s.pairs(2500),
         s.pairs(250),
-        if s.quick { " — QUICK SMOKE RUN, numbers are meaningless" } else { "" }
+        if s.quick {
+            " — QUICK SMOKE RUN, numbers are meaningless"
+        } else {
+            ""
+        }
     )
 }
 
 fn results(thesis: &EvalNumbers, ours: &EvalNumbers) -> String {
-    let verdict = if ours.mape_percent <= TARGET_MAPE { "met" } else { "missed" };
+    let verdict = if ours.mape_percent <= TARGET_MAPE {
+        "met"
+    } else {
+        "missed"
+    };
     format!(
         "{EVAL_HEADER}\n{}\n{}\n| thesis (§4.3.5, training data) | 2 500 | 11.1–16.5 % | – | – | – |\n\n\
          Target: MAPE ≤ {TARGET_MAPE} % on held-out pairs — **{verdict}** ({:.2} %).",

@@ -16,21 +16,60 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let fixed = plan.write_scene("thesis-rooms.json")?;
     let randomized = plan.write_scene("lighting-randomized.json")?;
     let sweep = plan.write_scene("lighting-sweep.json")?;
-    plan.generate("generate training pairs, fixed sun", &fixed, "data/fixed-sun", s.pairs(2000), plan.seed)?;
-    plan.generate("generate training pairs, random sun", &randomized, "data/random-sun", s.pairs(2000), plan.seed + 3000)?;
-    plan.generate("generate the sun-elevation sweep", &sweep, "data/sweep", s.pairs(50), plan.seed + 5000)?;
+    plan.generate(
+        "generate training pairs, fixed sun",
+        &fixed,
+        "data/fixed-sun",
+        s.pairs(2000),
+        plan.seed,
+    )?;
+    plan.generate(
+        "generate training pairs, random sun",
+        &randomized,
+        "data/random-sun",
+        s.pairs(2000),
+        plan.seed + 3000,
+    )?;
+    plan.generate(
+        "generate the sun-elevation sweep",
+        &sweep,
+        "data/sweep",
+        s.pairs(50),
+        plan.seed + 5000,
+    )?;
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut curves = Vec::new();
     for name in ["fixed-sun", "random-sun"] {
         let run = format!("runs/{name}");
-        plan.train(&format!("train parallax, {name}"), &run, &[&format!("data/{name}")], &[
-            "--model", "parallax", "--epochs", &epochs, "--lr-schedule", "cosine",
-        ])?;
-        let out = plan.run_step(&format!("evaluate {name} per sun elevation"), &[
-            "eval", "--run", &run, "--data", "data/sweep", "--by", "sweep_value", "--json",
-            "--plot", &format!("plots/{name}-by-elevation.png"),
-        ])?;
+        plan.train(
+            &format!("train parallax, {name}"),
+            &run,
+            &[&format!("data/{name}")],
+            &[
+                "--model",
+                "parallax",
+                "--epochs",
+                &epochs,
+                "--lr-schedule",
+                "cosine",
+            ],
+        )?;
+        let out = plan.run_step(
+            &format!("evaluate {name} per sun elevation"),
+            &[
+                "eval",
+                "--run",
+                &run,
+                "--data",
+                "data/sweep",
+                "--by",
+                "sweep_value",
+                "--json",
+                "--plot",
+                &format!("plots/{name}-by-elevation.png"),
+            ],
+        )?;
         curves.push((name, parse_groups(&out)?));
     }
 
@@ -61,19 +100,29 @@ fn settings_line(s: &Settings, epochs: &str) -> String {
          parallax network {epochs} epochs (grey 64×48 as channels, Adam 1e-3 with cosine decay){}",
         s.pairs(2000),
         s.pairs(50),
-        if s.quick { " — QUICK SMOKE RUN, numbers are meaningless" } else { "" }
+        if s.quick {
+            " — QUICK SMOKE RUN, numbers are meaningless"
+        } else {
+            ""
+        }
     )
 }
 
 /// `(value, MAPE %, MAE m)` per group of `eval --by --json`.
 fn parse_groups(json: &str) -> anyhow::Result<Vec<(f64, f64, f64)>> {
-    let v: serde_json::Value =
-        serde_json::from_str(json.trim()).with_context(|| format!("unexpected output of eval --by: {json}"))?;
-    let groups = v["groups"].as_array().context("eval --by printed no groups")?;
+    let v: serde_json::Value = serde_json::from_str(json.trim())
+        .with_context(|| format!("unexpected output of eval --by: {json}"))?;
+    let groups = v["groups"]
+        .as_array()
+        .context("eval --by printed no groups")?;
     groups
         .iter()
         .map(|g| {
-            Some((g["value"].as_f64()?, g["mape_percent"].as_f64()?, g["mae_m"].as_f64()?))
+            Some((
+                g["value"].as_f64()?,
+                g["mape_percent"].as_f64()?,
+                g["mae_m"].as_f64()?,
+            ))
         })
         .collect::<Option<Vec<_>>>()
         .context("eval --by printed a group without value, mape_percent or mae_m")
@@ -104,7 +153,10 @@ fn table(curves: &[(&str, Vec<(f64, f64, f64)>)]) -> String {
     for (name, c) in curves {
         let lo = c.iter().map(|g| g.1).fold(f64::INFINITY, f64::min);
         let hi = c.iter().map(|g| g.1).fold(f64::NEG_INFINITY, f64::max);
-        let _ = writeln!(t, "\n{name}: MAPE from {lo:.2} % (best elevation) to {hi:.2} % (worst).");
+        let _ = writeln!(
+            t,
+            "\n{name}: MAPE from {lo:.2} % (best elevation) to {hi:.2} % (worst)."
+        );
     }
     t
 }
@@ -121,8 +173,14 @@ mod tests {
         let g = parse_groups(json).unwrap();
         assert_eq!(g, vec![(10.0, 8.0, 0.4), (20.0, 4.0, 0.2)]);
         let t = table(&[("fixed", g.clone()), ("random", g)]);
-        assert!(t.contains("| 10° | 8.00 % | 0.400 m | 8.00 % | 0.400 m |"), "{t}");
-        assert!(t.contains("fixed: MAPE from 4.00 % (best elevation) to 8.00 % (worst)."), "{t}");
+        assert!(
+            t.contains("| 10° | 8.00 % | 0.400 m | 8.00 % | 0.400 m |"),
+            "{t}"
+        );
+        assert!(
+            t.contains("fixed: MAPE from 4.00 % (best elevation) to 8.00 % (worst)."),
+            "{t}"
+        );
         assert!(parse_groups(r#"{"groups":[{"value":"a"}]}"#).is_err());
     }
 }

@@ -4,10 +4,16 @@
 pub fn describe() -> String {
     let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let model = field(&cpuinfo, "model name").unwrap_or_else(|| std::env::consts::ARCH.to_string());
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     let meminfo = std::fs::read_to_string("/proc/meminfo").unwrap_or_default();
     let memory = field(&meminfo, "MemTotal")
-        .and_then(|v| v.split_whitespace().next().and_then(|kib| kib.parse::<f64>().ok()))
+        .and_then(|v| {
+            v.split_whitespace()
+                .next()
+                .and_then(|kib| kib.parse::<f64>().ok())
+        })
         .map(|kib| format!("{:.1} GiB RAM", kib / 1024.0 / 1024.0))
         .unwrap_or_else(|| "unknown RAM".into());
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
@@ -23,7 +29,11 @@ pub fn describe() -> String {
 pub fn load_average() -> String {
     let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let parts: Vec<&str> = text.split_whitespace().take(3).collect();
-    if parts.len() == 3 { parts.join(" / ") } else { "unknown".into() }
+    if parts.len() == 3 {
+        parts.join(" / ")
+    } else {
+        "unknown".into()
+    }
 }
 
 /// The value of `key: value` in a `/proc` text file.
@@ -41,7 +51,10 @@ mod tests {
     #[test]
     fn fields_are_found_by_key() {
         let text = "processor\t: 0\nmodel name\t: Some CPU @ 2GHz\nMemTotal:  1024 kB\n";
-        assert_eq!(field(text, "model name").as_deref(), Some("Some CPU @ 2GHz"));
+        assert_eq!(
+            field(text, "model name").as_deref(),
+            Some("Some CPU @ 2GHz")
+        );
         assert_eq!(field(text, "MemTotal").as_deref(), Some("1024 kB"));
         assert_eq!(field(text, "missing"), None);
     }

@@ -68,7 +68,11 @@ pub struct Settings {
 impl Settings {
     /// A pair count: the full one, or a few for a quick run.
     pub fn pairs(&self, full: u64) -> u64 {
-        if self.quick { (full / 100).clamp(6, 30) } else { full }
+        if self.quick {
+            (full / 100).clamp(6, 30)
+        } else {
+            full
+        }
     }
 
     /// An epoch count: the full one, or 1 for a quick run.
@@ -98,7 +102,8 @@ impl Plan {
     /// Write one of the shipped experiment scene files into `scenes/` and return its path
     /// relative to the experiment folder.
     pub fn write_scene(&self, name: &str) -> anyhow::Result<String> {
-        let text = scene_text(name).with_context(|| format!("no shipped experiment scene {name}"))?;
+        let text =
+            scene_text(name).with_context(|| format!("no shipped experiment scene {name}"))?;
         let rel = format!("scenes/{name}");
         let path = self.dir.join(&rel);
         std::fs::create_dir_all(self.dir.join("scenes"))
@@ -110,18 +115,44 @@ impl Plan {
 
     /// `parallax generate SCENE --out OUT --pairs N --seed S` at the experiments' image size,
     /// 4× MSAA as in the documented runs (made before `generate` defaulted to 1).
-    pub fn generate(&mut self, title: &str, scene: &str, out: &str, pairs: u64, seed: u64) -> anyhow::Result<()> {
+    pub fn generate(
+        &mut self,
+        title: &str,
+        scene: &str,
+        out: &str,
+        pairs: u64,
+        seed: u64,
+    ) -> anyhow::Result<()> {
         let (w, h) = RENDER_SIZE;
         let args = vec![
-            "generate".into(), scene.into(), "--out".into(), out.into(), "--pairs".into(), pairs.to_string(),
-            "--seed".into(), seed.to_string(), "--width".into(), w.to_string(), "--height".into(), h.to_string(),
-            "--backend".into(), backend_name(self.backend), "--msaa".into(), "4".into(),
+            "generate".into(),
+            scene.into(),
+            "--out".into(),
+            out.into(),
+            "--pairs".into(),
+            pairs.to_string(),
+            "--seed".into(),
+            seed.to_string(),
+            "--width".into(),
+            w.to_string(),
+            "--height".into(),
+            h.to_string(),
+            "--backend".into(),
+            backend_name(self.backend),
+            "--msaa".into(),
+            "4".into(),
         ];
         self.runner.run(title, &args).map(|_| ())
     }
 
     /// `parallax train --data D... --out RUN --seed SEED EXTRA...`.
-    pub fn train(&mut self, title: &str, run: &str, data: &[&str], extra: &[&str]) -> anyhow::Result<()> {
+    pub fn train(
+        &mut self,
+        title: &str,
+        run: &str,
+        data: &[&str],
+        extra: &[&str],
+    ) -> anyhow::Result<()> {
         let mut args: Vec<String> = vec!["train".into(), "--out".into(), run.into()];
         for d in data {
             args.extend(["--data".into(), d.to_string()]);
@@ -132,8 +163,14 @@ impl Plan {
     }
 
     /// `parallax eval --run RUN --data D... --json`, parsed.
-    pub fn eval(&mut self, title: &str, run: &str, data: &[&str]) -> anyhow::Result<report::EvalNumbers> {
-        let mut args: Vec<String> = vec!["eval".into(), "--run".into(), run.into(), "--json".into()];
+    pub fn eval(
+        &mut self,
+        title: &str,
+        run: &str,
+        data: &[&str],
+    ) -> anyhow::Result<report::EvalNumbers> {
+        let mut args: Vec<String> =
+            vec!["eval".into(), "--run".into(), run.into(), "--json".into()];
         for d in data {
             args.extend(["--data".into(), d.to_string()]);
         }
@@ -148,22 +185,36 @@ impl Plan {
 
     /// The command line of the last step run.
     pub fn last_command(&self) -> String {
-        self.runner.records.last().map(|r| r.command.clone()).unwrap_or_default()
+        self.runner
+            .records
+            .last()
+            .map(|r| r.command.clone())
+            .unwrap_or_default()
     }
 
     /// Predict every pair of a photo dataset through the real-photo path — undistorted with the
     /// calibration in its own label (`K`, `dist_coeffs`), as `parallax predict --calibration
     /// LABEL` does, or as taken — and compare with the labelled distances. With `undistort`, also
     /// writes `plots/NAME-photos.png` (NAME = the run folder's name).
-    pub fn predict_photo_set(&self, run: &str, photos: &str, undistort: bool) -> anyhow::Result<report::EvalNumbers> {
+    pub fn predict_photo_set(
+        &self,
+        run: &str,
+        photos: &str,
+        undistort: bool,
+    ) -> anyhow::Result<report::EvalNumbers> {
         use dataset::prep::photo::{LensSource, PhotoSteps};
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
-        let pairs = dataset::reader::list_pairs(&self.dir.join(photos)).context("cannot list the photo pairs")?;
+        let pairs = dataset::reader::list_pairs(&self.dir.join(photos))
+            .context("cannot list the photo pairs")?;
         let (mut preds, mut truths, mut points) = (Vec::new(), Vec::new(), Vec::new());
         for p in &pairs {
             let steps = PhotoSteps {
-                undistort: if undistort { Some(LensSource::from_calibration_file(&p.label)?) } else { None },
+                undistort: if undistort {
+                    Some(LensSource::from_calibration_file(&p.label)?)
+                } else {
+                    None
+                },
                 ..PhotoSteps::default()
             };
             let predicted = trained
@@ -174,12 +225,20 @@ impl Plan {
             points.push((p.distance_m, predicted.distance_m));
         }
         if undistort {
-            let name = Path::new(run).file_name().and_then(|n| n.to_str()).unwrap_or("run");
+            let name = Path::new(run)
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or("run");
             let png = self.dir.join(format!("plots/{name}-photos.png"));
             std::fs::create_dir_all(self.dir.join("plots")).context("cannot create plots/")?;
-            trainer::scatter::plot_scatter(&png, &format!("{run} on the undistorted photos"), &points)?;
+            trainer::scatter::plot_scatter(
+                &png,
+                &format!("{run} on the undistorted photos"),
+                &points,
+            )?;
         }
-        let report = trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
+        let report =
+            trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
         Ok(serde_json::from_value(serde_json::to_value(&report)?)?)
     }
 
@@ -188,7 +247,8 @@ impl Plan {
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let roots: Vec<PathBuf> = data.iter().map(|d| self.dir.join(d)).collect();
-        let pairs = dataset::reader::list_pairs_all(&roots).context("cannot list the test pairs")?;
+        let pairs =
+            dataset::reader::list_pairs_all(&roots).context("cannot list the test pairs")?;
         let mut points = Vec::with_capacity(pairs.len());
         for p in &pairs {
             let predicted = trained
@@ -198,10 +258,15 @@ impl Plan {
         }
         let path = self.dir.join(png);
         if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        trainer::scatter::plot_scatter(&path, &format!("{run}: predicted vs true distance"), &points)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        trainer::scatter::plot_scatter(
+            &path,
+            &format!("{run}: predicted vs true distance"),
+            &points,
+        )
+        .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
 }
@@ -209,20 +274,33 @@ impl Plan {
 /// The `--backend` value as typed on the command line.
 fn backend_name(backend: BackendArg) -> String {
     use clap::ValueEnum;
-    backend.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_else(|| "auto".into())
+    backend
+        .to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_else(|| "auto".into())
 }
 
 /// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
 fn scene_text(name: &str) -> Option<&'static str> {
     Some(match name {
         "thesis-rooms.json" => scenes::load::DEFAULT_SCENE_TEXT,
-        "photo-train-randomized.json" => include_str!("../../../scenes/scenes/experiments/photo-train-randomized.json"),
+        "photo-train-randomized.json" => {
+            include_str!("../../../scenes/scenes/experiments/photo-train-randomized.json")
+        }
         "photo-test.json" => include_str!("../../../scenes/scenes/experiments/photo-test.json"),
-        "lighting-randomized.json" => include_str!("../../../scenes/scenes/experiments/lighting-randomized.json"),
-        "lighting-sweep.json" => include_str!("../../../scenes/scenes/experiments/lighting-sweep.json"),
-        "first-results.json" => include_str!("../../../scenes/scenes/experiments/first-results.json"),
+        "lighting-randomized.json" => {
+            include_str!("../../../scenes/scenes/experiments/lighting-randomized.json")
+        }
+        "lighting-sweep.json" => {
+            include_str!("../../../scenes/scenes/experiments/lighting-sweep.json")
+        }
+        "first-results.json" => {
+            include_str!("../../../scenes/scenes/experiments/first-results.json")
+        }
         "monkey-sizes.json" => include_str!("../../../scenes/scenes/experiments/monkey-sizes.json"),
-        "monkey-randomized.json" => include_str!("../../../scenes/scenes/experiments/monkey-randomized.json"),
+        "monkey-randomized.json" => {
+            include_str!("../../../scenes/scenes/experiments/monkey-randomized.json")
+        }
         "vase-sizes.json" => include_str!("../../../scenes/scenes/experiments/vase-sizes.json"),
         _ => return None,
     })
@@ -262,7 +340,8 @@ fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
         if !dir.is_dir() {
             bail!("--out {} exists and is not a folder", dir.display());
         }
-        let mut entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+        let mut entries =
+            std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
         if entries.next().is_some() {
             bail!(
                 "--out {} is not empty\n  hint: give a new folder; every step of an experiment writes into it",

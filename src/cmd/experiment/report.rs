@@ -64,7 +64,8 @@ impl EvalNumbers {
 
     /// Parse the output of `parallax eval --json`.
     pub fn parse(stdout: &str) -> anyhow::Result<EvalNumbers> {
-        serde_json::from_str(stdout.trim()).with_context(|| format!("unexpected output of eval --json: {stdout}"))
+        serde_json::from_str(stdout.trim())
+            .with_context(|| format!("unexpected output of eval --json: {stdout}"))
     }
 }
 
@@ -79,7 +80,10 @@ impl Report {
         let mut text = String::new();
         let _ = writeln!(text, "# {title}\n\n{reproduces}\n");
         let _ = writeln!(text, "- parallax {}", env!("CARGO_PKG_VERSION"));
-        let _ = writeln!(text, "- seed {seed} (datasets and training derive their seeds from it; see the steps)");
+        let _ = writeln!(
+            text,
+            "- seed {seed} (datasets and training derive their seeds from it; see the steps)"
+        );
         let _ = writeln!(text, "- settings: {settings}");
         let _ = writeln!(text, "- machine: {}\n", machine::describe());
         Report { text }
@@ -134,7 +138,10 @@ impl Report {
 /// One Markdown table row of an evaluation: MAPE, MAE, RMSE and per-axis averages.
 /// x, y, z are in world axes (for camera-axes runs: turned by camera 2's known orientation).
 pub fn eval_row(name: &str, e: &EvalNumbers) -> String {
-    let axes = match (e.per_axis_world.as_ref().or(e.per_axis.as_ref()), &e.distance) {
+    let axes = match (
+        e.per_axis_world.as_ref().or(e.per_axis.as_ref()),
+        &e.distance,
+    ) {
         (Some(a), _) => format!("{:.3} / {:.3} / {:.3}", a.x.avg, a.y.avg, a.z.avg),
         (None, Some(d)) => format!("distance {:.3} (max {:.3})", d.avg, d.max),
         (None, None) => "–".into(),
@@ -146,8 +153,7 @@ pub fn eval_row(name: &str, e: &EvalNumbers) -> String {
 }
 
 /// Header of the table whose rows [`eval_row`] makes.
-pub const EVAL_HEADER: &str =
-    "| model | test pairs | MAPE | MAE | RMSE | avg abs error x / y / z (m) |\n|---|---:|---:|---:|---:|---|";
+pub const EVAL_HEADER: &str = "| model | test pairs | MAPE | MAE | RMSE | avg abs error x / y / z (m) |\n|---|---:|---:|---:|---:|---|";
 
 /// The Table 5.1 layout (average/minimum/maximum error per axis and the mean of the three),
 /// in world axes like the thesis's.
@@ -160,7 +166,11 @@ pub fn table_5_1(e: &EvalNumbers) -> Option<String> {
         ("maximum error", |s: Stats| s.max),
     ] {
         let (x, y, z) = (get(a.x), get(a.y), get(a.z));
-        let _ = writeln!(t, "| {name} | {x:.3} | {y:.3} | {z:.3} | {:.3} |", (x + y + z) / 3.0);
+        let _ = writeln!(
+            t,
+            "| {name} | {x:.3} | {y:.3} | {z:.3} | {:.3} |",
+            (x + y + z) / 3.0
+        );
     }
     Some(t)
 }
@@ -176,10 +186,19 @@ mod tests {
     #[test]
     fn eval_output_parses_into_rows_and_table_5_1() {
         let e = EvalNumbers::parse(EVAL).unwrap();
-        assert_eq!(eval_row("m", &e), "| m | 4 | 12.50 % | 0.300 m | 0.400 m | 0.300 / 0.200 / 0.400 |");
+        assert_eq!(
+            eval_row("m", &e),
+            "| m | 4 | 12.50 % | 0.300 m | 0.400 m | 0.300 / 0.200 / 0.400 |"
+        );
         let t = table_5_1(&e).unwrap();
-        assert!(t.contains("| average error | 0.300 | 0.200 | 0.400 | 0.300 |"), "{t}");
-        assert!(t.contains("| maximum error | 0.600 | 0.300 | 0.900 | 0.600 |"), "{t}");
+        assert!(
+            t.contains("| average error | 0.300 | 0.200 | 0.400 | 0.300 |"),
+            "{t}"
+        );
+        assert!(
+            t.contains("| maximum error | 0.600 | 0.300 | 0.900 | 0.600 |"),
+            "{t}"
+        );
         assert!((e.average_error_m() - 0.3).abs() < 1e-12);
         assert!(EvalNumbers::parse("not json").is_err());
         // A camera-axes run: rows and table use its world-axes errors.
@@ -188,6 +207,10 @@ mod tests {
         let e = EvalNumbers::parse(&cam).unwrap();
         assert!(eval_row("m", &e).ends_with("| 0.600 / 0.300 / 0.000 |"));
         assert!((e.average_error_m() - 0.3).abs() < 1e-12);
-        assert!(table_5_1(&e).unwrap().contains("| average error | 0.600 | 0.300 | 0.000 | 0.300 |"));
+        assert!(
+            table_5_1(&e)
+                .unwrap()
+                .contains("| average error | 0.600 | 0.300 | 0.000 | 0.300 |")
+        );
     }
 }

@@ -38,13 +38,24 @@ impl Runner {
     /// A runner for the experiment folder `dir`, using this very binary.
     pub fn new(dir: &Path) -> anyhow::Result<Runner> {
         let exe = std::env::current_exe().context("cannot find the parallax executable")?;
-        Ok(Runner { exe, dir: dir.to_path_buf(), records: Vec::new(), load_at_start: super::machine::load_average() })
+        Ok(Runner {
+            exe,
+            dir: dir.to_path_buf(),
+            records: Vec::new(),
+            load_at_start: super::machine::load_average(),
+        })
     }
 
     /// Run `parallax ARGS...` in the experiment folder; its stderr (progress bars) goes to the
     /// console, its stdout is returned. A failing step fails the experiment.
     pub fn run(&mut self, title: &str, args: &[String]) -> anyhow::Result<String> {
-        let command = format!("parallax {}", args.iter().map(|a| shell_quote(a)).collect::<Vec<_>>().join(" "));
+        let command = format!(
+            "parallax {}",
+            args.iter()
+                .map(|a| shell_quote(a))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
         eprintln!("\n== {title}\n   {command}");
         let started = Instant::now();
         let child = Command::new(&self.exe)
@@ -82,7 +93,10 @@ impl Runner {
 
     /// Largest peak memory of any step, MiB.
     pub fn peak_rss_mib(&self) -> f64 {
-        self.records.iter().map(|r| r.peak_rss_mib).fold(0.0, f64::max)
+        self.records
+            .iter()
+            .map(|r| r.peak_rss_mib)
+            .fold(0.0, f64::max)
     }
 }
 
@@ -100,7 +114,9 @@ fn wait_with_usage(mut child: std::process::Child) -> anyhow::Result<(String, Us
     use std::io::Read;
     let mut output = String::new();
     if let Some(mut stdout) = child.stdout.take() {
-        stdout.read_to_string(&mut output).context("cannot read the step's output")?;
+        stdout
+            .read_to_string(&mut output)
+            .context("cannot read the step's output")?;
     }
     let pid = child.id() as libc::pid_t;
     let mut status: libc::c_int = 0;
@@ -121,15 +137,24 @@ fn wait_with_usage(mut child: std::process::Child) -> anyhow::Result<(String, Us
     let success = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
     let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     // Linux reports ru_maxrss in KiB.
-    let used = Usage { cpu_s: seconds(usage.ru_utime) + seconds(usage.ru_stime), peak_rss_kib: usage.ru_maxrss };
+    let used = Usage {
+        cpu_s: seconds(usage.ru_utime) + seconds(usage.ru_stime),
+        peak_rss_kib: usage.ru_maxrss,
+    };
     Ok((output, used, success))
 }
 
 /// Quote an argument for a POSIX shell when it needs it.
 fn shell_quote(arg: &str) -> String {
     let plain = !arg.is_empty()
-        && arg.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+%".contains(c));
-    if plain { arg.to_string() } else { format!("'{}'", arg.replace('\'', "'\\''")) }
+        && arg
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+%".contains(c));
+    if plain {
+        arg.to_string()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
+    }
 }
 
 #[cfg(test)]

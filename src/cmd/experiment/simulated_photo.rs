@@ -15,17 +15,45 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let plain = plan.write_scene("thesis-rooms.json")?;
     let randomized = plan.write_scene("photo-train-randomized.json")?;
     let photos = plan.write_scene("photo-test.json")?;
-    plan.generate("generate plain training pairs", &plain, "data/plain", s.pairs(2000), plan.seed)?;
-    plan.generate("generate randomised training pairs", &randomized, "data/random", s.pairs(2000), plan.seed + 3000)?;
-    plan.generate("generate the held-out photos", &photos, "photos", s.pairs(200), plan.seed + 4000)?;
+    plan.generate(
+        "generate plain training pairs",
+        &plain,
+        "data/plain",
+        s.pairs(2000),
+        plan.seed,
+    )?;
+    plan.generate(
+        "generate randomised training pairs",
+        &randomized,
+        "data/random",
+        s.pairs(2000),
+        plan.seed + 3000,
+    )?;
+    plan.generate(
+        "generate the held-out photos",
+        &photos,
+        "photos",
+        s.pairs(200),
+        plan.seed + 4000,
+    )?;
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut rows = Vec::new();
     for (name, data) in [("plain", "data/plain"), ("randomised", "data/random")] {
         let run = format!("runs/{name}");
-        plan.train(&format!("train parallax on {name} pairs"), &run, &[data], &[
-            "--model", "parallax", "--epochs", &epochs, "--lr-schedule", "cosine",
-        ])?;
+        plan.train(
+            &format!("train parallax on {name} pairs"),
+            &run,
+            &[data],
+            &[
+                "--model",
+                "parallax",
+                "--epochs",
+                &epochs,
+                "--lr-schedule",
+                "cosine",
+            ],
+        )?;
         let undistorted = plan.predict_photo_set(&run, "photos", true)?;
         let raw = plan.predict_photo_set(&run, "photos", false)?;
         rows.push((name, undistorted, raw));
@@ -33,10 +61,20 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     // One pair the way a user would run it on their own photos.
     let label = "photos/labels/000000.json";
     let pair = dataset::reader::load_label(&plan.dir.join(label))?;
-    let example = plan.run_step("predict one photo pair (randomised network)", &[
-        "predict", "--run", "runs/randomised", "--left", &format!("photos/{}", pair.cameras[0].image),
-        "--right", &format!("photos/{}", pair.cameras[1].image), "--calibration", label,
-    ])?;
+    let example = plan.run_step(
+        "predict one photo pair (randomised network)",
+        &[
+            "predict",
+            "--run",
+            "runs/randomised",
+            "--left",
+            &format!("photos/{}", pair.cameras[0].image),
+            "--right",
+            &format!("photos/{}", pair.cameras[1].image),
+            "--calibration",
+            label,
+        ],
+    )?;
 
     let mut report = Report::new(
         "Experiment 2, simulated: drone photos (thesis §6)",
@@ -53,9 +91,15 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     );
     let mut body = format!("{EVAL_HEADER}\n");
     for (name, undistorted, raw) in &rows {
-        body.push_str(&eval_row(&format!("trained on {name} renders, photos undistorted"), undistorted));
+        body.push_str(&eval_row(
+            &format!("trained on {name} renders, photos undistorted"),
+            undistorted,
+        ));
         body.push('\n');
-        body.push_str(&eval_row(&format!("trained on {name} renders, photos as taken"), raw));
+        body.push_str(&eval_row(
+            &format!("trained on {name} renders, photos as taken"),
+            raw,
+        ));
         body.push('\n');
     }
     body.push_str("| thesis (one real drone pair, §6.4) | 1 | 2 554 % | 3.32 m | – | 3.45 m predicted for 0.13 m |\n");
@@ -63,7 +107,12 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     report.section("Result", &body);
     report.section(
         "One pair through `parallax predict`",
-        &format!("`{}`\n\n```text\n{}\n```\n\nTrue distance: {:.3} m.", plan.last_command(), example.trim(), pair.distance_m),
+        &format!(
+            "`{}`\n\n```text\n{}\n```\n\nTrue distance: {:.3} m.",
+            plan.last_command(),
+            example.trim(),
+            pair.distance_m
+        ),
     );
     report.section(
         "Plots",
@@ -82,7 +131,11 @@ fn settings_line(s: &Settings, epochs: &str) -> String {
         s.pairs(2000),
         s.pairs(2000),
         s.pairs(200),
-        if s.quick { " — QUICK SMOKE RUN, numbers are meaningless" } else { "" }
+        if s.quick {
+            " — QUICK SMOKE RUN, numbers are meaningless"
+        } else {
+            ""
+        }
     )
 }
 
@@ -92,7 +145,11 @@ fn verdict(rows: &[(&str, EvalNumbers, EvalNumbers)]) -> String {
             "\nDomain randomisation changes the photo MAPE from {:.2} % to {:.2} % ({}).",
             plain.mape_percent,
             random.mape_percent,
-            if random.mape_percent < plain.mape_percent { "better" } else { "not better" }
+            if random.mape_percent < plain.mape_percent {
+                "better"
+            } else {
+                "not better"
+            }
         ),
         _ => String::new(),
     }

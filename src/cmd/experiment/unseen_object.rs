@@ -23,7 +23,13 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let monkeys = plan.write_scene("monkey-sizes.json")?;
     let randomized = plan.write_scene("monkey-randomized.json")?;
     let vases = plan.write_scene("vase-sizes.json")?;
-    plan.generate("generate monkey training pairs (5 sizes × 500)", &monkeys, "data/monkey", s.pairs(2500), plan.seed)?;
+    plan.generate(
+        "generate monkey training pairs (5 sizes × 500)",
+        &monkeys,
+        "data/monkey",
+        s.pairs(2500),
+        plan.seed,
+    )?;
     plan.generate(
         "generate randomised monkey training pairs (5 sizes × 500)",
         &randomized,
@@ -31,27 +37,72 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         s.pairs(2500),
         plan.seed + 3000,
     )?;
-    plan.generate("generate vase test pairs (5 sizes × 50)", &vases, "data/vase-test", s.pairs(250), plan.seed + 1000)?;
-    plan.generate("generate vase fine-tune pairs", &vases, "data/vase-train", s.pairs(1500), plan.seed + 2000)?;
+    plan.generate(
+        "generate vase test pairs (5 sizes × 50)",
+        &vases,
+        "data/vase-test",
+        s.pairs(250),
+        plan.seed + 1000,
+    )?;
+    plan.generate(
+        "generate vase fine-tune pairs",
+        &vases,
+        "data/vase-train",
+        s.pairs(1500),
+        plan.seed + 2000,
+    )?;
 
     let thesis_epochs = s.epochs(8);
-    plan.train("train thesis-b on monkeys", "runs/thesis-b", &["data/monkey"], &[
-        "--model", "thesis-b", "--target", "xyz-world", "--epochs", &thesis_epochs.to_string(),
-    ])?;
-    let thesis = plan.eval("evaluate thesis-b on the unseen vase", "runs/thesis-b", &["data/vase-test"])?;
+    plan.train(
+        "train thesis-b on monkeys",
+        "runs/thesis-b",
+        &["data/monkey"],
+        &[
+            "--model",
+            "thesis-b",
+            "--target",
+            "xyz-world",
+            "--epochs",
+            &thesis_epochs.to_string(),
+        ],
+    )?;
+    let thesis = plan.eval(
+        "evaluate thesis-b on the unseen vase",
+        "runs/thesis-b",
+        &["data/vase-test"],
+    )?;
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(6));
     // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
     // x = ±9 m face each other), so the network predicts what the image shows and eval turns
     // it into world axes with the camera's known orientation.
-    plan.train("train parallax on plain and randomised monkeys", "runs/parallax", &["data/monkey", "data/monkey-random"], &[
-        "--model", "parallax", "--target", "xyz-camera", "--epochs", &ours_epochs.to_string(),
-        "--lr-schedule", "cosine",
-    ])?;
-    let ours = plan.eval("evaluate parallax on the unseen vase", "runs/parallax", &["data/vase-test"])?;
+    plan.train(
+        "train parallax on plain and randomised monkeys",
+        "runs/parallax",
+        &["data/monkey", "data/monkey-random"],
+        &[
+            "--model",
+            "parallax",
+            "--target",
+            "xyz-camera",
+            "--epochs",
+            &ours_epochs.to_string(),
+            "--lr-schedule",
+            "cosine",
+        ],
+    )?;
+    let ours = plan.eval(
+        "evaluate parallax on the unseen vase",
+        "runs/parallax",
+        &["data/vase-test"],
+    )?;
     let ours_ft = fine_tune(plan, "parallax")?;
-    plan.scatter("runs/parallax", &["data/vase-test"], "plots/parallax-vase-scatter.png")?;
+    plan.scatter(
+        "runs/parallax",
+        &["data/vase-test"],
+        "plots/parallax-vase-scatter.png",
+    )?;
 
     let mut report = Report::new(
         "Experiment 1: an unseen object (thesis §5)",
@@ -116,7 +167,11 @@ fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
         s.pairs(2500),
         s.pairs(250),
         s.pairs(1500),
-        if s.quick { " — QUICK SMOKE RUN, numbers are meaningless" } else { "" }
+        if s.quick {
+            " — QUICK SMOKE RUN, numbers are meaningless"
+        } else {
+            ""
+        }
     )
 }
 
@@ -134,11 +189,15 @@ impl FineTune {
     fn row(&self, name: &str) -> String {
         format!(
             "| {name} | {} | {} | {:.1} s | {} | {} |",
-            self.start_mape.map(|m| format!("{m:.2} %")).unwrap_or_else(|| "–".into()),
+            self.start_mape
+                .map(|m| format!("{m:.2} %"))
+                .unwrap_or_else(|| "–".into()),
             if self.reached { "yes" } else { "no" },
             self.seconds,
             self.pairs_seen,
-            self.final_mape.map(|m| format!("{m:.2} %")).unwrap_or_else(|| "–".into())
+            self.final_mape
+                .map(|m| format!("{m:.2} %"))
+                .unwrap_or_else(|| "–".into())
         )
     }
 }
@@ -148,20 +207,33 @@ fn fine_tune(plan: &mut Plan, name: &str) -> anyhow::Result<FineTune> {
     let run = format!("runs/{name}-vase");
     let init = format!("runs/{name}");
     let epochs = plan.settings.epochs(10).to_string();
-    plan.train(&format!("fine-tune {name} on vases"), &run, &["data/vase-train"], &[
-        "--init", &init, "--until-mape", &FINE_TUNE_MAPE.to_string(), "--val-every", "5", "--epochs", &epochs,
-    ])?;
+    plan.train(
+        &format!("fine-tune {name} on vases"),
+        &run,
+        &["data/vase-train"],
+        &[
+            "--init",
+            &init,
+            "--until-mape",
+            &FINE_TUNE_MAPE.to_string(),
+            "--val-every",
+            "5",
+            "--epochs",
+            &epochs,
+        ],
+    )?;
     read_fine_tune(&plan.dir.join(&run).join("metrics.jsonl"))
 }
 
 /// The first metrics line whose validation MAPE is below the goal (or the last line).
 fn read_fine_tune(metrics: &Path) -> anyhow::Result<FineTune> {
-    let text = std::fs::read_to_string(metrics).with_context(|| format!("cannot read {}", metrics.display()))?;
+    let text = std::fs::read_to_string(metrics)
+        .with_context(|| format!("cannot read {}", metrics.display()))?;
     let mut last = None;
     let mut start_mape = None;
     for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let v: serde_json::Value =
-            serde_json::from_str(line).with_context(|| format!("bad line in {}", metrics.display()))?;
+        let v: serde_json::Value = serde_json::from_str(line)
+            .with_context(|| format!("bad line in {}", metrics.display()))?;
         let mape = v["val_mape"].as_f64();
         if v["step"].as_u64() == Some(0) {
             start_mape = mape;
@@ -197,6 +269,9 @@ mod tests {
         )).unwrap();
         let ft = read_fine_tune(&path).unwrap();
         assert!(ft.reached);
-        assert_eq!((ft.seconds, ft.pairs_seen, ft.final_mape, ft.start_mape), (4.5, 200, Some(14.0), Some(31.0)));
+        assert_eq!(
+            (ft.seconds, ft.pairs_seen, ft.final_mape, ft.start_mape),
+            (4.5, 200, Some(14.0), Some(31.0))
+        );
     }
 }
