@@ -41,6 +41,7 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    silence_device_select_layer();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::RenderView(args) => cmd::render_view::run(args),
@@ -61,5 +62,25 @@ fn main() -> std::process::ExitCode {
             cmd::report_error(&error);
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// Switch off Mesa's Vulkan device-select layer for this process unless the user configured it
+/// (`NODEVICE_SELECT` or `MESA_VK_DEVICE_SELECT` set).
+///
+/// The layer only reorders GPUs for programs that take the first one; parallax picks its adapter
+/// itself (`renderer::Backend`). On a machine without a display the layer probes for a Wayland
+/// compositor while Vulkan starts, and libwayland prints `error: XDG_RUNTIME_DIR is invalid or
+/// not set in the environment.` — twice per Vulkan start-up, on runs that succeed. A user reads
+/// "error" and thinks the run failed, so the layer is disabled before the first Vulkan call.
+fn silence_device_select_layer() {
+    let configured = ["NODEVICE_SELECT", "MESA_VK_DEVICE_SELECT"];
+    if configured
+        .iter()
+        .all(|name| std::env::var_os(name).is_none())
+    {
+        // SAFETY: called first thing in `main`, before any thread exists, so no other code can
+        // read or write the environment concurrently.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
     }
 }
