@@ -80,7 +80,7 @@ fn validate_mesh(object: &str, mesh: &Mesh) -> Result<()> {
             mesh.colors.len()
         )));
     }
-    if mesh.indices.len() % 3 != 0 {
+    if !mesh.indices.len().is_multiple_of(3) {
         return Err(Error::Scene(format!(
             "object `{object}`: a mesh has {} indices, not a multiple of 3 (triangle list)",
             mesh.indices.len()

@@ -99,12 +99,12 @@ impl Distribution {
                 if min.is_some_and(|v| !finite(v)) || max.is_some_and(|v| !finite(v)) {
                     return Err(format!("{field}.normal min and max must be finite"));
                 }
-                if let (Some(lo), Some(hi)) = (min, max) {
-                    if lo > hi {
-                        return Err(format!(
-                            "{field}.normal needs min <= max, got {lo} and {hi}"
-                        ));
-                    }
+                if let (Some(lo), Some(hi)) = (min, max)
+                    && lo > hi
+                {
+                    return Err(format!(
+                        "{field}.normal needs min <= max, got {lo} and {hi}"
+                    ));
                 }
                 Ok(())
             }

@@ -51,12 +51,11 @@ fn manifest_scene(
         return scenes::load::default_scene().context("cannot load the built-in scene");
     }
     let path = Path::new(&info.source);
-    if path.is_file() {
-        if let Ok(doc) = scenes::load::load_path(path) {
-            if super::generate::sha256_text(&doc.text) == info.sha256 {
-                return Ok(doc);
-            }
-        }
+    if path.is_file()
+        && let Ok(doc) = scenes::load::load_path(path)
+        && super::generate::sha256_text(&doc.text) == info.sha256
+    {
+        return Ok(doc);
     }
     let base = path
         .parent()

@@ -128,8 +128,11 @@ fn parse_groups(json: &str) -> anyhow::Result<Vec<(f64, f64, f64)>> {
         .context("eval --by printed a group without value, mape_percent or mae_m")
 }
 
+/// One network's curve: (sun elevation in degrees, MAPE %, MAE m) per swept value.
+type Curve<'a> = (&'a str, Vec<(f64, f64, f64)>);
+
 /// One row per elevation, one MAPE/MAE column pair per network, plus the worst-to-best spread.
-fn table(curves: &[(&str, Vec<(f64, f64, f64)>)]) -> String {
+fn table(curves: &[Curve]) -> String {
     let mut t = String::from("| sun elevation |");
     for (name, _) in curves {
         let _ = write!(t, " {name} MAPE | {name} MAE |");

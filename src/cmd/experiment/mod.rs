@@ -242,8 +242,8 @@ impl Plan {
         Ok(serde_json::from_value(serde_json::to_value(&report)?)?)
     }
 
-    /// Plot predicted against true distance of a run on datasets, as a PNG in the folder.
-    pub fn scatter(&self, run: &str, data: &[&str], png: &str) -> anyhow::Result<()> {
+    /// (true, predicted) distance of every pair of the datasets, predicted by the run.
+    pub fn predictions(&self, run: &str, data: &[&str]) -> anyhow::Result<Vec<(f64, f64)>> {
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let roots: Vec<PathBuf> = data.iter().map(|d| self.dir.join(d)).collect();
@@ -256,17 +256,29 @@ impl Plan {
                 .with_context(|| format!("cannot predict pair {}", p.label.display()))?;
             points.push((p.distance_m, predicted.distance_m));
         }
+        Ok(points)
+    }
+
+    /// Plot predicted against true distance of a run on datasets, as a PNG in the folder.
+    pub fn scatter(&self, run: &str, data: &[&str], png: &str) -> anyhow::Result<()> {
+        let points = self.predictions(run, data)?;
+        self.scatter_points(png, &format!("{run}: predicted vs true distance"), &points)
+    }
+
+    /// Plot (true, predicted) distances as a PNG in the folder.
+    pub fn scatter_points(
+        &self,
+        png: &str,
+        title: &str,
+        points: &[(f64, f64)],
+    ) -> anyhow::Result<()> {
         let path = self.dir.join(png);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        trainer::scatter::plot_scatter(
-            &path,
-            &format!("{run}: predicted vs true distance"),
-            &points,
-        )
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        trainer::scatter::plot_scatter(&path, title, points)
+            .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
 }
