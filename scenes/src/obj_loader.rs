@@ -133,6 +133,7 @@ type Parsed = (
 );
 
 /// Run tobj on the text, resolving `mtllib` against the OBJ's folder and remembering the files.
+// Allowed: tobj's optional features add fields to LoadOptions, so no struct literal (below).
 #[allow(clippy::field_reassign_with_default)]
 fn parse(text: &str, dir: &Path) -> std::result::Result<Parsed, tobj::LoadError> {
     // Field by field: tobj's optional features add fields, so no struct literal.

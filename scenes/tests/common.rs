@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests.
-#![allow(dead_code)]
+#![allow(dead_code)] // each test file uses a different subset of the helpers
 
 use std::path::PathBuf;
 

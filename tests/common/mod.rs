@@ -1,6 +1,6 @@
 //! Helpers shared by the end-to-end tests of the `parallax` binary. Each test crate uses a
 //! different subset, hence the `dead_code` allowance.
-#![allow(dead_code)]
+#![allow(dead_code)] // see the module comment: each test crate uses a different subset
 
 use std::collections::BTreeMap;
 use std::path::Path;

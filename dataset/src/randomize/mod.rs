@@ -227,6 +227,8 @@ impl Randomizer {
     }
 
     /// Draw the per-pair values (see the module docs for the order).
+    // Each argument is a separate input of the draw (scene, base lights, camera, sweep slot, RNG);
+    // bundling them would make a struct used at this one call site only.
     #[allow(clippy::too_many_arguments)]
     pub fn draw_pair(
         &self,

@@ -1,5 +1,5 @@
 //! Shared helpers of the renderer tests: every test runs on each backend present.
-#![allow(dead_code)]
+#![allow(dead_code)] // each test file uses a different subset of the helpers
 
 use std::sync::Arc;
 

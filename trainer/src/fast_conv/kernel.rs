@@ -309,6 +309,8 @@ fn valid_range(kx: usize, pad: usize, w: usize, ow: usize) -> (usize, usize) {
 ///
 /// # Safety
 /// Every addressed element must lie inside the buffers behind the pointers.
+// The arguments are gemm's own (shapes, pointers and strides of three matrices); grouping them
+// in a struct would only rename them at the one call site per kernel.
 #[allow(clippy::too_many_arguments)]
 unsafe fn matmul(
     m: usize,
