@@ -11,7 +11,7 @@ DOC=$REPO/docs/sharding.md
 SECTION='## Slurm job array'
 SHARDS=4                  # array tasks (N)
 PAIRS_PLAIN=40            # the plain case: 4 shards of 40 pairs
-PAIRS_REQUEUE=2000        # the requeue case: shards long enough (500 pairs) to be caught mid-run
+PAIRS_REQUEUE=3200        # the requeue case: shards long enough (800 pairs, seconds) to be caught mid-run
 WIDTH=64
 HEIGHT=48
 SAMPLE=5
@@ -69,6 +69,15 @@ stop_pid() {
     wait_gone 5 "$1"
 }
 
+# Stop the daemon named $1 whose pid file is $2 (the same process as the one we started, unless
+# it forked anyway). The pid is trusted only while it is still that daemon.
+stop_pidfile() {
+    local pid
+    pid=$(cat "$2" 2>/dev/null) || return 0
+    [ -n "$pid" ] && [ "$(ps -o comm= -p "$pid" 2>/dev/null)" = "$1" ] && stop_pid "$pid" 10
+    return 0
+}
+
 # Processes that carry this run's marker variable: slurmctld, slurmd and every slurmstepd they
 # start inherit it from us, the jobs from the submitting shell. They are ours and only ours.
 marked_pids() {
@@ -102,8 +111,8 @@ cleanup() {
     if [ -n "$CTLD_PID" ] && alive "$CTLD_PID"; then
         # Jobs first (their processes are slurmstepd's, which outlive slurmd), then the daemons.
         local jobs deadline=$((SECONDS + 40))
-        jobs=$(squeue -h -o %A 2>/dev/null | sort -u)
-        [ -n "$jobs" ] && scancel $jobs 2>/dev/null
+        mapfile -t jobs < <(squeue -h -o %A 2>/dev/null | sort -u)
+        [ ${#jobs[@]} -gt 0 ] && scancel "${jobs[@]}" 2>/dev/null
         while [ -n "$(squeue -h -o %A 2>/dev/null)" ] && [ $SECONDS -lt $deadline ]; do
             sleep 0.5
         done
@@ -112,24 +121,36 @@ cleanup() {
     stop_pid "$SLURMD_PID" 20
     stop_pid "$CTLD_PID" 20
     local pid
-    for pid in $(marked_pids); do stop_pid "$pid" 5; done
+    stop_pidfile slurmd "$T/run/slurmd.pid"
+    stop_pidfile slurmctld "$T/run/slurmctld.pid"
+    for pid in $(marked_pids); do
+        [ "$pid" = "$MUNGED_PID" ] || stop_pid "$pid" 5
+    done
     stop_pid "$MUNGED_PID" 10
+    stop_pidfile munged "$T/munge/munged.pid"
     # Reap our children so no zombie is left for pgrep to see.
     wait 2>/dev/null
 }
 
 on_exit() {
-    local rc=$?
+    local rc=$? cleanup_start=$SECONDS
     trap - EXIT
     cleanup
+    [ -n "$MUNGED_PID" ] && say "cleanup: $((SECONDS - cleanup_start)) s"
     if [ -n "$MUNGED_PID" ]; then
         # The run started daemons: check that they and everything they wrote outside $T are gone.
-        local left
-        left=$(pgrep -a 'slurm|munge')
+        # An exited slurmstepd is a child of pid 1 (it detached from slurmd) and shows as a
+        # zombie until pid 1 reaps it; give that a moment, and count only processes that run.
+        local left zombies deadline=$((SECONDS + 15))
+        while [ -n "$(pgrep 'slurm|munge')" ] && [ $SECONDS -lt $deadline ]; do sleep 0.5; done
+        left=$(ps -eo pid=,stat=,comm= | awk '$2 !~ /^Z/ && $3 ~ /slurm|munge/')
+        zombies=$(ps -eo pid=,stat=,comm= | awk '$2 ~ /^Z/ && $3 ~ /slurm|munge/' | wc -l)
         if [ -n "$left" ]; then
             failed=$((failed + 1))
             say "FAILED: processes left running after cleanup:" >&2
             say "$left" >&2
+        elif [ "$zombies" -gt 0 ]; then
+            pass "no slurm or munge process left running ($zombies exited, not yet reaped by pid 1)"
         else
             pass "no slurm or munge process left (pgrep)"
         fi
@@ -152,6 +173,7 @@ on_exit() {
     elif [ -n "$T" ]; then
         say "files kept in $T (daemons: $T/log, jobs: $T/log/parallax-*.out)" >&2
     fi
+    say "total: $SECONDS s"
     say "slurm: $passed passed, $failed failed"
     [ $failed -eq 0 ] || exit 1
     exit 0
@@ -188,13 +210,14 @@ pass "slurm-wlm $(dpkg-query -W -f='${Version}' slurm-wlm) and munge $(dpkg-quer
 running=$(pgrep -a 'slurm|munge')
 [ -z "$running" ] || fail "a Slurm or MUNGE process is already running (stop it first, e.g. systemctl stop slurmd slurmctld munge): $running"
 
+start=$SECONDS
 (cd "$REPO" && cargo build --release --locked --bin parallax) >"$T/log/build.log" 2>&1 ||
     { tail_of "$T/log/build.log"; fail "cargo build --release failed"; }
 BIN_DIR=${CARGO_TARGET_DIR:-$REPO/target}/release
 [ -x "$BIN_DIR/parallax" ] || fail "no parallax binary in $BIN_DIR after cargo build --release"
 export PATH="$BIN_DIR:$PATH"
 export NODEVICE_SELECT=1
-pass "parallax built (cargo build --release), $BIN_DIR on PATH for the jobs"
+pass "parallax built (cargo build --release, $((SECONDS - start)) s), $BIN_DIR on PATH for the jobs"
 
 SNAPSHOT=$(watched_state)
 
@@ -224,6 +247,7 @@ ln -s "$REPO/scenes" "$T/work/scenes"
 pass "job script and submit commands cut out of docs/sharding.md; its scene $scene exists"
 
 # --- MUNGE and Slurm ------------------------------------------------------------------------
+start=$SECONDS
 SOCKET=$T/munge/munge.socket.2
 mkdir -m 755 "$T/munge"
 dd if=/dev/urandom of="$T/munge/munge.key" bs=1024 count=1 status=none
@@ -289,7 +313,7 @@ until [ "$(sinfo -h -n "$HOST" -o %T 2>/dev/null)" = idle ]; do
     [ $SECONDS -lt $deadline ] || { sinfo >&2; tail_of "$T/log/slurmctld.log"; fail "node $HOST not idle within 60 s"; }
     sleep 0.5
 done
-pass "slurmctld and slurmd up, node $HOST idle ($(sinfo -h -o '%P %c CPUs'))"
+pass "slurmctld and slurmd up, node $HOST idle ($(sinfo -h -o '%P %c CPUs'), $((SECONDS - start)) s)"
 
 # --- helpers for the two cases ---------------------------------------------------------------
 # Field $2 of job $1 in `scontrol show job` (first occurrence).
@@ -335,7 +359,7 @@ await_case() { # name, timeout in s
     bad=$(scontrol -o show job "$ARRAY_ID" | grep -v 'JobState=COMPLETED .*ExitCode=0:0' |
         grep -o 'ArrayTaskId=[^ ]* JobState=[^ ]*')
     [ "$tasks" = "$SHARDS" ] && [ -z "$bad" ] ||
-        { tail_of "$(ls "$T"/log/parallax-gen-*.out | tail -n 1)"; fail "$1: array job $ARRAY_ID: $tasks tasks, not all COMPLETED with exit code 0: $bad"; }
+        { tail_of "$(ls -t "$T"/log/parallax-gen-*.out | head -n 1)"; fail "$1: array job $ARRAY_ID: $tasks tasks, not all COMPLETED with exit code 0: $bad"; }
     pass "$1: array job $ARRAY_ID, $SHARDS tasks COMPLETED, exit code 0"
     [ "$state" = COMPLETED ] && [ "$(job_field "$MERGE_ID" ExitCode)" = 0:0 ] ||
         { tail_of "$T/log/parallax-merge-$MERGE_ID.out"; fail "$1: merge job $MERGE_ID ended $state/$reason (merge + verify --sample $SAMPLE)"; }
@@ -394,37 +418,36 @@ submit_case requeue "$T/data/requeue" "$PAIRS_REQUEUE"
 TASK=${ARRAY_ID}_$REQUEUE_TASK
 SHARD=$T/data/requeue/shard-$REQUEUE_TASK
 per_shard=$((PAIRS_REQUEUE / SHARDS))
+# Only the file system is polled here (no scontrol call in the loop), so the task is caught within
+# a few tens of milliseconds of its third pair even when a shard takes only a few seconds.
 deadline=$((SECONDS + 300))
-while :; do
-    labels=$(find "$SHARD/labels" -name '*.json' 2>/dev/null | wc -l)
-    if [ "$(job_field "$TASK" JobState)" = RUNNING ] && [ "$labels" -ge 3 ] && [ ! -e "$SHARD/manifest.json" ]; then
-        break
-    fi
+until [ ! -e "$SHARD/manifest.json" ] && [ -d "$SHARD/labels" ] &&
+    [ "$(find "$SHARD/labels" -name '*.json' | wc -l)" -ge 3 ]; do
     [ -e "$SHARD/manifest.json" ] && fail "requeue: task $TASK finished before it could be requeued (make its shard bigger)"
     [ $SECONDS -lt $deadline ] || fail "requeue: task $TASK did not start writing pairs within 300 s"
-    sleep 0.1
+    sleep 0.02
 done
-find "$SHARD/labels" -name '*.json' -printf '%i %T@ %p\n' | sort -k3 >"$T/log/before-requeue.txt"
-TASK_JOB_ID=$(job_field "$TASK" JobId)
 scontrol requeue "$TASK" || fail "requeue: scontrol requeue $TASK failed"
+TASK_JOB_ID=$(job_field "$TASK" JobId)
 # Wait until the task is back in the queue and none of its processes is left.
-deadline=$((SECONDS + 60))
 task_pids() {
     local p
     for p in $(marked_pids); do
         { tr '\0' '\n' <"/proc/$p/environ"; } 2>/dev/null | grep -qxF "SLURM_JOB_ID=$TASK_JOB_ID" && echo "$p"
     done
 }
+deadline=$((SECONDS + 60))
 while [ "$(job_field "$TASK" JobState)" = RUNNING ] || [ "$(job_field "$TASK" JobState)" = COMPLETING ] ||
     [ -n "$(task_pids)" ]; do
     [ $SECONDS -lt $deadline ] || fail "requeue: task $TASK still running 60 s after scontrol requeue"
     sleep 0.2
 done
-kept=$(wc -l <"$T/log/before-requeue.txt")
-done_at_cut=$(find "$SHARD/labels" -name '*.json' | wc -l)
-[ ! -e "$SHARD/manifest.json" ] && [ -e "$SHARD/.parallax-run.json" ] && [ "$done_at_cut" -lt "$per_shard" ] ||
+# What the cut left: these pairs must survive the restart untouched.
+find "$SHARD/labels" -name '*.json' -printf '%i %T@ %p\n' | sort -k3 >"$T/log/at-requeue.txt"
+kept=$(wc -l <"$T/log/at-requeue.txt")
+[ ! -e "$SHARD/manifest.json" ] && [ -e "$SHARD/.parallax-run.json" ] && [ "$kept" -lt "$per_shard" ] ||
     fail "requeue: task $TASK was not cut off mid-run (manifest written or run file gone)"
-pass "requeue: task $TASK cut off mid-run by scontrol requeue ($done_at_cut of $per_shard pairs written, no manifest)"
+pass "requeue: task $TASK cut off mid-run by scontrol requeue ($kept of $per_shard pairs written, no manifest)"
 await_case requeue 400
 restarts=$(job_field "$TASK" Restarts)
 [ "$restarts" = 1 ] || fail "requeue: task $TASK has Restarts=$restarts, expected 1"
@@ -432,15 +455,15 @@ pass "requeue: Slurm restarted task $TASK (Restarts=1 in scontrol show job)"
 changed=$(while read -r inode mtime path; do
     [ "$(stat -c %i "$path" 2>/dev/null)" = "$inode" ] &&
         [ "$(find "$path" -printf '%T@')" = "$mtime" ] || echo "$path"
-done <"$T/log/before-requeue.txt")
+done <"$T/log/at-requeue.txt")
 [ -z "$changed" ] || fail "requeue: pairs written before the requeue were rewritten, not resumed: $changed"
 # The restarted task's own report (its output file starts afresh on a restart).
 summary=$(grep -o '([0-9]* rendered, [0-9]* already complete)' "$T/log/parallax-gen-$TASK_JOB_ID.out" | tail -n 1)
 rendered=$(sed -n 's/^(\([0-9]*\) rendered, \([0-9]*\) already complete)$/\1/p' <<<"$summary")
 complete=$(sed -n 's/^(\([0-9]*\) rendered, \([0-9]*\) already complete)$/\2/p' <<<"$summary")
-[ -n "$rendered" ] && [ "$complete" -ge "$kept" ] && [ $((rendered + complete)) = "$per_shard" ] ||
+[ -n "$rendered" ] && [ "$complete" = "$kept" ] && [ $((rendered + complete)) = "$per_shard" ] ||
     { tail_of "$T/log/parallax-gen-$TASK_JOB_ID.out"; fail "requeue: the restarted task did not resume ('$summary')"; }
-pass "requeue: the $kept pairs seen before the cut were kept (same inode and mtime); the restart resumed $summary"
+pass "requeue: the $kept pairs written before the cut were kept (same inode and mtime); the restart resumed $summary"
 compare_case requeue "$T/data/requeue" "$PAIRS_REQUEUE"
 say "requeue case: $((SECONDS - start)) s"
 
