@@ -136,7 +136,7 @@ on_exit() {
     local rc=$? cleanup_start=$SECONDS
     trap - EXIT
     cleanup
-    [ -n "$MUNGED_PID" ] && say "cleanup: $((SECONDS - cleanup_start)) s"
+    [ -n "$MUNGED_PID" ] && say "stopping jobs and daemons: $((SECONDS - cleanup_start)) s"
     if [ -n "$MUNGED_PID" ]; then
         # The run started daemons: check that they and everything they wrote outside $T are gone.
         # An exited slurmstepd is a child of pid 1 (it detached from slurmd) and shows as a
@@ -169,7 +169,9 @@ on_exit() {
         say "FAILED: stopped early (exit code $rc)" >&2
     fi
     if [ $failed -eq 0 ] && [ -z "${PARALLAX_SLURM_KEEP:-}" ]; then
+        local rm_start=$SECONDS
         [ -n "$T" ] && rm -rf "$T"
+        say "removing $T: $((SECONDS - rm_start)) s"
     elif [ -n "$T" ]; then
         say "files kept in $T (daemons: $T/log, jobs: $T/log/parallax-*.out)" >&2
     fi
