@@ -9,9 +9,10 @@ set -uo pipefail
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 DOC=$REPO/docs/sharding.md
 SECTION='## Slurm job array'
-SHARDS=4                  # array tasks (N)
-PAIRS_PLAIN=40            # the plain case: 4 shards of 40 pairs
-PAIRS_REQUEUE=3200        # the requeue case: shards long enough (800 pairs, seconds) to be caught mid-run
+SHARDS_PLAIN=4            # the plain case: 4 shards (array tasks, N) of a 40-pair dataset
+PAIRS_PLAIN=40
+SHARDS_REQUEUE=2          # the requeue case: 2 shards of 800 pairs, long enough (seconds) to be
+PAIRS_REQUEUE=1600        # caught mid-run, with half the files 4 such shards would write
 WIDTH=64
 HEIGHT=48
 SAMPLE=5
@@ -409,6 +410,7 @@ compare_case() { # name, data dir, pairs
 
 # --- case 1: the array as the doc prints it ----------------------------------------------------
 start=$SECONDS
+SHARDS=$SHARDS_PLAIN
 submit_case plain "$T/data/plain" "$PAIRS_PLAIN"
 await_case plain 300
 compare_case plain "$T/data/plain" "$PAIRS_PLAIN"
@@ -416,6 +418,7 @@ say "plain case: $((SECONDS - start)) s"
 
 # --- case 2: one task requeued mid-run ---------------------------------------------------------
 start=$SECONDS
+SHARDS=$SHARDS_REQUEUE
 submit_case requeue "$T/data/requeue" "$PAIRS_REQUEUE"
 TASK=${ARRAY_ID}_$REQUEUE_TASK
 SHARD=$T/data/requeue/shard-$REQUEUE_TASK
