@@ -190,7 +190,7 @@ command -v apt-get >/dev/null && command -v dpkg >/dev/null ||
     fail "no apt-get/dpkg: this test installs Debian's slurm-wlm and munge packages"
 [ -f "$DOC" ] || fail "cannot find $DOC"
 
-T=$(mktemp -d /tmp/parallax-slurm.XXXXXX) || fail "mktemp -d failed"
+T=$(mktemp -d -t parallax-slurm.XXXXXX) || fail "mktemp -d failed"
 chmod 755 "$T" # the munge user must reach its folder inside
 mkdir -p "$T/log" "$T/run" "$T/state" "$T/spool" "$T/work" "$T/data"
 say "temporary folder: $T"
