@@ -115,6 +115,23 @@ fn three_shards_merge_to_the_bytes_of_one_run() {
     ]);
     assert!(!partial.status.success());
     assert!(String::from_utf8_lossy(&partial.stderr).contains("shards missing: 1/3, 2/3"));
+
+    // A mistyped shard folder is named as missing, not as an unfinished run.
+    let typo = tmp.path().join("shard-9");
+    let missing = parallax(&[
+        "merge",
+        "--out",
+        tmp.path().join("typo").to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+        typo.to_str().unwrap(),
+    ]);
+    assert!(!missing.status.success());
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        stderr.contains("shard-9") && stderr.contains("does not exist"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("unfinished"), "{stderr}");
 }
 
 #[test]

@@ -27,6 +27,17 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
     let mut manifests = Vec::new();
     for dir in shard_dirs {
         let path = dir.join(MANIFEST);
+        if !dir.is_dir() {
+            let what = if dir.exists() {
+                "is not a folder"
+            } else {
+                "does not exist"
+            };
+            return Err(invalid(
+                dir,
+                format!("{what}: give the shard folders `generate --shard K/N --out DIR` wrote"),
+            ));
+        }
         if !path.is_file() {
             return Err(invalid(
                 dir,
