@@ -1,5 +1,7 @@
 //! Built-in procedural assets: size, closedness, orientation, the vase's open top and sticks,
-//! and GLB export round-tripping through our own glTF loader.
+//! the real-size object library (documented sizes, standing on z = 0, outward normals, UVs,
+//! clearly different shapes), the monkey head's and vase's unchanged bytes, and GLB export
+//! round-tripping through our own glTF loader.
 
 mod common;
 
@@ -7,7 +9,7 @@ use std::collections::HashMap;
 
 use common::{close, face_cross, triangles};
 use glam::Vec3;
-use scenes::assets::{self, BUILTIN_NAMES, STICK_TILTS_DEG};
+use scenes::assets::{self, BUILTIN_NAMES, BUILTINS, STICK_TILTS_DEG, Sizing};
 use scenes::gltf_loader::load_gltf;
 use scenes::{Mesh, mesh_util};
 
@@ -287,3 +289,244 @@ fn export_glb_round_trips_through_the_gltf_loader() {
         }
     }
 }
+
+/// The real-size objects and their full bounding-box extents (x, y, z) in metres, as documented
+/// in docs/scene-format.md.
+const REAL_SIZES: [(&str, [f32; 3]); 12] = [
+    ("mug", [0.118, 0.082, 0.100]),
+    ("bottle", [0.074, 0.074, 0.300]),
+    ("chair", [0.440, 0.440, 0.900]),
+    ("lamp", [0.443, 0.443, 1.500]),
+    ("crate", [0.500, 0.360, 0.300]),
+    ("traffic-cone", [0.380, 0.380, 0.700]),
+    ("kettle", [0.263, 0.200, 0.249]),
+    ("plant-pot", [0.296, 0.297, 0.500]),
+    ("stool", [0.344, 0.344, 0.450]),
+    ("bucket", [0.312, 0.312, 0.343]),
+    ("barrel", [0.600, 0.600, 0.900]),
+    ("book-stack", [0.300, 0.231, 0.140]),
+];
+
+#[test]
+fn the_library_lists_every_real_size_object_after_the_thesis_assets() {
+    // Appended, never reordered: the monkey head and vase keep their places.
+    assert_eq!(&BUILTIN_NAMES[..2], &["monkey-head", "vase"]);
+    let real: Vec<&str> = BUILTINS
+        .iter()
+        .filter(|b| b.sizing == Sizing::RealSize)
+        .map(|b| b.name)
+        .collect();
+    assert_eq!(real, REAL_SIZES.map(|(n, _)| n).to_vec());
+    for b in &BUILTINS {
+        assert!(!b.description.is_empty() && !b.description.contains('\n'));
+        assert_eq!(assets::builtin_info(b.name).unwrap().name, b.name);
+    }
+    assert!(assets::builtin_info("teapot").is_none());
+}
+
+#[test]
+fn real_size_objects_have_their_documented_size_and_stand_on_the_floor() {
+    for (name, size) in REAL_SIZES {
+        let meshes = assets::builtin(name).unwrap();
+        let (lo, hi) = bounds(&meshes);
+        let got = hi - lo;
+        for k in 0..3 {
+            // Within 2 % or 2 mm of the documented figure.
+            let tol = (0.02 * size[k]).max(0.002);
+            assert!(
+                (got[k] - size[k]).abs() <= tol,
+                "{name}: extent {got} vs documented {size:?}"
+            );
+        }
+        assert!(
+            lo.z.abs() < 1e-6,
+            "{name} stands on z = 0 (lowest {})",
+            lo.z
+        );
+        assert!(
+            (lo.x + hi.x).abs() < 1e-5 && (lo.y + hi.y).abs() < 1e-5,
+            "{name}: footprint centred ({lo}, {hi})"
+        );
+    }
+}
+
+/// Connected components of a mesh by shared vertex indices (union-find).
+fn components(mesh: &Mesh) -> Vec<Vec<u32>> {
+    let n = mesh.positions.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for t in mesh.indices.chunks_exact(3) {
+        for k in 1..3 {
+            let (a, b) = (
+                root(&mut parent, t[0] as usize),
+                root(&mut parent, t[k] as usize),
+            );
+            parent[a] = b;
+        }
+    }
+    let mut groups: HashMap<usize, Vec<u32>> = HashMap::new();
+    for t in mesh.indices.chunks_exact(3) {
+        let r = root(&mut parent, t[0] as usize);
+        groups.entry(r).or_default().extend_from_slice(t);
+    }
+    groups.into_values().collect()
+}
+
+#[test]
+fn every_part_of_every_builtin_is_closed_and_wound_outward() {
+    for name in BUILTIN_NAMES {
+        for (i, m) in assets::builtin(name).unwrap().iter().enumerate() {
+            assert_watertight(m, &format!("{name} mesh {i}"));
+            // Each separate part encloses positive volume on its own (a part wound inward
+            // would be culled from outside even if the total volume were positive).
+            for (c, indices) in components(m).iter().enumerate() {
+                let v = assets::signed_volume(&m.positions, indices);
+                assert!(v > 0.0, "{name} mesh {i} part {c}: signed volume {v}");
+            }
+        }
+    }
+}
+
+#[test]
+fn real_size_objects_have_outward_unit_normals_and_metre_uvs() {
+    for (name, _) in REAL_SIZES {
+        for (i, m) in assets::builtin(name).unwrap().iter().enumerate() {
+            let what = format!("{name} mesh {i}");
+            mesh_util::check_mesh(m).unwrap();
+            let (mut total, mut inward) = (0.0f32, 0.0f32);
+            for t in m.indices.chunks_exact(3) {
+                let p = [0, 1, 2].map(|k| Vec3::from(m.positions[t[k] as usize]));
+                let face = face_cross(&p);
+                let smooth: Vec3 = (0..3).map(|k| Vec3::from(m.normals[t[k] as usize])).sum();
+                total += face.length();
+                if face.dot(smooth) <= 0.0 {
+                    inward += face.length();
+                }
+            }
+            assert!(
+                inward <= 1e-3 * total,
+                "{what}: {:.4} % of the area has normals against its faces",
+                100.0 * inward / total
+            );
+            assert!(
+                m.normals
+                    .iter()
+                    .all(|n| (Vec3::from(*n).length() - 1.0).abs() < 1e-4)
+            );
+            // UVs in metres: finite, and spanning a good part of the mesh's size.
+            let (lo, hi) = bounds(std::slice::from_ref(m));
+            let extent = (hi - lo).max_element();
+            assert!(m.uvs.iter().flatten().all(|x| x.is_finite() && *x >= 0.0));
+            let span = |k: usize| {
+                let (a, b) = m.uvs.iter().fold((f32::MAX, f32::MIN), |(a, b), uv| {
+                    (a.min(uv[k]), b.max(uv[k]))
+                });
+                b - a
+            };
+            // (Round the ring of a thin rod u spans only its half perimeter; along it, v spans
+            // its length.)
+            let (su, sv) = (span(0), span(1));
+            assert!(
+                su > 0.0 && sv > 0.0 && su.max(sv) > 0.2 * extent && su.max(sv) < 10.0 * extent,
+                "{what}: uv spans {su} x {sv} for a {extent} m mesh"
+            );
+        }
+    }
+}
+
+/// Shape figures of an object: height, width / height, depth / width (widest side first) and
+/// how much of its bounding box it fills.
+fn shape(name: &str) -> [f32; 4] {
+    let meshes = assets::builtin(name).unwrap();
+    let (lo, hi) = bounds(&meshes);
+    let s = hi - lo;
+    let volume: f32 = meshes
+        .iter()
+        .map(|m| assets::signed_volume(&m.positions, &m.indices))
+        .sum();
+    let (wide, narrow) = (s.x.max(s.y), s.x.min(s.y));
+    [s.z, wide / s.z, narrow / wide, volume / (s.x * s.y * s.z)]
+}
+
+#[test]
+fn the_objects_are_clearly_different_shapes_and_sizes() {
+    let names: Vec<&str> = REAL_SIZES.iter().map(|(n, _)| *n).collect();
+    let shapes: Vec<[f32; 4]> = names.iter().map(|n| shape(n)).collect();
+    for i in 0..names.len() {
+        for j in i + 1..names.len() {
+            let (a, b) = (shapes[i], shapes[j]);
+            // Differences: height and proportions as log ratios, fill as a fraction.
+            let d = [
+                (a[0] / b[0]).ln().abs(),
+                (a[1] / b[1]).ln().abs(),
+                (a[2] / b[2]).ln().abs(),
+                (a[3] - b[3]).abs() * 2.0,
+            ];
+            let largest = d.iter().copied().fold(0.0, f32::max);
+            assert!(
+                largest > 0.25,
+                "{} {a:?} and {} {b:?} are too alike: {d:?}",
+                names[i],
+                names[j]
+            );
+        }
+    }
+    // The library spans more than an order of magnitude in height.
+    let heights = shapes.iter().map(|s| s[0]);
+    let (lo, hi) = heights.fold((f32::MAX, 0.0f32), |(a, b), h| (a.min(h), b.max(h)));
+    assert!(hi / lo > 10.0, "heights {lo} .. {hi} m");
+}
+
+/// FNV-1a over every float and index of the meshes (bit patterns), in order.
+fn fingerprint(meshes: &[std::sync::Arc<Mesh>]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: [u8; 4]| {
+        for b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for m in meshes {
+        for v in m.positions.iter().chain(&m.normals).flatten() {
+            eat(v.to_bits().to_le_bytes());
+        }
+        for v in m.uvs.iter().flatten().chain(m.colors.iter().flatten()) {
+            eat(v.to_bits().to_le_bytes());
+        }
+        for i in &m.indices {
+            eat(i.to_le_bytes());
+        }
+        for v in m
+            .material
+            .base_color
+            .iter()
+            .chain([&m.material.roughness, &m.material.metallic])
+        {
+            eat(v.to_bits().to_le_bytes());
+        }
+    }
+    h
+}
+
+#[test]
+fn the_monkey_head_and_vase_keep_their_exact_bytes() {
+    // Recorded before the object library was added: existing datasets render these meshes, so
+    // any change to them (even a last-bit rounding) would change those datasets' bytes.
+    assert_eq!(
+        fingerprint(&assets::builtin("monkey-head").unwrap()),
+        MONKEY_FINGERPRINT
+    );
+    assert_eq!(
+        fingerprint(&assets::builtin("vase").unwrap()),
+        VASE_FINGERPRINT
+    );
+}
+
+const MONKEY_FINGERPRINT: u64 = 4086252080105675832;
+const VASE_FINGERPRINT: u64 = 15991101716124489341;
