@@ -143,3 +143,54 @@ fn export_into_a_file_path_is_a_clear_error() {
         "{stderr}"
     );
 }
+
+#[test]
+fn the_object_library_scene_shows_every_object() {
+    // The scene behind docs/images/object-library.png, rendered small with its documented camera:
+    // every object of the library is in view and not hidden behind another.
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/examples/object-library.json"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("view");
+    parallax_ok(&[
+        "render-view",
+        "--scene",
+        scene,
+        "--eye",
+        "0,-4.1,1.5",
+        "--look-at",
+        "0,0.5,0.62",
+        "--width",
+        "400",
+        "--height",
+        "200",
+        "--msaa",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let names: std::collections::BTreeMap<String, String> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("ids.json")).unwrap()).unwrap();
+    let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
+    let shown: Vec<&str> = BUILTIN_NAMES
+        .iter()
+        .filter(|n| {
+            scenes::assets::builtin_info(n).unwrap().sizing == scenes::assets::Sizing::RealSize
+        })
+        .copied()
+        .collect();
+    assert_eq!(shown.len(), 13);
+    for name in shown {
+        let id: u16 = names
+            .iter()
+            .find(|(_, v)| v.as_str() == name)
+            .unwrap_or_else(|| panic!("{name} is not in the scene"))
+            .0
+            .parse()
+            .unwrap();
+        let pixels = ids.pixels().filter(|p| p[0] == id).count();
+        assert!(pixels >= 20, "{name}: only {pixels} pixels in view");
+    }
+}

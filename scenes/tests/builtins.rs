@@ -292,7 +292,7 @@ fn export_glb_round_trips_through_the_gltf_loader() {
 
 /// The real-size objects and their full bounding-box extents (x, y, z) in metres, as documented
 /// in docs/scene-format.md.
-const REAL_SIZES: [(&str, [f32; 3]); 12] = [
+const REAL_SIZES: [(&str, [f32; 3]); 13] = [
     ("mug", [0.118, 0.082, 0.100]),
     ("bottle", [0.074, 0.074, 0.300]),
     ("chair", [0.440, 0.440, 0.900]),
@@ -305,6 +305,7 @@ const REAL_SIZES: [(&str, [f32; 3]); 12] = [
     ("bucket", [0.312, 0.312, 0.343]),
     ("barrel", [0.600, 0.600, 0.900]),
     ("book-stack", [0.300, 0.231, 0.140]),
+    ("toy-robot", [0.217, 0.093, 0.300]),
 ];
 
 #[test]

@@ -1,10 +1,10 @@
-//! Real-size prop built-ins: a traffic cone and a stack of books. Own frame: Z up, metres,
-//! standing on z = 0 with the footprint centred at the origin.
+//! Real-size prop built-ins: a traffic cone, a stack of books and a toy robot. Own frame: Z up,
+//! metres, standing on z = 0 with the footprint centred at the origin.
 
 use glam::{Mat4, Vec3};
 
 use super::merge;
-use super::solid::{block, lathe, lathe_ring, moved, paint, stand_on_floor};
+use super::solid::{block, lathe, lathe_ring, moved, paint, rod, stand_on_floor};
 use crate::model::Mesh;
 
 /// Traffic cone outer radius at height `z` (straight taper from 0.155 m to 0.028 m).
@@ -98,6 +98,79 @@ pub fn book_stack() -> Vec<Mesh> {
     }
     let mut parts = covers;
     parts.push(merge(&pages, paper));
+    stand_on_floor(&mut parts);
+    parts
+}
+
+/// A toy robot 0.30 m tall facing −Y: box legs, body and head, round arms, two eyes and an
+/// antenna: `[body and antenna ball, legs arms and head, eyes]`.
+pub fn toy_robot() -> Vec<Mesh> {
+    let red = paint([0.7, 0.08, 0.06], 0.4, 0.0);
+    let silver = paint([0.7, 0.72, 0.75], 0.3, 0.9);
+    let glow = paint([0.2, 0.8, 0.9], 0.2, 0.0);
+    let mut shell = vec![block(
+        Vec3::new(0.0, 0.0, 0.085),
+        Vec3::new(0.13, 0.08, 0.11),
+        0.01,
+        red.clone(),
+    )];
+    // Antenna ball: a small sphere on top of the antenna rod.
+    shell.push(lathe(
+        &(0..=10)
+            .map(|k| {
+                let a = std::f32::consts::PI * k as f32 / 10.0;
+                (0.01 * a.sin(), 0.29 - 0.01 * a.cos())
+            })
+            .collect::<Vec<_>>(),
+        16,
+        red.clone(),
+    ));
+    let mut metal = Vec::new();
+    for side in [-1.0, 1.0] {
+        metal.push(block(
+            Vec3::new(side * 0.035, 0.0, 0.0),
+            Vec3::new(0.04, 0.05, 0.095),
+            0.006,
+            silver.clone(),
+        ));
+        metal.push(rod(
+            Vec3::new(side * 0.075, 0.0, 0.175),
+            Vec3::new(side * 0.095, -0.012, 0.105),
+            0.014,
+            12,
+            silver.clone(),
+        ));
+    }
+    metal.push(block(
+        Vec3::new(0.0, 0.0, 0.195),
+        Vec3::new(0.1, 0.08, 0.075),
+        0.012,
+        silver.clone(),
+    ));
+    metal.push(rod(
+        Vec3::Z * 0.265,
+        Vec3::Z * 0.285,
+        0.004,
+        8,
+        silver.clone(),
+    ));
+    let eyes: Vec<Mesh> = [-1.0, 1.0]
+        .into_iter()
+        .map(|side| {
+            rod(
+                Vec3::new(side * 0.022, -0.034, 0.235),
+                Vec3::new(side * 0.022, -0.042, 0.235),
+                0.011,
+                16,
+                glow.clone(),
+            )
+        })
+        .collect();
+    let mut parts = vec![
+        merge(&shell, red),
+        merge(&metal, silver),
+        merge(&eyes, glow),
+    ];
     stand_on_floor(&mut parts);
     parts
 }
