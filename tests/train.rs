@@ -9,7 +9,7 @@ use common::{
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
-use toy_dataset::make_dataset;
+use toy_dataset::{Toy, make_dataset, make_toy_dataset};
 
 fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) -> Vec<&'a str> {
     let mut args = vec![
@@ -343,4 +343,343 @@ fn camera_axes_runs_also_report_world_axes() {
     assert!(report["per_axis"]["z"]["avg"].is_number(), "{report}");
     let table = ok(&["eval", "--run", s(&run), "--data", s(&data)]);
     assert!(table.contains("in world axes"), "{table}");
+}
+
+/// Train a tiny run that resizes every view to 32×24 (so datasets of other sizes evaluate), on
+/// toy pairs of `rig`.
+fn resizing_run(dir: &std::path::Path, name: &str, rig: &'static str) -> std::path::PathBuf {
+    let data = dir.join(format!("{name}-data"));
+    make_toy_dataset(
+        &data,
+        8,
+        0,
+        Toy {
+            rig: Some(rig),
+            ..Toy::default()
+        },
+    );
+    let model = dir.join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run = dir.join(name);
+    ok(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&run),
+        "--model",
+        s(&model),
+        "--epochs",
+        "2",
+        "--val-fraction",
+        "0",
+        "--quiet",
+        "--batch",
+        "4",
+        "--size",
+        "32x24",
+        "--layout",
+        "side-by-side",
+        "--colour",
+        "grey",
+    ]);
+    run
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+#[test]
+fn answers_outside_the_training_data_are_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = resizing_run(dir.path(), "run", "converged");
+    let config_path = run.join("config.json");
+    let mut config = json(&std::fs::read_to_string(&config_path).unwrap());
+    let t = &config["training_data"];
+    assert_eq!(t["distance_m"], serde_json::json!([2.0, 5.5]), "{t}");
+    assert_eq!(t["images"]["width_px"], serde_json::json!([32, 32]), "{t}");
+    assert_eq!(
+        t["images"]["intrinsics"]["fx_px"],
+        serde_json::json!([30.0, 30.0]),
+        "{t}"
+    );
+    assert_eq!(t["rigs"], serde_json::json!(["converged"]), "{t}");
+    assert_eq!(config["normalisation"]["log"], serde_json::json!([true]));
+
+    // The same camera at twice the size: a size note, no intrinsics warning.
+    let big = dir.path().join("big");
+    make_toy_dataset(
+        &big,
+        8,
+        0,
+        Toy {
+            width: 64,
+            height: 48,
+            rig: Some("converged"),
+            ..Toy::default()
+        },
+    );
+    let e = json(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&big),
+        "--json",
+    ]));
+    assert_eq!(e["count"], 8);
+    let kinds: Vec<&str> = e["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["image_size"], "{e}");
+    assert_eq!(
+        e["warnings"][0]["input"]["width_px"],
+        serde_json::json!([64, 64])
+    );
+    // Another aspect and a longer lens: both named, with their numbers.
+    let wide = dir.path().join("wide");
+    make_toy_dataset(
+        &wide,
+        8,
+        0,
+        Toy {
+            width: 48,
+            height: 24,
+            focal_factor: 2.0,
+            rig: Some("converged"),
+        },
+    );
+    let e = json(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&wide),
+        "--json",
+    ]));
+    let w = e["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 2, "{e}");
+    assert_eq!(w[0]["kind"], "aspect");
+    assert_eq!(
+        w[0]["message"],
+        "the evaluated data 48x24 (aspect 2.00) differs from the training data's 32x24 (aspect 1.33)"
+    );
+    assert_eq!(w[1]["kind"], "intrinsics");
+    // fx/width: 2 · 30 · 1.5 / 48 = 1.875 against 30 / 32 = 0.9375.
+    assert!(
+        w[1]["message"]
+            .as_str()
+            .unwrap()
+            .contains("fx/width 1.875 vs 0.938"),
+        "{e}"
+    );
+    assert_eq!(
+        w[1]["input"]["fx_per_width"],
+        serde_json::json!([1.875, 1.875])
+    );
+    let text = ok(&["eval", "--run", s(&run), "--data", s(&wide)]);
+    assert!(
+        text.contains("warning: the evaluated data 48x24 (aspect 2.00) differs"),
+        "{text}"
+    );
+    assert!(
+        text.contains("warning: the evaluated data's camera intrinsics differ"),
+        "{text}"
+    );
+
+    // A training range no prediction falls in: every answer is flagged, in eval and predict.
+    config["training_data"]["distance_m"] = serde_json::json!([10.0, 20.0]);
+    std::fs::write(&config_path, config.to_string()).unwrap();
+    let data = dir.path().join("run-data");
+    let e = json(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&data),
+        "--json",
+    ]));
+    let o = &e["outside_training_range"];
+    assert_eq!(
+        (
+            o["count"].as_u64(),
+            o["below"].as_u64(),
+            o["above"].as_u64(),
+            o["of"].as_u64()
+        ),
+        (Some(8), Some(8), Some(0), Some(8)),
+        "{e}"
+    );
+    assert_eq!(o["training_distance_m"], serde_json::json!([10.0, 20.0]));
+    let text = ok(&["eval", "--run", s(&run), "--data", s(&data)]);
+    assert!(text.contains("warning: 8 of 8 predictions (100.0 %) are outside the training data's distance range 10.00–20.00 m (8 below, 0 above)"), "{text}");
+    let left = data.join("images/000001_1.png");
+    let right = data.join("images/000001_2.png");
+    let p = json(&ok(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&left),
+        "--right",
+        s(&right),
+        "--json",
+    ]));
+    let d = p["distance_m"].as_f64().unwrap();
+    assert!(d > 0.0, "{p}");
+    assert_eq!(p["warnings"][0]["kind"], "outside_training_range", "{p}");
+    assert_eq!(p["warnings"][0]["input"].as_f64(), Some(d));
+    let text = ok(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&left),
+        "--right",
+        s(&right),
+    ]);
+    assert!(text.contains(&format!("warning: the predicted distance {d:.3} m is outside the training data's distance range 10.00–20.00 m")), "{text}");
+    // A photo pair of another aspect, with its intrinsics given: both differences named.
+    let (wl, wr) = (
+        wide.join("images/000001_1.png"),
+        wide.join("images/000001_2.png"),
+    );
+    let p = json(&ok(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&wl),
+        "--right",
+        s(&wr),
+        "--json",
+        "--K",
+        "90,90,24,12",
+        "--dist",
+        "0,0,0,0",
+    ]));
+    let kinds: Vec<&str> = p["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["outside_training_range", "aspect", "intrinsics"],
+        "{p}"
+    );
+    assert_eq!(
+        p["warnings"][1]["message"],
+        "input (after the photo steps) 48x24 (aspect 2.00) differs from the training data's 32x24 (aspect 1.33)"
+    );
+    assert!(
+        p["warnings"][2]["message"]
+            .as_str()
+            .unwrap()
+            .contains("fx/width 1.875 vs 0.938"),
+        "{p}"
+    );
+}
+
+#[test]
+fn a_run_refuses_pairs_of_a_rig_it_was_not_trained_on() {
+    let dir = tempfile::tempdir().unwrap();
+    for (trained, other) in [("converged", "parallel"), ("parallel", "converged")] {
+        let run = resizing_run(dir.path(), trained, trained);
+        let foreign = dir.path().join(format!("{other}-pairs"));
+        if !foreign.exists() {
+            make_toy_dataset(
+                &foreign,
+                4,
+                0,
+                Toy {
+                    rig: Some(other),
+                    ..Toy::default()
+                },
+            );
+        }
+        let e = fails(&["eval", "--run", s(&run), "--data", s(&foreign)]);
+        assert!(
+            e.contains(&format!(
+                "is of the {other} rig, but the run was trained on the {trained} rig only"
+            )),
+            "{e}"
+        );
+        let (l, r) = (
+            foreign.join("images/000000_1.png"),
+            foreign.join("images/000000_2.png"),
+        );
+        let e = fails(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--left",
+            s(&l),
+            "--right",
+            s(&r),
+            "--rig",
+            other,
+        ]);
+        assert!(
+            e.contains(&format!("--rig {other}"))
+                && e.contains(&format!("trained on the {trained} rig only")),
+            "{e}"
+        );
+        // Its own rig (given or by default) is answered.
+        ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--left",
+            s(&l),
+            "--right",
+            s(&r),
+            "--rig",
+            trained,
+        ]);
+        ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--left",
+            s(&l),
+            "--right",
+            s(&r),
+        ]);
+        ok(&[
+            "eval",
+            "--run",
+            s(&run),
+            "--data",
+            s(&dir.path().join(format!("{trained}-data"))),
+        ]);
+    }
+    // An old run (no record of its rig) answers for any rig, as before.
+    let run = dir.path().join("converged");
+    let path = run.join("config.json");
+    let mut config = json(&std::fs::read_to_string(&path).unwrap());
+    config.as_object_mut().unwrap().remove("training_data");
+    config["normalisation"]
+        .as_object_mut()
+        .unwrap()
+        .remove("log");
+    std::fs::write(&path, config.to_string()).unwrap();
+    let foreign = dir.path().join("parallel-pairs");
+    let e = json(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&foreign),
+        "--json",
+    ]));
+    assert!(
+        e["outside_training_range"].is_null() && e["warnings"] == serde_json::json!([]),
+        "{e}"
+    );
 }

@@ -87,6 +87,16 @@ pub struct PairLabel {
     pub cameras: [CameraLabel; 2],
     /// Distance from camera 2 to the target, metres.
     pub distance_m: f64,
+    /// The camera rig (absent in labels written before the rig was recorded).
+    #[serde(default)]
+    pub rig: Option<RigKindLabel>,
+}
+
+/// The kind of the camera rig of a pair (`rig.kind` of the label).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+pub struct RigKindLabel {
+    /// `converged`, `parallel` or `calibration`.
+    pub kind: String,
 }
 
 #[derive(Deserialize)]

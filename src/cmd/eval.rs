@@ -40,9 +40,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         prefetch: 4,
     };
     if let Some(key) = &args.by {
-        let report = trained
+        let evaluation = trained
             .evaluate_by(&args.data, key, loader)
             .with_context(|| format!("evaluation by {key:?} failed"))?;
+        let report = &evaluation.report;
         let plot = args
             .plot
             .clone()
@@ -52,25 +53,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 format!("cannot create the folder {} for --plot", parent.display())
             })?;
         }
-        trainer::plot::plot_grouped(&plot, &report)
+        trainer::plot::plot_grouped(&plot, report)
             .with_context(|| format!("cannot write the plot {}", plot.display()))?;
         if args.json {
-            let mut value = serde_json::to_value(&report)?;
+            let mut value = serde_json::to_value(&evaluation)?;
             value["plot"] = serde_json::Value::String(plot.display().to_string());
             println!("{value}");
         } else {
             print!("{}", report.table());
             println!("\nplot: {}", plot.display());
+            print!("{}", evaluation.notes());
         }
         return Ok(());
     }
-    let report = trained
+    let evaluation = trained
         .evaluate(&args.data, loader)
         .context("evaluation failed")?;
     if args.json {
-        println!("{}", serde_json::to_string(&report)?);
+        println!("{}", serde_json::to_string(&evaluation)?);
     } else {
-        print!("{}", report.table());
+        print!("{}", evaluation.report.table());
+        print!("{}", evaluation.notes());
     }
     Ok(())
 }

@@ -20,6 +20,10 @@ pub struct Args {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// The rig the two photos come from (default: the rig the run was trained on). A rig the
+    /// run was not trained on is refused.
+    #[arg(long, value_parser = ["converged", "parallel"])]
+    pub rig: Option<String>,
     #[command(flatten)]
     pub photo: super::prep::PhotoArgs,
 }
@@ -28,6 +32,9 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let trained = Trained::load(&args.run)
         .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    trained
+        .check_rig(args.rig.as_deref())
+        .context("the run cannot answer for this pair")?;
     let steps = args.photo.steps()?;
     let p = if steps.is_identity() {
         trained.predict(&args.left, &args.right)
@@ -50,6 +57,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("distance from camera 2: {:.3} m", p.distance_m);
         if let (Some([x, y, z]), Some(frame)) = (p.xyz_m, p.frame) {
             println!("x {x:.3} m  y {y:.3} m  z {z:.3} m  ({frame} axes)");
+        }
+        for w in &p.warnings {
+            println!("warning: {}", w.message);
         }
     }
     Ok(())

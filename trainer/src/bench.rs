@@ -1,20 +1,22 @@
-//! Throughput of the thesis networks on this machine (train step and inference, batch 20).
+//! Throughput of the thesis networks on this machine (train step and inference, batch 20), on
+//! deterministic data that the PyTorch twin (`trainer/benches/torch_twin.py`) makes the same
+//! way, and the description of each network's parameters the twin is checked against.
 
 use std::time::Instant;
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
-use burn::tensor::{Distribution, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
 use serde::Serialize;
 
 use crate::Result;
-use crate::loss::Loss;
-use crate::model::{ModelSpec, Net};
+use crate::loss::{Loss, ToMetres};
+use crate::model::{Activation, MapLayer, ModelSpec, Net, VecLayer};
 use crate::optim::OptimSpec;
 use crate::train::{infer_device, train_device};
 
 /// Samples per second of one network.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct Throughput {
     /// Forward + backward + SGD step.
     pub train_samples_per_s: f64,
@@ -22,8 +24,106 @@ pub struct Throughput {
     pub infer_samples_per_s: f64,
 }
 
-/// Measure a preset on random inputs of `[c, h, w]` with `outputs` targets: `warmup` untimed
-/// then `iters` timed batches of `batch`. Image decoding is not included.
+/// The PyTorch twin: builds a network from the same model config and times it the same way.
+pub const TORCH_TWIN_PY: &str = include_str!("../benches/torch_twin.py");
+
+/// Distinct batches of deterministic data, cycled through.
+pub const DATA_BATCHES: usize = 4;
+
+/// `n` values in `[0, 1)`: the murmur3 finaliser of `i · 0x9E3779B1 + seed · 0x632BE5AB`
+/// (mod 2³²), its top 24 bits over 2²⁴. The twin computes the same values.
+pub fn hashed_uniform(seed: u32, n: usize) -> Vec<f32> {
+    (0..n as u32)
+        .map(|i| {
+            let mut h = i
+                .wrapping_mul(0x9E37_79B1)
+                .wrapping_add(seed.wrapping_mul(0x632B_E5AB));
+            h ^= h >> 16;
+            h = h.wrapping_mul(0x85EB_CA6B);
+            h ^= h >> 13;
+            h = h.wrapping_mul(0xC2B2_AE35);
+            h ^= h >> 16;
+            (h >> 8) as f32 / (1u32 << 24) as f32
+        })
+        .collect()
+}
+
+/// Batch `k` of a network's data: inputs (`batch × c × h × w`, NCHW) from seed `1000 + 2k`,
+/// targets (`batch × outputs`) from seed `1001 + 2k`, mapped to `[−1, 1)` unless the output is a
+/// sigmoid.
+pub fn data_batch(
+    spec: &ModelSpec,
+    input: [usize; 3],
+    outputs: usize,
+    batch: usize,
+    k: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let [c, h, w] = input;
+    let x = hashed_uniform(1000 + 2 * k as u32, batch * c * h * w);
+    let mut y = hashed_uniform(1001 + 2 * k as u32, batch * outputs);
+    if spec.output_activation != Activation::Sigmoid {
+        y.iter_mut().for_each(|v| *v = *v * 2.0 - 1.0);
+    }
+    (x, y)
+}
+
+/// One parameterised layer: kind, parameter count and weight shape in PyTorch's layout
+/// (`[out, in, k, k]` convolutions, `[out, in]` dense layers, `[channels]` batch norm).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct LayerParams {
+    /// `conv`, `batch_norm` or `dense`.
+    pub kind: String,
+    /// Trainable parameters (weights and biases; batch norm's scale and shift).
+    pub params: usize,
+    /// The weight's shape.
+    pub weight_shape: Vec<usize>,
+}
+
+/// The parameterised layers of a preset built for `input` and `outputs`, in order.
+pub fn describe(preset: &str, input: [usize; 3], outputs: usize) -> Result<Vec<LayerParams>> {
+    let net = ModelSpec::preset(preset)?.build(input, outputs, &Device::flex())?;
+    Ok(layer_params(&net))
+}
+
+/// The parameterised layers of a network, in order (see [`LayerParams`]).
+pub fn layer_params(net: &Net) -> Vec<LayerParams> {
+    let mut out = Vec::new();
+    for layer in &net.features {
+        if let MapLayer::Conv(b) = layer {
+            out.push(LayerParams {
+                kind: "conv".into(),
+                params: b.conv.num_params(),
+                weight_shape: b.conv.weight.val().dims().to_vec(),
+            });
+            if let Some(n) = &b.norm {
+                // Scale and shift only: burn's `num_params` also counts the running mean and
+                // variance, which PyTorch keeps as buffers, not parameters.
+                let channels = n.gamma.val().dims()[0];
+                out.push(LayerParams {
+                    kind: "batch_norm".into(),
+                    params: channels + n.beta.val().dims()[0],
+                    weight_shape: n.gamma.val().dims().to_vec(),
+                });
+            }
+        }
+    }
+    for layer in &net.head {
+        if let VecLayer::Dense(b) = layer {
+            // burn keeps dense weights as [in, out]; PyTorch as [out, in].
+            let [i, o] = b.linear.weight.val().dims();
+            out.push(LayerParams {
+                kind: "dense".into(),
+                params: b.linear.num_params(),
+                weight_shape: vec![o, i],
+            });
+        }
+    }
+    out
+}
+
+/// Measure a preset on the deterministic data of `[c, h, w]` with `outputs` targets ([`data_batch`],
+/// [`DATA_BATCHES`] batches cycled): `warmup` untimed then `iters` timed batches of `batch`.
+/// Image decoding is not included.
 pub fn measure(
     preset: &str,
     input: [usize; 3],
@@ -43,44 +143,116 @@ pub fn measure(
     }
     .build();
     let [c, h, w] = input;
-    let x = Tensor::<4>::random([batch, c, h, w], Distribution::Default, &device);
-    let y = Tensor::<2>::random([batch, outputs], Distribution::Default, &device);
-    let ones = Tensor::<2>::ones([1, outputs], &device);
-    let zeros = Tensor::<2>::zeros([1, outputs], &device);
-    let mut step = |net: Net| {
-        let loss = Loss::Mse.compute(
-            net.forward(x.clone()),
-            y.clone(),
-            ones.clone(),
-            zeros.clone(),
-        );
+    let data: Vec<(Vec<f32>, Vec<f32>)> = (0..DATA_BATCHES)
+        .map(|k| data_batch(&spec, input, outputs, batch, k))
+        .collect();
+    let tensors = |device: &Device| -> Vec<(Tensor<4>, Tensor<2>)> {
+        data.iter()
+            .map(|(x, y)| {
+                (
+                    Tensor::<4>::from_data(TensorData::new(x.clone(), [batch, c, h, w]), device),
+                    Tensor::<2>::from_data(TensorData::new(y.clone(), [batch, outputs]), device),
+                )
+            })
+            .collect()
+    };
+    let batches = tensors(&device);
+    let raw = ToMetres::identity(outputs, &device);
+    let mut step = |net: Net, i: usize| {
+        let (x, y) = &batches[i % DATA_BATCHES];
+        let loss = Loss::Mse.compute(net.forward(x.clone()), y.clone(), &raw);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         let net = optim.step(0.001, net, grads);
         let _ = loss.into_scalar::<f32>();
         net
     };
-    for _ in 0..warmup {
-        net = step(net);
+    for i in 0..warmup {
+        net = step(net, i);
     }
     let t = Instant::now();
-    for _ in 0..iters {
-        net = step(net);
+    for i in 0..iters {
+        net = step(net, i);
     }
     let train = (iters * batch) as f64 / t.elapsed().as_secs_f64();
 
     let plain = infer_device();
     let valid = net.valid();
-    let xi = Tensor::<4>::random([batch, c, h, w], Distribution::Default, &plain);
-    for _ in 0..warmup {
-        let _ = valid.forward(xi.clone()).into_data();
+    let inputs = tensors(&plain);
+    for i in 0..warmup {
+        let _ = valid
+            .forward(inputs[i % DATA_BATCHES].0.clone())
+            .into_data();
     }
     let t = Instant::now();
-    for _ in 0..iters {
-        let _ = valid.forward(xi.clone()).into_data();
+    for i in 0..iters {
+        let _ = valid
+            .forward(inputs[i % DATA_BATCHES].0.clone())
+            .into_data();
     }
     let infer = (iters * batch) as f64 / t.elapsed().as_secs_f64();
     Ok(Throughput {
         train_samples_per_s: train,
         infer_samples_per_s: infer,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hashed_data_matches_the_twins_definition() {
+        // murmur3 finaliser of 0 is 0; of seed·0x632BE5AB for i = 0 by hand below.
+        let v = hashed_uniform(0, 2);
+        assert_eq!(v[0], 0.0);
+        let mut h: u32 = 0x9E37_79B1;
+        h ^= h >> 16;
+        h = h.wrapping_mul(0x85EB_CA6B);
+        h ^= h >> 13;
+        h = h.wrapping_mul(0xC2B2_AE35);
+        h ^= h >> 16;
+        assert_eq!(v[1], (h >> 8) as f32 / 16_777_216.0);
+        assert!(
+            hashed_uniform(1000, 10_000)
+                .iter()
+                .all(|x| (0.0..1.0).contains(x))
+        );
+        // Linear outputs get targets in [−1, 1), sigmoid ones in [0, 1).
+        let b = ModelSpec::preset("thesis-b").unwrap();
+        let (_, y) = data_batch(&b, [3, 48, 128], 3, 20, 1);
+        assert!(y.iter().any(|&v| v < 0.0) && y.iter().all(|v| (-1.0..1.0).contains(v)));
+        let a = ModelSpec::preset("thesis-a").unwrap();
+        let (x, y) = data_batch(&a, [1, 48, 128], 1, 20, 0);
+        assert_eq!(x.len(), 20 * 48 * 128);
+        assert!(y.iter().all(|v| (0.0..1.0).contains(v)));
+    }
+
+    #[test]
+    fn parameter_counts_of_the_benchmarked_networks() {
+        let count = |layers: &[LayerParams]| layers.iter().map(|l| l.params).sum::<usize>();
+        let a = describe("thesis-a", [1, 48, 128], 1).unwrap();
+        let shapes: Vec<_> = a.iter().map(|l| l.weight_shape.clone()).collect();
+        assert_eq!(
+            shapes,
+            [vec![32, 1, 5, 5], vec![64, 32, 5, 5], vec![1, 64 * 12 * 32]]
+        );
+        assert_eq!(count(&a), 832 + 51_264 + 24_577);
+        let b = describe("thesis-b", [3, 48, 128], 3).unwrap();
+        assert_eq!(count(&b), 2_432 + 51_264 + 102_464 + (64 * 6 * 16 + 1) * 3);
+        // parallax on 2×48×64: convs 2→32, 32→32, 32→64, 64→64, 64→128, 128→128 (3×3, each with
+        // batch norm: 2 per channel), pooled to 128×3×4, dense 1536→128, output 128→1.
+        let p = describe("parallax", [2, 48, 64], 1).unwrap();
+        let conv = |i: usize, o: usize| i * o * 9 + o;
+        let convs = conv(2, 32)
+            + conv(32, 32)
+            + conv(32, 64)
+            + conv(64, 64)
+            + conv(64, 128)
+            + conv(128, 128);
+        let norms = 2 * (32 + 32 + 64 + 64 + 128 + 128);
+        assert_eq!(count(&p), convs + norms + (128 * 3 * 4 * 128 + 128) + 129);
+        let kinds: Vec<&str> = p.iter().map(|l| l.kind.as_str()).collect();
+        assert_eq!(kinds.iter().filter(|k| **k == "batch_norm").count(), 6);
+        assert_eq!(p.last().unwrap().weight_shape, vec![1, 128]);
+    }
 }

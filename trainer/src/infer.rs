@@ -8,6 +8,7 @@ use burn::tensor::{Tensor, TensorData};
 use dataset::prep::photo::PhotoSteps;
 use serde::Serialize;
 
+use crate::domain::{self, ImageFacts, OutsideRange, Warning};
 use crate::group::{self, GroupedReport};
 use crate::loader::{self, LoaderConfig};
 use crate::metrics::{Report, per_axis};
@@ -36,6 +37,39 @@ pub struct Prediction {
     /// `"world"` or `"camera2"` for x, y, z runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frame: Option<&'static str>,
+    /// What about this pair or answer the training data did not cover (a distance outside its
+    /// range, another image size, aspect or camera); empty for runs without a record of their
+    /// training data.
+    pub warnings: Vec<Warning>,
+}
+
+/// `eval`'s answer: the error report plus what the evaluated data has that the training data
+/// did not.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation<R> {
+    /// The errors ([`Report`] or [`GroupedReport`]); its fields sit at the top level of the
+    /// JSON.
+    #[serde(flatten)]
+    pub report: R,
+    /// Predictions outside the training data's distance range (`None` for old runs).
+    pub outside_training_range: Option<OutsideRange>,
+    /// Differences between the evaluated data's images and cameras and the training data's.
+    pub warnings: Vec<Warning>,
+}
+
+impl<R> Evaluation<R> {
+    /// The lines `eval` prints after its table: the distance-range count and the warnings.
+    pub fn notes(&self) -> String {
+        let mut s = String::new();
+        if let Some(o) = &self.outside_training_range {
+            let lead = if o.count > 0 { "warning: " } else { "" };
+            s += &format!("{lead}{}\n", o.message);
+        }
+        for w in &self.warnings {
+            s += &format!("warning: {}\n", w.message);
+        }
+        s
+    }
 }
 
 impl Trained {
@@ -61,6 +95,15 @@ impl Trained {
         steps: &PhotoSteps,
     ) -> Result<Prediction> {
         let [a, b] = steps.load_pair(first, second)?;
+        // The camera of the image the steps made, when the photo steps know it (undistortion
+        // with --lens, --K or --calibration).
+        let k = match image::image_dimensions(first) {
+            Ok((w, h)) => steps
+                .output_intrinsics(w, h)?
+                .map(|k| [k.fx, k.fy, k.cx, k.cy]),
+            Err(_) => None,
+        };
+        let facts = ImageFacts::single(a.width(), a.height(), k);
         let prep = &self.config.setup.prep;
         let named = |path: &Path, e: dataset::Error| match e {
             dataset::Error::InvalidArgument(message) => dataset::Error::Image {
@@ -88,7 +131,62 @@ impl Trained {
                 x.len()
             )));
         }
-        self.predict_input(x)
+        let mut p = self.predict_input(x)?;
+        if let Some(t) = &self.config.training_data {
+            let what = if steps.is_identity() {
+                "input"
+            } else {
+                "input (after the photo steps)"
+            };
+            p.warnings.extend(t.images.differences(&facts, what));
+        }
+        Ok(p)
+    }
+
+    /// The rig a pair to predict comes from: `rig` as given, else the run's only training rig.
+    /// Refuses a rig the run was not trained on; runs without a record accept any.
+    pub fn check_rig(&self, rig: Option<&str>) -> Result<Option<String>> {
+        let Some(t) = &self.config.training_data else {
+            return Ok(rig.map(str::to_string));
+        };
+        match rig {
+            Some(r) => {
+                t.check_rigs(&[r.to_string()], &format!("this pair (--rig {r})"))?;
+                Ok(Some(r.to_string()))
+            }
+            None => Ok(match t.rigs.as_slice() {
+                [only] => Some(only.clone()),
+                _ => None,
+            }),
+        }
+    }
+
+    /// Check evaluation pairs against the training data before predicting them: refuse pairs of
+    /// a rig the run was not trained on, list differing image sizes, aspects and intrinsics.
+    fn check_data(
+        &self,
+        data: &[PathBuf],
+        pairs: &[dataset::reader::PairEntry],
+    ) -> Result<Vec<Warning>> {
+        let Some(t) = &self.config.training_data else {
+            return Ok(Vec::new());
+        };
+        let survey = domain::survey(pairs)?;
+        let names: Vec<String> = data.iter().map(|d| d.display().to_string()).collect();
+        t.check_rigs(&survey.rigs, &format!("--data {}", names.join(" ")))?;
+        Ok(match &survey.images {
+            Some(images) => t.images.differences(images, "the evaluated data"),
+            None => Vec::new(),
+        })
+    }
+
+    fn outside_range(&self, preds: &[Vec<f64>]) -> Option<OutsideRange> {
+        let t = self.config.training_data.as_ref()?;
+        let distances: Vec<f64> = preds
+            .iter()
+            .map(|p| p.iter().map(|v| v * v).sum::<f64>().sqrt())
+            .collect();
+        Some(t.outside_range(&distances))
     }
 
     /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`).
@@ -109,11 +207,12 @@ impl Trained {
             .try_into_vec::<f32>()
             .map_err(|e| Error::Invalid(format!("reading the prediction failed: {e:?}")))?;
         let v = self.config.normalisation.denormalise(&out);
-        Ok(match self.config.setup.target {
+        let mut p = match self.config.setup.target {
             Target::Distance => Prediction {
                 distance_m: v[0],
                 xyz_m: None,
                 frame: None,
+                warnings: Vec::new(),
             },
             t => Prediction {
                 distance_m: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
@@ -123,13 +222,20 @@ impl Trained {
                 } else {
                     "camera2"
                 }),
+                warnings: Vec::new(),
             },
-        })
+        };
+        if let Some(t) = &self.config.training_data {
+            p.warnings.extend(t.distance_warning(p.distance_m));
+        }
+        Ok(p)
     }
 
-    /// Evaluate on every pair of the given datasets.
-    pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Report> {
+    /// Evaluate on every pair of the given datasets. Pairs of a rig the run was not trained on
+    /// are refused before any prediction.
+    pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Evaluation<Report>> {
         let pairs = dataset::reader::list_pairs_all(data)?;
+        let warnings = self.check_data(data, &pairs)?;
         let target = self.config.setup.target;
         let samples = Arc::new(loader::samples(pairs, target)?);
         let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
@@ -145,7 +251,11 @@ impl Trained {
             }
             report.per_axis_world = Some(per_axis(&world_preds, &world_truths));
         }
-        Ok(report)
+        Ok(Evaluation {
+            report,
+            outside_training_range: self.outside_range(&preds),
+            warnings,
+        })
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
@@ -156,9 +266,10 @@ impl Trained {
         data: &[PathBuf],
         key: &str,
         loader: LoaderConfig,
-    ) -> Result<GroupedReport> {
+    ) -> Result<Evaluation<GroupedReport>> {
         group::check_key(key)?;
         let pairs = dataset::reader::list_pairs_all(data)?;
+        let warnings = self.check_data(data, &pairs)?;
         let values = pairs
             .iter()
             .map(|p| group::read_value(&p.label, key))
@@ -166,12 +277,10 @@ impl Trained {
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
         let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
         let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
-        Ok(GroupedReport::compute(
-            self.config.setup.target,
-            key,
-            &values,
-            &preds,
-            &truths,
-        ))
+        Ok(Evaluation {
+            report: GroupedReport::compute(self.config.setup.target, key, &values, &preds, &truths),
+            outside_training_range: self.outside_range(&preds),
+            warnings,
+        })
     }
 }

@@ -4,6 +4,7 @@
 
 mod batch_parallel;
 pub mod bench;
+pub mod domain;
 pub mod error;
 pub mod fast_conv;
 pub mod fast_pool;

@@ -75,6 +75,11 @@ pub struct RunConfig {
     pub normalisation: Normalisation,
     /// Training pairs and validation pairs.
     pub counts: [usize; 2],
+    /// What the training pairs looked like (distances, image sizes, intrinsics, rigs), for
+    /// `eval` and `predict` to flag inputs unlike them. Absent in runs trained before it was
+    /// recorded: nothing is checked, as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training_data: Option<crate::domain::TrainingData>,
 }
 
 /// Progress saved with a checkpoint.

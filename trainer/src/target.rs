@@ -69,17 +69,71 @@ pub fn camera2_to_world(label: &PairLabel, path: &std::path::Path, v: &[f64]) ->
     }))
 }
 
-/// Smallest normalisation scale, metres.
+/// Smallest normalisation scale, metres (or, for outputs in log space, natural-log units: 1 %).
 const MIN_SCALE_M: f64 = 0.01;
 
-/// Affine per-output normalisation `normalised = (metres − offset) / scale`, chosen from the
-/// training set so that targets sit well inside the output activation's range.
+/// Values below this (metres) count as this before a logarithm is taken: 1 mm.
+const LOG_FLOOR_M: f64 = 1e-3;
+
+/// Bounds of the exponent of a log-space output (metres = e^(offset + scale·y)): keeps e^… finite
+/// and > 0 in `f32` and `f64` however far the network's output is driven (e^−50 ≈ 2·10⁻²² m).
+pub const LOG_EXPONENT_LIMIT: f64 = 50.0;
+
+impl Target {
+    /// Per output: whether the quantity is positive whatever the scene — the distance, and the
+    /// forward component z of camera axes (a target the camera sees is in front of it). Such
+    /// outputs are parameterised so that no network output can make them ≤ 0 (see
+    /// [`Normalisation::fit`]). World-axes offsets have no sign of their own.
+    pub fn positive_outputs(self) -> Vec<bool> {
+        match self {
+            Target::Distance => vec![true],
+            Target::XyzWorld => vec![false; 3],
+            Target::XyzCamera => vec![false, false, true],
+        }
+    }
+}
+
+/// Per-output normalisation. Affine outputs: `normalised = (metres − offset) / scale`. Log-space
+/// outputs (`log[i]`): `normalised = (ln metres − offset) / scale`, i.e. the network predicts the
+/// normalised logarithm and `metres = e^(offset + scale·y)` is > 0 for every output `y`, and
+/// squared errors of `y` are relative errors (as MAPE is). Chosen from the training set so that
+/// targets sit well inside the output activation's range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Normalisation {
-    /// Subtracted first, metres.
+    /// Subtracted first, metres (log-space outputs: natural-log units of metres).
     pub offset: Vec<f64>,
-    /// Divided by next, metres.
+    /// Divided by next, metres (log-space outputs: natural-log units).
     pub scale: Vec<f64>,
+    /// Per output: whether it is parameterised in log space. Absent in runs trained before this
+    /// existed: every output affine, exactly as they were trained.
+    #[serde(default)]
+    pub log: Vec<bool>,
+}
+
+/// `(offset, scale)` mapping `values` into the activation's range (see [`Normalisation::fit`]).
+fn affine_fit(values: &[f64], (lo, hi): (f64, f64)) -> (f64, f64) {
+    let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let std = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    // Never divide by less than a centimetre: a target that is constant up to float
+    // noise (x, y in camera axes when the cameras aim at the target) would otherwise be
+    // blown up into noise the loss chases.
+    let spread = (max - min).max(MIN_SCALE_M);
+    match (lo.is_finite(), hi.is_finite()) {
+        (true, true) => {
+            // [min, max] → [lo + 5 %, hi − 5 %] of the range.
+            let s = spread / (0.9 * (hi - lo));
+            (min - (lo + 0.05 * (hi - lo)) * s, s)
+        }
+        (true, false) => {
+            // [min, max] → [lo + 0.1·…, lo + 1]: stays clear of the floor.
+            let s = spread / 0.9;
+            (min - (lo + 0.1) * s, s)
+        }
+        _ => (mean, std.max(MIN_SCALE_M)),
+    }
 }
 
 impl Normalisation {
@@ -87,43 +141,48 @@ impl Normalisation {
     /// layer with this activation. Bounded activations get min–max scaling into the inner 90 %
     /// of their range (so the thesis's sigmoid saturation cannot happen); one-sided ones into
     /// `[0.1, 1]`; linear outputs get mean/standard deviation.
-    pub fn fit(targets: &[Vec<f64>], outputs: usize, activation: Activation) -> Result<Self> {
+    ///
+    /// An output marked in `positive` (see [`Target::positive_outputs`]) whose affine map could
+    /// reach 0 m or less — always for a linear output, for the others when the activation's
+    /// floor maps below 0 m — is fitted in log space instead, so it is > 0 by construction.
+    pub fn fit(
+        targets: &[Vec<f64>],
+        outputs: usize,
+        activation: Activation,
+        positive: &[bool],
+    ) -> Result<Self> {
         if targets.is_empty() {
             return Err(Error::Invalid(
                 "no training samples to normalise targets".into(),
             ));
         }
-        let (lo, hi) = activation.range();
+        let range = activation.range();
         let mut offset = Vec::with_capacity(outputs);
         let mut scale = Vec::with_capacity(outputs);
+        let mut log = Vec::with_capacity(outputs);
         for k in 0..outputs {
-            let col = targets.iter().map(|t| t[k]);
-            let min = col.clone().fold(f64::INFINITY, f64::min);
-            let max = col.clone().fold(f64::NEG_INFINITY, f64::max);
-            let n = targets.len() as f64;
-            let mean = col.clone().sum::<f64>() / n;
-            let std = (col.map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-            // Never divide by less than a centimetre: a target that is constant up to float
-            // noise (x, y in camera axes when the cameras aim at the target) would otherwise be
-            // blown up into noise the loss chases.
-            let spread = (max - min).max(MIN_SCALE_M);
-            let (o, s) = match (lo.is_finite(), hi.is_finite()) {
-                (true, true) => {
-                    // [min, max] → [lo + 5 %, hi − 5 %] of the range.
-                    let s = spread / (0.9 * (hi - lo));
-                    (min - (lo + 0.05 * (hi - lo)) * s, s)
-                }
-                (true, false) => {
-                    // [min, max] → [lo + 0.1·…, lo + 1]: stays clear of the floor.
-                    let s = spread / 0.9;
-                    (min - (lo + 0.1) * s, s)
-                }
-                _ => (mean, std.max(MIN_SCALE_M)),
-            };
-            offset.push(o);
-            scale.push(s);
+            let col: Vec<f64> = targets.iter().map(|t| t[k]).collect();
+            let (o, s) = affine_fit(&col, range);
+            // The smallest value the affine map can give: −∞ for a linear output.
+            let floor_positive = o + range.0 * s > 0.0;
+            if positive.get(k).copied().unwrap_or(false) && !floor_positive {
+                let logs: Vec<f64> = col.iter().map(|v| v.max(LOG_FLOOR_M).ln()).collect();
+                let (o, s) = affine_fit(&logs, range);
+                offset.push(o);
+                scale.push(s);
+                log.push(true);
+            } else {
+                offset.push(o);
+                scale.push(s);
+                log.push(false);
+            }
         }
-        Ok(Self { offset, scale })
+        Ok(Self { offset, scale, log })
+    }
+
+    /// Whether output `i` is in log space.
+    pub fn is_log(&self, i: usize) -> bool {
+        !self.log.is_empty() && self.log[i % self.log.len()]
     }
 
     /// Metres to normalised.
@@ -131,7 +190,12 @@ impl Normalisation {
         metres
             .iter()
             .enumerate()
-            .map(|(i, v)| {
+            .map(|(i, &v)| {
+                let v = if self.is_log(i) {
+                    v.max(LOG_FLOOR_M).ln()
+                } else {
+                    v
+                };
                 ((v - self.offset[i % self.offset.len()]) / self.scale[i % self.scale.len()]) as f32
             })
             .collect()
@@ -143,7 +207,13 @@ impl Normalisation {
             .iter()
             .enumerate()
             .map(|(i, &v)| {
-                v as f64 * self.scale[i % self.scale.len()] + self.offset[i % self.offset.len()]
+                let a = v as f64 * self.scale[i % self.scale.len()]
+                    + self.offset[i % self.offset.len()];
+                if self.is_log(i) {
+                    a.clamp(-LOG_EXPONENT_LIMIT, LOG_EXPONENT_LIMIT).exp()
+                } else {
+                    a
+                }
             })
             .collect()
     }
@@ -184,7 +254,7 @@ mod tests {
     #[test]
     fn sigmoid_targets_stay_inside_the_range() {
         let t: Vec<Vec<f64>> = [2.0, 4.0, 10.0].iter().map(|&v| vec![v]).collect();
-        let n = Normalisation::fit(&t, 1, Activation::Sigmoid).unwrap();
+        let n = Normalisation::fit(&t, 1, Activation::Sigmoid, &[false]).unwrap();
         let z = n.normalise(&[2.0, 10.0]);
         assert!(
             (z[0] - 0.05).abs() < 1e-6 && (z[1] - 0.95).abs() < 1e-6,
@@ -192,20 +262,82 @@ mod tests {
         );
         let back = n.denormalise(&z);
         assert!((back[1] - 10.0).abs() < 1e-5);
-        let n = Normalisation::fit(&t, 1, Activation::Linear).unwrap();
+        let n = Normalisation::fit(&t, 1, Activation::Linear, &[false]).unwrap();
         assert!((n.offset[0] - 16.0 / 3.0).abs() < 1e-12);
         // A constant (or float-noise) target keeps a scale of at least 1 cm.
         let noise: Vec<Vec<f64>> = [1e-17, -2e-17, 3e-17].iter().map(|&v| vec![v]).collect();
-        let n = Normalisation::fit(&noise, 1, Activation::Linear).unwrap();
+        let n = Normalisation::fit(&noise, 1, Activation::Linear, &[false]).unwrap();
         assert_eq!(n.scale[0], 0.01);
         assert!(n.normalise(&[0.005])[0] < 0.6);
-        let n = Normalisation::fit(&noise, 1, Activation::Sigmoid).unwrap();
+        let n = Normalisation::fit(&noise, 1, Activation::Sigmoid, &[false]).unwrap();
         assert!((n.scale[0] - 0.01 / 0.9).abs() < 1e-12);
-        let n = Normalisation::fit(&t, 1, Activation::Relu).unwrap();
+        let n = Normalisation::fit(&t, 1, Activation::Relu, &[false]).unwrap();
         let z = n.normalise(&[2.0, 10.0]);
         assert!(
             (z[0] - 0.1).abs() < 1e-6 && (z[1] - 1.0).abs() < 1e-6,
             "{z:?}"
         );
+    }
+
+    #[test]
+    fn positive_targets_stay_positive_however_far_the_output_goes() {
+        let t: Vec<Vec<f64>> = [1.0, 2.0, 4.0].iter().map(|&v| vec![v]).collect();
+        let n = Normalisation::fit(&t, 1, Activation::Linear, &[true]).unwrap();
+        assert_eq!(n.log, vec![true]);
+        // Mean and standard deviation of ln d: ln 2 and ln 2 · √(2/3).
+        let ln2 = 2f64.ln();
+        assert!((n.offset[0] - ln2).abs() < 1e-12, "{n:?}");
+        assert!(
+            (n.scale[0] - ln2 * (2.0f64 / 3.0).sqrt()).abs() < 1e-12,
+            "{n:?}"
+        );
+        let z = n.normalise(&[2.0, 4.0]);
+        assert!(z[0].abs() < 1e-6, "{z:?}");
+        let back = n.denormalise(&z);
+        assert!(
+            (back[0] - 2.0).abs() < 1e-5 && (back[1] - 4.0).abs() < 1e-5,
+            "{back:?}"
+        );
+        // Errors are relative: y ± 1 is the same factor at any distance.
+        let up = n.denormalise(&[z[0] + 1.0, z[1] + 1.0]);
+        assert!((up[0] / 2.0 - up[1] / 4.0).abs() < 1e-5, "{up:?}");
+        // An output driven far negative (or to −∞) is still a positive, finite distance.
+        for y in [-1e3f32, -1e30, f32::NEG_INFINITY] {
+            let d = n.denormalise(&[y])[0];
+            assert!(d > 0.0 && d < 1e-20, "{y} → {d}");
+        }
+        assert!(n.denormalise(&[f32::INFINITY])[0].is_finite());
+        // Camera axes: only the forward z is positive by construction.
+        let xyz: Vec<Vec<f64>> = (0..4)
+            .map(|i| vec![0.1 * i as f64 - 0.2, 0.05, 2.0 + i as f64])
+            .collect();
+        let n = Normalisation::fit(
+            &xyz,
+            3,
+            Activation::Linear,
+            &Target::XyzCamera.positive_outputs(),
+        )
+        .unwrap();
+        assert_eq!(n.log, vec![false, false, true]);
+        let p = n.denormalise(&[-1e3, -1e3, -1e3]);
+        assert!(p[0] < 0.0 && p[2] > 0.0, "{p:?}");
+        // A sigmoid whose floor stays above 0 m keeps the affine map (the thesis-a setup);
+        // a relu whose floor would reach below 0 m goes to log space.
+        let thesis: Vec<Vec<f64>> = [0.6, 8.6].iter().map(|&v| vec![v]).collect();
+        let n = Normalisation::fit(&thesis, 1, Activation::Sigmoid, &[true]).unwrap();
+        assert_eq!(n.log, vec![false]);
+        assert!(n.denormalise(&[0.0])[0] > 0.0);
+        let n = Normalisation::fit(&thesis, 1, Activation::Relu, &[true]).unwrap();
+        assert_eq!(n.log, vec![true]);
+        assert!(n.denormalise(&[0.0])[0] > 0.0);
+    }
+
+    #[test]
+    fn configs_without_the_log_field_stay_affine() {
+        let n: Normalisation =
+            serde_json::from_str(r#"{"offset": [3.0], "scale": [2.0]}"#).unwrap();
+        assert!(n.log.is_empty());
+        assert_eq!(n.denormalise(&[-2.0]), vec![-1.0]);
+        assert_eq!(n.normalise(&[5.0]), vec![1.0]);
     }
 }

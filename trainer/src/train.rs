@@ -10,8 +10,9 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
+use crate::domain::TrainingData;
 use crate::loader::{self, BatchStream, LoaderConfig, Sample};
-use crate::loss::Loss;
+use crate::loss::{Loss, ToMetres};
 use crate::metrics::{Report, relative_error};
 use crate::model::Net;
 pub use crate::run::RunSetup;
@@ -104,14 +105,17 @@ pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
                 &targets,
                 setup.target.outputs(),
                 setup.model.output_activation,
+                &setup.target.positive_outputs(),
             )?
         }
     };
+    let training_data = Some(TrainingData::survey(&data.train)?);
     Ok(RunConfig {
         schema: RUN_SCHEMA.into(),
         input_shape,
         normalisation,
         counts: [data.train.len(), data.val.len()],
+        training_data,
         setup,
     })
 }
@@ -232,18 +236,6 @@ pub fn fresh_model(config: &RunConfig, device: &Device) -> Result<Net> {
     }
 }
 
-/// Norm tensors (`1 × outputs`) on `device`.
-fn norm_tensors(n: &Normalisation, device: &Device) -> (Tensor<2>, Tensor<2>) {
-    let k = n.scale.len();
-    let t = |v: &[f64]| {
-        Tensor::<2>::from_data(
-            TensorData::new(v.iter().map(|&x| x as f32).collect::<Vec<f32>>(), [1, k]),
-            device,
-        )
-    };
-    (t(&n.scale), t(&n.offset))
-}
-
 /// Input and normalised target tensors of a batch.
 fn batch_tensors(
     batch: &loader::Batch,
@@ -281,7 +273,7 @@ pub fn predict_samples(
 ) -> Result<(Vec<Vec<f64>>, f64)> {
     let device = infer_device();
     let net = net.valid();
-    let (scale, offset) = norm_tensors(&config.normalisation, &device);
+    let to_metres = ToMetres::new(&config.normalisation, &device);
     let order: Vec<usize> = (0..samples.len()).collect();
     let stream = BatchStream::new(
         samples.clone(),
@@ -302,7 +294,7 @@ pub fn predict_samples(
         let loss = config
             .setup
             .loss
-            .compute(p.clone(), y, scale.clone(), offset.clone())
+            .compute(p.clone(), y, &to_metres)
             .into_scalar::<f32>() as f64;
         loss_sum += loss * batch.len as f64;
         n += batch.len;
@@ -400,7 +392,7 @@ pub fn train(
         }
     }
 
-    let (scale, offset) = norm_tensors(&config.normalisation, &device);
+    let to_metres = ToMetres::new(&config.normalisation, &device);
     let k = config.setup.target.outputs();
     let session_start = Instant::now();
     let base_elapsed = progress.elapsed_s;
@@ -430,10 +422,7 @@ pub fn train(
             ));
             let (x, y) = batch_tensors(&batch, config, &device);
             let pred = net.forward(x);
-            let loss = config
-                .setup
-                .loss
-                .compute(pred.clone(), y, scale.clone(), offset.clone());
+            let loss = config.setup.loss.compute(pred.clone(), y, &to_metres);
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             let total_steps = config.setup.epochs * batches_per_epoch as u64;
             let lr = config

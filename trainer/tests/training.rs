@@ -78,6 +78,19 @@ fn overfits_and_round_trips() {
     let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
     let config = train::prepare(s, &run_data).unwrap();
     assert_eq!(config.input_shape, [1, 24, 64]);
+    // A linear distance output predicts the normalised log distance.
+    assert_eq!(config.normalisation.log, vec![true]);
+    let recorded = config.training_data.as_ref().unwrap();
+    assert_eq!(recorded.distance_m, [2.0, 5.5]);
+    assert_eq!(
+        (recorded.images.width_px, recorded.images.height_px),
+        ([32, 32], [24, 24])
+    );
+    assert_eq!(
+        recorded.images.intrinsics.as_ref().unwrap().fx_px,
+        [30.0, 30.0]
+    );
+    assert!(recorded.rigs.is_empty(), "the toy labels record no rig");
     let run = RunDir::new(dir.path().join("run"));
     let summary = train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
     assert!(summary.finished && summary.steps == 40 * 4);
@@ -115,10 +128,13 @@ fn overfits_and_round_trips() {
 
     // Reloaded weights predict exactly what the trained network predicts on the pairs.
     let trained = trainer::infer::Trained::load(&run.root).unwrap();
-    let report = trained
+    let evaluation = trained
         .evaluate(std::slice::from_ref(&data), LOADER)
         .unwrap();
+    let report = &evaluation.report;
     assert_eq!(report.count, 16);
+    assert!(evaluation.warnings.is_empty(), "{:?}", evaluation.warnings);
+    assert_eq!(evaluation.outside_training_range.as_ref().unwrap().of, 16);
     assert!(
         report.mape_percent < 10.0,
         "over-fitted MAPE {}",
@@ -139,6 +155,84 @@ fn overfits_and_round_trips() {
         .unwrap();
     assert_eq!(a, b);
     assert!((a.distance_m - 3.5).abs() < 0.5, "{a:?}");
+
+    // The network's output driven far negative (output layer: zero weights, bias −10⁶) is
+    // still a positive distance, flagged as outside the training range.
+    let mut driven = trainer::infer::Trained::load(&run.root).unwrap();
+    drive_output(&mut driven.net, -1e6);
+    let input = vec![0.5f32; 24 * 64];
+    let p = driven.predict_input(input.clone()).unwrap();
+    assert!(p.distance_m > 0.0 && p.distance_m.is_finite(), "{p:?}");
+    assert_eq!(p.warnings.len(), 1, "{p:?}");
+    assert_eq!(p.warnings[0].kind, "outside_training_range");
+    assert_eq!(p.warnings[0].training, serde_json::json!([2.0, 5.5]));
+    // The same output under the affine map of older runs is the negative distance they gave.
+    driven.config.normalisation.log.clear();
+    let old = driven.predict_input(input).unwrap();
+    let n = &driven.config.normalisation;
+    assert_eq!(old.distance_m, -1e6f32 as f64 * n.scale[0] + n.offset[0]);
+    assert!(old.distance_m < 0.0);
+}
+
+/// Make the output layer answer `value` for every input: zero weights, bias `value`.
+fn drive_output(net: &mut trainer::model::Net, value: f32) {
+    use burn::module::Param;
+    use burn::tensor::Tensor;
+    let Some(trainer::model::VecLayer::Dense(block)) = net.head.last_mut() else {
+        panic!("the network ends in a dense layer");
+    };
+    let device = trainer::train::infer_device();
+    let dims = block.linear.weight.val().dims();
+    block.linear.weight = Param::from_tensor(Tensor::<2>::zeros(dims, &device));
+    block.linear.bias = Some(Param::from_tensor(Tensor::<1>::full(
+        [dims[1]],
+        value,
+        &device,
+    )));
+}
+
+#[test]
+fn old_configs_load_and_predict_as_before() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, 8, 0);
+    let s = setup(vec![data.clone()], 1, 0.0);
+    let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
+    let config = train::prepare(s, &run_data).unwrap();
+    let run = RunDir::new(dir.path().join("run"));
+    train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
+    // config.json as runs wrote it before the log parameterisation and the training-data
+    // record: no `normalisation.log`, no `training_data`.
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.config()).unwrap()).unwrap();
+    assert!(json["training_data"].is_object() && json["normalisation"]["log"].is_array());
+    json.as_object_mut().unwrap().remove("training_data");
+    json["normalisation"].as_object_mut().unwrap().remove("log");
+    std::fs::write(run.config(), json.to_string()).unwrap();
+    let old = trainer::infer::Trained::load(&run.root).unwrap();
+    assert!(old.config.training_data.is_none() && old.config.normalisation.log.is_empty());
+    // Exactly the affine map of the raw output, no warnings, and every rig accepted.
+    let input = vec![0.25f32; 24 * 64];
+    let raw = old
+        .net
+        .forward(burn::tensor::Tensor::<4>::from_data(
+            burn::tensor::TensorData::new(input.clone(), [1, 1, 24, 64]),
+            &trainer::train::infer_device(),
+        ))
+        .into_data()
+        .try_into_vec::<f32>()
+        .unwrap();
+    let p = old.predict_input(input).unwrap();
+    let n = &old.config.normalisation;
+    assert_eq!(p.distance_m, raw[0] as f64 * n.scale[0] + n.offset[0]);
+    assert!(p.warnings.is_empty());
+    assert_eq!(
+        old.check_rig(Some("parallel")).unwrap().as_deref(),
+        Some("parallel")
+    );
+    let e = old.evaluate(std::slice::from_ref(&data), LOADER).unwrap();
+    assert!(e.outside_training_range.is_none() && e.warnings.is_empty());
 }
 
 #[test]

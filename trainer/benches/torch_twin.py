@@ -1,0 +1,217 @@
+#!/usr/bin/env python3
+"""PyTorch twin of the networks `parallax bench train` measures.
+
+`parallax bench train --vs-pytorch PYTHON` writes a spec file (the networks as parallax model
+configs, their input shapes and outputs, batch, warm-up and timed steps, threads) and runs this
+script twice with that Python: `--describe` (the parameters of every layer, compared with
+parallax's own before any ratio is stated) and `--bench` (samples/s). The script builds each
+network from the very model config parallax trains, so the two sides have the same layers, the
+same initial scale (PyTorch's default initialisation is the one burn's default mirrors: Kaiming
+uniform with gain 1/sqrt(3), biases uniform in +-1/sqrt(fan_in)), the same batch, the same
+optimiser (SGD, momentum 0.9, lr 0.001, MSE) and the same deterministic data.
+
+The data: value(seed, i) = murmur3 finaliser of (i * 0x9E3779B1 + seed * 0x632BE5AB) mod 2**32,
+its top 24 bits / 2**24, in [0, 1). Batch k (of 4, cycled) has inputs value(1000 + 2k, .) in NCHW
+order and targets value(1001 + 2k, .), mapped to [-1, 1) unless the output is a sigmoid.
+
+Needs torch and numpy:  python3 -m venv DIR && DIR/bin/pip install torch numpy
+Prints one JSON object on stdout.
+"""
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+BATCHES = 4  # distinct batches, cycled through
+
+
+def hashed_uniform(seed, n):
+    """n values in [0, 1): the shared deterministic data (see the module docs)."""
+    mask = 0xFFFFFFFF
+    i = np.arange(n, dtype=np.uint64)
+    h = (i * np.uint64(0x9E3779B1) + np.uint64((seed * 0x632BE5AB) & mask)) & np.uint64(mask)
+    for shift, mult in ((16, 0x85EBCA6B), (13, 0xC2B2AE35)):
+        h ^= h >> np.uint64(shift)
+        h = (h * np.uint64(mult)) & np.uint64(mask)
+    h ^= h >> np.uint64(16)
+    return (h >> np.uint64(8)).astype(np.float32) / np.float32(1 << 24)
+
+
+def net_batch(net, k, batch):
+    """Inputs [batch, c, h, w] and targets [batch, outputs] of batch k, as float32 arrays."""
+    c, h, w = net["input"]
+    x = hashed_uniform(1000 + 2 * k, batch * c * h * w).reshape(batch, c, h, w)
+    y = hashed_uniform(1001 + 2 * k, batch * net["outputs"]).reshape(batch, net["outputs"])
+    if net["model"].get("output_activation", "linear") != "sigmoid":
+        y = y * np.float32(2.0) - np.float32(1.0)
+    return x, y
+
+
+def activation(torch, name):
+    nn = torch.nn
+
+    class Exp(nn.Module):
+        def forward(self, x):
+            return torch.exp(x)
+
+    table = {
+        "relu": nn.ReLU,
+        "elu": nn.ELU,
+        "softplus": nn.Softplus,
+        "softsign": nn.Softsign,
+        "tanh": nn.Tanh,
+        "sigmoid": nn.Sigmoid,
+        "exponential": Exp,
+        "linear": nn.Identity,
+    }
+    if name not in table:
+        raise SystemExit(f"torch_twin: unknown activation {name!r}")
+    return table[name]()
+
+
+def build(torch, net):
+    """The torch.nn.Sequential of a parallax model config (same order and sizes)."""
+    nn = torch.nn
+    model = net["model"]
+    if model.get("init", "default") != "default":
+        raise SystemExit(
+            f"torch_twin: {net['name']}: only the default initialiser has a twin here, "
+            f"not {model['init']!r}"
+        )
+    c, h, w = net["input"]
+    mods = []
+    flat = None  # size of the vector once flattened
+
+    def flatten():
+        nonlocal flat
+        if flat is None:
+            mods.append(nn.Flatten())
+            flat = c * h * w
+
+    for layer in model["layers"]:
+        kind = layer["type"]
+        if kind == "conv":
+            k = layer.get("kernel", 3)
+            stride = layer.get("stride", 1)
+            pad = (k - 1) // 2 if layer.get("padding", "same") == "same" else 0
+            filters = layer["filters"]
+            mods.append(nn.Conv2d(c, filters, k, stride=stride, padding=pad))
+            if layer.get("batch_norm", False):
+                mods.append(nn.BatchNorm2d(filters))
+            mods.append(activation(torch, layer.get("activation", "relu")))
+            h = (h + 2 * pad - k) // stride + 1
+            w = (w + 2 * pad - k) // stride + 1
+            c = filters
+        elif kind == "pool":
+            size = layer.get("size", 2)
+            pool = nn.MaxPool2d if layer.get("kind", "max") == "max" else nn.AvgPool2d
+            mods.append(pool(size))
+            h, w = h // size, w // size
+        elif kind == "global_avg_pool":
+            mods.append(nn.AdaptiveAvgPool2d(1))
+            h = w = 1
+        elif kind == "flatten":
+            flatten()
+        elif kind == "dense":
+            flatten()
+            mods.append(nn.Linear(flat, layer["units"]))
+            mods.append(activation(torch, layer.get("activation", "relu")))
+            flat = layer["units"]
+        elif kind == "dropout":
+            # Element-wise on maps and vectors alike, as burn's Dropout.
+            mods.append(nn.Dropout(layer["rate"]))
+        else:
+            raise SystemExit(f"torch_twin: {net['name']}: no twin for layer type {kind!r}")
+    flatten()
+    mods.append(nn.Linear(flat, net["outputs"]))
+    mods.append(activation(torch, model.get("output_activation", "linear")))
+    return nn.Sequential(*mods)
+
+
+def describe(torch, net):
+    """Every parameterised layer in order: kind, parameter count, weight shape (PyTorch layout)."""
+    nn = torch.nn
+    layers = []
+    for m in build(torch, net).modules():
+        kinds = ((nn.Conv2d, "conv"), (nn.BatchNorm2d, "batch_norm"), (nn.Linear, "dense"))
+        for cls, kind in kinds:
+            if isinstance(m, cls):
+                shape = list(m.weight.shape)
+                count = sum(p.numel() for p in m.parameters(recurse=False))
+                layers.append({"kind": kind, "params": count, "weight_shape": shape})
+    x, y = net_batch(net, 0, 1)
+    return {
+        "params": sum(l["params"] for l in layers),
+        "layers": layers,
+        # Sums of the first sample's inputs and targets: the data is the same on both sides.
+        "data_fingerprint": [float(x.astype(np.float64).sum()), float(y.astype(np.float64).sum())],
+    }
+
+
+def bench(torch, net, batch, warmup, iters):
+    """Train samples/s (forward, MSE, backward, SGD step) and inference samples/s."""
+    model = build(torch, net)
+    opt = torch.optim.SGD(model.parameters(), lr=0.001, momentum=0.9)
+    loss_fn = torch.nn.MSELoss()
+    data = [tuple(torch.from_numpy(a) for a in net_batch(net, k, batch)) for k in range(BATCHES)]
+
+    def step(i):
+        x, y = data[i % BATCHES]
+        opt.zero_grad(set_to_none=True)
+        loss = loss_fn(model(x), y)
+        loss.backward()
+        opt.step()
+        return loss.item()
+
+    model.train()
+    for i in range(warmup):
+        step(i)
+    start = time.perf_counter()
+    for i in range(iters):
+        step(i)
+    train = iters * batch / (time.perf_counter() - start)
+
+    model.eval()
+    with torch.inference_mode():
+        for i in range(warmup):
+            model(data[i % BATCHES][0]).sum().item()
+        start = time.perf_counter()
+        for i in range(iters):
+            model(data[i % BATCHES][0]).sum().item()
+        infer = iters * batch / (time.perf_counter() - start)
+    return {"train_samples_per_s": train, "infer_samples_per_s": infer}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--spec", required=True, help="spec JSON written by parallax bench train")
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--describe", action="store_true", help="parameters per layer, no timing")
+    mode.add_argument("--bench", action="store_true", help="train and inference samples/s")
+    args = p.parse_args()
+    with open(args.spec) as f:
+        spec = json.load(f)
+    try:
+        import torch
+    except ImportError as e:
+        raise SystemExit(
+            f"torch_twin: {sys.executable} cannot import torch ({e}); make a venv with "
+            "`python3 -m venv DIR && DIR/bin/pip install torch numpy` and pass DIR/bin/python"
+        )
+    torch.set_num_threads(spec["threads"])
+    torch.manual_seed(0)
+    out = {"torch_version": torch.__version__, "threads": torch.get_num_threads(), "nets": {}}
+    for net in spec["nets"]:
+        if args.describe:
+            out["nets"][net["name"]] = describe(torch, net)
+        else:
+            out["nets"][net["name"]] = bench(
+                torch, net, spec["batch"], spec["warmup"], spec["iters"]
+            )
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

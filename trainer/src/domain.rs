@@ -1,0 +1,556 @@
+//! What a run's training data looked like — the distances, image sizes, camera intrinsics and
+//! rigs of its pairs, read from their labels at train time and kept in `config.json` — and the
+//! checks `eval` and `predict` make against it: an answer outside the distances the network saw,
+//! an input of another size, aspect or camera, a rig it was never trained on.
+//!
+//! Intrinsics are compared scaled to the image size (`fx/width`, `fy/height`, and the principal
+//! point as a fraction of the image, `(cx + ½)/width`, `(cy + ½)/height`, pixel centres at
+//! integers), which a resize leaves unchanged: the same camera rendered at another size is the
+//! same camera. A different aspect ratio is reported on its own.
+
+use dataset::reader::{PairEntry, PairLabel};
+use serde::{Deserialize, Serialize};
+
+use crate::loader::Sample;
+use crate::{Error, Result};
+
+/// Relative tolerance on aspect ratios (a pixel of rounding at small sizes stays inside).
+const ASPECT_TOLERANCE: f64 = 0.01;
+/// Relative tolerance on `fx/width` and `fy/height`.
+const FOCAL_TOLERANCE: f64 = 0.02;
+/// Absolute tolerance on the principal point as a fraction of the image.
+const CENTRE_TOLERANCE: f64 = 0.02;
+
+/// Camera intrinsics of a set of pairs, each `[min, max]` over every camera of every pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IntrinsicsRange {
+    /// Focal length along x, pixels.
+    pub fx_px: [f64; 2],
+    /// Focal length along y, pixels.
+    pub fy_px: [f64; 2],
+    /// Principal point x, pixels (pixel (0,0)'s centre at 0).
+    pub cx_px: [f64; 2],
+    /// Principal point y, pixels.
+    pub cy_px: [f64; 2],
+    /// `fx / width`: the horizontal field of view, whatever the image size.
+    pub fx_per_width: [f64; 2],
+    /// `fy / height`.
+    pub fy_per_height: [f64; 2],
+    /// `(cx + 0.5) / width`: the principal point as a fraction of the width (0.5 = centred).
+    pub cx_fraction: [f64; 2],
+    /// `(cy + 0.5) / height`.
+    pub cy_fraction: [f64; 2],
+}
+
+/// Image sizes and cameras of a set of pairs (both views), each `[min, max]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImageFacts {
+    /// Width, pixels.
+    pub width_px: [u32; 2],
+    /// Height, pixels.
+    pub height_px: [u32; 2],
+    /// Width / height.
+    pub aspect: [f64; 2],
+    /// Intrinsics, when known (labels with a pinhole `K`; photos with `--K`, `--calibration`
+    /// or `--lens`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<IntrinsicsRange>,
+}
+
+/// What the training pairs of a run looked like (`config.json` → `training_data`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingData {
+    /// Training pairs surveyed.
+    pub pairs: usize,
+    /// Distance from camera 2 to the target, metres, `[min, max]`.
+    pub distance_m: [f64; 2],
+    /// Image sizes and intrinsics.
+    pub images: ImageFacts,
+    /// The labels' rig kinds (`converged`, `parallel`, `calibration`), sorted; empty when the
+    /// labels do not record a rig.
+    pub rigs: Vec<String>,
+}
+
+/// One thing about an input that the training data did not cover.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Warning {
+    /// `outside_training_range`, `image_size`, `aspect` or `intrinsics`.
+    pub kind: &'static str,
+    /// What differs, in words.
+    pub message: String,
+    /// The input's value(s).
+    pub input: serde_json::Value,
+    /// The training data's.
+    pub training: serde_json::Value,
+}
+
+/// How many predictions fall outside the training data's distance range.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OutsideRange {
+    /// Predictions outside `[min, max]`.
+    pub count: usize,
+    /// Of them, below the minimum.
+    pub below: usize,
+    /// Of them, above the maximum.
+    pub above: usize,
+    /// Predictions checked.
+    pub of: usize,
+    /// The training data's distance range, metres.
+    pub training_distance_m: [f64; 2],
+    /// The line printed by `eval`.
+    pub message: String,
+}
+
+/// The image sizes, intrinsics and rigs of some pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Survey {
+    /// Image facts (`None` for no pairs).
+    pub images: Option<ImageFacts>,
+    /// Rig kinds, sorted and distinct.
+    pub rigs: Vec<String>,
+}
+
+fn widen<T: PartialOrd + Copy>(span: &mut Option<[T; 2]>, v: T) {
+    match span {
+        None => *span = Some([v, v]),
+        Some([lo, hi]) => {
+            if v < *lo {
+                *lo = v;
+            }
+            if v > *hi {
+                *hi = v;
+            }
+        }
+    }
+}
+
+/// `fx, fy, cx, cy` of a `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` matrix, if it is one.
+fn pinhole(k: &serde_json::Value) -> Option<[f64; 4]> {
+    let rows = k.as_array().filter(|r| r.len() == 3)?;
+    let at = |i: usize, j: usize| rows[i].as_array().and_then(|r| r.get(j)?.as_f64());
+    let v = [at(0, 0)?, at(1, 1)?, at(0, 2)?, at(1, 2)?];
+    (v.iter().all(|x| x.is_finite()) && v[0] > 0.0 && v[1] > 0.0).then_some(v)
+}
+
+/// Accumulates [`ImageFacts`] one camera at a time.
+#[derive(Default)]
+struct FactsBuilder {
+    width: Option<[u32; 2]>,
+    height: Option<[u32; 2]>,
+    aspect: Option<[f64; 2]>,
+    k: [Option<[f64; 2]>; 8],
+    cameras: usize,
+    with_k: usize,
+}
+
+impl FactsBuilder {
+    fn add(&mut self, width: u32, height: u32, k: Option<[f64; 4]>) {
+        self.cameras += 1;
+        widen(&mut self.width, width);
+        widen(&mut self.height, height);
+        widen(
+            &mut self.aspect,
+            f64::from(width) / f64::from(height.max(1)),
+        );
+        if let Some([fx, fy, cx, cy]) = k {
+            self.with_k += 1;
+            let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
+            let values = [
+                fx,
+                fy,
+                cx,
+                cy,
+                fx / w,
+                fy / h,
+                (cx + 0.5) / w,
+                (cy + 0.5) / h,
+            ];
+            for (span, v) in self.k.iter_mut().zip(values) {
+                widen(span, v);
+            }
+        }
+    }
+
+    fn finish(self) -> Option<ImageFacts> {
+        let (width_px, height_px, aspect) = (self.width?, self.height?, self.aspect?);
+        // Intrinsics only when every camera has them: a partial range would hide the rest.
+        let intrinsics = (self.with_k == self.cameras)
+            .then(|| {
+                let [a, b, c, d, e, f, g, h] = self.k;
+                Some(IntrinsicsRange {
+                    fx_px: a?,
+                    fy_px: b?,
+                    cx_px: c?,
+                    cy_px: d?,
+                    fx_per_width: e?,
+                    fy_per_height: f?,
+                    cx_fraction: g?,
+                    cy_fraction: h?,
+                })
+            })
+            .flatten();
+        Some(ImageFacts {
+            width_px,
+            height_px,
+            aspect,
+            intrinsics,
+        })
+    }
+}
+
+impl ImageFacts {
+    /// One image of `width × height` with these intrinsics (`fx, fy, cx, cy`, pixels).
+    pub fn single(width: u32, height: u32, k: Option<[f64; 4]>) -> ImageFacts {
+        let mut b = FactsBuilder::default();
+        b.add(width, height, k);
+        // One camera always gives facts.
+        b.finish().unwrap_or(ImageFacts {
+            width_px: [width; 2],
+            height_px: [height; 2],
+            aspect: [1.0; 2],
+            intrinsics: None,
+        })
+    }
+
+    fn size_text(&self) -> String {
+        let [w0, w1] = self.width_px;
+        let [h0, h1] = self.height_px;
+        let size = if w0 == w1 && h0 == h1 {
+            format!("{w0}x{h0}")
+        } else {
+            format!("{w0}x{h0} to {w1}x{h1}")
+        };
+        format!("{size} (aspect {})", span_text(self.aspect, 2))
+    }
+
+    fn size_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "width_px": self.width_px, "height_px": self.height_px, "aspect": self.aspect
+        })
+    }
+
+    /// What differs between `input` and these (training) facts: aspect ratio (or, with the
+    /// same aspect, the size) and the intrinsics scaled to the image size. `what` names the
+    /// input in the messages ("input", "the evaluated data").
+    pub fn differences(&self, input: &ImageFacts, what: &str) -> Vec<Warning> {
+        let mut out = Vec::new();
+        let aspect_inside = inside(input.aspect, self.aspect, |v| v * ASPECT_TOLERANCE);
+        let size_inside = input.width_px[0] >= self.width_px[0]
+            && input.width_px[1] <= self.width_px[1]
+            && input.height_px[0] >= self.height_px[0]
+            && input.height_px[1] <= self.height_px[1];
+        if !aspect_inside {
+            out.push(Warning {
+                kind: "aspect",
+                message: format!(
+                    "{what} {} differs from the training data's {}",
+                    input.size_text(),
+                    self.size_text()
+                ),
+                input: input.size_json(),
+                training: self.size_json(),
+            });
+        } else if !size_inside {
+            out.push(Warning {
+                kind: "image_size",
+                message: format!(
+                    "{what} {} has another size than the training data's {} (same aspect: \
+                     the preprocessing resizes it, but fine detail differs)",
+                    input.size_text(),
+                    self.size_text()
+                ),
+                input: input.size_json(),
+                training: self.size_json(),
+            });
+        }
+        if let (Some(mine), Some(theirs)) = (&self.intrinsics, &input.intrinsics) {
+            let relative = |v: f64| v.abs() * FOCAL_TOLERANCE;
+            let absolute = |_: f64| CENTRE_TOLERANCE;
+            let checks: [(&str, [f64; 2], [f64; 2], &dyn Fn(f64) -> f64); 4] = [
+                (
+                    "fx/width",
+                    theirs.fx_per_width,
+                    mine.fx_per_width,
+                    &relative,
+                ),
+                (
+                    "fy/height",
+                    theirs.fy_per_height,
+                    mine.fy_per_height,
+                    &relative,
+                ),
+                ("cx/width", theirs.cx_fraction, mine.cx_fraction, &absolute),
+                ("cy/height", theirs.cy_fraction, mine.cy_fraction, &absolute),
+            ];
+            let differing: Vec<_> = checks
+                .iter()
+                .filter(|(_, i, t, tol)| !inside(*i, *t, tol))
+                .collect();
+            if !differing.is_empty() {
+                let parts: Vec<String> = differing
+                    .iter()
+                    .map(|(name, i, t, _)| {
+                        format!("{name} {} vs {}", span_text(*i, 3), span_text(*t, 3))
+                    })
+                    .collect();
+                let json = |r: &IntrinsicsRange| {
+                    serde_json::json!({
+                        "fx_per_width": r.fx_per_width, "fy_per_height": r.fy_per_height,
+                        "cx_fraction": r.cx_fraction, "cy_fraction": r.cy_fraction,
+                    })
+                };
+                out.push(Warning {
+                    kind: "intrinsics",
+                    message: format!(
+                        "{what}'s camera intrinsics differ from the training data's (scaled to \
+                         the image size; {what} vs training): {}",
+                        parts.join(", ")
+                    ),
+                    input: json(theirs),
+                    training: json(mine),
+                });
+            }
+        }
+        out
+    }
+}
+
+/// Whether `[lo, hi]` lies inside `range` widened by `tolerance(range end)` on each side.
+fn inside(value: [f64; 2], range: [f64; 2], tolerance: impl Fn(f64) -> f64) -> bool {
+    value[0] >= range[0] - tolerance(range[0]) && value[1] <= range[1] + tolerance(range[1])
+}
+
+/// `a` or `a–b` at `digits` decimals.
+fn span_text([lo, hi]: [f64; 2], digits: usize) -> String {
+    let (a, b) = (format!("{lo:.digits$}"), format!("{hi:.digits$}"));
+    if a == b { a } else { format!("{a}–{b}") }
+}
+
+/// Read the labels of `pairs`: image sizes, intrinsics and rig kinds of both views.
+pub fn survey<'a>(pairs: impl IntoIterator<Item = &'a PairEntry>) -> Result<Survey> {
+    let mut facts = FactsBuilder::default();
+    let mut rigs: Vec<String> = Vec::new();
+    for pair in pairs {
+        let label: PairLabel = pair.load_label()?;
+        for cam in &label.cameras {
+            facts.add(cam.image_size.width, cam.image_size.height, pinhole(&cam.k));
+        }
+        if let Some(rig) = &label.rig
+            && !rigs.contains(&rig.kind)
+        {
+            rigs.push(rig.kind.clone());
+        }
+    }
+    rigs.sort();
+    Ok(Survey {
+        images: facts.finish(),
+        rigs,
+    })
+}
+
+/// A list of rig kinds in words: "converged", "converged and parallel".
+fn rigs_text(rigs: &[String]) -> String {
+    match rigs {
+        [] => "no recorded rig".into(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+impl TrainingData {
+    /// Survey the training samples (distances from the index, the rest from the labels).
+    pub fn survey(train: &[Sample]) -> Result<TrainingData> {
+        let mut distance: Option<[f64; 2]> = None;
+        for s in train {
+            widen(&mut distance, s.pair.distance_m);
+        }
+        let Survey { images, rigs } = survey(train.iter().map(|s| &s.pair))?;
+        match (distance, images) {
+            (Some(distance_m), Some(images)) => Ok(TrainingData {
+                pairs: train.len(),
+                distance_m,
+                images,
+                rigs,
+            }),
+            _ => Err(Error::Invalid(
+                "no training pairs to record the training data of".into(),
+            )),
+        }
+    }
+
+    /// Refuse pairs of a rig the run was not trained on. `data_rigs` are the rig kinds of the
+    /// input; `what` names it ("--data …", "--rig parallel"). Runs whose labels recorded no rig
+    /// accept everything.
+    pub fn check_rigs(&self, data_rigs: &[String], what: &str) -> Result<()> {
+        if self.rigs.is_empty() {
+            return Ok(());
+        }
+        let foreign: Vec<String> = data_rigs
+            .iter()
+            .filter(|r| !self.rigs.contains(r))
+            .cloned()
+            .collect();
+        if foreign.is_empty() {
+            return Ok(());
+        }
+        Err(Error::Invalid(format!(
+            "{what} is of the {} rig, but the run was trained on the {} rig only: its answers \
+             for another rig's geometry would be meaningless (train on pairs of both rigs to use \
+             one network for either)",
+            rigs_text(&foreign),
+            rigs_text(&self.rigs)
+        )))
+    }
+
+    /// The warning for one predicted distance outside the training range, if it is.
+    pub fn distance_warning(&self, distance_m: f64) -> Option<Warning> {
+        let [lo, hi] = self.distance_m;
+        if (lo..=hi).contains(&distance_m) {
+            return None;
+        }
+        Some(Warning {
+            kind: "outside_training_range",
+            message: format!(
+                "the predicted distance {distance_m:.3} m is outside the training data's \
+                 distance range {lo:.2}–{hi:.2} m: the network never saw such a distance, do not \
+                 trust it"
+            ),
+            input: serde_json::json!(distance_m),
+            training: serde_json::json!(self.distance_m),
+        })
+    }
+
+    /// How many of `distances` fall outside the training range.
+    pub fn outside_range(&self, distances: &[f64]) -> OutsideRange {
+        let [lo, hi] = self.distance_m;
+        let below = distances.iter().filter(|&&d| d.is_nan() || d < lo).count();
+        let above = distances.iter().filter(|&&d| d > hi).count();
+        let count = below + above;
+        let of = distances.len();
+        let range = format!("{lo:.2}–{hi:.2} m");
+        let message = if count == 0 {
+            format!("no prediction of {of} is outside the training data's distance range {range}")
+        } else {
+            format!(
+                "{count} of {of} predictions ({:.1} %) are outside the training data's distance \
+                 range {range} ({below} below, {above} above): do not trust those",
+                100.0 * count as f64 / of.max(1) as f64
+            )
+        };
+        OutsideRange {
+            count,
+            below,
+            above,
+            of,
+            training_distance_m: self.distance_m,
+            message,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn thesis(width: u32, height: u32) -> ImageFacts {
+        // The thesis camera: a 50 mm lens on a 36 mm sensor, centred.
+        let fx = 50.0 / 36.0 * f64::from(width);
+        let (cx, cy) = (
+            (f64::from(width) - 1.0) / 2.0,
+            (f64::from(height) - 1.0) / 2.0,
+        );
+        ImageFacts::single(width, height, Some([fx, fx, cx, cy]))
+    }
+
+    #[test]
+    fn the_same_camera_at_another_size_has_the_same_intrinsics() {
+        let train = thesis(128, 96);
+        let k = train.intrinsics.as_ref().unwrap();
+        assert!((k.fx_per_width[0] - 50.0 / 36.0).abs() < 1e-12);
+        assert_eq!(k.cx_fraction, [0.5, 0.5]);
+        let bigger = thesis(640, 480);
+        let w = train.differences(&bigger, "the evaluated data");
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!(w[0].kind, "image_size");
+        assert!(
+            w[0].message.contains("640x480 (aspect 1.33)"),
+            "{}",
+            w[0].message
+        );
+        assert!(train.differences(&thesis(128, 96), "input").is_empty());
+    }
+
+    #[test]
+    fn another_aspect_and_another_lens_are_named() {
+        let train = thesis(128, 96);
+        let photo = ImageFacts::single(741, 500, Some([460.0, 460.0, 370.0, 249.5]));
+        let w = train.differences(&photo, "input");
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert_eq!(w[0].kind, "aspect");
+        assert_eq!(
+            w[0].message,
+            "input 741x500 (aspect 1.48) differs from the training data's 128x96 (aspect 1.33)"
+        );
+        assert_eq!(w[0].input["width_px"], serde_json::json!([741, 741]));
+        assert_eq!(w[1].kind, "intrinsics");
+        // 460 / 741 = 0.621 against 50/36 = 1.389; 460 / 500 = 0.920; the centre matches.
+        assert!(
+            w[1].message.contains("fx/width 0.621 vs 1.389"),
+            "{}",
+            w[1].message
+        );
+        assert!(
+            w[1].message.contains("fy/height 0.920 vs 1.852"),
+            "{}",
+            w[1].message
+        );
+        assert!(!w[1].message.contains("cx/width"), "{}", w[1].message);
+        // Within the tolerance (a 1 % longer focal length): nothing to say.
+        let close = ImageFacts::single(
+            128,
+            96,
+            Some([1.01 * 50.0 / 36.0 * 128.0, 177.8, 63.5, 47.5]),
+        );
+        assert!(train.differences(&close, "input").is_empty());
+    }
+
+    #[test]
+    fn distances_outside_the_range_and_foreign_rigs() {
+        let t = TrainingData {
+            pairs: 3,
+            distance_m: [2.0, 5.5],
+            images: thesis(32, 24),
+            rigs: vec!["converged".into()],
+        };
+        assert!(t.distance_warning(2.0).is_none() && t.distance_warning(5.5).is_none());
+        let w = t.distance_warning(7.25).unwrap();
+        assert!(
+            w.message.contains("7.250 m") && w.message.contains("2.00–5.50 m"),
+            "{w:?}"
+        );
+        let o = t.outside_range(&[1.0, 3.0, 6.0, 9.0, f64::NAN]);
+        assert_eq!((o.count, o.below, o.above, o.of), (4, 2, 2, 5));
+        assert!(
+            o.message.starts_with("4 of 5 predictions (80.0 %)"),
+            "{}",
+            o.message
+        );
+        assert!(t.check_rigs(&["converged".into()], "--data d").is_ok());
+        let e = t
+            .check_rigs(&["converged".into(), "parallel".into()], "--data d")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--data d is of the parallel rig")
+                && e.contains("trained on the converged rig only"),
+            "{e}"
+        );
+        let both = TrainingData {
+            rigs: vec!["converged".into(), "parallel".into()],
+            ..t.clone()
+        };
+        assert!(both.check_rigs(&["parallel".into()], "x").is_ok());
+        let unknown = TrainingData { rigs: vec![], ..t };
+        assert!(unknown.check_rigs(&["parallel".into()], "x").is_ok());
+    }
+}
