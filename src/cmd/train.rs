@@ -288,6 +288,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config.input_shape[2],
         config.setup.target
     );
+    if let Some(t) = &config.training_data {
+        eprintln!("{}", t.summary());
+    }
     let bar = (!args.quiet).then(|| {
         let b = ProgressBar::new(0);
         b.set_style(

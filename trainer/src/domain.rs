@@ -378,6 +378,20 @@ impl TrainingData {
         }
     }
 
+    /// One line for `train`: distances, image size, rigs.
+    pub fn summary(&self) -> String {
+        let [lo, hi] = self.distance_m;
+        let rig = if self.rigs.is_empty() {
+            "no rig in the labels".to_string()
+        } else {
+            format!("{} rig", rigs_text(&self.rigs))
+        };
+        format!(
+            "training data: distances {lo:.2}–{hi:.2} m, images {}, {rig}",
+            self.images.size_text()
+        )
+    }
+
     /// Refuse pairs of a rig the run was not trained on. `data_rigs` are the rig kinds of the
     /// input; `what` names it ("--data …", "--rig parallel"). Runs whose labels recorded no rig
     /// accept everything.
@@ -429,7 +443,9 @@ impl TrainingData {
         let of = distances.len();
         let range = format!("{lo:.2}–{hi:.2} m");
         let message = if count == 0 {
-            format!("no prediction of {of} is outside the training data's distance range {range}")
+            format!(
+                "none of the {of} predictions is outside the training data's distance range {range}"
+            )
         } else {
             format!(
                 "{count} of {of} predictions ({:.1} %) are outside the training data's distance \
