@@ -487,7 +487,9 @@ fn answers_outside_the_training_data_are_flagged() {
         "{text}"
     );
     assert!(
-        text.contains("warning: the evaluated data's camera intrinsics differ"),
+        text.contains(
+            "warning: the evaluated data has other camera intrinsics than the training data"
+        ),
         "{text}"
     );
 

@@ -254,8 +254,8 @@ impl ImageFacts {
             out.push(Warning {
                 kind: "image_size",
                 message: format!(
-                    "{what} {} has another size than the training data's {} (same aspect: \
-                     the preprocessing resizes it, but fine detail differs)",
+                    "{what} {} has another size than the training data's {}; the aspect is \
+                     the same, so the preprocessing resizes it, but fine detail differs",
                     input.size_text(),
                     self.size_text()
                 ),
@@ -302,8 +302,8 @@ impl ImageFacts {
                 out.push(Warning {
                     kind: "intrinsics",
                     message: format!(
-                        "{what}'s camera intrinsics differ from the training data's (scaled to \
-                         the image size; {what} vs training): {}",
+                        "{what} has other camera intrinsics than the training data (scaled to \
+                         the image size, input vs training): {}",
                         parts.join(", ")
                     ),
                     input: json(theirs),
