@@ -14,7 +14,8 @@ pub enum Command {
     Render(render::Args),
     /// Memory soak: 5 000 views in one process, resident memory every 500 and its growth.
     Soak(soak::Args),
-    /// Trainer samples/s (train and inference) of thesis-a and thesis-b at batch 20.
+    /// Trainer samples/s (train and inference) of thesis-a and thesis-b (--all: and the default
+    /// network) at batch 20; --vs-pytorch: side by side with their PyTorch twin.
     Train(train::Args),
 }
 
