@@ -45,6 +45,10 @@ pub(crate) struct GpuMesh {
     /// Whether the material has a texture of its own (`texture_view` is not the white texel):
     /// picks the lit pipeline that samples it.
     pub textured: bool,
+    /// Whether the material emits light (picks the lit pipeline with the emissive term).
+    pub emissive: bool,
+    /// Whether the material is unlit.
+    pub unlit: bool,
 }
 
 /// One scene object: meshes it draws, default transform and local bounds (for shadow fitting).
@@ -227,6 +231,7 @@ impl Uploader<'_> {
                 m.roughness,
                 m.double_sided,
                 [1.0, 1.0],
+                if m.is_emissive() { m.emissive } else { [0.0; 3] },
             );
             let at = i * material_stride as usize;
             material_data[at..at + block.len() * 4].copy_from_slice(bytemuck::cast_slice(&block));
@@ -254,24 +259,40 @@ impl Uploader<'_> {
 
         let mut meshes = Vec::with_capacity(distinct.len());
         for (i, mesh) in distinct.iter().enumerate() {
-            let texture = mesh.material.base_color_texture.as_ref();
-            let view_index = match texture {
-                None => 0,
-                Some(t) => match texture_views.get(&Arc::as_ptr(t)) {
-                    Some(&v) => v,
-                    None => {
-                        let uploaded = self.texture(t)?;
-                        views.push(uploaded.create_view(&Default::default()));
-                        textures.push(uploaded);
-                        texture_views.insert(Arc::as_ptr(t), views.len() - 1);
-                        views.len() - 1
-                    }
-                },
+            // Index into `views` of a texture (0: the white texel), uploading it once.
+            let mut view_of = |texture: Option<&Arc<Texture>>| -> Result<usize> {
+                Ok(match texture {
+                    None => 0,
+                    Some(t) => match texture_views.get(&Arc::as_ptr(t)) {
+                        Some(&v) => v,
+                        None => {
+                            let uploaded = self.texture(t)?;
+                            views.push(uploaded.create_view(&Default::default()));
+                            textures.push(uploaded);
+                            texture_views.insert(Arc::as_ptr(t), views.len() - 1);
+                            views.len() - 1
+                        }
+                    },
+                })
             };
-            let sampler_state = texture.map(|t| t.sampler).unwrap_or_default();
-            let sampler = samplers
-                .entry(sampler_key(&sampler_state))
-                .or_insert_with(|| create_sampler(self.device, &sampler_state));
+            let texture = mesh.material.base_color_texture.as_ref();
+            let emissive = mesh.material.is_emissive();
+            let emissive_texture = mesh
+                .material
+                .emissive_texture
+                .as_ref()
+                .filter(|_| emissive);
+            let view_index = view_of(texture)?;
+            let emissive_index = view_of(emissive_texture)?;
+            let mut sampler_of = |t: Option<&Arc<Texture>>| {
+                let state = t.map(|t| t.sampler).unwrap_or_default();
+                samplers
+                    .entry(sampler_key(&state))
+                    .or_insert_with(|| create_sampler(self.device, &state))
+                    .clone()
+            };
+            let sampler = sampler_of(texture);
+            let emissive_sampler = sampler_of(emissive_texture);
             let material = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
                 layout: &self.layouts.material,
@@ -290,7 +311,15 @@ impl Uploader<'_> {
                     },
                     wgpu::BindGroupEntry {
                         binding: 2,
-                        resource: wgpu::BindingResource::Sampler(sampler),
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(&views[emissive_index]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::Sampler(&emissive_sampler),
                     },
                 ],
             });
@@ -303,8 +332,10 @@ impl Uploader<'_> {
                 closed: is_closed_outward(mesh),
                 material,
                 texture_view: views[view_index].clone(),
-                sampler: sampler.clone(),
+                sampler,
                 textured: texture.is_some(),
+                emissive,
+                unlit: mesh.material.unlit,
             });
         }
 
@@ -379,14 +410,15 @@ fn is_closed_outward(mesh: &Mesh) -> bool {
 }
 
 /// The `Material` uniform block of `scene.wgsl`: base colour, (metallic, roughness,
-/// double-sided), (uv scale).
+/// double-sided), (uv scale), (emissive).
 pub(crate) fn material_block(
     base_color: [f32; 4],
     metallic: f32,
     roughness: f32,
     double_sided: bool,
     uv_scale: [f32; 2],
-) -> [f32; 12] {
+    emissive: [f32; 3],
+) -> [f32; 16] {
     [
         base_color[0],
         base_color[1],
@@ -399,6 +431,10 @@ pub(crate) fn material_block(
         uv_scale[0],
         uv_scale[1],
         0.0,
+        0.0,
+        emissive[0],
+        emissive[1],
+        emissive[2],
         0.0,
     ]
 }

@@ -323,12 +323,14 @@ impl Overrides {
                 crate::TextureChoice::Remove => false,
                 crate::TextureChoice::Use(_) => true,
             };
+            // An override is a whole PBR material: no emission, lit.
             let block = material_block(
                 o.base_color,
                 o.metallic,
                 o.roughness,
                 mesh.double_sided,
                 o.uv_scale,
+                [0.0; 3],
             );
             self.staging[k * stride..][..block.len() * 4]
                 .copy_from_slice(bytemuck::cast_slice(&block));
@@ -375,6 +377,15 @@ impl Overrides {
                         wgpu::BindGroupEntry {
                             binding: 2,
                             resource: wgpu::BindingResource::Sampler(sampler),
+                        },
+                        // Overrides never emit: the emissive slot holds the white texel.
+                        wgpu::BindGroupEntry {
+                            binding: 3,
+                            resource: wgpu::BindingResource::TextureView(&self.white),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 4,
+                            resource: wgpu::BindingResource::Sampler(&self.white_sampler),
                         },
                     ],
                 });

@@ -22,7 +22,7 @@ pub const FRAME_UNIFORM_SIZE: u64 = 64 * 2 + 16 * 4 + MAX_LIGHTS as u64 * 64;
 /// Size of one `Object` uniform block.
 pub const OBJECT_UNIFORM_SIZE: u64 = 64 * 3 + 16;
 /// Size of one `Material` uniform block.
-pub const MATERIAL_UNIFORM_SIZE: u64 = 48;
+pub const MATERIAL_UNIFORM_SIZE: u64 = 64;
 /// Lights a frame can hold (`MAX_LIGHTS` in the shader).
 pub const MAX_LIGHTS: usize = 16;
 
@@ -114,6 +114,23 @@ impl Layouts {
                 },
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+                // The emissive texture and its sampler (a white texel for other materials).
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
                     visibility: wgpu::ShaderStages::FRAGMENT,
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                     count: None,
@@ -319,6 +336,8 @@ impl Pipelines {
                     ("LOCAL_LIGHTS", f64::from(key.local_lights)),
                     ("SHADOWS", flag(key.shadows)),
                     ("TEXTURED", flag(variant & 2 != 0)),
+                    ("EMISSIVE", flag(variant & 4 != 0)),
+                    ("UNLIT", flag(variant & 8 != 0)),
                 ];
                 let color = target(COLOR_FORMAT);
                 let (label, fs, targets, samples) = if key.msaa {
@@ -353,10 +372,28 @@ impl Pipelines {
     }
 }
 
-/// Index of the lit colour pipeline variant of a mesh: culling (double-sided) and whether its
-/// material samples a texture (`TEXTURED`; untextured ones compile the fetch away).
-pub fn lit_variant(double_sided: bool, textured: bool) -> usize {
-    usize::from(double_sided) | usize::from(textured) << 1
+/// Number of lit colour pipeline variants ([`lit_variant`] indices).
+pub const LIT_VARIANTS: usize = 16;
+
+/// How a mesh's material is drawn by the lit colour pipelines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LitMaterial {
+    /// No back-face culling.
+    pub double_sided: bool,
+    /// Samples a base-colour texture (`TEXTURED`; untextured ones compile the fetch away).
+    pub textured: bool,
+    /// Emits light (`EMISSIVE`; others compile the emissive term away).
+    pub emissive: bool,
+    /// Unlit (`UNLIT`): base colour only.
+    pub unlit: bool,
+}
+
+/// Index of the lit colour pipeline variant of a mesh, in `0..LIT_VARIANTS`.
+pub fn lit_variant(m: LitMaterial) -> usize {
+    usize::from(m.double_sided)
+        | usize::from(m.textured) << 1
+        | usize::from(m.emissive) << 2
+        | usize::from(m.unlit) << 3
 }
 
 /// A colour target written whole, without blending.

@@ -10,7 +10,8 @@ use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuMesh, GpuScene, Uploader};
 use crate::materials::{MaterialBindings, Overrides, TextureSlots};
 use crate::pipelines::{
-    ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, Layouts, MAX_LIGHTS, Pipelines, lit_variant,
+    ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, LIT_VARIANTS, Layouts, LitMaterial, MAX_LIGHTS,
+    Pipelines, lit_variant,
 };
 use crate::projection;
 use crate::shadow::{self, ShadowKey};
@@ -287,10 +288,10 @@ impl Renderer {
             let key = ColorKey {
                 msaa: !labels_in_color_pass,
                 suns: suns as u32,
-                local_lights: (view.lighting.lights.len() - suns) as u32,
+                local_lights: (view.lighting.light_count() - suns) as u32,
                 shadows: !matches!(plan, ShadowPlan::Off),
             };
-            let mut table: [Option<wgpu::RenderPipeline>; 4] = Default::default();
+            let mut table: [Option<wgpu::RenderPipeline>; LIT_VARIANTS] = Default::default();
             for variant in lit_variants(scene, &order, &materials) {
                 if table[variant].is_none() {
                     table[variant] = Some(self.pipelines.color(&self.gpu.device, key, variant));
@@ -675,13 +676,13 @@ impl Renderer {
         let mut shadow_index = u32::MAX;
         let mut count = 0usize;
         // Suns first (the shader has one loop per kind); the first sun is the shadow caster.
-        let is_sun = |l: &&Light| matches!(l, Light::Sun { .. });
-        let lights = &view.lighting.lights;
-        let suns = lights.iter().filter(is_sun).count();
-        for light in lights
-            .iter()
+        let is_sun = |l: &(&Light, Option<f32>)| matches!(l.0, Light::Sun { .. });
+        let lighting = view.lighting;
+        let suns = lighting.all_lights().filter(is_sun).count();
+        for (light, range) in lighting
+            .all_lights()
             .filter(is_sun)
-            .chain(lights.iter().filter(|l| !is_sun(l)))
+            .chain(lighting.all_lights().filter(|l| !is_sun(l)))
         {
             let base = 48 + count * 16;
             let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
@@ -732,7 +733,7 @@ impl Renderer {
                 }
             };
             let pi = std::f32::consts::PI;
-            put(base, &[kind, cos_inner, cos_outer, 0.0]);
+            put(base, &[kind, cos_inner, cos_outer, range.unwrap_or(0.0)]);
             put(base + 4, &position.extend(1.0).to_array());
             put(base + 8, &direction.extend(0.0).to_array());
             put(
@@ -888,14 +889,27 @@ fn first_sun(lighting: &Lighting) -> Option<&Light> {
 }
 
 fn validate_lighting(lighting: &Lighting) -> Result<()> {
-    if lighting.lights.len() > MAX_LIGHTS {
+    if lighting.light_count() > MAX_LIGHTS {
         return Err(Error::View(format!(
             "{} lights, at most {MAX_LIGHTS} are supported",
-            lighting.lights.len()
+            lighting.light_count()
         )));
     }
+    for (i, ranged) in lighting.ranged.iter().enumerate() {
+        if matches!(ranged.light, Light::Sun { .. }) {
+            return Err(Error::View(format!(
+                "ranged light {i} is a sun: only point and spot lights have a range"
+            )));
+        }
+        if !(ranged.range.is_finite() && ranged.range > 0.0) {
+            return Err(Error::View(format!(
+                "ranged light {i} has range {}: it must be a positive number",
+                ranged.range
+            )));
+        }
+    }
     let unit = |v: &Vec3| v.is_finite() && v.length() > 1e-6;
-    for (i, light) in lighting.lights.iter().enumerate() {
+    for (i, (light, _)) in lighting.all_lights().enumerate() {
         let ok = match light {
             Light::Sun { direction, .. } => unit(direction),
             Light::Point { position, .. } => position.is_finite(),
@@ -979,9 +993,9 @@ fn draw_shadow_casters(
 enum Pick<'a> {
     /// `[double_sided as usize]` (labels, silhouette).
     Sides(&'a [wgpu::RenderPipeline; 2]),
-    /// `[lit_variant(double_sided, textured)]` for the lit colour pass; filled for every
-    /// variant the pass draws (see [`lit_variants`]).
-    Lit(&'a [Option<wgpu::RenderPipeline>; 4]),
+    /// `[lit_variant(..)]` for the lit colour pass; filled for every variant the pass draws
+    /// (see [`lit_variants`]).
+    Lit(&'a [Option<wgpu::RenderPipeline>; LIT_VARIANTS]),
 }
 
 /// The lit variant of every mesh `draw_objects` draws, in drawing order.
@@ -998,18 +1012,29 @@ fn lit_variants<'s>(
             .filter(|(_, m)| scene.meshes[**m].index_count > 0)
             .map(move |(position, &m)| {
                 let mesh = &scene.meshes[m];
-                lit_variant(
-                    mesh.double_sided,
-                    samples_texture(materials.get(i, position), mesh),
-                )
+                lit_variant(lit_material(materials.get(i, position), mesh))
             })
     })
 }
 
-/// Whether a mesh is drawn with a texture: the view's override says so when there is one
-/// (`binding`, from [`MaterialBindings::get`]), else the scene's material.
-fn samples_texture(binding: Option<(&wgpu::BindGroup, u32, bool)>, mesh: &GpuMesh) -> bool {
-    binding.map_or(mesh.textured, |(_, _, textured)| textured)
+/// How a mesh is shaded: the view's override decides the texture when there is one
+/// (`binding`, from [`MaterialBindings::get`]) and is never emissive or unlit (it is a whole
+/// PBR material); else the scene's material.
+fn lit_material(binding: Option<(&wgpu::BindGroup, u32, bool)>, mesh: &GpuMesh) -> LitMaterial {
+    match binding {
+        Some((_, _, textured)) => LitMaterial {
+            double_sided: mesh.double_sided,
+            textured,
+            emissive: false,
+            unlit: false,
+        },
+        None => LitMaterial {
+            double_sided: mesh.double_sided,
+            textured: mesh.textured,
+            emissive: mesh.emissive,
+            unlit: mesh.unlit,
+        },
+    }
 }
 
 /// Draw the given objects in order (binding materials when `materials`: the scene's, or the
@@ -1043,8 +1068,7 @@ fn draw_objects(
                     (k, Some(&pipelines[k]))
                 }
                 Pick::Lit(pipelines) => {
-                    let k =
-                        lit_variant(mesh.double_sided, samples_texture(material.flatten(), mesh));
+                    let k = lit_variant(lit_material(material.flatten(), mesh));
                     (k, pipelines[k].as_ref())
                 }
             };

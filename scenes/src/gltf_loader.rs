@@ -3,19 +3,25 @@
 //! glTF is Y up; parallax is Z up. Every object's transform is `C · node_world`, where
 //! `C` maps (x, y, z)_gltf → (x, −z, y): a +90° rotation about X. Meshes stay in their node's
 //! local glTF frame (shared between nodes that reuse them).
+//!
+//! Besides meshes, [`load_gltf_scene`] returns the file's `KHR_lights_punctual` lights (in our
+//! world and light units) and its camera nodes. The extensions read are
+//! [`SUPPORTED_EXTENSIONS`]; a file that *requires* any other is refused by name.
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 use std::sync::Arc;
 
-use glam::{Mat4, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use gltf::mesh::Mode;
 
 use crate::error::{Error, Result};
 use crate::mesh_util::{
     check_mesh, compute_normals, normalize_all, normals_usable, reverse_winding,
 };
-use crate::model::{FilterMode, Material, Mesh, Object, ObjectKind, Sampler, Texture, WrapMode};
+use crate::model::{
+    FilterMode, Light, Material, Mesh, Object, ObjectKind, Sampler, Texture, WrapMode,
+};
 
 /// Largest number of elements accepted in one accessor (checked before anything is allocated).
 pub const MAX_ACCESSOR_COUNT: usize = 1 << 24;
@@ -27,20 +33,204 @@ pub fn y_up_to_z_up() -> Mat4 {
     Mat4::from_cols(Vec4::X, Vec4::Z, -Vec4::Y, Vec4::W)
 }
 
+/// glTF extensions parallax reads; a file whose `extensionsRequired` names another is refused.
+pub const SUPPORTED_EXTENSIONS: [&str; 5] = [
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_unlit",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+];
+
+/// glTF light intensity (lux for directional, candela for point and spot lights) per renderer
+/// intensity unit: 683 lm/W (Blender's glTF exporter, "Standard" lighting) times π (Blender
+/// shades a white diffuse surface under S W/m² to S/π; ours, under intensity I, to I). See
+/// docs/scene-format.md.
+pub const GLTF_LIGHT_UNITS_PER_INTENSITY: f32 = 683.0 * std::f32::consts::PI;
+
+/// Everything parallax takes from a glTF file.
+#[derive(Debug, Clone)]
+pub struct GltfScene {
+    /// One object per mesh-carrying node (see [`load_gltf`]).
+    pub objects: Vec<Object>,
+    /// `KHR_lights_punctual` lights of the scene's nodes, in world coordinates (Z up).
+    pub lights: Vec<ImportedLight>,
+    /// Nodes of the scene that carry a camera, in depth-first node order.
+    pub cameras: Vec<CameraNode>,
+}
+
+/// One light of a glTF file, converted to renderer units (see
+/// [`GLTF_LIGHT_UNITS_PER_INTENSITY`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportedLight {
+    /// The light's name, else its node's name, else `lightN` (N = light index).
+    pub name: String,
+    /// The light in world coordinates (Z up).
+    pub light: Light,
+    /// glTF `range` in metres (point and spot lights only; `None` = unlimited).
+    pub range: Option<f32>,
+}
+
+/// A node of the file that carries a camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraNode {
+    /// Node index in the file.
+    pub node: usize,
+    /// Node name, if it has one.
+    pub name: Option<String>,
+    /// Node → world transform in our Z-up world; the glTF camera looks down its −Z axis with
+    /// +Y up.
+    pub transform: Mat4,
+    /// The camera's projection.
+    pub projection: CameraProjection,
+}
+
+/// A glTF camera's projection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CameraProjection {
+    /// Perspective: vertical field of view (radians) and optional width / height ratio.
+    Perspective {
+        /// Vertical field of view, radians, in (0, π).
+        yfov: f64,
+        /// Width / height of the field of view; `None`: the image's.
+        aspect_ratio: Option<f64>,
+    },
+    /// Orthographic (not supported as a render camera).
+    Orthographic,
+}
+
+/// Image height used when neither is given for a glTF camera (the scene default's).
+const DEFAULT_CAMERA_HEIGHT: u32 = 480;
+/// Aspect ratio used to derive a missing image side when the camera has no `aspectRatio`.
+const DEFAULT_ASPECT: f64 = 4.0 / 3.0;
+
+impl CameraNode {
+    /// `name`, or `node N` for an unnamed node.
+    pub fn label(&self) -> String {
+        match &self.name {
+            Some(n) => format!("{n:?} (node {})", self.node),
+            None => format!("node {} (unnamed)", self.node),
+        }
+    }
+
+    /// The node's camera as an OpenCV pinhole. Image size: `width`/`height` when given; a
+    /// missing side follows from the other and `aspectRatio` (4:3 without one), rounded; with
+    /// neither, 480 pixels high. Intrinsics follow glTF's projection matrix: `fy = (h/2) /
+    /// tan(yfov/2)`, `fx = fy · (w/h) / aspectRatio` (the file's horizontal field of view spans
+    /// the image width; `fx = fy` without an `aspectRatio`, or when a side was derived: square
+    /// pixels), principal point centred. glTF cameras look down −Z with +Y up; ours down +Z
+    /// with y down: the camera's x axis is kept and y, z are negated.
+    pub fn opencv_camera(
+        &self,
+        width: Option<u32>,
+        height: Option<u32>,
+    ) -> std::result::Result<crate::Camera, String> {
+        let CameraProjection::Perspective { yfov, aspect_ratio } = self.projection else {
+            return Err(format!(
+                "camera {} is orthographic: only perspective cameras can render a view",
+                self.label()
+            ));
+        };
+        let aspect = aspect_ratio.unwrap_or(DEFAULT_ASPECT);
+        let side = |v: f64| (v.round().clamp(1.0, f64::from(u32::MAX))) as u32;
+        let (w, h, derived) = match (width, height) {
+            (Some(w), Some(h)) => (w, h, false),
+            (Some(w), None) => (w, side(f64::from(w) / aspect), true),
+            (None, Some(h)) => (side(f64::from(h) * aspect), h, true),
+            (None, None) => (
+                side(f64::from(DEFAULT_CAMERA_HEIGHT) * aspect),
+                DEFAULT_CAMERA_HEIGHT,
+                true,
+            ),
+        };
+        let fy = f64::from(h) / 2.0 / (yfov / 2.0).tan();
+        let fx = match aspect_ratio {
+            Some(a) if !derived => fy * (f64::from(w) / f64::from(h)) / a,
+            _ => fy,
+        };
+        let mut intrinsics = crate::Intrinsics::centred(w, h, fy);
+        intrinsics.fx = fx;
+        // Camera axes in the world: columns of the node transform, orthonormalised (a node may
+        // carry scale). OpenCV z is the glTF camera's −Z, x its +X, y = z × x (down).
+        let m = self.transform.as_dmat4();
+        let forward = -m.z_axis.truncate();
+        let right = m.x_axis.truncate();
+        let position = m.w_axis.truncate();
+        let z = forward.normalize_or_zero();
+        let x = (right - z * right.dot(z)).normalize_or_zero();
+        if z == glam::DVec3::ZERO || x == glam::DVec3::ZERO || !position.is_finite() {
+            return Err(format!(
+                "camera {}: the node's transform is degenerate",
+                self.label()
+            ));
+        }
+        let y = z.cross(x);
+        // Rows of R are the camera axes in world coordinates.
+        let r = glam::DMat3::from_cols(x, y, z).transpose();
+        let camera = crate::Camera {
+            intrinsics,
+            r_world_to_cam: r,
+            t_world_to_cam: -(r * position),
+        };
+        camera
+            .validate()
+            .map_err(|e| format!("camera {}: {e}", self.label()))?;
+        Ok(camera)
+    }
+}
+
+/// The camera node a user names: a node name, else a node index. The error lists the file's
+/// camera nodes.
+pub fn find_camera_node<'a>(
+    cameras: &'a [CameraNode],
+    selector: &str,
+) -> std::result::Result<&'a CameraNode, String> {
+    let by_name = cameras
+        .iter()
+        .find(|c| c.name.as_deref() == Some(selector));
+    let by_index = || {
+        selector
+            .parse::<usize>()
+            .ok()
+            .and_then(|i| cameras.iter().find(|c| c.node == i))
+    };
+    by_name.or_else(by_index).ok_or_else(|| {
+        if cameras.is_empty() {
+            format!("no camera node {selector:?}: the file's scene has no camera nodes")
+        } else {
+            let list: Vec<String> = cameras.iter().map(CameraNode::label).collect();
+            format!(
+                "no camera node {selector:?}; the file's camera nodes: {}",
+                list.join(", ")
+            )
+        }
+    })
+}
+
 /// Load every mesh-carrying node of the default scene (or scene 0) of a glTF/GLB file as one
 /// [`Object`] (kind `Item`) named after the node (or its mesh, or `nodeN`), made unique with
 /// `-2`, `-3`, ... suffixes.
 pub fn load_gltf(path: &Path) -> Result<Vec<Object>> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    load_gltf_slice(&bytes, path)
+    Ok(load_gltf_scene(path)?.objects)
 }
 
 /// [`load_gltf`] on bytes already in memory (`.gltf` JSON or `.glb`). `path` names the file in
 /// error messages and its folder resolves relative buffer and image URIs.
 pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
+    Ok(load_gltf_scene_slice(bytes, path)?.objects)
+}
+
+/// Objects, lights and camera nodes of the default scene (or scene 0) of a glTF/GLB file.
+pub fn load_gltf_scene(path: &Path) -> Result<GltfScene> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    load_gltf_scene_slice(&bytes, path)
+}
+
+/// [`load_gltf_scene`] on bytes already in memory.
+pub fn load_gltf_scene_slice(bytes: &[u8], path: &Path) -> Result<GltfScene> {
     let fail = |message: String| Error::Mesh {
         path: path.to_path_buf(),
         message,
@@ -51,7 +241,8 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
         gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
     // The gltf crate's own validation indexes the POSITION accessor unchecked (gltf-json 1.4.1
     // panics on an out-of-range index, found by fuzzing): check that one first, then validate.
-    let json = document.into_json();
+    let mut json = document.into_json();
+    check_required_extensions(&mut json).map_err(fail)?;
     check_position_accessors(&json).map_err(fail)?;
     check_image_sources(&json).map_err(fail)?;
     let document = gltf::Document::from_json(json).map_err(invalid)?;
@@ -78,6 +269,8 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
         .or_else(|| document.scenes().next())
         .ok_or_else(|| fail("the file has no scene".into()))?;
     let mut objects = Vec::new();
+    let mut lights = Vec::new();
+    let mut cameras = Vec::new();
     let mut used_names = HashSet::new();
     // Depth-first over the hierarchy with accumulated glTF-frame world transforms.
     let mut stack: Vec<(gltf::Node, Mat4, usize)> =
@@ -123,6 +316,12 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
                 kind: ObjectKind::Item,
             });
         }
+        if let Some(light) = node.light() {
+            lights.push(import_light(&light, &node, y_up_to_z_up() * world).map_err(fail)?);
+        }
+        if let Some(camera) = node.camera() {
+            cameras.push(camera_node(&camera, &node, y_up_to_z_up() * world).map_err(fail)?);
+        }
         let children: Vec<_> = node.children().collect();
         for child in children.into_iter().rev() {
             stack.push((child, world, depth + 1));
@@ -133,7 +332,155 @@ pub fn load_gltf_slice(bytes: &[u8], path: &Path) -> Result<Vec<Object>> {
             "no node of the scene has a mesh: nothing to render".into(),
         ));
     }
-    Ok(objects)
+    Ok(GltfScene {
+        objects,
+        lights,
+        cameras,
+    })
+}
+
+/// Refuse a required extension we do not read, naming it. The gltf crate checks
+/// `extensionsRequired` against the extensions it parses itself; mesh quantization needs no
+/// parsing (the attribute readers below take its types), so it is dropped from the list the
+/// crate validates.
+fn check_required_extensions(json: &mut gltf::json::Root) -> std::result::Result<(), String> {
+    for ext in &json.extensions_required {
+        if !SUPPORTED_EXTENSIONS.contains(&ext.as_str()) {
+            return Err(format!(
+                "the file requires the glTF extension {ext:?}, which parallax does not support \
+                 (supported: {})",
+                SUPPORTED_EXTENSIONS.join(", ")
+            ));
+        }
+    }
+    json.extensions_required
+        .retain(|e| e != "KHR_mesh_quantization");
+    Ok(())
+}
+
+/// A `KHR_lights_punctual` light on a node with world transform `world` (Z up): it sits at the
+/// node's origin and shines along the node's −Z axis.
+fn import_light(
+    light: &gltf::khr_lights_punctual::Light,
+    node: &gltf::Node,
+    world: Mat4,
+) -> std::result::Result<ImportedLight, String> {
+    use gltf::khr_lights_punctual::Kind;
+    let what = format!("light {} (node {})", light.index(), node.index());
+    let color = light.color();
+    if !color.iter().all(|c| c.is_finite() && *c >= 0.0) {
+        return Err(format!(
+            "{what}: color {color:?} must be finite and non-negative"
+        ));
+    }
+    let raw = light.intensity();
+    if !(raw.is_finite() && raw >= 0.0) {
+        return Err(format!(
+            "{what}: intensity {raw} must be finite and non-negative"
+        ));
+    }
+    let intensity = raw / GLTF_LIGHT_UNITS_PER_INTENSITY;
+    let position = world.transform_point3(Vec3::ZERO);
+    let axis = world.transform_vector3(Vec3::NEG_Z);
+    let direction = axis.normalize_or_zero();
+    if !position.is_finite() || direction == Vec3::ZERO {
+        return Err(format!(
+            "{what}: the node's transform gives no position or direction"
+        ));
+    }
+    let kind = light.kind();
+    let range = match (&kind, light.range()) {
+        // glTF: a directional light has no range.
+        (Kind::Directional, _) | (_, None) => None,
+        (_, Some(r)) if r.is_finite() && r > 0.0 => Some(r),
+        (_, Some(r)) => return Err(format!("{what}: range {r} must be a positive number")),
+    };
+    let light_model = match kind {
+        Kind::Directional => Light::Sun {
+            direction,
+            color,
+            intensity,
+            // Our default sun softness: glTF gives a point-like sun no angular size.
+            softness: 1.0,
+        },
+        Kind::Point => Light::Point {
+            position,
+            color,
+            intensity,
+        },
+        Kind::Spot {
+            inner_cone_angle,
+            outer_cone_angle,
+        } => {
+            let half_pi = std::f32::consts::FRAC_PI_2;
+            let ok = inner_cone_angle >= 0.0
+                && inner_cone_angle <= outer_cone_angle
+                && outer_cone_angle > 0.0
+                && outer_cone_angle <= half_pi;
+            if !ok {
+                return Err(format!(
+                    "{what}: spot cone angles inner {inner_cone_angle} and outer \
+                     {outer_cone_angle} rad must satisfy 0 <= inner <= outer <= π/2, outer > 0"
+                ));
+            }
+            Light::Spot {
+                position,
+                direction,
+                color,
+                intensity,
+                inner_angle: inner_cone_angle,
+                outer_angle: outer_cone_angle,
+            }
+        }
+    };
+    let name = light
+        .name()
+        .or_else(|| node.name())
+        .map(str::to_string)
+        .unwrap_or_else(|| format!("light{}", light.index()));
+    Ok(ImportedLight {
+        name,
+        light: light_model,
+        range,
+    })
+}
+
+/// A camera node with world transform `world` (Z up).
+fn camera_node(
+    camera: &gltf::Camera,
+    node: &gltf::Node,
+    world: Mat4,
+) -> std::result::Result<CameraNode, String> {
+    let projection = match camera.projection() {
+        gltf::camera::Projection::Orthographic(_) => CameraProjection::Orthographic,
+        gltf::camera::Projection::Perspective(p) => {
+            let yfov = f64::from(p.yfov());
+            if !(yfov > 0.0 && yfov < std::f64::consts::PI) {
+                return Err(format!(
+                    "camera {} (node {}): yfov {yfov} rad must be in (0, π)",
+                    camera.index(),
+                    node.index()
+                ));
+            }
+            let aspect_ratio = p.aspect_ratio().map(f64::from);
+            if let Some(a) = aspect_ratio
+                && !(a.is_finite() && a > 0.0)
+            {
+                return Err(format!(
+                    "camera {} (node {}): aspectRatio {a} must be a positive number",
+                    camera.index(),
+                    node.index()
+                ));
+            }
+            CameraProjection::Perspective { yfov, aspect_ratio }
+        }
+    };
+    Ok(CameraNode {
+        node: node.index(),
+        name: node.name().map(str::to_string),
+        transform: world,
+        projection,
+    })
 }
 
 /// The component types and shapes glTF allows for the attributes we read; the gltf crate's
@@ -145,9 +492,13 @@ fn check_type(
     use gltf::Semantic as S;
     use gltf::accessor::{DataType as T, Dimensions as D};
     let (t, d) = (accessor.data_type(), accessor.dimensions());
+    // KHR_mesh_quantization adds (normalized or not) 8/16-bit integer positions, normalized
+    // signed 8/16-bit normals and signed texture coordinates to the core types.
+    let normalized = accessor.normalized();
     let ok = match semantic {
-        S::Positions | S::Normals => t == T::F32 && d == D::Vec3,
-        S::TexCoords(_) => matches!(t, T::F32 | T::U8 | T::U16) && d == D::Vec2,
+        S::Positions => matches!(t, T::F32 | T::I8 | T::U8 | T::I16 | T::U16) && d == D::Vec3,
+        S::Normals => (t == T::F32 || (matches!(t, T::I8 | T::I16) && normalized)) && d == D::Vec3,
+        S::TexCoords(_) => matches!(t, T::F32 | T::I8 | T::U8 | T::I16 | T::U16) && d == D::Vec2,
         S::Colors(_) => matches!(t, T::F32 | T::U8 | T::U16) && matches!(d, D::Vec3 | D::Vec4),
         _ => true, // not read
     };
@@ -379,30 +730,36 @@ impl Loader<'_> {
         }
         let buffers = self.buffers;
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-        let positions: Vec<[f32; 3]> = reader
-            .read_positions()
-            .ok_or_else(|| self.fail(format!("{what} has no readable POSITION attribute")))?
-            .collect();
+        let (material, uv_map) = self.material(&primitive.material())?;
+        let attribute = |semantic: gltf::Semantic| primitive.get(&semantic);
+        let positions: Vec<[f32; 3]> = attribute(gltf::Semantic::Positions)
+            .and_then(|a| read_vectors::<3>(&a, buffers))
+            .ok_or_else(|| self.fail(format!("{what} has no readable POSITION attribute")))?;
         let n = positions.len();
         let indices: Vec<u32> = match reader.read_indices() {
             Some(ix) => ix.into_u32().collect(),
             None => (0..n as u32).collect(),
         };
-        let mut normals: Vec<[f32; 3]> = reader
-            .read_normals()
-            .map(|it| it.collect())
+        let mut normals: Vec<[f32; 3]> = attribute(gltf::Semantic::Normals)
+            .and_then(|a| read_vectors::<3>(&a, buffers))
             .unwrap_or_default();
         if normals_usable(&normals, n) {
             normalize_all(&mut normals);
         } else {
             normals = compute_normals(&positions, &indices);
         }
-        let mut uvs: Vec<[f32; 2]> = reader
-            .read_tex_coords(0)
-            .map(|t| t.into_f32().collect())
+        let mut uvs: Vec<[f32; 2]> = attribute(gltf::Semantic::TexCoords(uv_map.set))
+            .and_then(|a| read_vectors::<2>(&a, buffers))
             .unwrap_or_default();
         if uvs.len() != n {
             uvs = vec![[0.0; 2]; n];
+        } else if let Some(m) = uv_map.transform {
+            // An affine map of the UVs commutes with their linear interpolation across a
+            // triangle, so applying it per vertex is exact.
+            for uv in &mut uvs {
+                let [u, v] = *uv;
+                *uv = [m[0] * u + m[2] * v + m[4], m[1] * u + m[3] * v + m[5]];
+            }
         }
         let mut colors: Vec<[f32; 4]> = reader
             .read_colors(0)
@@ -411,7 +768,6 @@ impl Loader<'_> {
         if colors.len() != n {
             colors = vec![[1.0; 4]; n];
         }
-        let material = self.material(&primitive.material())?;
         let mesh = Mesh {
             positions,
             normals,
@@ -459,19 +815,46 @@ impl Loader<'_> {
         }
     }
 
-    fn material(&mut self, m: &gltf::Material) -> Result<Material> {
+    /// The material and which UV set (with which `KHR_texture_transform`) its textures read.
+    fn material(&mut self, m: &gltf::Material) -> Result<(Material, UvMap)> {
+        let what = match m.index() {
+            Some(i) => format!("material {i}"),
+            None => "the default material".to_string(),
+        };
         let pbr = m.pbr_metallic_roughness();
-        let base_color_texture = match pbr.base_color_texture() {
+        let base_info = pbr.base_color_texture();
+        let emissive_info = m.emissive_texture();
+        let uv_map = uv_map(base_info.as_ref(), emissive_info.as_ref())
+            .map_err(|e| self.fail(format!("{what}: {e}")))?;
+        let base_color_texture = match &base_info {
             Some(info) => Some(self.texture(&info.texture())?),
             None => None,
         };
-        Ok(Material {
-            base_color: pbr.base_color_factor(),
-            base_color_texture,
-            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
-            roughness: pbr.roughness_factor().clamp(0.0, 1.0),
-            double_sided: m.double_sided(),
-        })
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let emissive = m.emissive_factor().map(|c| c * strength);
+        if !emissive.iter().all(|e| e.is_finite() && *e >= 0.0) {
+            return Err(self.fail(format!(
+                "{what}: emissiveFactor × emissiveStrength = {emissive:?} must be finite and non-negative"
+            )));
+        }
+        // An emissive texture without emission would change nothing: it is not uploaded.
+        let emissive_texture = match &emissive_info {
+            Some(info) if emissive.iter().any(|&e| e > 0.0) => Some(self.texture(&info.texture())?),
+            _ => None,
+        };
+        Ok((
+            Material {
+                base_color: pbr.base_color_factor(),
+                base_color_texture,
+                metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+                roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+                double_sided: m.double_sided(),
+                emissive,
+                emissive_texture,
+                unlit: m.unlit(),
+            },
+            uv_map,
+        ))
     }
 
     fn texture(&mut self, t: &gltf::Texture) -> Result<Arc<Texture>> {
@@ -509,6 +892,105 @@ impl Loader<'_> {
         });
         self.textures.insert(key, tex.clone());
         Ok(tex)
+    }
+}
+
+/// Which `TEXCOORD_n` a primitive's textures read, and the `KHR_texture_transform` applied to it
+/// as `[m00, m10, m01, m11, t0, t1]` (column-major 2×3: uv' = M·uv + t).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct UvMap {
+    set: u32,
+    transform: Option<[f32; 6]>,
+}
+
+/// The UV map of a material's base-colour and emissive textures: meshes have one UV set, so
+/// both must read the same set with the same transform.
+fn uv_map(
+    base: Option<&gltf::texture::Info>,
+    emissive: Option<&gltf::texture::Info>,
+) -> std::result::Result<UvMap, String> {
+    let of = |info: &gltf::texture::Info| -> std::result::Result<UvMap, String> {
+        let Some(t) = info.texture_transform() else {
+            return Ok(UvMap {
+                set: info.tex_coord(),
+                transform: None,
+            });
+        };
+        let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
+        if ![ox, oy, r, sx, sy].iter().all(|v| v.is_finite()) {
+            return Err("KHR_texture_transform has a non-finite value".into());
+        }
+        // glTF: uv' = T(offset) · R(rotation) · S(scale) · uv, R = [cos sin; −sin cos].
+        let (sin, cos) = r.sin_cos();
+        Ok(UvMap {
+            set: t.tex_coord().unwrap_or(info.tex_coord()),
+            transform: Some([cos * sx, -sin * sx, sin * sy, cos * sy, ox, oy]),
+        })
+    };
+    match (base.map(of).transpose()?, emissive.map(of).transpose()?) {
+        (Some(a), Some(b)) if a != b => Err(format!(
+            "the base colour texture reads TEXCOORD_{} {} and the emissive texture TEXCOORD_{} {}; \
+             parallax keeps one UV set per mesh, so both must use the same set and transform",
+            a.set,
+            describe_transform(a.transform),
+            b.set,
+            describe_transform(b.transform)
+        )),
+        (Some(a), _) | (None, Some(a)) => Ok(a),
+        (None, None) => Ok(UvMap {
+            set: 0,
+            transform: None,
+        }),
+    }
+}
+
+fn describe_transform(t: Option<[f32; 6]>) -> String {
+    match t {
+        None => "untransformed".into(),
+        Some(m) => format!("with transform {m:?}"),
+    }
+}
+
+/// An attribute as `f32` vectors: floats as they are, integers (core glTF normalized UVs,
+/// `KHR_mesh_quantization`) divided by their type's maximum when `normalized`, as glTF defines
+/// (signed: max(c / max, −1)), else converted as plain numbers. `None` when unreadable.
+fn read_vectors<const N: usize>(
+    accessor: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+) -> Option<Vec<[f32; N]>>
+where
+    [f32; N]: gltf::accessor::Item,
+    [i8; N]: gltf::accessor::Item,
+    [u8; N]: gltf::accessor::Item,
+    [i16; N]: gltf::accessor::Item,
+    [u16; N]: gltf::accessor::Item,
+{
+    use gltf::accessor::{DataType as T, Item, Iter};
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d.0[..]);
+    let normalized = accessor.normalized();
+    fn convert<C: Copy, const N: usize>(
+        it: Option<Iter<'_, [C; N]>>,
+        f: impl Fn(C) -> f32,
+    ) -> Option<Vec<[f32; N]>>
+    where
+        [C; N]: Item,
+    {
+        Some(it?.map(|v| v.map(&f)).collect())
+    }
+    let scaled = |max: f32| move |c: f32| if normalized { (c / max).max(-1.0) } else { c };
+    let accessor = accessor.clone();
+    match accessor.data_type() {
+        T::F32 => Iter::<[f32; N]>::new(accessor, get).map(|it| it.collect()),
+        T::I8 => convert(Iter::<[i8; N]>::new(accessor, get), |c| scaled(127.0)(f32::from(c))),
+        T::U8 => convert(Iter::<[u8; N]>::new(accessor, get), |c| scaled(255.0)(f32::from(c))),
+        T::I16 => convert(Iter::<[i16; N]>::new(accessor, get), |c| {
+            scaled(32767.0)(f32::from(c))
+        }),
+        T::U16 => convert(Iter::<[u16; N]>::new(accessor, get), |c| {
+            scaled(65535.0)(f32::from(c))
+        }),
+        // check_type refuses 32-bit integer attributes before reading.
+        T::U32 => None,
     }
 }
 

@@ -24,6 +24,6 @@ pub use distribution::Distribution;
 pub use error::{Error, Result};
 pub use load::{SceneDocument, default_scene, load_path, load_scene_str};
 pub use model::{
-    FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture,
-    WrapMode,
+    FilterMode, Light, Lighting, Material, Mesh, Object, ObjectKind, RangedLight, Sampler, Scene,
+    Texture, WrapMode,
 };

@@ -11,12 +11,15 @@ use crate::assets;
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
 use crate::mesh_util::bake_transform;
-use crate::model::{Light, Lighting, Material, Mesh, Object, ObjectKind, Sampler, Scene, Texture};
+use crate::gltf_loader::ImportedLight;
+use crate::model::{
+    Light, Lighting, Material, Mesh, Object, ObjectKind, RangedLight, Sampler, Scene, Texture,
+};
 use crate::primitives;
 use crate::recipe::Recipe;
 use crate::scene_file::{
-    BoxSpec, CameraSpec, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec, SceneFile,
-    SurfaceSpec, default_background,
+    BoxSpec, CameraSpec, LightImport, LightSpec, MaterialSpec, ObjectSpec, PlaneSpec, RoomSpec,
+    SceneFile, SurfaceSpec, default_background,
 };
 use crate::{gltf_loader, obj_loader};
 
@@ -34,6 +37,9 @@ const MAX_SCALE: f64 = 1e4;
 const MAX_INTENSITY: f64 = 1e6;
 /// Largest image side accepted, pixels.
 const MAX_IMAGE_SIDE: u32 = 16384;
+/// Ambient light of a mesh file that brings its own lights: Blender's default world colour
+/// (linear 0.0509 grey, strength 1), which lights a white diffuse surface to the same value.
+pub const MESH_FILE_AMBIENT: [f32; 3] = [0.0509; 3];
 
 /// A loaded scene together with where it came from.
 #[derive(Debug, Clone)]
@@ -73,14 +79,32 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
             Ok(doc)
         }
         "gltf" | "glb" | "obj" => {
-            let objects = if ext == "obj" {
-                obj_loader::load_obj(path)?
+            let (objects, imported) = if ext == "obj" {
+                (obj_loader::load_obj(path)?, Vec::new())
             } else {
-                gltf_loader::load_gltf(path)?
+                let file = gltf_loader::load_gltf_scene(path)?;
+                (file.objects, file.lights)
+            };
+            // A file with lights is lit by them (over Blender's default world); one without
+            // by the default sun, as before.
+            let (lighting, lights_text) = if imported.is_empty() {
+                (Lighting::default(), "default sun + ambient".to_string())
+            } else {
+                let mut lighting = Lighting {
+                    lights: Vec::new(),
+                    ambient: MESH_FILE_AMBIENT,
+                    ranged: Vec::new(),
+                };
+                add_lights(&mut lighting, &imported, Mat4::IDENTITY);
+                let names: Vec<&str> = imported.iter().map(|l| l.name.as_str()).collect();
+                (
+                    lighting,
+                    format!("the file's lights ({}) + ambient", names.join(", ")),
+                )
             };
             let scene = Scene {
                 objects,
-                lighting: Lighting::default(),
+                lighting,
                 background: default_background().map(|c| c as f32),
                 intrinsics: default_intrinsics(),
             };
@@ -89,7 +113,7 @@ pub fn load_path(path: &Path) -> Result<SceneDocument> {
                 "path": path.display().to_string(),
                 "objects": scene.objects.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
                 "background": default_background(),
-                "lights": "default sun + ambient",
+                "lights": lights_text,
                 "camera": {"width": 640, "height": 480, "lens_mm": 50.0, "sensor_width_mm": 36.0},
             });
             Ok(SceneDocument {
@@ -144,6 +168,56 @@ pub fn default_intrinsics() -> Intrinsics {
     Intrinsics::from_lens(640, 480, 50.0, 36.0)
 }
 
+/// Add glTF lights (in their file's Z-up frame) to `lighting`, placed by `transform`: lights
+/// with a range go to `lighting.ranged`.
+fn add_lights(lighting: &mut Lighting, imported: &[ImportedLight], transform: Mat4) {
+    for l in imported {
+        let point = |p: Vec3| transform.transform_point3(p);
+        let dir = |d: Vec3| transform.transform_vector3(d).normalize_or(d);
+        let light = match l.light.clone() {
+            Light::Sun {
+                direction,
+                color,
+                intensity,
+                softness,
+            } => Light::Sun {
+                direction: dir(direction),
+                color,
+                intensity,
+                softness,
+            },
+            Light::Point {
+                position,
+                color,
+                intensity,
+            } => Light::Point {
+                position: point(position),
+                color,
+                intensity,
+            },
+            Light::Spot {
+                position,
+                direction,
+                color,
+                intensity,
+                inner_angle,
+                outer_angle,
+            } => Light::Spot {
+                position: point(position),
+                direction: dir(direction),
+                color,
+                intensity,
+                inner_angle,
+                outer_angle,
+            },
+        };
+        match l.range {
+            None => lighting.lights.push(light),
+            Some(range) => lighting.ranged.push(RangedLight { light, range }),
+        }
+    }
+}
+
 /// Lower-case extension of a path ("" when none).
 fn extension(path: &Path) -> String {
     path.extension()
@@ -188,7 +262,8 @@ fn json_error(file: &Path, e: &serde_json::Error) -> Error {
 struct Resolver {
     file: PathBuf,
     base_dir: PathBuf,
-    meshes: HashMap<String, Vec<Arc<Mesh>>>,
+    /// Meshes of each `mesh` string, with the lights of a glTF file (in its own frame).
+    meshes: HashMap<String, (Vec<Arc<Mesh>>, Vec<ImportedLight>)>,
     textures: HashMap<PathBuf, Arc<Texture>>,
 }
 
@@ -203,7 +278,7 @@ impl Resolver {
     fn scene(&mut self, spec: &SceneFile) -> Result<Scene> {
         let background = self.color3(&spec.background, "background", 1.0)?;
         let intrinsics = self.intrinsics(&spec.camera)?;
-        let lighting = match &spec.lights {
+        let mut lighting = match &spec.lights {
             None => Lighting::default(),
             Some(lights) => self.lighting(lights)?,
         };
@@ -213,7 +288,7 @@ impl Resolver {
             self.room(room, &mut objects)?;
         }
         for object in &spec.objects {
-            self.object(object, &mut objects)?;
+            self.object(object, &mut objects, &mut lighting)?;
         }
         Ok(Scene {
             objects,
@@ -278,6 +353,7 @@ impl Resolver {
         let mut lighting = Lighting {
             lights: Vec::new(),
             ambient: [0.0; 3],
+            ranged: Vec::new(),
         };
         for (i, spec) in specs.iter().enumerate() {
             let what = format!("lights[{i}]");
@@ -450,7 +526,12 @@ impl Resolver {
         Ok((mesh, Mat4::from_rotation_translation(rotation, centre)))
     }
 
-    fn object(&mut self, spec: &ObjectSpec, out: &mut Vec<Object>) -> Result<()> {
+    fn object(
+        &mut self,
+        spec: &ObjectSpec,
+        out: &mut Vec<Object>,
+        lighting: &mut Lighting,
+    ) -> Result<()> {
         let name = &spec.name;
         let ctx = |m: &str| format!("object {name:?}: {m}");
         let position = self.point(&spec.position, &ctx("position"))?;
@@ -475,7 +556,7 @@ impl Resolver {
         };
         let scale = spec.scale.unwrap_or(1.0);
         self.positive(scale, &ctx("scale"), MAX_SCALE)?;
-        let mut meshes = self.object_meshes(spec)?;
+        let (mut meshes, file_lights) = self.object_meshes(spec)?;
         if let Some(m) = &spec.material {
             let material = self.material(m, Material::default(), name)?;
             meshes = meshes
@@ -490,6 +571,9 @@ impl Resolver {
         }
         let transform =
             Mat4::from_scale_rotation_translation(Vec3::splat(scale as f32), rotation, position);
+        if spec.lights.unwrap_or_default() == LightImport::Import {
+            add_lights(lighting, &file_lights, transform);
+        }
         let object = Object {
             name: name.clone(),
             meshes,
@@ -535,11 +619,24 @@ impl Resolver {
 
     /// The object's meshes in its own frame: a built-in asset or a mesh file with every node's
     /// transform baked in (so the object is one instance, one id).
-    fn object_meshes(&mut self, spec: &ObjectSpec) -> Result<Vec<Arc<Mesh>>> {
+    /// Also returns a glTF file's lights in the object's frame (none for other meshes).
+    fn object_meshes(&mut self, spec: &ObjectSpec) -> Result<(Vec<Arc<Mesh>>, Vec<ImportedLight>)> {
+        let name = &spec.name;
+        let is_gltf = matches!(
+            extension(Path::new(&spec.mesh)).as_str(),
+            "gltf" | "glb"
+        ) && !spec.mesh.starts_with("builtin:");
+        if spec.lights.is_some() && !is_gltf {
+            return Err(self.invalid(format!(
+                "object {name:?}: `lights` goes with a .gltf or .glb mesh (it says what to do \
+                 with the file's lights)"
+            )));
+        }
         // A board's meshes depend on its `checkerboard` entry, so they bypass the cache by name.
         if spec.mesh == assets::checkerboard::MESH_NAME {
             let board = spec.checkerboard.unwrap_or_default();
             return assets::checkerboard::board_meshes(&board)
+                .map(|m| (m, Vec::new()))
                 .map_err(|e| self.invalid(format!("object {:?}: {e}", spec.name)));
         }
         if spec.checkerboard.is_some() {
@@ -553,13 +650,14 @@ impl Resolver {
             return Ok(cached.clone());
         }
         let name = &spec.name;
-        let meshes = if let Some(builtin) = spec.mesh.strip_prefix("builtin:") {
-            assets::builtin(builtin).ok_or_else(|| {
+        let entry = if let Some(builtin) = spec.mesh.strip_prefix("builtin:") {
+            let meshes = assets::builtin(builtin).ok_or_else(|| {
                 self.invalid(format!(
                     "object {name:?}: unknown built-in mesh {builtin:?} (known: {}, checkerboard)",
                     assets::BUILTIN_NAMES.join(", ")
                 ))
-            })?
+            })?;
+            (meshes, Vec::new())
         } else {
             let path = self.base_dir.join(&spec.mesh);
             let meta = std::fs::metadata(&path).map_err(|e| {
@@ -574,9 +672,9 @@ impl Resolver {
                     path.display()
                 )));
             }
-            let objects = match extension(&path).as_str() {
-                "gltf" | "glb" => gltf_loader::load_gltf(&path),
-                "obj" => obj_loader::load_obj(&path),
+            let (objects, lights) = match extension(&path).as_str() {
+                "gltf" | "glb" => gltf_loader::load_gltf_scene(&path).map(|f| (f.objects, f.lights)),
+                "obj" => obj_loader::load_obj(&path).map(|o| (o, Vec::new())),
                 other => {
                     return Err(self.invalid(format!(
                         "object {name:?}: mesh {} has unsupported extension {other:?} (use .gltf, .glb, .obj or builtin:NAME)",
@@ -599,10 +697,10 @@ impl Resolver {
                     path.display()
                 )));
             }
-            meshes
+            (meshes, lights)
         };
-        self.meshes.insert(spec.mesh.clone(), meshes.clone());
-        Ok(meshes)
+        self.meshes.insert(spec.mesh.clone(), entry.clone());
+        Ok(entry)
     }
 
     fn material(&mut self, m: &MaterialSpec, default: Material, owner: &str) -> Result<Material> {

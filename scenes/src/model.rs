@@ -74,6 +74,20 @@ pub struct Material {
     pub roughness: f32,
     /// Render both faces (no back-face culling).
     pub double_sided: bool,
+    /// Linear RGB light the surface emits, added to the lit colour in renderer units (glTF
+    /// `emissiveFactor` × `KHR_materials_emissive_strength`); zero for most materials.
+    pub emissive: [f32; 3],
+    /// Optional sRGB emissive texture, multiplied with `emissive`; it uses the mesh's `uvs`.
+    pub emissive_texture: Option<Arc<Texture>>,
+    /// Unlit (glTF `KHR_materials_unlit`): the colour is the base colour, no lights, no ambient.
+    pub unlit: bool,
+}
+
+impl Material {
+    /// Whether the material emits light (a non-zero `emissive`; the texture only modulates it).
+    pub fn is_emissive(&self) -> bool {
+        self.emissive.iter().any(|&e| e > 0.0)
+    }
 }
 
 impl Default for Material {
@@ -84,6 +98,9 @@ impl Default for Material {
             metallic: 0.0,
             roughness: 0.6,
             double_sided: false,
+            emissive: [0.0; 3],
+            emissive_texture: None,
+            unlit: false,
         }
     }
 }
@@ -166,6 +183,35 @@ pub struct Lighting {
     pub lights: Vec<Light>,
     /// Linear RGB ambient light (already multiplied by its intensity).
     pub ambient: [f32; 3],
+    /// Point and spot lights whose light ends at a distance (glTF `KHR_lights_punctual`
+    /// `range`). A list apart from `lights`, so code that builds or edits `lights` (lighting
+    /// randomisation, labels) keeps its meaning; the renderer draws both lists.
+    pub ranged: Vec<RangedLight>,
+}
+
+/// A point or spot light with a range: its light fades to zero at `range` metres with glTF's
+/// recommended window, `clamp(1 − (d/range)⁴, 0, 1)` on top of the inverse-square falloff.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangedLight {
+    /// The light (`Light::Point` or `Light::Spot`; a sun has no range).
+    pub light: Light,
+    /// Distance in metres where the light reaches zero (> 0).
+    pub range: f32,
+}
+
+impl Lighting {
+    /// Every light with its range (`None`: unlimited): `lights` first, then `ranged`.
+    pub fn all_lights(&self) -> impl Iterator<Item = (&Light, Option<f32>)> {
+        self.lights
+            .iter()
+            .map(|l| (l, None))
+            .chain(self.ranged.iter().map(|r| (&r.light, Some(r.range))))
+    }
+
+    /// Number of lights in both lists.
+    pub fn light_count(&self) -> usize {
+        self.lights.len() + self.ranged.len()
+    }
 }
 
 impl Default for Lighting {
@@ -178,6 +224,7 @@ impl Default for Lighting {
                 softness: 1.0,
             }],
             ambient: [0.25, 0.25, 0.27],
+            ranged: Vec::new(),
         }
     }
 }

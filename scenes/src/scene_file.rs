@@ -153,6 +153,20 @@ pub struct ObjectSpec {
     pub pedestal: Option<PedestalSpec>,
     /// Pattern of a `builtin:checkerboard` mesh (default: 9 × 6 inner corners, 25 mm squares).
     pub checkerboard: Option<crate::assets::checkerboard::CheckerboardSpec>,
+    /// A `.gltf`/`.glb` mesh's `KHR_lights_punctual` lights: added to the scene's lights,
+    /// placed with the object (default), or left out.
+    pub lights: Option<LightImport>,
+}
+
+/// What a scene file does with the lights inside a placed glTF file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightImport {
+    /// Add the file's lights to the scene, moved with the object.
+    #[default]
+    Import,
+    /// Leave the file's lights out.
+    Ignore,
 }
 
 /// A box pedestal that reaches from `base_z` up to the object's lowest point.

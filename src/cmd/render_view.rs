@@ -18,8 +18,11 @@ pub struct Args {
     #[arg(long)]
     scene: Option<PathBuf>,
     /// Camera JSON (`image_size`, `K`, `R_world_to_cam`, `t_world_to_cam`; OpenCV, world Z up).
-    #[arg(long, conflicts_with_all = ["eye", "look_at"])]
+    #[arg(long, conflicts_with_all = ["eye", "look_at", "camera_node"])]
     camera: Option<PathBuf>,
+    /// A camera of the `--scene` glTF file: node name, or node index for unnamed nodes.
+    #[arg(long, value_name = "NAME|INDEX", conflicts_with_all = ["eye", "look_at"])]
+    camera_node: Option<String>,
     /// Camera position X,Y,Z in metres (with --look-at).
     #[arg(long, value_parser = common::parse_vec3, requires = "look_at", allow_hyphen_values = true)]
     eye: Option<DVec3>,
@@ -58,7 +61,7 @@ fn parse_msaa(text: &str) -> Result<u32, String> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let document = common::load_scene(args.scene.as_deref())?;
     let scene = &document.scene;
-    let camera = choose_camera(&args, scene)
+    let camera = choose_camera(&args, scene, document.path.as_deref())
         .with_context(|| format!("cannot set up the camera for {}", document.source_name))?;
     let mut renderer = common::open_renderer(args.backend)?;
     // Refuse an impossible size before anything is created on disk.
@@ -149,8 +152,12 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// The camera from `--camera`, `--eye/--look-at`, or one that frames the whole scene.
-fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
+/// The camera from `--camera`, `--camera-node`, `--eye/--look-at`, or one that frames the
+/// whole scene. `scene_path` is the scene's file (`None` for the built-in scene).
+fn choose_camera(args: &Args, scene: &Scene, scene_path: Option<&Path>) -> anyhow::Result<Camera> {
+    if let Some(selector) = &args.camera_node {
+        return gltf_camera(selector, scene_path, args.width, args.height);
+    }
     let size = |i: &Intrinsics| {
         (
             args.width.unwrap_or(i.width),
@@ -183,6 +190,27 @@ fn choose_camera(args: &Args, scene: &Scene) -> anyhow::Result<Camera> {
         return Ok(Camera::look_at(intrinsics, eye, target)?);
     }
     framing_camera(intrinsics, scene)
+}
+
+/// The perspective camera of a glTF node (see `CameraNode::opencv_camera` for the size rules).
+fn gltf_camera(
+    selector: &str,
+    scene_path: Option<&Path>,
+    width: Option<u32>,
+    height: Option<u32>,
+) -> anyhow::Result<Camera> {
+    let path = scene_path
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+        })
+        .context("--camera-node needs a .gltf or .glb --scene (hint: a scene JSON has no cameras; use --camera or --eye/--look-at)")?;
+    let file = scenes::gltf_loader::load_gltf_scene(path)?;
+    let node = scenes::gltf_loader::find_camera_node(&file.cameras, selector)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
+    node.opencv_camera(width, height)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))
 }
 
 /// A camera looking down at the scene's bounding sphere from the −X, −Y side, fitting it whole.

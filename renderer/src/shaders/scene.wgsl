@@ -12,9 +12,15 @@ override LOCAL_LIGHTS: u32 = 0u;
 override SHADOWS: bool = false;
 // Whether the drawn material has a texture: without one the fetch compiles away.
 override TEXTURED: bool = true;
+// Whether the drawn material emits light: without emission the emissive term compiles away, so
+// other materials' shading is unchanged to the bit and costs nothing more.
+override EMISSIVE: bool = false;
+// Unlit materials (glTF KHR_materials_unlit): the colour is the base colour, no lighting.
+override UNLIT: bool = false;
 
 struct Light {
-    // x: kind (0 sun, 1 point, 2 spot), y: cos(inner angle), z: cos(outer angle).
+    // x: kind (0 sun, 1 point, 2 spot), y: cos(inner angle), z: cos(outer angle), w: range in
+    // metres (0: unlimited).
     kind: vec4<f32>,
     position: vec4<f32>,
     // Unit travel direction (sun) or axis (spot).
@@ -52,6 +58,8 @@ struct Material {
     params: vec4<f32>,
     // xy: UV scale (per-view overrides tile textures; 1 = unchanged).
     uv_scale: vec4<f32>,
+    // rgb: emitted light (renderer units), multiplied by the emissive texture.
+    emissive: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -59,6 +67,8 @@ struct Material {
 @group(2) @binding(0) var<uniform> material: Material;
 @group(2) @binding(1) var base_texture: texture_2d<f32>;
 @group(2) @binding(2) var base_sampler: sampler;
+@group(2) @binding(3) var emissive_texture: texture_2d<f32>;
+@group(2) @binding(4) var emissive_sampler: sampler;
 @group(3) @binding(0) var shadow_map: texture_depth_2d;
 @group(3) @binding(1) var shadow_sampler: sampler_comparison;
 
@@ -221,6 +231,9 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         texel = textureSample(base_texture, base_sampler, in.uv * material.uv_scale.xy);
     }
     let base = (material.base_color * texel * in.color).rgb;
+    if UNLIT {
+        return base;
+    }
     let metallic = clamp(material.params.x, 0.0, 1.0);
     let roughness = clamp(material.params.y, 0.0, 1.0);
     let v = normalize(frame.camera_position.xyz - in.world_position);
@@ -244,15 +257,30 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         let l = to_light * inverseSqrt(d2);
         // Spot lights (kind 2) fade across their cone; point lights (kind 1) shine everywhere.
         let cone = smoothstep(light.kind.z, light.kind.y, dot(-l, light.direction.xyz));
-        let radiance = light.radiance.rgb / d2 * select(1.0, cone, light.kind.x > 1.5);
+        // glTF's recommended range window, clamp(1 − (d/range)⁴, 0, 1); exactly 1 for lights
+        // without a range, so their light is unchanged to the bit.
+        let range = light.kind.w;
+        let q = d2 / max(range * range, 1e-30);
+        let window = select(1.0, clamp(1.0 - q * q, 0.0, 1.0), range > 0.0);
+        let radiance = light.radiance.rgb / d2 * select(1.0, cone, light.kind.x > 1.5) * window;
         color += radiance * shade(n, v, l, base, metallic, roughness);
+    }
+    return color;
+}
+
+// Lit (or unlit) colour plus the material's emission.
+fn surface_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
+    var color = lit_color(in, front_facing);
+    if EMISSIVE {
+        let uv = in.uv * material.uv_scale.xy;
+        color += material.emissive.rgb * textureSample(emissive_texture, emissive_sampler, uv).rgb;
     }
     return color;
 }
 
 @fragment
 fn fs_color(in: ColorOut, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
-    return vec4<f32>(lit_color(in, front_facing), 1.0);
+    return vec4<f32>(surface_color(in, front_facing), 1.0);
 }
 
 struct BothOut {
@@ -264,7 +292,7 @@ struct BothOut {
 @fragment
 fn fs_both(in: ColorOut, @builtin(front_facing) front_facing: bool) -> BothOut {
     var out: BothOut;
-    out.color = vec4<f32>(lit_color(in, front_facing), 1.0);
+    out.color = vec4<f32>(surface_color(in, front_facing), 1.0);
     out.labels = vec2<u32>(bitcast<u32>(in.z_cam), in.id);
     return out;
 }
