@@ -231,7 +231,11 @@ impl Uploader<'_> {
                 m.roughness,
                 m.double_sided,
                 [1.0, 1.0],
-                if m.is_emissive() { m.emissive } else { [0.0; 3] },
+                if m.is_emissive() {
+                    m.emissive
+                } else {
+                    [0.0; 3]
+                },
             );
             let at = i * material_stride as usize;
             material_data[at..at + block.len() * 4].copy_from_slice(bytemuck::cast_slice(&block));
@@ -277,11 +281,7 @@ impl Uploader<'_> {
             };
             let texture = mesh.material.base_color_texture.as_ref();
             let emissive = mesh.material.is_emissive();
-            let emissive_texture = mesh
-                .material
-                .emissive_texture
-                .as_ref()
-                .filter(|_| emissive);
+            let emissive_texture = mesh.material.emissive_texture.as_ref().filter(|_| emissive);
             let view_index = view_of(texture)?;
             let emissive_index = view_of(emissive_texture)?;
             let mut sampler_of = |t: Option<&Arc<Texture>>| {

@@ -351,6 +351,7 @@ fn axis_markers_appear_where_the_camera_projects_them() {
     let lighting = Lighting {
         lights: vec![],
         ambient: [1.0; 3],
+        ranged: Vec::new(),
     };
     let scene = scene(
         vec![

@@ -72,6 +72,7 @@ fn odd_size_reads_back_a_known_pattern_pixel_for_pixel() {
     let lighting = Lighting {
         lights: vec![],
         ambient: [1.0; 3],
+        ranged: Vec::new(),
     };
     let scene = scene(
         vec![(
@@ -159,6 +160,7 @@ fn shadow_scene(sun_direction: Vec3) -> scenes::Scene {
             softness: 1.5,
         }],
         ambient: [0.1; 3],
+        ranged: Vec::new(),
     };
     scene(
         vec![
@@ -246,6 +248,7 @@ fn shadows_darken_the_floor_under_the_box_and_follow_the_sun() {
                 softness: 1.5,
             }],
             ambient: [0.1; 3],
+            ranged: Vec::new(),
         };
         let options = RenderOptions::default();
         let flipped = r
@@ -500,6 +503,7 @@ fn closed_meshes_cast_the_same_shadows_as_open_ones() {
             softness: 1.5,
         }],
         ambient: [0.1; 3],
+        ranged: Vec::new(),
     };
     let closed = primitives::cuboid([0.6, 0.6, 0.6], colored([0.3, 0.3, 0.8]));
     let mut open = closed.clone();

@@ -98,6 +98,7 @@ fn point_spot_and_sun_light_add_up_in_any_order() {
                 Lighting {
                     lights: lights.clone(),
                     ambient: [0.0; 3],
+                    ranged: Vec::new(),
                 },
                 [0.0; 3],
             );

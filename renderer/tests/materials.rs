@@ -87,6 +87,7 @@ fn sunny() -> Lighting {
             softness: 1.0,
         }],
         ambient: [0.15, 0.15, 0.17],
+        ranged: Vec::new(),
     }
 }
 
@@ -95,6 +96,7 @@ fn ambient_only() -> Lighting {
     Lighting {
         lights: vec![],
         ambient: [1.0; 3],
+        ranged: Vec::new(),
     }
 }
 
@@ -175,6 +177,7 @@ fn override_material(o: &MaterialOverride, texture: Option<Arc<Texture>>) -> Mat
         metallic: o.metallic,
         roughness: o.roughness,
         double_sided: false,
+        ..Material::default()
     }
 }
 

@@ -185,9 +185,7 @@ pub fn find_camera_node<'a>(
     cameras: &'a [CameraNode],
     selector: &str,
 ) -> std::result::Result<&'a CameraNode, String> {
-    let by_name = cameras
-        .iter()
-        .find(|c| c.name.as_deref() == Some(selector));
+    let by_name = cameras.iter().find(|c| c.name.as_deref() == Some(selector));
     let by_index = || {
         selector
             .parse::<usize>()
@@ -981,8 +979,12 @@ where
     let accessor = accessor.clone();
     match accessor.data_type() {
         T::F32 => Iter::<[f32; N]>::new(accessor, get).map(|it| it.collect()),
-        T::I8 => convert(Iter::<[i8; N]>::new(accessor, get), |c| scaled(127.0)(f32::from(c))),
-        T::U8 => convert(Iter::<[u8; N]>::new(accessor, get), |c| scaled(255.0)(f32::from(c))),
+        T::I8 => convert(Iter::<[i8; N]>::new(accessor, get), |c| {
+            scaled(127.0)(f32::from(c))
+        }),
+        T::U8 => convert(Iter::<[u8; N]>::new(accessor, get), |c| {
+            scaled(255.0)(f32::from(c))
+        }),
         T::I16 => convert(Iter::<[i16; N]>::new(accessor, get), |c| {
             scaled(32767.0)(f32::from(c))
         }),

@@ -10,8 +10,8 @@ use glam::{DVec3, Mat4, Quat, Vec3};
 use crate::assets;
 use crate::camera::Intrinsics;
 use crate::error::{Error, Result};
-use crate::mesh_util::bake_transform;
 use crate::gltf_loader::ImportedLight;
+use crate::mesh_util::bake_transform;
 use crate::model::{
     Light, Lighting, Material, Mesh, Object, ObjectKind, RangedLight, Sampler, Scene, Texture,
 };
@@ -622,10 +622,8 @@ impl Resolver {
     /// Also returns a glTF file's lights in the object's frame (none for other meshes).
     fn object_meshes(&mut self, spec: &ObjectSpec) -> Result<(Vec<Arc<Mesh>>, Vec<ImportedLight>)> {
         let name = &spec.name;
-        let is_gltf = matches!(
-            extension(Path::new(&spec.mesh)).as_str(),
-            "gltf" | "glb"
-        ) && !spec.mesh.starts_with("builtin:");
+        let is_gltf = matches!(extension(Path::new(&spec.mesh)).as_str(), "gltf" | "glb")
+            && !spec.mesh.starts_with("builtin:");
         if spec.lights.is_some() && !is_gltf {
             return Err(self.invalid(format!(
                 "object {name:?}: `lights` goes with a .gltf or .glb mesh (it says what to do \

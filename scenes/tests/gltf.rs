@@ -213,3 +213,463 @@ fn textured_mesh_round_trips_through_glb_export() {
         ));
     }
 }
+
+// ------------------------------------------------------- lights, cameras and extensions
+// Files written by the tests themselves (support/gltf_writer.rs), numbers chosen so the
+// expected values are analytic.
+
+#[path = "support/gltf_writer.rs"]
+mod gltf_writer;
+
+use gltf_writer::{BYTE, GltfWriter, SHORT, UNSIGNED_BYTE, UNSIGNED_SHORT, png_uri, quat};
+use scenes::gltf_loader::{
+    CameraProjection, GLTF_LIGHT_UNITS_PER_INTENSITY, GltfScene, find_camera_node,
+    load_gltf_scene_slice,
+};
+use scenes::{Light, Lighting};
+use serde_json::json;
+
+fn load_text(text: &str) -> scenes::Result<GltfScene> {
+    load_gltf_scene_slice(text.as_bytes(), std::path::Path::new("/nowhere/t.gltf"))
+}
+
+const SUN_LUX: f32 = 2.0 * GLTF_LIGHT_UNITS_PER_INTENSITY;
+
+/// A floor square, a sun pointing straight down, a point light at glTF (1, 2, 3) and a spot
+/// light with a range under a translated parent, tilted 45° down.
+fn lamp_file() -> String {
+    let mut w = GltfWriter::default();
+    let floor = w.square(1.0, None);
+    w.finish(json!({
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensionsRequired": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "directional", "name": "sun", "intensity": SUN_LUX, "color": [1.0, 0.5, 0.25]},
+            {"type": "point", "intensity": 100.0},
+            {"type": "spot", "intensity": 50.0, "range": 4.0,
+             "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}}
+        ]}},
+        "meshes": [{"primitives": [floor]}],
+        "nodes": [
+            {"name": "floor", "mesh": 0},
+            {"name": "sun-node", "rotation": quat([1.0, 0.0, 0.0], -90.0),
+             "extensions": {"KHR_lights_punctual": {"light": 0}}},
+            {"name": "bulb", "translation": [1.0, 2.0, 3.0],
+             "extensions": {"KHR_lights_punctual": {"light": 1}}},
+            {"translation": [0.0, 2.0, 0.0], "children": [4]},
+            {"rotation": quat([1.0, 0.0, 0.0], -45.0),
+             "extensions": {"KHR_lights_punctual": {"light": 2}}}
+        ],
+        "scenes": [{"nodes": [0, 1, 2, 3]}]
+    }))
+}
+
+#[test]
+fn punctual_lights_are_placed_aimed_and_converted_to_renderer_units() {
+    let file = load_text(&lamp_file()).unwrap();
+    assert_eq!(file.lights.len(), 3);
+    let names: Vec<&str> = file.lights.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["sun", "bulb", "light2"],
+        "light name, node name, lightN"
+    );
+    let Light::Sun {
+        direction,
+        color,
+        intensity,
+        ..
+    } = &file.lights[0].light
+    else {
+        panic!("{:?}", file.lights[0]);
+    };
+    // −Z turned −90° about glTF X is glTF −Y: straight down, our −Z.
+    assert!(close(*direction, Vec3::NEG_Z, 1e-6), "{direction}");
+    assert_eq!(*color, [1.0, 0.5, 0.25]);
+    assert!((intensity - 2.0).abs() < 1e-6, "{intensity}");
+    assert_eq!(file.lights[0].range, None);
+    let Light::Point {
+        position,
+        intensity,
+        ..
+    } = &file.lights[1].light
+    else {
+        panic!("{:?}", file.lights[1]);
+    };
+    // glTF (1, 2, 3) → (x, −z, y).
+    assert!(
+        close(*position, Vec3::new(1.0, -3.0, 2.0), 1e-6),
+        "{position}"
+    );
+    assert!((intensity - 100.0 / (683.0 * std::f32::consts::PI)).abs() < 1e-7);
+    let Light::Spot {
+        position,
+        direction,
+        inner_angle,
+        outer_angle,
+        ..
+    } = &file.lights[2].light
+    else {
+        panic!("{:?}", file.lights[2]);
+    };
+    assert!(
+        close(*position, Vec3::new(0.0, 0.0, 2.0), 1e-6),
+        "{position}"
+    );
+    // −Z turned −45° about X: glTF (0, −√½, −√½) → ours (0, √½, −√½).
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    assert!(
+        close(*direction, Vec3::new(0.0, h, -h), 1e-6),
+        "{direction}"
+    );
+    assert_eq!((*inner_angle, *outer_angle), (0.2, 0.5));
+    assert_eq!(file.lights[2].range, Some(4.0));
+}
+
+#[test]
+fn a_mesh_file_with_lights_is_lit_by_them_and_one_without_keeps_the_default_sun() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("lamp.gltf");
+    std::fs::write(&path, lamp_file()).unwrap();
+    let doc = scenes::load_path(&path).unwrap();
+    let l = &doc.scene.lighting;
+    assert_eq!(l.lights.len(), 2, "sun and point; the spot has a range");
+    assert_eq!(l.ranged.len(), 1);
+    assert_eq!(l.ranged[0].range, 4.0);
+    assert_eq!(l.ambient, scenes::load::MESH_FILE_AMBIENT);
+    assert!(
+        doc.text.contains("the file's lights (sun, bulb, light2)"),
+        "{}",
+        doc.text
+    );
+    let plain = scenes::load_path(&fixture("quad.glb")).unwrap();
+    assert_eq!(plain.scene.lighting, Lighting::default());
+}
+
+#[test]
+fn a_scene_file_imports_or_ignores_the_lights_of_a_placed_gltf() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("lamp.gltf"), lamp_file()).unwrap();
+    let scene = |lights: &str| {
+        let text = format!(
+            r#"{{"objects": [{{"name": "lamp", "mesh": "lamp.gltf", "position": [10, 0, 0],
+                 "rotation_deg": 90{lights}}}]}}"#
+        );
+        scenes::load_scene_str(&text, "s.json", dir.path())
+    };
+    for flag in ["", r#", "lights": "import""#] {
+        let l = scene(flag).unwrap().scene.lighting;
+        // The default sun (no `lights` in the file), then the imported sun and point light.
+        assert_eq!(l.lights.len(), 3, "{flag}");
+        assert_eq!(l.lights[0], Lighting::default().lights[0]);
+        let Light::Point { position, .. } = &l.lights[2] else {
+            panic!("{:?}", l.lights);
+        };
+        // (1, −3, 2) turned 90° about Z is (3, 1, 2), then moved by (10, 0, 0).
+        assert!(
+            close(*position, Vec3::new(13.0, 1.0, 2.0), 1e-5),
+            "{position}"
+        );
+        let Light::Spot { direction, .. } = &l.ranged[0].light else {
+            panic!("{:?}", l.ranged);
+        };
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!(
+            close(*direction, Vec3::new(-h, 0.0, -h), 1e-5),
+            "{direction}"
+        );
+    }
+    let ignored = scene(r#", "lights": "ignore""#).unwrap().scene.lighting;
+    assert_eq!(ignored, Lighting::default());
+    let err = scenes::load_scene_str(
+        r#"{"objects": [{"name": "m", "mesh": "builtin:monkey-head", "lights": "import"}]}"#,
+        "s.json",
+        dir.path(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("`lights` goes with a .gltf or .glb mesh"),
+        "{err}"
+    );
+    let err = scene(r#", "lights": "maybe""#).unwrap_err().to_string();
+    assert!(err.contains("unknown variant `maybe`"), "{err}");
+}
+
+#[test]
+fn an_unsupported_required_extension_is_named_with_the_file() {
+    let mut w = GltfWriter::default();
+    let square = w.square(1.0, None);
+    let text = w.finish(json!({
+        "extensionsUsed": ["KHR_draco_mesh_compression"],
+        "extensionsRequired": ["KHR_draco_mesh_compression"],
+        "meshes": [{"primitives": [square]}], "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}]
+    }));
+    let err = load_text(&text).unwrap_err().to_string();
+    assert!(err.contains("/nowhere/t.gltf"), "{err}");
+    assert!(
+        err.contains("requires the glTF extension \"KHR_draco_mesh_compression\""),
+        "{err}"
+    );
+    assert!(
+        err.contains("KHR_mesh_quantization"),
+        "lists what is supported: {err}"
+    );
+}
+
+#[test]
+fn quantized_positions_normals_and_uvs_are_dequantized_as_gltf_defines() {
+    let mut w = GltfWriter::default();
+    // SHORT normalized positions (6 bytes + 2 padding per vertex, as glTF requires).
+    let shorts: [[i16; 3]; 3] = [[-32767, 0, 32767], [32767, 0, 32767], [16384, 0, -32768]];
+    let bytes: Vec<u8> = shorts
+        .iter()
+        .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()).chain([0, 0]))
+        .collect();
+    let pos = w.accessor(&bytes, SHORT, 3, "VEC3", true, Some(8));
+    w.min_max(pos, &[-32767.0, 0.0, -32768.0], &[32767.0, 0.0, 32767.0]);
+    // BYTE normalized normals, 4-byte stride.
+    let normals = w.accessor(
+        &[0, 127, 0, 0, 0, 127, 0, 0, 0, 127, 0, 0],
+        BYTE,
+        3,
+        "VEC3",
+        true,
+        Some(4),
+    );
+    let uvs: Vec<u8> = [0u16, 65535, 65535, 32768, 0, 0]
+        .iter()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let uv = w.accessor(&uvs, UNSIGNED_SHORT, 3, "VEC2", true, None);
+    // UNSIGNED_BYTE positions, not normalized: plain integers (scaled by the node).
+    let ubytes = w.accessor(
+        &[0, 0, 2, 0, 2, 0, 2, 0, 0, 0, 0, 0],
+        UNSIGNED_BYTE,
+        3,
+        "VEC3",
+        false,
+        Some(4),
+    );
+    w.min_max(ubytes, &[0.0, 0.0, 0.0], &[2.0, 0.0, 2.0]);
+    let text = w.finish(json!({
+        "extensionsUsed": ["KHR_mesh_quantization"],
+        "extensionsRequired": ["KHR_mesh_quantization"],
+        "meshes": [
+            {"primitives": [{"attributes": {"POSITION": pos, "NORMAL": normals, "TEXCOORD_0": uv}}]},
+            {"primitives": [{"attributes": {"POSITION": ubytes}}]}
+        ],
+        "nodes": [{"name": "a", "mesh": 0}, {"name": "b", "mesh": 1, "scale": [0.5, 0.5, 0.5]}],
+        "scenes": [{"nodes": [0, 1]}]
+    }));
+    let file = load_text(&text).unwrap();
+    let a = &object(&file.objects, "a").meshes[0];
+    assert_eq!(
+        a.positions,
+        [
+            [-1.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [16384.0 / 32767.0, 0.0, -1.0]
+        ],
+        "c / 32767, −32768 clamped to −1"
+    );
+    assert_eq!(a.normals, [[0.0, 1.0, 0.0]; 3]);
+    assert_eq!(a.uvs, [[0.0, 1.0], [1.0, 32768.0 / 65535.0], [0.0, 0.0]]);
+    let b = object(&file.objects, "b");
+    assert_eq!(
+        b.meshes[0].positions,
+        [[0.0, 0.0, 2.0], [2.0, 0.0, 2.0], [0.0, 0.0, 0.0]]
+    );
+    // The node's scale dequantizes: glTF (2, 0, 0) · 0.5 → ours (1, 0, 0).
+    let p = b.transform.transform_point3(Vec3::new(2.0, 0.0, 0.0));
+    assert!(close(p, Vec3::X, 1e-6), "{p}");
+}
+
+/// A square whose material is given; TEXCOORD_0 and TEXCOORD_1 differ.
+fn material_file(material: serde_json::Value, required: &[&str]) -> String {
+    let mut w = GltfWriter::default();
+    let mut square = w.square(1.0, Some(0));
+    let uv1 = w.vec2(&[[0.1, 0.2], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]]);
+    square["attributes"]["TEXCOORD_1"] = json!(uv1);
+    let png = png_uri(1, 1, &[128, 255, 64, 255]);
+    w.finish(json!({
+        "extensionsUsed": required,
+        "extensionsRequired": required,
+        "images": [{"uri": png}],
+        "textures": [{"source": 0}],
+        "materials": [material],
+        "meshes": [{"primitives": [square]}],
+        "nodes": [{"name": "s", "mesh": 0}],
+        "scenes": [{"nodes": [0]}]
+    }))
+}
+
+#[test]
+fn texture_transform_and_its_tex_coord_are_applied_to_the_uvs() {
+    let transform = json!({"offset": [0.5, 0.25], "rotation": std::f32::consts::FRAC_PI_2,
+                           "scale": [2.0, 3.0], "texCoord": 1});
+    let text = material_file(
+        json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0,
+               "extensions": {"KHR_texture_transform": transform}}}}),
+        &["KHR_texture_transform"],
+    );
+    let file = load_text(&text).unwrap();
+    let mesh = &file.objects[0].meshes[0];
+    // uv' = T·R·S·uv with R = [cos sin; −sin cos], of TEXCOORD_1: u' = 3v + 0.5, v' = −2u + 0.25.
+    let uv1 = [[0.1f32, 0.2], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]];
+    for (got, [u, v]) in mesh.uvs.iter().zip(uv1) {
+        let want = [3.0 * v + 0.5, -2.0 * u + 0.25];
+        assert!(
+            (got[0] - want[0]).abs() < 1e-6 && (got[1] - want[1]).abs() < 1e-6,
+            "{got:?} vs {want:?}"
+        );
+    }
+    // Base colour and emissive textures must share the mapping: one UV set per mesh.
+    let text = material_file(
+        json!({"emissiveFactor": [1.0, 1.0, 1.0],
+               "emissiveTexture": {"index": 0},
+               "pbrMetallicRoughness": {"baseColorTexture": {"index": 0,
+               "extensions": {"KHR_texture_transform": transform}}}}),
+        &["KHR_texture_transform"],
+    );
+    let err = load_text(&text).unwrap_err().to_string();
+    assert!(
+        err.contains("material 0") && err.contains("one UV set per mesh"),
+        "{err}"
+    );
+}
+
+#[test]
+fn emissive_strength_texture_and_unlit_reach_the_material() {
+    let text = material_file(
+        json!({"emissiveFactor": [0.5, 0.25, 1.0], "emissiveTexture": {"index": 0, "texCoord": 1},
+               "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0},
+                              "KHR_materials_unlit": {}}}),
+        &["KHR_materials_emissive_strength", "KHR_materials_unlit"],
+    );
+    let file = load_text(&text).unwrap();
+    let mesh = &file.objects[0].meshes[0];
+    let m = &mesh.material;
+    assert_eq!(m.emissive, [2.0, 1.0, 4.0]);
+    assert!(m.is_emissive() && m.unlit);
+    let tex = m.emissive_texture.as_ref().expect("emissive texture");
+    assert_eq!(tex.rgba8, [128, 255, 64, 255]);
+    assert_eq!(mesh.uvs[0], [0.1, 0.2], "the emissive texture's TEXCOORD_1");
+    // Without the extensions: no emission, lit.
+    let plain = load_text(&material_file(json!({}), &[])).unwrap();
+    let m = &plain.objects[0].meshes[0].material;
+    assert!(!m.is_emissive() && !m.unlit && m.emissive_texture.is_none());
+}
+
+/// Camera nodes: "front" at glTF (0, 1, 5) looking down −Z; an unnamed one under a parent at
+/// (3, 1, 0) turned +90° about Y (looking down glTF −X); an orthographic "plan".
+fn camera_file() -> String {
+    let mut w = GltfWriter::default();
+    let square = w.square(1.0, None);
+    w.finish(json!({
+        "cameras": [
+            {"type": "perspective", "perspective": {"yfov": 0.8, "aspectRatio": 1.5, "znear": 0.1}},
+            {"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}},
+            {"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}
+        ],
+        "meshes": [{"primitives": [square]}],
+        "nodes": [
+            {"mesh": 0},
+            {"name": "front", "camera": 0, "translation": [0.0, 1.0, 5.0]},
+            {"translation": [3.0, 1.0, 0.0], "children": [3]},
+            {"camera": 1, "rotation": quat([0.0, 1.0, 0.0], 90.0)},
+            {"name": "plan", "camera": 2, "translation": [0.0, 5.0, 0.0]}
+        ],
+        "scenes": [{"nodes": [0, 1, 2, 4]}]
+    }))
+}
+
+#[test]
+fn a_camera_node_becomes_an_opencv_camera_aimed_where_the_node_looks() {
+    let file = load_text(&camera_file()).unwrap();
+    let labels: Vec<String> = file.cameras.iter().map(|c| c.label()).collect();
+    assert_eq!(
+        labels,
+        [
+            "\"front\" (node 1)",
+            "node 3 (unnamed)",
+            "\"plan\" (node 4)"
+        ]
+    );
+    let front = find_camera_node(&file.cameras, "front").unwrap();
+    let cam = front.opencv_camera(None, None).unwrap();
+    let i = cam.intrinsics;
+    // 480 high, 1.5 × 480 wide, fy = 240 / tan(0.4), square pixels, centred.
+    assert_eq!((i.width, i.height), (720, 480));
+    // yfov is stored as f32 in the file.
+    let half_fov = f64::from(0.8f32) / 2.0;
+    let fy = 240.0 / half_fov.tan();
+    assert!(
+        (i.fy - fy).abs() < 1e-9 && (i.fx - fy).abs() < 1e-9,
+        "{i:?}"
+    );
+    assert_eq!((i.cx, i.cy), (359.5, 239.5));
+    // glTF (0, 1, 0), 5 m straight ahead, is our (0, 0, 1): the principal point.
+    let target = glam::DVec3::new(0.0, 0.0, 1.0);
+    let p = cam.project(target).unwrap();
+    assert!(
+        (p.x - i.cx).abs() < 1e-4 && (p.y - i.cy).abs() < 1e-4,
+        "{p}"
+    );
+    // glTF +X is to the camera's right, glTF +Y (our +Z) up, i.e. v < cy.
+    let right = cam.project(glam::DVec3::new(1.0, 0.0, 1.0)).unwrap();
+    assert!(
+        right.x > i.cx + 10.0 && (right.y - i.cy).abs() < 1e-4,
+        "{right}"
+    );
+    let up = cam.project(glam::DVec3::new(0.0, 0.0, 1.5)).unwrap();
+    assert!(up.y < i.cy - 10.0, "{up}");
+    assert!((cam.world_to_cam(target).z - 5.0).abs() < 1e-5);
+
+    // Given both sides, the file's horizontal field of view spans the width: fx = fy·(w/h)/1.5.
+    let both = front
+        .opencv_camera(Some(300), Some(100))
+        .unwrap()
+        .intrinsics;
+    let fy = 50.0 / half_fov.tan();
+    assert!(
+        (both.fy - fy).abs() < 1e-9 && (both.fx - 2.0 * fy).abs() < 1e-9,
+        "{both:?}"
+    );
+    let width_only = front.opencv_camera(Some(300), None).unwrap().intrinsics;
+    assert_eq!((width_only.width, width_only.height), (300, 200));
+    assert_eq!(width_only.fx, width_only.fy);
+
+    // The unnamed node, found by index, under its parent: at our (3, 0, 1) looking along −X.
+    let side = find_camera_node(&file.cameras, "3").unwrap();
+    let cam = side.opencv_camera(Some(64), Some(48)).unwrap();
+    assert!(
+        cam.position_world()
+            .abs_diff_eq(glam::DVec3::new(3.0, 0.0, 1.0), 1e-5)
+    );
+    let i = cam.intrinsics;
+    let p = cam.project(target).unwrap();
+    assert!(
+        (p.x - i.cx).abs() < 1e-4 && (p.y - i.cy).abs() < 1e-4,
+        "{p}"
+    );
+    // Its right is glTF −Z, our +Y.
+    let right = cam.project(glam::DVec3::new(0.0, 1.0, 1.0)).unwrap();
+    assert!(right.x > i.cx + 5.0, "{right}");
+    assert_eq!(i.fx, i.fy, "no aspectRatio: square pixels");
+}
+
+#[test]
+fn wrong_camera_names_list_the_cameras_and_orthographic_ones_are_refused() {
+    let file = load_text(&camera_file()).unwrap();
+    let err = find_camera_node(&file.cameras, "Camera").unwrap_err();
+    assert!(
+        err.contains("no camera node \"Camera\"")
+            && err.contains("\"front\" (node 1), node 3 (unnamed), \"plan\" (node 4)"),
+        "{err}"
+    );
+    let plan = find_camera_node(&file.cameras, "plan").unwrap();
+    assert_eq!(plan.projection, CameraProjection::Orthographic);
+    let err = plan.opencv_camera(None, None).unwrap_err();
+    assert!(err.contains("\"plan\" (node 4) is orthographic"), "{err}");
+}
