@@ -275,3 +275,119 @@ fn default_scene_renders_with_automatic_framing() {
         assert!(names.get(id.to_string()).is_some(), "id {id} has no name");
     }
 }
+
+#[path = "../scenes/tests/support/gltf_writer.rs"]
+mod gltf_writer;
+
+/// A 2 m floor square at the origin, a perspective camera node "cam" at our (0, −3, 3) aimed
+/// at the origin (glTF (0, 3, 3), turned −45° about X), an orthographic node "plan".
+fn camera_gltf() -> String {
+    use serde_json::json;
+    let mut w = gltf_writer::GltfWriter::default();
+    let square = w.square(1.0, None);
+    w.finish(json!({
+        "cameras": [
+            {"type": "perspective", "perspective": {"yfov": 0.9, "aspectRatio": 1.5, "znear": 0.05}},
+            {"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 9.0}}
+        ],
+        "meshes": [{"primitives": [square]}],
+        "nodes": [
+            {"name": "floor", "mesh": 0},
+            {"name": "cam", "camera": 0, "translation": [0.0, 3.0, 3.0],
+             "rotation": gltf_writer::quat([1.0, 0.0, 0.0], -45.0)},
+            {"name": "plan", "camera": 1, "translation": [0.0, 5.0, 0.0]}
+        ],
+        "scenes": [{"nodes": [0, 1, 2]}]
+    }))
+}
+
+#[test]
+fn a_gltf_camera_node_renders_where_it_looks() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("room.gltf");
+    std::fs::write(&scene, camera_gltf()).unwrap();
+    let out = dir.path().join("view");
+    let result = parallax(&[
+        "render-view",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--camera-node",
+        "cam",
+        "--height",
+        "60",
+        "--out",
+        out.to_str().unwrap(),
+        "--msaa",
+        "1",
+    ]);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let camera = read_json(&out.join("camera.json"));
+    // Height given, width from aspectRatio 1.5; fy = 30 / tan(0.45), square pixels.
+    assert_eq!(camera["image_size"]["width"], 90);
+    assert_eq!(camera["image_size"]["height"], 60);
+    let k = matrix(&camera["K"]);
+    let fy = 30.0 / (f64::from(0.9f32) / 2.0).tan();
+    assert!(
+        (k[1][1] - fy).abs() < 1e-9 && (k[0][0] - fy).abs() < 1e-9,
+        "{k:?}"
+    );
+    // The point the node looks at lands on the principal point, 3√2 m away; glTF +X (ours +X)
+    // is to the right.
+    let (u, v, z) = project(&camera, [0.0, 0.0, 0.0]);
+    assert!(
+        (u - 44.5).abs() < 1e-4 && (v - 29.5).abs() < 1e-4,
+        "({u}, {v})"
+    );
+    assert!((z - 18f64.sqrt()).abs() < 1e-5, "{z}");
+    let (u_right, v_right, _) = project(&camera, [0.5, 0.0, 0.0]);
+    assert!(u_right > u + 5.0 && (v_right - v).abs() < 1e-4, "{u_right}");
+    // The floor (id 1) is seen there, and depth at the centre pixel is the planar distance.
+    let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
+    for (x, y) in [(u, v), (u_right, v_right)] {
+        assert_eq!(ids.get_pixel(x.round() as u32, y.round() as u32).0[0], 1);
+    }
+}
+
+#[test]
+fn a_wrong_or_orthographic_camera_node_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("room.gltf");
+    std::fs::write(&scene, camera_gltf()).unwrap();
+    let run = |node: &str, scene: &Path| {
+        let out = dir.path().join(format!("view-{node}"));
+        let result = parallax(&[
+            "render-view",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--camera-node",
+            node,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!result.status.success());
+        assert!(!out.exists(), "nothing is written on an error");
+        String::from_utf8_lossy(&result.stderr).into_owned()
+    };
+    let err = run("Camera", &scene);
+    assert!(err.contains("room.gltf"), "{err}");
+    assert!(
+        err.contains("no camera node \"Camera\"; the file's camera nodes: \"cam\" (node 1), \"plan\" (node 2)"),
+        "{err}"
+    );
+    let err = run("plan", &scene);
+    assert!(
+        err.contains("room.gltf") && err.contains("\"plan\" (node 2) is orthographic"),
+        "{err}"
+    );
+    let json = dir.path().join("scene.json");
+    std::fs::write(&json, "{}").unwrap();
+    let err = run("cam", &json);
+    assert!(
+        err.contains("--camera-node needs a .gltf or .glb --scene"),
+        "{err}"
+    );
+}
