@@ -32,6 +32,7 @@ fn pixel_aligned_wall(width: u32, height: u32, f: f32, d: f32, texture: Arc<Text
             metallic: 1.0,
             roughness: 1.0,
             double_sided: false,
+            ..Material::default()
         },
     }
 }

@@ -330,6 +330,7 @@ fn uv_scale_tiles_a_repeating_texture() {
         metallic: 1.0,
         roughness: 1.0,
         double_sided: false,
+        ..Material::default()
     };
     // Side 3.2 m at 4 m with f = 80: 64 px, so each of up to 8 squares spans ≥ 8 px.
     let scene = scene_of(
