@@ -31,7 +31,7 @@ impl GltfWriter {
         normalized: bool,
         stride: Option<usize>,
     ) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut view =
