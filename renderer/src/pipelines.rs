@@ -63,6 +63,8 @@ pub struct ColorKey {
     pub local_lights: u32,
     /// Whether the frame uses the sun's shadow map (the shader's `SHADOWS`).
     pub shadows: bool,
+    /// Whether any light of the frame has a range (the shader's `RANGED`).
+    pub ranged: bool,
 }
 
 /// MSAA sample count of the multisampled colour pass.
@@ -335,6 +337,7 @@ impl Pipelines {
                     ("SUNS", f64::from(key.suns)),
                     ("LOCAL_LIGHTS", f64::from(key.local_lights)),
                     ("SHADOWS", flag(key.shadows)),
+                    ("RANGED", flag(key.ranged)),
                     ("TEXTURED", flag(variant & 2 != 0)),
                     ("EMISSIVE", flag(variant & 4 != 0)),
                     ("UNLIT", flag(variant & 8 != 0)),

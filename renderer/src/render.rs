@@ -290,6 +290,7 @@ impl Renderer {
                 suns: suns as u32,
                 local_lights: (view.lighting.light_count() - suns) as u32,
                 shadows: !matches!(plan, ShadowPlan::Off),
+                ranged: !view.lighting.ranged.is_empty(),
             };
             let mut table: [Option<wgpu::RenderPipeline>; LIT_VARIANTS] = Default::default();
             for variant in lit_variants(scene, &order, &materials) {

@@ -126,26 +126,46 @@ fn a_point_light_range_fades_its_light_with_the_gltf_window() {
     let camera = down_camera(33, 25, 30.0, DVec3::new(0.0, 0.0, 3.0));
     let candela = 0.5 * GLTF_LIGHT_UNITS_PER_INTENSITY;
     let ambient = scenes::load::MESH_FILE_AMBIENT[0] * 1.04;
-    // The light 1 m above the floor's centre: window 1 − (1/range)⁴.
-    for (range, window) in [(None, 1.0f32), (Some(2.0f32), 0.9375), (Some(0.9), 0.0)] {
-        let mut light = json!({"type": "point", "intensity": candela});
-        if let Some(r) = range {
-            light["range"] = json!(r);
-        }
+    // Lights 1 m above the floor's centre: each gives the head-on value × 1 − (1/range)⁴; a
+    // light without a range keeps × 1 also beside a ranged one.
+    let cases: [(&[Option<f32>], f32); 5] = [
+        (&[None], 1.0),
+        (&[Some(2.0)], 0.9375),
+        (&[Some(0.9)], 0.0),
+        (&[None, Some(0.9)], 1.0),
+        (&[Some(2.0), Some(2.0)], 1.875),
+    ];
+    for (ranges, window) in cases {
+        let lights: Vec<Value> = ranges
+            .iter()
+            .map(|range| {
+                let mut light = json!({"type": "point", "intensity": candela});
+                if let Some(r) = range {
+                    light["range"] = json!(r);
+                }
+                light
+            })
+            .collect();
+        let nodes: Vec<Value> = (0..lights.len())
+            .map(|i| {
+                json!({"translation": [0.0, 1.0, 0.0],
+                       "extensions": {"KHR_lights_punctual": {"light": i}}})
+            })
+            .collect();
         let text = floor_file(json!({
             "extensionsUsed": ["KHR_lights_punctual"],
-            "extensions": {"KHR_lights_punctual": {"lights": [light]}},
-            "nodes": [{"translation": [0.0, 1.0, 0.0],
-                       "extensions": {"KHR_lights_punctual": {"light": 0}}}]
+            "extensions": {"KHR_lights_punctual": {"lights": lights}},
+            "nodes": nodes
         }));
         let scene = load_file(&text);
-        assert_eq!(scene.lighting.ranged.len(), usize::from(range.is_some()));
+        let ranged = ranges.iter().filter(|r| r.is_some()).count();
+        assert_eq!(scene.lighting.ranged.len(), ranged);
         let expected = white_head_on(0.5) * window + ambient;
         for (backend, mut r) in renderers() {
             let gpu = r.upload(&scene).unwrap();
             let frame = render(&mut r, &gpu, &scene, &camera, &options());
             assert_grey(
-                &format!("{backend:?} range {range:?}"),
+                &format!("{backend:?} ranges {ranges:?}"),
                 centre_pixel(&frame),
                 expected,
             );

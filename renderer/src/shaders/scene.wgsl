@@ -10,6 +10,9 @@ override SUNS: u32 = 0u;
 override LOCAL_LIGHTS: u32 = 0u;
 // Whether the frame has a shadow map: without one the lookups compile away.
 override SHADOWS: bool = false;
+// Whether any point or spot light of the frame has a range: without one the range window
+// compiles away (frames without ranges shade exactly as before, at the same cost).
+override RANGED: bool = false;
 // Whether the drawn material has a texture: without one the fetch compiles away.
 override TEXTURED: bool = true;
 // Whether the drawn material emits light: without emission the emissive term compiles away, so
@@ -257,12 +260,14 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
         let l = to_light * inverseSqrt(d2);
         // Spot lights (kind 2) fade across their cone; point lights (kind 1) shine everywhere.
         let cone = smoothstep(light.kind.z, light.kind.y, dot(-l, light.direction.xyz));
-        // glTF's recommended range window, clamp(1 − (d/range)⁴, 0, 1); exactly 1 for lights
-        // without a range, so their light is unchanged to the bit.
-        let range = light.kind.w;
-        let q = d2 / max(range * range, 1e-30);
-        let window = select(1.0, clamp(1.0 - q * q, 0.0, 1.0), range > 0.0);
-        let radiance = light.radiance.rgb / d2 * select(1.0, cone, light.kind.x > 1.5) * window;
+        var radiance = light.radiance.rgb / d2 * select(1.0, cone, light.kind.x > 1.5);
+        if RANGED {
+            // glTF's recommended range window, clamp(1 − (d/range)⁴, 0, 1); exactly 1 for the
+            // frame's lights without a range (w = 0).
+            let range = light.kind.w;
+            let q = d2 / max(range * range, 1e-30);
+            radiance *= select(1.0, clamp(1.0 - q * q, 0.0, 1.0), range > 0.0);
+        }
         color += radiance * shade(n, v, l, base, metallic, roughness);
     }
     return color;
