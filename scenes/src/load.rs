@@ -278,18 +278,36 @@ impl Resolver {
     fn scene(&mut self, spec: &SceneFile) -> Result<Scene> {
         let background = self.color3(&spec.background, "background", 1.0)?;
         let intrinsics = self.intrinsics(&spec.camera)?;
-        let mut lighting = match &spec.lights {
-            None => Lighting::default(),
-            Some(lights) => self.lighting(lights)?,
+        let listed = match &spec.lights {
+            None => None,
+            Some(lights) => Some(self.lighting(lights)?),
         };
         self.check_names(spec)?;
         let mut objects = Vec::new();
         for room in &spec.rooms {
             self.room(room, &mut objects)?;
         }
+        let mut imported = Lighting {
+            lights: Vec::new(),
+            ambient: MESH_FILE_AMBIENT,
+            ranged: Vec::new(),
+        };
         for object in &spec.objects {
-            self.object(object, &mut objects, &mut lighting)?;
+            self.object(object, &mut objects, &mut imported)?;
         }
+        let none_imported = imported.lights.is_empty() && imported.ranged.is_empty();
+        let lighting = match listed {
+            // The file's own lights, then the imported ones (its ambient stays).
+            Some(mut lighting) => {
+                lighting.lights.extend(imported.lights);
+                lighting.ranged.extend(imported.ranged);
+                lighting
+            }
+            None if none_imported => Lighting::default(),
+            // No `lights` of its own: lit by the imported lights over Blender's default world,
+            // as the same .glb given directly is — not by the default sun as well.
+            None => imported,
+        };
         Ok(Scene {
             objects,
             lighting,

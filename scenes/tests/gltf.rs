@@ -350,19 +350,22 @@ fn a_mesh_file_with_lights_is_lit_by_them_and_one_without_keeps_the_default_sun(
 fn a_scene_file_imports_or_ignores_the_lights_of_a_placed_gltf() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("lamp.gltf"), lamp_file()).unwrap();
-    let scene = |lights: &str| {
+    let with_scene_lights = |scene_lights: &str, lights: &str| {
         let text = format!(
-            r#"{{"objects": [{{"name": "lamp", "mesh": "lamp.gltf", "position": [10, 0, 0],
-                 "rotation_deg": 90{lights}}}]}}"#
+            r#"{{{scene_lights}"objects": [{{"name": "lamp", "mesh": "lamp.gltf",
+                 "position": [10, 0, 0], "rotation_deg": 90{lights}}}]}}"#
         );
         scenes::load_scene_str(&text, "s.json", dir.path())
     };
+    let scene = |lights: &str| with_scene_lights("", lights);
     for flag in ["", r#", "lights": "import""#] {
         let l = scene(flag).unwrap().scene.lighting;
-        // The default sun (no `lights` in the file), then the imported sun and point light.
-        assert_eq!(l.lights.len(), 3, "{flag}");
-        assert_eq!(l.lights[0], Lighting::default().lights[0]);
-        let Light::Point { position, .. } = &l.lights[2] else {
+        // No `lights` in the scene file: only the imported sun and point light, over
+        // Blender's default world (as the same file given as the scene) — no default sun.
+        assert_eq!(l.lights.len(), 2, "{flag}");
+        assert_eq!(l.ambient, scenes::load::MESH_FILE_AMBIENT);
+        assert!(!l.lights.contains(&Lighting::default().lights[0]));
+        let Light::Point { position, .. } = &l.lights[1] else {
             panic!("{:?}", l.lights);
         };
         // (1, −3, 2) turned 90° about Z is (3, 1, 2), then moved by (10, 0, 0).
@@ -381,6 +384,19 @@ fn a_scene_file_imports_or_ignores_the_lights_of_a_placed_gltf() {
     }
     let ignored = scene(r#", "lights": "ignore""#).unwrap().scene.lighting;
     assert_eq!(ignored, Lighting::default());
+    // With a `lights` list of its own, the imported lights come after the listed ones and the
+    // listed ambient stays.
+    let listed = with_scene_lights(
+        r#""lights": [{"type": "ambient", "color": [1, 1, 1], "intensity": 0.5},
+                      {"type": "sun", "azimuth_deg": 0, "elevation_deg": 45}], "#,
+        "",
+    )
+    .unwrap()
+    .scene
+    .lighting;
+    assert_eq!(listed.lights.len(), 3);
+    assert_eq!(listed.ambient, [0.5; 3]);
+    assert!(matches!(listed.lights[2], Light::Point { .. }));
     let err = scenes::load_scene_str(
         r#"{"objects": [{"name": "m", "mesh": "builtin:monkey-head", "lights": "import"}]}"#,
         "s.json",
