@@ -57,6 +57,9 @@ pub struct PairLabel {
     /// The checkerboard's inner corners (only with `recipe.calibration`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<crate::optics::CalibrationLabel>,
+    /// The pair's procedural room, placement and mesh (only with `recipe.procedural`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub procedural: Option<crate::varied::label::ProceduralLabel>,
 }
 
 /// The target object of a pair.

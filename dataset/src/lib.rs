@@ -3,7 +3,7 @@
 //! Generation: [`sampling`] draws the thesis's camera pairs from a per-sample RNG,
 //! [`clearance`] rejects cameras inside geometry, the generator renders and checks the target's
 //! visibility, [`encode`] turns frames into files written atomically by [`fsio`], and
-//! [`manifest`] records what was made. Formats: `docs/dataset-format.md`.
+//! [`manifest`] records what was made; [`varied`] draws a procedural room per pair. Formats: `docs/dataset-format.md`.
 
 pub mod clearance;
 pub mod encode;
@@ -23,6 +23,7 @@ pub mod reader;
 pub mod sampling;
 pub mod sensor;
 pub mod shard;
+pub mod varied;
 pub mod verify;
 
 pub use error::{Error, Result};

@@ -36,9 +36,11 @@ use crate::label::{
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::optics::{self, Optics};
+use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
-use crate::randomize::{PairDraw, Randomizer};
+use crate::randomize::room::Room;
 use crate::sampling::{Draw, Sampler, sample_rng};
+use crate::varied::{self, Varied};
 
 /// Rejection reasons, as written in labels and the manifest.
 pub const REJECTION_REASONS: [&str; 4] = [
@@ -78,6 +80,7 @@ pub struct PairMaker {
     seed: u64,
     format: ImageFormat,
     randomizer: Randomizer,
+    varied: Option<Varied>,
     optics: Optics,
     /// Accumulated timings.
     pub timings: MakeTimings,
@@ -91,12 +94,16 @@ impl PairMaker {
         let (width, height) = (run.image_size.width, run.image_size.height);
         let (intrinsics, _) =
             optics::lens_at_size(&run.recipe.lens, &scene.intrinsics, width, height)?;
-        let sampler = Sampler::new(&scene, &run.recipe, intrinsics)?;
+        // A procedural scene has no objects of its own: its targets are the pool's, added below.
+        let thesis = match run.recipe.procedural {
+            None => Some(Sampler::new(&scene, &run.recipe, intrinsics)?),
+            Some(_) => None,
+        };
         let optics = Optics::new(
             &run.recipe,
             &scene,
             &run.scene.text,
-            sampler.targets(),
+            thesis.as_ref().map_or(&[][..], |s| s.targets()),
             width,
             height,
         )?;
@@ -105,6 +112,20 @@ impl PairMaker {
         let base_dir = run.scene.base_dir();
         let mut randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
         randomizer.upload_textures(run.seed, &base_dir, &mut renderer)?;
+        // After the randomiser's plan: its material rules never select procedural objects.
+        let mut varied = Varied::prepare(&run.recipe, &mut scene, &base_dir)?;
+        let sampler = match (thesis, &mut varied) {
+            (Some(s), _) => s,
+            (None, Some(v)) => {
+                v.upload_textures(run.seed, &mut renderer)?;
+                Sampler::with_targets(&scene, &run.recipe, intrinsics, v.targets())?
+            }
+            (None, None) => {
+                return Err(Error::InvalidArgument(
+                    "recipe.procedural was not prepared".into(),
+                ));
+            }
+        };
         let gpu_scene = renderer.upload(&scene)?;
         let RenderSettings {
             msaa,
@@ -120,6 +141,7 @@ impl PairMaker {
         Ok(Self {
             obstacles,
             randomizer,
+            varied,
             optics,
             lighting: scene.lighting.clone(),
             scene,
@@ -159,53 +181,99 @@ impl PairMaker {
         let (camera_pair, value_index) = self.randomizer.split_index(index);
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
-        let slot = self.sampler.pair_target(camera_pair, &mut rng);
+        let world = match &self.varied {
+            Some(v) => Some(v.draw_world(&self.scene, self.seed, camera_pair)?),
+            None => None,
+        };
+        let (slot, room) = match (&self.varied, &world) {
+            (Some(v), Some(w)) => (0, Some(v.light_room(w))),
+            _ => {
+                let slot = self.sampler.pair_target(camera_pair, &mut rng);
+                let centre = self.sampler.target_center(slot);
+                (slot, Room::around(&self.scene, centre))
+            }
+        };
         let pair = self.randomizer.draw_pair(
             &self.scene,
             &self.lighting,
             self.sampler.intrinsics(),
             self.sampler.recipe().baseline_m,
-            self.sampler.target_center(slot),
+            room,
             camera_pair,
             value_index,
             &mut random,
         )?;
+        // A procedural pair's boxes get their style's materials on top of the randomiser's.
+        let materials: Vec<renderer::MaterialOverride> = match &world {
+            Some(w) => pair.materials.iter().chain(&w.materials).cloned().collect(),
+            None => pair.materials.clone(),
+        };
         let mut rejections: BTreeMap<String, u32> = BTreeMap::new();
         let reject = |rejections: &mut BTreeMap<String, u32>, reason: &str| {
             *rejections.entry(reason.to_string()).or_insert(0) += 1
         };
         let mut full = self.full.clone();
         for attempt_no in 1..=validity.max_attempts {
-            let mut draw = match self.optics.calibration() {
-                Some(board) => board.draw(slot, &pair.intrinsics, &mut rng)?,
-                None => {
+            let mut approach = None;
+            let mut draw = match (self.optics.calibration(), &world) {
+                (Some(board), _) => board.draw(slot, &pair.intrinsics, &mut rng)?,
+                (None, Some(w)) => {
+                    let (draw, a) = varied::draw_cameras(
+                        w,
+                        self.sampler.recipe(),
+                        &mut rng,
+                        pair.baseline_m,
+                        &pair.intrinsics,
+                        validity.camera_margin_m,
+                    )?;
+                    approach = Some(a);
+                    draw
+                }
+                (None, None) => {
                     self.sampler
                         .draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)?
                 }
             };
             let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
-            let scaled = Some((draw.target, draw.pivot, draw.scale));
-            if draw.cameras.iter().any(|c| {
-                self.obstacles
-                    .check(c.position_world(), validity.camera_margin_m, scaled)
-                    .is_err()
-            }) {
-                reject(&mut rejections, REJECTION_REASONS[0]);
-                continue;
+            if let Some(w) = &world {
+                if let Some(reason) = varied::rejection(w, &draw.cameras, validity.camera_margin_m)
+                {
+                    reject(&mut rejections, reason);
+                    continue;
+                }
+            } else {
+                let scaled = Some((draw.target, draw.pivot, draw.scale));
+                if draw.cameras.iter().any(|c| {
+                    self.obstacles
+                        .check(c.position_world(), validity.camera_margin_m, scaled)
+                        .is_err()
+                }) {
+                    reject(&mut rejections, REJECTION_REASONS[0]);
+                    continue;
+                }
             }
-            let (transforms, full_visible) = self.randomizer.transforms_and_visibility(
-                &self.scene,
-                draw.object_transforms(&self.scene),
-                &attempt,
-            );
+            let owned = match &world {
+                Some(_) => None,
+                None => Some(self.randomizer.transforms_and_visibility(
+                    &self.scene,
+                    draw.object_transforms(&self.scene),
+                    &attempt,
+                )),
+            };
+            let (transforms, vis): (Option<&[glam::Mat4]>, Option<&[bool]>) = match (&world, &owned)
+            {
+                (Some(w), _) => (Some(&w.transforms), Some(&w.visible)),
+                (None, Some((t, v))) => (t.as_deref(), v.as_deref()),
+                (None, None) => (None, None),
+            };
             let target_id = (draw.target + 1) as u16;
 
             // Both views back to back: the renderer reuses the sun's shadow map.
             full.passes.silhouette = Some(draw.target);
             let t = Instant::now();
-            let (vis, lit) = (full_visible.as_deref(), Some(&pair));
-            let f1 = self.render(&draw.cameras[0], &full, transforms.as_deref(), vis, lit)?;
-            let f2 = self.render(&draw.cameras[1], &full, transforms.as_deref(), vis, lit)?;
+            let lit = (&pair.lighting, materials.as_slice());
+            let f1 = self.render(&draw.cameras[0], &full, transforms, vis, lit)?;
+            let f2 = self.render(&draw.cameras[1], &full, transforms, vis, lit)?;
             self.timings.renders += t.elapsed();
             let mut frames = [f1, f2];
             // The silhouettes are only the reference for these counts: not kept in the pair.
@@ -267,6 +335,9 @@ impl PairMaker {
             label.randomization = self.randomizer.label(&self.scene, &pair, &attempt);
             label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
             label.sweep = pair.sweep.clone();
+            if let (Some(v), Some(w), Some(a)) = (&self.varied, &world, &approach) {
+                label.procedural = Some(v.label(w, a));
+            }
             return Ok(MadePair { label, frames });
         }
         Err(Error::TooManyRejections {
@@ -286,11 +357,8 @@ impl PairMaker {
         options: &RenderOptions,
         transforms: Option<&[glam::Mat4]>,
         visible: Option<&[bool]>,
-        pair: Option<&PairDraw>,
+        (lighting, materials): (&Lighting, &[renderer::MaterialOverride]),
     ) -> Result<Frame> {
-        // Target-only id renders use neither lights nor materials.
-        let lighting = pair.map_or(&self.lighting, |p| &p.lighting);
-        let materials = pair.map_or(&[][..], |p| p.materials.as_slice());
         let (renderer, gpu_scene) = (&mut self.renderer, &self.gpu_scene);
         // With a lens: a pinhole margin render, warped to the distorted image.
         self.optics.render_view(camera, |camera| {
@@ -400,6 +468,7 @@ impl PairMaker {
             sweep_value: None,
             sweep: None,
             calibration,
+            procedural: None,
         })
     }
 }

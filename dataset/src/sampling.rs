@@ -30,7 +30,7 @@ pub fn sample_rng(seed: u64, index: u64) -> ChaCha8Rng {
 }
 
 /// `random.uniform(a, b)` as Python defines it: a + (b − a)·u with u in [0, 1) (a may exceed b).
-fn uniform(rng: &mut ChaCha8Rng, a: f64, b: f64) -> f64 {
+pub(crate) fn uniform(rng: &mut ChaCha8Rng, a: f64, b: f64) -> f64 {
     a + (b - a) * rng.random::<f64>()
 }
 
@@ -134,6 +134,37 @@ impl Draw {
     }
 }
 
+/// The two cameras of a rig from the drawn positions of camera 1 and camera 2, aimed at
+/// `target`: converged, each looks at it; parallel, one orientation aimed from the midpoint
+/// and the cameras offset by ± baseline/2 along camera x.
+pub fn rig_cameras(
+    rig: RigKind,
+    intrinsics: &Intrinsics,
+    positions: [DVec3; 2],
+    target: DVec3,
+    baseline_m: f64,
+) -> Result<[Camera; 2]> {
+    Ok(match rig {
+        RigKind::Converged => [
+            Camera::look_at(*intrinsics, positions[0], target)?,
+            Camera::look_at(*intrinsics, positions[1], target)?,
+        ],
+        RigKind::Parallel => {
+            let centre = (positions[0] + positions[1]) / 2.0;
+            let aim = Camera::look_at(*intrinsics, centre, target)?;
+            let rot = aim.r_world_to_cam;
+            let right = rot.row(0);
+            let at = |eye: DVec3| Camera {
+                intrinsics: *intrinsics,
+                r_world_to_cam: rot,
+                t_world_to_cam: -(rot * eye),
+            };
+            let half = right * (baseline_m / 2.0);
+            [at(centre - half), at(centre + half)]
+        }
+    })
+}
+
 /// Draws camera pairs for one scene and recipe.
 #[derive(Debug, Clone)]
 pub struct Sampler {
@@ -155,6 +186,32 @@ impl Sampler {
             .map(|(a, b)| Aabb {
                 min: a.as_dvec3(),
                 max: b.as_dvec3(),
+            })
+            .collect();
+        Ok(Self {
+            recipe: recipe.clone(),
+            intrinsics,
+            targets,
+            target_bounds,
+        })
+    }
+
+    /// A sampler whose targets are these objects (procedural scenes: the target pool).
+    pub fn with_targets(
+        scene: &Scene,
+        recipe: &Recipe,
+        intrinsics: Intrinsics,
+        targets: Vec<usize>,
+    ) -> Result<Self> {
+        recipe.validate().map_err(Error::InvalidArgument)?;
+        let target_bounds = targets
+            .iter()
+            .map(|&i| {
+                let (a, b) = scene.objects[i].world_bounds().unwrap_or_default();
+                Aabb {
+                    min: a.as_dvec3(),
+                    max: b.as_dvec3(),
+                }
             })
             .collect();
         Ok(Self {
@@ -241,25 +298,7 @@ impl Sampler {
         let z = uniform(rng, r.z_range_m[0], r.z_range_m[1]);
         let thesis_positions = [DVec3::new(x, y1, z), DVec3::new(x, y2, z)];
 
-        let cameras = match r.rig {
-            RigKind::Converged => [
-                Camera::look_at(*intrinsics, thesis_positions[0], t)?,
-                Camera::look_at(*intrinsics, thesis_positions[1], t)?,
-            ],
-            RigKind::Parallel => {
-                let centre = (thesis_positions[0] + thesis_positions[1]) / 2.0;
-                let aim = Camera::look_at(*intrinsics, centre, t)?;
-                let rot = aim.r_world_to_cam;
-                let right = rot.row(0);
-                let at = |eye: DVec3| Camera {
-                    intrinsics: *intrinsics,
-                    r_world_to_cam: rot,
-                    t_world_to_cam: -(rot * eye),
-                };
-                let half = right * (baseline_m / 2.0);
-                [at(centre - half), at(centre + half)]
-            }
-        };
+        let cameras = rig_cameras(r.rig, intrinsics, thesis_positions, t, baseline_m)?;
         Ok(Draw {
             target: self.targets[slot],
             scale,

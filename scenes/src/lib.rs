@@ -17,6 +17,7 @@ pub mod primitives;
 pub mod procedural;
 pub mod recipe;
 pub mod recipe_optics;
+pub mod rooms;
 pub mod scene_file;
 
 pub use camera::{Camera, Intrinsics};

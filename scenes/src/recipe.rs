@@ -6,9 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod procedural;
 pub mod randomize;
 pub mod sweep;
 
+pub use procedural::Procedural;
 pub use randomize::Randomize;
 pub use sweep::{Sweep, SweepParameter};
 
@@ -52,6 +54,9 @@ pub struct Recipe {
     /// Pose the cameras around a checkerboard target instead of the thesis rig.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationPoses>,
+    /// A new procedural room, target and placement per pair (`docs/procedural.md`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub procedural: Option<Procedural>,
 }
 
 impl Default for Recipe {
@@ -71,6 +76,7 @@ impl Default for Recipe {
             lens: LensSpec::default(),
             sensor: SensorSpec::default(),
             calibration: None,
+            procedural: None,
         }
     }
 }
@@ -235,6 +241,19 @@ impl Recipe {
         self.sensor.validate()?;
         if let Some(c) = &self.calibration {
             c.validate()?;
+        }
+        if let Some(p) = &self.procedural {
+            p.validate(self.z_range_m)?;
+            if self.calibration.is_some() {
+                return Err(
+                    "recipe.procedural and recipe.calibration cannot be combined: the calibration poses need the scene's checkerboard".into(),
+                );
+            }
+            if self.randomize.distractors.is_some() {
+                return Err(
+                    "recipe.randomize.distractors cannot be combined with recipe.procedural: use recipe.procedural.furniture for clutter".into(),
+                );
+            }
         }
         Ok(())
     }

@@ -78,7 +78,7 @@ impl DistractorPool {
         let mut normalised: Vec<Vec<Arc<Mesh>>> = Vec::new();
         let mut unit_bounds = Vec::new();
         for name in &config.meshes {
-            let meshes = load_meshes(name, base_dir)?;
+            let meshes = load_meshes(name, base_dir, "recipe.randomize.distractors.meshes")?;
             let (meshes, bounds) = normalise(meshes).ok_or_else(|| {
                 Error::InvalidArgument(format!(
                     "recipe.randomize.distractors.meshes: {name} has no vertices"
@@ -232,9 +232,9 @@ fn world_box(unit: &Aabb, transform: &Mat4) -> Aabb {
     mesh_bounds(&corners, transform).unwrap_or(*unit)
 }
 
-/// The meshes of a distractor entry, in their own frame.
-fn load_meshes(name: &str, base_dir: &Path) -> Result<Vec<Arc<Mesh>>> {
-    let field = "recipe.randomize.distractors.meshes";
+/// The meshes of a mesh entry (`builtin:NAME` or a file relative to `base_dir`), in their own
+/// frame; `field` names the recipe field in errors.
+pub(crate) fn load_meshes(name: &str, base_dir: &Path, field: &str) -> Result<Vec<Arc<Mesh>>> {
     if name == "builtin:box" {
         let material = Material {
             roughness: 0.7,
@@ -281,7 +281,7 @@ fn load_meshes(name: &str, base_dir: &Path) -> Result<Vec<Arc<Mesh>>> {
 }
 
 /// Meshes moved so their joint bottom centre is the origin and scaled so the largest side is 1.
-fn normalise(meshes: Vec<Arc<Mesh>>) -> Option<(Vec<Arc<Mesh>>, Aabb)> {
+pub(crate) fn normalise(meshes: Vec<Arc<Mesh>>) -> Option<(Vec<Arc<Mesh>>, Aabb)> {
     let mut acc: Option<Aabb> = None;
     for m in &meshes {
         if let Some(b) = mesh_bounds(&m.positions, &Mat4::IDENTITY) {

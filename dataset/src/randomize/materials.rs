@@ -175,52 +175,28 @@ impl MaterialPlan {
             if !active(object) {
                 continue;
             }
-            let rule = &rules[r];
             let o = &scene.objects[object];
-            let material = &o.meshes[mesh].material;
-            let hue = draw_opt(&rule.hue_shift_deg, rng);
-            let sat = draw_opt(&rule.saturation_delta, rng);
-            let val = draw_opt(&rule.value_scale, rng);
-            let roughness = draw_opt(&rule.roughness, rng).map_or(material.roughness, |v| v as f32);
-            let metallic = draw_opt(&rule.metallic, rng).map_or(material.metallic, |v| v as f32);
-            let c = material.base_color;
-            let rgb = scenes::color::jitter_hsv(
-                [c[0], c[1], c[2]],
-                hue.unwrap_or(0.0) as f32,
-                sat.unwrap_or(0.0) as f32,
-                val.unwrap_or(1.0) as f32,
-            );
-            let mut base_color = [rgb[0], rgb[1], rgb[2], c[3]];
-            let mut texture = TextureChoice::Keep;
+            let d = draw_material(&rules[r], r, bank, &o.meshes[mesh].material, rng);
             let mut uv_scale = [1.0f32; 2];
-            let mut texture_draw = None;
-            let mut used = None;
-            if let Some(t) = &rule.texture {
-                let u: f64 = rng.random();
-                texture_draw = Some(u);
-                if u < t.probability {
-                    let kind = t.kinds[rng.random_range(0..t.kinds.len())];
-                    let pool = bank.pool(r, kind);
-                    let index = rng.random_range(0..pool.len().max(1));
-                    let tile_m = draw(&t.tile_m, rng);
-                    if let Some(entry) = pool.get(index) {
-                        texture = TextureChoice::Use(entry.id);
-                        if o.kind == ObjectKind::Room {
-                            uv_scale = [(1.0 / tile_m) as f32; 2];
-                        }
-                        if kind == TextureKind::Image {
-                            // An image is shown as it is, only its brightness follows value_scale.
-                            let v = val.unwrap_or(1.0) as f32;
-                            base_color = [v, v, v, c[3]];
-                        }
-                        used = Some(TextureUse {
-                            info: entry.info.clone(),
-                            tile_m,
-                            uv_scale,
-                        });
-                    }
-                }
+            if let (Some((_, tile_m)), ObjectKind::Room) = (&d.texture_info, o.kind) {
+                uv_scale = [(1.0 / tile_m) as f32; 2];
             }
+            let used = d.texture_info.as_ref().map(|(info, tile_m)| TextureUse {
+                info: info.clone(),
+                tile_m: *tile_m,
+                uv_scale,
+            });
+            let DrawnMaterial {
+                hue,
+                sat,
+                val,
+                base_color,
+                roughness,
+                metallic,
+                texture,
+                texture_draw,
+                ..
+            } = d;
             overrides.push(MaterialOverride {
                 object,
                 mesh,
@@ -245,6 +221,87 @@ impl MaterialPlan {
             });
         }
         (overrides, labels)
+    }
+}
+
+/// One material drawn by a rule from a base material (the per-mesh order of the module docs).
+#[derive(Debug, Clone)]
+pub struct DrawnMaterial {
+    /// Drawn hue shift, degrees.
+    pub hue: Option<f64>,
+    /// Drawn saturation delta.
+    pub sat: Option<f64>,
+    /// Drawn value scale.
+    pub val: Option<f64>,
+    /// Linear RGBA base colour.
+    pub base_color: [f32; 4],
+    /// Roughness.
+    pub roughness: f32,
+    /// Metalness.
+    pub metallic: f32,
+    /// The texture to bind.
+    pub texture: TextureChoice,
+    /// Texture chance draw.
+    pub texture_draw: Option<f64>,
+    /// The pool texture used and its drawn repeat size (metres), if textured.
+    pub texture_info: Option<(TextureInfo, f64)>,
+}
+
+/// Draw one material of rule `rule_index` (its bank pools) from `material`: hue shift,
+/// saturation delta, value scale, roughness, metallic (each only when given), then with a
+/// texture rule a uniform u and, if u < probability, the kind, the pool index and `tile_m`.
+pub fn draw_material(
+    rule: &MaterialRule,
+    rule_index: usize,
+    bank: &TextureBank,
+    material: &scenes::Material,
+    rng: &mut ChaCha8Rng,
+) -> DrawnMaterial {
+    let hue = draw_opt(&rule.hue_shift_deg, rng);
+    let sat = draw_opt(&rule.saturation_delta, rng);
+    let val = draw_opt(&rule.value_scale, rng);
+    let roughness = draw_opt(&rule.roughness, rng).map_or(material.roughness, |v| v as f32);
+    let metallic = draw_opt(&rule.metallic, rng).map_or(material.metallic, |v| v as f32);
+    let c = material.base_color;
+    let rgb = scenes::color::jitter_hsv(
+        [c[0], c[1], c[2]],
+        hue.unwrap_or(0.0) as f32,
+        sat.unwrap_or(0.0) as f32,
+        val.unwrap_or(1.0) as f32,
+    );
+    let mut base_color = [rgb[0], rgb[1], rgb[2], c[3]];
+    let mut texture = TextureChoice::Keep;
+    let mut texture_draw = None;
+    let mut texture_info = None;
+    if let Some(t) = &rule.texture {
+        let u: f64 = rng.random();
+        texture_draw = Some(u);
+        if u < t.probability {
+            let kind = t.kinds[rng.random_range(0..t.kinds.len())];
+            let pool = bank.pool(rule_index, kind);
+            let index = rng.random_range(0..pool.len().max(1));
+            let tile_m = draw(&t.tile_m, rng);
+            if let Some(entry) = pool.get(index) {
+                texture = TextureChoice::Use(entry.id);
+                if kind == TextureKind::Image {
+                    // An image is shown as it is, only its brightness follows value_scale.
+                    let v = val.unwrap_or(1.0) as f32;
+                    base_color = [v, v, v, c[3]];
+                }
+                texture_info = Some((entry.info.clone(), tile_m));
+            }
+        }
+    }
+    DrawnMaterial {
+        hue,
+        sat,
+        val,
+        base_color,
+        roughness,
+        metallic,
+        texture,
+        texture_draw,
+        texture_info,
     }
 }
 

@@ -226,7 +226,9 @@ impl Randomizer {
         self.pool.as_ref().map_or(0..0, |p| p.objects())
     }
 
-    /// Draw the per-pair values (see the module docs for the order).
+    /// Draw the per-pair values (see the module docs for the order). `room` is the target's
+    /// room ([`Room::around`] the target centre, or a procedural room): point lights and
+    /// distractors go inside it.
     #[allow(clippy::too_many_arguments)]
     pub fn draw_pair(
         &self,
@@ -234,13 +236,12 @@ impl Randomizer {
         base_lighting: &Lighting,
         base_intrinsics: &Intrinsics,
         base_baseline: f64,
-        target_center: DVec3,
+        room: Option<Room>,
         camera_pair: u64,
         value_index: Option<usize>,
         rng: &mut ChaCha8Rng,
     ) -> Result<PairDraw> {
         let c = &self.config;
-        let room = Room::around(scene, target_center);
         let mut lighting_draw = lighting::draw_lighting(c, base_lighting, room.as_ref(), rng)?;
         let mut sweep = None;
         if let (Some(s), Some(v)) = (&self.sweep, value_index) {
@@ -476,7 +477,7 @@ mod tests {
                     &scene.lighting,
                     &intrinsics,
                     1.0,
-                    sampler.target_center(slot),
+                    Room::around(&scene, sampler.target_center(slot)),
                     c,
                     None,
                     &mut random,

@@ -1,0 +1,204 @@
+//! Procedural scene variety (`recipe.procedural`, `docs/procedural.md`): per pair a new room
+//! (size, shape, style, furniture), a target drawn from a mesh pool, a placement and a camera
+//! approach, with every validity check of the thesis pipeline.
+//!
+//! **Upload once.** Every room part, furniture box and pool mesh is a hidden object of the
+//! uploaded scene ([`world::Layout`]); a pair only sets transforms, visibility and material
+//! overrides, so the renderer's scene is never rebuilt.
+//!
+//! **RNG streams.** The world is drawn from stream 2 ([`procedural_rng`]) of the pair's key;
+//! cameras keep stream 0 and `recipe.randomize` stream 1. Without `recipe.procedural` nothing
+//! here runs, so existing scene files give their old bytes.
+
+pub mod cameras;
+pub mod label;
+pub mod pool;
+pub mod world;
+
+use std::path::Path;
+
+use glam::DVec3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use scenes::Scene;
+use scenes::recipe::{Procedural, Recipe};
+use scenes::rooms::styles::{self, Style};
+
+use crate::clearance::Aabb;
+use crate::error::{Error, Result};
+use crate::randomize::materials::TextureBank;
+use crate::randomize::room::Room;
+use crate::sampling::splitmix64;
+use label::{
+    BoxLabel, FurnitureLabel, PlacementLabel, PoolTargetLabel, ProceduralLabel, RoomLabel,
+};
+use pool::TargetPool;
+use world::{Layout, World};
+
+pub use cameras::{Approach, CAMERA_OUTSIDE_ROOM, draw_cameras, rejection};
+
+/// ChaCha8 stream of the procedural world (0: cameras, 1: randomisation).
+pub const PROCEDURAL_STREAM: u64 = 2;
+
+/// Key mixed into the dataset seed for the style texture pools.
+const STYLE_BANK_KEY: u64 = 0x726f_6f6d_7374_796c;
+
+/// The procedural RNG of camera pair `camera_pair`: the key of
+/// [`crate::sampling::sample_rng`], stream [`PROCEDURAL_STREAM`].
+pub fn procedural_rng(seed: u64, camera_pair: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(camera_pair)));
+    rng.set_stream(PROCEDURAL_STREAM);
+    rng
+}
+
+/// The procedural part of one dataset: pool, style presets, scene layout, texture bank.
+pub struct Varied {
+    config: Procedural,
+    styles: Vec<Style>,
+    pool: TargetPool,
+    layout: Layout,
+    bank: Option<TextureBank>,
+}
+
+impl Varied {
+    /// With `recipe.procedural`: check it, load the target pool and append every procedural
+    /// object (hidden) to `scene`, which must hold no objects of its own. `None` without.
+    pub fn prepare(recipe: &Recipe, scene: &mut Scene, base_dir: &Path) -> Result<Option<Self>> {
+        let Some(config) = &recipe.procedural else {
+            return Ok(None);
+        };
+        recipe.validate().map_err(Error::InvalidArgument)?;
+        if !scene.objects.is_empty() {
+            return Err(Error::InvalidArgument(format!(
+                "recipe.procedural builds every pair's room itself, but the scene file also has {} \
+                 object(s) of its own (e.g. {:?}): remove its rooms and objects",
+                scene.objects.len(),
+                scene.objects[0].name
+            )));
+        }
+        let styles = config
+            .styles
+            .iter()
+            .map(|n| {
+                styles::preset(n).ok_or_else(|| {
+                    Error::InvalidArgument(format!("recipe.procedural.styles: unknown style {n:?}"))
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let pool = pool::load_pool(&config.targets, base_dir)?;
+        let max_furniture = config.furniture.count.support().1.round().max(0.0) as usize;
+        let layout = Layout::append(scene, &pool, max_furniture);
+        Ok(Some(Self {
+            config: config.clone(),
+            styles,
+            pool,
+            layout,
+            bank: None,
+        }))
+    }
+
+    /// Generate and upload the styles' texture pools (from the dataset seed).
+    pub fn upload_textures(&mut self, seed: u64, renderer: &mut renderer::Renderer) -> Result<()> {
+        let rules: Vec<_> = self
+            .styles
+            .iter()
+            .flat_map(|s| s.surfaces().map(|surface| surface.rule.clone()))
+            .collect();
+        self.bank = Some(TextureBank::build(
+            &rules,
+            None,
+            splitmix64(seed ^ STYLE_BANK_KEY),
+            renderer,
+        )?);
+        Ok(())
+    }
+
+    /// Scene indices of the pool's target objects.
+    pub fn targets(&self) -> Vec<usize> {
+        (self.layout.targets..self.layout.end).collect()
+    }
+
+    /// The scene layout of the procedural objects.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Draw camera pair `camera_pair`'s world from its own procedural RNG.
+    pub fn draw_world(&self, scene: &Scene, seed: u64, camera_pair: u64) -> Result<World> {
+        let bank = self.bank.as_ref().ok_or_else(|| {
+            Error::InvalidArgument("procedural textures were not uploaded".into())
+        })?;
+        let mut rng = procedural_rng(seed, camera_pair);
+        Ok(world::draw_world(
+            &self.config,
+            &self.styles,
+            &self.pool,
+            &self.layout,
+            scene,
+            bank,
+            &mut rng,
+        ))
+    }
+
+    /// The room point lights of `recipe.randomize` go into: the largest free rectangle.
+    pub fn light_room(&self, world: &World) -> Room {
+        let r = world.room.largest();
+        Room {
+            floor: self.layout.floor,
+            floor_bounds: Aabb {
+                min: DVec3::new(r.min[0], r.min[1], -0.1),
+                max: DVec3::new(r.max[0], r.max[1], 0.0),
+            },
+            top_z: world.room.height,
+        }
+    }
+
+    /// The label entry of an accepted pair.
+    pub fn label(&self, world: &World, approach: &Approach) -> ProceduralLabel {
+        let m = &self.pool.meshes[world.mesh];
+        let spec = &self.config.targets[m.entry];
+        let mut support: Vec<BoxLabel> = world.pedestal.iter().map(BoxLabel::from).collect();
+        if let Some(t) = &world.table {
+            support.extend(FurnitureLabel::from(t).boxes);
+        }
+        ProceduralLabel {
+            room: RoomLabel {
+                style: self.config.styles[world.style].clone(),
+                shape: world.plan.shape.name().into(),
+                length_m: world.plan.length,
+                width_m: world.plan.width,
+                height_m: world.plan.height,
+                wall_thickness_m: world.plan.thickness,
+                interior: world
+                    .room
+                    .interior
+                    .iter()
+                    .map(|r| [r.min[0], r.min[1], r.max[0], r.max[1]])
+                    .collect(),
+                partition: world.room.partition.as_ref().map(BoxLabel::from),
+                partition_dropped: world.partition_dropped,
+                walls_texture: world.looks[0].texture.clone(),
+                floor_texture: world.looks[1].texture.clone(),
+                furniture_drawn: world.furniture_drawn,
+                furniture: world.furniture.iter().map(FurnitureLabel::from).collect(),
+            },
+            placement: PlacementLabel {
+                kind: world.placement.name().into(),
+                height_m: world.support_height,
+                position: world.position.to_array(),
+                tries: world.target_tries,
+                support,
+            },
+            target: PoolTargetLabel {
+                mesh: m.name.clone(),
+                entry: m.entry,
+                source: m.source.into(),
+                size_m: world.size_m,
+                measure: spec.measure.name().into(),
+                scale: world.scale,
+                yaw_deg: world.yaw_deg,
+            },
+            approach: *approach,
+        }
+    }
+}

@@ -1,0 +1,638 @@
+//! One pair's procedural world, drawn from the pair's procedural RNG: style, room, target,
+//! placement, furniture and materials (see `docs/procedural.md` for the draw order), turned
+//! into per-object transforms, visibility and material overrides of the uploaded scene.
+
+use glam::{DVec3, Mat4, Quat, Vec3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use renderer::MaterialOverride;
+use scenes::recipe::Procedural;
+use scenes::recipe::procedural::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
+use scenes::rooms::styles::{self, SurfaceStyle};
+use scenes::rooms::{
+    FurniturePlan, MAX_PARTS, Piece, Rect, RoomGeometry, RoomPlan, ShapePlan, build_room,
+    furniture_parts, unit_box,
+};
+use scenes::{Material, Object, ObjectKind, Scene};
+use std::sync::Arc;
+
+use super::pool::TargetPool;
+use crate::clearance::Aabb;
+use crate::randomize::draw::{draw, draw_count};
+use crate::randomize::materials::{TextureBank, draw_material};
+
+/// Wall objects in the scene: an L has six walls, a box with a partition five.
+pub const MAX_WALLS: usize = 7;
+/// Position draws for the target before the partition is dropped.
+pub const TARGET_TRIES: usize = 50;
+/// Position draws per furniture piece before it is left out.
+pub const FURNITURE_TRIES: usize = 20;
+/// Furniture keeps this far from the target's support, metres.
+pub const KEEP_CLEAR_M: f64 = 0.5;
+
+/// Scene indices of the procedural objects (appended after the scene's own).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// The floor slab.
+    pub floor: usize,
+    /// First of [`MAX_WALLS`] walls.
+    pub walls: usize,
+    /// The pedestal.
+    pub pedestal: usize,
+    /// First furniture part; slot `s` part `k` is `furniture + s·MAX_PARTS + k`.
+    pub furniture: usize,
+    /// Furniture slots: the recipe's largest count, plus one for a target's table.
+    pub slots: usize,
+    /// First target-pool object (one per pool mesh).
+    pub targets: usize,
+    /// One past the last procedural object.
+    pub end: usize,
+}
+
+impl Layout {
+    /// Append the procedural objects (all sharing one unit-box mesh, hidden until drawn) and
+    /// the pool's meshes to `scene`.
+    pub fn append(scene: &mut Scene, pool: &TargetPool, max_furniture: usize) -> Self {
+        let unit = Arc::new(unit_box(Material::default()));
+        let push = |scene: &mut Scene, name: String, kind| {
+            scene.objects.push(Object {
+                name,
+                meshes: vec![unit.clone()],
+                transform: Mat4::IDENTITY,
+                kind,
+            });
+            scene.objects.len() - 1
+        };
+        let floor = push(scene, "procedural/floor".into(), ObjectKind::Room);
+        let walls = scene.objects.len();
+        for k in 0..MAX_WALLS {
+            push(scene, format!("procedural/wall-{k}"), ObjectKind::Room);
+        }
+        let pedestal = push(scene, "procedural/pedestal".into(), ObjectKind::Item);
+        let furniture = scene.objects.len();
+        let slots = max_furniture + 1;
+        for s in 0..slots {
+            for k in 0..MAX_PARTS {
+                push(
+                    scene,
+                    format!("procedural/furniture-{s}-{k}"),
+                    ObjectKind::Item,
+                );
+            }
+        }
+        let targets = scene.objects.len();
+        for m in &pool.meshes {
+            scene.objects.push(Object {
+                name: m.name.clone(),
+                meshes: m.meshes.clone(),
+                transform: Mat4::IDENTITY,
+                kind: ObjectKind::Item,
+            });
+        }
+        Self {
+            floor,
+            walls,
+            pedestal,
+            furniture,
+            slots,
+            targets,
+            end: scene.objects.len(),
+        }
+    }
+
+    fn part(&self, slot: usize, k: usize) -> usize {
+        self.furniture + slot * MAX_PARTS + k
+    }
+}
+
+/// A surface's drawn look (label).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceLook {
+    /// Texture kind name, or `plain`.
+    pub texture: String,
+    /// One repeat's side, metres (textured surfaces).
+    pub tile_m: Option<f64>,
+}
+
+/// Everything drawn for one pair's world.
+#[derive(Debug, Clone)]
+pub struct World {
+    /// Position of the style in `recipe.procedural.styles`.
+    pub style: usize,
+    /// The room's drawn parameters.
+    pub plan: RoomPlan,
+    /// The built room.
+    pub room: RoomGeometry,
+    /// Whether a drawn partition was dropped because the target found no place.
+    pub partition_dropped: bool,
+    /// Pool mesh index.
+    pub mesh: usize,
+    /// Drawn size, metres (what `measure` says).
+    pub size_m: f64,
+    /// Factor on the normalised mesh (largest side 1).
+    pub scale: f64,
+    /// Target rotation about +Z, degrees.
+    pub yaw_deg: f64,
+    /// Placement kind.
+    pub placement: PlacementKind,
+    /// Height of the target's bottom above the floor, metres (0 on the floor).
+    pub support_height: f64,
+    /// Target bottom centre, world metres.
+    pub position: DVec3,
+    /// Position draws the target needed.
+    pub target_tries: u32,
+    /// The pedestal, if any.
+    pub pedestal: Option<Piece>,
+    /// The table the target stands on, if any.
+    pub table: Option<FurniturePlan>,
+    /// Furniture placed (the drawn count may be larger: pieces without a place are left out).
+    pub furniture: Vec<FurniturePlan>,
+    /// Drawn furniture count.
+    pub furniture_drawn: usize,
+    /// Scene index of the target object.
+    pub target_object: usize,
+    /// The target's world bounds.
+    pub target_bounds: Aabb,
+    /// Every visible box except the target (floor, walls, supports, furniture).
+    pub obstacles: Vec<Piece>,
+    /// Object transforms of every scene object.
+    pub transforms: Vec<Mat4>,
+    /// Visibility of every scene object.
+    pub visible: Vec<bool>,
+    /// Material overrides of the visible procedural boxes.
+    pub materials: Vec<MaterialOverride>,
+    /// Walls' and floor's looks (label).
+    pub looks: [SurfaceLook; 2],
+}
+
+impl World {
+    /// Centre of the target's world bounds.
+    pub fn target_center(&self) -> DVec3 {
+        (self.target_bounds.min + self.target_bounds.max) / 2.0
+    }
+}
+
+fn choose<T: Copy>(list: &[T], rng: &mut ChaCha8Rng) -> T {
+    list[rng.random_range(0..list.len())]
+}
+
+fn between(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// A uniformly drawn point of `rect` shrunk by `margin` (None when too small; draws anyway).
+fn point_in(rect: &Rect, margin: f64, rng: &mut ChaCha8Rng) -> Option<[f64; 2]> {
+    let (u, v): (f64, f64) = (rng.random(), rng.random());
+    let (x0, x1) = (rect.min[0] + margin, rect.max[0] - margin);
+    let (y0, y1) = (rect.min[1] + margin, rect.max[1] - margin);
+    (x0 <= x1 && y0 <= y1).then(|| [x0 + (x1 - x0) * u, y0 + (y1 - y0) * v])
+}
+
+/// One interior rectangle, chosen with probability proportional to its area.
+fn pick_rect(room: &RoomGeometry, rng: &mut ChaCha8Rng) -> Rect {
+    let total: f64 = room.interior.iter().map(Rect::area).sum();
+    let mut u = total * rng.random::<f64>();
+    for r in &room.interior {
+        if u < r.area() {
+            return *r;
+        }
+        u -= r.area();
+    }
+    room.interior[room.interior.len() - 1]
+}
+
+fn draw_room(cfg: &Procedural, rng: &mut ChaCha8Rng) -> RoomPlan {
+    let r = &cfg.room;
+    let shape = choose(&r.shapes, rng);
+    let length = draw(&r.length_m, rng);
+    let width = draw(&r.width_m, rng);
+    let height = draw(&r.height_m, rng);
+    let shape = match shape {
+        RoomShape::Box => ShapePlan::Box,
+        RoomShape::LShape => {
+            let corner = rng.random_range(0..4);
+            let fx = draw(&r.l_cut_fraction, rng);
+            let fy = draw(&r.l_cut_fraction, rng);
+            ShapePlan::LShape {
+                corner,
+                cut: [fx * length, fy * width],
+            }
+        }
+        RoomShape::Partition => {
+            let u: f64 = rng.random();
+            let f = draw(&r.partition_fraction, rng);
+            let from_max = rng.random::<bool>();
+            // At least 1 m from the end walls (or the middle of a short room).
+            let span = (length - 2.0).max(0.0);
+            ShapePlan::Partition {
+                x: (u - 0.5) * span,
+                length: f * width,
+                from_max,
+            }
+        }
+    };
+    RoomPlan {
+        length,
+        width,
+        height,
+        thickness: r.wall_thickness_m,
+        shape,
+    }
+}
+
+/// A furniture piece's kind, size, stacking and yaw (position drawn by the caller).
+fn draw_furniture(kind: FurnitureKind, room_h: f64, rng: &mut ChaCha8Rng) -> FurniturePlan {
+    let (size, stacked, yaw) = match kind {
+        FurnitureKind::Table => {
+            let s = [
+                between(rng, 0.8, 1.8),
+                between(rng, 0.5, 1.0),
+                between(rng, 0.65, 0.9),
+            ];
+            (s, false, between(rng, 0.0, 360.0))
+        }
+        FurnitureKind::Shelf => {
+            let s = [
+                between(rng, 0.6, 1.6),
+                between(rng, 0.25, 0.45),
+                between(rng, 1.0, 2.2f64.min(room_h - 0.1)),
+            ];
+            (s, false, 90.0 * rng.random_range(0..4) as f64)
+        }
+        FurnitureKind::Box => {
+            let s = [
+                between(rng, 0.3, 1.0),
+                between(rng, 0.3, 1.0),
+                between(rng, 0.3, 1.0),
+            ];
+            let stacked = rng.random::<f64>() < 0.4;
+            (s, stacked, between(rng, 0.0, 360.0))
+        }
+        FurnitureKind::Column => {
+            let side = between(rng, 0.25, 0.6);
+            ([side, side, room_h], false, 0.0)
+        }
+    };
+    FurniturePlan {
+        kind,
+        center: [0.0, 0.0],
+        yaw_deg: yaw,
+        size,
+        stacked,
+    }
+}
+
+fn footprint(plan: &FurniturePlan) -> Rect {
+    let (lo, hi) = plan.bounds();
+    Rect::of_bounds(lo, hi)
+}
+
+/// Draw a pair's world (see the module docs). `styles` are the recipe's style presets in
+/// order; their surfaces are rules `4·style + surface` of `bank`.
+pub fn draw_world(
+    cfg: &Procedural,
+    styles: &[styles::Style],
+    pool: &TargetPool,
+    layout: &Layout,
+    scene: &Scene,
+    bank: &TextureBank,
+    rng: &mut ChaCha8Rng,
+) -> World {
+    // 1. Style and room.
+    let style = rng.random_range(0..styles.len());
+    let mut plan = draw_room(cfg, rng);
+    let mut room = build_room(&plan);
+
+    // 2. Target: entry, mesh, size, yaw.
+    let entry = rng.random_range(0..cfg.targets.len());
+    let files = &pool.entries[entry];
+    let mesh = files[rng.random_range(0..files.len())];
+    let spec = &cfg.targets[entry];
+    let size_m = draw(&spec.size_m, rng);
+    let unit = pool.meshes[mesh].unit;
+    let scale = match spec.measure {
+        SizeMeasure::LargestSide => size_m,
+        SizeMeasure::Height => size_m / (unit.max.z - unit.min.z),
+    };
+    let yaw_deg = draw(&cfg.target_yaw_deg, rng);
+    let radius = pool.meshes[mesh].radius * scale;
+
+    // 3. Placement: kind and its support.
+    let placement = cfg.placements[rng.random_range(0..cfg.placements.len())].clone();
+    let height = placement.height().map(|d| draw(&d, rng));
+    let mut table = match placement.kind {
+        PlacementKind::Table => {
+            let mut t = draw_furniture(FurnitureKind::Table, plan.height, rng);
+            t.size[0] = t.size[0].max(2.0 * radius + 0.1);
+            t.size[1] = t.size[1].max(2.0 * radius + 0.1);
+            t.size[2] = height.unwrap_or(t.size[2]);
+            Some(t)
+        }
+        _ => None,
+    };
+    let offset = [rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5];
+    let support_reach = match (&table, placement.kind) {
+        (Some(t), _) => t.size[0].hypot(t.size[1]) / 2.0,
+        (None, PlacementKind::Pedestal) => {
+            let fx = (unit.max.x - unit.min.x) * scale + 0.06;
+            let fy = (unit.max.y - unit.min.y) * scale + 0.06;
+            radius.max(fx.max(0.2).hypot(fy.max(0.2)) / 2.0)
+        }
+        _ => radius,
+    };
+
+    // 4. The target's place: inside the room, clear of the walls and any partition.
+    let margin = cfg.wall_clearance_m + support_reach;
+    let mut spot = None;
+    let mut target_tries = 0;
+    for tries in 1..=TARGET_TRIES as u32 {
+        let rect = pick_rect(&room, rng);
+        let Some(p) = point_in(&rect, margin, rng) else {
+            continue;
+        };
+        let zone = Rect {
+            min: [p[0] - support_reach, p[1] - support_reach],
+            max: [p[0] + support_reach, p[1] + support_reach],
+        };
+        let blocked = room.partition.is_some_and(|w| {
+            let (lo, hi) = w.bounds();
+            Rect::of_bounds(lo, hi).overlaps(&zone.grown(cfg.wall_clearance_m))
+        });
+        if !blocked {
+            spot = Some(p);
+            target_tries = tries;
+            break;
+        }
+    }
+    let mut partition_dropped = false;
+    let spot = match spot {
+        Some(p) => p,
+        None => {
+            // Drop the partition and stand at the middle of the largest free rectangle.
+            partition_dropped = room.partition.is_some();
+            if partition_dropped {
+                plan.shape = ShapePlan::Box;
+                room = build_room(&plan);
+            }
+            let r = room.largest();
+            target_tries = TARGET_TRIES as u32;
+            [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0]
+        }
+    };
+    let mut pedestal = None;
+    let mut support_height = 0.0;
+    let mut at = DVec3::new(spot[0], spot[1], 0.0);
+    match placement.kind {
+        PlacementKind::Floor => {}
+        PlacementKind::Pedestal => {
+            let h = height.unwrap_or(1.0);
+            let fx = ((unit.max.x - unit.min.x) * scale + 0.06).max(0.2);
+            let fy = ((unit.max.y - unit.min.y) * scale + 0.06).max(0.2);
+            pedestal = Some(Piece::new(
+                DVec3::new(spot[0], spot[1], h / 2.0),
+                DVec3::new(fx, fy, h),
+                yaw_deg,
+            ));
+            support_height = h;
+            at.z = h;
+        }
+        PlacementKind::Table => {
+            if let Some(t) = table.as_mut() {
+                t.center = spot;
+                let slack = [
+                    (t.size[0] / 2.0 - radius - 0.05).max(0.0),
+                    (t.size[1] / 2.0 - radius - 0.05).max(0.0),
+                ];
+                let (s, c) = t.yaw_deg.to_radians().sin_cos();
+                let (ox, oy) = (2.0 * offset[0] * slack[0], 2.0 * offset[1] * slack[1]);
+                at = DVec3::new(
+                    spot[0] + c * ox - s * oy,
+                    spot[1] + s * ox + c * oy,
+                    t.size[2],
+                );
+                support_height = t.size[2];
+            }
+        }
+    }
+    let zone = match (&table, &pedestal) {
+        (Some(t), _) => footprint(t),
+        (None, Some(p)) => {
+            let (lo, hi) = p.bounds();
+            Rect::of_bounds(lo, hi)
+        }
+        _ => Rect {
+            min: [at.x - radius, at.y - radius],
+            max: [at.x + radius, at.y + radius],
+        },
+    };
+
+    // 5. Furniture.
+    let furniture_drawn = draw_count(&cfg.furniture.count, rng).min(layout.slots - 1);
+    let mut furniture: Vec<FurniturePlan> = Vec::new();
+    for _ in 0..furniture_drawn {
+        let kind = choose(&cfg.furniture.kinds, rng);
+        let mut piece = draw_furniture(kind, plan.height, rng);
+        let local = footprint(&piece);
+        let half = [
+            (local.max[0] - local.min[0]) / 2.0,
+            (local.max[1] - local.min[1]) / 2.0,
+        ];
+        for _ in 0..FURNITURE_TRIES {
+            let rect = pick_rect(&room, rng);
+            let (u, v): (f64, f64) = (rng.random(), rng.random());
+            let (x0, x1) = (rect.min[0] + half[0], rect.max[0] - half[0]);
+            let (y0, y1) = (rect.min[1] + half[1], rect.max[1] - half[1]);
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            piece.center = [x0 + (x1 - x0) * u, y0 + (y1 - y0) * v];
+            let f = footprint(&piece);
+            let clear = !f.overlaps(&zone.grown(KEEP_CLEAR_M))
+                && !furniture
+                    .iter()
+                    .any(|o| footprint(o).grown(0.05).overlaps(&f))
+                && !room.partition.is_some_and(|w| {
+                    let (lo, hi) = w.bounds();
+                    Rect::of_bounds(lo, hi).grown(0.05).overlaps(&f)
+                });
+            if clear {
+                furniture.push(piece);
+                break;
+            }
+        }
+    }
+
+    // 6. Transforms, visibility and obstacles.
+    let n = scene.objects.len();
+    let mut transforms: Vec<Mat4> = scene.objects.iter().map(|o| o.transform).collect();
+    let mut visible = vec![true; n];
+    for v in &mut visible[layout.floor..layout.end] {
+        *v = false;
+    }
+    let mut obstacles = Vec::new();
+    let mut show = |object: usize, piece: Piece, obstacles: &mut Vec<Piece>| {
+        transforms[object] = piece.transform();
+        visible[object] = true;
+        obstacles.push(piece);
+    };
+    show(layout.floor, room.floor, &mut obstacles);
+    for (k, w) in room.walls.iter().enumerate() {
+        show(layout.walls + k, *w, &mut obstacles);
+    }
+    if let Some(p) = pedestal {
+        show(layout.pedestal, p, &mut obstacles);
+    }
+    let mut furniture_parts_of: Vec<(usize, Vec<Piece>)> = Vec::new();
+    for (s, f) in furniture.iter().enumerate() {
+        furniture_parts_of.push((s, furniture_parts(f)));
+    }
+    if let Some(t) = &table {
+        furniture_parts_of.push((layout.slots - 1, furniture_parts(t)));
+    }
+    for (s, parts) in &furniture_parts_of {
+        for (k, p) in parts.iter().enumerate() {
+            show(layout.part(*s, k), *p, &mut obstacles);
+        }
+    }
+    let target_object = layout.targets + mesh;
+    let target_transform = Mat4::from_scale_rotation_translation(
+        Vec3::splat(scale as f32),
+        Quat::from_rotation_z(yaw_deg.to_radians() as f32),
+        at.as_vec3(),
+    );
+    transforms[target_object] = target_transform;
+    visible[target_object] = true;
+    let target_bounds = pool.meshes[mesh]
+        .meshes
+        .iter()
+        .filter_map(|m| crate::clearance::mesh_bounds(&m.positions, &target_transform))
+        .reduce(|a, b| Aabb {
+            min: a.min.min(b.min),
+            max: a.max.max(b.max),
+        })
+        .unwrap_or(Aabb { min: at, max: at });
+
+    // 7. Materials: walls, floor, pedestal, then each furniture piece (the table last).
+    let st = &styles[style];
+    let rule = |k: usize| 4 * style + k;
+    let mut materials = Vec::new();
+    let mut looks = [
+        SurfaceLook {
+            texture: "plain".into(),
+            tile_m: None,
+        },
+        SurfaceLook {
+            texture: "plain".into(),
+            tile_m: None,
+        },
+    ];
+    let walls: Vec<(usize, [f64; 2])> = room
+        .walls
+        .iter()
+        .zip(&room.wall_lengths)
+        .enumerate()
+        .map(|(k, (w, len))| (layout.walls + k, [*len, w.size.z]))
+        .collect();
+    looks[0] = paint(&st.walls, rule(0), bank, &walls, &mut materials, rng);
+    let f = room.floor.size;
+    looks[1] = paint(
+        &st.floor,
+        rule(1),
+        bank,
+        &[(layout.floor, [f.x, f.y])],
+        &mut materials,
+        rng,
+    );
+    if let Some(p) = pedestal {
+        paint(
+            &st.pedestal,
+            rule(3),
+            bank,
+            &[(layout.pedestal, [p.size.x, p.size.z])],
+            &mut materials,
+            rng,
+        );
+    }
+    for (s, parts) in &furniture_parts_of {
+        let faces: Vec<(usize, [f64; 2])> = parts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (layout.part(*s, k), [p.size.x, p.size.z]))
+            .collect();
+        paint(&st.furniture, rule(2), bank, &faces, &mut materials, rng);
+    }
+
+    World {
+        style,
+        plan,
+        room,
+        partition_dropped,
+        mesh,
+        size_m,
+        scale,
+        yaw_deg,
+        placement: placement.kind,
+        support_height,
+        position: at,
+        target_tries,
+        pedestal,
+        table,
+        furniture,
+        furniture_drawn,
+        target_object,
+        target_bounds,
+        obstacles,
+        transforms,
+        visible,
+        materials,
+        looks,
+    }
+}
+
+/// Draw one material of a surface (palette colour, then its rule) and give it to every
+/// `(object, [a, b])`, the texture repeating every `tile_m` over sides a × b metres.
+fn paint(
+    surface: &SurfaceStyle,
+    rule: usize,
+    bank: &TextureBank,
+    objects: &[(usize, [f64; 2])],
+    out: &mut Vec<MaterialOverride>,
+    rng: &mut ChaCha8Rng,
+) -> SurfaceLook {
+    let c = surface.colors[rng.random_range(0..surface.colors.len())];
+    let base = Material {
+        base_color: [c[0], c[1], c[2], 1.0],
+        ..Material::default()
+    };
+    let d = draw_material(&surface.rule, rule, bank, &base, rng);
+    let tile = d.texture_info.as_ref().map(|(_, t)| *t);
+    for &(object, [a, b]) in objects {
+        let uv_scale = match tile {
+            Some(t) => [(a / t) as f32, (b / t) as f32],
+            None => [1.0, 1.0],
+        };
+        out.push(MaterialOverride {
+            object,
+            mesh: 0,
+            base_color: d.base_color,
+            metallic: d.metallic,
+            roughness: d.roughness,
+            texture: d.texture,
+            uv_scale,
+        });
+    }
+    SurfaceLook {
+        texture: d
+            .texture_info
+            .as_ref()
+            .map_or("plain".into(), |(info, _)| texture_name(info.kind)),
+        tile_m: tile,
+    }
+}
+
+fn texture_name(kind: scenes::recipe::randomize::TextureKind) -> String {
+    serde_json::to_value(kind)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
