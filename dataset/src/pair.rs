@@ -132,6 +132,11 @@ impl PairMaker {
             shadows,
             shadow_map_size,
         } = run.render;
+        // A procedural room renders the shadow map again every pair: it asks for a smaller one.
+        let shadow_map_size = match &run.recipe.procedural {
+            Some(p) => shadow_map_size.min(p.shadow_map_px),
+            None => shadow_map_size,
+        };
         let full = RenderOptions {
             msaa,
             shadows,

@@ -31,6 +31,10 @@ pub struct Procedural {
     pub target_yaw_deg: Distribution,
     /// Smallest gap between the target's support and a wall, metres.
     pub wall_clearance_m: f64,
+    /// Side of the sun's shadow map, texels, at most the run's: a new room per pair renders
+    /// the map again every pair (a fixed scene renders it once), so a smaller map keeps
+    /// `generate` fast.
+    pub shadow_map_px: u32,
 }
 
 impl Default for Procedural {
@@ -61,6 +65,7 @@ impl Default for Procedural {
                 max: 360.0,
             },
             wall_clearance_m: 0.3,
+            shadow_map_px: 1024,
         }
     }
 }
@@ -375,6 +380,12 @@ impl Procedural {
             return Err(format!(
                 "{p}.wall_clearance_m must be in [0, 2], got {}",
                 self.wall_clearance_m
+            ));
+        }
+        if !(256..=8192).contains(&self.shadow_map_px) {
+            return Err(format!(
+                "{p}.shadow_map_px must be in 256..=8192, got {}",
+                self.shadow_map_px
             ));
         }
         Ok(())
