@@ -834,6 +834,37 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         ["a-file.txt/ds", "Not a directory"],
         1
     ),
+    // recipe.procedural: the message names the field and the allowed values.
+    generate_case!(
+        "procedural target size",
+        [
+            "{corpus}/recipe-procedural-bad-size.json",
+            "--out",
+            "{out}",
+            "--pairs",
+            "1"
+        ],
+        [
+            "recipe-procedural-bad-size.json",
+            "recipe.procedural.targets[0].size_m must stay within [0.01, 10], but its draws span [0.5, 40]"
+        ],
+        1
+    ),
+    generate_case!(
+        "procedural unknown style",
+        [
+            "{corpus}/recipe-procedural-unknown-style.json",
+            "--out",
+            "{out}",
+            "--pairs",
+            "1"
+        ],
+        [
+            "recipe-procedural-unknown-style.json",
+            "recipe.procedural.styles[0]: unknown style \"baroque\" (known: plaster, tiles"
+        ],
+        1
+    ),
     // --resume on a dataset started with other settings ({fx}/gen: seed 1, 1 pair, 32×24).
     generate_case!(
         "--resume, other seed",

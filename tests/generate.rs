@@ -117,6 +117,41 @@ fn three_shards_merge_to_the_bytes_of_one_run() {
     assert!(String::from_utf8_lossy(&partial.stderr).contains("shards missing: 1/3, 2/3"));
 }
 
+/// `scenes/scenes/varied-rooms.json` (a new procedural room per pair): two runs give the same
+/// bytes, and two shards merged give the bytes of one run.
+#[test]
+fn varied_rooms_shards_merge_to_the_bytes_of_one_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/scenes/varied-rooms.json");
+    let scene = scene.to_str().unwrap();
+    let single = tmp.path().join("single");
+    ok(generate(&single, 5, &[scene]));
+    let again = tmp.path().join("again");
+    ok(generate(&again, 5, &[scene, "--render-threads", "1"]));
+    assert_same_tree(&single, &again);
+    let mut shards = Vec::new();
+    for k in 0..2 {
+        let dir = tmp.path().join(format!("shard{k}"));
+        ok(generate(&dir, 5, &[scene, "--shard", &format!("{k}/2")]));
+        shards.push(dir);
+    }
+    let merged = tmp.path().join("merged");
+    ok(parallax(&[
+        "merge",
+        "--out",
+        merged.to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+    ]));
+    assert_same_tree(&single, &merged);
+    let label = std::fs::read_to_string(single.join("labels/000003.json")).unwrap();
+    assert!(
+        label.contains("\"procedural\"") && label.contains("\"style\""),
+        "{label}"
+    );
+    ok(parallax(&["verify", single.to_str().unwrap()]));
+}
+
 #[test]
 fn killed_runs_resume_to_the_bytes_of_an_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();

@@ -112,6 +112,10 @@ pub fn sha256_text(text: &str) -> String {
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let doc = load_scene(args.scene.as_deref())?;
+    // Checked here too so the message names the scene file (the dataset crate checks again).
+    if let Err(message) = doc.recipe.validate() {
+        anyhow::bail!("{}: {message}", doc.source_name);
+    }
     if args.pairs == 0 {
         anyhow::bail!("--pairs must be at least 1");
     }

@@ -1,0 +1,240 @@
+//! Procedural rooms (`recipe.procedural`, `docs/procedural.md`) rendered for real at a small
+//! size: every target stands inside its room and is seen by both cameras, the cameras stand
+//! inside the room clear of every box, the labels carry the documented values, and pairs are
+//! byte-reproducible whatever order they are made in.
+
+use std::path::{Path, PathBuf};
+
+use dataset::label::PairLabel;
+use dataset::layout::ImageFormat;
+use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
+use dataset::pair::{MadePair, PairMaker, encode_pair};
+use dataset::varied::label::BoxLabel;
+use glam::DVec3;
+use scenes::camera::ImageSize;
+use scenes::load::SceneDocument;
+
+const W: u32 = 96;
+const H: u32 = 72;
+
+fn varied_rooms() -> SceneDocument {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/scenes/varied-rooms.json");
+    scenes::load_path(&path).unwrap()
+}
+
+fn run_params(doc: &SceneDocument, seed: u64, adapter: AdapterInfo) -> RunParams {
+    RunParams {
+        parallax_version: "test".into(),
+        scene: SceneInfo {
+            source: doc.source_name.clone(),
+            sha256: dataset::fsio::sha256_hex(doc.text.as_bytes()),
+            text: doc.text.clone(),
+        },
+        seed,
+        pairs: 64,
+        image_size: ImageSize {
+            width: W,
+            height: H,
+        },
+        image_format: ImageFormat::Png,
+        jpeg_quality: 95,
+        side_by_side: false,
+        render: RenderSettings {
+            msaa: 1,
+            shadows: true,
+            shadow_map_size: 2048,
+        },
+        recipe: doc.recipe.clone(),
+        adapter,
+    }
+}
+
+fn maker(doc: &SceneDocument, seed: u64) -> (PairMaker, RunParams) {
+    let renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
+    let run = run_params(doc, seed, AdapterInfo::from(renderer.adapter()));
+    (
+        PairMaker::new(renderer, doc.scene.clone(), &run).unwrap(),
+        run,
+    )
+}
+
+/// Distance from `p` to a labelled box, computed from the label alone.
+fn box_distance(b: &BoxLabel, p: DVec3) -> f64 {
+    let (s, c) = b.yaw_deg.to_radians().sin_cos();
+    let d = p - DVec3::from_array(b.center);
+    let local = DVec3::new(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
+    let q = local.abs() - DVec3::from_array(b.size_m) / 2.0;
+    q.max(DVec3::ZERO).length()
+}
+
+fn inside_interior(label: &PairLabel, x: f64, y: f64, margin: f64) -> bool {
+    let room = &label.procedural.as_ref().unwrap().room;
+    room.interior.iter().any(|r| {
+        x >= r[0] + margin && x <= r[2] - margin && y >= r[1] + margin && y <= r[3] - margin
+    })
+}
+
+#[test]
+fn targets_stand_in_their_rooms_seen_by_both_cameras_clear_of_every_box() {
+    let doc = varied_rooms();
+    let proc = doc.recipe.procedural.clone().unwrap();
+    let (mut maker, _) = maker(&doc, 4);
+    let mut kinds = std::collections::BTreeSet::new();
+    let mut meshes = std::collections::BTreeSet::new();
+    let mut styles = std::collections::BTreeSet::new();
+    let mut shapes = std::collections::BTreeSet::new();
+    let mut furnished = 0;
+    for index in 0..40u64 {
+        let MadePair { label, frames } = maker.make(index).unwrap();
+        let p = label.procedural.clone().expect("a procedural label");
+        let room = &p.room;
+        // Documented values: names from the recipe, numbers within its ranges.
+        assert!(proc.styles.contains(&room.style), "{}", room.style);
+        assert!(["box", "l_shape", "partition"].contains(&room.shape.as_str()));
+        assert!((4.0..=20.0).contains(&room.length_m) && (3.0..=12.0).contains(&room.width_m));
+        assert!((2.4..=5.0).contains(&room.height_m));
+        assert_eq!(
+            room.interior.len(),
+            if room.shape == "l_shape" { 2 } else { 1 }
+        );
+        assert_eq!(room.partition.is_some(), room.shape == "partition");
+        let entry = &proc.targets[p.target.entry];
+        assert_eq!(p.target.mesh, entry.mesh);
+        assert_eq!(label.target.name, entry.mesh);
+        assert_eq!(p.target.source, "builtin");
+        let (lo, hi) = entry.size_m.support();
+        assert!(p.target.size_m >= lo && p.target.size_m <= hi);
+        let extent = DVec3::from_array(label.target.extent_m);
+        let measured = if p.target.measure == "height" {
+            extent.z
+        } else {
+            // The world bounds of a turned mesh are at least its own largest side in z or
+            // in the horizontal diagonal.
+            extent.z.max(extent.x.hypot(extent.y))
+        };
+        assert!(
+            measured >= p.target.size_m * 0.999 - 1e-6,
+            "{measured} vs {}",
+            p.target.size_m
+        );
+        let height = p.placement.height_m;
+        match p.placement.kind.as_str() {
+            "floor" => assert_eq!((height, p.placement.support.len()), (0.0, 0)),
+            "pedestal" => {
+                assert!((0.3..=1.5).contains(&height) && p.placement.support.len() == 1);
+                let top = p.placement.support[0].center[2] + p.placement.support[0].size_m[2] / 2.0;
+                assert!((top - height).abs() < 1e-9);
+            }
+            "table" => assert!((0.65..=0.9).contains(&height) && p.placement.support.len() == 5),
+            other => panic!("placement {other}"),
+        }
+        // The target stands on its support, inside the room, below the walls' top.
+        let centre = DVec3::from_array(label.target.center_world);
+        assert!(
+            (centre.z - extent.z / 2.0 - height).abs() < 1e-4,
+            "pair {index}"
+        );
+        for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let (x, y) = (
+                centre.x + sx * extent.x / 2.0,
+                centre.y + sy * extent.y / 2.0,
+            );
+            assert!(
+                inside_interior(&label, x, y, 0.0),
+                "pair {index}: target outside the room"
+            );
+        }
+        assert!(centre.z + extent.z / 2.0 < room.height_m);
+        // Seen by both cameras: target pixels in each id image, as the label counts them.
+        for k in 0..2 {
+            let id = label.target.id;
+            let seen = frames[k].ids.iter().filter(|&&v| v == id).count() as u64;
+            assert_eq!(seen, label.cameras[k].target_pixels);
+            assert!(seen >= 20, "pair {index} view {k}: {seen} target pixels");
+            assert!(label.cameras[k].visible_fraction >= 0.75);
+        }
+        // Cameras inside the room, at the recipe's heights, clear of walls and furniture.
+        let mut boxes: Vec<BoxLabel> = p.placement.support.clone();
+        boxes.extend(room.furniture.iter().flat_map(|f| f.boxes.iter().copied()));
+        boxes.extend(room.partition);
+        for c in &label.cameras {
+            let pos = DVec3::from_array(c.position_world);
+            assert!(
+                inside_interior(&label, pos.x, pos.y, 0.1),
+                "pair {index}: camera outside"
+            );
+            assert!((0.75..=2.0).contains(&pos.z));
+            for b in &boxes {
+                assert!(box_distance(b, pos) >= 0.1, "pair {index}: camera in {b:?}");
+            }
+        }
+        // The approach: the thesis rule about the drawn direction.
+        let a = p.approach;
+        assert!((0.6..=8.6).contains(&a.distance_m) && (0.0..360.0).contains(&a.yaw_deg));
+        assert!(((a.lateral_m[0] - a.lateral_m[1]).abs() - 1.0).abs() < 1e-9);
+        assert!(a.lateral_m[0].abs() <= 1.85);
+        let (s, co) = a.yaw_deg.to_radians().sin_cos();
+        let rig = DVec3::from_array(label.cameras[0].position_world);
+        let expect = centre
+            + DVec3::new(
+                co * a.distance_m - s * a.lateral_m[0],
+                s * a.distance_m + co * a.lateral_m[0],
+                0.0,
+            );
+        assert!(
+            (rig.truncate() - expect.truncate()).length() < 1e-9,
+            "pair {index}"
+        );
+        assert!((label.rig.baseline_m - 1.0).abs() < 1e-9);
+        kinds.insert(p.placement.kind.clone());
+        meshes.insert(p.target.mesh.clone());
+        styles.insert(room.style.clone());
+        shapes.insert(room.shape.clone());
+        furnished += usize::from(!room.furniture.is_empty());
+    }
+    assert_eq!(kinds.len(), 3, "{kinds:?}");
+    assert_eq!(meshes.len(), 2, "{meshes:?}");
+    assert!(styles.len() >= 4, "{styles:?}");
+    assert_eq!(shapes.len(), 3, "{shapes:?}");
+    assert!(furnished >= 20, "{furnished} of 40 rooms have furniture");
+}
+
+#[test]
+fn procedural_pairs_are_byte_reproducible_in_any_order() {
+    let doc = varied_rooms();
+    let (mut a, run) = maker(&doc, 9);
+    let (mut b, _) = maker(&doc, 9);
+    let bytes = |m: &mut PairMaker, i: u64| encode_pair(&m.make(i).unwrap(), &run).unwrap();
+    let forward: Vec<_> = (0..4).map(|i| bytes(&mut a, i)).collect();
+    let backward: Vec<_> = (0..4).rev().map(|i| bytes(&mut b, i)).collect();
+    for i in 0..4 {
+        assert_eq!(forward[i], backward[3 - i], "pair {i} depends on the order");
+    }
+    // Another seed draws other rooms.
+    let (mut c, _) = maker(&doc, 10);
+    let other = c.make(0).unwrap().label.procedural.unwrap().room;
+    let first = a.make(0).unwrap().label.procedural.unwrap().room;
+    assert_ne!(other, first);
+}
+
+#[test]
+fn a_scene_with_objects_of_its_own_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path: PathBuf = dir.path().join("mixed.json");
+    std::fs::write(
+        &path,
+        r#"{"objects": [{"name": "m", "mesh": "builtin:monkey-head"}], "recipe": {"procedural": {}}}"#,
+    )
+    .unwrap();
+    let doc = scenes::load_path(&path).unwrap();
+    let renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
+    let run = run_params(&doc, 1, AdapterInfo::from(renderer.adapter()));
+    let err = PairMaker::new(renderer, doc.scene.clone(), &run)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("recipe.procedural") && err.contains("\"m\""),
+        "{err}"
+    );
+}
