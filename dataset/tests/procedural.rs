@@ -238,3 +238,94 @@ fn a_scene_with_objects_of_its_own_is_refused() {
         "{err}"
     );
 }
+
+/// 500 worlds drawn without rendering: furniture stands inside the room, apart and clear of
+/// the target's support; only drawn objects are visible and only they get materials.
+#[test]
+fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
+    use dataset::varied::Varied;
+    let doc = varied_rooms();
+    let mut scene = doc.scene.clone();
+    let mut varied = Varied::prepare(&doc.recipe, &mut scene, Path::new("."))
+        .unwrap()
+        .unwrap();
+    let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
+    varied.upload_textures(3, &mut renderer).unwrap();
+    let layout = varied.layout().clone();
+    let footprint = |b: &BoxLabel| {
+        let (s, c) = b.yaw_deg.to_radians().sin_cos();
+        let (hx, hy) = (b.size_m[0] / 2.0, b.size_m[1] / 2.0);
+        let ex = (c * hx).abs() + (s * hy).abs();
+        let ey = (s * hx).abs() + (c * hy).abs();
+        [
+            b.center[0] - ex,
+            b.center[1] - ey,
+            b.center[0] + ex,
+            b.center[1] + ey,
+        ]
+    };
+    let overlap =
+        |a: [f64; 4], b: [f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
+    let mut pieces = 0;
+    for i in 0..500u64 {
+        let world = varied.draw_world(&scene, 3, i).unwrap();
+        let approach = dataset::varied::Approach {
+            yaw_deg: 0.0,
+            distance_m: 1.0,
+            lateral_m: [0.0, 1.0],
+            height_m: 1.0,
+            directions: 1,
+        };
+        let label = varied.label(&world, &approach);
+        let inside = |r: [f64; 4]| {
+            label.room.interior.iter().any(|q| {
+                r[0] >= q[0] - 1e-9
+                    && r[1] >= q[1] - 1e-9
+                    && r[2] <= q[2] + 1e-9
+                    && r[3] <= q[3] + 1e-9
+            })
+        };
+        let support: Vec<[f64; 4]> = label.placement.support.iter().map(footprint).collect();
+        for s in &support {
+            // At least wall_clearance_m (0.3 m) inside the walls.
+            assert!(
+                inside([s[0] - 0.3, s[1] - 0.3, s[2] + 0.3, s[3] + 0.3]),
+                "pair {i}: support near a wall"
+            );
+        }
+        let furniture: Vec<Vec<[f64; 4]>> = label
+            .room
+            .furniture
+            .iter()
+            .map(|f| f.boxes.iter().map(footprint).collect())
+            .collect();
+        for (k, f) in furniture.iter().enumerate() {
+            for b in f {
+                assert!(inside(*b), "pair {i}: furniture outside the room");
+                for s in &support {
+                    assert!(
+                        !overlap(*b, *s),
+                        "pair {i}: furniture on the target's support"
+                    );
+                }
+                for other in &furniture[..k] {
+                    assert!(
+                        other.iter().all(|o| !overlap(*o, *b)),
+                        "pair {i}: furniture overlaps"
+                    );
+                }
+            }
+        }
+        pieces += furniture.len();
+        // Visible: floor, walls, supports, furniture boxes and the one target.
+        let shown = world.visible[layout.floor..layout.end]
+            .iter()
+            .filter(|v| **v)
+            .count();
+        assert_eq!(shown, world.obstacles.len() + 1, "pair {i}");
+        assert!(world.materials.iter().all(|m| world.visible[m.object]));
+        assert_eq!(world.materials.len(), world.obstacles.len());
+        assert!(world.transforms.iter().all(|t| t.is_finite()));
+    }
+    assert!(pieces > 500, "{pieces} furniture pieces in 500 rooms");
+}
