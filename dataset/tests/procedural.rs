@@ -193,7 +193,15 @@ fn targets_stand_in_their_rooms_seen_by_both_cameras_clear_of_every_box() {
         furnished += usize::from(!room.furniture.is_empty());
     }
     assert_eq!(kinds.len(), 3, "{kinds:?}");
-    assert_eq!(meshes.len(), 2, "{meshes:?}");
+    // 40 draws from the 11-mesh pool (each checked above to be its pool entry): most appear,
+    // and the four held-out library objects never do.
+    assert!(meshes.len() >= 7, "{meshes:?}");
+    for held_out in ["kettle", "plant-pot", "traffic-cone", "toy-robot"] {
+        assert!(
+            !meshes.contains(&format!("builtin:{held_out}")),
+            "{meshes:?}"
+        );
+    }
     assert!(styles.len() >= 4, "{styles:?}");
     assert_eq!(shapes.len(), 3, "{shapes:?}");
     assert!(furnished >= 20, "{furnished} of 40 rooms have furniture");
