@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dataset::prep::{ColourMode, Layout, PrepConfig};
+use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
 use indicatif::{ProgressBar, ProgressStyle};
 use trainer::loader::LoaderConfig;
 use trainer::loss::Loss;
@@ -25,7 +25,7 @@ pub struct Args {
     /// Run folder to write (config.json, metrics.jsonl, checkpoint/, model.*, plots).
     #[arg(long)]
     pub out: PathBuf,
-    /// Preset (parallax, thesis-a, thesis-b) or a JSON model file [default: parallax, or with
+    /// Preset (parallax, thesis-a, thesis-b, stereo) or a JSON model file [default: parallax, or with
     /// --init the model, preprocessing and target of that run].
     #[arg(long)]
     pub model: Option<String>,
@@ -107,6 +107,14 @@ fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepCon
                 target = Target::XyzWorld;
             }
             "parallax" => prep.layout = Layout::Channels,
+            // Twice the thesis's 64×48: twice the pixels per metre of disparity.
+            "stereo" => {
+                prep.layout = Layout::Channels;
+                prep.resize = Some(Resize::Size {
+                    width: 128,
+                    height: 96,
+                });
+            }
             _ => {}
         }
         ModelSpec::preset(model)?

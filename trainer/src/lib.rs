@@ -18,6 +18,7 @@ pub mod plot;
 pub mod run;
 pub mod scatter;
 pub mod schedule;
+pub mod stereo;
 pub mod target;
 pub mod train;
 

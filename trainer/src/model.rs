@@ -139,6 +139,24 @@ pub enum LayerSpec {
         /// Probability of zeroing a unit.
         rate: f64,
     },
+    /// One shared-weight tower applied to each view separately: the input's channels are split
+    /// in two halves (view 1, view 2, as the `channels` layout stacks them), both go through the
+    /// same `layers` (convolution, pooling, dropout), and the two outputs are stacked as
+    /// channels again, view 1 first.
+    Siamese {
+        /// The tower's layers.
+        layers: Vec<LayerSpec>,
+    },
+    /// Horizontal correlation (cost volume) of the two halves of the channels (view 1's
+    /// features, view 2's): one output channel per shift `d` in `min_shift..=max_shift` (feature
+    /// pixels), the channel mean of `L(x + ⌈d/2⌉) · R(x − ⌊d/2⌋)` (see [`crate::stereo`]).
+    Correlation {
+        /// Largest shift (disparity), feature pixels.
+        max_shift: i64,
+        /// Smallest shift; default `−max_shift`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        min_shift: Option<i64>,
+    },
 }
 
 fn default_kernel() -> usize {
@@ -206,7 +224,7 @@ fn linear() -> Activation {
 }
 
 /// The names of the built-in presets.
-pub const PRESETS: [&str; 3] = ["parallax", "thesis-a", "thesis-b"];
+pub const PRESETS: [&str; 4] = ["parallax", "thesis-a", "thesis-b", "stereo"];
 
 fn conv(filters: usize, kernel: usize, batch_norm: bool) -> LayerSpec {
     LayerSpec::Conv {
@@ -266,6 +284,38 @@ impl ModelSpec {
                 },
                 LayerSpec::Dropout { rate: 0.1 },
             ],
+            // Stereo-aware (issue 13): a siamese tower per view, one convolution at full
+            // resolution, one at half resolution (a 128-px-wide input gives 64 feature columns: a disparity step of one
+            // feature pixel is 2 input pixels), a correlation over −16..64 feature pixels (with
+            // the parallel rig, f ≈ 89 feature pixels at this width and B = 1 m, so 64 is
+            // 1.4 m, the nearest target both cameras see, and 10 px is 8.6 m; the negative
+            // shifts cover the converged rig, whose target sits at 0), then a head like
+            // `parallax`'s that keeps the spatial map (the target is at the middle column).
+            "stereo" => vec![
+                LayerSpec::Siamese {
+                    layers: vec![conv(16, 3, true), max_pool(), conv(32, 3, true)],
+                },
+                LayerSpec::Correlation {
+                    max_shift: 63,
+                    min_shift: Some(-16),
+                },
+                // 1×1: mixes the 80 shift channels per pixel, the cheap way (a 3×3 here
+                // would be the most expensive layer of the network).
+                conv(32, 1, true),
+                max_pool(),
+                conv(64, 3, true),
+                max_pool(),
+                conv(64, 3, true),
+                max_pool(),
+                conv(64, 3, true),
+                max_pool(),
+                LayerSpec::Flatten,
+                LayerSpec::Dense {
+                    units: 128,
+                    activation: Activation::Relu,
+                },
+                LayerSpec::Dropout { rate: 0.1 },
+            ],
             other => {
                 return Err(Error::Invalid(format!(
                     "unknown model preset {other:?} (presets: {}; or give a JSON model file)",
@@ -294,159 +344,12 @@ impl ModelSpec {
     pub fn build(&self, input: [usize; 3], outputs: usize, device: &Device) -> Result<Net> {
         let plan = self.plan(input, outputs)?;
         let init = self.init.initializer();
-        let mut features = Vec::new();
-        let mut head = Vec::new();
-        for step in plan {
-            match step {
-                Planned::Conv {
-                    cin,
-                    spec:
-                        LayerSpec::Conv {
-                            filters,
-                            kernel,
-                            stride,
-                            padding,
-                            activation,
-                            batch_norm,
-                        },
-                } => {
-                    let pad = match padding {
-                        Padding::Same => (kernel - 1) / 2,
-                        Padding::Valid => 0,
-                    };
-                    let mut config = Conv2dConfig::new([cin, filters], [kernel, kernel])
-                        .with_stride([stride, stride])
-                        .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad));
-                    if let Some(i) = init.clone() {
-                        config = config.with_initializer(i);
-                    }
-                    features.push(MapLayer::Conv(ConvBlock {
-                        conv: config.init(device),
-                        norm: batch_norm.then(|| BatchNormConfig::new(filters).init(device)),
-                        activation,
-                    }));
-                }
-                Planned::Conv { .. } => {}
-                Planned::Pool(PoolKind::Max, s) => features.push(MapLayer::MaxPool(
-                    MaxPool2dConfig::new([s, s]).with_strides([s, s]).init(),
-                )),
-                Planned::Pool(PoolKind::Avg, s) => features.push(MapLayer::AvgPool(
-                    AvgPool2dConfig::new([s, s]).with_strides([s, s]).init(),
-                )),
-                Planned::GlobalPool => features.push(MapLayer::GlobalAvgPool(
-                    AdaptiveAvgPool2dConfig::new([1, 1]).init(),
-                )),
-                Planned::MapDropout(rate) => {
-                    features.push(MapLayer::Dropout(DropoutConfig::new(rate).init()))
-                }
-                Planned::Dense {
-                    inputs,
-                    units,
-                    activation,
-                } => {
-                    let mut config = LinearConfig::new(inputs, units);
-                    if let Some(i) = init.clone() {
-                        config = config.with_initializer(i);
-                    }
-                    head.push(VecLayer::Dense(DenseBlock {
-                        linear: config.init(device),
-                        activation,
-                    }));
-                }
-                Planned::VecDropout(rate) => {
-                    head.push(VecLayer::Dropout(DropoutConfig::new(rate).init()))
-                }
-            }
-        }
+        let (features, head) = build_steps(plan, &init, device);
         Ok(Net { features, head })
     }
 
     fn plan(&self, input: [usize; 3], outputs: usize) -> Result<Vec<Planned>> {
-        let [mut c, mut h, mut w] = input;
-        let mut flat: Option<usize> = None;
-        let mut plan = Vec::new();
-        let bad = |i: usize, m: String| Err(Error::Invalid(format!("model layer {}: {m}", i + 1)));
-        for (i, layer) in self.layers.iter().enumerate() {
-            let map_layer = matches!(
-                layer,
-                LayerSpec::Conv { .. } | LayerSpec::Pool { .. } | LayerSpec::GlobalAvgPool
-            );
-            if map_layer && flat.is_some() {
-                return bad(
-                    i,
-                    "convolution/pooling must come before flatten and dense".into(),
-                );
-            }
-            match layer {
-                LayerSpec::Conv {
-                    filters,
-                    kernel,
-                    stride,
-                    padding,
-                    ..
-                } => {
-                    if *filters == 0 || *kernel == 0 || *stride == 0 {
-                        return bad(i, "filters, kernel and stride must be ≥ 1".into());
-                    }
-                    if *padding == Padding::Same && (kernel % 2 == 0 || *stride != 1) {
-                        return bad(i, "'same' padding needs an odd kernel and stride 1".into());
-                    }
-                    let pad = if *padding == Padding::Same {
-                        (kernel - 1) / 2
-                    } else {
-                        0
-                    };
-                    if h + 2 * pad < *kernel || w + 2 * pad < *kernel {
-                        return bad(i, format!("kernel {kernel} is larger than the {h}×{w} map"));
-                    }
-                    h = (h + 2 * pad - kernel) / stride + 1;
-                    w = (w + 2 * pad - kernel) / stride + 1;
-                    plan.push(Planned::Conv {
-                        cin: c,
-                        spec: layer.clone(),
-                    });
-                    c = *filters;
-                }
-                LayerSpec::Pool { kind, size } => {
-                    if *size == 0 || h < *size || w < *size {
-                        return bad(i, format!("pool {size} does not fit the {h}×{w} map"));
-                    }
-                    h /= size;
-                    w /= size;
-                    plan.push(Planned::Pool(*kind, *size));
-                }
-                LayerSpec::GlobalAvgPool => {
-                    h = 1;
-                    w = 1;
-                    plan.push(Planned::GlobalPool);
-                }
-                LayerSpec::Flatten => {
-                    flat.get_or_insert(c * h * w);
-                }
-                LayerSpec::Dense { units, activation } => {
-                    if *units == 0 {
-                        return bad(i, "dense units must be ≥ 1".into());
-                    }
-                    let inputs = *flat.get_or_insert(c * h * w);
-                    plan.push(Planned::Dense {
-                        inputs,
-                        units: *units,
-                        activation: *activation,
-                    });
-                    flat = Some(*units);
-                }
-                LayerSpec::Dropout { rate } => {
-                    if !(0.0..1.0).contains(rate) {
-                        return bad(i, "dropout rate must be in [0, 1)".into());
-                    }
-                    plan.push(if flat.is_some() {
-                        Planned::VecDropout(*rate)
-                    } else {
-                        Planned::MapDropout(*rate)
-                    });
-                }
-            }
-        }
+        let (mut plan, [c, h, w], flat) = plan_layers(&self.layers, input)?;
         plan.push(Planned::Dense {
             inputs: flat.unwrap_or(c * h * w),
             units: outputs,
@@ -454,6 +357,240 @@ impl ModelSpec {
         });
         Ok(plan)
     }
+}
+
+/// Build the layers of a plan: feature-map layers and vector layers.
+fn build_steps(
+    plan: Vec<Planned>,
+    init: &Option<Initializer>,
+    device: &Device,
+) -> (Vec<MapLayer>, Vec<VecLayer>) {
+    let mut features = Vec::new();
+    let mut head = Vec::new();
+    for step in plan {
+        match step {
+            Planned::Conv {
+                cin,
+                spec:
+                    LayerSpec::Conv {
+                        filters,
+                        kernel,
+                        stride,
+                        padding,
+                        activation,
+                        batch_norm,
+                    },
+            } => {
+                let pad = match padding {
+                    Padding::Same => (kernel - 1) / 2,
+                    Padding::Valid => 0,
+                };
+                let mut config = Conv2dConfig::new([cin, filters], [kernel, kernel])
+                    .with_stride([stride, stride])
+                    .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad));
+                if let Some(i) = init.clone() {
+                    config = config.with_initializer(i);
+                }
+                features.push(MapLayer::Conv(ConvBlock {
+                    conv: config.init(device),
+                    norm: batch_norm.then(|| BatchNormConfig::new(filters).init(device)),
+                    activation,
+                }));
+            }
+            Planned::Conv { .. } => {}
+            Planned::Pool(PoolKind::Max, s) => features.push(MapLayer::MaxPool(
+                MaxPool2dConfig::new([s, s]).with_strides([s, s]).init(),
+            )),
+            Planned::Pool(PoolKind::Avg, s) => features.push(MapLayer::AvgPool(
+                AvgPool2dConfig::new([s, s]).with_strides([s, s]).init(),
+            )),
+            Planned::GlobalPool => features.push(MapLayer::GlobalAvgPool(
+                AdaptiveAvgPool2dConfig::new([1, 1]).init(),
+            )),
+            Planned::MapDropout(rate) => {
+                features.push(MapLayer::Dropout(DropoutConfig::new(rate).init()))
+            }
+            Planned::Dense {
+                inputs,
+                units,
+                activation,
+            } => {
+                let mut config = LinearConfig::new(inputs, units);
+                if let Some(i) = init.clone() {
+                    config = config.with_initializer(i);
+                }
+                head.push(VecLayer::Dense(DenseBlock {
+                    linear: config.init(device),
+                    activation,
+                }));
+            }
+            Planned::VecDropout(rate) => {
+                head.push(VecLayer::Dropout(DropoutConfig::new(rate).init()))
+            }
+            Planned::Siamese(tower) => {
+                let (layers, _) = build_steps(tower, init, device);
+                features.push(MapLayer::Siamese(SiameseTower { layers }));
+            }
+            Planned::Correlation { min, max } => {
+                features.push(MapLayer::Correlation(CorrelationLayer {
+                    min_shift: min,
+                    max_shift: max,
+                }))
+            }
+        }
+    }
+    (features, head)
+}
+
+/// Plan `layers` for an input of `[c, h, w]`: the steps, the final map size and the flattened
+/// size if a dense layer or `flatten` came.
+#[allow(clippy::type_complexity)]
+fn plan_layers(
+    layers: &[LayerSpec],
+    input: [usize; 3],
+) -> Result<(Vec<Planned>, [usize; 3], Option<usize>)> {
+    let [mut c, mut h, mut w] = input;
+    let mut flat: Option<usize> = None;
+    let mut plan = Vec::new();
+    let bad = |i: usize, m: String| Err(Error::Invalid(format!("model layer {}: {m}", i + 1)));
+    for (i, layer) in layers.iter().enumerate() {
+        let map_layer = matches!(
+            layer,
+            LayerSpec::Conv { .. }
+                | LayerSpec::Pool { .. }
+                | LayerSpec::GlobalAvgPool
+                | LayerSpec::Siamese { .. }
+                | LayerSpec::Correlation { .. }
+        );
+        if map_layer && flat.is_some() {
+            return bad(
+                i,
+                "convolution/pooling must come before flatten and dense".into(),
+            );
+        }
+        match layer {
+            LayerSpec::Conv {
+                filters,
+                kernel,
+                stride,
+                padding,
+                ..
+            } => {
+                if *filters == 0 || *kernel == 0 || *stride == 0 {
+                    return bad(i, "filters, kernel and stride must be ≥ 1".into());
+                }
+                if *padding == Padding::Same && (kernel % 2 == 0 || *stride != 1) {
+                    return bad(i, "'same' padding needs an odd kernel and stride 1".into());
+                }
+                let pad = if *padding == Padding::Same {
+                    (kernel - 1) / 2
+                } else {
+                    0
+                };
+                if h + 2 * pad < *kernel || w + 2 * pad < *kernel {
+                    return bad(i, format!("kernel {kernel} is larger than the {h}×{w} map"));
+                }
+                h = (h + 2 * pad - kernel) / stride + 1;
+                w = (w + 2 * pad - kernel) / stride + 1;
+                plan.push(Planned::Conv {
+                    cin: c,
+                    spec: layer.clone(),
+                });
+                c = *filters;
+            }
+            LayerSpec::Pool { kind, size } => {
+                if *size == 0 || h < *size || w < *size {
+                    return bad(i, format!("pool {size} does not fit the {h}×{w} map"));
+                }
+                h /= size;
+                w /= size;
+                plan.push(Planned::Pool(*kind, *size));
+            }
+            LayerSpec::GlobalAvgPool => {
+                h = 1;
+                w = 1;
+                plan.push(Planned::GlobalPool);
+            }
+            LayerSpec::Flatten => {
+                flat.get_or_insert(c * h * w);
+            }
+            LayerSpec::Dense { units, activation } => {
+                if *units == 0 {
+                    return bad(i, "dense units must be ≥ 1".into());
+                }
+                let inputs = *flat.get_or_insert(c * h * w);
+                plan.push(Planned::Dense {
+                    inputs,
+                    units: *units,
+                    activation: *activation,
+                });
+                flat = Some(*units);
+            }
+            LayerSpec::Dropout { rate } => {
+                if !(0.0..1.0).contains(rate) {
+                    return bad(i, "dropout rate must be in [0, 1)".into());
+                }
+                plan.push(if flat.is_some() {
+                    Planned::VecDropout(*rate)
+                } else {
+                    Planned::MapDropout(*rate)
+                });
+            }
+            LayerSpec::Siamese { layers: tower } => {
+                if c % 2 != 0 {
+                    return bad(
+                        i,
+                        format!(
+                            "a siamese tower needs the two views stacked as channels \
+                                 (layout 'channels'), got {c} channel(s)"
+                        ),
+                    );
+                }
+                if let Some(j) = tower.iter().position(|l| {
+                    !matches!(
+                        l,
+                        LayerSpec::Conv { .. } | LayerSpec::Pool { .. } | LayerSpec::Dropout { .. }
+                    )
+                }) {
+                    return bad(
+                        i,
+                        format!(
+                            "siamese layer {}: a tower holds only conv, pool and dropout layers",
+                            j + 1
+                        ),
+                    );
+                }
+                let (steps, [tc, th, tw], _) = plan_layers(tower, [c / 2, h, w])
+                    .map_err(|e| Error::Invalid(format!("model layer {} (siamese): {e}", i + 1)))?;
+                plan.push(Planned::Siamese(steps));
+                [c, h, w] = [2 * tc, th, tw];
+            }
+            LayerSpec::Correlation {
+                max_shift,
+                min_shift,
+            } => {
+                let (min, max) = (min_shift.unwrap_or(-max_shift), *max_shift);
+                if c % 2 != 0 {
+                    return bad(
+                        i,
+                        format!("correlation needs two views' features as channels, got {c}"),
+                    );
+                }
+                if min > max {
+                    return bad(i, format!("min_shift {min} is larger than max_shift {max}"));
+                }
+                if min.unsigned_abs() as usize >= w || max.unsigned_abs() as usize >= w {
+                    return bad(
+                        i,
+                        format!("shifts {min}..{max} do not fit the map's {w} columns"),
+                    );
+                }
+                plan.push(Planned::Correlation { min, max });
+                c = (max - min + 1) as usize;
+            }
+        }
+    }
+    Ok((plan, [c, h, w], flat))
 }
 
 enum Planned {
@@ -470,6 +607,11 @@ enum Planned {
         activation: Activation,
     },
     VecDropout(f64),
+    Siamese(Vec<Planned>),
+    Correlation {
+        min: i64,
+        max: i64,
+    },
 }
 
 /// Convolution, optional batch norm, activation.
@@ -506,6 +648,60 @@ pub enum MapLayer {
     GlobalAvgPool(AdaptiveAvgPool2d),
     /// Dropout.
     Dropout(Dropout),
+    /// Shared-weight tower over the two views.
+    Siamese(SiameseTower),
+    /// Horizontal correlation of the two views' features.
+    Correlation(CorrelationLayer),
+}
+
+/// The layers of a siamese tower, applied to both views with the same weights.
+#[derive(Module, Debug)]
+pub struct SiameseTower {
+    /// Convolution, pooling and dropout layers.
+    pub layers: Vec<MapLayer>,
+}
+
+/// Horizontal correlation at shifts `min_shift..=max_shift` ([`crate::stereo::correlation`]).
+#[derive(Module, Debug)]
+pub struct CorrelationLayer {
+    #[module(skip)]
+    min_shift: i64,
+    #[module(skip)]
+    max_shift: i64,
+}
+
+impl MapLayer {
+    /// Apply the layer to a `B × C × H × W` map.
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        match self {
+            MapLayer::Conv(b) => {
+                let y = crate::fast_conv::conv2d(&b.conv, x);
+                let y = match &b.norm {
+                    Some(n) => n.forward(y),
+                    None => y,
+                };
+                b.activation.apply(y)
+            }
+            MapLayer::MaxPool(p) => crate::fast_pool::max_pool2d(p, x),
+            MapLayer::AvgPool(p) => p.forward(x),
+            MapLayer::GlobalAvgPool(p) => p.forward(x),
+            MapLayer::Dropout(d) => d.forward(x),
+            MapLayer::Siamese(t) => {
+                let both = crate::stereo::views_to_batch(x);
+                crate::stereo::batch_to_views(t.layers.iter().fold(both, |x, l| l.forward(x)))
+            }
+            MapLayer::Correlation(c) => crate::stereo::correlation(x, c.min_shift, c.max_shift),
+        }
+    }
+
+    /// The first convolution of this layer (itself, or the first one inside a tower).
+    fn first_conv(&self) -> Option<&Conv2d> {
+        match self {
+            MapLayer::Conv(b) => Some(&b.conv),
+            MapLayer::Siamese(t) => t.layers.iter().find_map(MapLayer::first_conv),
+            _ => None,
+        }
+    }
 }
 
 /// A layer working on `B × N` vectors.
@@ -527,25 +723,16 @@ pub struct Net {
 }
 
 impl Net {
+    /// The feature-map layers only: `B × C × H × W` inputs to the map that is flattened.
+    pub fn feature_maps(&self, input: Tensor<4>) -> Tensor<4> {
+        self.features
+            .iter()
+            .fold(input, |x, layer| layer.forward(x))
+    }
+
     /// `B × C × H × W` inputs to `B × outputs` (normalised) predictions.
     pub fn forward(&self, input: Tensor<4>) -> Tensor<2> {
-        let mut x = input;
-        for layer in &self.features {
-            x = match layer {
-                MapLayer::Conv(b) => {
-                    let y = crate::fast_conv::conv2d(&b.conv, x);
-                    let y = match &b.norm {
-                        Some(n) => n.forward(y),
-                        None => y,
-                    };
-                    b.activation.apply(y)
-                }
-                MapLayer::MaxPool(p) => crate::fast_pool::max_pool2d(p, x),
-                MapLayer::AvgPool(p) => p.forward(x),
-                MapLayer::GlobalAvgPool(p) => p.forward(x),
-                MapLayer::Dropout(d) => d.forward(x),
-            };
-        }
+        let x = self.feature_maps(input);
         let mut v: Tensor<2> = x.flatten(1, 3);
         for layer in &self.head {
             v = match layer {
@@ -558,15 +745,11 @@ impl Net {
 
     /// The first convolution's weights as `[out, in, k, k]` values, for plotting.
     pub fn first_conv_weights(&self) -> Option<(Vec<f32>, [usize; 4])> {
-        self.features.iter().find_map(|l| match l {
-            MapLayer::Conv(b) => {
-                let w = b.conv.weight.val();
-                let dims = w.dims();
-                let data = w.into_data().try_into_vec::<f32>().ok()?;
-                Some((data, dims))
-            }
-            _ => None,
-        })
+        let conv = self.features.iter().find_map(MapLayer::first_conv)?;
+        let w = conv.weight.val();
+        let dims = w.dims();
+        let data = w.into_data().try_into_vec::<f32>().ok()?;
+        Some((data, dims))
     }
 }
 

@@ -1,0 +1,371 @@
+//! The stereo layers (issue 13): the horizontal correlation against a naive loop reference and
+//! finite differences, the siamese tower's weight sharing, the JSON config's checks, and the
+//! `stereo` preset learning a tiny synthetic disparity problem.
+
+use std::sync::Mutex;
+
+use burn::module::Module;
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
+use trainer::loader::LoaderConfig;
+use trainer::loss::Loss;
+use trainer::model::{LayerSpec, ModelSpec};
+use trainer::optim::OptimSpec;
+use trainer::run::RunDir;
+use trainer::stereo::{batch_to_views, correlation, correlation_composed, views_to_batch};
+use trainer::target::Target;
+use trainer::train::{self, Quiet, RunSetup, SessionOptions};
+
+/// burn's flex RNG is process-global: seeded tests must not interleave.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+#[path = "common/toy_dataset.rs"]
+mod toy_dataset;
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .unwrap()
+}
+
+/// The definition, written as directly as possible: for shift d, view 1 at x + ⌈d/2⌉ times
+/// view 2 at x − ⌊d/2⌋, summed over channels, divided by the channel count.
+fn naive(x: &[f32], [n, c2, h, w]: [usize; 4], min: i64, max: i64) -> Vec<f32> {
+    let c = c2 / 2;
+    let at = |b: usize, ch: usize, y: usize, col: i64| -> f32 {
+        if col < 0 || col >= w as i64 {
+            0.0
+        } else {
+            x[((b * c2 + ch) * h + y) * w + col as usize]
+        }
+    };
+    let mut out = Vec::new();
+    for b in 0..n {
+        for d in min..=max {
+            let lo = (d as f64 / 2.0).ceil() as i64;
+            let hi = (d as f64 / 2.0).floor() as i64;
+            for y in 0..h {
+                for col in 0..w as i64 {
+                    let mut sum = 0.0f64;
+                    for ch in 0..c {
+                        sum += at(b, ch, y, col + lo) as f64 * at(b, c + ch, y, col - hi) as f64;
+                    }
+                    out.push((sum / c as f64) as f32);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+}
+
+#[test]
+fn correlation_matches_the_naive_loops() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (dims, min, max) in [
+        ([2, 6, 3, 9], -4, 5),
+        ([3, 2, 2, 7], 0, 6),
+        ([1, 8, 4, 5], -4, 4),
+    ] {
+        for device in [Device::flex(), Device::flex().autodiff()] {
+            device.seed(11);
+            let x = Tensor::<4>::random(dims, Distribution::Normal(0.0, 1.0), &device);
+            let reference = naive(&values(x.clone()), dims, min, max);
+            let shifts = (max - min + 1) as usize;
+            let ours = correlation(x.clone(), min, max);
+            assert_eq!(ours.dims(), [dims[0], shifts, dims[2], dims[3]]);
+            let e = max_abs_diff(&values(ours), &reference);
+            assert!(e < 1e-5, "{dims:?} {min}..{max}: loops differ by {e}");
+            let e = max_abs_diff(&values(correlation_composed(x, min, max)), &reference);
+            assert!(
+                e < 1e-5,
+                "{dims:?} {min}..{max}: composed ops differ by {e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn correlation_peaks_at_the_true_disparity_in_the_middle_column() {
+    // One channel per view, a bright column at u1 in view 1 and u2 in view 2: the correlation is
+    // largest at d = u1 − u2, in the cyclopean column ⌊(u1 + u2)/2⌋, for even, odd and
+    // negative disparities.
+    let (w, h) = (20usize, 3usize);
+    for (u1, u2) in [(13, 5), (13, 6), (4, 12), (4, 11), (10, 10)] {
+        let mut x = vec![0.1f32; 2 * h * w];
+        for y in 0..h {
+            x[y * w + u1] = 1.0;
+            x[h * w + y * w + u2] = 1.0;
+        }
+        let t = Tensor::<4>::from_data(TensorData::new(x, [1, 2, h, w]), &Device::flex());
+        let out = values(correlation(t, -10, 10));
+        let (mut best, mut arg) = (f32::MIN, (0i64, 0usize));
+        for (k, d) in (-10i64..=10).enumerate() {
+            for col in 0..w {
+                let v = out[(k * h + 1) * w + col];
+                if v > best {
+                    (best, arg) = (v, (d, col));
+                }
+            }
+        }
+        let want = (u1 as i64 - u2 as i64, (u1 + u2) / 2);
+        assert_eq!(arg, want, "bars at {u1} / {u2}: peak {best}");
+        assert!((best - 1.0).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn correlation_gradient_matches_finite_differences() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex().autodiff();
+    device.seed(5);
+    let dims = [2, 4, 2, 6];
+    let (min, max) = (-3, 4);
+    let x = Tensor::<4>::random(dims, Distribution::Normal(0.0, 1.0), &device);
+    let r = Tensor::<4>::random(
+        [2, (max - min + 1) as usize, 2, 6],
+        Distribution::Normal(0.0, 1.0),
+        &device,
+    );
+    let grad = |composed: bool| {
+        let xg = x.clone().require_grad();
+        let y = if composed {
+            correlation_composed(xg.clone(), min, max)
+        } else {
+            correlation(xg.clone(), min, max)
+        };
+        let grads = (y * r.clone()).sum().backward();
+        values(xg.grad(&grads).unwrap())
+    };
+    let analytic = grad(false);
+    assert!(max_abs_diff(&analytic, &grad(true)) < 1e-5);
+    // The loss Σ r · corr(x) is quadratic in x, so a central difference is exact up to rounding;
+    // it is computed in f64 from the naive reference.
+    let xs = values(x.clone());
+    let rs = values(r);
+    let loss = |v: &[f32]| -> f64 {
+        naive(v, dims, min, max)
+            .iter()
+            .zip(&rs)
+            .map(|(a, b)| *a as f64 * *b as f64)
+            .sum()
+    };
+    let eps = 0.05f32;
+    let mut worst = 0.0f64;
+    for i in 0..xs.len() {
+        let (mut up, mut down) = (xs.clone(), xs.clone());
+        up[i] += eps;
+        down[i] -= eps;
+        let numeric = (loss(&up) - loss(&down)) / (2.0 * eps as f64);
+        worst = worst.max((numeric - analytic[i] as f64).abs());
+    }
+    let scale = analytic.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
+    assert!(scale > 0.1, "gradient unexpectedly small: {scale}");
+    assert!(
+        worst < 1e-3 * scale,
+        "finite differences differ by {worst} (scale {scale})"
+    );
+}
+
+#[test]
+fn siamese_tower_shares_its_weights_between_the_views() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex();
+    device.seed(3);
+    let x = Tensor::<4>::random([3, 4, 5, 6], Distribution::Normal(0.0, 1.0), &device);
+    // The view moves are exact inverses.
+    let both = views_to_batch(x.clone());
+    assert_eq!(both.dims(), [6, 2, 5, 6]);
+    assert_eq!(values(batch_to_views(both)), values(x.clone()));
+
+    let spec: ModelSpec = serde_json::from_str(
+        r#"{"layers":[{"type":"siamese","layers":[{"type":"conv","filters":3,"kernel":3},
+        {"type":"pool"}]}]}"#,
+    )
+    .unwrap();
+    // One tower (2→3 convolution, 2·9·3 + 3 = 57) for both views, not two.
+    let net = spec.build([4, 6, 8], 1, &device).unwrap();
+    assert_eq!(net.num_params(), 57 + (6 * 3 * 4 + 1));
+    // Swapping the views swaps the two halves of the tower's output.
+    let x = Tensor::<4>::random([2, 4, 6, 8], Distribution::Normal(0.0, 1.0), &device);
+    let swapped = Tensor::cat(
+        vec![x.clone().narrow(1, 2, 2), x.clone().narrow(1, 0, 2)],
+        1,
+    );
+    let a = values(net.feature_maps(x));
+    let b = values(net.feature_maps(swapped));
+    // [2, 6, 3, 4]: per sample view 1's 3 channels then view 2's.
+    let block = 3 * 3 * 4;
+    for s in 0..2 {
+        let (a1, a2) = a[s * 2 * block..(s + 1) * 2 * block].split_at(block);
+        let (b1, b2) = b[s * 2 * block..(s + 1) * 2 * block].split_at(block);
+        assert!(max_abs_diff(a1, b2) < 1e-6 && max_abs_diff(a2, b1) < 1e-6);
+        assert!(
+            max_abs_diff(a1, a2) > 1e-3,
+            "the two views gave the same features"
+        );
+    }
+}
+
+#[test]
+fn json_stereo_layers_are_checked() {
+    let parse = |s: &str| serde_json::from_str::<ModelSpec>(s).unwrap();
+    let spec = parse(
+        r#"{"layers":[{"type":"siamese","layers":[{"type":"conv","filters":4,"kernel":3}]},
+        {"type":"correlation","max_shift":5,"min_shift":-2},{"type":"conv","filters":2,"kernel":1},
+        {"type":"flatten"}]}"#,
+    );
+    assert_eq!(
+        spec.layers[1],
+        LayerSpec::Correlation {
+            max_shift: 5,
+            min_shift: Some(-2)
+        }
+    );
+    let device = Device::flex();
+    let net = spec.build([2, 4, 8], 1, &device).unwrap();
+    // tower 1→4 3×3: 40; correlation: 8 shifts, no weights; conv 8→2 1×1: 18; dense 2·4·8 → 1: 65.
+    assert_eq!(net.num_params(), 40 + 18 + 65);
+    let y = net.forward(Tensor::zeros([3, 2, 4, 8], &device));
+    assert_eq!(y.dims(), [3, 1]);
+
+    let err = |s: &str, input: [usize; 3]| parse(s).check(input).unwrap_err().to_string();
+    let e = err(
+        r#"{"layers":[{"type":"siamese","layers":[{"type":"conv","filters":4}]}]}"#,
+        [3, 8, 8],
+    );
+    assert!(e.contains("layer 1") && e.contains("channels"), "{e}");
+    let e = err(
+        r#"{"layers":[{"type":"siamese","layers":[{"type":"dense","units":4}]}]}"#,
+        [2, 8, 8],
+    );
+    assert!(e.contains("siamese layer 1"), "{e}");
+    let e = err(
+        r#"{"layers":[{"type":"siamese","layers":[{"type":"pool","size":16}]}]}"#,
+        [2, 8, 8],
+    );
+    assert!(
+        e.contains("layer 1 (siamese)") && e.contains("pool 16"),
+        "{e}"
+    );
+    let e = err(
+        r#"{"layers":[{"type":"conv","filters":2},{"type":"correlation","max_shift":8}]}"#,
+        [2, 8, 8],
+    );
+    assert!(e.contains("layer 2") && e.contains("8 columns"), "{e}");
+    let e = err(
+        r#"{"layers":[{"type":"correlation","max_shift":2,"min_shift":3}]}"#,
+        [2, 8, 8],
+    );
+    assert!(e.contains("min_shift 3"), "{e}");
+}
+
+#[test]
+fn stereo_preset_has_the_documented_shape() {
+    let device = Device::flex();
+    let net = ModelSpec::preset("stereo")
+        .unwrap()
+        .build([2, 96, 128], 1, &device)
+        .unwrap();
+    let y = net.forward(Tensor::zeros([2, 2, 96, 128], &device));
+    assert_eq!(y.dims(), [2, 1]);
+    // Tower: 1→16 3×3 (160 + BN 4·16: scale, shift, running mean and variance), 16→32 3×3
+    // (4 640 + 128); correlation −16..63: 80 channels; head 80→32 1×1 (2 592 + 128), 32→64
+    // 3×3 (18 496 + 256), 64→64 3×3 twice (36 928 + 256 each); flatten 64·3·4 = 768 → 128
+    // (98 432), output 129.
+    let tower = 160 + 64 + 4_640 + 128;
+    let head = 2_592 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 98_432 + 129;
+    assert_eq!(net.num_params(), tower + head);
+    // filters.png shows the tower's first convolution: 16 filters on one view.
+    assert_eq!(net.first_conv_weights().unwrap().1, [16, 1, 3, 3]);
+    // The stacked-channels input is required: one grey channel cannot be split into two views.
+    assert!(
+        ModelSpec::preset("stereo")
+            .unwrap()
+            .check([1, 96, 256])
+            .is_err()
+    );
+}
+
+#[test]
+fn stereo_preset_learns_a_tiny_disparity_problem() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    toy_dataset::make_dataset(&data, 16, 0);
+    let setup = RunSetup {
+        data: vec![data.clone()],
+        model_name: "stereo".into(),
+        model: ModelSpec::preset("stereo").unwrap(),
+        prep: PrepConfig {
+            colour: ColourMode::Grey,
+            resize: Some(Resize::Size {
+                width: 128,
+                height: 96,
+            }),
+            layout: Layout::Channels,
+            ..PrepConfig::default()
+        },
+        target: Target::Distance,
+        loss: Loss::Mse,
+        optimiser: OptimSpec::Adam { weight_decay: 0.0 },
+        lr: 3e-3,
+        batch: 4,
+        epochs: 15,
+        seed: 7,
+        val_fraction: 0.0,
+        checkpoint_every: 1000,
+        val_every: 0,
+        until_mape: None,
+        init_from: None,
+        lr_schedule: trainer::schedule::LrSchedule::Constant,
+    };
+    let run_data = train::load_data(&setup.data, setup.target, setup.val_fraction).unwrap();
+    let config = train::prepare(setup, &run_data).unwrap();
+    assert_eq!(config.input_shape, [2, 96, 128]);
+    let run = RunDir::new(dir.path().join("run"));
+    let options = SessionOptions {
+        loader: LoaderConfig {
+            workers: 2,
+            prefetch: 3,
+        },
+        stop_after_steps: None,
+    };
+    let summary = train::train(&run, &config, &run_data, false, options, &mut Quiet).unwrap();
+    assert!(summary.finished);
+    let losses: Vec<f64> = std::fs::read_to_string(run.metrics())
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["train_loss"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(losses.len(), 15);
+    let (first, last) = (losses[0], losses[14]);
+    assert!(
+        last * 4.0 <= first,
+        "loss fell only from {first} to {last}: {losses:?}"
+    );
+    let trained = trainer::infer::Trained::load(&run.root).unwrap();
+    let report = trained
+        .evaluate(
+            &[data],
+            LoaderConfig {
+                workers: 2,
+                prefetch: 3,
+            },
+        )
+        .unwrap();
+    assert_eq!(report.count, 16);
+    // Predicting the best constant scores ~29 % on these distances (2–5.5 m).
+    assert!(report.mape_percent < 20.0, "MAPE {}", report.mape_percent);
+}
