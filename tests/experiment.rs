@@ -146,3 +146,59 @@ fn lighting_reports_the_error_per_sun_elevation_for_both_networks() {
     }
     assert_images_exist(&root, &report);
 }
+
+#[test]
+fn generalise_reports_every_held_out_family_per_band_and_the_out_of_the_box_check() {
+    let (dir, report) = run_quick("generalise");
+    let root = dir.path().join("exp");
+    for needle in [
+        "| varied rooms (training family) |",
+        "| thesis rooms |",
+        "| thesis rooms, targets moved |",
+        "| objects left out |",
+        "| room styles left out |",
+        "| placements left out |",
+        "0.6–2 m: pairs / MAPE / MAE / largest",
+        "4–8.6 m",
+        "Out-of-the-box check",
+        "| thesis rooms, targets moved 2.5 m |",
+        "parallax train --out runs/default --data data/varied-train",
+        "QUICK SMOKE RUN",
+        "**total**",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks {needle:?}:\n{report}"
+        );
+    }
+    assert_images_exist(&root, &report);
+    // The varied run is left where the report says, trained on the parallel rig with the
+    // default (stereo) network, and usable on data rendered at another size.
+    let config = std::fs::read_to_string(root.join("runs/default/config.json")).unwrap();
+    assert!(config.contains("stereo"), "{config}");
+    assert!(config.contains("parallel"), "{config}");
+    let other_size = root.join("other-size");
+    common::parallax_ok(&[
+        "generate",
+        root.join("scenes/varied-heldout-styles.json")
+            .to_str()
+            .unwrap(),
+        "--out",
+        other_size.to_str().unwrap(),
+        "--pairs",
+        "3",
+        "--width",
+        "160",
+        "--height",
+        "120",
+    ]);
+    let eval = common::parallax_ok(&[
+        "eval",
+        "--run",
+        root.join("runs/default").to_str().unwrap(),
+        "--data",
+        other_size.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(eval.contains("\"count\":3"), "{eval}");
+}

@@ -42,6 +42,9 @@ use crate::randomize::room::Room;
 use crate::sampling::{Draw, Sampler, sample_rng};
 use crate::varied::{self, Varied};
 
+/// Draws a procedural world gets before the pair moves on to the next world (`recipe.procedural`).
+pub const ATTEMPTS_PER_WORLD: u32 = 100;
+
 /// Rejection reasons, as written in labels and the manifest.
 pub const REJECTION_REASONS: [&str; 4] = [
     "camera_in_geometry",
@@ -186,8 +189,9 @@ impl PairMaker {
         let (camera_pair, value_index) = self.randomizer.split_index(index);
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
-        let world = match &self.varied {
-            Some(v) => Some(v.draw_world(&self.scene, self.seed, camera_pair)?),
+        let mut world_rng = varied::procedural_rng(self.seed, camera_pair);
+        let mut world = match &self.varied {
+            Some(v) => Some(v.draw_world(&self.scene, &mut world_rng)?),
             None => None,
         };
         let (slot, room) = match (&self.varied, &world) {
@@ -198,7 +202,7 @@ impl PairMaker {
                 (slot, Room::around(&self.scene, centre))
             }
         };
-        let pair = self.randomizer.draw_pair(
+        let mut pair = self.randomizer.draw_pair(
             &self.scene,
             &self.lighting,
             self.sampler.intrinsics(),
@@ -209,7 +213,7 @@ impl PairMaker {
             &mut random,
         )?;
         // A procedural pair's boxes get their style's materials on top of the randomiser's.
-        let materials: Vec<renderer::MaterialOverride> = match &world {
+        let mut materials: Vec<renderer::MaterialOverride> = match &world {
             Some(w) => pair.materials.iter().chain(&w.materials).cloned().collect(),
             None => pair.materials.clone(),
         };
@@ -219,6 +223,27 @@ impl PairMaker {
         };
         let mut full = self.full.clone();
         for attempt_no in 1..=validity.max_attempts {
+            // A procedural world where the camera ranges found no valid pair in
+            // ATTEMPTS_PER_WORLD draws (a target in a narrow corner, say) is replaced by the
+            // next world of the same stream, with its own lights and materials.
+            if let Some(v) = &self.varied
+                && attempt_no > 1
+                && (attempt_no - 1).is_multiple_of(ATTEMPTS_PER_WORLD)
+            {
+                let w = v.draw_world(&self.scene, &mut world_rng)?;
+                pair = self.randomizer.draw_pair(
+                    &self.scene,
+                    &self.lighting,
+                    self.sampler.intrinsics(),
+                    self.sampler.recipe().baseline_m,
+                    Some(v.light_room(&w)),
+                    camera_pair,
+                    value_index,
+                    &mut random,
+                )?;
+                materials = pair.materials.iter().chain(&w.materials).cloned().collect();
+                world = Some(w);
+            }
             let mut approach = None;
             let mut draw = match (self.optics.calibration(), &world) {
                 (Some(board), _) => board.draw(slot, &pair.intrinsics, &mut rng)?,

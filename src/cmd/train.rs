@@ -25,7 +25,7 @@ pub struct Args {
     /// Run folder to write (config.json, metrics.jsonl, checkpoint/, model.*, plots).
     #[arg(long)]
     pub out: PathBuf,
-    /// Preset (parallax, thesis-a, thesis-b, stereo) or a JSON model file [default: parallax, or with
+    /// Preset (stereo, parallax, thesis-a, thesis-b) or a JSON model file [default: stereo, or with
     /// --init the model, preprocessing and target of that run].
     #[arg(long)]
     pub model: Option<String>,
@@ -95,6 +95,10 @@ pub struct Args {
     #[command(flatten)]
     pub prep: PrepArgs,
 }
+
+/// The network `train` uses without `--model`: the stereo preset, because it measures the rig's
+/// parallax instead of learning the room (docs/training.md, "Measured"; issue 13).
+pub const DEFAULT_MODEL: &str = "stereo";
 
 /// Preset defaults: model, preprocessing, target.
 fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepConfig, Target)> {
@@ -241,7 +245,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 c.setup.prep.clone(),
                 c.setup.target,
             ),
-            (model, _) => model_and_defaults(model.as_deref().unwrap_or("parallax"))?,
+            (model, _) => model_and_defaults(model.as_deref().unwrap_or(DEFAULT_MODEL))?,
         };
         let prep = args.prep.apply(prep)?;
         let target = args

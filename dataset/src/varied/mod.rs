@@ -123,12 +123,12 @@ impl Varied {
         &self.layout
     }
 
-    /// Draw camera pair `camera_pair`'s world from its own procedural RNG.
-    pub fn draw_world(&self, scene: &Scene, seed: u64, camera_pair: u64) -> Result<World> {
+    /// Draw a world (room, target, placement, furniture, materials) from `rng`, a camera
+    /// pair's [`procedural_rng`]; a pair whose world admits no valid cameras draws the next.
+    pub fn draw_world(&self, scene: &Scene, rng: &mut ChaCha8Rng) -> Result<World> {
         let bank = self.bank.as_ref().ok_or_else(|| {
             Error::InvalidArgument("procedural textures were not uploaded".into())
         })?;
-        let mut rng = procedural_rng(seed, camera_pair);
         Ok(world::draw_world(
             &self.config,
             &self.styles,
@@ -136,7 +136,7 @@ impl Varied {
             &self.layout,
             scene,
             bank,
-            &mut rng,
+            rng,
         ))
     }
 

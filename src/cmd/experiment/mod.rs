@@ -5,6 +5,7 @@
 //! commands a user can repeat by hand, with the wall time and peak memory of each.
 
 mod first_results;
+mod generalise;
 mod lighting;
 mod machine;
 mod report;
@@ -33,6 +34,10 @@ pub enum Name {
     /// A sun-elevation sweep evaluated per elevation (`eval --by sweep_value`), fixed-sun
     /// training against random-sun training.
     Lighting,
+    /// The default network trained on procedurally varied rooms, evaluated on scene families
+    /// it never saw (thesis rooms, moved targets, left-out objects, styles and placements),
+    /// beside the default network trained on the thesis rooms alone.
+    Generalise,
 }
 
 /// Arguments of `parallax experiment`.
@@ -314,6 +319,23 @@ fn scene_text(name: &str) -> Option<&'static str> {
             include_str!("../../../scenes/scenes/experiments/monkey-randomized.json")
         }
         "vase-sizes.json" => include_str!("../../../scenes/scenes/experiments/vase-sizes.json"),
+        "varied-rooms.json" => include_str!("../../../scenes/scenes/varied-rooms.json"),
+        "thesis-moved.json" => include_str!("../../../scenes/scenes/experiments/thesis-moved.json"),
+        "thesis-parallel.json" => {
+            include_str!("../../../scenes/scenes/experiments/thesis-parallel.json")
+        }
+        "thesis-parallel-moved.json" => {
+            include_str!("../../../scenes/scenes/experiments/thesis-parallel-moved.json")
+        }
+        "varied-heldout-objects.json" => {
+            include_str!("../../../scenes/scenes/experiments/varied-heldout-objects.json")
+        }
+        "varied-heldout-places.json" => {
+            include_str!("../../../scenes/scenes/experiments/varied-heldout-places.json")
+        }
+        "varied-heldout-styles.json" => {
+            include_str!("../../../scenes/scenes/experiments/varied-heldout-styles.json")
+        }
         _ => return None,
     })
 }
@@ -334,6 +356,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Name::UnseenObject => unseen_object::run(&mut plan)?,
         Name::SimulatedPhoto => simulated_photo::run(&mut plan)?,
         Name::Lighting => lighting::run(&mut plan)?,
+        Name::Generalise => generalise::run(&mut plan)?,
     };
     report.steps(&plan.runner);
     report.write(&plan.dir)?;

@@ -1,0 +1,348 @@
+//! Experiment `generalise`: does a network trained on procedurally varied rooms keep its error
+//! on scene families it never saw — the thesis's own rooms, targets standing elsewhere, objects
+//! and room styles left out of training? Beside it, the out-of-the-box check that shows the
+//! problem it fixes: the default network trained on the thesis's rooms alone, evaluated on those
+//! rooms and on the same rooms with every target moved 2.5 m away from its end wall.
+//!
+//! The varied run is left at `runs/default`; `parallax eval --run DIR/runs/default --data D`
+//! works on any dataset rendered with the thesis's camera at any size (preprocessing resizes).
+
+use std::fmt::Write as _;
+
+use super::report::{Report, eval_row};
+use super::{Plan, Settings};
+
+/// Goal MAPE on every held-out family, percent (issue 13).
+const TARGET_HELD_OUT_MAPE: f64 = 5.0;
+/// Goal MAPE on held-out pairs of the training family, percent (issue 13).
+const TARGET_TRAINING_MAPE: f64 = 3.0;
+
+/// Training pairs of the varied family at full size.
+const TRAIN_PAIRS: u64 = 5000;
+/// Test pairs of each family at full size.
+const TEST_PAIRS: u64 = 300;
+/// Epochs of the default network on the varied family.
+const VARIED_EPOCHS: u64 = 10;
+/// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
+const OUT_OF_BOX_PAIRS: u64 = 1500;
+const OUT_OF_BOX_EPOCHS: u64 = 10;
+
+/// One family of test scenes: what it holds out, its shipped scene file, and its seed offset.
+struct Family {
+    name: &'static str,
+    holds_out: &'static str,
+    scene: &'static str,
+    seed_offset: u64,
+}
+
+/// The training family and the families the varied network never trained on.
+const FAMILIES: [Family; 6] = [
+    Family {
+        name: "varied rooms (training family)",
+        holds_out: "only the pairs: new rooms, places and draws of the training recipe",
+        scene: "varied-rooms.json",
+        seed_offset: 1000,
+    },
+    Family {
+        name: "thesis rooms",
+        holds_out: "the thesis's six rooms and targets, unchanged but for the parallel rig the varied \
+                    network is trained on",
+        scene: "thesis-parallel.json",
+        seed_offset: 1001,
+    },
+    Family {
+        name: "thesis rooms, targets moved",
+        holds_out: "every target 2.5 m further from its end wall than any thesis target stood",
+        scene: "thesis-parallel-moved.json",
+        seed_offset: 1002,
+    },
+    Family {
+        name: "placements left out",
+        holds_out: "pedestals 1.5–2 m and counters 0.95–1.2 m high, rooms 20–26 × 12–16 m",
+        scene: "varied-heldout-places.json",
+        seed_offset: 1005,
+    },
+    Family {
+        name: "objects left out",
+        holds_out: "targets drawn only from library objects no training pair showed",
+        scene: "varied-heldout-objects.json",
+        seed_offset: 1003,
+    },
+    Family {
+        name: "room styles left out",
+        holds_out: "room shapes, materials and textures of styles no training room had",
+        scene: "varied-heldout-styles.json",
+        seed_offset: 1004,
+    },
+];
+
+/// Distance bands of the report, metres (from camera 2): lower bounds, the last is open.
+const BANDS: [(f64, &str); 3] = [(0.0, "0.6–2 m"), (2.0, "2–4 m"), (4.0, "4–8.6 m")];
+
+/// Errors of predictions in one distance band.
+#[derive(Debug, Clone, PartialEq)]
+struct BandNumbers {
+    count: usize,
+    mape_percent: f64,
+    mae_m: f64,
+    max_error_m: f64,
+}
+
+/// Split (true, predicted) distances into [`BANDS`] and summarise each.
+fn band_numbers(points: &[(f64, f64)]) -> Vec<BandNumbers> {
+    (0..BANDS.len())
+        .map(|b| {
+            let lo = BANDS[b].0;
+            let hi = BANDS.get(b + 1).map_or(f64::INFINITY, |n| n.0);
+            let errors: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|(t, _)| *t >= lo && *t < hi)
+                .map(|&(t, p)| ((p - t).abs(), t))
+                .collect();
+            let n = errors.len();
+            let mean = |f: &dyn Fn(&(f64, f64)) -> f64| {
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    errors.iter().map(f).sum::<f64>() / n as f64
+                }
+            };
+            BandNumbers {
+                count: n,
+                mape_percent: mean(&|(e, t)| 100.0 * e / t),
+                mae_m: mean(&|(e, _)| *e),
+                max_error_m: errors.iter().map(|(e, _)| *e).fold(f64::NAN, f64::max),
+            }
+        })
+        .collect()
+}
+
+/// Run the experiment; returns its report.
+pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
+    let s = plan.settings;
+    let epochs = s.epochs(plan.epochs.unwrap_or(VARIED_EPOCHS));
+
+    // The fixed network: trained on the varied family only.
+    let varied = plan.write_scene(FAMILIES[0].scene)?;
+    plan.generate(
+        "generate varied training pairs",
+        &varied,
+        "data/varied-train",
+        s.pairs(TRAIN_PAIRS),
+        plan.seed,
+    )?;
+    let mut test_dirs = Vec::new();
+    for family in &FAMILIES {
+        let scene = plan.write_scene(family.scene)?;
+        let dir = format!("data/test-{}", slug(family.scene));
+        plan.generate(
+            &format!("generate test pairs: {}", family.name),
+            &scene,
+            &dir,
+            s.pairs(TEST_PAIRS),
+            plan.seed + family.seed_offset,
+        )?;
+        test_dirs.push(dir);
+    }
+    plan.train(
+        "train the default network on varied rooms",
+        "runs/default",
+        &["data/varied-train"],
+        &["--epochs", &epochs.to_string(), "--lr-schedule", "cosine"],
+    )?;
+    let mut rows = Vec::new();
+    for (family, dir) in FAMILIES.iter().zip(&test_dirs) {
+        let numbers = plan.eval(
+            &format!("evaluate on {}", family.name),
+            "runs/default",
+            &[dir.as_str()],
+        )?;
+        let png = format!("plots/default-{}.png", slug(family.scene));
+        let points = plan.predictions("runs/default", &[dir.as_str()])?;
+        plan.scatter_points(&png, &format!("varied network on {}", family.name), &points)?;
+        rows.push((family, numbers, band_numbers(&points), png));
+    }
+
+    // The out-of-the-box check: the default network on the thesis rooms alone, as a new user's
+    // first try, against the same rooms with the targets moved.
+    let thesis = plan.write_scene("thesis-rooms.json")?;
+    let moved = plan.write_scene("thesis-moved.json")?;
+    plan.generate(
+        "generate thesis-room training pairs (out-of-the-box check)",
+        &thesis,
+        "data/thesis-train",
+        s.pairs(OUT_OF_BOX_PAIRS),
+        plan.seed + 2000,
+    )?;
+    plan.generate(
+        "generate thesis-room test pairs",
+        &thesis,
+        "data/thesis-test",
+        s.pairs(TEST_PAIRS),
+        plan.seed + 2001,
+    )?;
+    plan.generate(
+        "generate thesis-room test pairs, targets moved",
+        &moved,
+        "data/thesis-moved-test",
+        s.pairs(TEST_PAIRS),
+        plan.seed + 2002,
+    )?;
+    let box_epochs = s.epochs(OUT_OF_BOX_EPOCHS);
+    plan.train(
+        "train the default network on the thesis rooms only",
+        "runs/thesis-only",
+        &["data/thesis-train"],
+        &["--epochs", &box_epochs.to_string()],
+    )?;
+    let same = plan.eval(
+        "evaluate the thesis-only network on the thesis rooms",
+        "runs/thesis-only",
+        &["data/thesis-test"],
+    )?;
+    let elsewhere = plan.eval(
+        "evaluate the thesis-only network with the targets moved",
+        "runs/thesis-only",
+        &["data/thesis-moved-test"],
+    )?;
+
+    let mut report = Report::new(
+        "Experiment: generalisation to scenes the network never saw",
+        "A network that scores 1 % on the rooms it was trained in and 30 % once the target \
+         stands elsewhere has learned the room, not the distance (the thesis's real-photo \
+         failure). Here the default network trains on procedurally varied rooms \
+         (`varied-rooms.json`: room sizes, shapes and styles, furniture, targets drawn from the \
+         object library and placed anywhere, approach directions drawn per pair) and is \
+         evaluated on families of scenes it never saw.",
+        plan.seed,
+        &settings_line(&s, epochs, box_epochs),
+    );
+    report.section("Held-out families", &family_table(&rows));
+    report.section("Per distance band", &band_table(&rows));
+    report.section(
+        "Out-of-the-box check: the room-memorising network",
+        &format!(
+            "The default network trained on {} pairs of the thesis's rooms alone ({box_epochs} \
+             epochs), as a new user would:\n\n{}\n{}\n{}\n\nThe same network on the same rooms \
+             with the targets moved shows how much of its accuracy was the room.",
+            s.pairs(OUT_OF_BOX_PAIRS),
+            super::report::EVAL_HEADER,
+            eval_row("thesis rooms, new pairs", &same),
+            eval_row("thesis rooms, targets moved 2.5 m", &elsewhere),
+        ),
+    );
+    let plots: String = rows
+        .iter()
+        .map(|(f, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
+        .collect();
+    report.section("Predicted against true distance", &plots);
+    Ok(report)
+}
+
+/// A file-name-safe stem of a scene file name.
+fn slug(scene: &str) -> String {
+    scene.trim_end_matches(".json").to_string()
+}
+
+fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
+    format!(
+        "{} varied training pairs, {} test pairs per family, rendered at 128×96; the default \
+         network (`train` without `--model`), {epochs} epochs with cosine decay; out-of-the-box \
+         check {} thesis-room pairs, {box_epochs} epochs{}",
+        s.pairs(TRAIN_PAIRS),
+        s.pairs(TEST_PAIRS),
+        s.pairs(OUT_OF_BOX_PAIRS),
+        if s.quick {
+            " — QUICK SMOKE RUN, numbers are meaningless"
+        } else {
+            ""
+        }
+    )
+}
+
+type Row<'a> = (
+    &'a Family,
+    super::report::EvalNumbers,
+    Vec<BandNumbers>,
+    String,
+);
+
+fn family_table(rows: &[Row]) -> String {
+    let mut t = String::from(
+        "Trained on the varied family only; each row is a test family.\n\n\
+         | test family | holds out | pairs | MAPE | MAE | largest error | goal |\n\
+         |---|---|---:|---:|---:|---:|---|\n",
+    );
+    for (i, (f, e, _, _)) in rows.iter().enumerate() {
+        let goal = if i == 0 {
+            TARGET_TRAINING_MAPE
+        } else {
+            TARGET_HELD_OUT_MAPE
+        };
+        let verdict = if e.mape_percent <= goal {
+            "met"
+        } else {
+            "**missed**"
+        };
+        let largest = e.distance.map_or(f64::NAN, |d| d.max);
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {:.2} % | {:.3} m | {:.3} m | ≤ {goal} %: {verdict} |",
+            f.name, f.holds_out, e.count, e.mape_percent, e.mae_m, largest
+        );
+    }
+    t
+}
+
+fn band_table(rows: &[Row]) -> String {
+    let mut t = String::from("| test family |");
+    for (_, name) in BANDS {
+        let _ = write!(t, " {name}: pairs / MAPE / MAE / largest |");
+    }
+    t.push_str("\n|---|");
+    t.push_str(&"---|".repeat(BANDS.len()));
+    t.push('\n');
+    for (f, _, bands, _) in rows {
+        let _ = write!(t, "| {} |", f.name);
+        for b in bands {
+            if b.count == 0 {
+                t.push_str(" 0 / – / – / – |");
+                continue;
+            }
+            let _ = write!(
+                t,
+                " {} / {:.1} % / {:.3} m / {:.3} m |",
+                b.count, b.mape_percent, b.mae_m, b.max_error_m
+            );
+        }
+        t.push('\n');
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_split_by_true_distance_and_summarise() {
+        // (true, predicted): two near pairs, one middle, one far with a 1 m error.
+        let points = [(1.0, 1.1), (1.5, 1.2), (3.0, 3.0), (8.0, 9.0)];
+        let b = band_numbers(&points);
+        assert_eq!(b.len(), 3);
+        assert_eq!(b[0].count, 2);
+        assert!((b[0].mae_m - 0.2).abs() < 1e-12, "{:?}", b[0]);
+        assert!((b[0].mape_percent - 15.0).abs() < 1e-9, "(10 % + 20 %) / 2");
+        assert!((b[0].max_error_m - 0.3).abs() < 1e-12);
+        assert_eq!((b[1].count, b[1].mae_m), (1, 0.0));
+        assert!((b[2].mape_percent - 12.5).abs() < 1e-12);
+        assert_eq!(b[2].max_error_m, 1.0);
+    }
+
+    #[test]
+    fn an_empty_band_reports_no_numbers_instead_of_zeros() {
+        let b = band_numbers(&[(3.0, 3.5)]);
+        assert_eq!(b[0].count, 0);
+        assert!(b[0].mape_percent.is_nan() && b[0].max_error_m.is_nan());
+    }
+}
