@@ -214,6 +214,9 @@ pub enum LightLabel {
         color: [f32; 3],
         /// Intensity.
         intensity: f32,
+        /// Distance in metres where the light ends (glTF `range`); absent: unlimited.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        range_m: Option<f32>,
     },
     /// Spot light.
     Spot {
@@ -229,15 +232,18 @@ pub enum LightLabel {
         inner_angle: f32,
         /// Outer cone half-angle, radians.
         outer_angle: f32,
+        /// Distance in metres where the light ends (glTF `range`); absent: unlimited.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        range_m: Option<f32>,
     },
 }
 
 impl From<&Lighting> for LightingLabel {
     fn from(l: &Lighting) -> Self {
+        // Both lists, so the labels of a scene with glTF lights that have a `range` name them.
         let lights = l
-            .lights
-            .iter()
-            .map(|light| match *light {
+            .all_lights()
+            .map(|(light, range_m)| match *light {
                 Light::Sun {
                     direction,
                     color,
@@ -257,6 +263,7 @@ impl From<&Lighting> for LightingLabel {
                     position: position.to_array(),
                     color,
                     intensity,
+                    range_m,
                 },
                 Light::Spot {
                     position,
@@ -272,6 +279,7 @@ impl From<&Lighting> for LightingLabel {
                     intensity,
                     inner_angle,
                     outer_angle,
+                    range_m,
                 },
             })
             .collect();
@@ -320,4 +328,37 @@ pub fn label_bytes(label: &PairLabel) -> crate::Result<Vec<u8>> {
         crate::layout::PairPaths::new(label.index, crate::layout::ImageFormat::Png).label,
     );
     crate::manifest::to_json_bytes(label, &path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use scenes::RangedLight;
+
+    #[test]
+    fn ranged_lights_are_labelled_with_their_range_and_others_keep_their_bytes() {
+        let point = Light::Point {
+            position: Vec3::new(1.0, 2.0, 3.0),
+            color: [1.0; 3],
+            intensity: 2.0,
+        };
+        let lighting = Lighting {
+            lights: vec![point.clone()],
+            ambient: [0.1; 3],
+            ranged: vec![RangedLight {
+                light: point,
+                range: 2.5,
+            }],
+        };
+        let label = LightingLabel::from(&lighting);
+        assert_eq!(label.lights.len(), 2, "both lists are labelled");
+        let json = serde_json::to_string(&label).unwrap();
+        assert_eq!(
+            json,
+            r#"{"ambient":[0.1,0.1,0.1],"lights":[{"kind":"point","position":[1.0,2.0,3.0],"color":[1.0,1.0,1.0],"intensity":2.0},{"kind":"point","position":[1.0,2.0,3.0],"color":[1.0,1.0,1.0],"intensity":2.0,"range_m":2.5}]}"#
+        );
+        let back: LightingLabel = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, label);
+    }
 }

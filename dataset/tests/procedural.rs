@@ -276,7 +276,9 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         |a: [f64; 4], b: [f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
     let mut pieces = 0;
     for i in 0..500u64 {
-        let world = varied.draw_world(&scene, 3, i).unwrap();
+        let world = varied
+            .draw_world(&scene, &mut dataset::varied::procedural_rng(3, i))
+            .unwrap();
         let approach = dataset::varied::Approach {
             yaw_deg: 0.0,
             distance_m: 1.0,

@@ -367,7 +367,8 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
                 prefetch: 3,
             },
         )
-        .unwrap();
+        .unwrap()
+        .report;
     assert_eq!(report.count, 16);
     // Predicting the best constant scores ~29 % on these distances (2–5.5 m).
     assert!(report.mape_percent < 25.0, "MAPE {}", report.mape_percent);
