@@ -174,7 +174,17 @@ fn targets_stand_in_their_rooms_seen_by_both_cameras_clear_of_every_box() {
         assert!(((a.lateral_m[0] - a.lateral_m[1]).abs() - 1.0).abs() < 1e-9);
         assert!(a.lateral_m[0].abs() <= 1.85);
         let (s, co) = a.yaw_deg.to_radians().sin_cos();
-        let rig = DVec3::from_array(label.cameras[0].position_world);
+        // Camera 1 stands at the thesis position for the converged rig; the parallel rig is
+        // centred on the thesis positions' midpoint, camera 1's thesis position half a
+        // baseline from it along the lateral axis (toward y1).
+        let [c1, c2] = [0, 1].map(|k| DVec3::from_array(label.cameras[k].position_world));
+        let rig = if label.rig.kind == "parallel" {
+            let toward_2 = if a.lateral_m[0] < 0.0 { 1.0 } else { -1.0 };
+            let lateral = DVec3::new(-s, co, 0.0);
+            (c1 + c2) / 2.0 - lateral * (toward_2 * label.rig.baseline_m / 2.0)
+        } else {
+            c1
+        };
         let expect = centre
             + DVec3::new(
                 co * a.distance_m - s * a.lateral_m[0],
