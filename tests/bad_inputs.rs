@@ -1636,6 +1636,9 @@ fn unwritable_output_folders_are_clear_errors() {
                 &s(ro.join("run")),
                 "--epochs",
                 "1",
+                // The tiny views are too narrow for the default stereo network's correlation.
+                "--model",
+                "parallax",
                 "--no-resize",
                 "--quiet",
             ]

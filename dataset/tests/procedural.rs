@@ -146,9 +146,9 @@ fn targets_stand_in_their_rooms_seen_by_both_cameras_clear_of_every_box() {
         }
         assert!(centre.z + extent.z / 2.0 < room.height_m);
         // Seen by both cameras: target pixels in each id image, as the label counts them.
-        for k in 0..2 {
+        for (k, frame) in frames.iter().enumerate() {
             let id = label.target.id;
-            let seen = frames[k].ids.iter().filter(|&&v| v == id).count() as u64;
+            let seen = frame.ids.iter().filter(|&&v| v == id).count() as u64;
             assert_eq!(seen, label.cameras[k].target_pixels);
             assert!(seen >= 20, "pair {index} view {k}: {seen} target pixels");
             assert!(label.cameras[k].visible_fraction >= 0.75);

@@ -14,6 +14,10 @@ use serde::{Deserialize, Serialize};
 use crate::loader::Sample;
 use crate::{Error, Result};
 
+/// One intrinsics comparison: its name, the input's and the training data's (min, max) range,
+/// and the tolerance as a function of the value.
+type IntrinsicsCheck<'a> = (&'a str, [f64; 2], [f64; 2], &'a dyn Fn(f64) -> f64);
+
 /// Relative tolerance on aspect ratios (a pixel of rounding at small sizes stays inside).
 const ASPECT_TOLERANCE: f64 = 0.01;
 /// Relative tolerance on `fx/width` and `fy/height`.
@@ -266,7 +270,7 @@ impl ImageFacts {
         if let (Some(mine), Some(theirs)) = (&self.intrinsics, &input.intrinsics) {
             let relative = |v: f64| v.abs() * FOCAL_TOLERANCE;
             let absolute = |_: f64| CENTRE_TOLERANCE;
-            let checks: [(&str, [f64; 2], [f64; 2], &dyn Fn(f64) -> f64); 4] = [
+            let checks: [IntrinsicsCheck; 4] = [
                 (
                     "fx/width",
                     theirs.fx_per_width,

@@ -185,7 +185,7 @@ fn point_in(rect: &Rect, margin: f64, rng: &mut ChaCha8Rng) -> Option<[f64; 2]> 
     let (u, v): (f64, f64) = (rng.random(), rng.random());
     let (x0, x1) = (rect.min[0] + margin, rect.max[0] - margin);
     let (y0, y1) = (rect.min[1] + margin, rect.max[1] - margin);
-    (x0 <= x1 && y0 <= y1).then(|| [x0 + (x1 - x0) * u, y0 + (y1 - y0) * v])
+    (x0 <= x1 && y0 <= y1).then_some([x0 + (x1 - x0) * u, y0 + (y1 - y0) * v])
 }
 
 /// One interior rectangle, chosen with probability proportional to its area.
