@@ -391,3 +391,71 @@ fn a_wrong_or_orthographic_camera_node_is_a_clear_error() {
         "{err}"
     );
 }
+
+/// `--pair N --seed S` renders exactly the view `generate` writes for pair N (same draws,
+/// same renders: identical PNG bytes), here for a procedural scene and camera 2; every id it
+/// shows has a name, the target's among them; and a fixed camera on a procedural scene is
+/// refused, naming the file.
+#[test]
+fn a_dataset_pair_renders_as_generate_makes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/scenes/varied-rooms.json");
+    let scene = scene.to_str().unwrap();
+    let data = dir.path().join("data");
+    let view = dir.path().join("view");
+    let size = ["--width", "96", "--height", "72"];
+    common::parallax_ok(
+        &[
+            &["generate", scene, "--out", data.to_str().unwrap()][..],
+            &["--pairs", "3", "--seed", "4", "--quiet"],
+            &size,
+        ]
+        .concat(),
+    );
+    common::parallax_ok(
+        &[
+            &[
+                "render-view",
+                "--scene",
+                scene,
+                "--out",
+                view.to_str().unwrap(),
+            ][..],
+            &["--pair", "2", "--seed", "4", "--view", "2", "--msaa", "1"],
+            &size,
+        ]
+        .concat(),
+    );
+    let label = read_json(&data.join("labels/000002.json"));
+    let camera = &label["cameras"][1];
+    for (written, ours) in [("image", "rgb.png"), ("ids", "ids.png")] {
+        let expected = std::fs::read(data.join(camera[written].as_str().unwrap())).unwrap();
+        let got = std::fs::read(view.join(ours)).unwrap();
+        assert!(expected == got, "{ours} differs from generate's {written}");
+    }
+    let written = read_json(&view.join("camera.json"));
+    assert_eq!(written["K"], camera["K"]);
+    assert_eq!(written["R_world_to_cam"], camera["R_world_to_cam"]);
+    assert_eq!(written["t_world_to_cam"], camera["t_world_to_cam"]);
+    let names = read_json(&view.join("ids.json"));
+    let target_id = label["target"]["id"].as_u64().unwrap();
+    assert_eq!(names[target_id.to_string()], label["target"]["name"]);
+    let ids = image::open(view.join("ids.png")).unwrap().into_luma16();
+    assert!(ids.pixels().any(|p| u64::from(p[0]) == target_id));
+
+    let refused = common::parallax_fails(&[
+        "render-view",
+        "--scene",
+        scene,
+        "--eye",
+        "0,0,1",
+        "--look-at",
+        "1,0,1",
+        "--out",
+        dir.path().join("fixed").to_str().unwrap(),
+    ]);
+    assert!(
+        refused.contains("varied-rooms.json") && refused.contains("--pair"),
+        "{refused}"
+    );
+}

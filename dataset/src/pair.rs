@@ -163,6 +163,12 @@ impl PairMaker {
         })
     }
 
+    /// The scene as rendered: the file's objects, the randomiser's distractors and, with a
+    /// `recipe.procedural`, every room and pool slot (instance id = object index + 1).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
     /// The renderer (for its adapter description).
     pub fn renderer(&self) -> &Renderer {
         &self.renderer

@@ -109,6 +109,35 @@ pub fn sha256_text(text: &str) -> String {
     dataset::fsio::sha256_hex(text.as_bytes())
 }
 
+/// The run parameters of a PNG dataset of `doc` without side-by-side images (the encoding
+/// flags are `generate`'s; `render-view --pair` makes its pair from these).
+pub fn run_params(
+    doc: &SceneDocument,
+    seed: u64,
+    pairs: u64,
+    image_size: ImageSize,
+    render: RenderSettings,
+    renderer: &renderer::Renderer,
+) -> RunParams {
+    RunParams {
+        parallax_version: env!("CARGO_PKG_VERSION").into(),
+        scene: SceneInfo {
+            source: doc.source_name.clone(),
+            sha256: sha256_text(&doc.text),
+            text: doc.text.clone(),
+        },
+        seed,
+        pairs,
+        image_size,
+        image_format: ImageFormat::Png,
+        jpeg_quality: 95,
+        side_by_side: false,
+        render,
+        recipe: doc.recipe.clone(),
+        adapter: AdapterInfo::from(renderer.adapter()),
+    }
+}
+
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let doc = load_scene(args.scene.as_deref())?;
@@ -145,28 +174,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Also the readback buffer limit, before dataset::generate creates the output folder.
     check_image_size(&renderer, width, height)?;
     let run = RunParams {
-        parallax_version: env!("CARGO_PKG_VERSION").into(),
-        scene: SceneInfo {
-            source: doc.source_name.clone(),
-            sha256: sha256_text(&doc.text),
-            text: doc.text.clone(),
-        },
-        seed: args.seed,
-        pairs: labelled_pairs,
-        image_size: ImageSize { width, height },
         image_format: match args.format {
             FormatArg::Png => ImageFormat::Png,
             FormatArg::Jpeg => ImageFormat::Jpeg,
         },
         jpeg_quality: args.quality,
         side_by_side: args.side_by_side,
-        render: RenderSettings {
-            msaa: args.msaa,
-            shadows: !args.no_shadows,
-            shadow_map_size: 2048,
-        },
-        recipe: doc.recipe.clone(),
-        adapter: AdapterInfo::from(renderer.adapter()),
+        ..run_params(
+            &doc,
+            args.seed,
+            labelled_pairs,
+            ImageSize { width, height },
+            RenderSettings {
+                msaa: args.msaa,
+                shadows: !args.no_shadows,
+                shadow_map_size: 2048,
+            },
+            &renderer,
+        )
     };
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let adapter = renderer.adapter().clone();

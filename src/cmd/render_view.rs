@@ -6,7 +6,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use dataset::manifest::RenderSettings;
+use dataset::pair::PairMaker;
 use glam::DVec3;
+use renderer::{Frame, Renderer};
+use scenes::camera::ImageSize;
+use scenes::load::SceneDocument;
 use scenes::{Camera, Intrinsics, Scene};
 
 use super::common::{self, BackendArg};
@@ -47,6 +52,17 @@ pub struct Args {
     /// Render without the sun's shadow map.
     #[arg(long)]
     no_shadows: bool,
+    /// Render a view of dataset pair N exactly as `generate SCENE --seed SEED` makes it (its
+    /// cameras, lighting, randomisation and, with `recipe.procedural`, its drawn room).
+    /// A procedural scene without a camera flag shows pair 0.
+    #[arg(long, value_name = "N", conflicts_with_all = ["camera", "camera_node", "eye", "look_at"])]
+    pair: Option<u64>,
+    /// Dataset seed of `--pair` (as `generate --seed`).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Which camera of the pair `--pair` renders: 1 or 2.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    view: u8,
 }
 
 fn parse_msaa(text: &str) -> Result<u32, String> {
@@ -60,20 +76,29 @@ fn parse_msaa(text: &str) -> Result<u32, String> {
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let document = common::load_scene(args.scene.as_deref())?;
+    let procedural = document.recipe.procedural.is_some();
+    let fixed_camera = args.camera.is_some()
+        || args.camera_node.is_some()
+        || args.eye.is_some()
+        || args.look_at.is_some();
+    if let Some(index) = args.pair.or((procedural && !fixed_camera).then_some(0)) {
+        return render_pair(&args, &document, index);
+    }
+    if procedural {
+        anyhow::bail!(
+            "{} draws a new room per pair (recipe.procedural): from a fixed camera there is \
+             nothing to see (hint: `--pair N [--seed S]` renders pair N's room as `generate` \
+             makes it)",
+            document.source_name
+        );
+    }
     let scene = &document.scene;
     let camera = choose_camera(&args, scene, document.path.as_deref())
         .with_context(|| format!("cannot set up the camera for {}", document.source_name))?;
     let mut renderer = common::open_renderer(args.backend)?;
     // Refuse an impossible size before anything is created on disk.
     let (width, height) = (camera.intrinsics.width, camera.intrinsics.height);
-    let max = renderer.max_image_size();
-    if width > max || height > max {
-        anyhow::bail!(
-            "image size {width}×{height} is beyond this adapter's limit of {max} pixels a side \
-             (hint: pass a smaller --width/--height)"
-        );
-    }
-    super::generate::check_image_size(&renderer, width, height)?;
+    check_size(&renderer, width, height)?;
     let out = common::prepare_output_dir(&args.out)?;
     let gpu_scene = renderer
         .upload(scene)
@@ -94,7 +119,77 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let frame = renderer
         .render(&gpu_scene, &view)
         .context("rendering failed")?;
+    write_view(&out, &frame, scene, camera.to_json(), &renderer)?;
+    report(&frame, &document.source_name, &renderer, &out);
+    Ok(())
+}
 
+/// `--pair`: one view of dataset pair `index`, made by the dataset crate's own pair maker so
+/// it is the pair `generate` writes (same draws, checks and renders).
+fn render_pair(args: &Args, document: &SceneDocument, index: u64) -> anyhow::Result<()> {
+    if let Err(message) = document.recipe.validate() {
+        anyhow::bail!("{}: {message}", document.source_name);
+    }
+    let width = args.width.unwrap_or(document.scene.intrinsics.width);
+    let height = args.height.unwrap_or(document.scene.intrinsics.height);
+    let renderer = common::open_renderer(args.backend)?;
+    check_size(&renderer, width, height)?;
+    let run = super::generate::run_params(
+        document,
+        args.seed,
+        index.saturating_add(1),
+        ImageSize { width, height },
+        RenderSettings {
+            msaa: args.msaa,
+            shadows: !args.no_shadows,
+            shadow_map_size: 2048,
+        },
+        &renderer,
+    );
+    let out = common::prepare_output_dir(&args.out)?;
+    let mut maker = PairMaker::new(renderer, document.scene.clone(), &run)
+        .with_context(|| format!("cannot prepare {} for pair making", document.source_name))?;
+    let pair = maker
+        .make(index)
+        .with_context(|| format!("cannot make pair {index} of {}", document.source_name))?;
+    let v = usize::from(args.view - 1);
+    let label = &pair.label.cameras[v];
+    let camera = scenes::camera::CameraJson {
+        image_size: label.image_size,
+        k: label.k,
+        r_world_to_cam: label.r_world_to_cam,
+        t_world_to_cam: label.t_world_to_cam,
+    };
+    let frame = &pair.frames[v];
+    write_view(&out, frame, maker.scene(), camera, maker.renderer())?;
+    let source = format!(
+        "{} (pair {index}, seed {}, camera {}; target {} at {:.3} m)",
+        document.source_name, args.seed, args.view, pair.label.target.name, pair.label.distance_m
+    );
+    report(frame, &source, maker.renderer(), &out);
+    Ok(())
+}
+
+/// Refuse an image size the adapter cannot render or read back.
+fn check_size(renderer: &Renderer, width: u32, height: u32) -> anyhow::Result<()> {
+    let max = renderer.max_image_size();
+    if width > max || height > max {
+        anyhow::bail!(
+            "image size {width}×{height} is beyond this adapter's limit of {max} pixels a side \
+             (hint: pass a smaller --width/--height)"
+        );
+    }
+    super::generate::check_image_size(renderer, width, height)
+}
+
+/// Write `rgb.png`, `depth.exr`, `ids.png`, `ids.json` and `camera.json` of one view.
+fn write_view(
+    out: &Path,
+    frame: &Frame,
+    scene: &Scene,
+    camera: scenes::camera::CameraJson,
+    renderer: &Renderer,
+) -> anyhow::Result<()> {
     let (w, h) = (frame.width, frame.height);
     write_atomic(
         &out.join("rgb.png"),
@@ -109,21 +204,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &dataset::encode::png_gray16(&frame.ids, w, h)?,
     )?;
     write_atomic(&out.join("ids.json"), ids_json(scene)?.as_bytes())?;
-    let mut camera_json = serde_json::to_value(camera.to_json())?;
+    let mut camera_json = serde_json::to_value(camera)?;
     camera_json["adapter"] = serde_json::to_value(renderer.adapter())?;
-    write_json(&out.join("camera.json"), &camera_json)?;
+    write_json(&out.join("camera.json"), &camera_json)
+}
 
+fn report(frame: &Frame, source: &str, renderer: &Renderer, out: &Path) {
     let adapter = renderer.adapter();
     println!(
-        "rendered {}×{} view of {} on {} ({}) to {}",
+        "rendered {}×{} view of {source} on {} ({}) to {}",
         frame.width,
         frame.height,
-        document.source_name,
         adapter.name,
         adapter.backend,
         out.display()
     );
-    Ok(())
 }
 
 /// `{"1": "name", "2": ...}` in id order (a JSON map would sort the keys as text: 1, 10, 2).

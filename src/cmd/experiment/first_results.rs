@@ -42,13 +42,14 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis = plan.eval("evaluate thesis-a", "runs/thesis-a", &["data/test"])?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(16));
+    let own = plan.own_model();
     plan.train(
         "train parallax",
         "runs/parallax",
         &["data/train"],
         &[
             "--model",
-            "parallax",
+            &own,
             "--epochs",
             &ours_epochs.to_string(),
             "--lr-schedule",
@@ -65,9 +66,9 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          network train on the same kind of data and are measured on held-out pairs rendered with \
          another seed.",
         plan.seed,
-        &settings_line(&s, thesis_epochs, ours_epochs),
+        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.model_note()),
     );
-    report.section("Result", &results(&thesis, &ours));
+    report.section("Result", &results(&thesis, &ours, &plan.own_label()));
     report.section(
         "Plots",
         "Validation MAPE during training — thesis-a: ![thesis-a MAPE](runs/thesis-a/mape.png) \
@@ -97,7 +98,7 @@ fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
     )
 }
 
-fn results(thesis: &EvalNumbers, ours: &EvalNumbers) -> String {
+fn results(thesis: &EvalNumbers, ours: &EvalNumbers, own_label: &str) -> String {
     let verdict = if ours.mape_percent <= TARGET_MAPE {
         "met"
     } else {
@@ -107,7 +108,7 @@ fn results(thesis: &EvalNumbers, ours: &EvalNumbers) -> String {
         "{EVAL_HEADER}\n{}\n{}\n| thesis (§4.3.5, training data) | 2 500 | 11.1–16.5 % | – | – | – |\n\n\
          Target: MAPE ≤ {TARGET_MAPE} % on held-out pairs — **{verdict}** ({:.2} %).",
         eval_row("thesis-a (parallax trainer)", thesis),
-        eval_row("parallax", ours),
+        eval_row(own_label, ours),
         ours.mape_percent
     )
 }

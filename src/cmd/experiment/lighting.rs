@@ -40,6 +40,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut curves = Vec::new();
+    let own = plan.own_model();
     for name in ["fixed-sun", "random-sun"] {
         let run = format!("runs/{name}");
         plan.train(
@@ -48,7 +49,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
             &[&format!("data/{name}")],
             &[
                 "--model",
-                "parallax",
+                &own,
                 "--epochs",
                 &epochs,
                 "--lr-schedule",
@@ -81,7 +82,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          trained under the thesis's fixed sun (60° elevation), one under a sun drawn per pair \
          (elevation 5–85°, any azimuth, intensity and colour temperature varied).",
         plan.seed,
-        &settings_line(&s, &epochs),
+        &(settings_line(&s, &epochs) + &plan.model_note()),
     );
     report.section("MAPE per sun elevation", &table(&curves));
     report.section(

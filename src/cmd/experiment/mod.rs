@@ -55,6 +55,11 @@ pub struct Args {
     /// Epochs of parallax's own network (default: the experiment's, stated in its report).
     #[arg(long)]
     pub epochs: Option<u64>,
+    /// parallax's own network in the thesis experiments (a preset or a JSON model file; default
+    /// `parallax`, the network their documented figures used). `generalise` always trains the
+    /// default network of `train`.
+    #[arg(long)]
+    pub model: Option<String>,
     /// A tiny smoke run (a few pairs, one epoch) that checks the pipeline, not the numbers.
     #[arg(long)]
     pub quick: bool,
@@ -94,6 +99,8 @@ pub struct Plan {
     pub seed: u64,
     /// Epoch override for parallax's own network.
     pub epochs: Option<u64>,
+    /// Model override for parallax's own network in the thesis experiments.
+    pub model: Option<String>,
     /// Sizes.
     pub settings: Settings,
     backend: BackendArg,
@@ -103,7 +110,31 @@ pub struct Plan {
 /// Image size every experiment renders at (the networks read 64×48 views).
 const RENDER_SIZE: (u32, u32) = (128, 96);
 
+/// The network the thesis experiments train as "ours" unless `--model` says otherwise.
+pub const OWN_MODEL: &str = "parallax";
+
 impl Plan {
+    /// parallax's own network in a thesis experiment: `--model`, or [`OWN_MODEL`].
+    pub fn own_model(&self) -> String {
+        self.model.clone().unwrap_or_else(|| OWN_MODEL.to_string())
+    }
+
+    /// The row label of parallax's own network: `parallax`, or the `--model` given.
+    pub fn own_label(&self) -> String {
+        self.model.clone().unwrap_or_else(|| "parallax".to_string())
+    }
+
+    /// A note for the report's settings line when `--model` replaced the documented network.
+    pub fn model_note(&self) -> String {
+        match &self.model {
+            Some(m) => format!(
+                " — run with `--model {m}`: rows and settings named parallax are that network, \
+                 reading its own default input (docs/training.md)"
+            ),
+            None => String::new(),
+        }
+    }
+
     /// Write one of the shipped experiment scene files into `scenes/` and return its path
     /// relative to the experiment folder.
     pub fn write_scene(&self, name: &str) -> anyhow::Result<String> {
@@ -342,11 +373,19 @@ fn scene_text(name: &str) -> Option<&'static str> {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.model.is_some() && matches!(args.name, Name::Generalise) {
+        bail!(
+            "--model does not apply to `experiment generalise`: it always trains the default \
+             network of `train` (hint: train another network on its datasets with `parallax train \
+             --data DIR/data/varied-train --model ...`)"
+        );
+    }
     prepare_dir(&args.out)?;
     let mut plan = Plan {
         dir: args.out.clone(),
         seed: args.seed,
         epochs: args.epochs,
+        model: args.model,
         settings: Settings { quick: args.quick },
         backend: args.backend,
         runner: Runner::new(&args.out)?,

@@ -39,6 +39,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut rows = Vec::new();
+    let own = plan.own_model();
     for (name, data) in [("plain", "data/plain"), ("randomised", "data/random")] {
         let run = format!("runs/{name}");
         plan.train(
@@ -47,7 +48,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
             &[data],
             &[
                 "--model",
-                "parallax",
+                &own,
                 "--epochs",
                 &epochs,
                 "--lr-schedule",
@@ -87,7 +88,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          the real-photo path: undistortion with the calibration written in its label (what \
          `parallax predict --calibration` does), then the run's preprocessing.",
         plan.seed,
-        &settings_line(&s, &epochs),
+        &(settings_line(&s, &epochs) + &plan.model_note()),
     );
     let mut body = format!("{EVAL_HEADER}\n");
     for (name, undistorted, raw) in &rows {

@@ -74,6 +74,8 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(6));
+    let own = plan.own_model();
+    let own_label = plan.own_label();
     // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
     // x = ±9 m face each other), so the network predicts what the image shows and eval turns
     // it into world axes with the camera's known orientation.
@@ -83,7 +85,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         &["data/monkey", "data/monkey-random"],
         &[
             "--model",
-            "parallax",
+            &own,
             "--target",
             "xyz-camera",
             "--epochs",
@@ -118,19 +120,19 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          randomised: the two rooms face each other) and every error below is in world axes, the \
          prediction turned by camera 2's known orientation (a drone's IMU and compass).",
         plan.seed,
-        &settings_line(&s, thesis_epochs, ours_epochs),
+        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.model_note()),
     );
     report.section("Unseen vase, before fine-tuning", &format!(
         "{EVAL_HEADER}\n{}\n{}\n| thesis (Table 5.1) | 250 | – | 2.215 m | – | 3.023 / 0.443 / 3.180 |\n\n\
          Target: average error (the mean of the x, y, z averages) ≤ {TARGET_ERROR_M} m on the \
          unseen object — **{}** ({:.3} m; thesis-b {:.3} m).",
         eval_row("thesis-b (parallax trainer)", &thesis),
-        eval_row("parallax", &ours),
+        eval_row(&own_label, &ours),
         if ours.average_error_m() <= TARGET_ERROR_M { "met" } else { "missed" },
         ours.average_error_m(),
         thesis.average_error_m(),
     ));
-    for (name, e) in [("thesis-b", &thesis), ("parallax", &ours)] {
+    for (name, e) in [("thesis-b", &thesis), (own_label.as_str(), &ours)] {
         if let Some(t) = table_5_1(e) {
             report.section(&format!("Table 5.1 layout, {name} (metres)"), &t);
         }
@@ -143,7 +145,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          the first step, so a network that already generalises stops at 0 s. \
          Target: ≤ {TARGET_FINE_TUNE_S} s on 2 CPU cores — **{}**.",
         thesis_ft.row("thesis-b"),
-        ours_ft.row("parallax"),
+        ours_ft.row(&own_label),
         if ours_ft.reached && ours_ft.seconds <= TARGET_FINE_TUNE_S { "met" } else { "missed" },
     ));
     report.section(
