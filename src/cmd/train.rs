@@ -41,9 +41,11 @@ pub struct Args {
     /// Learning rate (default 0.001; 0.01 for sgd).
     #[arg(long)]
     pub lr: Option<f64>,
-    /// constant | cosine (decays to 1 % of --lr at the last step).
-    #[arg(long, default_value = "constant", value_parser = ["constant", "cosine"])]
-    pub lr_schedule: String,
+    /// constant | cosine (decays to 1 % of --lr at the last step) [default: cosine for the
+    /// default `stereo` network, whose recipe it is; constant for the thesis presets and model
+    /// files, as the thesis trained].
+    #[arg(long, value_parser = ["constant", "cosine"])]
+    pub lr_schedule: Option<String>,
     /// sgd | adam | adamw | rmsprop | adagrad.
     #[arg(long, default_value = "adam", value_parser = ["sgd", "adam", "adamw", "rmsprop", "adagrad"])]
     pub optimiser: String,
@@ -263,6 +265,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.weight_decay,
         )
         .context("unknown optimiser")?;
+        let lr_schedule = match args.lr_schedule.as_deref() {
+            Some("cosine") => LrSchedule::Cosine,
+            Some(_) => LrSchedule::Constant,
+            None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
+            None => LrSchedule::Constant,
+        };
         let setup = RunSetup {
             data: args.data.clone(),
             model_name,
@@ -272,10 +280,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             loss: parse_loss(&args.loss),
             optimiser,
             lr,
-            lr_schedule: match args.lr_schedule.as_str() {
-                "cosine" => LrSchedule::Cosine,
-                _ => LrSchedule::Constant,
-            },
+            lr_schedule,
             batch: args.batch,
             epochs: args.epochs,
             seed: args.seed,

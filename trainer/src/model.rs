@@ -1,6 +1,6 @@
 //! Network description (presets and JSON model configs) and the burn module built from it.
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{
     AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, AvgPool2d, AvgPool2dConfig, MaxPool2d,
@@ -157,6 +157,12 @@ pub enum LayerSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         min_shift: Option<i64>,
     },
+    /// After a correlation: appends one channel, the *expected shift* at each pixel — the
+    /// mean of the shift channels' positions (0 for the first, 1 for the last) weighted by a
+    /// softmax over the channels with a learned sharpness ([`crate::stereo::expected_shift`]).
+    /// A sub-pixel disparity estimate that later layers can read directly, instead of
+    /// interpolating it from the channels themselves.
+    ExpectedShift,
 }
 
 fn default_kernel() -> usize {
@@ -437,6 +443,9 @@ fn build_steps(
                     max_shift: max,
                 }))
             }
+            Planned::ExpectedShift => {
+                features.push(MapLayer::ExpectedShift(ExpectedShiftLayer::new(device)))
+            }
         }
     }
     (features, head)
@@ -461,6 +470,7 @@ fn plan_layers(
                 | LayerSpec::GlobalAvgPool
                 | LayerSpec::Siamese { .. }
                 | LayerSpec::Correlation { .. }
+                | LayerSpec::ExpectedShift
         );
         if map_layer && flat.is_some() {
             return bad(
@@ -588,6 +598,13 @@ fn plan_layers(
                 plan.push(Planned::Correlation { min, max });
                 c = (max - min + 1) as usize;
             }
+            LayerSpec::ExpectedShift => {
+                if !matches!(plan.last(), Some(Planned::Correlation { .. })) {
+                    return bad(i, "expected_shift must follow a correlation layer".into());
+                }
+                plan.push(Planned::ExpectedShift);
+                c += 1;
+            }
         }
     }
     Ok((plan, [c, h, w], flat))
@@ -612,6 +629,7 @@ enum Planned {
         min: i64,
         max: i64,
     },
+    ExpectedShift,
 }
 
 /// Convolution, optional batch norm, activation.
@@ -652,6 +670,8 @@ pub enum MapLayer {
     Siamese(SiameseTower),
     /// Horizontal correlation of the two views' features.
     Correlation(CorrelationLayer),
+    /// The correlation's expected shift, appended as a channel.
+    ExpectedShift(ExpectedShiftLayer),
 }
 
 /// The layers of a siamese tower, applied to both views with the same weights.
@@ -668,6 +688,29 @@ pub struct CorrelationLayer {
     min_shift: i64,
     #[module(skip)]
     max_shift: i64,
+}
+
+/// The expected-shift channel of [`LayerSpec::ExpectedShift`], with its learned sharpness.
+#[derive(Module, Debug)]
+pub struct ExpectedShiftLayer {
+    /// Multiplies the correlation before the softmax (a scalar).
+    pub sharpness: Param<Tensor<1>>,
+}
+
+impl ExpectedShiftLayer {
+    /// Correlations of matching features exceed others by a few tenths (channel means of
+    /// products of batch-normalised, rectified features): a start of 10 makes the softmax
+    /// pick the peak without being a hard arg-max.
+    const INITIAL_SHARPNESS: f32 = 10.0;
+
+    fn new(device: &Device) -> Self {
+        Self {
+            sharpness: Param::from_tensor(Tensor::from_floats(
+                [Self::INITIAL_SHARPNESS],
+                device,
+            )),
+        }
+    }
 }
 
 impl MapLayer {
@@ -691,6 +734,7 @@ impl MapLayer {
                 crate::stereo::batch_to_views(t.layers.iter().fold(both, |x, l| l.forward(x)))
             }
             MapLayer::Correlation(c) => crate::stereo::correlation(x, c.min_shift, c.max_shift),
+            MapLayer::ExpectedShift(e) => crate::stereo::expected_shift(x, e.sharpness.val()),
         }
     }
 

@@ -12,7 +12,9 @@ use trainer::loss::Loss;
 use trainer::model::{LayerSpec, ModelSpec};
 use trainer::optim::OptimSpec;
 use trainer::run::RunDir;
-use trainer::stereo::{batch_to_views, correlation, correlation_composed, views_to_batch};
+use trainer::stereo::{
+    batch_to_views, correlation, correlation_composed, expected_shift, views_to_batch,
+};
 use trainer::target::Target;
 use trainer::train::{self, Quiet, RunSetup, SessionOptions};
 
@@ -173,6 +175,40 @@ fn correlation_gradient_matches_finite_differences() {
         worst < 1e-3 * scale,
         "finite differences differ by {worst} (scale {scale})"
     );
+}
+
+/// The expected shift: a peak at one channel reads as that channel's position in 0..1; a peak
+/// shared by two neighbours reads between them (sub-pixel); the shift channels pass unchanged;
+/// the sharpness receives a gradient; the layer is refused unless a correlation comes first.
+#[test]
+fn expected_shift_reads_the_peak_position_with_sub_pixel_precision() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex().autodiff();
+    let shifts = 9;
+    // Pixel 0 peaks at channel 6; pixel 1 has equal peaks at channels 2 and 3.
+    let mut x = vec![0.0f32; shifts * 2];
+    x[6 * 2] = 1.0;
+    x[2 * 2 + 1] = 1.0;
+    x[3 * 2 + 1] = 1.0;
+    let input = Tensor::<4>::from_data(TensorData::new(x.clone(), [1, shifts, 1, 2]), &device);
+    let sharpness = Tensor::<1>::from_floats([50.0], &device).require_grad();
+    let y = expected_shift(input, sharpness.clone());
+    assert_eq!(y.dims(), [1, shifts + 1, 1, 2]);
+    let out = values(y.clone());
+    assert_eq!(&out[..shifts * 2], &x[..], "the shift channels pass unchanged");
+    let step = 1.0 / (shifts - 1) as f32;
+    assert!((out[shifts * 2] - 6.0 * step).abs() < 1e-4, "{}", out[shifts * 2]);
+    assert!((out[shifts * 2 + 1] - 2.5 * step).abs() < 1e-4, "{}", out[shifts * 2 + 1]);
+    let grads = y.narrow(1, shifts, 1).sum().backward();
+    let g = values(sharpness.grad(&grads).unwrap());
+    assert!(g[0].is_finite());
+
+    let misplaced: ModelSpec = serde_json::from_str(
+        r#"{"layers":[{"type":"conv","filters":4,"kernel":3},{"type":"expected_shift"}]}"#,
+    )
+    .unwrap();
+    let err = misplaced.check([2, 6, 8]).unwrap_err().to_string();
+    assert!(err.contains("layer 2") && err.contains("correlation"), "{err}");
 }
 
 #[test]

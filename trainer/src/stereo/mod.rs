@@ -56,6 +56,22 @@ pub trait HorizontalCorrelation: Backend {
     -> FloatTensor<Self>;
 }
 
+/// `x` (`[B, S, H, W]`, a correlation's shift channels) with one channel appended: at each
+/// pixel `Σ_s softmax(k·x)_s · s/(S − 1)`, the expected position of the best-matching shift
+/// between 0 (the first channel) and 1 (the last), `k` the scalar `sharpness`. Sub-pixel
+/// where the peak spreads over neighbouring shifts.
+pub fn expected_shift(x: Tensor<4>, sharpness: Tensor<1>) -> Tensor<4> {
+    let [_, s, _, _] = x.dims();
+    let device = x.device();
+    let weights = burn::tensor::activation::softmax(x.clone() * sharpness.reshape([1, 1, 1, 1]), 1);
+    let positions = Tensor::<1, burn::tensor::Int>::arange(0..s as i64, &device)
+        .float()
+        .div_scalar(s.saturating_sub(1).max(1) as f32)
+        .reshape([1, s, 1, 1]);
+    let expected = (weights * positions).sum_dim(1);
+    Tensor::cat(vec![x, expected], 1)
+}
+
 /// The correlation of the two halves of `x`'s channels (`[B, 2C, H, W]`, view 1 first) at shifts
 /// `min_shift..=max_shift`: `[B, max − min + 1, H, W]`. The caller checks `min ≤ max` and an even,
 /// non-zero channel count.
