@@ -305,7 +305,10 @@ impl ModelSpec {
                     max_shift: 63,
                     min_shift: Some(-16),
                 },
-                // 1×1: mixes the 80 shift channels per pixel, the cheap way (a 3×3 here
+                // A sub-pixel disparity channel: measured on held-out scene families at 3
+                // epochs it lowered MAPE on 5 of 6 (docs/training.md).
+                LayerSpec::ExpectedShift,
+                // 1×1: mixes the 81 channels per pixel, the cheap way (a 3×3 here
                 // would be the most expensive layer of the network).
                 conv(32, 1, true),
                 max_pool(),
@@ -705,10 +708,7 @@ impl ExpectedShiftLayer {
 
     fn new(device: &Device) -> Self {
         Self {
-            sharpness: Param::from_tensor(Tensor::from_floats(
-                [Self::INITIAL_SHARPNESS],
-                device,
-            )),
+            sharpness: Param::from_tensor(Tensor::from_floats([Self::INITIAL_SHARPNESS], device)),
         }
     }
 }

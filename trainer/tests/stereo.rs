@@ -195,10 +195,22 @@ fn expected_shift_reads_the_peak_position_with_sub_pixel_precision() {
     let y = expected_shift(input, sharpness.clone());
     assert_eq!(y.dims(), [1, shifts + 1, 1, 2]);
     let out = values(y.clone());
-    assert_eq!(&out[..shifts * 2], &x[..], "the shift channels pass unchanged");
+    assert_eq!(
+        &out[..shifts * 2],
+        &x[..],
+        "the shift channels pass unchanged"
+    );
     let step = 1.0 / (shifts - 1) as f32;
-    assert!((out[shifts * 2] - 6.0 * step).abs() < 1e-4, "{}", out[shifts * 2]);
-    assert!((out[shifts * 2 + 1] - 2.5 * step).abs() < 1e-4, "{}", out[shifts * 2 + 1]);
+    assert!(
+        (out[shifts * 2] - 6.0 * step).abs() < 1e-4,
+        "{}",
+        out[shifts * 2]
+    );
+    assert!(
+        (out[shifts * 2 + 1] - 2.5 * step).abs() < 1e-4,
+        "{}",
+        out[shifts * 2 + 1]
+    );
     let grads = y.narrow(1, shifts, 1).sum().backward();
     let g = values(sharpness.grad(&grads).unwrap());
     assert!(g[0].is_finite());
@@ -208,7 +220,10 @@ fn expected_shift_reads_the_peak_position_with_sub_pixel_precision() {
     )
     .unwrap();
     let err = misplaced.check([2, 6, 8]).unwrap_err().to_string();
-    assert!(err.contains("layer 2") && err.contains("correlation"), "{err}");
+    assert!(
+        err.contains("layer 2") && err.contains("correlation"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -316,11 +331,11 @@ fn stereo_preset_has_the_documented_shape() {
     let y = net.forward(Tensor::zeros([2, 2, 96, 128], &device));
     assert_eq!(y.dims(), [2, 1]);
     // Tower: 1→16 3×3 (160 + BN 4·16: scale, shift, running mean and variance), 16→32 3×3
-    // (4 640 + 128); correlation −16..63: 80 channels; head 80→32 1×1 (2 592 + 128), 32→64
-    // 3×3 (18 496 + 256), 64→64 3×3 twice (36 928 + 256 each); flatten 64·3·4 = 768 → 128
-    // (98 432), output 129.
+    // (4 640 + 128); correlation −16..63: 80 channels, and the expected shift (its sharpness:
+    // 1) makes 81; head 81→32 1×1 (2 624 + 128), 32→64 3×3 (18 496 + 256), 64→64 3×3 twice
+    // (36 928 + 256 each); flatten 64·3·4 = 768 → 128 (98 432), output 129.
     let tower = 160 + 64 + 4_640 + 128;
-    let head = 2_592 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 98_432 + 129;
+    let head = 1 + 2_624 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 98_432 + 129;
     assert_eq!(net.num_params(), tower + head);
     // filters.png shows the tower's first convolution: 16 filters on one view.
     assert_eq!(net.first_conv_weights().unwrap().1, [16, 1, 3, 3]);
