@@ -9,7 +9,10 @@
 //! 3. `target_occluded`: more than `max_occluded_percent` of those pixels are hidden by other
 //!    geometry in the full render;
 //! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
-//!    (or lies outside the image) in a view;
+//!    (or lies outside the image) in a view — for `recipe.procedural` pairs without a lens
+//!    also tested before rendering, where the ray through that pixel missing the target's
+//!    mesh already settles it ([`varied::sightline`]), and where another box is crossed first
+//!    ([`varied::rejection`]);
 //! 5. `board_corner_not_visible` (`recipe.calibration` only): a board corner is not on the board
 //!    at least 2 px inside a view.
 //!
@@ -277,6 +280,16 @@ impl PairMaker {
                     reject(&mut rejections, reason);
                     continue;
                 }
+                // Check 4 before rendering where a ray settles it (varied::sightline).
+                if !self.optics.distorts()
+                    && draw
+                        .cameras
+                        .iter()
+                        .any(|c| !self.centre_ray_may_hit(c, &draw, w))
+                {
+                    reject(&mut rejections, REJECTION_REASONS[3]);
+                    continue;
+                }
             } else {
                 let scaled = Some((draw.target, draw.pivot, draw.scale));
                 if draw.cameras.iter().any(|c| {
@@ -385,6 +398,36 @@ impl PairMaker {
                 .collect::<Vec<_>>()
                 .join(", "),
         })
+    }
+
+    /// False when the ray through the pixel where the target centre projects misses the
+    /// target's mesh (or that pixel is outside the image): the centre pixel cannot show the
+    /// target. True means "render and see".
+    fn centre_ray_may_hit(
+        &self,
+        camera: &Camera,
+        draw: &Draw,
+        world: &varied::world::World,
+    ) -> bool {
+        let Some(px) = self.optics.project(camera, draw.target_center) else {
+            return false;
+        };
+        let pixel = glam::DVec2::new(px.x.round(), px.y.round());
+        let i = &camera.intrinsics;
+        if pixel.x < 0.0
+            || pixel.y < 0.0
+            || pixel.x >= f64::from(i.width)
+            || pixel.y >= f64::from(i.height)
+        {
+            return false;
+        }
+        let (Some(object), Some(transform)) = (
+            self.scene.objects.get(draw.target),
+            world.transforms.get(draw.target),
+        ) else {
+            return true;
+        };
+        varied::sightline::pixel_ray_hits(camera, pixel, &object.meshes, *transform)
     }
 
     fn render(

@@ -13,6 +13,7 @@
 pub mod cameras;
 pub mod label;
 pub mod pool;
+pub mod sightline;
 pub mod world;
 
 use std::path::Path;
