@@ -10,6 +10,16 @@ same initial scale (PyTorch's default initialisation is the one burn's default m
 uniform with gain 1/sqrt(3), biases uniform in +-1/sqrt(fan_in)), the same batch, the same
 optimiser (SGD, momentum 0.9, lr 0.001, MSE) and the same deterministic data.
 
+The stereo layers: `siamese` applies one tower (one set of weights) to both views. The views
+are the two halves of the input's channels; like parallax (trainer/src/stereo/mod.rs) they are
+stacked along the batch, view 1's samples first, so a tower's batch norm normalises over both
+views together, and the tower's output goes back to channels, view 1 first. `correlation` is
+parallax's horizontal correlation: for a shift d in min..max, a = ceil(d/2), b = floor(d/2),
+out[n, d - min, y, x] = (1/C) sum_c L[n, c, y, x + a] * R[n, c, y, x - b], zero outside the map
+(L = view 1's C channels, R = view 2's), written as a PyTorch user would (one product and channel
+sum per shift). `--describe` also reports the correlation of a fixed probe input, which parallax
+compares with its own op, so the shift convention is checked, not assumed.
+
 The data: value(seed, i) = murmur3 finaliser of (i * 0x9E3779B1 + seed * 0x632BE5AB) mod 2**32,
 its top 24 bits / 2**24, in [0, 1). Batch k (of 4, cycled) has inputs value(1000 + 2k, .) in NCHW
 order and targets value(1001 + 2k, .), mapped to [-1, 1) unless the output is a sigmoid.
@@ -71,16 +81,96 @@ def activation(torch, name):
     return table[name]()
 
 
+def stereo_modules(torch):
+    """The siamese and correlation modules (see the module docs)."""
+    nn = torch.nn
+
+    class Siamese(nn.Module):
+        def __init__(self, tower):
+            super().__init__()
+            self.tower = tower
+
+        def forward(self, x):
+            n, c = x.shape[0], x.shape[1] // 2
+            y = self.tower(torch.cat([x[:, :c], x[:, c:]], 0))
+            return torch.cat([y[:n], y[n:]], 1)
+
+    class Correlation(nn.Module):
+        def __init__(self, min_shift, max_shift):
+            super().__init__()
+            self.min_shift, self.max_shift = min_shift, max_shift
+
+        def forward(self, x):
+            c, w = x.shape[1] // 2, x.shape[3]
+            pad = max(abs(self.min_shift), abs(self.max_shift)) // 2 + 1
+            padded = torch.nn.functional.pad(x, (pad, pad))
+            left, right = padded[:, :c], padded[:, c:]
+            maps = []
+            for d in range(self.min_shift, self.max_shift + 1):
+                b = d // 2  # floor
+                a = d - b  # ceil
+                l = left[..., pad + a : pad + a + w]
+                r = right[..., pad - b : pad - b + w]
+                maps.append((l * r).sum(1, keepdim=True))
+            return torch.cat(maps, 1) / c
+
+    return Siamese, Correlation
+
+
+def correlation_shifts(layers):
+    """(min, max) of the first correlation layer, or None."""
+    for layer in layers:
+        if layer["type"] == "correlation":
+            hi = layer["max_shift"]
+            lo = layer.get("min_shift")
+            return (-hi if lo is None else lo, hi)
+        if layer["type"] == "siamese":
+            inner = correlation_shifts(layer["layers"])
+            if inner is not None:
+                return inner
+    return None
+
+
+def correlation_fingerprint(torch, net):
+    """The correlation of the fixed probe (parallax's `bench::correlation_fingerprint`): input
+    value(5, .) shaped 1 x 8 x 3 x W (W = largest |shift| + 2), output weighted by value(6, .),
+    summed in float64; None without a correlation layer."""
+    shifts = correlation_shifts(net["model"]["layers"])
+    if shifts is None:
+        return None
+    lo, hi = shifts
+    shape = (1, 8, 3, max(abs(lo), abs(hi)) + 2)
+    x = torch.from_numpy(hashed_uniform(5, int(np.prod(shape))).reshape(shape))
+    _, Correlation = stereo_modules(torch)
+    with torch.inference_mode():
+        out = Correlation(lo, hi)(x).numpy().reshape(-1)
+    weights = hashed_uniform(6, out.size)
+    return float((out.astype(np.float64) * weights.astype(np.float64)).sum())
+
+
 def build(torch, net):
     """The torch.nn.Sequential of a parallax model config (same order and sizes)."""
-    nn = torch.nn
     model = net["model"]
     if model.get("init", "default") != "default":
         raise SystemExit(
             f"torch_twin: {net['name']}: only the default initialiser has a twin here, "
             f"not {model['init']!r}"
         )
-    c, h, w = net["input"]
+    mods, flat, (c, h, w) = build_layers(torch, net["name"], model["layers"], net["input"])
+    nn = torch.nn
+    if flat is None:
+        mods.append(nn.Flatten())
+        flat = c * h * w
+    mods.append(nn.Linear(flat, net["outputs"]))
+    mods.append(activation(torch, model.get("output_activation", "linear")))
+    return nn.Sequential(*mods)
+
+
+def build_layers(torch, name, layers, shape):
+    """The modules of `layers` on a [c, h, w] input: (modules, flattened size or None, final
+    map shape [c, h, w])."""
+    nn = torch.nn
+    c, h, w = shape
     mods = []
     flat = None  # size of the vector once flattened
 
@@ -90,7 +180,7 @@ def build(torch, net):
             mods.append(nn.Flatten())
             flat = c * h * w
 
-    for layer in model["layers"]:
+    for layer in layers:
         kind = layer["type"]
         if kind == "conv":
             k = layer.get("kernel", 3)
@@ -122,12 +212,21 @@ def build(torch, net):
         elif kind == "dropout":
             # Element-wise on maps and vectors alike, as burn's Dropout.
             mods.append(nn.Dropout(layer["rate"]))
+        elif kind == "siamese":
+            Siamese, _ = stereo_modules(torch)
+            tower, _, (tc, h, w) = build_layers(torch, name, layer["layers"], (c // 2, h, w))
+            mods.append(Siamese(nn.Sequential(*tower)))
+            c = 2 * tc
+        elif kind == "correlation":
+            _, Correlation = stereo_modules(torch)
+            hi = layer["max_shift"]
+            lo = layer.get("min_shift")
+            lo = -hi if lo is None else lo
+            mods.append(Correlation(lo, hi))
+            c = hi - lo + 1
         else:
-            raise SystemExit(f"torch_twin: {net['name']}: no twin for layer type {kind!r}")
-    flatten()
-    mods.append(nn.Linear(flat, net["outputs"]))
-    mods.append(activation(torch, model.get("output_activation", "linear")))
-    return nn.Sequential(*mods)
+            raise SystemExit(f"torch_twin: {name}: no twin for layer type {kind!r}")
+    return mods, flat, (c, h, w)
 
 
 def describe(torch, net):
@@ -147,6 +246,7 @@ def describe(torch, net):
         "layers": layers,
         # Sums of the first sample's inputs and targets: the data is the same on both sides.
         "data_fingerprint": [float(x.astype(np.float64).sum()), float(y.astype(np.float64).sum())],
+        "correlation_fingerprint": correlation_fingerprint(torch, net),
     }
 
 
@@ -210,6 +310,11 @@ def main():
             out["nets"][net["name"]] = bench(
                 torch, net, spec["batch"], spec["warmup"], spec["iters"]
             )
+    if args.bench:
+        import resource
+
+        # ru_maxrss is in KiB on Linux: the peak of this process, over all its nets.
+        out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(out))
 
 

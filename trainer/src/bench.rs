@@ -1,6 +1,7 @@
-//! Throughput of the thesis networks on this machine (train step and inference, batch 20), on
-//! deterministic data that the PyTorch twin (`trainer/benches/torch_twin.py`) makes the same
-//! way, and the description of each network's parameters the twin is checked against.
+//! Throughput of the benchmarked networks on this machine (train step and inference, batch 20),
+//! on deterministic data that the PyTorch twin (`trainer/benches/torch_twin.py`) makes the same
+//! way, the description of each network's parameters (and of its correlation's convention) the
+//! twin is checked against, and the peak resident memory.
 
 use std::time::Instant;
 
@@ -11,7 +12,7 @@ use serde::Serialize;
 
 use crate::Result;
 use crate::loss::{Loss, ToMetres};
-use crate::model::{Activation, MapLayer, ModelSpec, Net, VecLayer};
+use crate::model::{Activation, LayerSpec, MapLayer, ModelSpec, Net, VecLayer};
 use crate::optim::OptimSpec;
 use crate::train::{infer_device, train_device};
 
@@ -20,7 +21,8 @@ use crate::train::{infer_device, train_device};
 pub struct Throughput {
     /// Forward + backward + SGD step.
     pub train_samples_per_s: f64,
-    /// Forward only, no autodiff.
+    /// Forward only: no autodiff, batch norm folded into the convolutions
+    /// ([`crate::fold::for_inference`]).
     pub infer_samples_per_s: f64,
 }
 
@@ -85,28 +87,11 @@ pub fn describe(preset: &str, input: [usize; 3], outputs: usize) -> Result<Vec<L
     Ok(layer_params(&net))
 }
 
-/// The parameterised layers of a network, in order (see [`LayerParams`]).
+/// The parameterised layers of a network, in order (see [`LayerParams`]); a siamese tower's
+/// layers count once (both views share them), where the tower stands.
 pub fn layer_params(net: &Net) -> Vec<LayerParams> {
     let mut out = Vec::new();
-    for layer in &net.features {
-        if let MapLayer::Conv(b) = layer {
-            out.push(LayerParams {
-                kind: "conv".into(),
-                params: b.conv.num_params(),
-                weight_shape: b.conv.weight.val().dims().to_vec(),
-            });
-            if let Some(n) = &b.norm {
-                // Scale and shift only: burn's `num_params` also counts the running mean and
-                // variance, which PyTorch keeps as buffers, not parameters.
-                let channels = n.gamma.val().dims()[0];
-                out.push(LayerParams {
-                    kind: "batch_norm".into(),
-                    params: channels + n.beta.val().dims()[0],
-                    weight_shape: n.gamma.val().dims().to_vec(),
-                });
-            }
-        }
-    }
+    map_layer_params(&net.features, &mut out);
     for layer in &net.head {
         if let VecLayer::Dense(b) = layer {
             // burn keeps dense weights as [in, out]; PyTorch as [out, in].
@@ -119,6 +104,90 @@ pub fn layer_params(net: &Net) -> Vec<LayerParams> {
         }
     }
     out
+}
+
+fn map_layer_params(layers: &[MapLayer], out: &mut Vec<LayerParams>) {
+    for layer in layers {
+        match layer {
+            MapLayer::Conv(b) => {
+                out.push(LayerParams {
+                    kind: "conv".into(),
+                    params: b.conv.num_params(),
+                    weight_shape: b.conv.weight.val().dims().to_vec(),
+                });
+                if let Some(n) = &b.norm {
+                    // Scale and shift only: burn's `num_params` also counts the running mean
+                    // and variance, which PyTorch keeps as buffers, not parameters.
+                    let channels = n.gamma.val().dims()[0];
+                    out.push(LayerParams {
+                        kind: "batch_norm".into(),
+                        params: channels + n.beta.val().dims()[0],
+                        weight_shape: n.gamma.val().dims().to_vec(),
+                    });
+                }
+            }
+            MapLayer::Siamese(t) => map_layer_params(&t.layers, out),
+            _ => {}
+        }
+    }
+}
+
+/// The first correlation layer's shifts in a model config, top level first.
+fn first_correlation(layers: &[LayerSpec]) -> Option<(i64, i64)> {
+    layers.iter().find_map(|l| match l {
+        LayerSpec::Correlation {
+            max_shift,
+            min_shift,
+        } => Some((min_shift.unwrap_or(-max_shift), *max_shift)),
+        LayerSpec::Siamese { layers } => first_correlation(layers),
+        _ => None,
+    })
+}
+
+/// The shape [`correlation_fingerprint`] correlates: `1 × 2·4 × 3 × W`, `W` two columns wider
+/// than the largest shift.
+pub fn correlation_probe_shape(min_shift: i64, max_shift: i64) -> [usize; 4] {
+    let w = min_shift.unsigned_abs().max(max_shift.unsigned_abs()) as usize + 2;
+    [1, 8, 3, w]
+}
+
+/// A number that pins down the correlation's convention (shift split, sign, zero outside the
+/// map, 1/C scale), for a model config with a correlation layer: the correlation (our op, at
+/// the config's first correlation layer's shifts) of [`hashed_uniform`]`(5, ·)` inputs shaped
+/// [`correlation_probe_shape`], weighted by [`hashed_uniform`]`(6, ·)` and summed in `f64`. The
+/// twin computes the same number with its own correlation; `None` without a correlation layer.
+pub fn correlation_fingerprint(spec: &ModelSpec) -> Option<f64> {
+    let (min, max) = first_correlation(&spec.layers)?;
+    let shape = correlation_probe_shape(min, max);
+    let x = hashed_uniform(5, shape.iter().product());
+    let x = Tensor::<4>::from_data(TensorData::new(x, shape), &infer_device());
+    let out = crate::stereo::correlation(x, min, max)
+        .into_data()
+        .try_into_vec::<f32>()
+        .ok()?;
+    let weights = hashed_uniform(6, out.len());
+    Some(
+        out.iter()
+            .zip(&weights)
+            .map(|(&o, &w)| f64::from(o) * f64::from(w))
+            .sum(),
+    )
+}
+
+/// The peak resident memory of this process, MiB: `VmHWM` of `/proc/self/status` (Linux; `None`
+/// elsewhere).
+pub fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+/// Restart the peak of [`peak_rss_mib`] at the current resident memory (writing `5` to
+/// `/proc/self/clear_refs`, Linux ≥ 4.0), so the next reading is the peak of what follows.
+/// Returns whether it worked.
+pub fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
 /// Measure a preset on the deterministic data of `[c, h, w]` with `outputs` targets ([`data_batch`],
@@ -176,7 +245,7 @@ pub fn measure(
     let train = (iters * batch) as f64 / t.elapsed().as_secs_f64();
 
     let plain = infer_device();
-    let valid = net.valid();
+    let valid = crate::fold::for_inference(&net);
     let inputs = tensors(&plain);
     for i in 0..warmup {
         let _ = valid
@@ -254,5 +323,56 @@ mod tests {
         let kinds: Vec<&str> = p.iter().map(|l| l.kind.as_str()).collect();
         assert_eq!(kinds.iter().filter(|k| **k == "batch_norm").count(), 6);
         assert_eq!(p.last().unwrap().weight_shape, vec![1, 128]);
+        // stereo on 2×96×128: the tower (1→16, 16→32, 3×3, batch norm) counted once though
+        // both views use it, correlation (no parameters) to 80 shifts at 48×64, 1×1 80→32,
+        // three 3×3 convs to 64 (batch norm each), pooled to 64×3×4, dense 768→128, output.
+        let st = describe("stereo", [2, 96, 128], 1).unwrap();
+        let conv = |i: usize, o: usize, k: usize| i * o * k * k + o;
+        let convs = conv(1, 16, 3)
+            + conv(16, 32, 3)
+            + conv(80, 32, 1)
+            + conv(32, 64, 3)
+            + 2 * conv(64, 64, 3);
+        let norms = 2 * (16 + 32 + 32 + 3 * 64);
+        assert_eq!(count(&st), convs + norms + (768 * 128 + 128) + 129);
+        assert_eq!(st[0].weight_shape, vec![16, 1, 3, 3]);
+        assert_eq!(st[4].weight_shape, vec![32, 80, 1, 1]);
+    }
+
+    #[test]
+    fn correlation_fingerprint_pins_the_convention() {
+        assert_eq!(
+            correlation_fingerprint(&ModelSpec::preset("thesis-a").unwrap()),
+            None
+        );
+        let stereo = ModelSpec::preset("stereo").unwrap();
+        let got = correlation_fingerprint(&stereo).unwrap();
+        assert_eq!(first_correlation(&stereo.layers), Some((-16, 63)));
+        // The same number from the composed reference correlation, and a different one with
+        // the views swapped (the sign of the shift) or the shift range moved by one.
+        let probe = |swap: bool, min: i64, max: i64| {
+            let shape = correlation_probe_shape(-16, 63);
+            let x = hashed_uniform(5, shape.iter().product());
+            let x = Tensor::<4>::from_data(TensorData::new(x, shape), &infer_device());
+            let x = if swap {
+                let c = shape[1] / 2;
+                Tensor::cat(vec![x.clone().narrow(1, c, c), x.narrow(1, 0, c)], 1)
+            } else {
+                x
+            };
+            let out = crate::stereo::correlation_composed(x, min, max)
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap();
+            let w = hashed_uniform(6, out.len());
+            out.iter()
+                .zip(&w)
+                .map(|(&o, &w)| f64::from(o) * f64::from(w))
+                .sum::<f64>()
+        };
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * a.abs().max(b.abs());
+        assert!(close(got, probe(false, -16, 63)), "{got} vs {}", probe(false, -16, 63));
+        assert!(!close(got, probe(true, -16, 63)));
+        assert!(!close(got, probe(false, -15, 64)));
     }
 }

@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use dataset::prep::photo::PhotoSteps;
 use serde::Serialize;
@@ -22,7 +21,8 @@ use crate::{Error, Result};
 pub struct Trained {
     /// The run's configuration.
     pub config: RunConfig,
-    /// The network (inference mode).
+    /// The network for inference: no autodiff, batch norms folded into their convolutions
+    /// ([`crate::fold::for_inference`]).
     pub net: Net,
 }
 
@@ -77,7 +77,7 @@ impl Trained {
     pub fn load(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
         let config = dir.load_config()?;
-        let net = dir.load_model(&config, &infer_device())?.valid();
+        let net = crate::fold::for_inference(&dir.load_model(&config, &infer_device())?);
         Ok(Trained { config, net })
     }
 

@@ -8,6 +8,7 @@ pub mod domain;
 pub mod error;
 pub mod fast_conv;
 pub mod fast_pool;
+pub mod fold;
 pub mod group;
 pub mod infer;
 pub mod loader;

@@ -272,7 +272,8 @@ pub fn predict_samples(
     loader: LoaderConfig,
 ) -> Result<(Vec<Vec<f64>>, f64)> {
     let device = infer_device();
-    let net = net.valid();
+    // No autodiff graph, batch norms folded (a no-op on a net folded already).
+    let net = crate::fold::for_inference(net);
     let to_metres = ToMetres::new(&config.normalisation, &device);
     let order: Vec<usize> = (0..samples.len()).collect();
     let stream = BatchStream::new(

@@ -1,6 +1,7 @@
 //! `parallax bench train`: training and inference samples/s of the thesis networks (and with
-//! `--all` the default network), batch 20; with `--vs-pytorch PYTHON` side by side with their
-//! PyTorch twin in the same run, the only way this project states a speed ratio.
+//! `--all` the default `stereo` network and `parallax`), batch 20, best of `--rounds` with the
+//! range, and the peak resident memory per network; with `--vs-pytorch PYTHON` side by side with
+//! their PyTorch twin in the same run, the only way this project states a speed ratio.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,14 +9,18 @@ use std::process::Command;
 
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
-use trainer::bench::{LayerParams, TORCH_TWIN_PY, Throughput, data_batch, describe, measure};
+use trainer::bench::{
+    LayerParams, TORCH_TWIN_PY, Throughput, correlation_fingerprint, data_batch, describe,
+    measure, peak_rss_mib, reset_peak_rss,
+};
 use trainer::model::ModelSpec;
 
 /// Arguments of `parallax bench train`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Print JSON: {"thesis-a": {"train_samples_per_s": .., "infer_samples_per_s": ..}, ...}
-    /// (with --vs-pytorch: both sides, the ratios and the CPU, see docs/training.md).
+    /// Print JSON: {"cpu": .., "rounds": .., "peak_rss_mib": .., "nets": {"thesis-a": {"input":
+    /// [..], "parallax_train": {"best": .., "range": [..]}, ..}}} (with --vs-pytorch also the
+    /// PyTorch side and the ratios, see docs/training.md).
     #[arg(long)]
     pub json: bool,
     /// Timed batches per network.
@@ -27,7 +32,8 @@ pub struct Args {
     /// Batch size.
     #[arg(long, default_value_t = 20)]
     pub batch: usize,
-    /// Also measure the default `parallax` network (2×48×64 input).
+    /// Also measure the default network `train` uses (`stereo`, 2×96×128 input) and `parallax`
+    /// (2×48×64).
     #[arg(long)]
     pub all: bool,
     /// Then run the same networks in PyTorch with this Python (it needs torch and numpy:
@@ -43,57 +49,167 @@ pub struct Args {
 /// One benchmarked network: preset, input `[c, h, w]`, outputs.
 type BenchNet = (&'static str, [usize; 3], usize);
 
-/// The networks measured: the thesis's two, and with `all` the default one.
+/// The default network of `train` at the input `train` gives it (see `cmd::train`).
+const DEFAULT_NET: BenchNet = ("stereo", [2, 96, 128], 1);
+
+/// The networks measured: the thesis's two, and with `all` the default one and `parallax`.
 fn bench_nets(all: bool) -> Vec<BenchNet> {
     let mut nets = vec![("thesis-a", [1, 48, 128], 1), ("thesis-b", [3, 48, 128], 3)];
     if all {
+        nets.push(DEFAULT_NET);
         nets.push(("parallax", [2, 48, 64], 1));
     }
     nets
 }
 
-/// Run the benchmark.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    let nets = bench_nets(args.all);
-    if let Some(python) = &args.vs_pytorch {
-        return vs_pytorch(&args, &nets, python);
-    }
-    let mut results: BTreeMap<String, Throughput> = BTreeMap::new();
-    for (name, input, outputs) in nets {
-        let t = measure_ours(&args, name, input, outputs)?;
-        if !args.json {
-            println!(
-                "{name:<9} input {}×{}×{}  batch {}: train {:7.1} samples/s   inference {:7.1} samples/s",
-                input[0],
-                input[1],
-                input[2],
-                args.batch,
-                t.train_samples_per_s,
-                t.infer_samples_per_s
-            );
-        }
-        results.insert(name.to_string(), t);
-    }
-    if args.json {
-        println!("{}", serde_json::to_string(&results)?);
-    }
-    Ok(())
+/// One round of one network on our side: the figures and the peak resident memory while it ran.
+struct Ours {
+    throughput: Throughput,
+    peak_rss_mib: Option<f64>,
 }
 
-fn measure_ours(
-    args: &Args,
-    name: &str,
-    input: [usize; 3],
-    outputs: usize,
-) -> anyhow::Result<Throughput> {
-    Ok(measure(
+/// Measure one network, with its own peak RSS when the kernel lets us restart the peak.
+fn measure_ours(args: &Args, net: BenchNet) -> anyhow::Result<Ours> {
+    let (name, input, outputs) = net;
+    reset_peak_rss();
+    let throughput = measure(
         name,
         input,
         outputs,
         args.batch,
         args.warmup,
         args.iters.max(1),
-    )?)
+    )?;
+    Ok(Ours {
+        throughput,
+        peak_rss_mib: peak_rss_mib(),
+    })
+}
+
+/// Run the benchmark.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let nets = bench_nets(args.all);
+    let twin = match &args.vs_pytorch {
+        Some(python) => Some(TwinRun::prepare(&args, &nets, python)?),
+        None => None,
+    };
+    let result = run_rounds(&args, &nets, twin.as_ref());
+    if let Some(t) = &twin {
+        let _ = std::fs::remove_dir_all(&t.dir);
+    }
+    result
+}
+
+fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow::Result<()> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let peak_resettable = reset_peak_rss();
+    // Rounds: ours, then the twin's, so both sides see the same machine state.
+    let mut ours: BTreeMap<&str, Vec<Ours>> = BTreeMap::new();
+    let mut theirs: BTreeMap<String, Vec<Throughput>> = BTreeMap::new();
+    let mut torch_peak: Option<f64> = None;
+    for round in 0..args.rounds.max(1) {
+        for &net in nets {
+            eprintln!("round {}: parallax {}", round + 1, net.0);
+            ours.entry(net.0)
+                .or_default()
+                .push(measure_ours(args, net)?);
+        }
+        if let Some(t) = twin.filter(|t| !t.twins.is_empty()) {
+            eprintln!("round {}: PyTorch twin", round + 1);
+            let bench: TwinBench = run_twin(&t.python, &t.script, &t.bench_spec, "--bench")?;
+            for (name, v) in bench.nets {
+                theirs.entry(name).or_default().push(v);
+            }
+            torch_peak = max_option(torch_peak, bench.peak_rss_mib);
+        }
+    }
+    let mut rows: Vec<(&str, Row)> = Vec::new();
+    for &(name, input, outputs) in nets {
+        let mine = &ours[name];
+        let figure = |v: &[Throughput], f: fn(&Throughput) -> f64| {
+            Figure::of(&v.iter().map(f).collect::<Vec<_>>())
+        };
+        let train = |t: &Throughput| t.train_samples_per_s;
+        let infer = |t: &Throughput| t.infer_samples_per_s;
+        let mine_t: Vec<Throughput> = mine.iter().map(|o| o.throughput).collect();
+        let (ot, oi) = (figure(&mine_t, train), figure(&mine_t, infer));
+        let (pt, pi) = match theirs.get(name).filter(|v| !v.is_empty()) {
+            Some(v) => (Some(figure(v, train)), Some(figure(v, infer))),
+            None => (None, None),
+        };
+        let params = describe(name, input, outputs)?.iter().map(|l| l.params).sum();
+        rows.push((
+            name,
+            Row {
+                input,
+                params,
+                parallax_train: ot,
+                parallax_infer: oi,
+                peak_rss_mib: mine
+                    .iter()
+                    .fold(None, |m, o| max_option(m, o.peak_rss_mib)),
+                train_ratio: pt.map(|p| ot.best / p.best),
+                infer_ratio: pi.map(|p| oi.best / p.best),
+                pytorch_train: pt,
+                pytorch_infer: pi,
+                mismatch: twin.and_then(|t| t.mismatches.get(name).cloned()),
+            },
+        ));
+    }
+    let cpu = cpu();
+    let process_peak = rows
+        .iter()
+        .fold(None, |m, (_, r)| max_option(m, r.peak_rss_mib));
+    let table = table(
+        &rows,
+        &cpu,
+        twin.map(|t| &t.description),
+        args,
+        Peaks {
+            process: process_peak,
+            per_net: peak_resettable,
+            torch: torch_peak,
+        },
+    );
+    if args.json {
+        eprint!("{table}");
+        let mut json = serde_json::json!({
+            "cpu": cpu, "threads": threads, "batch": args.batch, "warmup": args.warmup,
+            "iters": args.iters.max(1), "rounds": args.rounds.max(1),
+            "peak_rss_mib": process_peak, "peak_rss_per_net": peak_resettable,
+            "nets": rows.iter().map(|(n, r)| (n.to_string(), r)).collect::<BTreeMap<_, _>>(),
+        });
+        if let Some(t) = twin {
+            json["torch_version"] = t.description.torch_version.clone().into();
+            json["torch_threads"] = t.description.threads.into();
+            json["torch_peak_rss_mib"] = torch_peak.into();
+        }
+        println!("{json}");
+    } else {
+        print!("{table}");
+    }
+    if let Some(t) = twin.filter(|t| !t.mismatches.is_empty()) {
+        let list: Vec<String> = t
+            .mismatches
+            .iter()
+            .map(|(n, w)| format!("{n}: {w}"))
+            .collect();
+        anyhow::bail!(
+            "no ratio stated where the twin is not the same network: {}",
+            list.join("; ")
+        );
+    }
+    Ok(())
+}
+
+fn max_option(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.max(y)),
+        (x, None) => x,
+        (None, y) => y,
+    }
 }
 
 /// The CPU: model name and the widest vector instructions its flags announce.
@@ -173,11 +289,17 @@ struct TwinDescription {
 struct TwinNetDescription {
     layers: Vec<LayerParams>,
     data_fingerprint: [f64; 2],
+    /// The twin's [`correlation_fingerprint`] (nets with a correlation layer).
+    #[serde(default)]
+    correlation_fingerprint: Option<f64>,
 }
 
 #[derive(Deserialize)]
 struct TwinBench {
     nets: BTreeMap<String, Throughput>,
+    /// The twin process's peak RSS (`ru_maxrss`), all its nets.
+    #[serde(default)]
+    peak_rss_mib: Option<f64>,
 }
 
 /// Best and range of one figure over the rounds.
@@ -196,18 +318,33 @@ impl Figure {
             range: [lo, hi],
         }
     }
+
+    /// `best (lo–hi)`.
+    fn text(&self) -> String {
+        format!(
+            "{:.1} ({:.1}–{:.1})",
+            self.best, self.range[0], self.range[1]
+        )
+    }
 }
 
-/// One network's side-by-side result.
+/// One network's result.
 #[derive(Debug, Clone, Serialize)]
 struct Row {
+    input: [usize; 3],
     params: usize,
     parallax_train: Figure,
     parallax_infer: Figure,
+    /// Peak RSS while this network ran (the largest over the rounds), MiB.
+    peak_rss_mib: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pytorch_train: Option<Figure>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pytorch_infer: Option<Figure>,
     /// parallax ÷ PyTorch of the best figures (absent when the twin differs).
+    #[serde(skip_serializing_if = "Option::is_none")]
     train_ratio: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     infer_ratio: Option<f64>,
     /// Why there is no ratio.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -252,35 +389,57 @@ fn run_twin<T: for<'de> Deserialize<'de>>(
     })
 }
 
+/// Our side of what the twin is checked against, for one network.
+struct OurDescription {
+    layers: Vec<LayerParams>,
+    data_fingerprint: [f64; 2],
+    correlation_fingerprint: Option<f64>,
+}
+
+impl OurDescription {
+    fn of(name: &str, input: [usize; 3], outputs: usize) -> anyhow::Result<OurDescription> {
+        Ok(OurDescription {
+            layers: describe(name, input, outputs)?,
+            data_fingerprint: fingerprint(name, input, outputs)?,
+            correlation_fingerprint: correlation_fingerprint(&ModelSpec::preset(name)?),
+        })
+    }
+}
+
 /// Why our description and the twin's differ, if they do.
-fn compare_twin(
-    ours: &[LayerParams],
-    theirs: &TwinNetDescription,
-    fingerprint: [f64; 2],
-) -> Option<String> {
-    if ours != theirs.layers.as_slice() {
+fn compare_twin(ours: &OurDescription, theirs: &TwinNetDescription) -> Option<String> {
+    let layers = &ours.layers;
+    if layers != &theirs.layers {
         let sum = |l: &[LayerParams]| l.iter().map(|p| p.params).sum::<usize>();
         return Some(format!(
             "the twin's layers differ from ours ({} parameters in {} layers vs our {} in {}): \
              ours {:?}, the twin's {:?}",
             sum(&theirs.layers),
             theirs.layers.len(),
-            sum(ours),
-            ours.len(),
-            ours,
+            sum(layers),
+            layers.len(),
+            layers,
             theirs.layers
         ));
     }
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
-    if !(close(fingerprint[0], theirs.data_fingerprint[0])
-        && close(fingerprint[1], theirs.data_fingerprint[1]))
+    let close = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.abs().max(b.abs()).max(1.0);
+    let print = ours.data_fingerprint;
+    if !(close(print[0], theirs.data_fingerprint[0], 1e-9)
+        && close(print[1], theirs.data_fingerprint[1], 1e-9))
     {
         return Some(format!(
-            "the twin's data differs from ours (first sample sums {:?} vs our {fingerprint:?})",
+            "the twin's data differs from ours (first sample sums {:?} vs our {print:?})",
             theirs.data_fingerprint
         ));
     }
-    None
+    match (ours.correlation_fingerprint, theirs.correlation_fingerprint) {
+        (None, None) => None,
+        // f32 sums of products on both sides, in different orders.
+        (Some(a), Some(b)) if close(a, b, 1e-4) => None,
+        (a, b) => Some(format!(
+            "the twin's correlation differs from ours (probe {b:?} vs our {a:?})"
+        )),
+    }
 }
 
 /// Sums of the first sample's inputs and targets (what the twin reports as its fingerprint).
@@ -291,176 +450,172 @@ fn fingerprint(name: &str, input: [usize; 3], outputs: usize) -> anyhow::Result<
     Ok([sum(&x), sum(&y)])
 }
 
-fn vs_pytorch(args: &Args, nets: &[BenchNet], python: &Path) -> anyhow::Result<()> {
+/// The PyTorch side of a run: the script and spec files, the twin's description and the nets
+/// whose twin matches ours.
+struct TwinRun {
+    python: PathBuf,
+    dir: PathBuf,
+    script: PathBuf,
+    bench_spec: PathBuf,
+    description: TwinDescription,
+    twins: Vec<BenchNet>,
+    mismatches: BTreeMap<&'static str, String>,
+}
+
+impl TwinRun {
+    /// Write the twin script, have it describe every network and compare with ours.
+    fn prepare(args: &Args, nets: &[BenchNet], python: &Path) -> anyhow::Result<TwinRun> {
+        let threads = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1);
+        let dir = std::env::temp_dir().join(format!("parallax-torch-twin-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let prepared = (|| {
+            let script = dir.join("torch_twin.py");
+            std::fs::write(&script, TORCH_TWIN_PY)
+                .with_context(|| format!("cannot write {}", script.display()))?;
+            let spec_of = |chosen: &[BenchNet], file: &str| -> anyhow::Result<PathBuf> {
+                let spec = TwinSpec {
+                    batch: args.batch,
+                    warmup: args.warmup,
+                    iters: args.iters.max(1),
+                    threads,
+                    nets: chosen
+                        .iter()
+                        .map(|&(name, input, outputs)| {
+                            Ok(TwinNet {
+                                name,
+                                input,
+                                outputs,
+                                model: ModelSpec::preset(name)?,
+                            })
+                        })
+                        .collect::<anyhow::Result<_>>()?,
+                };
+                let path = dir.join(file);
+                std::fs::write(&path, serde_json::to_string(&spec)?)
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+                Ok(path)
+            };
+            // The twin's layers and data against ours: no ratio for a net that differs.
+            let description: TwinDescription =
+                run_twin(python, &script, &spec_of(nets, "describe.json")?, "--describe")?;
+            let mut mismatches = BTreeMap::new();
+            for &(name, input, outputs) in nets {
+                let why = match description.nets.get(name) {
+                    None => Some("the twin did not describe it".to_string()),
+                    Some(theirs) => compare_twin(&OurDescription::of(name, input, outputs)?, theirs),
+                };
+                if let Some(why) = why {
+                    mismatches.insert(name, why);
+                }
+            }
+            let twins: Vec<BenchNet> = nets
+                .iter()
+                .copied()
+                .filter(|(n, _, _)| !mismatches.contains_key(n))
+                .collect();
+            let bench_spec = spec_of(&twins, "bench.json")?;
+            Ok(TwinRun {
+                python: python.to_path_buf(),
+                dir: dir.clone(),
+                script,
+                bench_spec,
+                description,
+                twins,
+                mismatches,
+            })
+        })();
+        if prepared.is_err() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        prepared
+    }
+}
+
+/// Peak resident memory figures for the table's notes.
+struct Peaks {
+    /// Our process, over every network, MiB.
+    process: Option<f64>,
+    /// Whether each network's figure is its own (the peak restarted before it).
+    per_net: bool,
+    /// The twin's process, MiB.
+    torch: Option<f64>,
+}
+
+fn table(
+    rows: &[(&str, Row)],
+    cpu: &Cpu,
+    twin: Option<&TwinDescription>,
+    args: &Args,
+    peaks: Peaks,
+) -> String {
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
-    let dir = std::env::temp_dir().join(format!("parallax-torch-twin-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let result = (|| {
-        let script = dir.join("torch_twin.py");
-        std::fs::write(&script, TORCH_TWIN_PY)
-            .with_context(|| format!("cannot write {}", script.display()))?;
-        let spec_of = |chosen: &[BenchNet]| -> anyhow::Result<PathBuf> {
-            let spec = TwinSpec {
-                batch: args.batch,
-                warmup: args.warmup,
-                iters: args.iters.max(1),
-                threads,
-                nets: chosen
-                    .iter()
-                    .map(|&(name, input, outputs)| {
-                        Ok(TwinNet {
-                            name,
-                            input,
-                            outputs,
-                            model: ModelSpec::preset(name)?,
-                        })
-                    })
-                    .collect::<anyhow::Result<_>>()?,
-            };
-            let path = dir.join("spec.json");
-            std::fs::write(&path, serde_json::to_string(&spec)?)
-                .with_context(|| format!("cannot write {}", path.display()))?;
-            Ok(path)
-        };
-        // 1. The twin's layers and data against ours: no ratio for a net that differs.
-        let description: TwinDescription =
-            run_twin(python, &script, &spec_of(nets)?, "--describe")?;
-        let mut mismatches: BTreeMap<&str, String> = BTreeMap::new();
-        let mut params: BTreeMap<&str, usize> = BTreeMap::new();
-        for &(name, input, outputs) in nets {
-            let ours = describe(name, input, outputs)?;
-            params.insert(name, ours.iter().map(|l| l.params).sum());
-            let why = match description.nets.get(name) {
-                None => Some("the twin did not describe it".to_string()),
-                Some(theirs) => compare_twin(&ours, theirs, fingerprint(name, input, outputs)?),
-            };
-            if let Some(why) = why {
-                mismatches.insert(name, why);
-            }
-        }
-        let twins: Vec<BenchNet> = nets
-            .iter()
-            .copied()
-            .filter(|(n, _, _)| !mismatches.contains_key(n))
-            .collect();
-        let twin_spec = spec_of(&twins)?;
-        // 2. Rounds: ours, then the twin's, so both sides see the same machine state.
-        let mut ours: BTreeMap<&str, Vec<Throughput>> = BTreeMap::new();
-        let mut theirs: BTreeMap<String, Vec<Throughput>> = BTreeMap::new();
-        for round in 0..args.rounds.max(1) {
-            for &(name, input, outputs) in nets {
-                eprintln!("round {}: parallax {name}", round + 1);
-                ours.entry(name)
-                    .or_default()
-                    .push(measure_ours(args, name, input, outputs)?);
-            }
-            if !twins.is_empty() {
-                eprintln!("round {}: PyTorch twin", round + 1);
-                let bench: TwinBench = run_twin(python, &script, &twin_spec, "--bench")?;
-                for (name, t) in bench.nets {
-                    theirs.entry(name).or_default().push(t);
-                }
-            }
-        }
-        let mut rows: BTreeMap<&str, Row> = BTreeMap::new();
-        for &(name, _, _) in nets {
-            let figure = |v: &[Throughput], f: fn(&Throughput) -> f64| {
-                Figure::of(&v.iter().map(f).collect::<Vec<_>>())
-            };
-            let train = |t: &Throughput| t.train_samples_per_s;
-            let infer = |t: &Throughput| t.infer_samples_per_s;
-            let mine = &ours[name];
-            let twin = theirs.get(name).filter(|v| !v.is_empty());
-            let (pt, pi) = match twin {
-                Some(v) => (Some(figure(v, train)), Some(figure(v, infer))),
-                None => (None, None),
-            };
-            let (ot, oi) = (figure(mine, train), figure(mine, infer));
-            rows.insert(
-                name,
-                Row {
-                    params: params[name],
-                    parallax_train: ot,
-                    parallax_infer: oi,
-                    train_ratio: pt.map(|p| ot.best / p.best),
-                    infer_ratio: pi.map(|p| oi.best / p.best),
-                    pytorch_train: pt,
-                    pytorch_infer: pi,
-                    mismatch: mismatches.get(name).cloned(),
-                },
-            );
-        }
-        let cpu = cpu();
-        let table = table(&rows, &cpu, &description, args);
-        if args.json {
-            eprint!("{table}");
-            println!(
-                "{}",
-                serde_json::json!({
-                    "cpu": cpu, "threads": threads, "torch_version": description.torch_version,
-                    "torch_threads": description.threads, "batch": args.batch,
-                    "iters": args.iters.max(1), "rounds": args.rounds.max(1), "nets": rows,
-                })
-            );
-        } else {
-            print!("{table}");
-        }
-        if !mismatches.is_empty() {
-            let list: Vec<String> = mismatches
-                .iter()
-                .map(|(n, w)| format!("{n}: {w}"))
-                .collect();
-            anyhow::bail!(
-                "no ratio stated where the twin is not the same network: {}",
-                list.join("; ")
-            );
-        }
-        Ok(())
-    })();
-    let _ = std::fs::remove_dir_all(&dir);
-    result
-}
-
-fn table(rows: &BTreeMap<&str, Row>, cpu: &Cpu, d: &TwinDescription, args: &Args) -> String {
+    let torch = twin
+        .map(|d| format!(", PyTorch {} {} threads", d.torch_version, d.threads))
+        .unwrap_or_default();
     let mut s = format!(
-        "CPU: {} ({}); parallax {} threads, PyTorch {} {} threads; batch {}, {} timed steps, \
-         best of {} round(s), samples/s\n\n",
+        "CPU: {} ({}); parallax {threads} threads{torch}; batch {}, {} timed steps, best of {} \
+         round(s) (range), samples/s\n\n",
         cpu.model,
         cpu.vector_width,
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1),
-        d.torch_version,
-        d.threads,
         args.batch,
         args.iters.max(1),
         args.rounds.max(1)
     );
-    s += &format!(
-        "{:<9} {:>9} {:>10} {:>10} {:>7} {:>10} {:>10} {:>7}\n",
-        "net", "params", "train", "PyTorch", "ratio", "inference", "PyTorch", "ratio"
-    );
-    let f = |v: Option<f64>, digits: usize| match v {
-        Some(x) => format!("{x:.digits$}"),
+    let w = 20;
+    let ratio = |r: Option<f64>| match r {
+        Some(x) => format!("{x:.2}×"),
         None => "—".into(),
     };
+    let figure = |f: Option<Figure>| f.map(|f| f.text()).unwrap_or_else(|| "—".into());
+    s += &format!("{:<9} {:<9} {:>8} {:>w$}", "net", "input", "params", "train");
+    if twin.is_some() {
+        s += &format!(" {:>w$} {:>6}", "PyTorch", "ratio");
+    }
+    s += &format!(" {:>w$}", "inference");
+    if twin.is_some() {
+        s += &format!(" {:>w$} {:>6}", "PyTorch", "ratio");
+    }
+    s += &format!(" {:>8}\n", "RSS MiB");
     for (name, r) in rows {
+        let [c, h, wd] = r.input;
         s += &format!(
-            "{name:<9} {:>9} {:>10.1} {:>10} {:>7} {:>10.1} {:>10} {:>7}\n",
+            "{name:<9} {:<9} {:>8} {:>w$}",
+            format!("{c}×{h}×{wd}"),
             r.params,
-            r.parallax_train.best,
-            f(r.pytorch_train.map(|p| p.best), 1),
-            f(r.train_ratio, 2).to_string() + if r.train_ratio.is_some() { "×" } else { "" },
-            r.parallax_infer.best,
-            f(r.pytorch_infer.map(|p| p.best), 1),
-            f(r.infer_ratio, 2).to_string() + if r.infer_ratio.is_some() { "×" } else { "" },
+            r.parallax_train.text()
         );
+        if twin.is_some() {
+            s += &format!(" {:>w$} {:>6}", figure(r.pytorch_train), ratio(r.train_ratio));
+        }
+        s += &format!(" {:>w$}", r.parallax_infer.text());
+        if twin.is_some() {
+            s += &format!(" {:>w$} {:>6}", figure(r.pytorch_infer), ratio(r.infer_ratio));
+        }
+        let rss = r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into());
+        s += &format!(" {rss:>8}\n");
         if let Some(m) = &r.mismatch {
             s += &format!("          no ratio: {m}\n");
         }
     }
+    let mib = |m: Option<f64>| m.map(|m| format!("{m:.0} MiB")).unwrap_or("unknown".into());
+    s += &format!(
+        "\npeak RSS of parallax (VmHWM): {}{}",
+        mib(peaks.process),
+        if peaks.per_net {
+            ", per network its own peak (restarted before each)"
+        } else {
+            ", per network the process's peak so far (the peak could not be restarted)"
+        }
+    );
+    if twin.is_some() {
+        s += &format!("; of the PyTorch twin process: {}", mib(peaks.torch));
+    }
+    s += "\n";
     s
 }
 
@@ -487,32 +642,46 @@ mod tests {
 
     #[test]
     fn a_twin_with_other_layers_gets_no_ratio() {
-        let ours = describe("thesis-a", [1, 48, 128], 1).unwrap();
-        let print = fingerprint("thesis-a", [1, 48, 128], 1).unwrap();
-        let same = TwinNetDescription {
-            layers: ours.clone(),
-            data_fingerprint: print,
+        let ours = OurDescription::of("thesis-a", [1, 48, 128], 1).unwrap();
+        let theirs = |layers: Vec<LayerParams>, data_fingerprint, correlation_fingerprint| {
+            TwinNetDescription {
+                layers,
+                data_fingerprint,
+                correlation_fingerprint,
+            }
         };
-        assert!(compare_twin(&ours, &same, print).is_none());
-        let mut layers = ours.clone();
+        let print = ours.data_fingerprint;
+        let same = theirs(ours.layers.clone(), print, None);
+        assert!(compare_twin(&ours, &same).is_none());
+        let mut layers = ours.layers.clone();
         layers[1].params -= 64; // a convolution without bias
-        let other = TwinNetDescription {
-            layers,
-            data_fingerprint: print,
-        };
-        let why = compare_twin(&ours, &other, print).unwrap();
+        let why = compare_twin(&ours, &theirs(layers, print, None)).unwrap();
         assert!(
             why.contains("76609 parameters in 3 layers vs our 76673 in 3"),
             "{why}"
         );
-        let shifted = TwinNetDescription {
-            layers: ours.clone(),
-            data_fingerprint: [print[0] + 1.0, print[1]],
+        let shifted = theirs(ours.layers.clone(), [print[0] + 1.0, print[1]], None);
+        assert!(compare_twin(&ours, &shifted).unwrap().contains("data differs"));
+    }
+
+    #[test]
+    fn the_default_network_is_measured_with_its_correlation_checked() {
+        // --all measures what `train` trains by default, at the input `train` gives it.
+        let nets = bench_nets(true);
+        assert!(nets.contains(&DEFAULT_NET));
+        assert_eq!(DEFAULT_NET.0, crate::cmd::train::DEFAULT_MODEL);
+        assert!(!bench_nets(false).contains(&DEFAULT_NET));
+        let (name, input, outputs) = DEFAULT_NET;
+        let ours = OurDescription::of(name, input, outputs).unwrap();
+        let corr = ours.correlation_fingerprint.unwrap();
+        let t = |c: Option<f64>| TwinNetDescription {
+            layers: ours.layers.clone(),
+            data_fingerprint: ours.data_fingerprint,
+            correlation_fingerprint: c,
         };
-        assert!(
-            compare_twin(&ours, &shifted, print)
-                .unwrap()
-                .contains("data differs")
-        );
+        assert!(compare_twin(&ours, &t(Some(corr * (1.0 + 1e-6)))).is_none());
+        let why = compare_twin(&ours, &t(Some(corr * 1.01))).unwrap();
+        assert!(why.contains("correlation differs"), "{why}");
+        assert!(compare_twin(&ours, &t(None)).is_some());
     }
 }
