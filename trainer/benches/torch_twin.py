@@ -16,8 +16,8 @@ stacked along the batch, view 1's samples first, so a tower's batch norm normali
 views together, and the tower's output goes back to channels, view 1 first. `correlation` is
 parallax's horizontal correlation: for a shift d in min..max, a = ceil(d/2), b = floor(d/2),
 out[n, d - min, y, x] = (1/C) sum_c L[n, c, y, x + a] * R[n, c, y, x - b], zero outside the map
-(L = view 1's C channels, R = view 2's), written as a PyTorch user would (one product and channel
-sum per shift). `--describe` also reports the correlation of a fixed probe input, which parallax
+(L = view 1's C channels, R = view 2's), computed the fast way PyTorch allows (one batched
+matrix product of the two views' rows and a gather, see Correlation). `--describe` also reports the correlation of a fixed probe input, which parallax
 compares with its own op, so the shift convention is checked, not assumed.
 
 The data: value(seed, i) = murmur3 finaliser of (i * 0x9E3779B1 + seed * 0x632BE5AB) mod 2**32,
@@ -96,23 +96,44 @@ def stereo_modules(torch):
             return torch.cat([y[:n], y[n:]], 1)
 
     class Correlation(nn.Module):
+        """One batched matrix product per image row gives every pair of columns,
+        m[x1, x2] = sum_c L[c, x1] R[c, x2]; the output gathers m[x + a, x - b] (zero where a
+        column is outside the map). The fast way in PyTorch: the literal formula, a loop of one
+        product and channel sum per shift, took ~25x as long for this layer's forward and
+        backward (stereo preset, batch 20, measured on a loaded 2-core machine), its backward
+        allocating two full-size gradients per shift."""
+
         def __init__(self, min_shift, max_shift):
             super().__init__()
             self.min_shift, self.max_shift = min_shift, max_shift
+            self.cached = None  # (width, index, mask)
 
-        def forward(self, x):
-            c, w = x.shape[1] // 2, x.shape[3]
-            pad = max(abs(self.min_shift), abs(self.max_shift)) // 2 + 1
-            padded = torch.nn.functional.pad(x, (pad, pad))
-            left, right = padded[:, :c], padded[:, c:]
-            maps = []
-            for d in range(self.min_shift, self.max_shift + 1):
+        def gather(self, w, device):
+            if self.cached is None or self.cached[0] != w:
+                d = np.arange(self.min_shift, self.max_shift + 1)[:, None]
                 b = d // 2  # floor
                 a = d - b  # ceil
-                l = left[..., pad + a : pad + a + w]
-                r = right[..., pad - b : pad - b + w]
-                maps.append((l * r).sum(1, keepdim=True))
-            return torch.cat(maps, 1) / c
+                x = np.arange(w)[None, :]
+                x1, x2 = x + a, x - b
+                valid = (x1 >= 0) & (x1 < w) & (x2 >= 0) & (x2 < w)
+                index = np.where(valid, x1 * w + x2, 0).reshape(-1)
+                self.cached = (
+                    w,
+                    torch.from_numpy(index.astype(np.int64)),
+                    torch.from_numpy(valid.reshape(-1).astype(np.float32)),
+                )
+            return self.cached[1].to(device), self.cached[2].to(device)
+
+        def forward(self, x):
+            n, c2, h, w = x.shape
+            c = c2 // 2
+            shifts = self.max_shift - self.min_shift + 1
+            left = x[:, :c].permute(0, 2, 3, 1).reshape(n * h, w, c)
+            right = x[:, c:].permute(0, 2, 1, 3).reshape(n * h, c, w)
+            pairs = torch.bmm(left, right).reshape(n * h, w * w)
+            index, mask = self.gather(w, x.device)
+            out = pairs.index_select(1, index) * mask
+            return out.reshape(n, h, shifts, w).permute(0, 2, 1, 3) / c
 
     return Siamese, Correlation
 

@@ -22,7 +22,7 @@ pub struct Throughput {
     /// Forward + backward + SGD step.
     pub train_samples_per_s: f64,
     /// Forward only: no autodiff, batch norm folded into the convolutions
-    /// ([`crate::fold::for_inference`]).
+    /// ([`crate::fold::for_inference`]) unless measured without.
     pub infer_samples_per_s: f64,
 }
 
@@ -192,7 +192,9 @@ pub fn reset_peak_rss() -> bool {
 
 /// Measure a preset on the deterministic data of `[c, h, w]` with `outputs` targets ([`data_batch`],
 /// [`DATA_BATCHES`] batches cycled): `warmup` untimed then `iters` timed batches of `batch`.
-/// Image decoding is not included.
+/// Image decoding is not included. Inference runs without autodiff, with the batch norms
+/// folded into their convolutions unless `fold` is false (burn's eval-mode batch norm, for an
+/// A/B of the fold).
 pub fn measure(
     preset: &str,
     input: [usize; 3],
@@ -200,6 +202,7 @@ pub fn measure(
     batch: usize,
     warmup: usize,
     iters: usize,
+    fold: bool,
 ) -> Result<Throughput> {
     let spec = ModelSpec::preset(preset)?;
     let device = train_device();
@@ -245,7 +248,11 @@ pub fn measure(
     let train = (iters * batch) as f64 / t.elapsed().as_secs_f64();
 
     let plain = infer_device();
-    let valid = crate::fold::for_inference(&net);
+    let valid = if fold {
+        crate::fold::for_inference(&net)
+    } else {
+        net.valid()
+    };
     let inputs = tensors(&plain);
     for i in 0..warmup {
         let _ = valid
@@ -371,7 +378,11 @@ mod tests {
                 .sum::<f64>()
         };
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * a.abs().max(b.abs());
-        assert!(close(got, probe(false, -16, 63)), "{got} vs {}", probe(false, -16, 63));
+        assert!(
+            close(got, probe(false, -16, 63)),
+            "{got} vs {}",
+            probe(false, -16, 63)
+        );
         assert!(!close(got, probe(true, -16, 63)));
         assert!(!close(got, probe(false, -15, 64)));
     }

@@ -171,7 +171,10 @@ mod tests {
                     unreachable!()
                 };
                 let var = values(b.norm.as_ref().unwrap().running_var.value());
-                assert!(var.iter().any(|v| (v - 1.0).abs() > 1e-3), "{preset}: {var:?}");
+                assert!(
+                    var.iter().any(|v| (v - 1.0).abs() > 1e-3),
+                    "{preset}: {var:?}"
+                );
             }
             for seed in [11, 12] {
                 let x = random_input(seed, 3, input);
@@ -255,8 +258,14 @@ mod tests {
             b.norm.as_mut().unwrap().epsilon = 1e-12;
             let without_beta = values(no_beta.feature_maps(x.clone()));
             let without_eps = values(no_eps.feature_maps(x));
-            assert!(relative_difference(&without_beta, &want) > 1e-2, "bias {bias}");
-            assert!(relative_difference(&without_eps, &want) > 1e-2, "bias {bias}");
+            assert!(
+                relative_difference(&without_beta, &want) > 1e-2,
+                "bias {bias}"
+            );
+            assert!(
+                relative_difference(&without_eps, &want) > 1e-2,
+                "bias {bias}"
+            );
         }
     }
 

@@ -10,8 +10,8 @@ use std::process::Command;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use trainer::bench::{
-    LayerParams, TORCH_TWIN_PY, Throughput, correlation_fingerprint, data_batch, describe,
-    measure, peak_rss_mib, reset_peak_rss,
+    LayerParams, TORCH_TWIN_PY, Throughput, correlation_fingerprint, data_batch, describe, measure,
+    peak_rss_mib, reset_peak_rss,
 };
 use trainer::model::ModelSpec;
 
@@ -44,6 +44,10 @@ pub struct Args {
     /// Rounds (parallax then PyTorch in each): the best and the range of each figure are kept.
     #[arg(long, default_value_t = 1)]
     pub rounds: usize,
+    /// Time inference with burn's eval-mode batch norm instead of folding it into the
+    /// convolutions (the A/B of the fold; `eval` and `predict` always fold).
+    #[arg(long)]
+    pub no_fold: bool,
 }
 
 /// One benchmarked network: preset, input `[c, h, w]`, outputs.
@@ -79,6 +83,7 @@ fn measure_ours(args: &Args, net: BenchNet) -> anyhow::Result<Ours> {
         args.batch,
         args.warmup,
         args.iters.max(1),
+        !args.no_fold,
     )?;
     Ok(Ours {
         throughput,
@@ -139,7 +144,10 @@ fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow:
             Some(v) => (Some(figure(v, train)), Some(figure(v, infer))),
             None => (None, None),
         };
-        let params = describe(name, input, outputs)?.iter().map(|l| l.params).sum();
+        let params = describe(name, input, outputs)?
+            .iter()
+            .map(|l| l.params)
+            .sum();
         rows.push((
             name,
             Row {
@@ -147,9 +155,9 @@ fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow:
                 params,
                 parallax_train: ot,
                 parallax_infer: oi,
-                peak_rss_mib: mine
-                    .iter()
-                    .fold(None, |m, o| max_option(m, o.peak_rss_mib)),
+                // The smallest over the rounds: after the first round the allocator keeps
+                // memory of the networks measured before, which a restarted peak still counts.
+                peak_rss_mib: mine.iter().filter_map(|o| o.peak_rss_mib).reduce(f64::min),
                 train_ratio: pt.map(|p| ot.best / p.best),
                 infer_ratio: pi.map(|p| oi.best / p.best),
                 pytorch_train: pt,
@@ -159,9 +167,10 @@ fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow:
         ));
     }
     let cpu = cpu();
-    let process_peak = rows
-        .iter()
-        .fold(None, |m, (_, r)| max_option(m, r.peak_rss_mib));
+    let process_peak = ours
+        .values()
+        .flatten()
+        .fold(None, |m, o| max_option(m, o.peak_rss_mib));
     let table = table(
         &rows,
         &cpu,
@@ -178,6 +187,7 @@ fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow:
         let mut json = serde_json::json!({
             "cpu": cpu, "threads": threads, "batch": args.batch, "warmup": args.warmup,
             "iters": args.iters.max(1), "rounds": args.rounds.max(1),
+            "batch_norm_folded": !args.no_fold,
             "peak_rss_mib": process_peak, "peak_rss_per_net": peak_resettable,
             "nets": rows.iter().map(|(n, r)| (n.to_string(), r)).collect::<BTreeMap<_, _>>(),
         });
@@ -335,7 +345,8 @@ struct Row {
     params: usize,
     parallax_train: Figure,
     parallax_infer: Figure,
-    /// Peak RSS while this network ran (the largest over the rounds), MiB.
+    /// Peak RSS while this network ran (the smallest over the rounds), MiB; it includes memory
+    /// the allocator kept from the networks measured before it.
     peak_rss_mib: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pytorch_train: Option<Figure>,
@@ -499,13 +510,19 @@ impl TwinRun {
                 Ok(path)
             };
             // The twin's layers and data against ours: no ratio for a net that differs.
-            let description: TwinDescription =
-                run_twin(python, &script, &spec_of(nets, "describe.json")?, "--describe")?;
+            let description: TwinDescription = run_twin(
+                python,
+                &script,
+                &spec_of(nets, "describe.json")?,
+                "--describe",
+            )?;
             let mut mismatches = BTreeMap::new();
             for &(name, input, outputs) in nets {
                 let why = match description.nets.get(name) {
                     None => Some("the twin did not describe it".to_string()),
-                    Some(theirs) => compare_twin(&OurDescription::of(name, input, outputs)?, theirs),
+                    Some(theirs) => {
+                        compare_twin(&OurDescription::of(name, input, outputs)?, theirs)
+                    }
                 };
                 if let Some(why) = why {
                     mismatches.insert(name, why);
@@ -559,12 +576,17 @@ fn table(
         .unwrap_or_default();
     let mut s = format!(
         "CPU: {} ({}); parallax {threads} threads{torch}; batch {}, {} timed steps, best of {} \
-         round(s) (range), samples/s\n\n",
+         round(s) (range), samples/s{}\n\n",
         cpu.model,
         cpu.vector_width,
         args.batch,
         args.iters.max(1),
-        args.rounds.max(1)
+        args.rounds.max(1),
+        if args.no_fold {
+            "; inference with batch norm not folded (--no-fold)"
+        } else {
+            ""
+        }
     );
     let w = 20;
     let ratio = |r: Option<f64>| match r {
@@ -572,7 +594,10 @@ fn table(
         None => "—".into(),
     };
     let figure = |f: Option<Figure>| f.map(|f| f.text()).unwrap_or_else(|| "—".into());
-    s += &format!("{:<9} {:<9} {:>8} {:>w$}", "net", "input", "params", "train");
+    s += &format!(
+        "{:<9} {:<9} {:>8} {:>w$}",
+        "net", "input", "params", "train"
+    );
     if twin.is_some() {
         s += &format!(" {:>w$} {:>6}", "PyTorch", "ratio");
     }
@@ -590,13 +615,24 @@ fn table(
             r.parallax_train.text()
         );
         if twin.is_some() {
-            s += &format!(" {:>w$} {:>6}", figure(r.pytorch_train), ratio(r.train_ratio));
+            s += &format!(
+                " {:>w$} {:>6}",
+                figure(r.pytorch_train),
+                ratio(r.train_ratio)
+            );
         }
         s += &format!(" {:>w$}", r.parallax_infer.text());
         if twin.is_some() {
-            s += &format!(" {:>w$} {:>6}", figure(r.pytorch_infer), ratio(r.infer_ratio));
+            s += &format!(
+                " {:>w$} {:>6}",
+                figure(r.pytorch_infer),
+                ratio(r.infer_ratio)
+            );
         }
-        let rss = r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into());
+        let rss = r
+            .peak_rss_mib
+            .map(|m| format!("{m:.0}"))
+            .unwrap_or("—".into());
         s += &format!(" {rss:>8}\n");
         if let Some(m) = &r.mismatch {
             s += &format!("          no ratio: {m}\n");
@@ -607,7 +643,8 @@ fn table(
         "\npeak RSS of parallax (VmHWM): {}{}",
         mib(peaks.process),
         if peaks.per_net {
-            ", per network its own peak (restarted before each)"
+            ", per network the peak while it ran (restarted before it; the smallest over the \
+             rounds; includes memory kept from networks measured before it)"
         } else {
             ", per network the process's peak so far (the peak could not be restarted)"
         }
@@ -661,7 +698,11 @@ mod tests {
             "{why}"
         );
         let shifted = theirs(ours.layers.clone(), [print[0] + 1.0, print[1]], None);
-        assert!(compare_twin(&ours, &shifted).unwrap().contains("data differs"));
+        assert!(
+            compare_twin(&ours, &shifted)
+                .unwrap()
+                .contains("data differs")
+        );
     }
 
     #[test]
