@@ -138,6 +138,26 @@ def stereo_modules(torch):
     return Siamese, Correlation
 
 
+def expected_shift_module(torch):
+    """parallax's `expected_shift`: the correlation's S channels with one channel appended,
+    sum_s softmax(k * x)_s * s / (S - 1), k one learned scalar starting at 10."""
+    nn = torch.nn
+
+    class ExpectedShift(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.sharpness = nn.Parameter(torch.tensor([10.0]))
+
+        def forward(self, x):
+            s = x.shape[1]
+            weights = torch.softmax(x * self.sharpness, dim=1)
+            positions = torch.arange(s, dtype=x.dtype, device=x.device) / max(s - 1, 1)
+            expected = (weights * positions.view(1, s, 1, 1)).sum(1, keepdim=True)
+            return torch.cat([x, expected], 1)
+
+    return ExpectedShift
+
+
 def correlation_shifts(layers):
     """(min, max) of the first correlation layer, or None."""
     for layer in layers:
@@ -245,6 +265,9 @@ def build_layers(torch, name, layers, shape):
             lo = -hi if lo is None else lo
             mods.append(Correlation(lo, hi))
             c = hi - lo + 1
+        elif kind == "expected_shift":
+            mods.append(expected_shift_module(torch)())
+            c += 1
         else:
             raise SystemExit(f"torch_twin: {name}: no twin for layer type {kind!r}")
     return mods, flat, (c, h, w)
@@ -261,6 +284,8 @@ def describe(torch, net):
                 shape = list(m.weight.shape)
                 count = sum(p.numel() for p in m.parameters(recurse=False))
                 layers.append({"kind": kind, "params": count, "weight_shape": shape})
+        if type(m).__name__ == "ExpectedShift":
+            layers.append({"kind": "expected_shift", "params": 1, "weight_shape": [1]})
     x, y = net_batch(net, 0, 1)
     return {
         "params": sum(l["params"] for l in layers),

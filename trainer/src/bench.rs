@@ -127,6 +127,11 @@ fn map_layer_params(layers: &[MapLayer], out: &mut Vec<LayerParams>) {
                 }
             }
             MapLayer::Siamese(t) => map_layer_params(&t.layers, out),
+            MapLayer::ExpectedShift(e) => out.push(LayerParams {
+                kind: "expected_shift".into(),
+                params: e.sharpness.val().dims()[0],
+                weight_shape: e.sharpness.val().dims().to_vec(),
+            }),
             _ => {}
         }
     }
@@ -331,19 +336,21 @@ mod tests {
         assert_eq!(kinds.iter().filter(|k| **k == "batch_norm").count(), 6);
         assert_eq!(p.last().unwrap().weight_shape, vec![1, 128]);
         // stereo on 2×96×128: the tower (1→16, 16→32, 3×3, batch norm) counted once though
-        // both views use it, correlation (no parameters) to 80 shifts at 48×64, 1×1 80→32,
-        // three 3×3 convs to 64 (batch norm each), pooled to 64×3×4, dense 768→128, output.
+        // both views use it, correlation (no parameters) to 80 shifts at 48×64, the expected
+        // shift (one sharpness) making 81 channels, 1×1 81→32, three 3×3 convs to 64 (batch
+        // norm each), pooled to 64×3×4, dense 768→128, output.
         let st = describe("stereo", [2, 96, 128], 1).unwrap();
         let conv = |i: usize, o: usize, k: usize| i * o * k * k + o;
         let convs = conv(1, 16, 3)
             + conv(16, 32, 3)
-            + conv(80, 32, 1)
+            + conv(81, 32, 1)
             + conv(32, 64, 3)
             + 2 * conv(64, 64, 3);
         let norms = 2 * (16 + 32 + 32 + 3 * 64);
-        assert_eq!(count(&st), convs + norms + (768 * 128 + 128) + 129);
+        assert_eq!(count(&st), convs + norms + 1 + (768 * 128 + 128) + 129);
         assert_eq!(st[0].weight_shape, vec![16, 1, 3, 3]);
-        assert_eq!(st[4].weight_shape, vec![32, 80, 1, 1]);
+        assert_eq!(st[4].kind, "expected_shift");
+        assert_eq!(st[5].weight_shape, vec![32, 81, 1, 1]);
     }
 
     #[test]
