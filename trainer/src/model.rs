@@ -675,12 +675,17 @@ impl MapLayer {
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         match self {
             MapLayer::Conv(b) => {
-                let y = crate::fast_conv::conv2d(&b.conv, x);
+                // A ReLU is fused into the op before it (the batch norm, else the convolution).
+                let relu = b.activation == Activation::Relu;
                 let y = match &b.norm {
-                    Some(n) => n.forward(y),
-                    None => y,
+                    Some(n) => {
+                        let y = crate::fast_conv::conv2d(&b.conv, x);
+                        crate::fast_norm::batch_norm(n, y, relu)
+                    }
+                    None if relu => crate::fast_conv::conv2d_relu(&b.conv, x),
+                    None => crate::fast_conv::conv2d(&b.conv, x),
                 };
-                b.activation.apply(y)
+                if relu { y } else { b.activation.apply(y) }
             }
             MapLayer::MaxPool(p) => crate::fast_pool::max_pool2d(p, x),
             MapLayer::AvgPool(p) => p.forward(x),

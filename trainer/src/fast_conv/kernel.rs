@@ -6,6 +6,7 @@
 //! does not depend on the number of threads or on which thread took which sample.
 
 use crate::batch_parallel::for_each_sample;
+use crate::simd::{Simd, multiversion};
 
 /// Sizes of one convolution (stride 1, dilation 1, one group).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,8 +63,10 @@ pub struct ConvGrads {
     pub bias: Vec<f32>,
 }
 
-/// `y = conv(x, weight) + bias`, `batch × cout × oh × ow`.
-pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape) -> Vec<f32> {
+/// `y = conv(x, weight) + bias`, `batch × cout × oh × ow`; `max(y, 0)` when `relu` (applied to
+/// each sample's block while it is still in cache, instead of a separate pass over the batch).
+pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: bool) -> Vec<f32> {
+    let simd = Simd::detect();
     let (k, hw) = (s.k(), s.out_hw());
     let mut y = vec![0.0f32; s.batch * s.cout * hw];
     for_each_sample(
@@ -89,15 +92,52 @@ pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape) -> Vec<f3
                     (col.as_ptr(), hw as isize, 1),
                 );
             }
+            if relu {
+                relu_in_place(simd, yb);
+            }
         },
     );
     y
 }
 
+#[inline(always)]
+fn relu_in_place_body(v: &mut [f32]) {
+    for x in v.iter_mut() {
+        // NaN becomes 0 (and then gets no gradient: the backward masks on `y > 0`).
+        *x = if *x > 0.0 { *x } else { 0.0 };
+    }
+}
+
+multiversion! {
+    fn relu_in_place(v: &mut [f32]) = relu_in_place_body;
+}
+
+/// `out = dy` where `y > 0`, else 0: the output gradient through the fused ReLU.
+#[inline(always)]
+fn relu_mask_body(dy: &[f32], y: &[f32], out: &mut [f32]) {
+    for ((o, &g), &v) in out.iter_mut().zip(dy).zip(y) {
+        *o = if v > 0.0 { g } else { 0.0 };
+    }
+}
+
+multiversion! {
+    fn relu_mask(dy: &[f32], y: &[f32], out: &mut [f32]) = relu_mask_body;
+}
+
 /// Gradients of [`forward`] given the output gradient `dy`; the input gradient only when
-/// `need_x` (not for the network's input image).
-pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bool) -> ConvGrads {
+/// `need_x` (not for the network's input image). With `relu_out` (the forward's output when it
+/// applied the ReLU) the gradient is first masked to where that output is positive.
+pub fn backward(
+    x: &[f32],
+    weight: &[f32],
+    dy: &[f32],
+    s: &ConvShape,
+    need_x: bool,
+    relu_out: Option<&[f32]>,
+) -> ConvGrads {
+    let simd = Simd::detect();
     let (k, hw) = (s.k(), s.out_hw());
+    let masked_len = if relu_out.is_some() { s.cout * hw } else { 0 };
     let wlen = s.cout * k;
     let mut dw_parts = vec![0.0f32; s.batch * wlen];
     let mut db_parts = vec![0.0f32; s.batch * s.cout];
@@ -111,10 +151,19 @@ pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bo
         if need_x {
             outs.push((dx.as_mut_slice(), dx_len));
         }
-        for_each_sample(&mut outs, k * hw + s.in_len(), |b, outs, scratch| {
-            let dyb = &dy[b * s.cout * hw..(b + 1) * s.cout * hw];
+        let scratch_len = k * hw + s.in_len() + masked_len;
+        for_each_sample(&mut outs, scratch_len, |b, outs, scratch| {
+            let (col, rest_scratch) = scratch.split_at_mut(k * hw);
+            let (xcl, masked) = rest_scratch.split_at_mut(s.in_len());
+            let block = b * s.cout * hw..(b + 1) * s.cout * hw;
+            let dyb: &[f32] = match relu_out {
+                Some(y) => {
+                    relu_mask(simd, &dy[block.clone()], &y[block], masked);
+                    masked
+                }
+                None => &dy[block],
+            };
             let (dwb, rest) = outs.split_first_mut().unwrap_or_else(|| unreachable!());
-            let (col, xcl) = scratch.split_at_mut(k * hw);
             // The weight gradient sums over output positions, so it wants the patches as rows
             // (`hw × k`, contiguous along k): with the `k × hw` im2col layout gemm had to gather
             // the big operand while packing, and this product took ~3× the forward's time.
@@ -135,7 +184,9 @@ pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bo
                 );
             }
             for (d, row) in rest[0].iter_mut().zip(dyb.chunks_exact(hw)) {
-                *d = lane_sum(row);
+                // A fixed 16-lane order that vectorises (a sequential sum is one long
+                // dependency chain — ~3 % of a step in the profile).
+                *d = crate::simd::lane_sum(row);
             }
             if let Some(dxb) = rest.get_mut(1) {
                 // dcol[k, hw] = Wᵀ[k, cout] · dy_b[cout, hw], then scatter-add into dx_b.
@@ -152,7 +203,7 @@ pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bo
                         (dyb.as_ptr(), hw as isize, 1),
                     );
                 }
-                col2im_add(col, s, dxb);
+                col2im_add(simd, col, s, dxb);
             }
         });
     }
@@ -161,21 +212,6 @@ pub fn backward(x: &[f32], weight: &[f32], dy: &[f32], s: &ConvShape, need_x: bo
         weight: kernel_major(&sum_parts(&dw_parts, wlen), s),
         bias: sum_parts(&db_parts, s.cout),
     }
-}
-
-/// Sum of `v` in a fixed order that vectorises: 16 interleaved partial sums, then those in
-/// order (a plain sequential sum is one long dependency chain — ~3 % of a step in the profile).
-fn lane_sum(v: &[f32]) -> f32 {
-    const LANES: usize = 16;
-    let mut acc = [0.0f32; LANES];
-    let chunks = v.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for (a, x) in acc.iter_mut().zip(c) {
-            *a += x;
-        }
-    }
-    acc.iter().sum::<f32>() + tail.iter().sum::<f32>()
 }
 
 /// Sum `parts` (consecutive blocks of `len`) block by block, in order.
@@ -265,8 +301,13 @@ fn im2col(x: &[f32], s: &ConvShape, col: &mut [f32]) {
     }
 }
 
-/// The inverse scatter of [`im2col`]: `dx[c, iy, ix] += col[(c,ky,kx), (oy,ox)]`.
-fn col2im_add(col: &[f32], s: &ConvShape, dx: &mut [f32]) {
+multiversion! {
+    /// The inverse scatter of [`im2col`]: `dx[c, iy, ix] += col[(c,ky,kx), (oy,ox)]`.
+    fn col2im_add(col: &[f32], s: &ConvShape, dx: &mut [f32]) = col2im_add_body;
+}
+
+#[inline(always)]
+fn col2im_add_body(col: &[f32], s: &ConvShape, dx: &mut [f32]) {
     let (oh, ow) = (s.oh(), s.ow());
     let mut rows = col.chunks_exact(oh * ow);
     for c in 0..s.cin {

@@ -34,7 +34,7 @@ use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
-use burn::backend::ops::ModuleOps;
+use burn::backend::ops::{ActivationOps, ModuleOps};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, DispatchDevice, Flex, backend_extension};
 use burn::nn::PaddingConfig2d;
@@ -55,23 +55,48 @@ pub trait Im2colConv: Backend {
         pad_h: usize,
         pad_w: usize,
     ) -> FloatTensor<Self>;
+
+    /// [`Im2colConv::conv2d_im2col`] followed by a ReLU, in the same pass (the backward masks
+    /// the output gradient where the output is zero).
+    fn conv2d_im2col_relu(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad_h: usize,
+        pad_w: usize,
+    ) -> FloatTensor<Self>;
 }
 
 /// `layer.forward(x)`, through the im2col path when it applies, else burn's own forward.
 pub fn conv2d(layer: &Conv2d, x: Tensor<4>) -> Tensor<4> {
-    let Some([pad_h, pad_w]) = fast_path_padding(layer, &x) else {
-        return layer.forward(x);
+    conv2d_maybe_relu(layer, x, false)
+}
+
+/// `relu(layer.forward(x))`, the ReLU fused into the im2col path when that applies.
+pub fn conv2d_relu(layer: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    conv2d_maybe_relu(layer, x, true)
+}
+
+fn conv2d_maybe_relu(layer: &Conv2d, x: Tensor<4>, relu: bool) -> Tensor<4> {
+    let fast = fast_path_padding(layer, &x).zip(layer.bias.as_ref());
+    let Some(([pad_h, pad_w], bias)) = fast else {
+        let y = layer.forward(x);
+        return if relu {
+            burn::tensor::activation::relu(y)
+        } else {
+            y
+        };
     };
-    let Some(bias) = &layer.bias else {
-        return layer.forward(x);
-    };
-    let out = <Dispatch as Im2colConv>::conv2d_im2col(
+    let args = (
         x.into_dispatch(),
         layer.weight.val().into_dispatch(),
         bias.val().into_dispatch(),
-        pad_h,
-        pad_w,
     );
+    let out = if relu {
+        <Dispatch as Im2colConv>::conv2d_im2col_relu(args.0, args.1, args.2, pad_h, pad_w)
+    } else {
+        <Dispatch as Im2colConv>::conv2d_im2col(args.0, args.1, args.2, pad_h, pad_w)
+    };
     Tensor::from_dispatch(out)
 }
 
@@ -127,22 +152,45 @@ impl Im2colConv for Flex {
         pad_h: usize,
         pad_w: usize,
     ) -> FlexTensor {
-        let s = conv_shape(x.layout().shape(), weight.layout().shape(), pad_h, pad_w);
-        let (xc, wc, bc) = (
-            x.to_contiguous(),
-            weight.to_contiguous(),
-            bias.to_contiguous(),
-        );
-        match (
-            xc.as_slice::<f32>(),
-            wc.as_slice::<f32>(),
-            bc.as_slice::<f32>(),
-        ) {
-            (Some(xs), Some(ws), Some(bs)) => flex_tensor(
-                kernel::forward(xs, ws, bs, &s),
-                vec![s.batch, s.cout, s.oh(), s.ow()],
-            ),
-            _ => Flex::conv2d(x, weight, Some(bias), options(pad_h, pad_w)),
+        flex_forward(x, weight, bias, [pad_h, pad_w], false)
+    }
+
+    fn conv2d_im2col_relu(
+        x: FlexTensor,
+        weight: FlexTensor,
+        bias: FlexTensor,
+        pad_h: usize,
+        pad_w: usize,
+    ) -> FlexTensor {
+        flex_forward(x, weight, bias, [pad_h, pad_w], true)
+    }
+}
+
+fn flex_forward(
+    x: FlexTensor,
+    weight: FlexTensor,
+    bias: FlexTensor,
+    [pad_h, pad_w]: [usize; 2],
+    relu: bool,
+) -> FlexTensor {
+    let s = conv_shape(x.layout().shape(), weight.layout().shape(), pad_h, pad_w);
+    let (xc, wc, bc) = (
+        x.to_contiguous(),
+        weight.to_contiguous(),
+        bias.to_contiguous(),
+    );
+    match (
+        xc.as_slice::<f32>(),
+        wc.as_slice::<f32>(),
+        bc.as_slice::<f32>(),
+    ) {
+        (Some(xs), Some(ws), Some(bs)) => flex_tensor(
+            kernel::forward(xs, ws, bs, &s, relu),
+            vec![s.batch, s.cout, s.oh(), s.ow()],
+        ),
+        _ => {
+            let y = Flex::conv2d(x, weight, Some(bias), options(pad_h, pad_w));
+            if relu { Flex::relu(y) } else { y }
         }
     }
 }
@@ -154,6 +202,8 @@ struct ConvState {
     weight: FlexTensor,
     bias: FlexTensor,
     pad: [usize; 2],
+    /// The output, when the forward applied the ReLU (its gradient is masked where it is 0).
+    relu_out: Option<FlexTensor>,
 }
 
 #[derive(Debug)]
@@ -170,8 +220,11 @@ impl Backward<Flex, 3> for Im2colConvBackward {
             weight,
             bias,
             pad: [pad_h, pad_w],
+            relu_out,
         } = ops.state;
         let s = conv_shape(x.layout().shape(), weight.layout().shape(), pad_h, pad_w);
+        let relu_out = relu_out.map(|y| y.to_contiguous());
+        let relu_values = relu_out.as_ref().and_then(|y| y.as_slice::<f32>());
         let (xc, wc, dyc) = (
             x.to_contiguous(),
             weight.to_contiguous(),
@@ -182,8 +235,8 @@ impl Backward<Flex, 3> for Im2colConvBackward {
             wc.as_slice::<f32>(),
             dyc.as_slice::<f32>(),
         ) {
-            (Some(xs), Some(ws), Some(dys)) => {
-                let g = kernel::backward(xs, ws, dys, &s, node_x.is_some());
+            (Some(xs), Some(ws), Some(dys)) if relu_out.is_none() || relu_values.is_some() => {
+                let g = kernel::backward(xs, ws, dys, &s, node_x.is_some(), relu_values);
                 (
                     g.x.map(|v| flex_tensor(v, vec![s.batch, s.cin, s.h, s.w])),
                     flex_tensor(g.weight, vec![s.cout, s.cin, s.kh, s.kw]),
@@ -193,6 +246,10 @@ impl Backward<Flex, 3> for Im2colConvBackward {
             // Not f32 (the fast path is only taken for f32): burn's default backward.
             _ => {
                 let o = options(pad_h, pad_w);
+                let dy = match &relu_out {
+                    Some(y) => Flex::relu_backward(y.clone(), dy),
+                    None => dy,
+                };
                 (
                     node_x.as_ref().map(|_| {
                         Flex::conv2d_x_backward(x.clone(), weight.clone(), dy.clone(), o.clone())
@@ -222,35 +279,61 @@ impl<C: CheckpointStrategy> Im2colConv for Autodiff<Flex, C> {
         pad_h: usize,
         pad_w: usize,
     ) -> FloatTensor<Self> {
-        match Im2colConvBackward
-            .prepare::<C>([x.node(), weight.node(), bias.node()])
-            .compute_bound()
-            .stateful()
-        {
-            OpsKind::Tracked(prep) => {
-                let state = ConvState {
-                    x: x.primitive().clone(),
-                    weight: weight.primitive().clone(),
-                    bias: bias.primitive().clone(),
-                    pad: [pad_h, pad_w],
-                };
-                let y = Flex::conv2d_im2col(
-                    x.into_primitive(),
-                    weight.into_primitive(),
-                    bias.into_primitive(),
-                    pad_h,
-                    pad_w,
-                );
-                prep.finish(state, y)
-            }
-            OpsKind::UnTracked(prep) => prep.finish(Flex::conv2d_im2col(
+        autodiff_forward::<C>(x, weight, bias, [pad_h, pad_w], false)
+    }
+
+    fn conv2d_im2col_relu(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        pad_h: usize,
+        pad_w: usize,
+    ) -> FloatTensor<Self> {
+        autodiff_forward::<C>(x, weight, bias, [pad_h, pad_w], true)
+    }
+}
+
+fn autodiff_forward<C: CheckpointStrategy>(
+    x: FloatTensor<Autodiff<Flex, C>>,
+    weight: FloatTensor<Autodiff<Flex, C>>,
+    bias: FloatTensor<Autodiff<Flex, C>>,
+    [pad_h, pad_w]: [usize; 2],
+    relu: bool,
+) -> FloatTensor<Autodiff<Flex, C>> {
+    match Im2colConvBackward
+        .prepare::<C>([x.node(), weight.node(), bias.node()])
+        .compute_bound()
+        .stateful()
+    {
+        OpsKind::Tracked(prep) => {
+            let (xp, wp, bp) = (
+                x.primitive().clone(),
+                weight.primitive().clone(),
+                bias.primitive().clone(),
+            );
+            let y = flex_forward(
                 x.into_primitive(),
                 weight.into_primitive(),
                 bias.into_primitive(),
-                pad_h,
-                pad_w,
-            )),
+                [pad_h, pad_w],
+                relu,
+            );
+            let state = ConvState {
+                x: xp,
+                weight: wp,
+                bias: bp,
+                pad: [pad_h, pad_w],
+                relu_out: relu.then(|| y.clone()),
+            };
+            prep.finish(state, y)
         }
+        OpsKind::UnTracked(prep) => prep.finish(flex_forward(
+            x.into_primitive(),
+            weight.into_primitive(),
+            bias.into_primitive(),
+            [pad_h, pad_w],
+            relu,
+        )),
     }
 }
 
@@ -273,8 +356,10 @@ mod tests {
         diff / scale
     }
 
-    /// Output and all three gradients of the im2col path against burn's own `Conv2d`.
+    /// Output and all three gradients of the im2col path against burn's own `Conv2d`, with
+    /// the fused ReLU against burn's `Conv2d` + `relu` when `relu`.
     fn compare(
+        relu: bool,
         batch: usize,
         cin: usize,
         cout: usize,
@@ -302,10 +387,11 @@ mod tests {
 
         let run = |fast: bool| {
             let xg = x.clone().require_grad();
-            let y = if fast {
-                conv2d(&layer, xg.clone())
-            } else {
-                layer.forward(xg.clone())
+            let y = match (fast, relu) {
+                (true, false) => conv2d(&layer, xg.clone()),
+                (true, true) => conv2d_relu(&layer, xg.clone()),
+                (false, false) => layer.forward(xg.clone()),
+                (false, true) => burn::tensor::activation::relu(layer.forward(xg.clone())),
             };
             let grads = (y.clone() * r.clone()).sum().backward();
             (
@@ -324,28 +410,35 @@ mod tests {
             ("weight grad", rel_err(dw1, dw0)),
             ("bias grad", rel_err(db1, db0)),
         ] {
-            assert!(e < 1e-4, "{what}: relative error {e}");
+            assert!(e < 1e-4, "relu {relu}: {what}: relative error {e}");
         }
     }
 
     #[test]
     fn matches_burn_conv2d_same_padding() {
-        compare(3, 2, 4, [7, 9], [5, 5], [2, 2]);
+        compare(false, 3, 2, 4, [7, 9], [5, 5], [2, 2]);
     }
 
     #[test]
     fn matches_burn_conv2d_valid_and_single_channel() {
-        compare(5, 1, 3, [6, 8], [3, 3], [0, 0]);
+        compare(false, 5, 1, 3, [6, 8], [3, 3], [0, 0]);
     }
 
     #[test]
     fn matches_burn_conv2d_rectangular_kernel() {
-        compare(2, 3, 2, [5, 11], [3, 5], [1, 2]);
+        compare(false, 2, 3, 2, [5, 11], [3, 5], [1, 2]);
     }
 
     #[test]
     fn matches_burn_conv2d_thesis_layer() {
-        compare(2, 32, 64, [24, 64], [5, 5], [2, 2]);
+        compare(false, 2, 32, 64, [24, 64], [5, 5], [2, 2]);
+    }
+
+    #[test]
+    fn fused_relu_matches_burn_conv2d_and_relu() {
+        compare(true, 3, 2, 4, [7, 9], [5, 5], [2, 2]);
+        compare(true, 5, 1, 3, [6, 8], [3, 3], [0, 0]);
+        compare(true, 2, 32, 64, [24, 64], [5, 5], [2, 2]);
     }
 
     #[test]
