@@ -45,6 +45,7 @@ pub(crate) fn for_each_sample<F>(outs: &mut [(&mut [f32], usize)], scratch_len: 
 where
     F: Fn(usize, &mut [&mut [f32]], &mut [f32]) + Sync,
 {
+    crate::alloc_tuning::keep_large_blocks();
     let batch = outs
         .first()
         .map(|(buf, len)| buf.len() / (*len).max(1))

@@ -29,6 +29,7 @@ use burn::nn::pool::MaxPool2d;
 use burn::tensor::{DType, FloatDType, IntDType, Tensor, TensorData};
 
 use crate::batch_parallel::for_each_sample;
+use crate::simd::{Simd, multiversion};
 
 /// Backend operation: max pool with a square `size × size` window and stride `size`.
 #[backend_extension(Flex, Autodiff)]
@@ -91,7 +92,7 @@ impl PoolShape {
 
 /// Window-local index (row-major, `0..k²`) and value of the maximum of the `k × k` window at
 /// `(oy, ox)` of `plane`, burn's rule.
-#[inline]
+#[inline(always)]
 fn window_argmax(plane: &[f32], s: &PoolShape, oy: usize, ox: usize) -> (usize, f32) {
     let base = oy * s.k * s.w + ox * s.k;
     let mut best = (0, plane[base]);
@@ -107,7 +108,7 @@ fn window_argmax(plane: &[f32], s: &PoolShape, oy: usize, ox: usize) -> (usize, 
 }
 
 /// [`window_argmax`] for the common 2×2 window (`a`: top pair, `b`: bottom pair), unrolled.
-#[inline]
+#[inline(always)]
 fn argmax2x2(a: &[f32], b: &[f32]) -> (usize, f32) {
     let v = [a[0], a[1], b[0], b[1]];
     let mut best = (0, v[0]);
@@ -130,34 +131,47 @@ fn forward(x: &[f32], s: &PoolShape, want_index: bool) -> (Vec<f32>, Vec<f32>) {
     if want_index {
         outs.push((index.as_mut_slice(), out_len));
     }
+    let simd = Simd::detect();
     for_each_sample(&mut outs, 0, |b, outs, _| {
         let xb = &x[b * in_len..(b + 1) * in_len];
         let (yb, rest) = outs.split_first_mut().unwrap_or_else(|| unreachable!());
-        let mut ib = rest.first_mut().map(|i| i.chunks_exact_mut(ow));
-        for (plane, out) in xb.chunks_exact(s.h * s.w).zip(yb.chunks_exact_mut(oh * ow)) {
-            for (oy, out_row) in out.chunks_exact_mut(ow).enumerate() {
-                let idx_row = ib.as_mut().and_then(|rows| rows.next());
-                if s.k == 2 {
-                    let w = 2 * ow;
-                    let r0 = &plane[2 * oy * s.w..2 * oy * s.w + w];
-                    let r1 = &plane[(2 * oy + 1) * s.w..(2 * oy + 1) * s.w + w];
-                    let maxima = r0
-                        .chunks_exact(2)
-                        .zip(r1.chunks_exact(2))
-                        .map(|(a, b)| argmax2x2(a, b));
-                    write_row(out_row, idx_row, maxima);
-                } else {
-                    let maxima = (0..ow).map(|ox| window_argmax(plane, s, oy, ox));
-                    write_row(out_row, idx_row, maxima);
-                }
-            }
-        }
+        let ib = rest.first_mut().map(|i| &mut **i);
+        forward_sample(simd, xb, s, yb, ib);
     });
     (y, index)
 }
 
+multiversion! {
+    fn forward_sample(xb: &[f32], s: &PoolShape, yb: &mut [f32], index: Option<&mut [f32]>) = forward_sample_body;
+}
+
+/// One sample's maxima (and their window-local indices when `index` is given).
+#[inline(always)]
+fn forward_sample_body(xb: &[f32], s: &PoolShape, yb: &mut [f32], index: Option<&mut [f32]>) {
+    let (oh, ow) = (s.oh(), s.ow());
+    let mut ib = index.map(|i| i.chunks_exact_mut(ow));
+    for (plane, out) in xb.chunks_exact(s.h * s.w).zip(yb.chunks_exact_mut(oh * ow)) {
+        for (oy, out_row) in out.chunks_exact_mut(ow).enumerate() {
+            let idx_row = ib.as_mut().and_then(|rows| rows.next());
+            if s.k == 2 {
+                let w = 2 * ow;
+                let r0 = &plane[2 * oy * s.w..2 * oy * s.w + w];
+                let r1 = &plane[(2 * oy + 1) * s.w..(2 * oy + 1) * s.w + w];
+                let maxima = r0
+                    .chunks_exact(2)
+                    .zip(r1.chunks_exact(2))
+                    .map(|(a, b)| argmax2x2(a, b));
+                write_row(out_row, idx_row, maxima);
+            } else {
+                let maxima = (0..ow).map(|ox| window_argmax(plane, s, oy, ox));
+                write_row(out_row, idx_row, maxima);
+            }
+        }
+    }
+}
+
 /// Store one output row of maxima (and their indices when asked for).
-#[inline]
+#[inline(always)]
 fn write_row(
     out: &mut [f32],
     index: Option<&mut [f32]>,
@@ -183,42 +197,54 @@ fn backward(index: &[f32], dy: &[f32], s: &PoolShape) -> Vec<f32> {
     let (oh, ow) = (s.oh(), s.ow());
     let (in_len, out_len) = (s.c * s.h * s.w, s.c * oh * ow);
     let mut dx = vec![0.0f32; s.batch * in_len];
+    let simd = Simd::detect();
     for_each_sample(&mut [(dx.as_mut_slice(), in_len)], 0, |b, outs, _| {
         let ib = &index[b * out_len..(b + 1) * out_len];
         let dyb = &dy[b * out_len..(b + 1) * out_len];
-        for ((dplane, g), idx) in outs[0]
-            .chunks_exact_mut(s.h * s.w)
-            .zip(dyb.chunks_exact(oh * ow))
-            .zip(ib.chunks_exact(oh * ow))
-        {
-            for (oy, (g_row, i_row)) in g.chunks_exact(ow).zip(idx.chunks_exact(ow)).enumerate() {
-                let rows = &mut dplane[oy * s.k * s.w..(oy + 1) * s.k * s.w];
-                if s.k == 2 {
-                    let (d0, d1) = rows.split_at_mut(s.w);
-                    for ((((&gv, &j), da), db), _) in g_row
-                        .iter()
-                        .zip(i_row)
-                        .zip(d0.chunks_exact_mut(2))
-                        .zip(d1.chunks_exact_mut(2))
-                        .zip(0..ow)
-                    {
-                        // Every element of the window is written: the maximum gets the gradient.
-                        let pick = |w: f32| if j == w { gv } else { 0.0 };
-                        da[0] = pick(0.0);
-                        da[1] = pick(1.0);
-                        db[0] = pick(2.0);
-                        db[1] = pick(3.0);
-                    }
-                    continue;
-                }
-                for (ox, (&gv, &j)) in g_row.iter().zip(i_row).enumerate() {
-                    let j = j as usize;
-                    rows[(j / s.k) * s.w + ox * s.k + j % s.k] = gv;
-                }
-            }
-        }
+        backward_sample(simd, ib, dyb, s, &mut *outs[0]);
     });
     dx
+}
+
+multiversion! {
+    fn backward_sample(ib: &[f32], dyb: &[f32], s: &PoolShape, dxb: &mut [f32]) = backward_sample_body;
+}
+
+/// One sample's input gradient: each window's maximum gets the output gradient.
+#[inline(always)]
+fn backward_sample_body(ib: &[f32], dyb: &[f32], s: &PoolShape, dxb: &mut [f32]) {
+    let (oh, ow) = (s.oh(), s.ow());
+    for ((dplane, g), idx) in dxb
+        .chunks_exact_mut(s.h * s.w)
+        .zip(dyb.chunks_exact(oh * ow))
+        .zip(ib.chunks_exact(oh * ow))
+    {
+        for (oy, (g_row, i_row)) in g.chunks_exact(ow).zip(idx.chunks_exact(ow)).enumerate() {
+            let rows = &mut dplane[oy * s.k * s.w..(oy + 1) * s.k * s.w];
+            if s.k == 2 {
+                let (d0, d1) = rows.split_at_mut(s.w);
+                for ((((&gv, &j), da), db), _) in g_row
+                    .iter()
+                    .zip(i_row)
+                    .zip(d0.chunks_exact_mut(2))
+                    .zip(d1.chunks_exact_mut(2))
+                    .zip(0..ow)
+                {
+                    // Every element of the window is written: the maximum gets the gradient.
+                    let pick = |w: f32| if j == w { gv } else { 0.0 };
+                    da[0] = pick(0.0);
+                    da[1] = pick(1.0);
+                    db[0] = pick(2.0);
+                    db[1] = pick(3.0);
+                }
+                continue;
+            }
+            for (ox, (&gv, &j)) in g_row.iter().zip(i_row).enumerate() {
+                let j = j as usize;
+                rows[(j / s.k) * s.w + ox * s.k + j % s.k] = gv;
+            }
+        }
+    }
 }
 
 fn flex_tensor(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
@@ -385,6 +411,37 @@ mod tests {
     fn matches_burn_max_pool_with_ties_and_odd_sizes() {
         compare([2, 3, 9, 7], 2, true);
         compare([2, 2, 10, 11], 3, true);
+    }
+
+    /// Every vector path gives the scalar path's bits, forward (maxima and indices) and
+    /// backward, for the unrolled 2×2 window and the general one.
+    #[test]
+    fn every_vector_path_matches_the_scalar_one() {
+        for k in [2, 3] {
+            let s = PoolShape {
+                batch: 1,
+                c: 2,
+                h: 7,
+                w: 9,
+                k,
+            };
+            let x: Vec<f32> = (0..s.c * s.h * s.w)
+                .map(|i| ((i * 37 % 23) as f32 - 11.0) / 4.0)
+                .collect();
+            let out_len = s.c * s.oh() * s.ow();
+            let dy: Vec<f32> = (0..out_len).map(|i| i as f32 + 0.5).collect();
+            let run = |simd: Simd| {
+                let (mut y, mut idx) = (vec![0.0f32; out_len], vec![0.0f32; out_len]);
+                forward_sample(simd, &x, &s, &mut y, Some(&mut idx));
+                let mut dx = vec![0.0f32; x.len()];
+                backward_sample(simd, &idx, &dy, &s, &mut dx);
+                (y, idx, dx)
+            };
+            let want = run(*Simd::available().last().unwrap());
+            for simd in Simd::available() {
+                assert_eq!(run(simd), want, "{} k {k}", simd.name());
+            }
+        }
     }
 
     #[test]

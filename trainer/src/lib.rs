@@ -2,6 +2,7 @@
 //! backend, trained from parallax datasets with a streaming loader, checkpoints that resume
 //! bit-identically, evaluation in metres and single-pair prediction.
 
+mod alloc_tuning;
 mod batch_parallel;
 pub mod bench;
 pub mod domain;

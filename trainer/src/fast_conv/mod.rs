@@ -385,24 +385,35 @@ mod tests {
             &device,
         );
 
-        let run = |fast: bool| {
+        // With the ReLU, burn's reference gets the output gradient masked where the fused
+        // output is positive: an output within rounding of 0 may fall on either side in the two
+        // computations and would then differ by a whole gradient term.
+        let run = |fast: bool, mask: Option<Tensor<4>>| {
             let xg = x.clone().require_grad();
-            let y = match (fast, relu) {
-                (true, false) => conv2d(&layer, xg.clone()),
-                (true, true) => conv2d_relu(&layer, xg.clone()),
-                (false, false) => layer.forward(xg.clone()),
-                (false, true) => burn::tensor::activation::relu(layer.forward(xg.clone())),
+            let (y, upstream) = match (fast, relu) {
+                (true, false) => (conv2d(&layer, xg.clone()), r.clone()),
+                (true, true) => (conv2d_relu(&layer, xg.clone()), r.clone()),
+                (false, _) => (
+                    layer.forward(xg.clone()),
+                    mask.map_or(r.clone(), |m| r.clone() * m),
+                ),
             };
-            let grads = (y.clone() * r.clone()).sum().backward();
+            let grads = (y.clone() * upstream).sum().backward();
+            let shown = if relu && !fast {
+                burn::tensor::activation::relu(y)
+            } else {
+                y
+            };
             (
-                y.inner(),
+                shown.inner(),
                 xg.grad(&grads).unwrap(),
                 layer.weight.grad(&grads).unwrap(),
                 layer.bias.as_ref().unwrap().grad(&grads).unwrap(),
             )
         };
-        let (y0, dx0, dw0, db0) = run(false);
-        let (y1, dx1, dw1, db1) = run(true);
+        let (y1, dx1, dw1, db1) = run(true, None);
+        let mask = relu.then(|| Tensor::from_inner(y1.clone()).greater_elem(0.0).float());
+        let (y0, dx0, dw0, db0) = run(false, mask);
         assert_eq!(y1.dims(), [batch, cout, oh, ow]);
         for (what, e) in [
             ("output", rel_err(y1, y0)),

@@ -131,7 +131,8 @@ multiversion! {
 }
 
 /// `(Σ g, Σ g · x̂)` of one plane in a fixed 16-lane order, `g` the output gradient masked by the
-/// ReLU and `x̂ = (x − mean)/σ`.
+/// ReLU and `x̂ = (x − mean)/σ`. Written over fixed 16-value blocks so it vectorises for sure
+/// (an iterator version with a tuple-returning closure did not: 7 % of a step).
 #[inline(always)]
 fn plane_grad_sums(
     xp: &[f32],
@@ -145,31 +146,32 @@ fn plane_grad_sums(
     const LANES: usize = 16;
     let mut s1 = [0.0f32; LANES];
     let mut s2 = [0.0f32; LANES];
-    let n = xp.len().min(gp.len());
-    let full = n / LANES * LANES;
-    let term = |v: f32, g: f32| {
-        let g = if relu && !(v * sc + sh > 0.0) { 0.0 } else { g };
-        (g, g * ((v - m) * is))
-    };
-    for (cx, cg) in xp[..full]
-        .chunks_exact(LANES)
-        .zip(gp[..full].chunks_exact(LANES))
-    {
-        for (((a, b), &v), &g) in s1.iter_mut().zip(s2.iter_mut()).zip(cx).zip(cg) {
-            let (t1, t2) = term(v, g);
-            *a += t1;
-            *b += t2;
+    let (xc, gc) = (xp.chunks_exact(LANES), gp.chunks_exact(LANES));
+    let (xt, gt) = (xc.remainder(), gc.remainder());
+    for (cx, cg) in xc.zip(gc) {
+        let (Some(cx), Some(cg)) = (cx.first_chunk::<LANES>(), cg.first_chunk::<LANES>()) else {
+            continue;
+        };
+        for i in 0..LANES {
+            let v = cx[i];
+            let g = if relu && !(v * sc + sh > 0.0) {
+                0.0
+            } else {
+                cg[i]
+            };
+            s1[i] += g;
+            s2[i] += g * ((v - m) * is);
         }
     }
     let (mut t1, mut t2) = (0.0f32, 0.0f32);
-    for (a, b) in s1.iter().zip(&s2) {
-        t1 += a;
-        t2 += b;
+    for i in 0..LANES {
+        t1 += s1[i];
+        t2 += s2[i];
     }
-    for (&v, &g) in xp[full..n].iter().zip(&gp[full..n]) {
-        let (a, b) = term(v, g);
-        t1 += a;
-        t2 += b;
+    for (&v, &g) in xt.iter().zip(gt) {
+        let g = if relu && !(v * sc + sh > 0.0) { 0.0 } else { g };
+        t1 += g;
+        t2 += g * ((v - m) * is);
     }
     (t1, t2)
 }

@@ -332,37 +332,48 @@ mod tests {
             })
             .collect();
         let r = Tensor::<4>::random(dims, Distribution::Normal(0.0, 1.0), &device);
-        let run = |fast: bool| {
+        // `masks[i]`: where the fused op's output of step i is positive. burn's reference gets
+        // the output gradient masked there (what its ReLU would do with the same decisions): an
+        // element whose normalised value lies within rounding of 0 may fall on either side in
+        // the two computations, and would then differ by a whole gradient term.
+        let run = |fast: bool, masks: &[Tensor<4>]| {
             let n = layer(&gamma, &beta, c, &device);
             let mut last = None;
-            for x in &inputs {
+            let mut outputs = Vec::new();
+            for (i, x) in inputs.iter().enumerate() {
                 let xg = x.clone().detach().require_grad();
-                let y = if fast {
-                    batch_norm(&n, xg.clone(), relu)
+                let (y, upstream) = if fast {
+                    (batch_norm(&n, xg.clone(), relu), r.clone())
                 } else {
                     let y = n.forward(xg.clone());
-                    if relu { activation::relu(y) } else { y }
+                    match masks.get(i) {
+                        Some(m) if relu => (y, r.clone() * m.clone()),
+                        _ => (y, r.clone()),
+                    }
                 };
-                let grads = (y.clone() * r.clone()).sum().backward();
+                outputs.push(y.clone().detach().greater_elem(0.0).float());
+                let grads = (y.clone() * upstream).sum().backward();
+                let shown = if relu && !fast {
+                    activation::relu(y)
+                } else {
+                    y
+                };
                 last = Some((
-                    values(y.inner()),
+                    values(shown.inner()),
                     values(xg.grad(&grads).unwrap()),
                     values(n.gamma.grad(&grads).unwrap()),
                     values(n.beta.grad(&grads).unwrap()),
                 ));
             }
             let (y, dx, dg, db) = last.unwrap();
-            (
-                y,
-                dx,
-                dg,
-                db,
+            let stats = (
                 values(n.running_mean.value_sync()),
                 values(n.running_var.value_sync()),
-            )
+            );
+            ((y, dx, dg, db, stats.0, stats.1), outputs)
         };
-        let burn = run(false);
-        let ours = run(true);
+        let (ours, masks) = run(true, &[]);
+        let (burn, _) = run(false, &masks);
         for (what, a, b) in [
             ("output", &ours.0, &burn.0),
             ("input grad", &ours.1, &burn.1),

@@ -42,20 +42,51 @@ impl CorrShape {
     }
 }
 
-/// For shift `d`: the view-1 offset `a = ⌈d/2⌉`, the view-2 offset `b = ⌊d/2⌋` and the range of
-/// output columns `x` for which both `x + a` and `x − b` are inside `0..w`.
-pub(crate) fn offsets(d: i64, w: usize) -> (i64, i64, std::ops::Range<usize>) {
-    let b = d.div_euclid(2);
-    let a = d - b;
-    let w = w as i64;
-    let lo = 0.max(-a).max(b);
-    let hi = w.min(w - a).min(w + b);
-    let range = if hi > lo {
-        lo as usize..hi as usize
-    } else {
-        0..0
-    };
-    (a, b, range)
+/// Columns summed together in registers by the forward pass: four 16-float vectors (AVX-512;
+/// eight with AVX2), so four independent sums hide the latency of the additions (with one
+/// 16-column block the pass waited on a single chain of additions).
+const BLOCK: usize = 64;
+
+/// Columns summed together by the backward pass, which keeps two sums per column (`dL`, `dR`).
+const BACK_BLOCK: usize = 32;
+
+impl CorrShape {
+    /// Zero columns on each side of a padded row: every shift's offsets (`a`, `b` and `d`
+    /// itself, at most `max(|min|, |max|)`) stay inside it.
+    fn pad(&self) -> usize {
+        self.min_shift
+            .unsigned_abs()
+            .max(self.max_shift.unsigned_abs()) as usize
+            + 1
+    }
+    /// Output columns computed per row: a whole number of blocks (of both passes' sizes).
+    fn block_w(&self) -> usize {
+        self.w.div_ceil(BLOCK) * BLOCK
+    }
+    /// Length of one padded row.
+    fn padded_w(&self) -> usize {
+        self.block_w() + 2 * self.pad()
+    }
+}
+
+/// Copy row `y` of each of the `rows.len() / pw` planes of `src` (`plane` = h·w apart) into
+/// `rows`, each padded with zeros to `pw` columns, `pad` of them on the left.
+#[inline(always)]
+fn pad_rows(
+    src: &[f32],
+    plane: usize,
+    y: usize,
+    w: usize,
+    pad: usize,
+    pw: usize,
+    rows: &mut [f32],
+) {
+    for (c, row) in rows.chunks_exact_mut(pw).enumerate() {
+        let start = c * plane + y * w;
+        row[..pad].fill(0.0);
+        row[pad..pad + w].copy_from_slice(&src[start..start + w]);
+        row[pad + w..].fill(0.0);
+    }
 }
 
 /// `out[k, y, x] = (1/C) Σ_c L[c, y, x + a] · R[c, y, x − b]` for every sample, zero where a
@@ -63,67 +94,60 @@ pub(crate) fn offsets(d: i64, w: usize) -> (i64, i64, std::ops::Range<usize>) {
 pub(crate) fn forward(x: &[f32], s: &CorrShape) -> Vec<f32> {
     let simd = Simd::detect();
     let mut out = vec![0.0f32; s.batch * s.output_len()];
-    for_each_sample(&mut [(&mut out, s.output_len())], 0, |n, blocks, _| {
-        let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
-        let (left, right) = input.split_at(s.view_len());
-        forward_sample(simd, left, right, s, &mut *blocks[0]);
-    });
+    let scratch = 2 * s.channels * s.padded_w();
+    for_each_sample(
+        &mut [(&mut out, s.output_len())],
+        scratch,
+        |n, blocks, scratch| {
+            let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
+            let (left, right) = input.split_at(s.view_len());
+            forward_sample(simd, left, right, s, &mut *blocks[0], scratch);
+        },
+    );
     out
 }
 
 multiversion! {
-    fn forward_sample(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [f32]) = forward_sample_body;
+    fn forward_sample(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [f32], scratch: &mut [f32]) = forward_sample_body;
 }
 
-/// Columns summed together in registers by [`forward_sample_body`].
-const BLOCK: usize = 16;
-
-/// One sample's correlation, row by row: for a row `y` the two views' rows of every channel
-/// (2·C·w values) and the output rows of every shift stay in the L1/L2 cache, and for each
-/// block of 16 columns the channel sum is accumulated in registers (before, each shift swept the
-/// whole sample's input again).
+/// One sample's correlation, row by row. Row `y` of every channel of both views is first copied
+/// into zero-padded rows (`scratch`), so every shift reads whole blocks, the terms
+/// outside the map being products with a zero: no per-shift edge loops (they were the slow part:
+/// a scalar tail of up to 15 columns per shift and channel). Each 64-column block's channel
+/// sums are accumulated in registers, in channel order.
 #[inline(always)]
-fn forward_sample_body(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [f32]) {
+fn forward_sample_body(
+    left: &[f32],
+    right: &[f32],
+    s: &CorrShape,
+    o: &mut [f32],
+    scratch: &mut [f32],
+) {
     let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
+    let (pad, pw) = (s.pad(), s.padded_w());
+    let (lp, rest) = scratch.split_at_mut(s.channels * pw);
+    let rp = &mut rest[..s.channels * pw];
     for y in 0..s.h {
+        pad_rows(left, hw, y, w, pad, pw, lp);
+        pad_rows(right, hw, y, w, pad, pw, rp);
         for (k, d) in (s.min_shift..=s.max_shift).enumerate() {
-            let (a, b, cols) = offsets(d, w);
-            let len = cols.len();
-            if len == 0 {
-                continue;
-            }
-            let (la, rb) = (
-                y * w + (cols.start as i64 + a) as usize,
-                y * w + (cols.start as i64 - b) as usize,
-            );
-            let dst = &mut o[k * hw + y * w + cols.start..k * hw + y * w + cols.end];
-            let mut x0 = 0;
-            while x0 + BLOCK <= len {
+            let b = d.div_euclid(2);
+            let a = d - b;
+            let (lo, ro) = ((pad as i64 + a) as usize, (pad as i64 - b) as usize);
+            let dst = &mut o[k * hw + y * w..k * hw + (y + 1) * w];
+            for x0 in (0..w).step_by(BLOCK) {
                 let mut acc = [0.0f32; BLOCK];
-                for c in 0..s.channels {
-                    let l = &left[c * hw + la + x0..c * hw + la + x0 + BLOCK];
-                    let r = &right[c * hw + rb + x0..c * hw + rb + x0 + BLOCK];
+                for (lrow, rrow) in lp.chunks_exact(pw).zip(rp.chunks_exact(pw)) {
+                    let l = &lrow[lo + x0..lo + x0 + BLOCK];
+                    let r = &rrow[ro + x0..ro + x0 + BLOCK];
                     for ((acc, l), r) in acc.iter_mut().zip(l).zip(r) {
                         *acc += l * r;
                     }
                 }
-                for (d, acc) in dst[x0..x0 + BLOCK].iter_mut().zip(acc) {
+                let n = BLOCK.min(w - x0);
+                for (d, acc) in dst[x0..x0 + n].iter_mut().zip(acc) {
                     *d = acc * scale;
-                }
-                x0 += BLOCK;
-            }
-            if x0 < len {
-                let tail = &mut dst[x0..];
-                tail.fill(0.0);
-                for c in 0..s.channels {
-                    let l = &left[c * hw + la + x0..c * hw + la + len];
-                    let r = &right[c * hw + rb + x0..c * hw + rb + len];
-                    for ((t, l), r) in tail.iter_mut().zip(l).zip(r) {
-                        *t += l * r;
-                    }
-                }
-                for t in tail.iter_mut() {
-                    *t *= scale;
                 }
             }
         }
@@ -134,23 +158,34 @@ fn forward_sample_body(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [f32]
 pub(crate) fn backward(x: &[f32], dy: &[f32], s: &CorrShape) -> Vec<f32> {
     let simd = Simd::detect();
     let mut dx = vec![0.0f32; s.batch * s.input_len()];
-    for_each_sample(&mut [(&mut dx, s.input_len())], 0, |n, blocks, _| {
-        let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
-        let (left, right) = input.split_at(s.view_len());
-        let g = &dy[n * s.output_len()..(n + 1) * s.output_len()];
-        let (dleft, dright) = blocks[0].split_at_mut(s.view_len());
-        backward_sample(simd, left, right, g, s, dleft, dright);
-    });
+    let scratch = (2 * s.channels + s.shifts()) * s.padded_w();
+    for_each_sample(
+        &mut [(&mut dx, s.input_len())],
+        scratch,
+        |n, blocks, scratch| {
+            let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
+            let (left, right) = input.split_at(s.view_len());
+            let g = &dy[n * s.output_len()..(n + 1) * s.output_len()];
+            let (dleft, dright) = blocks[0].split_at_mut(s.view_len());
+            backward_sample(simd, left, right, g, s, dleft, dright, scratch);
+        },
+    );
     dx
 }
 
 multiversion! {
-    fn backward_sample(left: &[f32], right: &[f32], g: &[f32], s: &CorrShape, dleft: &mut [f32], dright: &mut [f32]) = backward_sample_body;
+    fn backward_sample(left: &[f32], right: &[f32], g: &[f32], s: &CorrShape, dleft: &mut [f32], dright: &mut [f32], scratch: &mut [f32]) = backward_sample_body;
 }
 
-/// One sample's input gradient, row by row and channel by channel: the gradient rows of every
-/// shift at row `y` stay in cache while each channel's two gradient rows (zero on entry)
-/// collect their terms from all shifts; the `1/C` is applied once at the end of each row.
+/// One sample's input gradient, row by row, gathered rather than scattered: with `x' = x + a`,
+/// `dL[c, y, x'] = (1/C) Σ_d g[d, y, x' − a] · R[c, y, x' − d]` and with `x'' = x − b`,
+/// `dR[c, y, x''] = (1/C) Σ_d g[d, y, x'' + b] · L[c, y, x'' + d]`. Row `y` of the gradient of
+/// every shift and of both views' channels is copied into zero-padded rows first, so each
+/// 32-column block of `dL` / `dR` sums over the shifts in registers, in shift order, and is
+/// written once.
+// The two views, their gradients, the output gradient and the scratch: a struct would only
+// rename them.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn backward_sample_body(
     left: &[f32],
@@ -159,34 +194,60 @@ fn backward_sample_body(
     s: &CorrShape,
     dleft: &mut [f32],
     dright: &mut [f32],
+    scratch: &mut [f32],
 ) {
     let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
+    let (pad, pw) = (s.pad(), s.padded_w());
+    let (lp, rest) = scratch.split_at_mut(s.channels * pw);
+    let (rp, rest) = rest.split_at_mut(s.channels * pw);
+    let gp = &mut rest[..s.shifts() * pw];
+    // Per shift: where its gradient row is read for dL and for dR, and where R and L are.
+    let offsets: Vec<(usize, usize, usize, usize)> = (s.min_shift..=s.max_shift)
+        .map(|d| {
+            let b = d.div_euclid(2);
+            let a = d - b;
+            let p = pad as i64;
+            (
+                (p - a) as usize,
+                (p - d) as usize,
+                (p + b) as usize,
+                (p + d) as usize,
+            )
+        })
+        .collect();
     for y in 0..s.h {
+        pad_rows(left, hw, y, w, pad, pw, lp);
+        pad_rows(right, hw, y, w, pad, pw, rp);
+        pad_rows(g, hw, y, w, pad, pw, gp);
         for c in 0..s.channels {
-            let row = c * hw + y * w;
-            let (l, r) = (&left[row..row + w], &right[row..row + w]);
-            let dl = &mut dleft[row..row + w];
-            let dr = &mut dright[row..row + w];
-            for (k, d) in (s.min_shift..=s.max_shift).enumerate() {
-                let (a, b, cols) = offsets(d, w);
-                if cols.is_empty() {
-                    continue;
+            let (lrow, rrow) = (&lp[c * pw..(c + 1) * pw], &rp[c * pw..(c + 1) * pw]);
+            let out = c * hw + y * w;
+            for x0 in (0..w).step_by(BACK_BLOCK) {
+                let mut acc_l = [0.0f32; BACK_BLOCK];
+                let mut acc_r = [0.0f32; BACK_BLOCK];
+                for (grow, &(gl, ro, gr, lo)) in gp.chunks_exact(pw).zip(&offsets) {
+                    let (g1, r) = (
+                        &grow[gl + x0..gl + x0 + BACK_BLOCK],
+                        &rrow[ro + x0..ro + x0 + BACK_BLOCK],
+                    );
+                    for ((acc, g), r) in acc_l.iter_mut().zip(g1).zip(r) {
+                        *acc += g * r;
+                    }
+                    let (g2, l) = (
+                        &grow[gr + x0..gr + x0 + BACK_BLOCK],
+                        &lrow[lo + x0..lo + x0 + BACK_BLOCK],
+                    );
+                    for ((acc, g), l) in acc_r.iter_mut().zip(g2).zip(l) {
+                        *acc += g * l;
+                    }
                 }
-                let (la, rb) = (
-                    (cols.start as i64 + a) as usize,
-                    (cols.start as i64 - b) as usize,
-                );
-                let len = cols.len();
-                let gr = &g[k * hw + y * w + cols.start..k * hw + y * w + cols.end];
-                for ((dl, g), r) in dl[la..la + len].iter_mut().zip(gr).zip(&r[rb..rb + len]) {
-                    *dl += g * r;
+                let n = BACK_BLOCK.min(w - x0);
+                for (d, acc) in dleft[out + x0..out + x0 + n].iter_mut().zip(acc_l) {
+                    *d = acc * scale;
                 }
-                for ((dr, g), l) in dr[rb..rb + len].iter_mut().zip(gr).zip(&l[la..la + len]) {
-                    *dr += g * l;
+                for (d, acc) in dright[out + x0..out + x0 + n].iter_mut().zip(acc_r) {
+                    *d = acc * scale;
                 }
-            }
-            for v in dl.iter_mut().chain(dr.iter_mut()) {
-                *v *= scale;
             }
         }
     }
@@ -206,14 +267,14 @@ mod tests {
     }
 
     /// Every vector path gives the scalar path's bits, forward and backward, on a map wider than
-    /// one 16-column block (so both the block loop and the tail run).
+    /// one block of either pass (so several blocks and a partial last one run).
     #[test]
     fn every_vector_path_matches_the_scalar_one() {
         let s = CorrShape {
             batch: 1,
             channels: 3,
             h: 2,
-            w: 37,
+            w: 70,
             min_shift: -5,
             max_shift: 9,
         };
@@ -221,11 +282,12 @@ mod tests {
         let g = data(s.output_len(), 4);
         let (left, right) = x.split_at(s.input_len() / 2);
         let run = |simd: Simd| {
+            let mut scratch = vec![f32::NAN; (2 * s.channels + s.shifts()) * s.padded_w()];
             let mut o = vec![0.0f32; s.output_len()];
-            forward_sample(simd, left, right, &s, &mut o);
+            forward_sample(simd, left, right, &s, &mut o, &mut scratch);
             let mut dx = vec![0.0f32; s.input_len()];
             let (dl, dr) = dx.split_at_mut(s.input_len() / 2);
-            backward_sample(simd, left, right, &g, &s, dl, dr);
+            backward_sample(simd, left, right, &g, &s, dl, dr, &mut scratch);
             (o, dx)
         };
         let want = run(*Simd::available().last().unwrap());
