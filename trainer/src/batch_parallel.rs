@@ -10,6 +10,7 @@
 //! allocated (fresh pages fault in one by one) nor zero-filled again every step.
 
 use std::cell::RefCell;
+use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
@@ -70,6 +71,52 @@ where
         .for_each(|(b, mut block)| with_scratch(scratch_len, |s| f(b, &mut block, s)));
 }
 
+/// A new buffer of `batch · block` floats, filled by `f(sample, its block, scratch)` on the
+/// thread pool without being zero-filled first. `f` must write every element of its block
+/// (each kernel using this writes its whole output): the buffer is only handed out after every
+/// sample's call returned. (Zero-filling the outputs that are overwritten anyway was ~8 % of a
+/// step on the stereo network: reused heap memory is cleared by `calloc`.)
+pub(crate) fn collect_samples<F>(batch: usize, block: usize, scratch_len: usize, f: F) -> Vec<f32>
+where
+    F: Fn(usize, &mut [MaybeUninit<f32>], &mut [f32]) + Sync,
+{
+    let len = batch * block;
+    let mut out: Vec<f32> = Vec::with_capacity(len);
+    {
+        let spare = &mut out.spare_capacity_mut()[..len];
+        let mut blocks: Vec<&mut [MaybeUninit<f32>]> = if block == 0 {
+            Vec::new()
+        } else {
+            spare.chunks_mut(block).collect()
+        };
+        let f = &f;
+        if blocks.len() <= 1 || rayon::current_num_threads() <= 1 {
+            for (b, chunk) in blocks.iter_mut().enumerate() {
+                with_scratch(scratch_len, |s| f(b, chunk, s));
+            }
+        } else {
+            blocks
+                .into_par_iter()
+                .enumerate()
+                .with_max_len(1)
+                .for_each(|(b, chunk)| with_scratch(scratch_len, |s| f(b, chunk, s)));
+        }
+    }
+    // SAFETY: every one of the `len` elements was written by `f` (its contract, see above) and
+    // all calls have returned; had one panicked, we would not get here.
+    unsafe { out.set_len(len) };
+    out
+}
+
+/// `block` as `&mut [f32]`, once every element has been written.
+///
+/// # Safety
+/// Every element of `block` must be initialised.
+pub(crate) unsafe fn assume_written(block: &mut [MaybeUninit<f32>]) -> &mut [f32] {
+    // SAFETY: `MaybeUninit<f32>` has `f32`'s layout; the caller guarantees initialisation.
+    unsafe { &mut *(block as *mut [MaybeUninit<f32>] as *mut [f32]) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,6 +148,19 @@ mod tests {
                     .all(|&v| v == -(n as f32))
             );
         }
+    }
+
+    #[test]
+    fn collected_samples_are_in_sample_order() {
+        let out = collect_samples(5, 3, 0, |b, block, _| {
+            for (i, v) in block.iter_mut().enumerate() {
+                v.write((b * 10 + i) as f32);
+            }
+        });
+        let want: Vec<f32> = (0..5)
+            .flat_map(|b| (0..3).map(move |i| (b * 10 + i) as f32))
+            .collect();
+        assert_eq!(out, want);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! weight and bias gradients are summed from per-sample partials in sample order, so the result
 //! does not depend on the number of threads or on which thread took which sample.
 
-use crate::batch_parallel::for_each_sample;
+use crate::batch_parallel::{assume_written, collect_samples, for_each_sample};
 use crate::simd::{Simd, multiversion};
 
 /// Sizes of one convolution (stride 1, dilation 1, one group).
@@ -68,36 +68,37 @@ pub struct ConvGrads {
 pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: bool) -> Vec<f32> {
     let simd = Simd::detect();
     let (k, hw) = (s.k(), s.out_hw());
-    let mut y = vec![0.0f32; s.batch * s.cout * hw];
-    for_each_sample(
-        &mut [(y.as_mut_slice(), s.cout * hw)],
-        k * hw,
-        |b, outs, col| {
-            let [yb] = outs else { unreachable!() };
-            im2col(&x[b * s.in_len()..(b + 1) * s.in_len()], s, col);
-            for (row, &v) in yb.chunks_exact_mut(hw).zip(bias) {
-                row.fill(v);
+    // The bias fills every output row below, so it must have one value per output channel.
+    assert_eq!(bias.len(), s.cout, "convolution bias length");
+    collect_samples(s.batch, s.cout * hw, k * hw, |b, yb, col| {
+        im2col(&x[b * s.in_len()..(b + 1) * s.in_len()], s, col);
+        // Every element is written here (one bias per output channel row) before gemm
+        // adds the product to it.
+        for (row, &v) in yb.chunks_exact_mut(hw).zip(bias) {
+            for e in row {
+                e.write(v);
             }
-            // y_b[cout, hw] += W[cout, k] · col[k, hw]
-            // SAFETY: the three matrices lie inside `yb`, `weight` and `col` with these strides.
-            unsafe {
-                matmul(
-                    s.cout,
-                    hw,
-                    k,
-                    yb.as_mut_ptr(),
-                    hw,
-                    true,
-                    (weight.as_ptr(), k as isize, 1),
-                    (col.as_ptr(), hw as isize, 1),
-                );
-            }
-            if relu {
-                relu_in_place(simd, yb);
-            }
-        },
-    );
-    y
+        }
+        // SAFETY: all `cout · hw` elements were just written (`bias` has `cout` values).
+        let yb = unsafe { assume_written(yb) };
+        // y_b[cout, hw] += W[cout, k] · col[k, hw]
+        // SAFETY: the three matrices lie inside `yb`, `weight` and `col` with these strides.
+        unsafe {
+            matmul(
+                s.cout,
+                hw,
+                k,
+                yb.as_mut_ptr(),
+                hw,
+                true,
+                (weight.as_ptr(), k as isize, 1),
+                (col.as_ptr(), hw as isize, 1),
+            );
+        }
+        if relu {
+            relu_in_place(simd, yb);
+        }
+    })
 }
 
 #[inline(always)]
@@ -386,5 +387,55 @@ unsafe fn matmul(
             false,
             gemm::Parallelism::None,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| {
+                let h = (i ^ seed.wrapping_mul(0x632B_E5AB)).wrapping_mul(0x9E37_79B1);
+                ((h ^ (h >> 15)) >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+            })
+            .collect()
+    }
+
+    /// One thread and three give the same bits, forward (with the fused ReLU) and all three
+    /// gradients; the reused scratch buffers carry nothing from one call to the next.
+    #[test]
+    fn same_bits_for_any_thread_count() {
+        let s = ConvShape {
+            batch: 5,
+            cin: 3,
+            h: 6,
+            w: 7,
+            cout: 4,
+            kh: 3,
+            kw: 3,
+            pad_h: 1,
+            pad_w: 1,
+        };
+        let x = data(s.batch * s.in_len(), 1);
+        let w = data(s.cout * s.k(), 2);
+        let b = data(s.cout, 3);
+        let dy = data(s.batch * s.cout * s.out_hw(), 4);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let y = forward(&x, &w, &b, &s, true);
+                let g = backward(&x, &w, &dy, &s, true, Some(&y));
+                (y, g.x, g.weight, g.bias)
+            })
+        };
+        let once = run(1);
+        assert!(once.0.iter().any(|&v| v == 0.0) && once.0.iter().any(|&v| v > 0.0));
+        assert_eq!(once, run(3));
+        assert_eq!(once, run(1));
     }
 }

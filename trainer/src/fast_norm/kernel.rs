@@ -7,7 +7,9 @@
 //! `f64`, the element-wise passes writing each sample's own block. The result is the same for any
 //! thread count. The loops are built for each vector width ([`crate::simd`]), all bit-identical.
 
-use crate::batch_parallel::for_each_sample;
+use std::mem::MaybeUninit;
+
+use crate::batch_parallel::{collect_samples, for_each_sample};
 use crate::simd::{Simd, multiversion};
 
 /// Sizes of one batch norm: `batch × channels × plane` (plane = `h · w`).
@@ -112,7 +114,7 @@ fn normalise_body(
     scale: &[f32],
     shift: &[f32],
     relu: bool,
-    y: &mut [f32],
+    y: &mut [MaybeUninit<f32>],
 ) {
     for (((yp, xp), &sc), &sh) in y
         .chunks_exact_mut(plane)
@@ -121,13 +123,13 @@ fn normalise_body(
         .zip(shift)
     {
         for (o, &v) in yp.iter_mut().zip(xp) {
-            *o = activate(v * sc + sh, relu);
+            o.write(activate(v * sc + sh, relu));
         }
     }
 }
 
 multiversion! {
-    fn normalise(x: &[f32], plane: usize, scale: &[f32], shift: &[f32], relu: bool, y: &mut [f32]) = normalise_body;
+    fn normalise(x: &[f32], plane: usize, scale: &[f32], shift: &[f32], relu: bool, y: &mut [MaybeUninit<f32>]) = normalise_body;
 }
 
 /// `(Σ g, Σ g · x̂)` of one plane in a fixed 16-lane order, `g` the output gradient masked by the
@@ -214,7 +216,7 @@ fn input_grad_body(
     relu: bool,
     mean_g: &[f32],
     mean_gx: &[f32],
-    dx: &mut [f32],
+    dx: &mut [MaybeUninit<f32>],
 ) {
     for (c, ((dp, xp), gp)) in dx
         .chunks_exact_mut(plane)
@@ -232,13 +234,13 @@ fn input_grad_body(
         );
         for ((d, &v), &g) in dp.iter_mut().zip(xp).zip(gp) {
             let g = if relu && !(v * sc + sh > 0.0) { 0.0 } else { g };
-            *d = sc * (g - mg - (v - m) * is * mgx);
+            d.write(sc * (g - mg - (v - m) * is * mgx));
         }
     }
 }
 
 multiversion! {
-    fn input_grad(x: &[f32], dy: &[f32], plane: usize, mean: &[f32], a: &Affine, relu: bool, mean_g: &[f32], mean_gx: &[f32], dx: &mut [f32]) = input_grad_body;
+    fn input_grad(x: &[f32], dy: &[f32], plane: usize, mean: &[f32], a: &Affine, relu: bool, mean_g: &[f32], mean_gx: &[f32], dx: &mut [MaybeUninit<f32>]) = input_grad_body;
 }
 
 /// Sum per-sample blocks `[first_c…, second_c…]` (length `2 · channels`) in sample order, in f64.
@@ -288,17 +290,19 @@ pub(crate) fn forward(
     s: &NormShape,
     simd: Simd,
 ) -> NormForward {
+    // Every output plane is written below only if there is one gamma and beta per channel.
+    assert!(
+        gamma.len() == s.channels
+            && beta.len() == s.channels
+            && x.len() == s.batch * s.sample_len()
+    );
     let (mean, var) = statistics(x, s, simd);
     let a = Affine::new(gamma, beta, &mean, &var, eps);
-    let mut y = vec![0.0f32; x.len()];
-    for_each_sample(
-        &mut [(y.as_mut_slice(), s.sample_len())],
-        0,
-        |b, outs, _| {
-            let xb = &x[b * s.sample_len()..(b + 1) * s.sample_len()];
-            normalise(simd, xb, s.plane, &a.scale, &a.shift, relu, &mut *outs[0]);
-        },
-    );
+    // Every element is written (one per input element).
+    let y = collect_samples(s.batch, s.sample_len(), 0, |b, yb, _| {
+        let xb = &x[b * s.sample_len()..(b + 1) * s.sample_len()];
+        normalise(simd, xb, s.plane, &a.scale, &a.shift, relu, yb);
+    });
     NormForward { y, mean, var }
 }
 
@@ -318,6 +322,12 @@ pub(crate) fn backward(
     simd: Simd,
 ) -> NormGrads {
     let c = s.channels;
+    // Every gradient plane is written below only if the per-channel inputs cover all channels.
+    assert!(
+        [gamma.len(), beta.len(), mean.len(), var.len()] == [c; 4]
+            && x.len() == s.batch * s.sample_len()
+            && dy.len() == x.len()
+    );
     let a = Affine::new(gamma, beta, mean, var, eps);
     let mut parts = vec![0.0f32; s.batch * 2 * c];
     for_each_sample(&mut [(parts.as_mut_slice(), 2 * c)], 0, |b, outs, _| {
@@ -336,26 +346,14 @@ pub(crate) fn backward(
     let (sum_g, sum_gx) = sum_partials(&parts, c);
     let mean_g: Vec<f32> = sum_g.iter().map(|v| (v / s.count()) as f32).collect();
     let mean_gx: Vec<f32> = sum_gx.iter().map(|v| (v / s.count()) as f32).collect();
-    let mut dx = vec![0.0f32; x.len()];
-    for_each_sample(
-        &mut [(dx.as_mut_slice(), s.sample_len())],
-        0,
-        |b, outs, _| {
-            let r = b * s.sample_len()..(b + 1) * s.sample_len();
-            input_grad(
-                simd,
-                &x[r.clone()],
-                &dy[r],
-                s.plane,
-                mean,
-                &a,
-                relu,
-                &mean_g,
-                &mean_gx,
-                &mut *outs[0],
-            );
-        },
-    );
+    // Every element is written (one per input element).
+    let dx = collect_samples(s.batch, s.sample_len(), 0, |b, dxb, _| {
+        let r = b * s.sample_len()..(b + 1) * s.sample_len();
+        let (xb, dyb) = (&x[r.clone()], &dy[r]);
+        input_grad(
+            simd, xb, dyb, s.plane, mean, &a, relu, &mean_g, &mean_gx, dxb,
+        );
+    });
     NormGrads {
         x: dx,
         gamma: sum_gx.iter().map(|&v| v as f32).collect(),
@@ -415,6 +413,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// One thread and three give the same bits (the partials are combined in sample order).
+    #[test]
+    fn same_bits_for_any_thread_count() {
+        let s = NormShape {
+            batch: 7,
+            channels: 4,
+            plane: 5 * 6,
+        };
+        let n = s.batch * s.sample_len();
+        let (x, dy) = (data(n, 5), data(n, 6));
+        let (gamma, beta) = (vec![1.5, 0.5, -1.0, 0.25], vec![0.0, 0.2, -0.1, 0.3]);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let simd = Simd::detect();
+                let f = forward(&x, &gamma, &beta, 1e-5, true, &s, simd);
+                let g = backward(
+                    &x, &gamma, &beta, &f.mean, &f.var, 1e-5, true, &dy, &s, simd,
+                );
+                (f.y, f.mean, f.var, g.x, g.gamma, g.beta)
+            })
+        };
+        assert_eq!(run(1), run(3));
     }
 
     /// The variance divides by n (burn's and the normalisation's), not n − 1.

@@ -6,7 +6,9 @@
 //! backward pass writes into the sample's own gradient block only, so the result does not depend
 //! on the thread count.
 
-use crate::batch_parallel::for_each_sample;
+use std::mem::MaybeUninit;
+
+use crate::batch_parallel::collect_samples;
 use crate::simd::{Simd, multiversion};
 
 /// Sizes of one correlation: input `batch × 2·channels × h × w`, shifts `min..=max`.
@@ -93,22 +95,17 @@ fn pad_rows(
 /// column falls outside the map.
 pub(crate) fn forward(x: &[f32], s: &CorrShape) -> Vec<f32> {
     let simd = Simd::detect();
-    let mut out = vec![0.0f32; s.batch * s.output_len()];
     let scratch = 2 * s.channels * s.padded_w();
-    for_each_sample(
-        &mut [(&mut out, s.output_len())],
-        scratch,
-        |n, blocks, scratch| {
-            let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
-            let (left, right) = input.split_at(s.view_len());
-            forward_sample(simd, left, right, s, &mut *blocks[0], scratch);
-        },
-    );
-    out
+    // Every element is written: all columns of every shift and row.
+    collect_samples(s.batch, s.output_len(), scratch, |n, o, scratch| {
+        let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
+        let (left, right) = input.split_at(s.view_len());
+        forward_sample(simd, left, right, s, o, scratch);
+    })
 }
 
 multiversion! {
-    fn forward_sample(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [f32], scratch: &mut [f32]) = forward_sample_body;
+    fn forward_sample(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [MaybeUninit<f32>], scratch: &mut [f32]) = forward_sample_body;
 }
 
 /// One sample's correlation, row by row. Row `y` of every channel of both views is first copied
@@ -121,7 +118,7 @@ fn forward_sample_body(
     left: &[f32],
     right: &[f32],
     s: &CorrShape,
-    o: &mut [f32],
+    o: &mut [MaybeUninit<f32>],
     scratch: &mut [f32],
 ) {
     let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
@@ -147,7 +144,7 @@ fn forward_sample_body(
                 }
                 let n = BLOCK.min(w - x0);
                 for (d, acc) in dst[x0..x0 + n].iter_mut().zip(acc) {
-                    *d = acc * scale;
+                    d.write(acc * scale);
                 }
             }
         }
@@ -157,24 +154,19 @@ fn forward_sample_body(
 /// The input gradient from the output gradient `dy` (same layout as [`forward`]'s output).
 pub(crate) fn backward(x: &[f32], dy: &[f32], s: &CorrShape) -> Vec<f32> {
     let simd = Simd::detect();
-    let mut dx = vec![0.0f32; s.batch * s.input_len()];
     let scratch = (2 * s.channels + s.shifts()) * s.padded_w();
-    for_each_sample(
-        &mut [(&mut dx, s.input_len())],
-        scratch,
-        |n, blocks, scratch| {
-            let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
-            let (left, right) = input.split_at(s.view_len());
-            let g = &dy[n * s.output_len()..(n + 1) * s.output_len()];
-            let (dleft, dright) = blocks[0].split_at_mut(s.view_len());
-            backward_sample(simd, left, right, g, s, dleft, dright, scratch);
-        },
-    );
-    dx
+    // Every element is written: all columns of every channel and row of both views.
+    collect_samples(s.batch, s.input_len(), scratch, |n, dx, scratch| {
+        let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
+        let (left, right) = input.split_at(s.view_len());
+        let g = &dy[n * s.output_len()..(n + 1) * s.output_len()];
+        let (dleft, dright) = dx.split_at_mut(s.view_len());
+        backward_sample(simd, left, right, g, s, dleft, dright, scratch);
+    })
 }
 
 multiversion! {
-    fn backward_sample(left: &[f32], right: &[f32], g: &[f32], s: &CorrShape, dleft: &mut [f32], dright: &mut [f32], scratch: &mut [f32]) = backward_sample_body;
+    fn backward_sample(left: &[f32], right: &[f32], g: &[f32], s: &CorrShape, dleft: &mut [MaybeUninit<f32>], dright: &mut [MaybeUninit<f32>], scratch: &mut [f32]) = backward_sample_body;
 }
 
 /// One sample's input gradient, row by row, gathered rather than scattered: with `x' = x + a`,
@@ -192,8 +184,8 @@ fn backward_sample_body(
     right: &[f32],
     g: &[f32],
     s: &CorrShape,
-    dleft: &mut [f32],
-    dright: &mut [f32],
+    dleft: &mut [MaybeUninit<f32>],
+    dright: &mut [MaybeUninit<f32>],
     scratch: &mut [f32],
 ) {
     let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
@@ -243,10 +235,10 @@ fn backward_sample_body(
                 }
                 let n = BACK_BLOCK.min(w - x0);
                 for (d, acc) in dleft[out + x0..out + x0 + n].iter_mut().zip(acc_l) {
-                    *d = acc * scale;
+                    d.write(acc * scale);
                 }
                 for (d, acc) in dright[out + x0..out + x0 + n].iter_mut().zip(acc_r) {
-                    *d = acc * scale;
+                    d.write(acc * scale);
                 }
             }
         }
@@ -282,18 +274,48 @@ mod tests {
         let g = data(s.output_len(), 4);
         let (left, right) = x.split_at(s.input_len() / 2);
         let run = |simd: Simd| {
+            // NaN everywhere beforehand: an element left unwritten, or a pad not cleared,
+            // shows.
             let mut scratch = vec![f32::NAN; (2 * s.channels + s.shifts()) * s.padded_w()];
-            let mut o = vec![0.0f32; s.output_len()];
+            let mut o = vec![MaybeUninit::new(f32::NAN); s.output_len()];
             forward_sample(simd, left, right, &s, &mut o, &mut scratch);
-            let mut dx = vec![0.0f32; s.input_len()];
+            let mut dx = vec![MaybeUninit::new(f32::NAN); s.input_len()];
             let (dl, dr) = dx.split_at_mut(s.input_len() / 2);
             backward_sample(simd, left, right, &g, &s, dl, dr, &mut scratch);
-            (o, dx)
+            // SAFETY: both were created initialised (NaN) and then overwritten.
+            let init = |v: Vec<MaybeUninit<f32>>| -> Vec<f32> {
+                v.into_iter().map(|e| unsafe { e.assume_init() }).collect()
+            };
+            (init(o), init(dx))
         };
         let want = run(*Simd::available().last().unwrap());
         assert!(want.0.iter().any(|&v| v != 0.0) && want.1.iter().any(|&v| v != 0.0));
+        assert!(want.0.iter().chain(&want.1).all(|v| v.is_finite()));
         for simd in Simd::available() {
             assert_eq!(run(simd), want, "{}", simd.name());
         }
+    }
+
+    /// One thread and three give the same bits.
+    #[test]
+    fn same_bits_for_any_thread_count() {
+        let s = CorrShape {
+            batch: 5,
+            channels: 2,
+            h: 3,
+            w: 20,
+            min_shift: -4,
+            max_shift: 6,
+        };
+        let x = data(s.batch * s.input_len(), 7);
+        let g = data(s.batch * s.output_len(), 8);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| (forward(&x, &s), backward(&x, &g, &s)))
+        };
+        assert_eq!(run(1), run(3));
     }
 }
