@@ -434,7 +434,7 @@ mod tests {
             })
         };
         let once = run(1);
-        assert!(once.0.iter().any(|&v| v == 0.0) && once.0.iter().any(|&v| v > 0.0));
+        assert!(once.0.contains(&0.0) && once.0.iter().any(|&v| v > 0.0));
         assert_eq!(once, run(3));
         assert_eq!(once, run(1));
     }

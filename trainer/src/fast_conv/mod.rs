@@ -23,6 +23,10 @@
 //! first 3.3 ms / 3.6 ms; `parallax bench train` 160–172 (thesis-a) and 118–132 (thesis-b)
 //! training samples/s (with [`crate::fast_pool`] too).
 //!
+//! [`conv2d_relu`] also applies a following ReLU in the same per-sample pass (the thesis
+//! networks' convolutions have no batch norm), its backward masking the output gradient where
+//! the output is 0: burn's separate ReLU op, its pass over the batch and its buffer are saved.
+//!
 //! Only what the thesis networks need is covered: `f32`, stride 1, dilation 1, one group, a
 //! bias, symmetric padding. [`conv2d`] falls back to burn's own `Conv2d::forward` for anything
 //! else, so results never depend on whether the fast path applies (the test compares the two).

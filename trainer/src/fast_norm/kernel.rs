@@ -81,10 +81,16 @@ impl Affine {
     }
 }
 
+/// Whether the ReLU lets `z` through (`z > 0`; a NaN does not pass).
+#[inline(always)]
+fn passes(z: f32) -> bool {
+    z > 0.0
+}
+
 /// `z`, or `max(z, 0)` when `relu` (a NaN becomes 0 there, and gets no gradient).
 #[inline(always)]
 fn activate(z: f32, relu: bool) -> f32 {
-    if relu && !(z > 0.0) { 0.0 } else { z }
+    if relu && !passes(z) { 0.0 } else { z }
 }
 
 /// One sample's plane means and centred sums of squares: `out = [mean_c…, m2_c…]`.
@@ -156,7 +162,7 @@ fn plane_grad_sums(
         };
         for i in 0..LANES {
             let v = cx[i];
-            let g = if relu && !(v * sc + sh > 0.0) {
+            let g = if relu && !passes(v * sc + sh) {
                 0.0
             } else {
                 cg[i]
@@ -171,7 +177,7 @@ fn plane_grad_sums(
         t2 += s2[i];
     }
     for (&v, &g) in xt.iter().zip(gt) {
-        let g = if relu && !(v * sc + sh > 0.0) { 0.0 } else { g };
+        let g = if relu && !passes(v * sc + sh) { 0.0 } else { g };
         t1 += g;
         t2 += g * ((v - m) * is);
     }
@@ -206,6 +212,8 @@ multiversion! {
 }
 
 /// One sample's input gradient: `scale · (g − mean(g) − x̂ · mean(g · x̂))`.
+// The per-channel inputs of batch norm's backward: a struct would only rename them.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn input_grad_body(
     x: &[f32],
@@ -233,7 +241,7 @@ fn input_grad_body(
             mean_gx[c],
         );
         for ((d, &v), &g) in dp.iter_mut().zip(xp).zip(gp) {
-            let g = if relu && !(v * sc + sh > 0.0) { 0.0 } else { g };
+            let g = if relu && !passes(v * sc + sh) { 0.0 } else { g };
             d.write(sc * (g - mg - (v - m) * is * mgx));
         }
     }
