@@ -29,7 +29,6 @@ use burn::nn::pool::MaxPool2d;
 use burn::tensor::{DType, FloatDType, IntDType, Tensor, TensorData};
 
 use crate::batch_parallel::for_each_sample;
-use crate::simd::{Simd, multiversion};
 
 /// Backend operation: max pool with a square `size × size` window and stride `size`.
 #[backend_extension(Flex, Autodiff)]
@@ -131,23 +130,22 @@ fn forward(x: &[f32], s: &PoolShape, want_index: bool) -> (Vec<f32>, Vec<f32>) {
     if want_index {
         outs.push((index.as_mut_slice(), out_len));
     }
-    let simd = Simd::detect();
     for_each_sample(&mut outs, 0, |b, outs, _| {
         let xb = &x[b * in_len..(b + 1) * in_len];
         let (yb, rest) = outs.split_first_mut().unwrap_or_else(|| unreachable!());
         let ib = rest.first_mut().map(|i| &mut **i);
-        forward_sample(simd, xb, s, yb, ib);
+        forward_sample(xb, s, yb, ib);
     });
     (y, index)
 }
 
-multiversion! {
-    fn forward_sample(xb: &[f32], s: &PoolShape, yb: &mut [f32], index: Option<&mut [f32]>) = forward_sample_body;
-}
-
 /// One sample's maxima (and their window-local indices when `index` is given).
+///
+/// Not built per vector width ([`crate::simd`]) like the other kernels: burn's argmax rule
+/// (first maximum, NaN wins) does not vectorise, and inside a `#[target_feature]` build the
+/// iterator adapters of these loops were no longer inlined — measured 3× slower pooling.
 #[inline(always)]
-fn forward_sample_body(xb: &[f32], s: &PoolShape, yb: &mut [f32], index: Option<&mut [f32]>) {
+fn forward_sample(xb: &[f32], s: &PoolShape, yb: &mut [f32], index: Option<&mut [f32]>) {
     let (oh, ow) = (s.oh(), s.ow());
     let mut ib = index.map(|i| i.chunks_exact_mut(ow));
     for (plane, out) in xb.chunks_exact(s.h * s.w).zip(yb.chunks_exact_mut(oh * ow)) {
@@ -197,22 +195,17 @@ fn backward(index: &[f32], dy: &[f32], s: &PoolShape) -> Vec<f32> {
     let (oh, ow) = (s.oh(), s.ow());
     let (in_len, out_len) = (s.c * s.h * s.w, s.c * oh * ow);
     let mut dx = vec![0.0f32; s.batch * in_len];
-    let simd = Simd::detect();
     for_each_sample(&mut [(dx.as_mut_slice(), in_len)], 0, |b, outs, _| {
         let ib = &index[b * out_len..(b + 1) * out_len];
         let dyb = &dy[b * out_len..(b + 1) * out_len];
-        backward_sample(simd, ib, dyb, s, &mut *outs[0]);
+        backward_sample(ib, dyb, s, &mut *outs[0]);
     });
     dx
 }
 
-multiversion! {
-    fn backward_sample(ib: &[f32], dyb: &[f32], s: &PoolShape, dxb: &mut [f32]) = backward_sample_body;
-}
-
 /// One sample's input gradient: each window's maximum gets the output gradient.
 #[inline(always)]
-fn backward_sample_body(ib: &[f32], dyb: &[f32], s: &PoolShape, dxb: &mut [f32]) {
+fn backward_sample(ib: &[f32], dyb: &[f32], s: &PoolShape, dxb: &mut [f32]) {
     let (oh, ow) = (s.oh(), s.ow());
     for ((dplane, g), idx) in dxb
         .chunks_exact_mut(s.h * s.w)
@@ -411,37 +404,6 @@ mod tests {
     fn matches_burn_max_pool_with_ties_and_odd_sizes() {
         compare([2, 3, 9, 7], 2, true);
         compare([2, 2, 10, 11], 3, true);
-    }
-
-    /// Every vector path gives the scalar path's bits, forward (maxima and indices) and
-    /// backward, for the unrolled 2×2 window and the general one.
-    #[test]
-    fn every_vector_path_matches_the_scalar_one() {
-        for k in [2, 3] {
-            let s = PoolShape {
-                batch: 1,
-                c: 2,
-                h: 7,
-                w: 9,
-                k,
-            };
-            let x: Vec<f32> = (0..s.c * s.h * s.w)
-                .map(|i| ((i * 37 % 23) as f32 - 11.0) / 4.0)
-                .collect();
-            let out_len = s.c * s.oh() * s.ow();
-            let dy: Vec<f32> = (0..out_len).map(|i| i as f32 + 0.5).collect();
-            let run = |simd: Simd| {
-                let (mut y, mut idx) = (vec![0.0f32; out_len], vec![0.0f32; out_len]);
-                forward_sample(simd, &x, &s, &mut y, Some(&mut idx));
-                let mut dx = vec![0.0f32; x.len()];
-                backward_sample(simd, &idx, &dy, &s, &mut dx);
-                (y, idx, dx)
-            };
-            let want = run(*Simd::available().last().unwrap());
-            for simd in Simd::available() {
-                assert_eq!(run(simd), want, "{} k {k}", simd.name());
-            }
-        }
     }
 
     #[test]

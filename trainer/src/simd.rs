@@ -1,5 +1,5 @@
 //! Run-time choice of the vector instruction set for the trainer's own loops (batch norm,
-//! bias + ReLU, correlation, pooling, col2im).
+//! bias + ReLU, correlation, col2im).
 //!
 //! Each such loop is written once as a plain `#[inline(always)]` Rust function and compiled
 //! three times by [`multiversion!`]: inside an AVX-512 `#[target_feature]` function, inside an
