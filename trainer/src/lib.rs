@@ -2,11 +2,13 @@
 //! backend, trained from parallax datasets with a streaming loader, checkpoints that resume
 //! bit-identically, evaluation in metres and single-pair prediction.
 
+mod alloc_tuning;
 mod batch_parallel;
 pub mod bench;
 pub mod domain;
 pub mod error;
 pub mod fast_conv;
+pub mod fast_norm;
 pub mod fast_pool;
 pub mod fold;
 pub mod group;
@@ -20,6 +22,7 @@ pub mod plot;
 pub mod run;
 pub mod scatter;
 pub mod schedule;
+pub mod simd;
 pub mod stereo;
 pub mod target;
 pub mod train;

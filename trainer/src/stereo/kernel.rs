@@ -1,10 +1,15 @@
 //! The horizontal correlation's loops, per sample (see [`super::correlation`] for the definition).
 //!
 //! Every inner loop runs along a row (`x`), contiguous in all three buffers, so the compiler
-//! vectorises it; the backward pass scatters into the sample's own gradient block only, so the
-//! result does not depend on the thread count.
+//! vectorises it (built for each vector width, [`crate::simd`]); the loops go row by row so that
+//! one row's data of every channel and shift stays in cache. Samples run in parallel and the
+//! backward pass writes into the sample's own gradient block only, so the result does not depend
+//! on the thread count.
 
-use crate::batch_parallel::for_each_sample;
+use std::mem::MaybeUninit;
+
+use crate::batch_parallel::collect_samples;
+use crate::simd::{Simd, multiversion};
 
 /// Sizes of one correlation: input `batch × 2·channels × h × w`, shifts `min..=max`.
 #[derive(Debug, Clone, Copy)]
@@ -39,96 +44,278 @@ impl CorrShape {
     }
 }
 
-/// For shift `d`: the view-1 offset `a = ⌈d/2⌉`, the view-2 offset `b = ⌊d/2⌋` and the range of
-/// output columns `x` for which both `x + a` and `x − b` are inside `0..w`.
-pub(crate) fn offsets(d: i64, w: usize) -> (i64, i64, std::ops::Range<usize>) {
-    let b = d.div_euclid(2);
-    let a = d - b;
-    let w = w as i64;
-    let lo = 0.max(-a).max(b);
-    let hi = w.min(w - a).min(w + b);
-    let range = if hi > lo {
-        lo as usize..hi as usize
-    } else {
-        0..0
-    };
-    (a, b, range)
+/// Columns summed together in registers by the forward pass: four 16-float vectors (AVX-512;
+/// eight with AVX2), so four independent sums hide the latency of the additions (with one
+/// 16-column block the pass waited on a single chain of additions).
+const BLOCK: usize = 64;
+
+/// Columns summed together by the backward pass, which keeps two sums per column (`dL`, `dR`).
+const BACK_BLOCK: usize = 32;
+
+impl CorrShape {
+    /// Zero columns on each side of a padded row: every shift's offsets (`a`, `b` and `d`
+    /// itself, at most `max(|min|, |max|)`) stay inside it.
+    fn pad(&self) -> usize {
+        self.min_shift
+            .unsigned_abs()
+            .max(self.max_shift.unsigned_abs()) as usize
+            + 1
+    }
+    /// Output columns computed per row: a whole number of blocks (of both passes' sizes).
+    fn block_w(&self) -> usize {
+        self.w.div_ceil(BLOCK) * BLOCK
+    }
+    /// Length of one padded row.
+    fn padded_w(&self) -> usize {
+        self.block_w() + 2 * self.pad()
+    }
+}
+
+/// Copy row `y` of each of the `rows.len() / pw` planes of `src` (`plane` = h·w apart) into
+/// `rows`, each padded with zeros to `pw` columns, `pad` of them on the left.
+#[inline(always)]
+fn pad_rows(
+    src: &[f32],
+    plane: usize,
+    y: usize,
+    w: usize,
+    pad: usize,
+    pw: usize,
+    rows: &mut [f32],
+) {
+    for (c, row) in rows.chunks_exact_mut(pw).enumerate() {
+        let start = c * plane + y * w;
+        row[..pad].fill(0.0);
+        row[pad..pad + w].copy_from_slice(&src[start..start + w]);
+        row[pad + w..].fill(0.0);
+    }
 }
 
 /// `out[k, y, x] = (1/C) Σ_c L[c, y, x + a] · R[c, y, x − b]` for every sample, zero where a
 /// column falls outside the map.
 pub(crate) fn forward(x: &[f32], s: &CorrShape) -> Vec<f32> {
-    let mut out = vec![0.0f32; s.batch * s.output_len()];
-    let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
-    for_each_sample(&mut [(&mut out, s.output_len())], 0, |n, blocks, _| {
+    let simd = Simd::detect();
+    let scratch = 2 * s.channels * s.padded_w();
+    // Every element is written: all columns of every shift and row.
+    collect_samples(s.batch, s.output_len(), scratch, |n, o, scratch| {
         let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
         let (left, right) = input.split_at(s.view_len());
-        let o = &mut blocks[0];
+        forward_sample(simd, left, right, s, o, scratch);
+    })
+}
+
+multiversion! {
+    fn forward_sample(left: &[f32], right: &[f32], s: &CorrShape, o: &mut [MaybeUninit<f32>], scratch: &mut [f32]) = forward_sample_body;
+}
+
+/// One sample's correlation, row by row. Row `y` of every channel of both views is first copied
+/// into zero-padded rows (`scratch`), so every shift reads whole blocks, the terms
+/// outside the map being products with a zero: no per-shift edge loops (they were the slow part:
+/// a scalar tail of up to 15 columns per shift and channel). Each 64-column block's channel
+/// sums are accumulated in registers, in channel order.
+#[inline(always)]
+fn forward_sample_body(
+    left: &[f32],
+    right: &[f32],
+    s: &CorrShape,
+    o: &mut [MaybeUninit<f32>],
+    scratch: &mut [f32],
+) {
+    let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
+    let (pad, pw) = (s.pad(), s.padded_w());
+    let (lp, rest) = scratch.split_at_mut(s.channels * pw);
+    let rp = &mut rest[..s.channels * pw];
+    for y in 0..s.h {
+        pad_rows(left, hw, y, w, pad, pw, lp);
+        pad_rows(right, hw, y, w, pad, pw, rp);
         for (k, d) in (s.min_shift..=s.max_shift).enumerate() {
-            let (a, b, cols) = offsets(d, w);
-            if cols.is_empty() {
-                continue;
-            }
-            let (la, rb) = (
-                (cols.start as i64 + a) as usize,
-                (cols.start as i64 - b) as usize,
-            );
-            let len = cols.len();
-            for c in 0..s.channels {
-                for y in 0..s.h {
-                    let row = c * hw + y * w;
-                    let l = &left[row + la..row + la + len];
-                    let r = &right[row + rb..row + rb + len];
-                    let dst = &mut o[k * hw + y * w + cols.start..k * hw + y * w + cols.end];
-                    for ((o, l), r) in dst.iter_mut().zip(l).zip(r) {
-                        *o += l * r;
+            let b = d.div_euclid(2);
+            let a = d - b;
+            let (lo, ro) = ((pad as i64 + a) as usize, (pad as i64 - b) as usize);
+            let dst = &mut o[k * hw + y * w..k * hw + (y + 1) * w];
+            for x0 in (0..w).step_by(BLOCK) {
+                let mut acc = [0.0f32; BLOCK];
+                for (lrow, rrow) in lp.chunks_exact(pw).zip(rp.chunks_exact(pw)) {
+                    let l = &lrow[lo + x0..lo + x0 + BLOCK];
+                    let r = &rrow[ro + x0..ro + x0 + BLOCK];
+                    for ((acc, l), r) in acc.iter_mut().zip(l).zip(r) {
+                        *acc += l * r;
                     }
+                }
+                let n = BLOCK.min(w - x0);
+                for (d, acc) in dst[x0..x0 + n].iter_mut().zip(acc) {
+                    d.write(acc * scale);
                 }
             }
         }
-        o.iter_mut().for_each(|v| *v *= scale);
-    });
-    out
+    }
 }
 
 /// The input gradient from the output gradient `dy` (same layout as [`forward`]'s output).
 pub(crate) fn backward(x: &[f32], dy: &[f32], s: &CorrShape) -> Vec<f32> {
-    let mut dx = vec![0.0f32; s.batch * s.input_len()];
-    let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
-    for_each_sample(&mut [(&mut dx, s.input_len())], 0, |n, blocks, _| {
+    let simd = Simd::detect();
+    let scratch = (2 * s.channels + s.shifts()) * s.padded_w();
+    // Every element is written: all columns of every channel and row of both views.
+    collect_samples(s.batch, s.input_len(), scratch, |n, dx, scratch| {
         let input = &x[n * s.input_len()..(n + 1) * s.input_len()];
         let (left, right) = input.split_at(s.view_len());
         let g = &dy[n * s.output_len()..(n + 1) * s.output_len()];
-        let (dleft, dright) = blocks[0].split_at_mut(s.view_len());
-        for (k, d) in (s.min_shift..=s.max_shift).enumerate() {
-            let (a, b, cols) = offsets(d, w);
-            if cols.is_empty() {
-                continue;
-            }
-            let (la, rb) = (
-                (cols.start as i64 + a) as usize,
-                (cols.start as i64 - b) as usize,
-            );
-            let len = cols.len();
-            for y in 0..s.h {
-                let gr = &g[k * hw + y * w + cols.start..k * hw + y * w + cols.end];
-                for c in 0..s.channels {
-                    let row = c * hw + y * w;
-                    let (l, r) = (
-                        &left[row + la..row + la + len],
-                        &right[row + rb..row + rb + len],
+        let (dleft, dright) = dx.split_at_mut(s.view_len());
+        backward_sample(simd, left, right, g, s, dleft, dright, scratch);
+    })
+}
+
+multiversion! {
+    fn backward_sample(left: &[f32], right: &[f32], g: &[f32], s: &CorrShape, dleft: &mut [MaybeUninit<f32>], dright: &mut [MaybeUninit<f32>], scratch: &mut [f32]) = backward_sample_body;
+}
+
+/// One sample's input gradient, row by row, gathered rather than scattered: with `x' = x + a`,
+/// `dL[c, y, x'] = (1/C) Σ_d g[d, y, x' − a] · R[c, y, x' − d]` and with `x'' = x − b`,
+/// `dR[c, y, x''] = (1/C) Σ_d g[d, y, x'' + b] · L[c, y, x'' + d]`. Row `y` of the gradient of
+/// every shift and of both views' channels is copied into zero-padded rows first, so each
+/// 32-column block of `dL` / `dR` sums over the shifts in registers, in shift order, and is
+/// written once.
+// The two views, their gradients, the output gradient and the scratch: a struct would only
+// rename them.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn backward_sample_body(
+    left: &[f32],
+    right: &[f32],
+    g: &[f32],
+    s: &CorrShape,
+    dleft: &mut [MaybeUninit<f32>],
+    dright: &mut [MaybeUninit<f32>],
+    scratch: &mut [f32],
+) {
+    let (hw, w, scale) = (s.h * s.w, s.w, 1.0 / s.channels as f32);
+    let (pad, pw) = (s.pad(), s.padded_w());
+    let (lp, rest) = scratch.split_at_mut(s.channels * pw);
+    let (rp, rest) = rest.split_at_mut(s.channels * pw);
+    let gp = &mut rest[..s.shifts() * pw];
+    // Per shift: where its gradient row is read for dL and for dR, and where R and L are.
+    let offsets: Vec<(usize, usize, usize, usize)> = (s.min_shift..=s.max_shift)
+        .map(|d| {
+            let b = d.div_euclid(2);
+            let a = d - b;
+            let p = pad as i64;
+            (
+                (p - a) as usize,
+                (p - d) as usize,
+                (p + b) as usize,
+                (p + d) as usize,
+            )
+        })
+        .collect();
+    for y in 0..s.h {
+        pad_rows(left, hw, y, w, pad, pw, lp);
+        pad_rows(right, hw, y, w, pad, pw, rp);
+        pad_rows(g, hw, y, w, pad, pw, gp);
+        for c in 0..s.channels {
+            let (lrow, rrow) = (&lp[c * pw..(c + 1) * pw], &rp[c * pw..(c + 1) * pw]);
+            let out = c * hw + y * w;
+            for x0 in (0..w).step_by(BACK_BLOCK) {
+                let mut acc_l = [0.0f32; BACK_BLOCK];
+                let mut acc_r = [0.0f32; BACK_BLOCK];
+                for (grow, &(gl, ro, gr, lo)) in gp.chunks_exact(pw).zip(&offsets) {
+                    let (g1, r) = (
+                        &grow[gl + x0..gl + x0 + BACK_BLOCK],
+                        &rrow[ro + x0..ro + x0 + BACK_BLOCK],
                     );
-                    let dl = &mut dleft[row + la..row + la + len];
-                    for ((dl, g), r) in dl.iter_mut().zip(gr).zip(r) {
-                        *dl += g * r * scale;
+                    for ((acc, g), r) in acc_l.iter_mut().zip(g1).zip(r) {
+                        *acc += g * r;
                     }
-                    let dr = &mut dright[row + rb..row + rb + len];
-                    for ((dr, g), l) in dr.iter_mut().zip(gr).zip(l) {
-                        *dr += g * l * scale;
+                    let (g2, l) = (
+                        &grow[gr + x0..gr + x0 + BACK_BLOCK],
+                        &lrow[lo + x0..lo + x0 + BACK_BLOCK],
+                    );
+                    for ((acc, g), l) in acc_r.iter_mut().zip(g2).zip(l) {
+                        *acc += g * l;
                     }
+                }
+                let n = BACK_BLOCK.min(w - x0);
+                for (d, acc) in dleft[out + x0..out + x0 + n].iter_mut().zip(acc_l) {
+                    d.write(acc * scale);
+                }
+                for (d, acc) in dright[out + x0..out + x0 + n].iter_mut().zip(acc_r) {
+                    d.write(acc * scale);
                 }
             }
         }
-    });
-    dx
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| {
+                let h = (i ^ seed.wrapping_mul(0x632B_E5AB)).wrapping_mul(0x9E37_79B1);
+                ((h ^ (h >> 15)) >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+            })
+            .collect()
+    }
+
+    /// Every vector path gives the scalar path's bits, forward and backward, on a map wider than
+    /// one block of either pass (so several blocks and a partial last one run).
+    #[test]
+    fn every_vector_path_matches_the_scalar_one() {
+        let s = CorrShape {
+            batch: 1,
+            channels: 3,
+            h: 2,
+            w: 70,
+            min_shift: -5,
+            max_shift: 9,
+        };
+        let x = data(s.input_len(), 3);
+        let g = data(s.output_len(), 4);
+        let (left, right) = x.split_at(s.input_len() / 2);
+        let run = |simd: Simd| {
+            // NaN everywhere beforehand: an element left unwritten, or a pad not cleared,
+            // shows.
+            let mut scratch = vec![f32::NAN; (2 * s.channels + s.shifts()) * s.padded_w()];
+            let mut o = vec![MaybeUninit::new(f32::NAN); s.output_len()];
+            forward_sample(simd, left, right, &s, &mut o, &mut scratch);
+            let mut dx = vec![MaybeUninit::new(f32::NAN); s.input_len()];
+            let (dl, dr) = dx.split_at_mut(s.input_len() / 2);
+            backward_sample(simd, left, right, &g, &s, dl, dr, &mut scratch);
+            // SAFETY: both were created initialised (NaN) and then overwritten.
+            let init = |v: Vec<MaybeUninit<f32>>| -> Vec<f32> {
+                v.into_iter().map(|e| unsafe { e.assume_init() }).collect()
+            };
+            (init(o), init(dx))
+        };
+        let want = run(*Simd::available().last().unwrap());
+        assert!(want.0.iter().any(|&v| v != 0.0) && want.1.iter().any(|&v| v != 0.0));
+        assert!(want.0.iter().chain(&want.1).all(|v| v.is_finite()));
+        for simd in Simd::available() {
+            assert_eq!(run(simd), want, "{}", simd.name());
+        }
+    }
+
+    /// One thread and three give the same bits.
+    #[test]
+    fn same_bits_for_any_thread_count() {
+        let s = CorrShape {
+            batch: 5,
+            channels: 2,
+            h: 3,
+            w: 20,
+            min_shift: -4,
+            max_shift: 6,
+        };
+        let x = data(s.batch * s.input_len(), 7);
+        let g = data(s.batch * s.output_len(), 8);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| (forward(&x, &s), backward(&x, &g, &s)))
+        };
+        assert_eq!(run(1), run(3));
+    }
 }
