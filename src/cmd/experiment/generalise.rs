@@ -18,7 +18,7 @@ const TARGET_HELD_OUT_MAPE: f64 = 5.0;
 const TARGET_TRAINING_MAPE: f64 = 3.0;
 
 /// Training pairs of the varied family at full size.
-const TRAIN_PAIRS: u64 = 5000;
+const TRAIN_PAIRS: u64 = 7000;
 /// Test pairs of each family at full size.
 const TEST_PAIRS: u64 = 300;
 /// Epochs of the default network on the varied family.
