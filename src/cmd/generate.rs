@@ -138,6 +138,15 @@ pub fn run_params(
     }
 }
 
+/// The render settings of `--msaa` and `--no-shadows` (a 2048² shadow map).
+pub fn render_settings(msaa: u32, no_shadows: bool) -> RenderSettings {
+    RenderSettings {
+        msaa,
+        shadows: !no_shadows,
+        shadow_map_size: 2048,
+    }
+}
+
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let doc = load_scene(args.scene.as_deref())?;
@@ -185,11 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.seed,
             labelled_pairs,
             ImageSize { width, height },
-            RenderSettings {
-                msaa: args.msaa,
-                shadows: !args.no_shadows,
-                shadow_map_size: 2048,
-            },
+            render_settings(args.msaa, args.no_shadows),
             &renderer,
         )
     };

@@ -6,7 +6,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dataset::manifest::RenderSettings;
 use dataset::pair::PairMaker;
 use glam::DVec3;
 use renderer::{Frame, Renderer};
@@ -139,11 +138,7 @@ fn render_pair(args: &Args, document: &SceneDocument, index: u64) -> anyhow::Res
         args.seed,
         index.saturating_add(1),
         ImageSize { width, height },
-        RenderSettings {
-            msaa: args.msaa,
-            shadows: !args.no_shadows,
-            shadow_map_size: 2048,
-        },
+        super::generate::render_settings(args.msaa, args.no_shadows),
         &renderer,
     );
     let out = common::prepare_output_dir(&args.out)?;

@@ -25,6 +25,8 @@ pub mod schedule;
 pub mod simd;
 pub mod stereo;
 pub mod target;
+#[cfg(test)]
+mod test_support;
 pub mod train;
 
 pub use error::{Error, Result};

@@ -5,8 +5,6 @@
 use std::time::Instant;
 
 use anyhow::Context;
-use dataset::layout::ImageFormat;
-use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
 use dataset::pair::PairMaker;
 use dataset::shard::Shard;
 use scenes::camera::ImageSize;
@@ -39,27 +37,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let renderer =
             renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
         let adapter = renderer.adapter().clone();
-        let run = RunParams {
-            parallax_version: env!("CARGO_PKG_VERSION").into(),
-            scene: SceneInfo {
-                source: doc.source_name.clone(),
-                sha256: crate::cmd::generate::sha256_text(&doc.text),
-                text: doc.text.clone(),
-            },
-            seed: 1,
-            pairs: args.pairs,
-            image_size: ImageSize { width, height },
-            image_format: ImageFormat::Png,
-            jpeg_quality: 95,
-            side_by_side: false,
-            render: RenderSettings {
-                msaa: args.msaa,
-                shadows: true,
-                shadow_map_size: 2048,
-            },
-            recipe: doc.recipe.clone(),
-            adapter: AdapterInfo::from(&adapter),
-        };
+        let run = crate::cmd::generate::run_params(
+            &doc,
+            1,
+            args.pairs,
+            ImageSize { width, height },
+            crate::cmd::generate::render_settings(args.msaa, false),
+            &renderer,
+        );
 
         // Render-only: make pairs (draws, checks, all renders) without encoding or writing.
         let mut maker = PairMaker::new(renderer, doc.scene.clone(), &run)?;

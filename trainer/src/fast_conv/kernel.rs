@@ -393,15 +393,7 @@ unsafe fn matmul(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn data(n: usize, seed: u32) -> Vec<f32> {
-        (0..n as u32)
-            .map(|i| {
-                let h = (i ^ seed.wrapping_mul(0x632B_E5AB)).wrapping_mul(0x9E37_79B1);
-                ((h ^ (h >> 15)) >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect()
-    }
+    use crate::test_support::{hashed_values as data, on_threads};
 
     /// One thread and three give the same bits, forward (with the fused ReLU) and all three
     /// gradients; the reused scratch buffers carry nothing from one call to the next.
@@ -423,11 +415,7 @@ mod tests {
         let b = data(s.cout, 3);
         let dy = data(s.batch * s.cout * s.out_hw(), 4);
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            on_threads(threads, || {
                 let y = forward(&x, &w, &b, &s, true);
                 let g = backward(&x, &w, &dy, &s, true, Some(&y));
                 (y, g.x, g.weight, g.bias)

@@ -372,14 +372,13 @@ pub(crate) fn backward(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{hashed_values, on_threads};
 
+    /// Test data in [−1.5, 2.5): a mean away from zero, as batch norm inputs have.
     fn data(n: usize, seed: u32) -> Vec<f32> {
-        (0..n as u32)
-            .map(|i| {
-                let h =
-                    (i.wrapping_mul(0x9E37_79B1) ^ seed.wrapping_mul(0x632B_E5AB)).rotate_left(13);
-                (h.wrapping_mul(0x85EB_CA6B) >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 1.5
-            })
+        hashed_values(n, seed)
+            .iter()
+            .map(|v| v * 4.0 + 0.5)
             .collect()
     }
 
@@ -435,11 +434,7 @@ mod tests {
         let (x, dy) = (data(n, 5), data(n, 6));
         let (gamma, beta) = (vec![1.5, 0.5, -1.0, 0.25], vec![0.0, 0.2, -0.1, 0.3]);
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            on_threads(threads, || {
                 let simd = Simd::detect();
                 let f = forward(&x, &gamma, &beta, 1e-5, true, &s, simd);
                 let g = backward(

@@ -248,15 +248,7 @@ fn backward_sample_body(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn data(n: usize, seed: u32) -> Vec<f32> {
-        (0..n as u32)
-            .map(|i| {
-                let h = (i ^ seed.wrapping_mul(0x632B_E5AB)).wrapping_mul(0x9E37_79B1);
-                ((h ^ (h >> 15)) >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect()
-    }
+    use crate::test_support::{hashed_values as data, on_threads};
 
     /// Every vector path gives the scalar path's bits, forward and backward, on a map wider than
     /// one block of either pass (so several blocks and a partial last one run).
@@ -309,13 +301,7 @@ mod tests {
         };
         let x = data(s.batch * s.input_len(), 7);
         let g = data(s.batch * s.output_len(), 8);
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| (forward(&x, &s), backward(&x, &g, &s)))
-        };
+        let run = |threads: usize| on_threads(threads, || (forward(&x, &s), backward(&x, &g, &s)));
         assert_eq!(run(1), run(3));
     }
 }
