@@ -66,7 +66,7 @@ fn triangle_hit(origin: DVec3, dir: DVec3, a: DVec3, b: DVec3, c: DVec3) -> bool
     let inv = 1.0 / det;
     let s = origin - a;
     let u = s.dot(p) * inv;
-    if u < -EDGE_TOLERANCE || u > 1.0 + EDGE_TOLERANCE {
+    if !(-EDGE_TOLERANCE..=1.0 + EDGE_TOLERANCE).contains(&u) {
         return false;
     }
     let q = s.cross(e1);
