@@ -616,43 +616,28 @@ fn a_run_refuses_pairs_of_a_rig_it_was_not_trained_on() {
             foreign.join("images/000000_1.png"),
             foreign.join("images/000000_2.png"),
         );
-        let e = fails(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--left",
-            s(&l),
-            "--right",
-            s(&r),
-            "--rig",
-            other,
-        ]);
+        let predict = |rig: Option<&'static str>| -> Vec<&str> {
+            let mut args = vec![
+                "predict",
+                "--run",
+                s(&run),
+                "--left",
+                s(&l),
+                "--right",
+                s(&r),
+            ];
+            args.extend(rig.map(|rig| ["--rig", rig]).into_iter().flatten());
+            args
+        };
+        let e = fails(&predict(Some(other)));
         assert!(
             e.contains(&format!("--rig {other}"))
                 && e.contains(&format!("trained on the {trained} rig only")),
             "{e}"
         );
         // Its own rig (given or by default) is answered.
-        ok(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--left",
-            s(&l),
-            "--right",
-            s(&r),
-            "--rig",
-            trained,
-        ]);
-        ok(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--left",
-            s(&l),
-            "--right",
-            s(&r),
-        ]);
+        ok(&predict(Some(trained)));
+        ok(&predict(None));
         ok(&[
             "eval",
             "--run",

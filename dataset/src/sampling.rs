@@ -180,20 +180,7 @@ impl Sampler {
     pub fn new(scene: &Scene, recipe: &Recipe, intrinsics: Intrinsics) -> Result<Self> {
         recipe.validate().map_err(Error::InvalidArgument)?;
         let targets = resolve_targets(scene, &recipe.targets)?;
-        let target_bounds = targets
-            .iter()
-            .filter_map(|&i| scene.objects[i].world_bounds())
-            .map(|(a, b)| Aabb {
-                min: a.as_dvec3(),
-                max: b.as_dvec3(),
-            })
-            .collect();
-        Ok(Self {
-            recipe: recipe.clone(),
-            intrinsics,
-            targets,
-            target_bounds,
-        })
+        Self::with_targets(scene, recipe, intrinsics, targets)
     }
 
     /// A sampler whose targets are these objects (procedural scenes: the target pool).
@@ -207,6 +194,8 @@ impl Sampler {
         let target_bounds = targets
             .iter()
             .map(|&i| {
+                // An object without vertices gets an empty box at the origin, so the bounds
+                // stay in the order of `targets`.
                 let (a, b) = scene.objects[i].world_bounds().unwrap_or_default();
                 Aabb {
                     min: a.as_dvec3(),

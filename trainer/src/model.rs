@@ -250,6 +250,19 @@ fn max_pool() -> LayerSpec {
     }
 }
 
+/// The head of `parallax` and `stereo`: flatten the map (its layout is a cue), dense 128 with
+/// ReLU, light dropout; the output layer follows.
+fn dense_head() -> [LayerSpec; 3] {
+    [
+        LayerSpec::Flatten,
+        LayerSpec::Dense {
+            units: 128,
+            activation: Activation::Relu,
+        },
+        LayerSpec::Dropout { rate: 0.1 },
+    ]
+}
+
 impl ModelSpec {
     /// A built-in preset by name (see [`PRESETS`]).
     pub fn preset(name: &str) -> Result<ModelSpec> {
@@ -283,13 +296,10 @@ impl ModelSpec {
                 max_pool(),
                 conv(128, 3, true),
                 max_pool(),
-                LayerSpec::Flatten,
-                LayerSpec::Dense {
-                    units: 128,
-                    activation: Activation::Relu,
-                },
-                LayerSpec::Dropout { rate: 0.1 },
-            ],
+            ]
+            .into_iter()
+            .chain(dense_head())
+            .collect(),
             // Stereo-aware (issue 13): a siamese tower per view, one convolution at full
             // resolution, one at half resolution (a 128-px-wide input gives 64 feature columns: a disparity step of one
             // feature pixel is 2 input pixels), a correlation over −16..64 feature pixels (with
@@ -318,13 +328,10 @@ impl ModelSpec {
                 max_pool(),
                 conv(64, 3, true),
                 max_pool(),
-                LayerSpec::Flatten,
-                LayerSpec::Dense {
-                    units: 128,
-                    activation: Activation::Relu,
-                },
-                LayerSpec::Dropout { rate: 0.1 },
-            ],
+            ]
+            .into_iter()
+            .chain(dense_head())
+            .collect(),
             other => {
                 return Err(Error::Invalid(format!(
                     "unknown model preset {other:?} (presets: {}; or give a JSON model file)",

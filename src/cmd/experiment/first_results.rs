@@ -42,19 +42,12 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis = plan.eval("evaluate thesis-a", "runs/thesis-a", &["data/test"])?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(16));
-    let own = plan.own_model();
-    plan.train(
+    plan.train_own(
         "train parallax",
         "runs/parallax",
         &["data/train"],
-        &[
-            "--model",
-            &own,
-            "--epochs",
-            &ours_epochs.to_string(),
-            "--lr-schedule",
-            "cosine",
-        ],
+        &ours_epochs.to_string(),
+        &[],
     )?;
     let ours = plan.eval("evaluate parallax", "runs/parallax", &["data/test"])?;
 

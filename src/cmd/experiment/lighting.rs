@@ -40,21 +40,14 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut curves = Vec::new();
-    let own = plan.own_model();
     for name in ["fixed-sun", "random-sun"] {
         let run = format!("runs/{name}");
-        plan.train(
+        plan.train_own(
             &format!("train parallax, {name}"),
             &run,
             &[&format!("data/{name}")],
-            &[
-                "--model",
-                &own,
-                "--epochs",
-                &epochs,
-                "--lr-schedule",
-                "cosine",
-            ],
+            &epochs,
+            &[],
         )?;
         let out = plan.run_step(
             &format!("evaluate {name} per sun elevation"),

@@ -198,6 +198,29 @@ impl Plan {
         self.runner.run(title, &args).map(|_| ())
     }
 
+    /// [`Plan::train`] of parallax's own network ([`Plan::own_model`]) for `epochs` epochs with
+    /// cosine decay, then `extra`.
+    pub fn train_own(
+        &mut self,
+        title: &str,
+        run: &str,
+        data: &[&str],
+        epochs: &str,
+        extra: &[&str],
+    ) -> anyhow::Result<()> {
+        let model = self.own_model();
+        let mut args = vec![
+            "--model",
+            &model,
+            "--epochs",
+            epochs,
+            "--lr-schedule",
+            "cosine",
+        ];
+        args.extend_from_slice(extra);
+        self.train(title, run, data, &args)
+    }
+
     /// `parallax eval --run RUN --data D... --json`, parsed.
     pub fn eval(
         &mut self,

@@ -39,21 +39,14 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
 
     let epochs = s.epochs(plan.epochs.unwrap_or(10)).to_string();
     let mut rows = Vec::new();
-    let own = plan.own_model();
     for (name, data) in [("plain", "data/plain"), ("randomised", "data/random")] {
         let run = format!("runs/{name}");
-        plan.train(
+        plan.train_own(
             &format!("train parallax on {name} pairs"),
             &run,
             &[data],
-            &[
-                "--model",
-                &own,
-                "--epochs",
-                &epochs,
-                "--lr-schedule",
-                "cosine",
-            ],
+            &epochs,
+            &[],
         )?;
         let undistorted = plan.predict_photo_set(&run, "photos", true)?;
         let raw = plan.predict_photo_set(&run, "photos", false)?;

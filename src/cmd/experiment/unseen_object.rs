@@ -74,25 +74,16 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(6));
-    let own = plan.own_model();
     let own_label = plan.own_label();
     // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
     // x = ±9 m face each other), so the network predicts what the image shows and eval turns
     // it into world axes with the camera's known orientation.
-    plan.train(
+    plan.train_own(
         "train parallax on plain and randomised monkeys",
         "runs/parallax",
         &["data/monkey", "data/monkey-random"],
-        &[
-            "--model",
-            &own,
-            "--target",
-            "xyz-camera",
-            "--epochs",
-            &ours_epochs.to_string(),
-            "--lr-schedule",
-            "cosine",
-        ],
+        &ours_epochs.to_string(),
+        &["--target", "xyz-camera"],
     )?;
     let ours = plan.eval(
         "evaluate parallax on the unseen vase",

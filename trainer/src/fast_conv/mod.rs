@@ -51,23 +51,16 @@ use kernel::ConvShape;
 /// Backend operation: stride-1, one-group 2-D convolution with bias and symmetric zero padding.
 #[backend_extension(Flex, Autodiff)]
 pub trait Im2colConv: Backend {
-    /// `x: B×Cin×H×W`, `weight: Cout×Cin×kh×kw`, `bias: Cout` → `B×Cout×OH×OW`.
+    /// `x: B×Cin×H×W`, `weight: Cout×Cin×kh×kw`, `bias: Cout` → `B×Cout×OH×OW`; with `relu`
+    /// the ReLU is applied in the same pass (the backward masks the output gradient where the
+    /// output is zero).
     fn conv2d_im2col(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
         pad_h: usize,
         pad_w: usize,
-    ) -> FloatTensor<Self>;
-
-    /// [`Im2colConv::conv2d_im2col`] followed by a ReLU, in the same pass (the backward masks
-    /// the output gradient where the output is zero).
-    fn conv2d_im2col_relu(
-        x: FloatTensor<Self>,
-        weight: FloatTensor<Self>,
-        bias: FloatTensor<Self>,
-        pad_h: usize,
-        pad_w: usize,
+        relu: bool,
     ) -> FloatTensor<Self>;
 }
 
@@ -96,12 +89,9 @@ fn conv2d_maybe_relu(layer: &Conv2d, x: Tensor<4>, relu: bool) -> Tensor<4> {
         layer.weight.val().into_dispatch(),
         bias.val().into_dispatch(),
     );
-    let out = if relu {
-        <Dispatch as Im2colConv>::conv2d_im2col_relu(args.0, args.1, args.2, pad_h, pad_w)
-    } else {
-        <Dispatch as Im2colConv>::conv2d_im2col(args.0, args.1, args.2, pad_h, pad_w)
-    };
-    Tensor::from_dispatch(out)
+    Tensor::from_dispatch(<Dispatch as Im2colConv>::conv2d_im2col(
+        args.0, args.1, args.2, pad_h, pad_w, relu,
+    ))
 }
 
 /// The padding when `layer` and `x` fit the fast path (flex device, f32, stride 1, …).
@@ -155,18 +145,9 @@ impl Im2colConv for Flex {
         bias: FlexTensor,
         pad_h: usize,
         pad_w: usize,
+        relu: bool,
     ) -> FlexTensor {
-        flex_forward(x, weight, bias, [pad_h, pad_w], false)
-    }
-
-    fn conv2d_im2col_relu(
-        x: FlexTensor,
-        weight: FlexTensor,
-        bias: FlexTensor,
-        pad_h: usize,
-        pad_w: usize,
-    ) -> FlexTensor {
-        flex_forward(x, weight, bias, [pad_h, pad_w], true)
+        flex_forward(x, weight, bias, [pad_h, pad_w], relu)
     }
 }
 
@@ -282,18 +263,9 @@ impl<C: CheckpointStrategy> Im2colConv for Autodiff<Flex, C> {
         bias: FloatTensor<Self>,
         pad_h: usize,
         pad_w: usize,
+        relu: bool,
     ) -> FloatTensor<Self> {
-        autodiff_forward::<C>(x, weight, bias, [pad_h, pad_w], false)
-    }
-
-    fn conv2d_im2col_relu(
-        x: FloatTensor<Self>,
-        weight: FloatTensor<Self>,
-        bias: FloatTensor<Self>,
-        pad_h: usize,
-        pad_w: usize,
-    ) -> FloatTensor<Self> {
-        autodiff_forward::<C>(x, weight, bias, [pad_h, pad_w], true)
+        autodiff_forward::<C>(x, weight, bias, [pad_h, pad_w], relu)
     }
 }
 
