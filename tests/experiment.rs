@@ -177,6 +177,10 @@ fn generalise_reports_every_held_out_family_per_band_and_the_out_of_the_box_chec
     let config = std::fs::read_to_string(root.join("runs/default/config.json")).unwrap();
     assert!(config.contains("stereo"), "{config}");
     assert!(config.contains("parallel"), "{config}");
+    // The default network's recipe (docs/training.md): MAE on log distance, cosine decay.
+    let run: serde_json::Value = serde_json::from_str(&config).unwrap();
+    assert_eq!(run["loss"], "mae");
+    assert_eq!(run["lr_schedule"], "cosine");
     let other_size = root.join("other-size");
     common::parallax_ok(&[
         "generate",

@@ -58,9 +58,11 @@ pub struct Args {
     /// Weight decay (decoupled for adamw, L2 otherwise).
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
-    /// mse | mae | mape | msle | log-cosh | huber.
-    #[arg(long, default_value = "mse", value_parser = ["mse", "mae", "mape", "msle", "log-cosh", "huber"])]
-    pub loss: String,
+    /// mse | mae | mape | msle | log-cosh | huber [default: mae for the default `stereo`
+    /// network — on its log-distance targets an absolute error is a relative one, what MAPE
+    /// scores; mse for the thesis presets and model files, as the thesis trained].
+    #[arg(long, value_parser = ["mse", "mae", "mape", "msle", "log-cosh", "huber"])]
+    pub loss: Option<String>,
     /// Seed of initialisation, shuffling and dropout: the same seed gives the same run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -271,13 +273,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
             None => LrSchedule::Constant,
         };
+        let loss = match args.loss.as_deref() {
+            Some(name) => parse_loss(name),
+            None if model_name == DEFAULT_MODEL => Loss::Mae,
+            None => Loss::Mse,
+        };
         let setup = RunSetup {
             data: args.data.clone(),
             model_name,
             model,
             prep,
             target,
-            loss: parse_loss(&args.loss),
+            loss,
             optimiser,
             lr,
             lr_schedule,

@@ -158,6 +158,23 @@ def expected_shift_module(torch):
     return ExpectedShift
 
 
+def centre_crop_module(torch):
+    """parallax's `centre_crop`: the map's rows top..top+height and columns left..left+width
+    (a view, as burn's narrow)."""
+    nn = torch.nn
+
+    class CentreCrop(nn.Module):
+        def __init__(self, top, left, height, width):
+            super().__init__()
+            self.region = (top, left, height, width)
+
+        def forward(self, x):
+            top, left, height, width = self.region
+            return x[:, :, top : top + height, left : left + width]
+
+    return CentreCrop
+
+
 def correlation_shifts(layers):
     """(min, max) of the first correlation layer, or None."""
     for layer in layers:
@@ -268,6 +285,10 @@ def build_layers(torch, name, layers, shape):
         elif kind == "expected_shift":
             mods.append(expected_shift_module(torch)())
             c += 1
+        elif kind == "centre_crop":
+            ch, cw = layer["height"], layer["width"]
+            mods.append(centre_crop_module(torch)((h - ch) // 2, (w - cw) // 2, ch, cw))
+            h, w = ch, cw
         else:
             raise SystemExit(f"torch_twin: {name}: no twin for layer type {kind!r}")
     return mods, flat, (c, h, w)

@@ -335,22 +335,23 @@ mod tests {
         let kinds: Vec<&str> = p.iter().map(|l| l.kind.as_str()).collect();
         assert_eq!(kinds.iter().filter(|k| **k == "batch_norm").count(), 6);
         assert_eq!(p.last().unwrap().weight_shape, vec![1, 128]);
-        // stereo on 2×96×128: the tower (1→16, 16→32, 3×3, batch norm) counted once though
-        // both views use it, correlation (no parameters) to 80 shifts at 48×64, the expected
-        // shift (one sharpness) making 81 channels, 1×1 81→32, three 3×3 convs to 64 (batch
-        // norm each), pooled to 64×3×4, dense 768→128, output.
+        // stereo on 2×96×128: the tower (1→16, 16→32, 32→32 twice, 3×3, batch norm) counted
+        // once though both views use it, correlation (no parameters) to 80 shifts, the
+        // expected shift (one sharpness) making 81 channels, the middle 24×32, 1×1 81→32,
+        // three 3×3 convs to 64 (batch norm each), pooled to 64×1×2, dense 128→128, output.
         let st = describe("stereo", [2, 96, 128], 1).unwrap();
         let conv = |i: usize, o: usize, k: usize| i * o * k * k + o;
         let convs = conv(1, 16, 3)
             + conv(16, 32, 3)
+            + 2 * conv(32, 32, 3)
             + conv(81, 32, 1)
             + conv(32, 64, 3)
             + 2 * conv(64, 64, 3);
-        let norms = 2 * (16 + 32 + 32 + 3 * 64);
-        assert_eq!(count(&st), convs + norms + 1 + (768 * 128 + 128) + 129);
+        let norms = 2 * (16 + 3 * 32 + 32 + 3 * 64);
+        assert_eq!(count(&st), convs + norms + 1 + (128 * 128 + 128) + 129);
         assert_eq!(st[0].weight_shape, vec![16, 1, 3, 3]);
-        assert_eq!(st[4].kind, "expected_shift");
-        assert_eq!(st[5].weight_shape, vec![32, 81, 1, 1]);
+        assert_eq!(st[8].kind, "expected_shift");
+        assert_eq!(st[9].weight_shape, vec![32, 81, 1, 1]);
     }
 
     #[test]

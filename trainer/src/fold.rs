@@ -150,12 +150,13 @@ mod tests {
     #[test]
     fn folded_presets_match_eval_mode_after_training() {
         // The stereo preset at a lower height than its default 96 (the correlation needs the
-        // 128-px width) to keep the test short; the layers are the same.
+        // 128-px width, the tower's crop 28 feature rows) to keep the test short; the layers
+        // are the same.
         let cases: [(&str, [usize; 3], usize); 4] = [
             ("thesis-a", [1, 48, 128], 0),
             ("thesis-b", [3, 48, 128], 0),
             ("parallax", [2, 48, 64], 6),
-            ("stereo", [2, 32, 128], 6),
+            ("stereo", [2, 56, 128], 8),
         ];
         for (preset, input, norms) in cases {
             let net = trained(preset, input, 3);

@@ -141,7 +141,7 @@ pub enum LayerSpec {
     },
     /// One shared-weight tower applied to each view separately: the input's channels are split
     /// in two halves (view 1, view 2, as the `channels` layout stacks them), both go through the
-    /// same `layers` (convolution, pooling, dropout), and the two outputs are stacked as
+    /// same `layers` (convolution, pooling, dropout, centre crop), and the two outputs are stacked as
     /// channels again, view 1 first.
     Siamese {
         /// The tower's layers.
@@ -163,6 +163,17 @@ pub enum LayerSpec {
     /// A sub-pixel disparity estimate that later layers can read directly, instead of
     /// interpolating it from the channels themselves.
     ExpectedShift,
+    /// Keep only the central `height × width` region of the map (rows and columns cut equally
+    /// from both sides; an odd remainder is cut from the bottom and right). Both rigs aim at
+    /// the target, so it sits at the middle of a correlation's (cyclopean) map: the crop keeps
+    /// the target and its surroundings and drops the rest of the room, which a network could
+    /// otherwise learn to read the distance from.
+    CentreCrop {
+        /// Rows kept.
+        height: usize,
+        /// Columns kept.
+        width: usize,
+    },
 }
 
 fn default_kernel() -> usize {
@@ -300,16 +311,33 @@ impl ModelSpec {
             .into_iter()
             .chain(dense_head())
             .collect(),
-            // Stereo-aware (issue 13): a siamese tower per view, one convolution at full
-            // resolution, one at half resolution (a 128-px-wide input gives 64 feature columns: a disparity step of one
-            // feature pixel is 2 input pixels), a correlation over −16..64 feature pixels (with
-            // the parallel rig, f ≈ 89 feature pixels at this width and B = 1 m, so 64 is
-            // 1.4 m, the nearest target both cameras see, and 10 px is 8.6 m; the negative
-            // shifts cover the converged rig, whose target sits at 0), then a head like
-            // `parallax`'s that keeps the spatial map (the target is at the middle column).
+            // Stereo-aware (issue 13): a siamese tower per view — one convolution at full
+            // resolution, then three at half resolution (a 128-px-wide input gives 64 feature
+            // columns: a disparity step of one feature pixel is 2 input pixels) — a correlation
+            // over −16..63 feature pixels (with the parallel rig, f ≈ 89 feature pixels at this
+            // width and B = 1 m, so 63 is 1.4 m, the nearest target both cameras see, and 10 px
+            // is 8.6 m; the negative shifts cover the converged rig, whose target sits at 0),
+            // then a head like `parallax`'s on the middle of the cost volume only. Both rigs aim
+            // at the target, so it sits at the map's centre: the head sees it and its
+            // surroundings (24×32 feature pixels, a quarter of the view), not the rest of the
+            // room, and the tower computes only the rows that reach the head (the 24 kept rows
+            // and two above and below for its 3×3 convolutions). Measured on held-out scene
+            // families (docs/training.md): the extra tower convolutions, and then the MAE loss
+            // `train` gives this network, each lowered MAPE on every varied family; the crops
+            // pay for the convolutions' time.
             "stereo" => vec![
                 LayerSpec::Siamese {
-                    layers: vec![conv(16, 3, true), max_pool(), conv(32, 3, true)],
+                    layers: vec![
+                        conv(16, 3, true),
+                        max_pool(),
+                        LayerSpec::CentreCrop {
+                            height: 28,
+                            width: 64,
+                        },
+                        conv(32, 3, true),
+                        conv(32, 3, true),
+                        conv(32, 3, true),
+                    ],
                 },
                 LayerSpec::Correlation {
                     max_shift: 63,
@@ -318,6 +346,10 @@ impl ModelSpec {
                 // A sub-pixel disparity channel: measured on held-out scene families at 3
                 // epochs it lowered MAPE on 5 of 6 (docs/training.md).
                 LayerSpec::ExpectedShift,
+                LayerSpec::CentreCrop {
+                    height: 24,
+                    width: 32,
+                },
                 // 1×1: mixes the 81 channels per pixel, the cheap way (a 3×3 here
                 // would be the most expensive layer of the network).
                 conv(32, 1, true),
@@ -456,6 +488,17 @@ fn build_steps(
             Planned::ExpectedShift => {
                 features.push(MapLayer::ExpectedShift(ExpectedShiftLayer::new(device)))
             }
+            Planned::CentreCrop {
+                top,
+                left,
+                height,
+                width,
+            } => features.push(MapLayer::CentreCrop(CentreCropLayer {
+                top,
+                left,
+                height,
+                width,
+            })),
         }
     }
     (features, head)
@@ -481,6 +524,7 @@ fn plan_layers(
                 | LayerSpec::Siamese { .. }
                 | LayerSpec::Correlation { .. }
                 | LayerSpec::ExpectedShift
+                | LayerSpec::CentreCrop { .. }
         );
         if map_layer && flat.is_some() {
             return bad(
@@ -569,13 +613,16 @@ fn plan_layers(
                 if let Some(j) = tower.iter().position(|l| {
                     !matches!(
                         l,
-                        LayerSpec::Conv { .. } | LayerSpec::Pool { .. } | LayerSpec::Dropout { .. }
+                        LayerSpec::Conv { .. }
+                            | LayerSpec::Pool { .. }
+                            | LayerSpec::Dropout { .. }
+                            | LayerSpec::CentreCrop { .. }
                     )
                 }) {
                     return bad(
                         i,
                         format!(
-                            "siamese layer {}: a tower holds only conv, pool and dropout layers",
+                            "siamese layer {}: a tower holds only conv, pool, dropout and centre_crop layers",
                             j + 1
                         ),
                     );
@@ -615,6 +662,24 @@ fn plan_layers(
                 plan.push(Planned::ExpectedShift);
                 c += 1;
             }
+            LayerSpec::CentreCrop { height, width } => {
+                if *height == 0 || *width == 0 || *height > h || *width > w {
+                    return bad(
+                        i,
+                        format!(
+                            "centre_crop {height}×{width} must be at least 1×1 and fit the \
+                             {h}×{w} map"
+                        ),
+                    );
+                }
+                plan.push(Planned::CentreCrop {
+                    top: (h - height) / 2,
+                    left: (w - width) / 2,
+                    height: *height,
+                    width: *width,
+                });
+                [h, w] = [*height, *width];
+            }
         }
     }
     Ok((plan, [c, h, w], flat))
@@ -640,6 +705,12 @@ enum Planned {
         max: i64,
     },
     ExpectedShift,
+    CentreCrop {
+        top: usize,
+        left: usize,
+        height: usize,
+        width: usize,
+    },
 }
 
 /// Convolution, optional batch norm, activation.
@@ -682,6 +753,21 @@ pub enum MapLayer {
     Correlation(CorrelationLayer),
     /// The correlation's expected shift, appended as a channel.
     ExpectedShift(ExpectedShiftLayer),
+    /// The central region of the map.
+    CentreCrop(CentreCropLayer),
+}
+
+/// The region [`LayerSpec::CentreCrop`] keeps, planned for the map size the layer sees.
+#[derive(Module, Debug)]
+pub struct CentreCropLayer {
+    #[module(skip)]
+    top: usize,
+    #[module(skip)]
+    left: usize,
+    #[module(skip)]
+    height: usize,
+    #[module(skip)]
+    width: usize,
 }
 
 /// The layers of a siamese tower, applied to both views with the same weights.
@@ -747,6 +833,7 @@ impl MapLayer {
             }
             MapLayer::Correlation(c) => crate::stereo::correlation(x, c.min_shift, c.max_shift),
             MapLayer::ExpectedShift(e) => crate::stereo::expected_shift(x, e.sharpness.val()),
+            MapLayer::CentreCrop(c) => x.narrow(2, c.top, c.height).narrow(3, c.left, c.width),
         }
     }
 

@@ -331,11 +331,13 @@ fn stereo_preset_has_the_documented_shape() {
     let y = net.forward(Tensor::zeros([2, 2, 96, 128], &device));
     assert_eq!(y.dims(), [2, 1]);
     // Tower: 1→16 3×3 (160 + BN 4·16: scale, shift, running mean and variance), 16→32 3×3
-    // (4 640 + 128); correlation −16..63: 80 channels, and the expected shift (its sharpness:
-    // 1) makes 81; head 81→32 1×1 (2 624 + 128), 32→64 3×3 (18 496 + 256), 64→64 3×3 twice
-    // (36 928 + 256 each); flatten 64·3·4 = 768 → 128 (98 432), output 129.
-    let tower = 160 + 64 + 4_640 + 128;
-    let head = 1 + 2_624 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 98_432 + 129;
+    // (4 640 + 128), 32→32 3×3 twice (9 248 + 128 each) on the middle 28 rows; correlation
+    // −16..63: 80 channels, and the expected shift (its sharpness: 1) makes 81; the middle
+    // 24×32; head 81→32 1×1 (2 624 + 128), 32→64 3×3 (18 496 + 256), 64→64 3×3 twice
+    // (36 928 + 256 each); pooled four times to 1×2: flatten 64·1·2 = 128 → 128 (16 512),
+    // output 129.
+    let tower = 160 + 64 + 4_640 + 128 + 2 * (9_248 + 128);
+    let head = 1 + 2_624 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 16_512 + 129;
     assert_eq!(net.num_params(), tower + head);
     // filters.png shows the tower's first convolution: 16 filters on one view.
     assert_eq!(net.first_conv_weights().unwrap().1, [16, 1, 3, 3]);
@@ -423,4 +425,28 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
     assert_eq!(report.count, 16);
     // Predicting the best constant scores ~29 % on these distances (2–5.5 m).
     assert!(report.mape_percent < 25.0, "MAPE {}", report.mape_percent);
+}
+
+#[test]
+fn centre_crop_keeps_the_middle_of_the_map() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex();
+    let parse = |s: &str| serde_json::from_str::<ModelSpec>(s).unwrap();
+    let spec = parse(r#"{"layers":[{"type":"centre_crop","height":2,"width":3}]}"#);
+    let net = spec.build([1, 5, 8], 1, &device).unwrap();
+    // Each value is its own index, so the kept values name the kept region: rows 1–2 (three
+    // rows cut, the odd one from the bottom) and columns 2–4 (five cut, three of them right).
+    let x = Tensor::<1, burn::tensor::Int>::arange(0..40, &device)
+        .float()
+        .reshape([1, 1, 5, 8]);
+    let got = values(net.feature_maps(x));
+    assert_eq!(got, vec![10.0, 11.0, 12.0, 18.0, 19.0, 20.0]);
+    // The dense output layer reads the cropped map: 2·3 inputs + bias.
+    assert_eq!(net.num_params(), 7);
+
+    for (h, w) in [(6, 3), (2, 9), (0, 3)] {
+        let json = format!(r#"{{"layers":[{{"type":"centre_crop","height":{h},"width":{w}}}]}}"#);
+        let e = parse(&json).check([1, 5, 8]).unwrap_err().to_string();
+        assert!(e.contains("layer 1") && e.contains("5×8 map"), "{e}");
+    }
 }

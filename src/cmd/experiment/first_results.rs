@@ -59,7 +59,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          network train on the same kind of data and are measured on held-out pairs rendered with \
          another seed.",
         plan.seed,
-        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.model_note()),
+        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.overrides_note()),
     );
     report.section("Result", &results(&thesis, &ours, &plan.own_label()));
     report.section(

@@ -18,7 +18,7 @@ const TARGET_HELD_OUT_MAPE: f64 = 5.0;
 const TARGET_TRAINING_MAPE: f64 = 3.0;
 
 /// Training pairs of the varied family at full size.
-const TRAIN_PAIRS: u64 = 7000;
+const TRAIN_PAIRS: u64 = 8000;
 /// Test pairs of each family at full size.
 const TEST_PAIRS: u64 = 300;
 /// Epochs of the default network on the varied family.
@@ -247,8 +247,8 @@ fn slug(scene: &str) -> String {
 fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
     format!(
         "{} varied training pairs, {} test pairs per family, rendered at 128×96; the default \
-         network (`train` without `--model`), {epochs} epochs with cosine decay; out-of-the-box \
-         check {} thesis-room pairs, {box_epochs} epochs{}",
+         network (`train` without `--model`, its MAE loss on log distance), {epochs} epochs \
+         with cosine decay; out-of-the-box check {} thesis-room pairs, {box_epochs} epochs{}",
         s.pairs(TRAIN_PAIRS),
         s.pairs(TEST_PAIRS),
         s.pairs(OUT_OF_BOX_PAIRS),

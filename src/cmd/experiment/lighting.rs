@@ -75,7 +75,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          trained under the thesis's fixed sun (60° elevation), one under a sun drawn per pair \
          (elevation 5–85°, any azimuth, intensity and colour temperature varied).",
         plan.seed,
-        &(settings_line(&s, &epochs) + &plan.model_note()),
+        &(settings_line(&s, &epochs) + &plan.overrides_note()),
     );
     report.section("MAPE per sun elevation", &table(&curves));
     report.section(

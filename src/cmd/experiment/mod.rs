@@ -60,6 +60,12 @@ pub struct Args {
     /// default network of `train`.
     #[arg(long)]
     pub model: Option<String>,
+    /// The camera rig of every scene the thesis experiments render (default: each scene's own,
+    /// the thesis's converged rig). `parallel` with `--model stereo` tries the default network
+    /// on its own rig; not for `simulated-photo` (its lens distorts the photos) or `generalise`
+    /// (which uses both rigs by design).
+    #[arg(long, value_parser = ["converged", "parallel"])]
+    pub rig: Option<String>,
     /// A tiny smoke run (a few pairs, one epoch) that checks the pipeline, not the numbers.
     #[arg(long)]
     pub quick: bool,
@@ -101,6 +107,8 @@ pub struct Plan {
     pub epochs: Option<u64>,
     /// Model override for parallax's own network in the thesis experiments.
     pub model: Option<String>,
+    /// Rig override for the scenes the experiment writes.
+    pub rig: Option<String>,
     /// Sizes.
     pub settings: Settings,
     backend: BackendArg,
@@ -124,22 +132,35 @@ impl Plan {
         self.model.clone().unwrap_or_else(|| "parallax".to_string())
     }
 
-    /// A note for the report's settings line when `--model` replaced the documented network.
-    pub fn model_note(&self) -> String {
-        match &self.model {
+    /// A note for the report's settings line when `--model` replaced the documented network
+    /// or `--rig` the scenes' rig.
+    pub fn overrides_note(&self) -> String {
+        let mut note = match &self.model {
             Some(m) => format!(
                 " — run with `--model {m}`: rows and settings named parallax are that network, \
                  reading its own default input (docs/training.md)"
             ),
             None => String::new(),
+        };
+        if let Some(rig) = &self.rig {
+            note += &format!(
+                " — run with `--rig {rig}`: every scene file in `scenes/` renders with the \
+                 {rig} rig"
+            );
         }
+        note
     }
 
     /// Write one of the shipped experiment scene files into `scenes/` and return its path
     /// relative to the experiment folder.
     pub fn write_scene(&self, name: &str) -> anyhow::Result<String> {
-        let text =
+        let shipped =
             scene_text(name).with_context(|| format!("no shipped experiment scene {name}"))?;
+        let text = match &self.rig {
+            Some(rig) => with_rig(shipped, rig)
+                .with_context(|| format!("cannot set the rig of shipped scene {name}"))?,
+            None => shipped.to_string(),
+        };
         let rel = format!("scenes/{name}");
         let path = self.dir.join(&rel);
         std::fs::create_dir_all(self.dir.join("scenes"))
@@ -352,6 +373,22 @@ fn backend_name(backend: BackendArg) -> String {
 }
 
 /// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
+/// `scene` (a scene file's text) with `recipe.rig` set to `rig`, the recipe created if absent.
+fn with_rig(scene: &str, rig: &str) -> anyhow::Result<String> {
+    let mut value: serde_json::Value = serde_json::from_str(scene)?;
+    let root = value
+        .as_object_mut()
+        .context("the scene file is not a JSON object")?;
+    let recipe = root
+        .entry("recipe")
+        .or_insert_with(|| serde_json::json!({}));
+    let recipe = recipe
+        .as_object_mut()
+        .context("the scene's recipe is not a JSON object")?;
+    recipe.insert("rig".into(), rig.into());
+    Ok(serde_json::to_string_pretty(&value)? + "\n")
+}
+
 fn scene_text(name: &str) -> Option<&'static str> {
     Some(match name {
         "thesis-rooms.json" => scenes::load::DEFAULT_SCENE_TEXT,
@@ -396,6 +433,19 @@ fn scene_text(name: &str) -> Option<&'static str> {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.rig.is_some() && matches!(args.name, Name::Generalise) {
+        bail!(
+            "--rig does not apply to `experiment generalise`: its varied rooms use the parallel \
+             rig and its thesis-room check the converged one, both part of what it measures"
+        );
+    }
+    if args.rig.as_deref() == Some("parallel") && matches!(args.name, Name::SimulatedPhoto) {
+        bail!(
+            "--rig parallel does not apply to `experiment simulated-photo`: its photos are taken \
+             through a distorting lens, and the parallel rig's disparity labels are defined for \
+             rectified pinhole images only"
+        );
+    }
     if args.model.is_some() && matches!(args.name, Name::Generalise) {
         bail!(
             "--model does not apply to `experiment generalise`: it always trains the default \
@@ -409,6 +459,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         epochs: args.epochs,
         model: args.model,
+        rig: args.rig,
         settings: Settings { quick: args.quick },
         backend: args.backend,
         runner: Runner::new(&args.out)?,
@@ -447,4 +498,37 @@ fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
         }
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scenes::recipe::RigKind;
+
+    fn rig_of(text: &str) -> RigKind {
+        scenes::load::load_scene_str(text, "test", Path::new("."))
+            .unwrap()
+            .recipe
+            .rig
+    }
+
+    #[test]
+    fn with_rig_sets_the_rig_of_shipped_scenes_and_keeps_the_rest() {
+        // The default scene has no recipe, the photo scenes have one with other fields.
+        for name in ["thesis-rooms.json", "photo-test.json"] {
+            let shipped = scene_text(name).unwrap();
+            assert_eq!(rig_of(shipped), RigKind::Converged, "{name}");
+            let parallel = with_rig(shipped, "parallel").unwrap();
+            assert_eq!(rig_of(&parallel), RigKind::Parallel, "{name}");
+            let a: serde_json::Value = serde_json::from_str(shipped).unwrap();
+            let mut b: serde_json::Value = serde_json::from_str(&parallel).unwrap();
+            let recipe = b["recipe"].as_object_mut().unwrap();
+            recipe.remove("rig");
+            if recipe.is_empty() {
+                b.as_object_mut().unwrap().remove("recipe");
+            }
+            assert_eq!(a, b, "{name}: only the rig may change");
+        }
+        assert!(with_rig("[1, 2]", "parallel").is_err());
+    }
 }

@@ -81,7 +81,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          the real-photo path: undistortion with the calibration written in its label (what \
          `parallax predict --calibration` does), then the run's preprocessing.",
         plan.seed,
-        &(settings_line(&s, &epochs) + &plan.model_note()),
+        &(settings_line(&s, &epochs) + &plan.overrides_note()),
     );
     let mut body = format!("{EVAL_HEADER}\n");
     for (name, undistorted, raw) in &rows {

@@ -111,7 +111,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          randomised: the two rooms face each other) and every error below is in world axes, the \
          prediction turned by camera 2's known orientation (a drone's IMU and compass).",
         plan.seed,
-        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.model_note()),
+        &(settings_line(&s, thesis_epochs, ours_epochs) + &plan.overrides_note()),
     );
     report.section("Unseen vase, before fine-tuning", &format!(
         "{EVAL_HEADER}\n{}\n{}\n| thesis (Table 5.1) | 250 | – | 2.215 m | – | 3.023 / 0.443 / 3.180 |\n\n\
