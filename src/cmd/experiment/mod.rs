@@ -372,7 +372,6 @@ fn backend_name(backend: BackendArg) -> String {
         .unwrap_or_else(|| "auto".into())
 }
 
-/// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
 /// `scene` (a scene file's text) with `recipe.rig` set to `rig`, the recipe created if absent.
 fn with_rig(scene: &str, rig: &str) -> anyhow::Result<String> {
     let mut value: serde_json::Value = serde_json::from_str(scene)?;
@@ -389,6 +388,7 @@ fn with_rig(scene: &str, rig: &str) -> anyhow::Result<String> {
     Ok(serde_json::to_string_pretty(&value)? + "\n")
 }
 
+/// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
 fn scene_text(name: &str) -> Option<&'static str> {
     Some(match name {
         "thesis-rooms.json" => scenes::load::DEFAULT_SCENE_TEXT,
