@@ -13,7 +13,8 @@ use trainer::model::{LayerSpec, ModelSpec};
 use trainer::optim::OptimSpec;
 use trainer::run::RunDir;
 use trainer::stereo::{
-    batch_to_views, correlation, correlation_composed, expected_shift, views_to_batch,
+    batch_to_views, correlation, correlation_composed, expected_shift, expected_shift_composed,
+    views_to_batch,
 };
 use trainer::target::Target;
 use trainer::train::{self, Quiet, RunSetup, SessionOptions};
@@ -449,4 +450,34 @@ fn centre_crop_keeps_the_middle_of_the_map() {
         let e = parse(&json).check([1, 5, 8]).unwrap_err().to_string();
         assert!(e.contains("layer 1") && e.contains("5×8 map"), "{e}");
     }
+}
+
+#[test]
+fn expected_shift_inference_loop_matches_the_tensor_ops() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex(); // no autodiff: the inference loop
+    for (shape, k, scale) in [([3, 7, 5, 9], 10.0f32, 1.0f32), ([2, 80, 4, 6], 0.7, 1.0)] {
+        let x = Tensor::<4>::random(
+            shape,
+            Distribution::Uniform(-scale as f64, scale as f64),
+            &device,
+        );
+        let sharpness = Tensor::<1>::from_floats([k], &device);
+        let fast = values(expected_shift(x.clone(), sharpness.clone()));
+        let reference = values(expected_shift_composed(x, sharpness));
+        assert_eq!(fast.len(), reference.len());
+        for (i, (a, b)) in fast.iter().zip(&reference).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-5 * b.abs().max(1.0),
+                "{shape:?} at {i}: {a} vs {b}"
+            );
+        }
+    }
+    // Large k·x would overflow a naive exponential; the loop subtracts the per-pixel maximum.
+    let x = Tensor::<4>::from_floats([[[[30.0]], [[31.0]], [[29.0]]]], &device);
+    let got = values(expected_shift(x, Tensor::<1>::from_floats([10.0], &device)));
+    let w = [(-10.0f32).exp(), 1.0, (-20.0f32).exp()];
+    let want = (w[1] * 0.5 + w[2]) / (w[0] + w[1] + w[2]);
+    assert_eq!(&got[..3], &[30.0, 31.0, 29.0]);
+    assert!((got[3] - want).abs() < 1e-6, "{} vs {want}", got[3]);
 }

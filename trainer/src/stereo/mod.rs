@@ -19,6 +19,7 @@
 //! does both passes in plain loops ([`kernel`]); the composed version, [`correlation_composed`],
 //! is kept as the fallback off the flex device and as a second reference in the tests.
 
+mod expected;
 mod kernel;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -61,6 +62,26 @@ pub trait HorizontalCorrelation: Backend {
 /// between 0 (the first channel) and 1 (the last), `k` the scalar `sharpness`. Sub-pixel
 /// where the peak spreads over neighbouring shifts.
 pub fn expected_shift(x: Tensor<4>, sharpness: Tensor<1>) -> Tensor<4> {
+    let device = x.device();
+    if device.is_autodiff() || x.dtype() != DType::F32 {
+        return expected_shift_composed(x, sharpness);
+    }
+    let [b, s, h, w] = x.dims();
+    let k_data = sharpness.clone().into_data();
+    let data = x.into_data();
+    let values = match (data.as_slice::<f32>(), k_data.as_slice::<f32>()) {
+        (Ok(xs), Ok([k])) => Some(expected::forward(xs, *k, s, h * w)),
+        _ => None,
+    };
+    match values {
+        Some(v) => Tensor::from_data(TensorData::new(v, [b, s + 1, h, w]), &device),
+        None => expected_shift_composed(Tensor::from_data(data, &device), sharpness),
+    }
+}
+
+/// [`expected_shift`] from burn tensor ops: the training path (autodiff gives its gradient)
+/// and the reference the inference loop is tested against.
+pub fn expected_shift_composed(x: Tensor<4>, sharpness: Tensor<1>) -> Tensor<4> {
     let [_, s, _, _] = x.dims();
     let device = x.device();
     let weights = burn::tensor::activation::softmax(x.clone() * sharpness.reshape([1, 1, 1, 1]), 1);
