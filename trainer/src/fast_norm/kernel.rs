@@ -382,16 +382,26 @@ mod tests {
             .collect()
     }
 
+    /// A test case: its shape, an input and an output gradient (data seeds `seed`, `seed + 1`).
+    fn case(
+        batch: usize,
+        channels: usize,
+        plane: usize,
+        seed: u32,
+    ) -> (NormShape, Vec<f32>, Vec<f32>) {
+        let s = NormShape {
+            batch,
+            channels,
+            plane,
+        };
+        let n = s.batch * s.sample_len();
+        (s, data(n, seed), data(n, seed + 1))
+    }
+
     /// Every vector path gives the same bits as the scalar one, forward and backward.
     #[test]
     fn every_vector_path_matches_the_scalar_one() {
-        let s = NormShape {
-            batch: 5,
-            channels: 3,
-            plane: 7 * 9,
-        };
-        let n = s.batch * s.sample_len();
-        let (x, dy) = (data(n, 1), data(n, 2));
+        let (s, x, dy) = case(5, 3, 7 * 9, 1);
         let (gamma, beta) = (vec![0.5, -1.25, 2.0], vec![0.1, 0.0, -0.3]);
         let scalar = *Simd::available().last().unwrap();
         for relu in [false, true] {
@@ -425,13 +435,7 @@ mod tests {
     /// One thread and three give the same bits (the partials are combined in sample order).
     #[test]
     fn same_bits_for_any_thread_count() {
-        let s = NormShape {
-            batch: 7,
-            channels: 4,
-            plane: 5 * 6,
-        };
-        let n = s.batch * s.sample_len();
-        let (x, dy) = (data(n, 5), data(n, 6));
+        let (s, x, dy) = case(7, 4, 5 * 6, 5);
         let (gamma, beta) = (vec![1.5, 0.5, -1.0, 0.25], vec![0.0, 0.2, -0.1, 0.3]);
         let run = |threads: usize| {
             on_threads(threads, || {

@@ -17,6 +17,11 @@ pub(super) fn forward(xs: &[f32], k: f32, shifts: usize, pixels: usize) -> Vec<f
     let per_out = (shifts + 1) * pixels;
     let batch = xs.len().checked_div(per_in).unwrap_or(0);
     let mut out = vec![0.0f32; batch * per_out];
+    if pixels == 0 || shifts == 0 {
+        // An empty map (no planned network makes one): nothing to compute, and `chunks_exact`
+        // below needs a non-zero length.
+        return out;
+    }
     let step = 1.0 / shifts.saturating_sub(1).max(1) as f32;
     out.par_chunks_mut(per_out.max(1))
         .zip(xs.par_chunks(per_in.max(1)))
