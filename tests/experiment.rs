@@ -115,6 +115,10 @@ fn simulated_photo_compares_plain_and_randomised_training_through_the_photo_path
         "Domain randomisation changes the photo MAPE",
         "--calibration photos/labels/000000.json",
         "distance",
+        "| default network, photos calibrated |",
+        "| default network, photos as taken |",
+        "parallax generate scenes/photo-test-parallel.json --out photos-parallel",
+        "parallax train --out runs/default --data data/varied",
     ] {
         assert!(
             report.contains(needle),
@@ -125,6 +129,14 @@ fn simulated_photo_compares_plain_and_randomised_training_through_the_photo_path
     // The photos really are distorted: their labels carry the lens.
     let label = std::fs::read_to_string(root.join("photos/labels/000000.json")).unwrap();
     assert!(label.contains("-0.18"), "{label}");
+    // The default network's photos: the parallel rig through the same lens, no disparity maps.
+    let label: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("photos-parallel/labels/000000.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(label["rig"]["kind"], "parallel");
+    assert_eq!(label["cameras"][0]["dist_coeffs"][0], -0.18);
+    assert!(label["cameras"][0].get("disparity").is_none(), "{label}");
 }
 
 #[test]

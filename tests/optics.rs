@@ -142,7 +142,7 @@ fn calibration_example_lists_board_corners_per_camera() {
 }
 
 #[test]
-fn a_lens_with_the_parallel_rig_is_refused_and_a_folding_lens_is_named() {
+fn a_lens_with_the_parallel_rig_writes_no_disparity_and_a_folding_lens_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let write = |name: &str, recipe: &str| {
         let path = dir.path().join(name);
@@ -152,17 +152,25 @@ fn a_lens_with_the_parallel_rig_is_refused_and_a_folding_lens_is_named() {
         std::fs::write(&path, text).unwrap();
         path
     };
+    // Disparity is defined on rectified pinhole rows: a distorting lens gets the usual
+    // labels (its coefficients included) and no disparity maps, and verify agrees.
     let parallel = write(
         "p.json",
-        r#"{"rig": "parallel", "lens": {"preset": "webcam"}}"#,
+        r#"{"rig": "parallel", "x_near_m": 2.5, "x_far_m": 4, "lens": {"preset": "webcam"}}"#,
     );
-    let o = generate(&parallel, &dir.path().join("p"), "1", ("64", "48"));
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("disparity") && err.contains("parallel"),
-        "{err}"
-    );
+    let out = dir.path().join("p");
+    ok(&generate(&parallel, &out, "2", ("64", "48")));
+    for index in 0..2 {
+        let l = label(&out, index);
+        assert_eq!(l["rig"]["kind"], "parallel");
+        for cam in l["cameras"].as_array().unwrap() {
+            assert!(cam.get("disparity").is_none() && cam.get("disparity_pfm").is_none());
+            assert!(cam["dist_coeffs"][0].as_f64().unwrap() != 0.0, "{cam}");
+        }
+    }
+    let disparity = std::fs::read_dir(out.join("disparity")).map_or(0, |d| d.count());
+    assert_eq!(disparity, 0);
+    ok(&parallax(&["verify", out.to_str().unwrap()]));
     let folding = write("f.json", r#"{"lens": {"dist_coeffs": [-1.5, 0, 0, 0, 0]}}"#);
     let o = generate(&folding, &dir.path().join("f"), "1", ("64", "48"));
     assert!(!o.status.success());

@@ -2,7 +2,8 @@
 //! `parallax generate` through a wide pinhole camera becomes two synthetic drone "photos"
 //! (warped through the `drone-wide` lens, shot and read noise added); `prep --lens drone-wide`
 //! must recover the pinhole images the drone's K would have taken, and `predict` with the photo
-//! options must agree with `predict` on those pinhole images.
+//! options must agree with `predict` on those pinhole images; `--baseline` and `--match-camera`
+//! must scale the answer for another rig and show another camera's pair as the training camera.
 
 mod common;
 use common::{parallax_fails as fails, parallax_ok as ok, path_str as s};
@@ -284,6 +285,90 @@ fn prep_and_predict_recover_the_pinhole_view_of_drone_photos() {
         "raw {on_raw}, undistorted {on_photos}, pinhole {on_pinhole}"
     );
     keep_photos(&photos, truth);
+
+    // A calibrated rig: --baseline scales the answer by its ratio to the training baseline
+    // (the thesis rig's 1 m), a calibration file's `baseline_m` does the same unasked.
+    let json = |left: &Path, right: &Path, extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["predict", "--run", s(&run), "--json", "--left", s(left)];
+        args.extend(["--right", s(right)]);
+        args.extend(extra);
+        serde_json::from_str(&ok(&args)).unwrap()
+    };
+    let doubled = json(
+        photo(1),
+        photo(2),
+        &["--lens", "drone-wide", "--baseline", "2"],
+    );
+    // (The labels' baseline is 1 m up to the rounding of the camera positions.)
+    assert!((doubled["baseline_factor"].as_f64().unwrap() - 2.0).abs() < 1e-9);
+    assert!((doubled["distance_m"].as_f64().unwrap() - 2.0 * on_photos).abs() < 1e-8);
+    let half = dir.path().join("drone-rig.json");
+    let mut rig: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    rig["baseline_m"] = 0.5.into();
+    std::fs::write(&half, rig.to_string()).unwrap();
+    let halved = json(photo(1), photo(2), &["--calibration", s(&half)]);
+    assert!((halved["distance_m"].as_f64().unwrap() - 0.5 * on_photos).abs() < 1e-8);
+    // --match-camera: a pinhole pair taken with a wider lens (fx 70 instead of the training
+    // data's 88) is resampled to the training camera and then reads like the pinhole pair; as
+    // taken, it is flagged as another camera.
+    let wide_k = Intrinsics {
+        fx: 70.0,
+        fy: 70.0,
+        ..*lens.intrinsics()
+    };
+    let wider = [1u32, 2].map(|view| {
+        let render = image::open(data.join(format!("images/000000_{view}.png")))
+            .unwrap()
+            .to_rgb8();
+        let path = photos.join(format!("wider_{view}.png"));
+        reproject_pinhole(&render, &render_k, &wide_k)
+            .unwrap()
+            .save(&path)
+            .unwrap();
+        path
+    });
+    let wider_lens = ["--K", "70,70,79.5,59.5", "--dist", "0,0,0,0"];
+    let unmatched = json(&wider[0], &wider[1], &wider_lens);
+    let flagged = unmatched["warnings"].as_array().unwrap();
+    assert!(
+        flagged.iter().any(|w| w["kind"] == "intrinsics"),
+        "{unmatched}"
+    );
+    let mut matched_args = wider_lens.to_vec();
+    matched_args.push("--match-camera");
+    let matched = json(&wider[0], &wider[1], &matched_args);
+    assert_eq!(
+        matched["matched_camera"],
+        serde_json::json!([88.0, 88.0, 79.5, 59.5])
+    );
+    assert_eq!(
+        matched["warnings"].as_array().unwrap().len(),
+        0,
+        "{matched}"
+    );
+    let m = matched["distance_m"].as_f64().unwrap();
+    let u = unmatched["distance_m"].as_f64().unwrap();
+    eprintln!("wider pair: matched {m:.4} m, unmatched {u:.4} m, pinhole {on_pinhole:.4} m");
+    assert!(
+        (m - on_pinhole).abs() <= 0.03 * on_pinhole,
+        "{m} vs {on_pinhole}"
+    );
+    assert!(
+        3.0 * (m - on_pinhole).abs() < (u - on_pinhole).abs(),
+        "matching the camera brings the answer closer: {m} vs {u} (pinhole {on_pinhole})"
+    );
+    let e = fails(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&wider[0]),
+        "--right",
+        s(&wider[1]),
+        "--match-camera",
+    ]);
+    assert!(e.contains("undistort"), "{e}");
 
     // Errors name the flag or the file.
     let e = fails(&[

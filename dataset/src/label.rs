@@ -102,10 +102,10 @@ pub struct CameraLabel {
     pub depth: String,
     /// Instance-id PNG, relative to the dataset root.
     pub ids: String,
-    /// KITTI disparity PNG (parallel rig only).
+    /// KITTI disparity PNG (parallel rig through a pinhole lens only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disparity: Option<String>,
-    /// PFM disparity (parallel rig only).
+    /// PFM disparity (parallel rig through a pinhole lens only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disparity_pfm: Option<String>,
     /// Image size in pixels.

@@ -465,6 +465,7 @@ impl PairMaker {
         let paths = PairPaths::new(index, self.format);
         let recipe = self.sampler.recipe();
         let parallel = recipe.rig == RigKind::Parallel;
+        let disparity = optics::writes_disparity(recipe);
         let cameras: Vec<CameraLabel> = (0..2)
             .map(|k| {
                 let mut c = CameraLabel::new(
@@ -497,7 +498,7 @@ impl PairMaker {
                     };
                     c.board_corners_px = Some(corners.iter().map(|&p| project(p)).collect());
                 }
-                if parallel {
+                if disparity {
                     c.disparity = Some(paths.disparity_png[k].clone());
                     c.disparity_pfm = Some(paths.disparity_pfm[k].clone());
                 }
@@ -608,11 +609,11 @@ pub fn encode_pair(pair: &MadePair, run: &RunParams) -> Result<Vec<(String, Vec<
 /// Relative paths of every file pair `index` has under `run`, in [`encode_pair`]'s order.
 pub fn pair_files(index: u64, run: &RunParams) -> Vec<String> {
     let p = PairPaths::new(index, run.image_format);
-    let parallel = run.recipe.rig == RigKind::Parallel;
+    let disparity = optics::writes_disparity(&run.recipe);
     let mut files = Vec::new();
     for k in 0..2 {
         files.extend([p.images[k].clone(), p.depth[k].clone(), p.ids[k].clone()]);
-        if parallel {
+        if disparity {
             files.extend([p.disparity_png[k].clone(), p.disparity_pfm[k].clone()]);
         }
     }

@@ -92,11 +92,14 @@ pub struct PairLabel {
     pub rig: Option<RigKindLabel>,
 }
 
-/// The kind of the camera rig of a pair (`rig.kind` of the label).
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+/// The kind and baseline of the camera rig of a pair (`rig` of the label).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct RigKindLabel {
     /// `converged`, `parallel` or `calibration`.
     pub kind: String,
+    /// Distance between the camera centres, metres.
+    #[serde(default)]
+    pub baseline_m: Option<f64>,
 }
 
 #[derive(Deserialize)]

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use trainer::infer::Trained;
+use trainer::infer::{RigCalibration, Trained};
 
 /// Arguments of `parallax predict`.
 #[derive(clap::Args, Debug)]
@@ -24,6 +24,16 @@ pub struct Args {
     /// run was not trained on is refused.
     #[arg(long, value_parser = ["converged", "parallel"])]
     pub rig: Option<String>,
+    /// Resample both photos, after the photo steps, to the camera of the run's training data
+    /// (its field of view per pixel and principal point), so a disparity means the distance it
+    /// meant in training. Needs undistortion (--calibration, --K and --dist, or --lens).
+    #[arg(long)]
+    pub match_camera: bool,
+    /// The baseline of the rig that took the photos, metres: the answer is scaled by it over the
+    /// training rigs' baseline. Default: `baseline_m` (or `rig.baseline_m`) of the --calibration
+    /// file when it gives one.
+    #[arg(long, value_name = "METRES")]
+    pub baseline: Option<f64>,
     #[command(flatten)]
     pub photo: super::prep::PhotoArgs,
 }
@@ -36,10 +46,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .check_rig(args.rig.as_deref())
         .context("the run cannot answer for this pair")?;
     let steps = args.photo.steps()?;
-    let p = if steps.is_identity() {
+    let baseline_m = match (args.baseline, &args.photo.calibration) {
+        (Some(b), _) => Some(b),
+        (None, Some(file)) => dataset::prep::photo::baseline_from_calibration_file(file)
+            .context("cannot read the baseline of the calibration file")?,
+        (None, None) => None,
+    };
+    let rig = RigCalibration {
+        match_camera: args.match_camera,
+        baseline_m,
+    };
+    let p = if steps.is_identity() && rig == RigCalibration::default() {
         trained.predict(&args.left, &args.right)
     } else {
-        trained.predict_photos(&args.left, &args.right, &steps)
+        trained.predict_photos(&args.left, &args.right, &steps, &rig)
     }
     .with_context(|| {
         if steps.is_identity() {
@@ -57,6 +77,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("distance from camera 2: {:.3} m", p.distance_m);
         if let (Some([x, y, z]), Some(frame)) = (p.xyz_m, p.frame) {
             println!("x {x:.3} m  y {y:.3} m  z {z:.3} m  ({frame} axes)");
+        }
+        if let Some([fx, fy, cx, cy]) = p.matched_camera {
+            println!(
+                "photos resampled to the training camera: fx {fx:.3}, fy {fy:.3}, cx {cx:.3}, cy {cy:.3}"
+            );
+        }
+        if let (Some(f), Some(b)) = (p.baseline_factor, baseline_m) {
+            println!("scaled ×{f:.4} for the photo rig's {b:.3} m baseline");
         }
         for w in &p.warnings {
             println!("warning: {}", w.message);

@@ -46,6 +46,23 @@ pub struct IntrinsicsRange {
     pub cy_fraction: [f64; 2],
 }
 
+impl IntrinsicsRange {
+    /// The middle of the recorded camera at a `width × height` image: focal lengths and
+    /// principal point scaled from `fx/width`, `fy/height` and the centre fractions.
+    pub fn camera_at(&self, width: u32, height: u32) -> scenes::Intrinsics {
+        let mid = |r: [f64; 2]| 0.5 * (r[0] + r[1]);
+        let (w, h) = (f64::from(width), f64::from(height));
+        scenes::Intrinsics {
+            width,
+            height,
+            fx: mid(self.fx_per_width) * w,
+            fy: mid(self.fy_per_height) * h,
+            cx: mid(self.cx_fraction) * w - 0.5,
+            cy: mid(self.cy_fraction) * h - 0.5,
+        }
+    }
+}
+
 /// Image sizes and cameras of a set of pairs (both views), each `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ImageFacts {
@@ -73,6 +90,9 @@ pub struct TrainingData {
     /// The labels' rig kinds (`converged`, `parallel`, `calibration`), sorted; empty when the
     /// labels do not record a rig.
     pub rigs: Vec<String>,
+    /// The rigs' baselines, metres, `[min, max]` (absent in runs made before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline_m: Option<[f64; 2]>,
 }
 
 /// One thing about an input that the training data did not cover.
@@ -112,6 +132,8 @@ pub struct Survey {
     pub images: Option<ImageFacts>,
     /// Rig kinds, sorted and distinct.
     pub rigs: Vec<String>,
+    /// Baselines, metres, `[min, max]` (`None` when no label records one).
+    pub baseline_m: Option<[f64; 2]>,
 }
 
 fn widen<T: PartialOrd + Copy>(span: &mut Option<[T; 2]>, v: T) {
@@ -334,21 +356,26 @@ fn span_text([lo, hi]: [f64; 2], digits: usize) -> String {
 pub fn survey<'a>(pairs: impl IntoIterator<Item = &'a PairEntry>) -> Result<Survey> {
     let mut facts = FactsBuilder::default();
     let mut rigs: Vec<String> = Vec::new();
+    let mut baseline_m = None;
     for pair in pairs {
         let label: PairLabel = pair.load_label()?;
         for cam in &label.cameras {
             facts.add(cam.image_size.width, cam.image_size.height, pinhole(&cam.k));
         }
-        if let Some(rig) = &label.rig
-            && !rigs.contains(&rig.kind)
-        {
-            rigs.push(rig.kind.clone());
+        if let Some(rig) = &label.rig {
+            if !rigs.contains(&rig.kind) {
+                rigs.push(rig.kind.clone());
+            }
+            if let Some(b) = rig.baseline_m.filter(|b| b.is_finite() && *b > 0.0) {
+                widen(&mut baseline_m, b);
+            }
         }
     }
     rigs.sort();
     Ok(Survey {
         images: facts.finish(),
         rigs,
+        baseline_m,
     })
 }
 
@@ -368,13 +395,18 @@ impl TrainingData {
         for s in train {
             widen(&mut distance, s.pair.distance_m);
         }
-        let Survey { images, rigs } = survey(train.iter().map(|s| &s.pair))?;
+        let Survey {
+            images,
+            rigs,
+            baseline_m,
+        } = survey(train.iter().map(|s| &s.pair))?;
         match (distance, images) {
             (Some(distance_m), Some(images)) => Ok(TrainingData {
                 pairs: train.len(),
                 distance_m,
                 images,
                 rigs,
+                baseline_m,
             }),
             _ => Err(Error::Invalid(
                 "no training pairs to record the training data of".into(),
@@ -390,10 +422,36 @@ impl TrainingData {
         } else {
             format!("{} rig", rigs_text(&self.rigs))
         };
+        let baseline = match self.baseline_m {
+            Some([a, b]) if (b - a).abs() < 5e-3 => format!(", baseline {a:.2} m"),
+            Some([a, b]) => format!(", baselines {a:.2}–{b:.2} m"),
+            None => String::new(),
+        };
         format!(
-            "training data: distances {lo:.2}–{hi:.2} m, images {}, {rig}",
+            "training data: distances {lo:.2}–{hi:.2} m, images {}, {rig}{baseline}",
             self.images.size_text()
         )
+    }
+
+    /// The factor that turns the network's answer into the distance for a rig of baseline
+    /// `baseline_m`: `baseline_m` over the training rigs' (the middle of their range). Stereo
+    /// geometry scales with the baseline — the same disparity at twice the baseline is twice the
+    /// distance — so this is what the network would answer had it been trained on that rig. Runs
+    /// without a recorded baseline cannot say, and say so.
+    pub fn baseline_factor(&self, baseline_m: f64) -> Result<f64> {
+        if !(baseline_m.is_finite() && baseline_m > 0.0) {
+            return Err(Error::Invalid(format!(
+                "baseline {baseline_m} m: expected a distance between the camera centres > 0"
+            )));
+        }
+        match self.baseline_m {
+            Some([lo, hi]) => Ok(baseline_m / (0.5 * (lo + hi))),
+            None => Err(Error::Invalid(format!(
+                "a baseline of {baseline_m} m was given, but the run records no training \
+                 baseline to scale from (it was trained before parallax recorded one, or on \
+                 labels without a rig); retrain it, or leave the baseline out"
+            ))),
+        }
     }
 
     /// Refuse pairs of a rig the run was not trained on. `data_rigs` are the rig kinds of the
@@ -483,6 +541,16 @@ mod tests {
     }
 
     #[test]
+    fn the_recorded_camera_at_another_size() {
+        // Recorded at 128×96, asked for at 256×192: twice the focal length, the centre stays
+        // the centre ((W − 1)/2 with pixel centres at integers).
+        let k = thesis(128, 96).intrinsics.unwrap().camera_at(256, 192);
+        assert!((k.fx - 50.0 / 36.0 * 256.0).abs() < 1e-9 && (k.fy - k.fx).abs() < 1e-9);
+        assert!((k.cx - 127.5).abs() < 1e-9 && (k.cy - 95.5).abs() < 1e-9);
+        assert_eq!((k.width, k.height), (256, 192));
+    }
+
+    #[test]
     fn the_same_camera_at_another_size_has_the_same_intrinsics() {
         let train = thesis(128, 96);
         let k = train.intrinsics.as_ref().unwrap();
@@ -541,7 +609,25 @@ mod tests {
             distance_m: [2.0, 5.5],
             images: thesis(32, 24),
             rigs: vec!["converged".into()],
+            baseline_m: Some([0.9, 1.1]),
         };
+        assert!((t.baseline_factor(0.5).unwrap() - 0.5).abs() < 1e-12);
+        assert!(
+            t.baseline_factor(-1.0)
+                .unwrap_err()
+                .to_string()
+                .contains("-1")
+        );
+        let old = TrainingData {
+            baseline_m: None,
+            ..t.clone()
+        };
+        assert!(
+            old.baseline_factor(1.0)
+                .unwrap_err()
+                .to_string()
+                .contains("records no training baseline")
+        );
         assert!(t.distance_warning(2.0).is_none() && t.distance_warning(5.5).is_none());
         let w = t.distance_warning(7.25).unwrap();
         assert!(

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use burn::tensor::{Tensor, TensorData};
-use dataset::prep::photo::PhotoSteps;
+use dataset::prep::photo::{PhotoSteps, reframe};
 use serde::Serialize;
 
 use crate::domain::{self, ImageFacts, OutsideRange, Warning};
@@ -39,8 +39,30 @@ pub struct Prediction {
     pub frame: Option<&'static str>,
     /// What about this pair or answer the training data did not cover (a distance outside its
     /// range, another image size, aspect or camera); empty for runs without a record of their
-    /// training data.
+    /// training data. The range check reads the network's own answer, before any baseline
+    /// factor.
     pub warnings: Vec<Warning>,
+    /// `fx, fy, cx, cy` of the training camera the photos were resampled to
+    /// ([`RigCalibration::match_camera`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub matched_camera: Option<[f64; 4]>,
+    /// The factor the answer was scaled by for the photo rig's baseline
+    /// ([`RigCalibration::baseline_m`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_factor: Option<f64>,
+}
+
+/// What is known of the rig that took a photo pair, to show the network the pair as its
+/// training rig would have taken it (`predict --match-camera`, `--baseline`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RigCalibration {
+    /// Resample both photos, after the photo steps, to the training data's camera (its field of
+    /// view per pixel and principal point at the photos' size): a disparity then means the
+    /// distance it meant in training. Needs the photos' camera, i.e. undistortion.
+    pub match_camera: bool,
+    /// The photo rig's baseline, metres: the answer is scaled by it over the training rigs'
+    /// ([`crate::domain::TrainingData::baseline_factor`]).
+    pub baseline_m: Option<f64>,
 }
 
 /// `eval`'s answer: the error report plus what the evaluated data has that the training data
@@ -83,26 +105,60 @@ impl Trained {
 
     /// Predict one pair of image files (view 1 = camera 1, view 2 = camera 2).
     pub fn predict(&self, first: &Path, second: &Path) -> Result<Prediction> {
-        self.predict_photos(first, second, &PhotoSteps::default())
+        self.predict_photos(
+            first,
+            second,
+            &PhotoSteps::default(),
+            &RigCalibration::default(),
+        )
     }
 
     /// Predict one pair of photo files: the photo steps (undistort, rotate, aspect crop,
     /// resize) first, then the run's preprocessing. The two files must have the same size.
+    /// `rig` may resample the photos to the training camera and scale the answer for the
+    /// photo rig's baseline.
     pub fn predict_photos(
         &self,
         first: &Path,
         second: &Path,
         steps: &PhotoSteps,
+        rig: &RigCalibration,
     ) -> Result<Prediction> {
-        let [a, b] = steps.load_pair(first, second)?;
+        let [mut a, mut b] = steps.load_pair(first, second)?;
         // The camera of the image the steps made, when the photo steps know it (undistortion
         // with --lens, --K or --calibration).
-        let k = match image::image_dimensions(first) {
-            Ok((w, h)) => steps
-                .output_intrinsics(w, h)?
-                .map(|k| [k.fx, k.fy, k.cx, k.cy]),
+        let mut k = match image::image_dimensions(first) {
+            Ok((w, h)) => steps.output_intrinsics(w, h)?,
             Err(_) => None,
         };
+        let mut matched_camera = None;
+        if rig.match_camera {
+            let from = k.ok_or_else(|| {
+                Error::Invalid(
+                    "matching the training camera needs the photos' camera: undistort them \
+                     with --calibration, --K and --dist, or --lens"
+                        .into(),
+                )
+            })?;
+            let to = self
+                .config
+                .training_data
+                .as_ref()
+                .and_then(|t| t.images.intrinsics.as_ref())
+                .ok_or_else(|| {
+                    Error::Invalid(
+                        "the run records no training camera to match (trained before parallax \
+                         recorded one, or on labels without K)"
+                            .into(),
+                    )
+                })?
+                .camera_at(a.width(), a.height());
+            a = reframe(&a, &from, &to)?;
+            b = reframe(&b, &from, &to)?;
+            matched_camera = Some([to.fx, to.fy, to.cx, to.cy]);
+            k = Some(to);
+        }
+        let k = k.map(|k| [k.fx, k.fy, k.cx, k.cy]);
         let facts = ImageFacts::single(a.width(), a.height(), k);
         let prep = &self.config.setup.prep;
         let named = |path: &Path, e: dataset::Error| match e {
@@ -140,7 +196,34 @@ impl Trained {
             };
             p.warnings.extend(t.images.differences(&facts, what));
         }
+        p.matched_camera = matched_camera;
+        if let Some(baseline) = rig.baseline_m {
+            self.scale_for_baseline(&mut p, baseline)?;
+        }
         Ok(p)
+    }
+
+    /// Scale an answer for a rig of another baseline (see [`RigCalibration::baseline_m`]).
+    fn scale_for_baseline(&self, p: &mut Prediction, baseline_m: f64) -> Result<()> {
+        let t = self.config.training_data.as_ref().ok_or_else(|| {
+            Error::Invalid(
+                "a baseline was given, but the run records no training data to scale from".into(),
+            )
+        })?;
+        if p.frame == Some("world") {
+            return Err(Error::Invalid(
+                "a baseline cannot rescale world x, y, z (they are not measured from the rig); \
+                 use a run that predicts distance or camera-2 x, y, z"
+                    .into(),
+            ));
+        }
+        let factor = t.baseline_factor(baseline_m)?;
+        p.distance_m *= factor;
+        if let Some(xyz) = &mut p.xyz_m {
+            xyz.iter_mut().for_each(|v| *v *= factor);
+        }
+        p.baseline_factor = Some(factor);
+        Ok(())
     }
 
     /// The rig a pair to predict comes from: `rig` as given, else the run's only training rig.
@@ -213,6 +296,8 @@ impl Trained {
                 xyz_m: None,
                 frame: None,
                 warnings: Vec::new(),
+                matched_camera: None,
+                baseline_factor: None,
             },
             t => Prediction {
                 distance_m: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
@@ -223,6 +308,8 @@ impl Trained {
                     "camera2"
                 }),
                 warnings: Vec::new(),
+                matched_camera: None,
+                baseline_factor: None,
             },
         };
         if let Some(t) = &self.config.training_data {

@@ -69,13 +69,6 @@ impl Optics {
         let lens = Lens::new(intrinsics, dist)?;
         if !dist.is_zero() {
             lens.render_intrinsics(recipe.lens.render_scale())?;
-            if recipe.rig == RigKind::Parallel {
-                return Err(Error::InvalidArgument(format!(
-                    "recipe.rig \"parallel\" writes disparity, which is defined for rectified pinhole images only, \
-                     but recipe.lens distorts them (dist_coeffs {:?}): remove the lens or use rig \"converged\"",
-                    dist.to_opencv()
-                )));
-            }
         }
         let calibration = match &recipe.calibration {
             None => None,
@@ -183,6 +176,20 @@ pub fn lens_at_size(
     Ok((k.with_image_size(width, height), dist))
 }
 
+/// Whether the pairs of `recipe` carry disparity maps: only a parallel rig through a pinhole
+/// lens does. Disparity is defined along the rows of rectified pinhole images; a distorting
+/// lens bends those rows, so its parallel pairs are labelled like any other (poses, `K`,
+/// `dist_coeffs`) and become a rectified pair once undistorted with that calibration. An
+/// unknown preset counts as pinhole here; [`Optics::new`] refuses it before any pair is made.
+pub fn writes_disparity(recipe: &Recipe) -> bool {
+    let distorts = match (&recipe.lens.preset, &recipe.lens.dist_coeffs) {
+        (Some(name), _) => lens_preset(name).is_ok_and(|p| !p.dist.is_zero()),
+        (None, Some(values)) => DistCoeffs::from_opencv(values).is_ok_and(|d| !d.is_zero()),
+        (None, None) => false,
+    };
+    recipe.rig == RigKind::Parallel && !distorts
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,36 +239,36 @@ mod tests {
     }
 
     #[test]
-    fn distortion_with_the_parallel_rig_is_refused() {
-        let scene = Scene {
-            objects: vec![],
-            lighting: scenes::Lighting::default(),
-            background: [0.0; 3],
-            intrinsics: scene_k(),
+    fn only_the_parallel_rig_through_a_pinhole_lens_writes_disparity() {
+        let lens = |preset: Option<&str>, dist: Option<Vec<f64>>| LensSpec {
+            preset: preset.map(str::to_string),
+            dist_coeffs: dist,
+            ..LensSpec::default()
         };
-        let recipe = Recipe {
-            rig: RigKind::Parallel,
-            lens: LensSpec {
-                preset: Some("webcam".into()),
-                ..LensSpec::default()
-            },
+        let recipe = |rig, lens| Recipe {
+            rig,
+            lens,
             ..Recipe::default()
         };
-        let err = Optics::new(&recipe, &scene, "{}", &[], 160, 120)
-            .unwrap_err()
-            .to_string();
-        assert!(
-            err.contains("disparity") && err.contains("parallel"),
-            "{err}"
-        );
-        // A pinhole preset keeps disparity meaningful.
-        let pinhole = Recipe {
-            lens: LensSpec {
-                preset: Some("pinhole".into()),
-                ..LensSpec::default()
-            },
-            ..recipe
-        };
-        assert!(Optics::new(&pinhole, &scene, "{}", &[], 160, 120).is_ok());
+        let parallel = RigKind::Parallel;
+        assert!(writes_disparity(&recipe(parallel, LensSpec::default())));
+        assert!(writes_disparity(&recipe(
+            parallel,
+            lens(Some("pinhole"), None)
+        )));
+        assert!(writes_disparity(&recipe(
+            parallel,
+            lens(None, Some(vec![0.0; 5]))
+        )));
+        assert!(!writes_disparity(&recipe(
+            parallel,
+            lens(Some("webcam"), None)
+        )));
+        let barrel = lens(None, Some(vec![-0.18, 0.05, 0.0, 0.0]));
+        assert!(!writes_disparity(&recipe(parallel, barrel)));
+        assert!(!writes_disparity(&recipe(
+            RigKind::Converged,
+            LensSpec::default()
+        )));
     }
 }

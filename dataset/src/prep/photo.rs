@@ -527,6 +527,50 @@ pub fn reproject_pinhole(
     simulate_photo(render, render_k, &lens, &SensorEffects::default(), 0)
 }
 
+/// Resample a pinhole image taken with `from` to the pinhole camera `to` (same centre and
+/// axes; any size, focal length and principal point), bilinear; pixels whose ray the image
+/// does not show are black. This is how a photo is shown to a network as the camera it was
+/// trained with saw the world: the same field of view per pixel, so the same disparity.
+pub fn reframe(image: &RgbImage, from: &Intrinsics, to: &Intrinsics) -> Result<RgbImage> {
+    if (from.width, from.height) != image.dimensions() {
+        return Err(Error::InvalidArgument(format!(
+            "the camera to reframe from is for {}×{} images but the image is {}×{}",
+            from.width,
+            from.height,
+            image.width(),
+            image.height()
+        )));
+    }
+    let map = WarpMap::undistort(&Lens::new(*from, DistCoeffs::ZERO)?, to)?;
+    image_from(to.width, to.height, warp_rgb8(&map, image.as_raw())?)
+}
+
+/// The stereo baseline in a calibration file, metres: `baseline_m` at the top level, or
+/// `rig.baseline_m` as in a parallax pair label; `None` when the file gives none.
+pub fn baseline_from_calibration_file(path: &Path) -> Result<Option<f64>> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let root: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| Error::Json {
+        path: path.to_path_buf(),
+        message: format!("not valid JSON: {e}"),
+    })?;
+    let Some(value) = root
+        .get("baseline_m")
+        .or_else(|| root.pointer("/rig/baseline_m"))
+    else {
+        return Ok(None);
+    };
+    match value.as_f64() {
+        Some(b) if b.is_finite() && b > 0.0 => Ok(Some(b)),
+        _ => Err(Error::Json {
+            path: path.to_path_buf(),
+            message: format!("\"baseline_m\" {value}: expected a distance in metres > 0"),
+        }),
+    }
+}
+
 /// The mean absolute difference of two same-size RGB images, in 8-bit levels.
 pub fn mean_abs_difference(a: &RgbImage, b: &RgbImage) -> Result<f64> {
     if a.dimensions() != b.dimensions() {
@@ -712,6 +756,82 @@ mod tests {
                 .to_string();
             assert!(e.contains("cal.json") && e.contains(needle), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn baseline_from_the_top_level_or_a_pair_labels_rig() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("cal.json");
+        for (text, expect) in [
+            (r#"{"baseline_m": 0.5}"#, Some(0.5)),
+            (
+                r#"{"rig": {"kind": "parallel", "baseline_m": 1.07}}"#,
+                Some(1.07),
+            ),
+            (r#"{"K": [1, 0, 0, 0, 1, 0, 0, 0, 1]}"#, None),
+        ] {
+            std::fs::write(&p, text).unwrap();
+            assert_eq!(
+                baseline_from_calibration_file(&p).unwrap(),
+                expect,
+                "{text}"
+            );
+        }
+        for bad in [r#"{"baseline_m": 0}"#, r#"{"rig": {"baseline_m": "1 m"}}"#] {
+            std::fs::write(&p, bad).unwrap();
+            let e = baseline_from_calibration_file(&p).unwrap_err().to_string();
+            assert!(e.contains("cal.json") && e.contains("baseline_m"), "{e}");
+        }
+    }
+
+    #[test]
+    fn reframing_moves_a_point_to_where_the_other_camera_sees_it() {
+        // A 2×2 white block around pixel (30, 20) of a 64×48 image, camera f = 40, c = (31.5, 23.5).
+        let from = Intrinsics {
+            width: 64,
+            height: 48,
+            fx: 40.0,
+            fy: 40.0,
+            cx: 31.5,
+            cy: 23.5,
+        };
+        let img = RgbImage::from_fn(64, 48, |x, y| {
+            let on = (29..=30).contains(&x) && (19..=20).contains(&y);
+            Rgb([if on { 255 } else { 0 }; 3])
+        });
+        // Twice the focal length, the same image size: the ray through (29.5, 19.5) lands at
+        // c + 2·(p − c) = (27.5, 15.5), and the image shows only its middle half.
+        let to = Intrinsics {
+            fx: 80.0,
+            fy: 80.0,
+            ..from
+        };
+        let out = reframe(&img, &from, &to).unwrap();
+        let (mut sx, mut sy, mut sum) = (0.0, 0.0, 0.0);
+        for (x, y, p) in out.enumerate_pixels() {
+            let w = f64::from(p.0[0]);
+            (sx, sy, sum) = (sx + w * f64::from(x), sy + w * f64::from(y), sum + w);
+        }
+        assert!((sx / sum - 27.5).abs() < 0.05 && (sy / sum - 15.5).abs() < 0.05);
+        // Half the focal length shows rays the image does not hold: black, not an error.
+        let wide = reframe(
+            &solid(64, 48, [200; 3]),
+            &from,
+            &Intrinsics {
+                fx: 20.0,
+                fy: 20.0,
+                ..from
+            },
+        )
+        .unwrap();
+        assert_eq!(wide.get_pixel(0, 0).0, [0; 3]);
+        assert_eq!(wide.get_pixel(32, 24).0, [200; 3]);
+        assert!(
+            reframe(&solid(10, 10, [0; 3]), &from, &to)
+                .unwrap_err()
+                .to_string()
+                .contains("10×10")
+        );
     }
 
     #[test]

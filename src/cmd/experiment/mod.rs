@@ -60,10 +60,10 @@ pub struct Args {
     /// default network of `train`.
     #[arg(long)]
     pub model: Option<String>,
-    /// The camera rig of every scene the thesis experiments render (default: each scene's own,
-    /// the thesis's converged rig). `parallel` with `--model stereo` tries the default network
-    /// on its own rig; not for `simulated-photo` (its lens distorts the photos) or `generalise`
-    /// (which uses both rigs by design).
+    /// The camera rig of every scene the thesis steps render (default: each scene's own, the
+    /// thesis's converged rig). `parallel` with `--model stereo` tries the default network on
+    /// its own rig; not for `generalise` (which uses both rigs by design) nor for the
+    /// default-network arm of `simulated-photo` (always the parallel rig).
     #[arg(long, value_parser = ["converged", "parallel"])]
     pub rig: Option<String>,
     /// A tiny smoke run (a few pairs, one epoch) that checks the pipeline, not the numbers.
@@ -115,6 +115,17 @@ pub struct Plan {
     runner: Runner,
 }
 
+/// How [`Plan::predict_photo_set`] shows photos to a network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PhotoPath {
+    /// The files as the generator wrote them (distorted).
+    AsTaken,
+    /// Undistorted with the label's `K` and `dist_coeffs`.
+    Undistorted,
+    /// Undistorted, resampled to the training camera, answer scaled for the label's baseline.
+    Calibrated,
+}
+
 /// Image size every experiment renders at (the networks read 64×48 views).
 const RENDER_SIZE: (u32, u32) = (128, 96);
 
@@ -154,9 +165,19 @@ impl Plan {
     /// Write one of the shipped experiment scene files into `scenes/` and return its path
     /// relative to the experiment folder.
     pub fn write_scene(&self, name: &str) -> anyhow::Result<String> {
+        self.write_scene_with_rig(name, self.rig.as_deref())
+    }
+
+    /// [`Plan::write_scene`] keeping the file's own rig whatever `--rig` says: for the steps
+    /// whose rig is what they measure.
+    pub fn write_scene_own_rig(&self, name: &str) -> anyhow::Result<String> {
+        self.write_scene_with_rig(name, None)
+    }
+
+    fn write_scene_with_rig(&self, name: &str, rig: Option<&str>) -> anyhow::Result<String> {
         let shipped =
             scene_text(name).with_context(|| format!("no shipped experiment scene {name}"))?;
-        let text = match &self.rig {
+        let text = match rig {
             Some(rig) => with_rig(shipped, rig)
                 .with_context(|| format!("cannot set the rig of shipped scene {name}"))?,
             None => shipped.to_string(),
@@ -272,17 +293,19 @@ impl Plan {
             .unwrap_or_default()
     }
 
-    /// Predict every pair of a photo dataset through the real-photo path — undistorted with the
-    /// calibration in its own label (`K`, `dist_coeffs`), as `parallax predict --calibration
-    /// LABEL` does, or as taken — and compare with the labelled distances. With `undistort`, also
-    /// writes `plots/NAME-photos.png` (NAME = the run folder's name).
+    /// Predict every pair of a photo dataset the way `path` says (as taken, undistorted with the
+    /// calibration in its own label as `parallax predict --calibration LABEL` does, or also
+    /// resampled to the training camera and scaled for the label's baseline, as `predict
+    /// --calibration LABEL --match-camera` does) and compare with the labelled distances. Except
+    /// as taken, also writes `plots/NAME-photos.png` (NAME = the run folder's name; `-calibrated`
+    /// appended for the calibrated path).
     pub fn predict_photo_set(
         &self,
         run: &str,
         photos: &str,
-        undistort: bool,
+        path: PhotoPath,
     ) -> anyhow::Result<report::EvalNumbers> {
-        use dataset::prep::photo::{LensSource, PhotoSteps};
+        use dataset::prep::photo::{LensSource, PhotoSteps, baseline_from_calibration_file};
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let pairs = dataset::reader::list_pairs(&self.dir.join(photos))
@@ -290,32 +313,38 @@ impl Plan {
         let (mut preds, mut truths, mut points) = (Vec::new(), Vec::new(), Vec::new());
         for p in &pairs {
             let steps = PhotoSteps {
-                undistort: if undistort {
-                    Some(LensSource::from_calibration_file(&p.label)?)
-                } else {
-                    None
+                undistort: match path {
+                    PhotoPath::AsTaken => None,
+                    _ => Some(LensSource::from_calibration_file(&p.label)?),
                 },
                 ..PhotoSteps::default()
             };
+            let rig = match path {
+                PhotoPath::Calibrated => trainer::infer::RigCalibration {
+                    match_camera: true,
+                    baseline_m: baseline_from_calibration_file(&p.label)?,
+                },
+                _ => trainer::infer::RigCalibration::default(),
+            };
             let predicted = trained
-                .predict_photos(&p.images[0], &p.images[1], &steps)
+                .predict_photos(&p.images[0], &p.images[1], &steps, &rig)
                 .with_context(|| format!("cannot predict photo pair {}", p.label.display()))?;
             preds.push(vec![predicted.distance_m]);
             truths.push(vec![p.distance_m]);
             points.push((p.distance_m, predicted.distance_m));
         }
-        if undistort {
+        if path != PhotoPath::AsTaken {
             let name = Path::new(run)
                 .file_name()
                 .and_then(|n| n.to_str())
                 .unwrap_or("run");
-            let png = self.dir.join(format!("plots/{name}-photos.png"));
+            let (suffix, how) = match path {
+                PhotoPath::Calibrated => ("-calibrated", "undistorted, calibrated"),
+                _ => ("", "undistorted"),
+            };
+            let png = self.dir.join(format!("plots/{name}-photos{suffix}.png"));
             std::fs::create_dir_all(self.dir.join("plots")).context("cannot create plots/")?;
-            trainer::scatter::plot_scatter(
-                &png,
-                &format!("{run} on the undistorted photos"),
-                &points,
-            )?;
+            trainer::scatter::plot_scatter(&png, &format!("{run} on the {how} photos"), &points)?;
         }
         let report =
             trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
@@ -396,6 +425,12 @@ fn scene_text(name: &str) -> Option<&'static str> {
             include_str!("../../../scenes/scenes/experiments/photo-train-randomized.json")
         }
         "photo-test.json" => include_str!("../../../scenes/scenes/experiments/photo-test.json"),
+        "photo-train-varied.json" => {
+            include_str!("../../../scenes/scenes/experiments/photo-train-varied.json")
+        }
+        "photo-test-parallel.json" => {
+            include_str!("../../../scenes/scenes/experiments/photo-test-parallel.json")
+        }
         "lighting-randomized.json" => {
             include_str!("../../../scenes/scenes/experiments/lighting-randomized.json")
         }
@@ -437,13 +472,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!(
             "--rig does not apply to `experiment generalise`: its varied rooms use the parallel \
              rig and its thesis-room check the converged one, both part of what it measures"
-        );
-    }
-    if args.rig.as_deref() == Some("parallel") && matches!(args.name, Name::SimulatedPhoto) {
-        bail!(
-            "--rig parallel does not apply to `experiment simulated-photo`: its photos are taken \
-             through a distorting lens, and the parallel rig's disparity labels are defined for \
-             rectified pinhole images only"
         );
     }
     if args.model.is_some() && matches!(args.name, Name::Generalise) {

@@ -5,9 +5,22 @@
 //! training pair had — run through the real-photo path (undistortion with the photos'
 //! calibration, as `parallax predict --calibration` does). Two networks are compared: one
 //! trained on plain renders, one with domain randomisation.
+//!
+//! A third arm measures the default network of `train` on its own rig (issue 13's photo goal):
+//! trained on the varied rooms with the same randomisation (parallel rig, pinhole renders),
+//! tested on the held-out photos taken with the parallel rig, through the calibrated path
+//! (`predict --calibration LABEL --match-camera`: undistorted, resampled to the training camera,
+//! the answer scaled for the label's baseline) and also without the last two steps.
 
 use super::report::{EVAL_HEADER, EvalNumbers, Report, eval_row};
-use super::{Plan, Settings};
+use super::{PhotoPath, Plan, Settings};
+
+/// Training pairs of the default network's arm (varied rooms, parallel rig) at full size.
+const VARIED_PAIRS: u64 = 6000;
+/// Its epochs (cosine decay).
+const VARIED_EPOCHS: u64 = 6;
+/// Goal MAPE of the default network on the photos, percent (issue 13).
+const TARGET_PHOTO_MAPE: f64 = 8.0;
 
 /// Run the experiment; returns its report.
 pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
@@ -48,10 +61,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
             &epochs,
             &[],
         )?;
-        let undistorted = plan.predict_photo_set(&run, "photos", true)?;
-        let raw = plan.predict_photo_set(&run, "photos", false)?;
+        let undistorted = plan.predict_photo_set(&run, "photos", PhotoPath::Undistorted)?;
+        let raw = plan.predict_photo_set(&run, "photos", PhotoPath::AsTaken)?;
         rows.push((name, undistorted, raw));
     }
+    let default_arm = default_network_arm(plan)?;
     // One pair the way a user would run it on their own photos.
     let label = "photos/labels/000000.json";
     let pair = dataset::reader::load_label(&plan.dir.join(label))?;
@@ -99,6 +113,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     body.push_str("| thesis (one real drone pair, §6.4) | 1 | 2 554 % | 3.32 m | – | 3.45 m predicted for 0.13 m |\n");
     body.push_str(&verdict(&rows));
     report.section("Result", &body);
+    report.section("The default network on its own rig", &default_arm.section());
     report.section(
         "One pair through `parallax predict`",
         &format!(
@@ -113,9 +128,96 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         "Predicted against true distance on the undistorted photos — plain: \
          ![plain](plots/plain-photos.png) randomised: ![randomised](plots/randomised-photos.png)\n\n\
          Validation MAPE during training (on renders like the training pairs) — plain: \
-         ![plain](runs/plain/mape.png) randomised: ![randomised](runs/randomised/mape.png)",
+         ![plain](runs/plain/mape.png) randomised: ![randomised](runs/randomised/mape.png)\n\n\
+         The default network on the parallel-rig photos, calibrated path: \
+         ![default](plots/default-photos-calibrated.png); its validation MAPE: \
+         ![default](runs/default/mape.png)",
     );
     Ok(report)
+}
+
+/// The default network's arm: its three photo evaluations and its size.
+struct DefaultArm {
+    calibrated: EvalNumbers,
+    undistorted: EvalNumbers,
+    raw: EvalNumbers,
+    pairs: u64,
+    epochs: u64,
+}
+
+/// Train the default network on randomised varied rooms (parallel rig; `--rig` does not apply:
+/// the rig is part of what this arm measures) and evaluate it on parallel-rig photos.
+fn default_network_arm(plan: &mut Plan) -> anyhow::Result<DefaultArm> {
+    let s = plan.settings;
+    let varied = plan.write_scene_own_rig("photo-train-varied.json")?;
+    let photos = plan.write_scene_own_rig("photo-test-parallel.json")?;
+    let pairs = s.pairs(VARIED_PAIRS);
+    plan.generate(
+        "generate randomised varied training pairs (parallel rig)",
+        &varied,
+        "data/varied",
+        pairs,
+        plan.seed + 5000,
+    )?;
+    plan.generate(
+        "generate the held-out photos, parallel rig",
+        &photos,
+        "photos-parallel",
+        s.pairs(200),
+        plan.seed + 6000,
+    )?;
+    let epochs = s.epochs(VARIED_EPOCHS);
+    plan.train(
+        "train the default network on randomised varied rooms",
+        "runs/default",
+        &["data/varied"],
+        &["--epochs", &epochs.to_string(), "--lr-schedule", "cosine"],
+    )?;
+    Ok(DefaultArm {
+        calibrated: plan.predict_photo_set(
+            "runs/default",
+            "photos-parallel",
+            PhotoPath::Calibrated,
+        )?,
+        undistorted: plan.predict_photo_set(
+            "runs/default",
+            "photos-parallel",
+            PhotoPath::Undistorted,
+        )?,
+        raw: plan.predict_photo_set("runs/default", "photos-parallel", PhotoPath::AsTaken)?,
+        pairs,
+        epochs,
+    })
+}
+
+impl DefaultArm {
+    fn section(&self) -> String {
+        let goal = if self.calibrated.mape_percent <= TARGET_PHOTO_MAPE {
+            "met"
+        } else {
+            "**missed**"
+        };
+        format!(
+            "The default network of `train` (no `--model`) trained on {} pairs of the varied \
+             rooms with the randomisation above (`photo-train-varied.json`: parallel rig, \
+             pinhole renders, no focal-length or baseline jitter), {} epochs; tested on the \
+             held-out photos taken with the parallel rig (`photo-test-parallel.json`: the same \
+             lens, sensor, sun and textures, the rig turned as a whole by the aim jitter, focal \
+             length ±5 % and baseline 0.85–1.15 m as before, from 1.4 m). Calibrated = \
+             `parallax predict --calibration LABEL --match-camera`: undistorted, resampled to \
+             the training camera, the answer scaled by the label's baseline over the training \
+             baseline.\n\n{EVAL_HEADER}\n{}\n{}\n{}\n\nGoal ≤ {TARGET_PHOTO_MAPE} % on the \
+             calibrated path: {goal}.",
+            self.pairs,
+            self.epochs,
+            eval_row("default network, photos calibrated", &self.calibrated),
+            eval_row(
+                "default network, photos undistorted only",
+                &self.undistorted
+            ),
+            eval_row("default network, photos as taken", &self.raw),
+        )
+    }
 }
 
 fn settings_line(s: &Settings, epochs: &str) -> String {
