@@ -193,6 +193,7 @@ fn generalise_reports_every_held_out_family_per_band_and_the_out_of_the_box_chec
     let run: serde_json::Value = serde_json::from_str(&config).unwrap();
     assert_eq!(run["loss"], "mae");
     assert_eq!(run["lr_schedule"], "cosine");
+    assert_eq!(run["mirror"], true);
     let other_size = root.join("other-size");
     common::parallax_ok(&[
         "generate",

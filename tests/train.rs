@@ -105,9 +105,10 @@ fn train_eval_predict_resume() {
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["input_shape"], serde_json::json!([1, 24, 64]));
     assert_eq!(config["prep"]["colour"], "grey");
-    // A model file trains as the thesis did: MSE, constant learning rate.
+    // A model file trains as the thesis did: MSE, constant learning rate, no mirrored pairs.
     assert_eq!(config["loss"], "mse");
     assert_eq!(config["lr_schedule"], "constant");
+    assert_eq!(config["mirror"], false);
     assert!(config["normalisation"]["scale"][0].as_f64().unwrap() > 0.0);
     for f in [
         "model.bpk",

@@ -104,6 +104,20 @@ pub struct View {
     pub data: Vec<u8>,
 }
 
+impl View {
+    /// The view flipped left to right (each row reversed, pixels kept whole).
+    pub fn mirrored(&self) -> View {
+        let (w, c) = (self.width as usize, self.channels as usize);
+        let mut data = Vec::with_capacity(self.data.len());
+        for row in self.data.chunks_exact(w * c) {
+            for pixel in row.chunks_exact(c).rev() {
+                data.extend_from_slice(pixel);
+            }
+        }
+        View { data, ..*self }
+    }
+}
+
 impl PrepConfig {
     /// Check the parameters are usable (finite, in range).
     pub fn validate(&self) -> Result<()> {
@@ -264,6 +278,20 @@ impl PrepConfig {
         let a = self.load_view(first)?;
         let b = self.load_view(second)?;
         self.combine(&a, &b).map_err(|e| Error::Image {
+            path: second.to_path_buf(),
+            message: format!("does not match {}: {e}", first.display()),
+        })
+    }
+}
+
+impl PrepConfig {
+    /// Load a pair as its mirror image: both views preprocessed, flipped left to right and
+    /// swapped (view 2's mirror first). That is the pair the mirrored world would give with the
+    /// cameras' roles exchanged: camera 1 is the new camera 2, and disparities keep their sign.
+    pub fn load_pair_mirrored(&self, first: &Path, second: &Path) -> Result<Vec<f32>> {
+        let a = self.load_view(first)?.mirrored();
+        let b = self.load_view(second)?.mirrored();
+        self.combine(&b, &a).map_err(|e| Error::Image {
             path: second.to_path_buf(),
             message: format!("does not match {}: {e}", first.display()),
         })

@@ -63,6 +63,13 @@ pub struct Args {
     /// scores; mse for the thesis presets and model files, as the thesis trained].
     #[arg(long, value_parser = ["mse", "mae", "mape", "msle", "log-cosh", "huber"])]
     pub loss: Option<String>,
+    /// Mirror augmentation: each epoch half the training pairs are shown mirrored (both views
+    /// flipped left to right and swapped; the target is the distance from camera 1, read from
+    /// the label). Distance target only [default: on for the default `stereo` network with the
+    /// distance target — measured better on every held-out scene family at equal compute; off
+    /// otherwise].
+    #[arg(long, value_parser = ["on", "off"])]
+    pub mirror: Option<String>,
     /// Seed of initialisation, shuffling and dropout: the same seed gives the same run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -273,6 +280,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
             None => LrSchedule::Constant,
         };
+        let model_name_is_default = model_name == DEFAULT_MODEL;
         let loss = match args.loss.as_deref() {
             Some(name) => parse_loss(name),
             None if model_name == DEFAULT_MODEL => Loss::Mae,
@@ -296,6 +304,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             val_every: args.val_every,
             until_mape: args.until_mape,
             init_from: args.init.clone(),
+            mirror: match args.mirror.as_deref() {
+                Some(choice) => choice == "on",
+                None => model_name_is_default && target == Target::Distance,
+            },
         };
         let data = train::load_data(&setup.data, setup.target, setup.val_fraction)
             .context("cannot read the training data")?;

@@ -24,6 +24,26 @@ pub struct Sample {
     pub pair: PairEntry,
     /// Target values, metres.
     pub target: Vec<f64>,
+    /// The target of the mirrored pair (the distance from camera 1), when mirror augmentation
+    /// is on ([`add_mirror_targets`]).
+    pub mirrored_target: Option<Vec<f64>>,
+}
+
+/// Give every sample the target of its mirror image ([`dataset::prep::PrepConfig::load_pair_mirrored`]):
+/// the distance from camera 1, read from its label. Mirror augmentation shows a pair that way,
+/// so the target is the other camera's distance — for a symmetric parallel rig the same one.
+pub fn add_mirror_targets(samples: &mut [Sample]) -> Result<()> {
+    for s in samples {
+        let label = s.pair.load_label()?;
+        s.mirrored_target = Some(vec![label.cameras[0].distance_m]);
+    }
+    Ok(())
+}
+
+/// Whether the sample at `position` is shown mirrored in the pass seeded by `mirror_seed`: a
+/// hash, half of the samples, another half each pass.
+pub fn is_mirrored(mirror_seed: u64, position: usize) -> bool {
+    splitmix64(mirror_seed ^ splitmix64(position as u64)) & 1 == 1
 }
 
 /// Read the targets of every pair (from `index.jsonl` for distances, else from the labels).
@@ -42,7 +62,11 @@ pub fn samples(pairs: Vec<PairEntry>, target: Target) -> Result<Vec<Sample>> {
                     pair.label.display()
                 )));
             }
-            Ok(Sample { pair, target })
+            Ok(Sample {
+                pair,
+                target,
+                mirrored_target: None,
+            })
         })
         .collect()
 }
@@ -99,6 +123,7 @@ struct Shared {
     prep: PrepConfig,
     shape: [usize; 3],
     batches: Vec<Vec<usize>>,
+    mirror_seed: Option<u64>,
 }
 
 impl Shared {
@@ -109,7 +134,15 @@ impl Shared {
         let mut targets = Vec::new();
         for &i in ids {
             let s = &self.samples[i];
-            let x = self.prep.load_pair(&s.pair.images[0], &s.pair.images[1])?;
+            let mirrored = match (self.mirror_seed, &s.mirrored_target) {
+                (Some(seed), Some(target)) if is_mirrored(seed, i) => Some(target),
+                _ => None,
+            };
+            let [first, second] = &s.pair.images;
+            let x = match mirrored {
+                Some(_) => self.prep.load_pair_mirrored(first, second)?,
+                None => self.prep.load_pair(first, second)?,
+            };
             if x.len() != per {
                 return Err(Error::Invalid(format!(
                     "{}: after preprocessing the pair is {} values, the network expects {}×{}×{} \
@@ -122,7 +155,7 @@ impl Shared {
                 )));
             }
             inputs.extend_from_slice(&x);
-            targets.extend_from_slice(&s.target);
+            targets.extend_from_slice(mirrored.unwrap_or(&s.target));
         }
         Ok(Batch {
             len: ids.len(),
@@ -156,6 +189,10 @@ pub struct BatchStream {
 
 impl BatchStream {
     /// Stream `order` (sample positions) cut into batches of `batch`, starting at batch `skip`.
+    /// With `mirror_seed`, the samples [`is_mirrored`] picks that have a mirrored target are
+    /// loaded mirrored. (Eight arguments: each is a different thing a pass needs, none a
+    /// setting that belongs to another.)
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         samples: Arc<Vec<Sample>>,
         prep: &PrepConfig,
@@ -164,6 +201,7 @@ impl BatchStream {
         batch: usize,
         skip: usize,
         config: LoaderConfig,
+        mirror_seed: Option<u64>,
     ) -> Self {
         let batches: Vec<Vec<usize>> = order.chunks(batch.max(1)).map(<[usize]>::to_vec).collect();
         let total = batches.len();
@@ -172,6 +210,7 @@ impl BatchStream {
             prep: prep.clone(),
             shape,
             batches,
+            mirror_seed,
         });
         let (job_tx, job_rx) = crossbeam_channel::unbounded::<usize>();
         let (res_tx, res_rx) = crossbeam_channel::unbounded();

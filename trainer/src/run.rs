@@ -58,6 +58,11 @@ pub struct RunSetup {
     pub until_mape: Option<f64>,
     /// Run to take initial weights from.
     pub init_from: Option<PathBuf>,
+    /// Mirror augmentation: each epoch, half the training pairs (a hash of seed, epoch and
+    /// position) are shown mirrored — both views flipped left to right and swapped, the target
+    /// the distance from camera 1 (absent in older configs: off).
+    #[serde(default)]
+    pub mirror: bool,
 }
 
 /// Everything about a run; `config.json`: the user's choices plus what was derived from the

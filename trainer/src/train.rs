@@ -45,9 +45,23 @@ pub fn load_data(data: &[PathBuf], target: Target, val_fraction: f64) -> Result<
     })
 }
 
+/// Mirror augmentation is for the distance target only: a mirrored pair's x, y, z would be in
+/// another camera's mirrored axes.
+fn check_mirror(setup: &RunSetup) -> Result<()> {
+    if setup.mirror && setup.target != Target::Distance {
+        return Err(Error::Invalid(
+            "mirror augmentation needs the distance target (a mirrored pair's x, y, z would be \
+             in another camera's mirrored axes): use --mirror off"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
 /// Complete a setup: input shape from the first training image, normalisation from the
 /// training targets, model checked against the input.
 pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
+    check_mirror(&setup)?;
     if setup.batch == 0 || setup.epochs == 0 {
         return Err(Error::Invalid(
             "batch size and epochs must be at least 1".into(),
@@ -284,6 +298,7 @@ pub fn predict_samples(
         config.setup.batch,
         0,
         loader,
+        None,
     );
     let k = config.setup.target.outputs();
     let mut preds = Vec::with_capacity(samples.len());
@@ -402,17 +417,31 @@ pub fn train(
         (progress.loss_sum, progress.mape_sum, progress.samples);
     let batches_per_epoch = data.train.len().div_ceil(config.setup.batch);
     let mut stopped = false;
+    // Mirrored pairs need camera 1's distance, read from the labels once per session.
+    let train_samples = if config.setup.mirror {
+        check_mirror(&config.setup)?;
+        let mut samples = data.train.as_ref().clone();
+        loader::add_mirror_targets(&mut samples)?;
+        Arc::new(samples)
+    } else {
+        data.train.clone()
+    };
 
     'epochs: while progress.epoch < config.setup.epochs {
         let order = loader::epoch_order(data.train.len(), config.setup.seed, progress.epoch, true);
+        let mirror_seed = config
+            .setup
+            .mirror
+            .then(|| loader::splitmix64(config.setup.seed ^ loader::splitmix64(!progress.epoch)));
         let stream = BatchStream::new(
-            data.train.clone(),
+            train_samples.clone(),
             &config.setup.prep,
             config.input_shape,
             &order,
             config.setup.batch,
             progress.batch_in_epoch as usize,
             options.loader,
+            mirror_seed,
         );
         for batch in stream {
             let batch = batch?;

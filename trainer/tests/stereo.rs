@@ -382,6 +382,7 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
         val_every: 0,
         until_mape: None,
         init_from: None,
+        mirror: false,
         lr_schedule: trainer::schedule::LrSchedule::Constant,
     };
     let run_data = train::load_data(&setup.data, setup.target, setup.val_fraction).unwrap();

@@ -52,6 +52,7 @@ fn setup(data: Vec<PathBuf>, epochs: u64, val_fraction: f64) -> RunSetup {
         val_every: 0,
         until_mape: None,
         init_from: None,
+        mirror: false,
         lr_schedule: trainer::schedule::LrSchedule::Constant,
     }
 }
@@ -356,6 +357,7 @@ fn loader_split_shuffle_and_errors() {
                 workers,
                 prefetch: 2,
             },
+            None,
         )
         .map(|b| b.unwrap())
         .map(|b| (b.indices, b.inputs))
@@ -368,10 +370,18 @@ fn loader_split_shuffle_and_errors() {
         order
     );
     // Skipping resumes at the right batch.
-    let skipped: Vec<_> =
-        BatchStream::new(data.train.clone(), &prep, [1, 24, 64], &order, 3, 2, LOADER)
-            .map(|b| b.unwrap().indices)
-            .collect();
+    let skipped: Vec<_> = BatchStream::new(
+        data.train.clone(),
+        &prep,
+        [1, 24, 64],
+        &order,
+        3,
+        2,
+        LOADER,
+        None,
+    )
+    .map(|b| b.unwrap().indices)
+    .collect();
     assert_eq!(
         skipped,
         one[2..].iter().map(|b| b.0.clone()).collect::<Vec<_>>()
@@ -388,9 +398,124 @@ fn loader_split_shuffle_and_errors() {
         .unwrap(),
     );
     let order: Vec<usize> = (0..all.len()).collect();
-    let err = BatchStream::new(all, &prep, [1, 24, 64], &order, 4, 0, LOADER)
+    let err = BatchStream::new(all, &prep, [1, 24, 64], &order, 4, 0, LOADER, None)
         .find_map(|b| b.err())
         .expect("the corrupt image must fail its batch")
         .to_string();
     assert!(err.contains("000102_2.png"), "{err}");
+}
+
+#[test]
+fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("m");
+    make_dataset(&root, 12, 0);
+    // Give camera 1 its own distance (the toy labels give both cameras the same one).
+    for i in 0..12 {
+        let path = root.join(format!("labels/{i:06}.json"));
+        let mut l: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        l["cameras"][0]["distance_m"] = (100.0 + i as f64).into();
+        std::fs::write(&path, l.to_string()).unwrap();
+    }
+    let data = train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
+    let mut samples = data.train.as_ref().clone();
+    loader::add_mirror_targets(&mut samples).unwrap();
+    let samples = Arc::new(samples);
+    let prep = PrepConfig {
+        resize: None,
+        ..PrepConfig::default()
+    };
+    let order: Vec<usize> = (0..samples.len()).collect();
+    let batches = |seed| -> Vec<loader::Batch> {
+        BatchStream::new(
+            samples.clone(),
+            &prep,
+            [1, 24, 64],
+            &order,
+            5,
+            0,
+            LOADER,
+            seed,
+        )
+        .map(|b| b.unwrap())
+        .collect()
+    };
+    let plain = batches(None);
+    let mirrored = batches(Some(7));
+    let per = 24 * 64;
+    let mut flipped = 0;
+    for (p, m) in plain.iter().zip(&mirrored) {
+        for (k, &i) in p.indices.iter().enumerate() {
+            let s = &samples[i];
+            let (x, t) = (&m.inputs[k * per..(k + 1) * per], m.targets[k]);
+            if loader::is_mirrored(7, i) {
+                flipped += 1;
+                // Side by side (the default layout): each row is view 1 | view 2, so a
+                // mirrored pair is the plain row reversed.
+                let plain_x = &p.inputs[k * per..(k + 1) * per];
+                for (row, plain_row) in x.chunks(64).zip(plain_x.chunks(64)) {
+                    assert!(row.iter().eq(plain_row.iter().rev()));
+                }
+                assert_eq!(t, 100.0 + s.pair.index as f64);
+                let direct = prep
+                    .load_pair_mirrored(&s.pair.images[0], &s.pair.images[1])
+                    .unwrap();
+                assert_eq!(x, &direct[..]);
+            } else {
+                assert_eq!(x, &p.inputs[k * per..(k + 1) * per]);
+                assert_eq!(t, s.target[0]);
+            }
+        }
+    }
+    assert!(
+        (3..=9).contains(&flipped),
+        "about half are mirrored: {flipped} of 12"
+    );
+    // Another seed mirrors another half.
+    let other: Vec<bool> = (0..12).map(|i| loader::is_mirrored(8, i)).collect();
+    assert_ne!(
+        other,
+        (0..12)
+            .map(|i| loader::is_mirrored(7, i))
+            .collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("d");
+    make_dataset(&root, 16, 0);
+    let run_data = train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
+    let mirrored = RunSetup {
+        mirror: true,
+        ..setup(vec![root.clone()], 30, 0.0)
+    };
+    let config = train::prepare(mirrored.clone(), &run_data).unwrap();
+    let run = RunDir::new(dir.path().join("run"));
+    let summary = train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
+    assert!(summary.finished);
+    let metrics = std::fs::read_to_string(run.metrics()).unwrap();
+    let loss: Vec<f64> = metrics
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["train_loss"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    // The toy pairs mirror into pairs of the same distance: the loss falls as without mirroring.
+    assert!(loss[loss.len() - 1] * 5.0 <= loss[0], "loss {loss:?}");
+
+    let xyz = RunSetup {
+        target: Target::XyzWorld,
+        ..mirrored
+    };
+    let xyz_data = train::load_data(std::slice::from_ref(&root), Target::XyzWorld, 0.0).unwrap();
+    let err = train::prepare(xyz, &xyz_data)
+        .expect_err("mirroring x, y, z is refused")
+        .to_string();
+    assert!(err.contains("distance target"), "{err}");
 }

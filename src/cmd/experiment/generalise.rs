@@ -247,8 +247,9 @@ fn slug(scene: &str) -> String {
 fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
     format!(
         "{} varied training pairs, {} test pairs per family, rendered at 128×96; the default \
-         network (`train` without `--model`, its MAE loss on log distance), {epochs} epochs \
-         with cosine decay; out-of-the-box check {} thesis-room pairs, {box_epochs} epochs{}",
+         network (`train` without `--model`, its MAE loss on log distance and mirrored pairs), \
+         {epochs} epochs with cosine decay; out-of-the-box check {} thesis-room pairs, \
+         {box_epochs} epochs{}",
         s.pairs(TRAIN_PAIRS),
         s.pairs(TEST_PAIRS),
         s.pairs(OUT_OF_BOX_PAIRS),
