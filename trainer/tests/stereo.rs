@@ -398,15 +398,7 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
     };
     let summary = train::train(&run, &config, &run_data, false, options, &mut Quiet).unwrap();
     assert!(summary.finished);
-    let losses: Vec<f64> = std::fs::read_to_string(run.metrics())
-        .unwrap()
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["train_loss"]
-                .as_f64()
-                .unwrap()
-        })
-        .collect();
+    let losses = toy_dataset::train_losses(&run.metrics());
     assert_eq!(losses.len(), 15);
     let (first, last) = (losses[0], losses[14]);
     assert!(

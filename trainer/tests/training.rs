@@ -497,15 +497,7 @@ fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
     let run = RunDir::new(dir.path().join("run"));
     let summary = train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
     assert!(summary.finished);
-    let metrics = std::fs::read_to_string(run.metrics()).unwrap();
-    let loss: Vec<f64> = metrics
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["train_loss"]
-                .as_f64()
-                .unwrap()
-        })
-        .collect();
+    let loss = toy_dataset::train_losses(&run.metrics());
     // The toy pairs mirror into pairs of the same distance: the loss falls as without mirroring.
     assert!(loss[loss.len() - 1] * 5.0 <= loss[0], "loss {loss:?}");
 

@@ -191,6 +191,7 @@ fn default_network_arm(plan: &mut Plan) -> anyhow::Result<DefaultArm> {
 }
 
 impl DefaultArm {
+    /// The report section: what was trained and tested, the three rows, the goal.
     fn section(&self) -> String {
         let goal = if self.calibrated.mape_percent <= TARGET_PHOTO_MAPE {
             "met"
@@ -199,8 +200,9 @@ impl DefaultArm {
         };
         format!(
             "The default network of `train` (no `--model`) trained on {} pairs of the varied \
-             rooms with the randomisation above (`photo-train-varied.json`: parallel rig, \
-             pinhole renders, no focal-length or baseline jitter), {} epochs; tested on the \
+             rooms with broad randomisation (`photo-train-varied.json`: parallel rig, pinhole \
+             renders, sun 8–80° and 2 800–7 500 K, point lights, sensor effects wider than the \
+             photos', rig-aim jitter, no focal-length or baseline jitter), {} epochs; tested on the \
              held-out photos taken with the parallel rig (`photo-test-parallel.json`: the same \
              lens, sensor, sun and textures, the rig turned as a whole by the aim jitter, focal \
              length ±5 % and baseline 0.85–1.15 m as before, from 1.4 m). Calibrated = \

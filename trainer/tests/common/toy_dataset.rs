@@ -114,3 +114,16 @@ pub fn make_toy_dataset(root: &Path, n: u64, first_index: u64, toy: Toy) -> Vec<
     std::fs::write(root.join("index.jsonl"), index).unwrap();
     distances
 }
+
+/// The `train_loss` of every line of a run's `metrics.jsonl`, in order.
+pub fn train_losses(metrics: &Path) -> Vec<f64> {
+    std::fs::read_to_string(metrics)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["train_loss"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect()
+}
