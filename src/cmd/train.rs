@@ -66,8 +66,8 @@ pub struct Args {
     /// Mirror augmentation: each epoch half the training pairs are shown mirrored (both views
     /// flipped left to right and swapped; the target is the distance from camera 1, read from
     /// the label). Distance target only [default: on for the default `stereo` network with the
-    /// distance target — measured better on every held-out scene family at equal compute; off
-    /// otherwise].
+    /// distance target — better on all six scene families in a 3-epoch trial, even to better in
+    /// full runs (docs/experiments.md); off otherwise].
     #[arg(long, value_parser = ["on", "off"])]
     pub mirror: Option<String>,
     /// Seed of initialisation, shuffling and dropout: the same seed gives the same run.
