@@ -314,18 +314,24 @@ fn json_numbers(v: &serde_json::Value) -> Option<Vec<f64>> {
 /// does not show are black.
 pub fn undistort(photo: &RgbImage, lens: &Lens) -> Result<RgbImage> {
     let k = *lens.intrinsics();
-    if (k.width, k.height) != photo.dimensions() {
-        return Err(Error::InvalidArgument(format!(
-            "the lens is for {}×{} images but the photo is {}×{}",
-            k.width,
-            k.height,
-            photo.width(),
-            photo.height()
-        )));
-    }
+    check_size("the lens", &k, photo, "the photo")?;
     let map = WarpMap::undistort(lens, &k)?;
     let data = warp_rgb8(&map, photo.as_raw())?;
     image_from(k.width, k.height, data)
+}
+
+/// Refuse an image whose size is not the one camera `k` describes; the message names both.
+fn check_size(camera: &str, k: &Intrinsics, image: &RgbImage, what: &str) -> Result<()> {
+    if (k.width, k.height) == image.dimensions() {
+        return Ok(());
+    }
+    Err(Error::InvalidArgument(format!(
+        "{camera} is for {}×{} images but {what} is {}×{}",
+        k.width,
+        k.height,
+        image.width(),
+        image.height()
+    )))
 }
 
 fn image_from(width: u32, height: u32, data: Vec<u8>) -> Result<RgbImage> {
@@ -532,15 +538,7 @@ pub fn reproject_pinhole(
 /// does not show are black. This is how a photo is shown to a network as the camera it was
 /// trained with saw the world: the same field of view per pixel, so the same disparity.
 pub fn reframe(image: &RgbImage, from: &Intrinsics, to: &Intrinsics) -> Result<RgbImage> {
-    if (from.width, from.height) != image.dimensions() {
-        return Err(Error::InvalidArgument(format!(
-            "the camera to reframe from is for {}×{} images but the image is {}×{}",
-            from.width,
-            from.height,
-            image.width(),
-            image.height()
-        )));
-    }
+    check_size("the camera to reframe from", from, image, "the image")?;
     let map = WarpMap::undistort(&Lens::new(*from, DistCoeffs::ZERO)?, to)?;
     image_from(to.width, to.height, warp_rgb8(&map, image.as_raw())?)
 }
@@ -762,7 +760,7 @@ mod tests {
     fn baseline_from_the_top_level_or_a_pair_labels_rig() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("cal.json");
-        for (text, expect) in [
+        for (text, wanted) in [
             (r#"{"baseline_m": 0.5}"#, Some(0.5)),
             (
                 r#"{"rig": {"kind": "parallel", "baseline_m": 1.07}}"#,
@@ -773,7 +771,7 @@ mod tests {
             std::fs::write(&p, text).unwrap();
             assert_eq!(
                 baseline_from_calibration_file(&p).unwrap(),
-                expect,
+                wanted,
                 "{text}"
             );
         }
