@@ -474,3 +474,51 @@ fn expected_shift_inference_loop_matches_the_tensor_ops() {
     assert_eq!(&got[..3], &[30.0, 31.0, 29.0]);
     assert!((got[3] - want).abs() < 1e-6, "{} vs {want}", got[3]);
 }
+
+/// The training path's loops against burn's tensor ops under autodiff: the output, the input's
+/// gradient and the sharpness's gradient, for a weighted loss over every output channel.
+#[test]
+fn expected_shift_loops_match_the_tensor_ops_with_gradients() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex().autodiff();
+    device.seed(9);
+    for (shape, k) in [([3, 7, 5, 9], 6.0f32), ([2, 80, 3, 4], 0.7)] {
+        let x = Tensor::<4>::random(shape, Distribution::Uniform(-1.0, 1.0), &device);
+        let [b, s, h, w] = shape;
+        let r = Tensor::<4>::random([b, s + 1, h, w], Distribution::Normal(0.0, 1.0), &device);
+        let run = |composed: bool| {
+            let xg = x.clone().require_grad();
+            let kg = Tensor::<1>::from_floats([k], &device).require_grad();
+            let y = if composed {
+                expected_shift_composed(xg.clone(), kg.clone())
+            } else {
+                expected_shift(xg.clone(), kg.clone())
+            };
+            let out = values(y.clone());
+            let grads = (y * r.clone()).sum().backward();
+            (
+                out,
+                values(xg.grad(&grads).unwrap()),
+                values(kg.grad(&grads).unwrap()),
+            )
+        };
+        let (fast, reference) = (run(false), run(true));
+        assert!(
+            max_abs_diff(&fast.0, &reference.0) < 1e-5,
+            "{shape:?}: output"
+        );
+        assert!(
+            max_abs_diff(&fast.1, &reference.1) < 1e-4,
+            "{shape:?}: input gradient"
+        );
+        let (a, b) = (fast.2[0], reference.2[0]);
+        assert!(
+            b.abs() > 1e-3,
+            "{shape:?}: sharpness gradient unexpectedly small: {b}"
+        );
+        assert!(
+            (a - b).abs() < 1e-3 * b.abs().max(1.0),
+            "{shape:?}: sharpness {a} vs {b}"
+        );
+    }
+}

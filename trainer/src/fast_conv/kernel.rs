@@ -67,13 +67,13 @@ pub struct ConvGrads {
 /// each sample's block while it is still in cache, instead of a separate pass over the batch).
 pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: bool) -> Vec<f32> {
     let simd = Simd::detect();
-    let (k, hw) = (s.k(), s.out_hw());
+    let (k, hw, ow) = (s.k(), s.out_hw(), s.ow());
     // The bias fills every output row below, so it must have one value per output channel.
     assert_eq!(bias.len(), s.cout, "convolution bias length");
-    collect_samples(s.batch, s.cout * hw, k * hw, |b, yb, col| {
-        im2col(&x[b * s.in_len()..(b + 1) * s.in_len()], s, col);
+    let rows = block_rows(s);
+    collect_samples(s.batch, s.cout * hw, k * rows * ow, |b, yb, col| {
         // Every element is written here (one bias per output channel row) before gemm
-        // adds the product to it.
+        // adds the products to it.
         for (row, &v) in yb.chunks_exact_mut(hw).zip(bias) {
             for e in row {
                 e.write(v);
@@ -81,24 +81,53 @@ pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: boo
         }
         // SAFETY: all `cout · hw` elements were just written (`bias` has `cout` values).
         let yb = unsafe { assume_written(yb) };
-        // y_b[cout, hw] += W[cout, k] · col[k, hw]
-        // SAFETY: the three matrices lie inside `yb`, `weight` and `col` with these strides.
-        unsafe {
-            matmul(
-                s.cout,
-                hw,
-                k,
-                yb.as_mut_ptr(),
-                hw,
-                true,
-                (weight.as_ptr(), k as isize, 1),
-                (col.as_ptr(), hw as isize, 1),
-            );
+        let xb = &x[b * s.in_len()..(b + 1) * s.in_len()];
+        // Output rows a block at a time, so the block's patches stay in cache between being
+        // written and being read by gemm (a whole sample's `k × hw` matrix is several MiB for
+        // a 5×5 convolution over 32 channels).
+        for oy0 in (0..s.oh()).step_by(rows) {
+            let oy1 = (oy0 + rows).min(s.oh());
+            let n = (oy1 - oy0) * ow;
+            let col = &mut col[..k * n];
+            im2col(xb, s, oy0..oy1, col);
+            // y_b[cout, block] += W[cout, k] · col[k, block]
+            // SAFETY: the three matrices lie inside `yb` (from column `oy0·ow`, row stride
+            // `hw`), `weight` and `col` with these strides.
+            unsafe {
+                matmul(
+                    s.cout,
+                    n,
+                    k,
+                    yb.as_mut_ptr().add(oy0 * ow),
+                    hw,
+                    true,
+                    (weight.as_ptr(), k as isize, 1),
+                    (col.as_ptr(), n as isize, 1),
+                );
+            }
         }
         if relu {
             relu_in_place(simd, yb);
         }
     })
+}
+
+/// Output rows per block of the forward's im2col, at least one: as many as keep the block's
+/// patches (`k` floats per output position) within 32 Ki floats (128 KiB), or within twice the
+/// weight matrix when that is larger — gemm packs the weights again for every block, so a
+/// block should outweigh them. Measured on the 2-core AVX2 machine (batch 20–40, best of 15
+/// interleaved runs, every 3×3 and 5×5 layer of the shipped networks): against one
+/// whole-sample matrix this is 10–54 % faster on the layers with few input channels or large
+/// maps (e.g. 3→32 at 48×128 5×5: 12.7 → 7.5 ms; 32→32 at 48×64: 21.7 → 10.0 ms) and within
+/// ±2 % on the rest, where a flat 32 Ki block lost up to 20 % (128→128 at 6×8). Blocking the
+/// backward's two products the same way was no faster (its weight-gradient gemm then sums over
+/// short blocks), and computing the input gradient as this forward of `dy` with the flipped
+/// kernels was 3–20 % slower than `Wᵀ · dy` + col2im on 8 of 10 layers, so the backward keeps
+/// whole-sample matrices.
+fn block_rows(s: &ConvShape) -> usize {
+    const MIN_BLOCK_FLOATS: usize = 32 * 1024;
+    let floats = MIN_BLOCK_FLOATS.max(2 * s.cout * s.k());
+    (floats / (s.k() * s.ow()).max(1)).clamp(1, s.oh().max(1))
 }
 
 #[inline(always)]
@@ -275,18 +304,19 @@ fn im2row(xcl: &[f32], s: &ConvShape, rows: &mut [f32]) {
     }
 }
 
-/// Fill `col` (`k × oh·ow`, row `(c, ky, kx)`, column `(oy, ox)`) from one sample's
-/// `cin × h × w` input: `col[(c,ky,kx), (oy,ox)] = x[c, oy+ky−pad_h, ox+kx−pad_w]`, zero outside.
-fn im2col(x: &[f32], s: &ConvShape, col: &mut [f32]) {
-    let (oh, ow) = (s.oh(), s.ow());
-    let mut rows = col.chunks_exact_mut(oh * ow);
+/// Fill `col` (`k × n`, row `(c, ky, kx)`, column `(oy, ox)` for the output rows `oys`, `n =
+/// oys.len() · ow`) from one sample's `cin × h × w` input: `col[(c,ky,kx), (oy,ox)] = x[c,
+/// oy+ky−pad_h, ox+kx−pad_w]`, zero outside.
+fn im2col(x: &[f32], s: &ConvShape, oys: std::ops::Range<usize>, col: &mut [f32]) {
+    let ow = s.ow();
+    let mut rows = col.chunks_exact_mut(oys.len() * ow);
     for c in 0..s.cin {
         let plane = &x[c * s.h * s.w..(c + 1) * s.h * s.w];
         for ky in 0..s.kh {
             for kx in 0..s.kw {
                 let Some(row) = rows.next() else { return };
                 let (lo, hi) = valid_range(kx, s.pad_w, s.w, ow);
-                for (oy, out) in row.chunks_exact_mut(ow).enumerate() {
+                for (oy, out) in oys.clone().zip(row.chunks_exact_mut(ow)) {
                     let iy = oy + ky;
                     if iy < s.pad_h || iy - s.pad_h >= s.h || lo >= hi {
                         out.fill(0.0);

@@ -421,6 +421,13 @@ mod tests {
         compare(false, 2, 32, 64, [24, 64], [5, 5], [2, 2]);
     }
 
+    /// A tall map the forward splits into row blocks (28 rows per block here: 70 rows make two
+    /// whole blocks and a partial one).
+    #[test]
+    fn matches_burn_conv2d_in_row_blocks() {
+        compare(true, 2, 1, 4, [70, 130], [3, 3], [1, 1]);
+    }
+
     #[test]
     fn fused_relu_matches_burn_conv2d_and_relu() {
         compare(true, 3, 2, 4, [7, 9], [5, 5], [2, 2]);

@@ -62,25 +62,29 @@ pub trait HorizontalCorrelation: Backend {
 /// between 0 (the first channel) and 1 (the last), `k` the scalar `sharpness`. Sub-pixel
 /// where the peak spreads over neighbouring shifts.
 pub fn expected_shift(x: Tensor<4>, sharpness: Tensor<1>) -> Tensor<4> {
-    let device = x.device();
-    if device.is_autodiff() || x.dtype() != DType::F32 {
+    let flex = matches!(x.device().inner().as_dispatch(), DispatchDevice::Flex(_));
+    if !flex || x.dtype() != DType::F32 || sharpness.dtype() != DType::F32 {
         return expected_shift_composed(x, sharpness);
     }
-    let [b, s, h, w] = x.dims();
-    let k_data = sharpness.clone().into_data();
-    let data = x.into_data();
-    let values = match (data.as_slice::<f32>(), k_data.as_slice::<f32>()) {
-        (Ok(xs), Ok([k])) => Some(expected::forward(xs, *k, s, h * w)),
-        _ => None,
-    };
-    match values {
-        Some(v) => Tensor::from_data(TensorData::new(v, [b, s + 1, h, w]), &device),
-        None => expected_shift_composed(Tensor::from_data(data, &device), sharpness),
-    }
+    Tensor::from_dispatch(<Dispatch as ExpectedShiftLoops>::expected_shift_loops(
+        x.into_dispatch(),
+        sharpness.into_dispatch(),
+    ))
 }
 
-/// [`expected_shift`] from burn tensor ops: the training path (autodiff gives its gradient)
-/// and the reference the inference loop is tested against.
+/// Backend operation: [`expected_shift`] as one loop per sample, forward and backward
+/// (`stereo/expected.rs`).
+#[backend_extension(Flex, Autodiff)]
+pub trait ExpectedShiftLoops: Backend {
+    /// `x: B×S×H×W`, `sharpness: 1` → `B×(S + 1)×H×W`.
+    fn expected_shift_loops(
+        x: FloatTensor<Self>,
+        sharpness: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+}
+
+/// [`expected_shift`] from burn tensor ops: the path off the flex device, and the reference
+/// the loops are tested against (values and gradients).
 pub fn expected_shift_composed(x: Tensor<4>, sharpness: Tensor<1>) -> Tensor<4> {
     let [_, s, _, _] = x.dims();
     let device = x.device();
@@ -222,6 +226,81 @@ impl<C: CheckpointStrategy> HorizontalCorrelation for Autodiff<Flex, C> {
                 x.into_primitive(),
                 min_shift,
                 max_shift,
+            )),
+        }
+    }
+}
+
+/// The sharpness as one `f32` (the layer's parameter has one element).
+fn scalar_of(t: FlexTensor) -> f32 {
+    with_f32(t, |v| v.first().copied().unwrap_or(0.0))
+}
+
+impl ExpectedShiftLoops for Flex {
+    fn expected_shift_loops(x: FlexTensor, sharpness: FlexTensor) -> FlexTensor {
+        let s = x.layout().shape();
+        let (b, shifts, h, w) = (s[0], s[1], s[2], s[3]);
+        let k = scalar_of(sharpness);
+        let values = with_f32(x, |xs| expected::forward(xs, k, shifts, h * w));
+        flex_tensor(values, vec![b, shifts + 1, h, w])
+    }
+}
+
+/// What the expected shift's backward step keeps: the input and the sharpness (the softmax is
+/// recomputed from them).
+#[derive(Debug, Clone)]
+struct ExpectedState {
+    x: FlexTensor,
+    sharpness: f32,
+}
+
+#[derive(Debug)]
+struct ExpectedShiftBackward;
+
+impl Backward<Flex, 2> for ExpectedShiftBackward {
+    type State = ExpectedState;
+
+    fn backward(self, ops: Ops<ExpectedState, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [node_x, node_k] = ops.parents;
+        let dy: FlexTensor = grads.consume::<Flex>(&ops.node);
+        let dims: Vec<usize> = ops.state.x.layout().shape().iter().copied().collect();
+        let (shifts, pixels) = (dims[1], dims[2] * dims[3]);
+        let k = ops.state.sharpness;
+        let (dx, dk) = with_f32(ops.state.x, |xs| {
+            with_f32(dy, |dys| expected::backward(xs, k, shifts, pixels, dys))
+        });
+        if let Some(node) = node_x {
+            grads.register::<Flex>(node.id, flex_tensor(dx, dims));
+        }
+        if let Some(node) = node_k {
+            grads.register::<Flex>(node.id, flex_tensor(vec![dk], vec![1]));
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> ExpectedShiftLoops for Autodiff<Flex, C> {
+    fn expected_shift_loops(
+        x: FloatTensor<Self>,
+        sharpness: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        match ExpectedShiftBackward
+            .prepare::<C>([x.node(), sharpness.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let state = ExpectedState {
+                    x: x.primitive().clone(),
+                    sharpness: scalar_of(sharpness.primitive().clone()),
+                };
+                prep.finish(
+                    state,
+                    Flex::expected_shift_loops(x.into_primitive(), sharpness.into_primitive()),
+                )
+            }
+            OpsKind::UnTracked(prep) => prep.finish(Flex::expected_shift_loops(
+                x.into_primitive(),
+                sharpness.into_primitive(),
             )),
         }
     }
