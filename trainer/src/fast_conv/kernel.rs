@@ -116,10 +116,10 @@ pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: boo
 /// patches (`k` floats per output position) within 32 Ki floats (128 KiB), or within twice the
 /// weight matrix when that is larger — gemm packs the weights again for every block, so a
 /// block should outweigh them. Measured on the 2-core AVX2 machine (batch 20–40, best of 15
-/// interleaved runs, every 3×3 and 5×5 layer of the shipped networks): against one
-/// whole-sample matrix this is 10–54 % faster on the layers with few input channels or large
-/// maps (e.g. 3→32 at 48×128 5×5: 12.7 → 7.5 ms; 32→32 at 48×64: 21.7 → 10.0 ms) and within
-/// ±2 % on the rest, where a flat 32 Ki block lost up to 20 % (128→128 at 6×8). Blocking the
+/// interleaved runs, 16 layers of the shipped networks): against one whole-sample matrix this
+/// is 8–54 % faster on the six layers with few input channels or large maps (e.g. 3→32 at
+/// 48×128 5×5: 12.7 → 7.5 ms; 32→32 at 48×64: 21.7 → 10.0 ms), within ±2 % on eight and 4–7 %
+/// slower on two small ones; a flat 32 Ki block lost up to 20 % (128→128 at 6×8). Blocking the
 /// backward's two products the same way was no faster (its weight-gradient gemm then sums over
 /// short blocks), and computing the input gradient as this forward of `dy` with the flipped
 /// kernels was 3–20 % slower than `Wᵀ · dy` + col2im on 8 of 10 layers, so the backward keeps

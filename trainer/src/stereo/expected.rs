@@ -37,8 +37,10 @@ pub(super) fn forward(xs: &[f32], k: f32, shifts: usize, pixels: usize) -> Vec<f
     out
 }
 
-/// Per pixel of one sample's `shifts × pixels` volume: the largest `k·x`, the softmax's
-/// denominator `Σ e` and the expected position `Σ e · position / Σ e`.
+/// Per pixel of one sample's `shifts × pixels` volume: the largest `k·x` (subtracted before
+/// exponentiating, so no exponential overflows), the softmax's denominator `Σ e` and the
+/// expected position `Σ e · position / Σ e`, shift by shift so the inner loops run along
+/// contiguous rows.
 struct PixelSoftmax {
     max: Vec<f32>,
     sum: Vec<f32>,
