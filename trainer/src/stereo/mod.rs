@@ -159,6 +159,16 @@ fn with_f32<R>(t: FlexTensor, f: impl FnOnce(&[f32]) -> R) -> R {
     f(&v)
 }
 
+/// A backward step's saved input and its output gradient, both as `f32` slices: what every
+/// op of this module hands its kernel.
+fn with_input_and_gradient<R>(
+    x: FlexTensor,
+    dy: FlexTensor,
+    f: impl FnOnce(&[f32], &[f32]) -> R,
+) -> R {
+    with_f32(x, |xs| with_f32(dy, |dys| f(xs, dys)))
+}
+
 fn flex_tensor(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
     FlexTensor::from_data(TensorData::new(values, shape))
 }
@@ -190,9 +200,7 @@ impl Backward<Flex, 1> for CorrelationBackward {
         let dy: FlexTensor = grads.consume::<Flex>(&ops.node);
         let Some(node) = node_x else { return };
         let s = shape_of(&ops.state.x, ops.state.min_shift, ops.state.max_shift);
-        let dx = with_f32(ops.state.x, |xs| {
-            with_f32(dy, |dys| kernel::backward(xs, dys, &s))
-        });
+        let dx = with_input_and_gradient(ops.state.x, dy, |xs, dys| kernel::backward(xs, dys, &s));
         grads.register::<Flex>(
             node.id,
             flex_tensor(dx, vec![s.batch, 2 * s.channels, s.h, s.w]),
@@ -266,8 +274,8 @@ impl Backward<Flex, 2> for ExpectedShiftBackward {
         let dims: Vec<usize> = ops.state.x.layout().shape().iter().copied().collect();
         let (shifts, pixels) = (dims[1], dims[2] * dims[3]);
         let k = ops.state.sharpness;
-        let (dx, dk) = with_f32(ops.state.x, |xs| {
-            with_f32(dy, |dys| expected::backward(xs, k, shifts, pixels, dys))
+        let (dx, dk) = with_input_and_gradient(ops.state.x, dy, |xs, dys| {
+            expected::backward(xs, k, shifts, pixels, dys)
         });
         if let Some(node) = node_x {
             grads.register::<Flex>(node.id, flex_tensor(dx, dims));
