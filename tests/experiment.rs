@@ -170,6 +170,7 @@ fn generalise_reports_every_held_out_family_per_band_and_the_out_of_the_box_chec
         "| objects left out |",
         "| room styles left out |",
         "| placements left out |",
+        "| rooms with a ceiling |",
         "0.6–2 m: pairs / MAPE / MAE / largest",
         "4–8.6 m",
         "Out-of-the-box check",

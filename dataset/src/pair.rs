@@ -221,6 +221,9 @@ impl PairMaker {
             value_index,
             &mut random,
         )?;
+        if let (Some(v), Some(w)) = (&self.varied, &world) {
+            v.light_world(w, &mut pair.lighting)?;
+        }
         // A procedural pair's boxes get their style's materials on top of the randomiser's.
         let mut materials: Vec<renderer::MaterialOverride> = match &world {
             Some(w) => pair.materials.iter().chain(&w.materials).cloned().collect(),
@@ -250,6 +253,7 @@ impl PairMaker {
                     value_index,
                     &mut random,
                 )?;
+                v.light_world(&w, &mut pair.lighting)?;
                 materials = pair.materials.iter().chain(&w.materials).cloned().collect();
                 world = Some(w);
             }

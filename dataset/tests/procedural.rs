@@ -67,6 +67,17 @@ fn box_distance(b: &BoxLabel, p: DVec3) -> f64 {
     q.max(DVec3::ZERO).length()
 }
 
+/// An approach for labelling a world drawn without cameras (the tests read its room only).
+fn placeholder_approach() -> dataset::varied::Approach {
+    dataset::varied::Approach {
+        yaw_deg: 0.0,
+        distance_m: 1.0,
+        lateral_m: [0.0, 1.0],
+        height_m: 1.0,
+        directions: 1,
+    }
+}
+
 fn inside_interior(label: &PairLabel, x: f64, y: f64, margin: f64) -> bool {
     let room = &label.procedural.as_ref().unwrap().room;
     room.interior.iter().any(|r| {
@@ -219,9 +230,19 @@ fn targets_stand_in_their_rooms_seen_by_both_cameras_clear_of_every_box() {
 
 #[test]
 fn procedural_pairs_are_byte_reproducible_in_any_order() {
-    let doc = varied_rooms();
-    let (mut a, run) = maker(&doc, 9);
-    let (mut b, _) = maker(&doc, 9);
+    let open = varied_rooms();
+    let mut closed = varied_rooms();
+    closed.recipe.procedural.as_mut().unwrap().room.ceiling =
+        Some(scenes::recipe::procedural::CeilingSpec::default());
+    for doc in [open, closed] {
+        assert_order_free(&doc);
+    }
+}
+
+/// Pairs 0–3 made forward and backward give the same bytes; another seed other rooms.
+fn assert_order_free(doc: &SceneDocument) {
+    let (mut a, run) = maker(doc, 9);
+    let (mut b, _) = maker(doc, 9);
     let bytes = |m: &mut PairMaker, i: u64| encode_pair(&m.make(i).unwrap(), &run).unwrap();
     let forward: Vec<_> = (0..4).map(|i| bytes(&mut a, i)).collect();
     let backward: Vec<_> = (0..4).rev().map(|i| bytes(&mut b, i)).collect();
@@ -229,7 +250,7 @@ fn procedural_pairs_are_byte_reproducible_in_any_order() {
         assert_eq!(forward[i], backward[3 - i], "pair {i} depends on the order");
     }
     // Another seed draws other rooms.
-    let (mut c, _) = maker(&doc, 10);
+    let (mut c, _) = maker(doc, 10);
     let other = c.make(0).unwrap().label.procedural.unwrap().room;
     let first = a.make(0).unwrap().label.procedural.unwrap().room;
     assert_ne!(other, first);
@@ -289,14 +310,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         let world = varied
             .draw_world(&scene, &mut dataset::varied::procedural_rng(3, i))
             .unwrap();
-        let approach = dataset::varied::Approach {
-            yaw_deg: 0.0,
-            distance_m: 1.0,
-            lateral_m: [0.0, 1.0],
-            height_m: 1.0,
-            directions: 1,
-        };
-        let label = varied.label(&world, &approach);
+        let label = varied.label(&world, &placeholder_approach());
         let inside = |r: [f64; 4]| {
             label.room.interior.iter().any(|q| {
                 r[0] >= q[0] - 1e-9
@@ -348,4 +362,150 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         assert!(world.transforms.iter().all(|t| t.is_finite()));
     }
     assert!(pieces > 500, "{pieces} furniture pieces in 500 rooms");
+}
+
+/// Rendered pairs of the shipped varied recipe with a ceiling in half of the rooms: a ceiling
+/// closes the room at the walls' top (every pixel of both views hits geometry), hangs its
+/// lamps inside the room just under it, and the pair's lights are those lamps without the
+/// sun; a room without one keeps the sun.
+#[test]
+fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
+    use dataset::label::LightLabel;
+    let mut doc = varied_rooms();
+    let room = &mut doc.recipe.procedural.as_mut().unwrap().room;
+    room.ceiling = Some(scenes::recipe::procedural::CeilingSpec::default());
+    let (mut maker, _) = maker(&doc, 12);
+    let (mut closed, mut open) = (0, 0);
+    for index in 0..24u64 {
+        let MadePair { label, frames } = maker.make(index).unwrap();
+        let room = label.procedural.clone().unwrap().room;
+        let suns = label
+            .lighting
+            .lights
+            .iter()
+            .filter(|l| matches!(l, LightLabel::Sun { .. }))
+            .count();
+        let spots: Vec<[f32; 3]> = label
+            .lighting
+            .lights
+            .iter()
+            .filter_map(|l| match l {
+                LightLabel::Spot {
+                    position,
+                    direction,
+                    ..
+                } => {
+                    assert_eq!(*direction, [0.0, 0.0, -1.0]);
+                    Some(*position)
+                }
+                _ => None,
+            })
+            .collect();
+        match (room.ceiling, &room.ceiling_detail) {
+            (Some(true), Some(c)) => {
+                closed += 1;
+                assert_eq!(suns, 0, "pair {index}: a sun under a ceiling");
+                let (lo, hi) = (
+                    DVec3::from_array(c.slab.center) - DVec3::from_array(c.slab.size_m) / 2.0,
+                    DVec3::from_array(c.slab.center) + DVec3::from_array(c.slab.size_m) / 2.0,
+                );
+                assert!((lo.z - room.height_m).abs() < 1e-9, "pair {index}");
+                for r in &room.interior {
+                    assert!(lo.x < r[0] && lo.y < r[1] && hi.x > r[2] && hi.y > r[3]);
+                }
+                assert!((1..=4).contains(&c.lamps.len()), "{} lamps", c.lamps.len());
+                assert_eq!(spots.len(), c.lamps.len());
+                for (lamp, spot) in c.lamps.iter().zip(&spots) {
+                    let [x, y, z] = lamp.position;
+                    assert!(
+                        inside_interior(&label, x, y, 0.0),
+                        "pair {index}: lamp outside"
+                    );
+                    assert!((z - (room.height_m - 0.1)).abs() < 1e-9);
+                    assert_eq!(*spot, DVec3::from_array(lamp.position).as_vec3().to_array());
+                    assert!((8.0..=30.0).contains(&lamp.intensity));
+                }
+                for (k, frame) in frames.iter().enumerate() {
+                    assert!(
+                        frame.ids.iter().all(|&id| id != 0),
+                        "pair {index} view {k}: the closed room shows background"
+                    );
+                    let cam = DVec3::from_array(label.cameras[k].position_world);
+                    assert!(box_distance(&c.slab, cam) >= 0.1);
+                }
+            }
+            (Some(false), None) => {
+                open += 1;
+                assert_eq!(suns, 1, "pair {index}: no sun in an open room");
+                assert!(spots.is_empty());
+            }
+            other => panic!("pair {index}: ceiling label {other:?}"),
+        }
+    }
+    assert!(
+        closed >= 6 && open >= 6,
+        "{closed} closed, {open} open rooms"
+    );
+}
+
+/// The ceiling is drawn after everything else: a recipe with ceilings draws the same room,
+/// target, placement, furniture and materials as one without, plus the ceiling; and a
+/// recipe without `room.ceiling` writes no ceiling fields at all.
+#[test]
+fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
+    use dataset::varied::Varied;
+    let doc = varied_rooms();
+    let prepared = |probability: Option<f64>| {
+        let mut recipe = doc.recipe.clone();
+        let room = &mut recipe.procedural.as_mut().unwrap().room;
+        room.ceiling = probability.map(|p| scenes::recipe::procedural::CeilingSpec {
+            probability: p,
+            ..Default::default()
+        });
+        let mut scene = doc.scene.clone();
+        let mut varied = Varied::prepare(&recipe, &mut scene, Path::new("."))
+            .unwrap()
+            .unwrap();
+        let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
+        varied.upload_textures(5, &mut renderer).unwrap();
+        (varied, scene)
+    };
+    let (without, scene_a) = prepared(None);
+    let (always, scene_b) = prepared(Some(1.0));
+    let (never, _) = prepared(Some(0.0));
+    assert_eq!(scene_b.objects.len(), scene_a.objects.len() + 1);
+    let approach = placeholder_approach();
+    for i in 0..100u64 {
+        let rng = || dataset::varied::procedural_rng(5, i);
+        let a = without.draw_world(&scene_a, &mut rng()).unwrap();
+        let b = always.draw_world(&scene_b, &mut rng()).unwrap();
+        let n = never.draw_world(&scene_b, &mut rng()).unwrap();
+        assert_eq!((a.plan, a.position, a.mesh), (b.plan, b.position, b.mesh));
+        assert_eq!(a.furniture, b.furniture);
+        // Equal but for the texture handles (each world's bank lives in its own renderer).
+        let look = |m: &renderer::MaterialOverride| {
+            let texture = std::mem::discriminant(&m.texture);
+            (
+                m.object,
+                m.base_color,
+                m.metallic,
+                m.roughness,
+                m.uv_scale,
+                texture,
+            )
+        };
+        let (ma, mb): (Vec<_>, Vec<_>) = (
+            a.materials.iter().map(look).collect(),
+            b.materials.iter().map(look).collect(),
+        );
+        assert_eq!(mb[..ma.len()], ma[..], "pair {i}");
+        assert_eq!(b.transforms[..a.transforms.len()], a.transforms[..]);
+        assert!(a.ceiling.is_none() && n.ceiling.is_none() && b.ceiling.is_some());
+        let label = |v: &Varied, w| serde_json::to_value(v.label(w, &approach).room).unwrap();
+        let (la, lb, ln) = (label(&without, &a), label(&always, &b), label(&never, &n));
+        assert!(la.get("ceiling").is_none() && la.get("ceiling_detail").is_none());
+        assert_eq!(lb["ceiling"], serde_json::json!(true));
+        assert_eq!(ln["ceiling"], serde_json::json!(false));
+        assert!(ln.get("ceiling_detail").is_none());
+    }
 }

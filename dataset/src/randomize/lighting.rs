@@ -105,7 +105,8 @@ pub fn scene_sun(base: &Lighting) -> SunValues {
     }
 }
 
-fn kelvin_rgb(kelvin: f64) -> Result<[f32; 3]> {
+/// The linear RGB colour of a colour temperature, as a dataset error.
+pub(crate) fn kelvin_rgb(kelvin: f64) -> Result<[f32; 3]> {
     kelvin_to_linear_rgb(kelvin)
         .map_err(|e| Error::InvalidArgument(format!("colour temperature {kelvin} K: {e}")))
 }

@@ -6,6 +6,7 @@ use scenes::rooms::{FurniturePlan, Piece, furniture_parts};
 use serde::{Deserialize, Serialize};
 
 use super::cameras::Approach;
+use crate::randomize::lighting::PointLightValues;
 
 /// Everything procedural about a pair.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +72,25 @@ pub struct RoomLabel {
     pub furniture_drawn: usize,
     /// Furniture placed.
     pub furniture: Vec<FurnitureLabel>,
+    /// Whether the room has a ceiling; written only when the recipe draws ceilings, so
+    /// `eval --by procedural.room.ceiling` splits the pairs with one from those without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<bool>,
+    /// The ceiling drawn, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling_detail: Option<CeilingLabel>,
+}
+
+/// A drawn ceiling. With it the pair's lights hold no sun (the room is closed) and the lamps
+/// below are its downlights (also in the label's `lighting`, as spot lights).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CeilingLabel {
+    /// The slab.
+    pub slab: BoxLabel,
+    /// Its texture kind, or `plain`.
+    pub texture: String,
+    /// The lamps under it.
+    pub lamps: Vec<PointLightValues>,
 }
 
 /// One piece of furniture.

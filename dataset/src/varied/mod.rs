@@ -18,20 +18,22 @@ pub mod world;
 
 use std::path::Path;
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use scenes::Scene;
 use scenes::recipe::{Procedural, Recipe};
 use scenes::rooms::styles::{self, Style};
+use scenes::{Light, Lighting, Scene};
 
 use crate::clearance::Aabb;
 use crate::error::{Error, Result};
+use crate::randomize::lighting::kelvin_rgb;
 use crate::randomize::materials::TextureBank;
 use crate::randomize::room::Room;
 use crate::sampling::splitmix64;
 use label::{
-    BoxLabel, FurnitureLabel, PlacementLabel, PoolTargetLabel, ProceduralLabel, RoomLabel,
+    BoxLabel, CeilingLabel, FurnitureLabel, PlacementLabel, PoolTargetLabel, ProceduralLabel,
+    RoomLabel,
 };
 use pool::TargetPool;
 use world::{Layout, World};
@@ -40,6 +42,11 @@ pub use cameras::{Approach, CAMERA_OUTSIDE_ROOM, draw_cameras, rejection};
 
 /// ChaCha8 stream of the procedural world (0: cameras, 1: randomisation).
 pub const PROCEDURAL_STREAM: u64 = 2;
+
+/// A ceiling lamp lights fully within this angle of straight down, degrees.
+pub const LAMP_INNER_DEG: f32 = 50.0;
+/// ... and not at all beyond this one (so the ceiling itself stays unlit by it).
+pub const LAMP_OUTER_DEG: f32 = 80.0;
 
 /// Key mixed into the dataset seed for the style texture pools.
 const STYLE_BANK_KEY: u64 = 0x726f_6f6d_7374_796c;
@@ -88,7 +95,7 @@ impl Varied {
             .collect::<Result<Vec<_>>>()?;
         let pool = pool::load_pool(&config.targets, base_dir)?;
         let max_furniture = config.furniture.count.support().1.round().max(0.0) as usize;
-        let layout = Layout::append(scene, &pool, max_furniture);
+        let layout = Layout::append(scene, &pool, max_furniture, config.room.ceiling.is_some());
         Ok(Some(Self {
             config: config.clone(),
             styles,
@@ -154,6 +161,31 @@ impl Varied {
         }
     }
 
+    /// A pair's lights in `world`: under a ceiling the sun is left out (the room is closed:
+    /// it would only light the roof) and the lamps are added as downlights, spot lights
+    /// pointing straight down (a bare point light 0.1 m under the ceiling would burn a
+    /// white disc into it).
+    pub fn light_world(&self, world: &World, lighting: &mut Lighting) -> Result<()> {
+        let Some(ceiling) = &world.ceiling else {
+            return Ok(());
+        };
+        lighting.lights.retain(|l| !matches!(l, Light::Sun { .. }));
+        for lamp in &ceiling.lamps {
+            lighting.lights.push(Light::Spot {
+                position: DVec3::from_array(lamp.position).as_vec3(),
+                direction: Vec3::NEG_Z,
+                color: match lamp.kelvin {
+                    Some(k) => kelvin_rgb(k)?,
+                    None => [1.0; 3],
+                },
+                intensity: lamp.intensity as f32,
+                inner_angle: LAMP_INNER_DEG.to_radians(),
+                outer_angle: LAMP_OUTER_DEG.to_radians(),
+            });
+        }
+        Ok(())
+    }
+
     /// The label entry of an accepted pair.
     pub fn label(&self, world: &World, approach: &Approach) -> ProceduralLabel {
         let m = &self.pool.meshes[world.mesh];
@@ -182,6 +214,12 @@ impl Varied {
                 floor_texture: world.looks[1].texture.clone(),
                 furniture_drawn: world.furniture_drawn,
                 furniture: world.furniture.iter().map(FurnitureLabel::from).collect(),
+                ceiling: world.ceilings_drawn.then_some(world.ceiling.is_some()),
+                ceiling_detail: world.ceiling.as_ref().map(|c| CeilingLabel {
+                    slab: BoxLabel::from(&c.piece),
+                    texture: c.look.texture.clone(),
+                    lamps: c.lamps.clone(),
+                }),
             },
             placement: PlacementLabel {
                 kind: world.placement.name().into(),

@@ -18,7 +18,8 @@ use std::sync::Arc;
 
 use super::pool::TargetPool;
 use crate::clearance::Aabb;
-use crate::randomize::draw::{draw, draw_count};
+use crate::randomize::draw::{draw, draw_count, draw_opt};
+use crate::randomize::lighting::PointLightValues;
 use crate::randomize::materials::{TextureBank, draw_material};
 
 /// Wall objects in the scene: an L has six walls, a box with a partition five.
@@ -29,6 +30,11 @@ pub const TARGET_TRIES: usize = 50;
 pub const FURNITURE_TRIES: usize = 20;
 /// Furniture keeps this far from the target's support, metres.
 pub const KEEP_CLEAR_M: f64 = 0.5;
+/// Lamps hang this far below the ceiling, metres.
+pub const LAMP_DROP_M: f64 = 0.1;
+/// Lamps keep this far from the walls (seen from above), metres: nearer, a lamp would
+/// burn a white patch into the wall.
+pub const LAMP_WALL_GAP_M: f64 = 1.0;
 
 /// Scene indices of the procedural objects (appended after the scene's own).
 #[derive(Debug, Clone, PartialEq)]
@@ -45,14 +51,22 @@ pub struct Layout {
     pub slots: usize,
     /// First target-pool object (one per pool mesh).
     pub targets: usize,
+    /// The ceiling slab, present when the recipe draws ceilings (`room.ceiling`).
+    pub ceiling: Option<usize>,
     /// One past the last procedural object.
     pub end: usize,
 }
 
 impl Layout {
     /// Append the procedural objects (all sharing one unit-box mesh, hidden until drawn) and
-    /// the pool's meshes to `scene`.
-    pub fn append(scene: &mut Scene, pool: &TargetPool, max_furniture: usize) -> Self {
+    /// the pool's meshes to `scene`; the ceiling last, only `with_ceiling` (so a recipe
+    /// without ceilings keeps its scene, and its bytes, as before).
+    pub fn append(
+        scene: &mut Scene,
+        pool: &TargetPool,
+        max_furniture: usize,
+        with_ceiling: bool,
+    ) -> Self {
         let unit = Arc::new(unit_box(Material::default()));
         let push = |scene: &mut Scene, name: String, kind| {
             scene.objects.push(Object {
@@ -89,6 +103,8 @@ impl Layout {
                 kind: ObjectKind::Item,
             });
         }
+        let ceiling =
+            with_ceiling.then(|| push(scene, "procedural/ceiling".into(), ObjectKind::Room));
         Self {
             floor,
             walls,
@@ -96,6 +112,7 @@ impl Layout {
             furniture,
             slots,
             targets,
+            ceiling,
             end: scene.objects.len(),
         }
     }
@@ -112,6 +129,17 @@ pub struct SurfaceLook {
     pub texture: String,
     /// One repeat's side, metres (textured surfaces).
     pub tile_m: Option<f64>,
+}
+
+/// A pair's ceiling: the slab, its look and the lamps under it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CeilingDraw {
+    /// The slab over the room.
+    pub piece: Piece,
+    /// Its drawn look (from the style's walls).
+    pub look: SurfaceLook,
+    /// The lamps under the ceiling (downlights: `Varied::light_world` makes them spots).
+    pub lamps: Vec<PointLightValues>,
 }
 
 /// Everything drawn for one pair's world.
@@ -163,6 +191,10 @@ pub struct World {
     pub materials: Vec<MaterialOverride>,
     /// Walls' and floor's looks (label).
     pub looks: [SurfaceLook; 2],
+    /// Whether the recipe draws ceilings at all (`room.ceiling`; label).
+    pub ceilings_drawn: bool,
+    /// This pair's ceiling, when drawn.
+    pub ceiling: Option<CeilingDraw>,
 }
 
 impl World {
@@ -562,6 +594,40 @@ pub fn draw_world(
         paint(&st.furniture, rule(2), bank, &faces, &mut materials, rng);
     }
 
+    // 8. The ceiling and its lamps, drawn last so a recipe without them draws as before.
+    let ceiling = match (&cfg.room.ceiling, layout.ceiling) {
+        (Some(spec), Some(object)) if rng.random::<f64>() < spec.probability => {
+            let piece = room.ceiling();
+            transforms[object] = piece.transform();
+            visible[object] = true;
+            obstacles.push(piece);
+            let look = paint(
+                &st.walls,
+                rule(0),
+                bank,
+                &[(object, [piece.size.x, piece.size.y])],
+                &mut materials,
+                rng,
+            );
+            let lamps = (0..draw_count(&spec.lamps.count, rng))
+                .map(|_| {
+                    let rect = pick_rect(&room, rng);
+                    let [x, y] = point_in(&rect, LAMP_WALL_GAP_M, rng).unwrap_or([
+                        (rect.min[0] + rect.max[0]) / 2.0,
+                        (rect.min[1] + rect.max[1]) / 2.0,
+                    ]);
+                    PointLightValues {
+                        position: [x, y, room.height - LAMP_DROP_M],
+                        intensity: draw(&spec.lamps.intensity, rng),
+                        kelvin: draw_opt(&spec.lamps.kelvin, rng),
+                    }
+                })
+                .collect();
+            Some(CeilingDraw { piece, look, lamps })
+        }
+        _ => None,
+    };
+
     World {
         style,
         plan,
@@ -586,6 +652,8 @@ pub fn draw_world(
         visible,
         materials,
         looks,
+        ceilings_drawn: cfg.room.ceiling.is_some(),
+        ceiling,
     }
 }
 

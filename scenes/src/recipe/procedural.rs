@@ -90,6 +90,63 @@ pub struct RoomRanges {
     pub l_cut_fraction: Distribution,
     /// Partition: its length as a fraction of the side it stands across.
     pub partition_fraction: Distribution,
+    /// A ceiling over the room, drawn per pair with a probability, lit by lamps under it.
+    /// Absent: no ceiling (the sun lights the room from above, as in the thesis rooms).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<CeilingSpec>,
+}
+
+/// Most lamps under a ceiling (the renderer holds 16 lights a frame).
+pub const MAX_LAMPS: f64 = 8.0;
+
+/// A ceiling drawn per pair. A room with a ceiling is closed, so the sun is left out of the
+/// pair's lights and the lamps (downlights under the ceiling) light it with the ambient.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CeilingSpec {
+    /// Chance that a pair's room has a ceiling, in [0, 1].
+    pub probability: f64,
+    /// The lamps hanging under it.
+    pub lamps: LampSpec,
+}
+
+impl Default for CeilingSpec {
+    fn default() -> Self {
+        Self {
+            probability: 0.5,
+            lamps: LampSpec::default(),
+        }
+    }
+}
+
+/// Downlights under a ceiling (spot lights pointing straight down), placed uniformly over the
+/// free floor 0.1 m below the ceiling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LampSpec {
+    /// Number of lamps (rounded), within [1, 8].
+    pub count: Distribution,
+    /// Intensity of each (irradiance at 1 m, the sun's units).
+    pub intensity: Distribution,
+    /// Colour temperature of each, kelvin (`null`: white).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kelvin: Option<Distribution>,
+}
+
+impl Default for LampSpec {
+    fn default() -> Self {
+        Self {
+            count: Distribution::Uniform { min: 1.0, max: 4.0 },
+            intensity: Distribution::Uniform {
+                min: 8.0,
+                max: 30.0,
+            },
+            kelvin: Some(Distribution::Uniform {
+                min: 2700.0,
+                max: 6500.0,
+            }),
+        }
+    }
 }
 
 impl Default for RoomRanges {
@@ -108,6 +165,7 @@ impl Default for RoomRanges {
             wall_thickness_m: 0.1,
             l_cut_fraction: Distribution::Uniform { min: 0.3, max: 0.6 },
             partition_fraction: Distribution::Uniform { min: 0.4, max: 0.7 },
+            ceiling: None,
         }
     }
 }
@@ -308,6 +366,24 @@ impl Procedural {
             .validate_within(&format!("{p}.room.l_cut_fraction"), 0.1, 0.8)?;
         r.partition_fraction
             .validate_within(&format!("{p}.room.partition_fraction"), 0.1, 0.9)?;
+        if let Some(c) = &r.ceiling {
+            let f = format!("{p}.room.ceiling");
+            if !(c.probability.is_finite() && (0.0..=1.0).contains(&c.probability)) {
+                return Err(format!(
+                    "{f}.probability must be in [0, 1], got {}",
+                    c.probability
+                ));
+            }
+            c.lamps
+                .count
+                .validate_within(&format!("{f}.lamps.count"), 1.0, MAX_LAMPS)?;
+            c.lamps
+                .intensity
+                .validate_within(&format!("{f}.lamps.intensity"), 0.0, 1000.0)?;
+            if let Some(k) = &c.lamps.kelvin {
+                k.validate_within(&format!("{f}.lamps.kelvin"), 1000.0, 40000.0)?;
+            }
+        }
         let lowest = r.height_m.support().0;
         if camera_z[1] >= lowest {
             return Err(format!(
@@ -421,6 +497,10 @@ mod tests {
         );
         let again: Procedural = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
         assert_eq!(again, p);
+        assert_eq!(p.room.ceiling, None);
+        let c = parse(r#"{"room": {"ceiling": {}}}"#).unwrap();
+        assert_eq!(c.room.ceiling, Some(CeilingSpec::default()));
+        assert_eq!(c.room.ceiling.as_ref().map(|c| c.probability), Some(0.5));
     }
 
     #[test]
@@ -453,6 +533,19 @@ mod tests {
                 r#"{"wall_clearance_m": -1}"#,
                 "recipe.procedural.wall_clearance_m",
             ),
+            (
+                r#"{"room": {"ceiling": {"probability": 1.5}}}"#,
+                "recipe.procedural.room.ceiling.probability",
+            ),
+            (
+                r#"{"room": {"ceiling": {"lamps": {"count": 12}}}}"#,
+                "recipe.procedural.room.ceiling.lamps.count",
+            ),
+            (
+                r#"{"room": {"ceiling": {"lamps": {"kelvin": 300}}}}"#,
+                "recipe.procedural.room.ceiling.lamps.kelvin",
+            ),
+            (r#"{"room": {"ceiling": {"colour": "white"}}}"#, "colour"),
         ];
         for (text, want) in cases {
             let err = parse(text).unwrap_err();

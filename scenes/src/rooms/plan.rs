@@ -91,6 +91,17 @@ impl RoomGeometry {
         })
     }
 
+    /// The ceiling slab: the floor slab's footprint (walls included, so the room is closed)
+    /// and thickness, its underside at the walls' top.
+    pub fn ceiling(&self) -> Piece {
+        let f = self.floor;
+        Piece::new(
+            DVec3::new(f.center.x, f.center.y, self.height + f.size.z / 2.0),
+            f.size,
+            f.yaw_deg,
+        )
+    }
+
     /// The largest interior rectangle.
     pub fn largest(&self) -> Rect {
         self.interior
@@ -242,6 +253,38 @@ mod tests {
                 .take(room.walls.len() - room.partition.iter().count())
             {
                 assert!(w.distance(c) > 0.0, "centre inside a wall");
+            }
+        }
+    }
+
+    #[test]
+    fn the_ceiling_closes_every_shape_at_the_walls_top() {
+        let shapes = [
+            ShapePlan::Box,
+            ShapePlan::LShape {
+                corner: 3,
+                cut: [4.0, 2.0],
+            },
+            ShapePlan::Partition {
+                x: 1.0,
+                length: 4.0,
+                from_max: true,
+            },
+        ];
+        for shape in shapes {
+            let room = build_room(&plan(shape));
+            let (lo, hi) = room.ceiling().bounds();
+            assert!((lo.z - 3.0).abs() < 1e-9 && (hi.z - 3.1).abs() < 1e-9);
+            for w in &room.walls {
+                let (wl, wh) = w.bounds();
+                assert!(wl.x >= lo.x - 1e-9 && wl.y >= lo.y - 1e-9, "{shape:?}");
+                assert!(wh.x <= hi.x + 1e-9 && wh.y <= hi.y + 1e-9, "{shape:?}");
+            }
+            // Straight up from anywhere inside, the ray meets the ceiling 1.5 m above.
+            for r in &room.interior {
+                let c = DVec3::new(r.min[0] + 0.2, r.max[1] - 0.2, 1.5);
+                let hit = room.ceiling().ray_entry(c, DVec3::Z);
+                assert!(hit.is_some_and(|s| (s - 1.5).abs() < 1e-9), "{shape:?}");
             }
         }
     }

@@ -36,7 +36,7 @@ struct Family {
 }
 
 /// The training family and the families the varied network never trained on.
-const FAMILIES: [Family; 6] = [
+const FAMILIES: [Family; 7] = [
     Family {
         name: "varied rooms (training family)",
         holds_out: "only the pairs: new rooms, places and draws of the training recipe",
@@ -73,6 +73,13 @@ const FAMILIES: [Family; 6] = [
         holds_out: "room shapes, materials and textures of styles no training room had",
         scene: "varied-heldout-styles.json",
         seed_offset: 1004,
+    },
+    Family {
+        name: "rooms with a ceiling",
+        holds_out: "every room closed by a ceiling and lit by 1–4 lamps instead of the sun (the \
+                    training rooms are open to the sky)",
+        scene: "varied-heldout-ceilings.json",
+        seed_offset: 1006,
     },
 ];
 

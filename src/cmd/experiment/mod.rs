@@ -462,6 +462,9 @@ fn scene_text(name: &str) -> Option<&'static str> {
         "varied-heldout-styles.json" => {
             include_str!("../../../scenes/scenes/experiments/varied-heldout-styles.json")
         }
+        "varied-heldout-ceilings.json" => {
+            include_str!("../../../scenes/scenes/experiments/varied-heldout-ceilings.json")
+        }
         _ => return None,
     })
 }
