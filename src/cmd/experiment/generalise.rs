@@ -1,8 +1,9 @@
 //! Experiment `generalise`: does a network trained on procedurally varied rooms keep its error
 //! on scene families it never saw — the thesis's own rooms, targets standing elsewhere, objects
-//! and room styles left out of training? Beside it, the out-of-the-box check that shows the
-//! problem it fixes: the default network trained on the thesis's rooms alone, evaluated on those
-//! rooms and on the same rooms with every target moved 2.5 m away from its end wall.
+//! and room styles left out of training, rooms closed by a ceiling? Beside it, the
+//! out-of-the-box check that shows the problem it fixes: the default network trained on the
+//! thesis's rooms alone, evaluated on those rooms and on the same rooms with every target moved
+//! 2.5 m away from its end wall.
 //!
 //! The varied run is left at `runs/default`; `parallax eval --run DIR/runs/default --data D`
 //! works on any dataset rendered with the thesis's camera at any size (preprocessing resizes).
