@@ -865,6 +865,24 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         ],
         1
     ),
+    // More lights than a frame holds is found before the folder is touched, not at pair N.
+    generate_case!(
+        "too many lights",
+        [
+            "{corpus}/recipe-too-many-lights.json",
+            "--out",
+            "{out}",
+            "--pairs",
+            "1"
+        ],
+        [
+            "recipe-too-many-lights.json",
+            "a pair can hold up to 18 lights",
+            "recipe.randomize.point_lights.count",
+            "recipe.procedural.room.ceiling.lamps.count"
+        ],
+        1
+    ),
     // --resume on a dataset started with other settings ({fx}/gen: seed 1, 1 pair, 32×24).
     generate_case!(
         "--resume, other seed",

@@ -115,6 +115,8 @@ impl PairMaker {
         )?;
         // Obstacles are the scene's own geometry: distractors are placed clear of the cameras.
         let obstacles = Obstacles::new(&scene);
+        crate::randomize::lighting::check_light_budget(&scene.lighting, &run.recipe)
+            .map_err(|e| Error::InvalidArgument(format!("{}: {e}", run.scene.source)))?;
         let base_dir = run.scene.base_dir();
         let mut randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
         randomizer.upload_textures(run.seed, &base_dir, &mut renderer)?;

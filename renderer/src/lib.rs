@@ -30,6 +30,7 @@ pub use context::{AdapterDescription, Backend};
 pub use error::{Error, Result};
 pub use gpu_scene::GpuScene;
 pub use materials::{MaterialOverride, TextureChoice, TextureId};
+pub use pipelines::MAX_LIGHTS;
 pub use render::Renderer;
 
 /// How a view is rendered.

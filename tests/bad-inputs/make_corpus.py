@@ -47,6 +47,9 @@ write("scene-unknown-builtin.json", scene({"objects": [{"name": "t", "mesh": "bu
 write("recipe-procedural-bad-size.json", scene({"recipe": {"procedural": {
     "targets": [{"mesh": "builtin:vase", "size_m": {"uniform": [0.5, 40]}}]}}}))
 write("recipe-procedural-unknown-style.json", scene({"recipe": {"procedural": {"styles": ["baroque"]}}}))
+write("recipe-too-many-lights.json", scene({"recipe": {
+    "procedural": {"room": {"ceiling": {"probability": 1, "lamps": {"count": 8}}}},
+    "randomize": {"point_lights": {"count": 10}}}}))
 write("scene-mesh-missing.json", scene({"objects": [{"name": "m", "mesh": "no-such-mesh.glb"}]}))
 write("scene-mesh-directory.json", scene({"objects": [{"name": "m", "mesh": "a-folder.glb"}]}))
 write("a-folder.glb/README", "This folder stands in for a mesh path that is a directory.\n")

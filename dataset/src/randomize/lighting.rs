@@ -8,8 +8,8 @@
 use glam::DVec3;
 use rand_chacha::ChaCha8Rng;
 use scenes::color::kelvin_to_linear_rgb;
-use scenes::recipe::SweepParameter;
 use scenes::recipe::randomize::{Randomize, Region};
+use scenes::recipe::{Recipe, SweepParameter};
 use scenes::{Light, Lighting};
 use serde::{Deserialize, Serialize};
 
@@ -103,6 +103,63 @@ pub fn scene_sun(base: &Lighting) -> SunValues {
             softness: 1.0,
         },
     }
+}
+
+/// Refuse, before anything is rendered or written, a recipe whose pairs can hold more lights
+/// than the renderer draws in one frame ([`renderer::MAX_LIGHTS`]): the scene's own lights, a
+/// sun the randomiser or a sweep adds to a scene without one, the most point lights
+/// `recipe.randomize.point_lights` draws and, in a room with a ceiling (which drops the suns),
+/// the most lamps of `recipe.procedural.room.ceiling`. Found only at render time, the error
+/// would stop a run part-way.
+pub fn check_light_budget(base: &Lighting, recipe: &Recipe) -> Result<()> {
+    let most = |d: &scenes::Distribution| d.support().1.round().max(0.0) as usize;
+    let own = base.light_count();
+    let suns = base
+        .lights
+        .iter()
+        .filter(|l| matches!(l, Light::Sun { .. }))
+        .count();
+    let sweeps_sun = recipe
+        .sweep
+        .as_ref()
+        .is_some_and(|s| s.parameter.name().starts_with("sun."));
+    let added_sun = usize::from(suns == 0 && (recipe.randomize.sun.is_some() || sweeps_sun));
+    let points = recipe
+        .randomize
+        .point_lights
+        .as_ref()
+        .map_or(0, |p| most(&p.count));
+    let lamps = recipe
+        .procedural
+        .as_ref()
+        .and_then(|p| p.room.ceiling.as_ref())
+        .map(|c| most(&c.lamps.count));
+    let open = own + added_sun + points;
+    let closed = lamps.map_or(0, |l| own - suns + points + l);
+    let worst = open.max(closed);
+    if worst <= renderer::MAX_LIGHTS {
+        return Ok(());
+    }
+    let mut parts = vec![format!("{own} of the scene file")];
+    if added_sun == 1 {
+        parts.push("a sun the recipe adds".into());
+    }
+    if points > 0 {
+        parts.push(format!(
+            "up to {points} from recipe.randomize.point_lights.count"
+        ));
+    }
+    if let Some(l) = lamps.filter(|_| closed >= open) {
+        parts.push(format!(
+            "up to {l} lamps from recipe.procedural.room.ceiling.lamps.count (a ceiling drops the scene's suns: {suns})"
+        ));
+    }
+    Err(Error::InvalidArgument(format!(
+        "a pair can hold up to {worst} lights ({}), but the renderer draws at most {} per \
+         frame: lower those counts",
+        parts.join(", "),
+        renderer::MAX_LIGHTS
+    )))
 }
 
 /// The linear RGB colour of a colour temperature, as a dataset error.
@@ -305,6 +362,52 @@ pub fn build_lighting(draw: &LightingDraw, base: &Lighting) -> Result<Lighting> 
 mod tests {
     use super::*;
     use crate::randomize::draw::randomize_rng;
+
+    /// The light budget of `recipe` (JSON) over `base`: `Ok` or the error message.
+    fn budget(base: &Lighting, recipe: &str) -> std::result::Result<(), String> {
+        let recipe: Recipe = serde_json::from_str(recipe).unwrap();
+        check_light_budget(base, &recipe).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_light_budget_counts_what_a_pair_can_hold() {
+        let one_sun = Lighting::default();
+        let no_sun = Lighting {
+            lights: Vec::new(),
+            ..Lighting::default()
+        };
+        let points = |n: u32| format!(r#"{{"randomize": {{"point_lights": {{"count": {n}}}}}}}"#);
+        // Open rooms: the scene's sun plus up to 15 point lights fit the 16; 16 do not.
+        assert!(budget(&one_sun, &points(15)).is_ok());
+        let e = budget(&one_sun, &points(16)).unwrap_err();
+        assert!(
+            e.contains("up to 17 lights") && e.contains("point_lights.count"),
+            "{e}"
+        );
+        // A randomised sun is added to a scene without one.
+        let sun_and_16 =
+            r#"{"randomize": {"sun": {}, "point_lights": {"count": {"uniform": [0, 16]}}}}"#;
+        let e = budget(&no_sun, sun_and_16).unwrap_err();
+        assert!(
+            e.contains("up to 17 lights") && e.contains("a sun the recipe adds"),
+            "{e}"
+        );
+        assert!(budget(&no_sun, &points(16)).is_ok());
+        // Under a ceiling the sun goes and the lamps come: 8 + 8 fit, 8 + 9 do not.
+        let closed = |n: u32| {
+            format!(
+                r#"{{"procedural": {{"room": {{"ceiling": {{"lamps": {{"count": 8}}}}}}}},
+                    "randomize": {{"point_lights": {{"count": {n}}}}}}}"#
+            )
+        };
+        assert!(budget(&one_sun, &closed(8)).is_ok());
+        let e = budget(&one_sun, &closed(9)).unwrap_err();
+        assert!(
+            e.contains("up to 17 lights") && e.contains("ceiling.lamps.count"),
+            "{e}"
+        );
+        assert!(budget(&one_sun, "{}").is_ok());
+    }
 
     fn randomize(text: &str) -> Randomize {
         let r: Randomize = serde_json::from_str(text).unwrap();
