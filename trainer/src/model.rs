@@ -261,16 +261,15 @@ fn max_pool() -> LayerSpec {
     }
 }
 
-/// The head of `parallax` and `stereo`: flatten the map (its layout is a cue), dense 128 with
-/// ReLU, light dropout; the output layer follows.
-fn dense_head() -> [LayerSpec; 3] {
+/// The end of `parallax`'s and `stereo`'s heads: flatten the map (its layout is a cue) and a
+/// dense 128 with ReLU; the output layer follows.
+fn dense_head() -> [LayerSpec; 2] {
     [
         LayerSpec::Flatten,
         LayerSpec::Dense {
             units: 128,
             activation: Activation::Relu,
         },
-        LayerSpec::Dropout { rate: 0.1 },
     ]
 }
 
@@ -310,6 +309,7 @@ impl ModelSpec {
             ]
             .into_iter()
             .chain(dense_head())
+            .chain([LayerSpec::Dropout { rate: 0.1 }])
             .collect(),
             // Stereo-aware (issue 13): a siamese tower per view — one convolution at full
             // resolution, then three at half resolution (a 128-px-wide input gives 64 feature
@@ -324,7 +324,9 @@ impl ModelSpec {
             // and two above and below for its 3×3 convolutions). Measured on held-out scene
             // families (docs/training.md): the extra tower convolutions, and then the MAE loss
             // `train` gives this network, each lowered MAPE on every varied family; the crops
-            // pay for the convolutions' time.
+            // pay for the convolutions' time. The head's widths (64 after the cost volume,
+            // then 96) and no dropout: 2026-12-23, lower MAPE on the held-out families at
+            // 18 % more training time.
             "stereo" => vec![
                 LayerSpec::Siamese {
                     layers: vec![
@@ -352,16 +354,18 @@ impl ModelSpec {
                 },
                 // 1×1: mixes the 81 channels per pixel, the cheap way (a 3×3 here
                 // would be the most expensive layer of the network).
-                conv(32, 1, true),
+                conv(64, 1, true),
                 max_pool(),
-                conv(64, 3, true),
+                conv(96, 3, true),
                 max_pool(),
-                conv(64, 3, true),
+                conv(96, 3, true),
                 max_pool(),
-                conv(64, 3, true),
+                conv(96, 3, true),
                 max_pool(),
             ]
             .into_iter()
+            // No dropout: the network underfits (training error above validation error
+            // to the last epoch), and without it MAPE fell on every family measured.
             .chain(dense_head())
             .collect(),
             other => {

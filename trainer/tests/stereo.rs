@@ -334,11 +334,11 @@ fn stereo_preset_has_the_documented_shape() {
     // Tower: 1→16 3×3 (160 + BN 4·16: scale, shift, running mean and variance), 16→32 3×3
     // (4 640 + 128), 32→32 3×3 twice (9 248 + 128 each) on the middle 28 rows; correlation
     // −16..63: 80 channels, and the expected shift (its sharpness: 1) makes 81; the middle
-    // 24×32; head 81→32 1×1 (2 624 + 128), 32→64 3×3 (18 496 + 256), 64→64 3×3 twice
-    // (36 928 + 256 each); pooled four times to 1×2: flatten 64·1·2 = 128 → 128 (16 512),
-    // output 129.
+    // 24×32; head 81→64 1×1 (5 248 + 256), 64→96 3×3 (55 392 + 384), 96→96 3×3 twice
+    // (83 040 + 384 each); pooled four times to 1×2: flatten 96·1·2 = 192 → 128 (24 704),
+    // output 129; no dropout.
     let tower = 160 + 64 + 4_640 + 128 + 2 * (9_248 + 128);
-    let head = 1 + 2_624 + 128 + 18_496 + 256 + 2 * (36_928 + 256) + 16_512 + 129;
+    let head = 1 + 5_248 + 256 + 55_392 + 384 + 2 * (83_040 + 384) + 24_704 + 129;
     assert_eq!(net.num_params(), tower + head);
     // filters.png shows the tower's first convolution: 16 filters on one view.
     assert_eq!(net.first_conv_weights().unwrap().1, [16, 1, 3, 3]);
