@@ -337,21 +337,21 @@ mod tests {
         assert_eq!(p.last().unwrap().weight_shape, vec![1, 128]);
         // stereo on 2×96×128: the tower (1→16, 16→32, 32→32 twice, 3×3, batch norm) counted
         // once though both views use it, correlation (no parameters) to 80 shifts, the
-        // expected shift (one sharpness) making 81 channels, the middle 24×32, 1×1 81→32,
-        // three 3×3 convs to 64 (batch norm each), pooled to 64×1×2, dense 128→128, output.
+        // expected shift (one sharpness) making 81 channels, the middle 24×32, 1×1 81→64,
+        // three 3×3 convs to 96 (batch norm each), pooled to 96×1×2, dense 192→128, output.
         let st = describe("stereo", [2, 96, 128], 1).unwrap();
         let conv = |i: usize, o: usize, k: usize| i * o * k * k + o;
         let convs = conv(1, 16, 3)
             + conv(16, 32, 3)
             + 2 * conv(32, 32, 3)
-            + conv(81, 32, 1)
-            + conv(32, 64, 3)
-            + 2 * conv(64, 64, 3);
-        let norms = 2 * (16 + 3 * 32 + 32 + 3 * 64);
-        assert_eq!(count(&st), convs + norms + 1 + (128 * 128 + 128) + 129);
+            + conv(81, 64, 1)
+            + conv(64, 96, 3)
+            + 2 * conv(96, 96, 3);
+        let norms = 2 * (16 + 3 * 32 + 64 + 3 * 96);
+        assert_eq!(count(&st), convs + norms + 1 + (192 * 128 + 128) + 129);
         assert_eq!(st[0].weight_shape, vec![16, 1, 3, 3]);
         assert_eq!(st[8].kind, "expected_shift");
-        assert_eq!(st[9].weight_shape, vec![32, 81, 1, 1]);
+        assert_eq!(st[9].weight_shape, vec![64, 81, 1, 1]);
     }
 
     #[test]
