@@ -29,12 +29,20 @@ pub struct Args {
     /// (default RUN/eval_by_KEY.png).
     #[arg(long, value_name = "FILE", requires = "by")]
     pub plot: Option<PathBuf>,
+    /// Answer for each pair alone. By default, a run trained with mirrored pairs on data whose
+    /// two cameras stood equally far from the target (the parallel rig) answers the mean of its
+    /// answers for the pair and for the pair's mirror image (both views flipped and swapped).
+    #[arg(long)]
+    pub no_mirror_average: bool,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let trained = Trained::load(&args.run)
+    let mut trained = Trained::load(&args.run)
         .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    if args.no_mirror_average {
+        trained = trained.without_mirror_average();
+    }
     let loader = LoaderConfig {
         workers: args.workers.max(1),
         prefetch: 4,

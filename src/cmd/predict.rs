@@ -36,12 +36,20 @@ pub struct Args {
     pub baseline: Option<f64>,
     #[command(flatten)]
     pub photo: super::prep::PhotoArgs,
+    /// Answer for each pair alone. By default, a run trained with mirrored pairs on data whose
+    /// two cameras stood equally far from the target (the parallel rig) answers the mean of its
+    /// answers for the pair and for the pair's mirror image (both views flipped and swapped).
+    #[arg(long)]
+    pub no_mirror_average: bool,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let trained = Trained::load(&args.run)
+    let mut trained = Trained::load(&args.run)
         .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    if args.no_mirror_average {
+        trained = trained.without_mirror_average();
+    }
     trained
         .check_rig(args.rig.as_deref())
         .context("the run cannot answer for this pair")?;
@@ -85,6 +93,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         if let (Some(f), Some(b)) = (p.baseline_factor, baseline_m) {
             println!("scaled ×{f:.4} for the photo rig's {b:.3} m baseline");
+        }
+        if p.mirror_average {
+            println!(
+                "the mean of the network's answers for the pair and for its mirror image \
+                 (--no-mirror-average: the pair alone)"
+            );
         }
         for w in &p.warnings {
             println!("warning: {}", w.message);

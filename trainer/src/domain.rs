@@ -93,6 +93,12 @@ pub struct TrainingData {
     /// The rigs' baselines, metres, `[min, max]` (absent in runs made before it was recorded).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baseline_m: Option<[f64; 2]>,
+    /// Whether both cameras of every training pair stood equally far from the target (to a
+    /// millimetre): a rig aimed from its centre, as the parallel rig is. A pair's mirror image
+    /// then has the same distance, which is what lets inference average the two
+    /// ([`crate::infer::Trained::mirror_average`]). Absent in runs made before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cameras_equidistant: Option<bool>,
 }
 
 /// One thing about an input that the training data did not cover.
@@ -134,7 +140,14 @@ pub struct Survey {
     pub rigs: Vec<String>,
     /// Baselines, metres, `[min, max]` (`None` when no label records one).
     pub baseline_m: Option<[f64; 2]>,
+    /// Every pair's two cameras are equally far from its target (see
+    /// [`TrainingData::cameras_equidistant`]); `true` for no pairs.
+    pub cameras_equidistant: bool,
 }
+
+/// How close camera 1's and camera 2's distances to the target must be to count as equal: a
+/// millimetre, far below what the networks resolve and far above the labels' rounding.
+const EQUIDISTANT_M: f64 = 1e-3;
 
 fn widen<T: PartialOrd + Copy>(span: &mut Option<[T; 2]>, v: T) {
     match span {
@@ -357,8 +370,13 @@ pub fn survey<'a>(pairs: impl IntoIterator<Item = &'a PairEntry>) -> Result<Surv
     let mut facts = FactsBuilder::default();
     let mut rigs: Vec<String> = Vec::new();
     let mut baseline_m = None;
+    let mut cameras_equidistant = true;
     for pair in pairs {
         let label: PairLabel = pair.load_label()?;
+        cameras_equidistant &= match label.cameras.as_slice() {
+            [one, two] => (one.distance_m - two.distance_m).abs() <= EQUIDISTANT_M,
+            _ => false,
+        };
         for cam in &label.cameras {
             facts.add(cam.image_size.width, cam.image_size.height, pinhole(&cam.k));
         }
@@ -376,6 +394,7 @@ pub fn survey<'a>(pairs: impl IntoIterator<Item = &'a PairEntry>) -> Result<Surv
         images: facts.finish(),
         rigs,
         baseline_m,
+        cameras_equidistant,
     })
 }
 
@@ -399,6 +418,7 @@ impl TrainingData {
             images,
             rigs,
             baseline_m,
+            cameras_equidistant,
         } = survey(train.iter().map(|s| &s.pair))?;
         match (distance, images) {
             (Some(distance_m), Some(images)) => Ok(TrainingData {
@@ -407,6 +427,7 @@ impl TrainingData {
                 images,
                 rigs,
                 baseline_m,
+                cameras_equidistant: Some(cameras_equidistant),
             }),
             _ => Err(Error::Invalid(
                 "no training pairs to record the training data of".into(),
@@ -610,6 +631,7 @@ mod tests {
             images: thesis(32, 24),
             rigs: vec!["converged".into()],
             baseline_m: Some([0.9, 1.1]),
+            cameras_equidistant: Some(false),
         };
         assert!((t.baseline_factor(0.5).unwrap() - 0.5).abs() < 1e-12);
         assert!(

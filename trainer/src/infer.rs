@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::domain::{self, ImageFacts, OutsideRange, Warning};
 use crate::group::{self, GroupedReport};
-use crate::loader::{self, LoaderConfig};
+use crate::loader::{self, LoaderConfig, Mirror, Sample};
 use crate::metrics::{Report, per_axis};
 use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
@@ -24,6 +24,9 @@ pub struct Trained {
     /// The network for inference: no autodiff, batch norms folded into their convolutions
     /// ([`crate::fold::for_inference`]).
     pub net: Net,
+    /// Whether a prediction is the geometric mean of the network's answers for the pair and
+    /// for its mirror image ([`Trained::mirror_average`]).
+    mirror_average: bool,
 }
 
 /// One pair's prediction, metres.
@@ -50,6 +53,9 @@ pub struct Prediction {
     /// ([`RigCalibration::baseline_m`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_factor: Option<f64>,
+    /// Whether the answer is the mean of the network's answers for the pair and for its mirror
+    /// image ([`Trained::mirror_average`]).
+    pub mirror_average: bool,
 }
 
 /// What is known of the rig that took a photo pair, to show the network the pair as its
@@ -77,12 +83,19 @@ pub struct Evaluation<R> {
     pub outside_training_range: Option<OutsideRange>,
     /// Differences between the evaluated data's images and cameras and the training data's.
     pub warnings: Vec<Warning>,
+    /// Whether each prediction is the mean of the network's answers for the pair and for its
+    /// mirror image ([`Trained::mirror_average`]).
+    pub mirror_average: bool,
 }
 
 impl<R> Evaluation<R> {
     /// The lines `eval` prints after its table: the distance-range count and the warnings.
     pub fn notes(&self) -> String {
         let mut s = String::new();
+        if self.mirror_average {
+            s += "each prediction: the mean of the network's answers for the pair and for its \
+                  mirror image (--no-mirror-average: the pair alone)\n";
+        }
         if let Some(o) = &self.outside_training_range {
             let lead = if o.count > 0 { "warning: " } else { "" };
             s += &format!("{lead}{}\n", o.message);
@@ -100,7 +113,63 @@ impl Trained {
         let dir = RunDir::new(run);
         let config = dir.load_config()?;
         let net = crate::fold::for_inference(&dir.load_model(&config, &infer_device())?);
-        Ok(Trained { config, net })
+        // A mirrored pair (both views flipped and swapped) is another pair the rig could have
+        // taken, with camera 1 as camera 2. When both cameras stood equally far from the
+        // target in every training pair and the network was trained on mirrored pairs too,
+        // its answers for a pair and for its mirror image estimate the same distance, and
+        // their mean is the better estimate: measured on the 14 test families of two
+        // `experiment generalise` runs, MAPE fell on 11 (by up to 0.35 points) and rose by at
+        // most 0.06 on the other 3 (docs/training.md).
+        let mirror_average = config.setup.mirror
+            && config.setup.target == Target::Distance
+            && config
+                .training_data
+                .as_ref()
+                .is_some_and(|t| t.cameras_equidistant == Some(true));
+        Ok(Trained {
+            config,
+            net,
+            mirror_average,
+        })
+    }
+
+    /// Whether predictions average the network's answer for a pair and for its mirror image
+    /// (both views flipped left to right and swapped), in log space — the geometric mean —
+    /// as the loss measures errors. On for runs trained with mirrored pairs on data whose two
+    /// cameras were equally far from the target (the parallel rig, which aims from its
+    /// centre); off otherwise, or after [`Trained::without_mirror_average`].
+    pub fn mirror_average(&self) -> bool {
+        self.mirror_average
+    }
+
+    /// The network's answer for the pair alone (`eval`/`predict --no-mirror-average`).
+    pub fn without_mirror_average(mut self) -> Trained {
+        self.mirror_average = false;
+        self
+    }
+
+    /// Predictions for samples in order: the pair's, or with [`Trained::mirror_average`] the
+    /// geometric mean of the pair's and its mirror image's.
+    fn predict_all(
+        &self,
+        samples: &Arc<Vec<Sample>>,
+        loader: LoaderConfig,
+    ) -> Result<Vec<Vec<f64>>> {
+        let (preds, _) = predict_samples(&self.net, &self.config, samples, loader, Mirror::Off)?;
+        if !self.mirror_average {
+            return Ok(preds);
+        }
+        let (mirrored, _) = predict_samples(&self.net, &self.config, samples, loader, Mirror::All)?;
+        Ok(preds
+            .iter()
+            .zip(&mirrored)
+            .map(|(p, m)| {
+                p.iter()
+                    .zip(m)
+                    .map(|(&a, &b)| geometric_mean(a, b))
+                    .collect()
+            })
+            .collect())
     }
 
     /// Predict one pair of image files (view 1 = camera 1, view 2 = camera 2).
@@ -171,6 +240,10 @@ impl Trained {
         let va = prep.prepare_view(&a).map_err(|e| named(first, e))?;
         let vb = prep.prepare_view(&b).map_err(|e| named(second, e))?;
         let x = prep.combine(&va, &vb)?;
+        let mirrored = match self.mirror_average {
+            true => Some(prep.combine(&vb.mirrored(), &va.mirrored())?),
+            false => None,
+        };
         let [c, h, w] = self.config.input_shape;
         if x.len() != c * h * w {
             let hint = if steps.is_identity() {
@@ -187,7 +260,7 @@ impl Trained {
                 x.len()
             )));
         }
-        let mut p = self.predict_input(x)?;
+        let mut p = self.predict_inputs(x, mirrored)?;
         if let Some(t) = &self.config.training_data {
             let what = if steps.is_identity() {
                 "input"
@@ -272,8 +345,55 @@ impl Trained {
         Some(t.outside_range(&distances))
     }
 
-    /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`).
+    /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`): the
+    /// network's answer for it alone (no mirror average).
     pub fn predict_input(&self, x: Vec<f32>) -> Result<Prediction> {
+        self.predict_inputs(x, None)
+    }
+
+    /// The network's answer for `x`, averaged with its answer for `mirrored` (the same pair's
+    /// mirror image) when given.
+    fn predict_inputs(&self, x: Vec<f32>, mirrored: Option<Vec<f32>>) -> Result<Prediction> {
+        let mirror_average = mirrored.is_some();
+        let mut v = self.forward_one(x)?;
+        if let Some(m) = mirrored {
+            let vm = self.forward_one(m)?;
+            v.iter_mut()
+                .zip(vm)
+                .for_each(|(a, b)| *a = geometric_mean(*a, b));
+        }
+        let mut p = match self.config.setup.target {
+            Target::Distance => Prediction {
+                distance_m: v[0],
+                xyz_m: None,
+                frame: None,
+                warnings: Vec::new(),
+                matched_camera: None,
+                baseline_factor: None,
+                mirror_average,
+            },
+            t => Prediction {
+                distance_m: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+                xyz_m: Some([v[0], v[1], v[2]]),
+                frame: Some(if t == Target::XyzWorld {
+                    "world"
+                } else {
+                    "camera2"
+                }),
+                warnings: Vec::new(),
+                matched_camera: None,
+                baseline_factor: None,
+                mirror_average,
+            },
+        };
+        if let Some(t) = &self.config.training_data {
+            p.warnings.extend(t.distance_warning(p.distance_m));
+        }
+        Ok(p)
+    }
+
+    /// The network's denormalised outputs for one preprocessed input.
+    fn forward_one(&self, x: Vec<f32>) -> Result<Vec<f64>> {
         let [c, h, w] = self.config.input_shape;
         if x.len() != c * h * w {
             return Err(Error::Invalid(format!(
@@ -289,33 +409,7 @@ impl Trained {
             .into_data()
             .try_into_vec::<f32>()
             .map_err(|e| Error::Invalid(format!("reading the prediction failed: {e:?}")))?;
-        let v = self.config.normalisation.denormalise(&out);
-        let mut p = match self.config.setup.target {
-            Target::Distance => Prediction {
-                distance_m: v[0],
-                xyz_m: None,
-                frame: None,
-                warnings: Vec::new(),
-                matched_camera: None,
-                baseline_factor: None,
-            },
-            t => Prediction {
-                distance_m: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
-                xyz_m: Some([v[0], v[1], v[2]]),
-                frame: Some(if t == Target::XyzWorld {
-                    "world"
-                } else {
-                    "camera2"
-                }),
-                warnings: Vec::new(),
-                matched_camera: None,
-                baseline_factor: None,
-            },
-        };
-        if let Some(t) = &self.config.training_data {
-            p.warnings.extend(t.distance_warning(p.distance_m));
-        }
-        Ok(p)
+        Ok(self.config.normalisation.denormalise(&out))
     }
 
     /// Evaluate on every pair of the given datasets. Pairs of a rig the run was not trained on
@@ -325,7 +419,7 @@ impl Trained {
         let warnings = self.check_data(data, &pairs)?;
         let target = self.config.setup.target;
         let samples = Arc::new(loader::samples(pairs, target)?);
-        let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
+        let preds = self.predict_all(&samples, loader)?;
         let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
         let mut report = Report::compute(target, &preds, &truths);
         if target == Target::XyzCamera {
@@ -342,7 +436,26 @@ impl Trained {
             report,
             outside_training_range: self.outside_range(&preds),
             warnings,
+            mirror_average: self.mirror_average,
         })
+    }
+
+    /// `(true, predicted)` distance of every pair of the datasets, in order, predicted as
+    /// [`Trained::evaluate`] does (in batches, with the mirror average when it is on).
+    pub fn distances(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Vec<(f64, f64)>> {
+        let pairs = dataset::reader::list_pairs_all(data)?;
+        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
+        let preds = self.predict_all(&samples, loader)?;
+        Ok(samples
+            .iter()
+            .zip(&preds)
+            .map(|(s, p)| {
+                (
+                    s.pair.distance_m,
+                    p.iter().map(|v| v * v).sum::<f64>().sqrt(),
+                )
+            })
+            .collect())
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
@@ -362,12 +475,23 @@ impl Trained {
             .map(|p| group::read_value(&p.label, key))
             .collect::<Result<Vec<_>>>()?;
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        let (preds, _) = predict_samples(&self.net, &self.config, &samples, loader)?;
+        let preds = self.predict_all(&samples, loader)?;
         let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
         Ok(Evaluation {
             report: GroupedReport::compute(self.config.setup.target, key, &values, &preds, &truths),
             outside_training_range: self.outside_range(&preds),
             warnings,
+            mirror_average: self.mirror_average,
         })
+    }
+}
+
+/// `√(a·b)`, the mean in log space of two distance answers; a non-positive answer (a linear
+/// output layer can give one) makes it meaningless, so then the plain mean.
+fn geometric_mean(a: f64, b: f64) -> f64 {
+    if a > 0.0 && b > 0.0 {
+        (a * b).sqrt()
+    } else {
+        0.5 * (a + b)
     }
 }

@@ -40,6 +40,21 @@ pub fn add_mirror_targets(samples: &mut [Sample]) -> Result<()> {
     Ok(())
 }
 
+/// Which pairs of a pass are shown as their mirror image (both views flipped left to right and
+/// swapped, [`dataset::prep::PrepConfig::load_pair_mirrored`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mirror {
+    /// None: every pair as taken.
+    Off,
+    /// Training's augmentation: the samples with a mirrored target that [`is_mirrored`] picks
+    /// with this seed, each shown with that target.
+    Seeded(u64),
+    /// Every pair, its target unchanged: the second half of inference's mirror average
+    /// ([`crate::infer::Trained::mirror_average`]), for runs whose cameras stood equally far
+    /// from the target in every training pair.
+    All,
+}
+
 /// Whether the sample at `position` is shown mirrored in the pass seeded by `mirror_seed`: a
 /// hash, half of the samples, another half each pass.
 pub fn is_mirrored(mirror_seed: u64, position: usize) -> bool {
@@ -123,7 +138,7 @@ struct Shared {
     prep: PrepConfig,
     shape: [usize; 3],
     batches: Vec<Vec<usize>>,
-    mirror_seed: Option<u64>,
+    mirror: Mirror,
 }
 
 impl Shared {
@@ -134,14 +149,16 @@ impl Shared {
         let mut targets = Vec::new();
         for &i in ids {
             let s = &self.samples[i];
-            let mirrored = match (self.mirror_seed, &s.mirrored_target) {
-                (Some(seed), Some(target)) if is_mirrored(seed, i) => Some(target),
-                _ => None,
+            let (mirrored, target) = match (self.mirror, &s.mirrored_target) {
+                (Mirror::Seeded(seed), Some(target)) if is_mirrored(seed, i) => (true, target),
+                (Mirror::All, _) => (true, &s.target),
+                _ => (false, &s.target),
             };
             let [first, second] = &s.pair.images;
-            let x = match mirrored {
-                Some(_) => self.prep.load_pair_mirrored(first, second)?,
-                None => self.prep.load_pair(first, second)?,
+            let x = if mirrored {
+                self.prep.load_pair_mirrored(first, second)?
+            } else {
+                self.prep.load_pair(first, second)?
             };
             if x.len() != per {
                 return Err(Error::Invalid(format!(
@@ -155,7 +172,7 @@ impl Shared {
                 )));
             }
             inputs.extend_from_slice(&x);
-            targets.extend_from_slice(mirrored.unwrap_or(&s.target));
+            targets.extend_from_slice(target);
         }
         Ok(Batch {
             len: ids.len(),
@@ -189,9 +206,8 @@ pub struct BatchStream {
 
 impl BatchStream {
     /// Stream `order` (sample positions) cut into batches of `batch`, starting at batch `skip`.
-    /// With `mirror_seed`, the samples [`is_mirrored`] picks that have a mirrored target are
-    /// loaded mirrored. (Eight arguments: each is a different thing a pass needs, none a
-    /// setting that belongs to another.)
+    /// `mirror` says which pairs are loaded as their mirror image. (Eight arguments: each is a
+    /// different thing a pass needs, none a setting that belongs to another.)
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         samples: Arc<Vec<Sample>>,
@@ -201,7 +217,7 @@ impl BatchStream {
         batch: usize,
         skip: usize,
         config: LoaderConfig,
-        mirror_seed: Option<u64>,
+        mirror: Mirror,
     ) -> Self {
         let batches: Vec<Vec<usize>> = order.chunks(batch.max(1)).map(<[usize]>::to_vec).collect();
         let total = batches.len();
@@ -210,7 +226,7 @@ impl BatchStream {
             prep: prep.clone(),
             shape,
             batches,
-            mirror_seed,
+            mirror,
         });
         let (job_tx, job_rx) = crossbeam_channel::unbounded::<usize>();
         let (res_tx, res_rx) = crossbeam_channel::unbounded();

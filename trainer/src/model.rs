@@ -345,13 +345,15 @@ impl ModelSpec {
                     max_shift: 63,
                     min_shift: Some(-16),
                 },
-                // A sub-pixel disparity channel: measured on held-out scene families at 3
-                // epochs it lowered MAPE on 5 of 6 (docs/training.md).
-                LayerSpec::ExpectedShift,
                 LayerSpec::CentreCrop {
                     height: 24,
                     width: 32,
                 },
+                // A sub-pixel disparity channel: measured on held-out scene families at 3
+                // epochs it lowered MAPE on 5 of 6 (docs/training.md). A per-pixel op, so after
+                // the crop it gives the same values on 43 % of the pixels (until 2026-12-24 it
+                // ran before the crop, on all of them: ~4 % of a training step).
+                LayerSpec::ExpectedShift,
                 // 1×1: mixes the 81 channels per pixel, the cheap way (a 3×3 here
                 // would be the most expensive layer of the network).
                 conv(64, 1, true),
@@ -660,8 +662,18 @@ fn plan_layers(
                 c = (max - min + 1) as usize;
             }
             LayerSpec::ExpectedShift => {
-                if !matches!(plan.last(), Some(Planned::Correlation { .. })) {
-                    return bad(i, "expected_shift must follow a correlation layer".into());
+                // Its channels must be a correlation's shifts: right after one, or after a
+                // crop of one (a per-pixel op, it may as well run on the kept pixels only).
+                let source = plan
+                    .iter()
+                    .rev()
+                    .find(|p| !matches!(p, Planned::CentreCrop { .. }));
+                if !matches!(source, Some(Planned::Correlation { .. })) {
+                    return bad(
+                        i,
+                        "expected_shift must follow a correlation layer (or a centre crop of one)"
+                            .into(),
+                    );
                 }
                 plan.push(Planned::ExpectedShift);
                 c += 1;

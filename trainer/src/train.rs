@@ -11,7 +11,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::domain::TrainingData;
-use crate::loader::{self, BatchStream, LoaderConfig, Sample};
+use crate::loader::{self, BatchStream, LoaderConfig, Mirror, Sample};
 use crate::loss::{Loss, ToMetres};
 use crate::metrics::{Report, relative_error};
 use crate::model::Net;
@@ -278,12 +278,14 @@ fn tensor_values(t: Tensor<2>) -> Result<Vec<f32>> {
         .map_err(|e| Error::Invalid(format!("reading a tensor failed: {e:?}")))
 }
 
-/// Predictions (metres) for samples in order, plus the mean loss.
+/// Predictions (metres) for samples in order, plus the mean loss; with [`Mirror::All`] of every
+/// pair's mirror image.
 pub fn predict_samples(
     net: &Net,
     config: &RunConfig,
     samples: &Arc<Vec<Sample>>,
     loader: LoaderConfig,
+    mirror: Mirror,
 ) -> Result<(Vec<Vec<f64>>, f64)> {
     let device = infer_device();
     // No autodiff graph, batch norms folded (a no-op on a net folded already).
@@ -298,7 +300,7 @@ pub fn predict_samples(
         config.setup.batch,
         0,
         loader,
-        None,
+        mirror,
     );
     let k = config.setup.target.outputs();
     let mut preds = Vec::with_capacity(samples.len());
@@ -327,7 +329,7 @@ pub fn evaluate(
     samples: &Arc<Vec<Sample>>,
     loader: LoaderConfig,
 ) -> Result<(Report, f64)> {
-    let (preds, loss) = predict_samples(net, config, samples, loader)?;
+    let (preds, loss) = predict_samples(net, config, samples, loader, Mirror::Off)?;
     let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
     Ok((Report::compute(config.setup.target, &preds, &truths), loss))
 }
@@ -429,10 +431,12 @@ pub fn train(
 
     'epochs: while progress.epoch < config.setup.epochs {
         let order = loader::epoch_order(data.train.len(), config.setup.seed, progress.epoch, true);
-        let mirror_seed = config
-            .setup
-            .mirror
-            .then(|| loader::splitmix64(config.setup.seed ^ loader::splitmix64(!progress.epoch)));
+        let mirror = match config.setup.mirror {
+            true => Mirror::Seeded(loader::splitmix64(
+                config.setup.seed ^ loader::splitmix64(!progress.epoch),
+            )),
+            false => Mirror::Off,
+        };
         let stream = BatchStream::new(
             train_samples.clone(),
             &config.setup.prep,
@@ -441,7 +445,7 @@ pub fn train(
             config.setup.batch,
             progress.batch_in_epoch as usize,
             options.loader,
-            mirror_seed,
+            mirror,
         );
         for batch in stream {
             let batch = batch?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use dataset::prep::{ColourMode, Layout, PrepConfig};
-use trainer::loader::{self, BatchStream, LoaderConfig};
+use trainer::loader::{self, BatchStream, LoaderConfig, Mirror};
 use trainer::loss::Loss;
 use trainer::model::ModelSpec;
 use trainer::optim::OptimSpec;
@@ -357,7 +357,7 @@ fn loader_split_shuffle_and_errors() {
                 workers,
                 prefetch: 2,
             },
-            None,
+            Mirror::Off,
         )
         .map(|b| b.unwrap())
         .map(|b| (b.indices, b.inputs))
@@ -378,7 +378,7 @@ fn loader_split_shuffle_and_errors() {
         3,
         2,
         LOADER,
-        None,
+        Mirror::Off,
     )
     .map(|b| b.unwrap().indices)
     .collect();
@@ -398,7 +398,7 @@ fn loader_split_shuffle_and_errors() {
         .unwrap(),
     );
     let order: Vec<usize> = (0..all.len()).collect();
-    let err = BatchStream::new(all, &prep, [1, 24, 64], &order, 4, 0, LOADER, None)
+    let err = BatchStream::new(all, &prep, [1, 24, 64], &order, 4, 0, LOADER, Mirror::Off)
         .find_map(|b| b.err())
         .expect("the corrupt image must fail its batch")
         .to_string();
@@ -427,7 +427,7 @@ fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
         ..PrepConfig::default()
     };
     let order: Vec<usize> = (0..samples.len()).collect();
-    let batches = |seed| -> Vec<loader::Batch> {
+    let batches = |mirror| -> Vec<loader::Batch> {
         BatchStream::new(
             samples.clone(),
             &prep,
@@ -436,14 +436,32 @@ fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
             5,
             0,
             LOADER,
-            seed,
+            mirror,
         )
         .map(|b| b.unwrap())
         .collect()
     };
-    let plain = batches(None);
-    let mirrored = batches(Some(7));
+    let plain = batches(Mirror::Off);
+    let mirrored = batches(Mirror::Seeded(7));
     let per = 24 * 64;
+    // Inference's mirror average: every pair mirrored, its own target kept.
+    let all = batches(Mirror::All);
+    for (a, m) in all.iter().zip(&mirrored) {
+        for (k, &i) in a.indices.iter().enumerate() {
+            let s = &samples[i];
+            let direct = prep
+                .load_pair_mirrored(&s.pair.images[0], &s.pair.images[1])
+                .unwrap();
+            assert_eq!(&a.inputs[k * per..(k + 1) * per], &direct[..]);
+            assert_eq!(a.targets[k], s.target[0]);
+            if loader::is_mirrored(7, i) {
+                assert_eq!(
+                    a.inputs[k * per..(k + 1) * per],
+                    m.inputs[k * per..(k + 1) * per]
+                );
+            }
+        }
+    }
     let mut flipped = 0;
     for (p, m) in plain.iter().zip(&mirrored) {
         for (k, &i) in p.indices.iter().enumerate() {
@@ -510,4 +528,75 @@ fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
         .expect_err("mirroring x, y, z is refused")
         .to_string();
     assert!(err.contains("distance target"), "{err}");
+}
+
+#[test]
+fn mirror_average_is_the_geometric_mean_and_only_for_equidistant_cameras() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("d");
+    make_dataset(&root, 16, 0);
+    let train_run = |name: &str, mirror: bool| {
+        let run_data =
+            train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
+        let setup = RunSetup {
+            mirror,
+            ..setup(vec![root.clone()], 3, 0.0)
+        };
+        let config = train::prepare(setup, &run_data).unwrap();
+        let run = RunDir::new(dir.path().join(name));
+        train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
+        trainer::infer::Trained::load(&run.root).unwrap()
+    };
+    // The toy labels give both cameras the same distance: trained with mirrored pairs, the run
+    // averages; trained without, it does not.
+    let averaged = train_run("mirrored", true);
+    assert!(averaged.mirror_average());
+    assert!(!train_run("plain", false).mirror_average());
+
+    let prep = averaged.config.setup.prep.clone();
+    let pair = dataset::reader::list_pairs_all(std::slice::from_ref(&root)).unwrap();
+    let [first, second] = &pair[3].images;
+    let alone = |x: Vec<f32>| averaged.predict_input(x).unwrap().distance_m;
+    let (plain, mirrored) = (
+        alone(prep.load_pair(first, second).unwrap()),
+        alone(prep.load_pair_mirrored(first, second).unwrap()),
+    );
+    assert_ne!(
+        plain, mirrored,
+        "a pair and its mirror image get different answers"
+    );
+    let p = averaged.predict(first, second).unwrap();
+    assert!(p.mirror_average);
+    assert!(
+        (p.distance_m - (plain * mirrored).sqrt()).abs() < 1e-9,
+        "{p:?}"
+    );
+
+    // `eval` averages the same way; without the average it reports the pair's own answers.
+    let with = averaged
+        .evaluate(std::slice::from_ref(&root), LOADER)
+        .unwrap();
+    assert!(with.mirror_average && with.notes().contains("mirror image"));
+    let averaged_copy = trainer::infer::Trained::load(&dir.path().join("mirrored")).unwrap();
+    let alone_eval = averaged_copy
+        .without_mirror_average()
+        .evaluate(std::slice::from_ref(&root), LOADER)
+        .unwrap();
+    assert!(!alone_eval.mirror_average);
+    assert_ne!(with.report, alone_eval.report);
+
+    // Camera 1 farther than camera 2 in the training labels: the mirror image's distance is
+    // another one, so no average.
+    for i in 0..16 {
+        let path = root.join(format!("labels/{i:06}.json"));
+        let mut l: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let d = l["cameras"][1]["distance_m"].as_f64().unwrap();
+        l["cameras"][0]["distance_m"] = (d + 0.01).into();
+        std::fs::write(&path, l.to_string()).unwrap();
+    }
+    let unequal = train_run("unequal", true);
+    assert!(!unequal.mirror_average());
+    assert!(!unequal.predict(first, second).unwrap().mirror_average);
 }

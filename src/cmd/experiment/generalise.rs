@@ -20,8 +20,12 @@ const TARGET_TRAINING_MAPE: f64 = 3.0;
 
 /// Training pairs of the varied family at full size.
 const TRAIN_PAIRS: u64 = 8000;
-/// Test pairs of each family at full size.
-const TEST_PAIRS: u64 = 300;
+/// Test pairs of each family at full size. 1000 since 2026-12-24 (300 before): a few pairs the
+/// rig cannot triangulate are 50–100 % off, so one pair moved a 300-pair MAPE by up to 0.3
+/// points — as much as the training family's distance to its 3 % goal.
+const TEST_PAIRS: u64 = 1000;
+/// Test pairs of each set of the out-of-the-box check (issue 13's table had 300).
+const OUT_OF_BOX_TEST_PAIRS: u64 = 300;
 /// Epochs of the default network on the varied family.
 const VARIED_EPOCHS: u64 = 10;
 /// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
@@ -186,14 +190,14 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         "generate thesis-room test pairs",
         &thesis,
         "data/thesis-test",
-        s.pairs(TEST_PAIRS),
+        s.pairs(OUT_OF_BOX_TEST_PAIRS),
         plan.seed + 2001,
     )?;
     plan.generate(
         "generate thesis-room test pairs, targets moved",
         &moved,
         "data/thesis-moved-test",
-        s.pairs(TEST_PAIRS),
+        s.pairs(OUT_OF_BOX_TEST_PAIRS),
         plan.seed + 2002,
     )?;
     let box_epochs = s.epochs(OUT_OF_BOX_EPOCHS);
@@ -256,7 +260,9 @@ fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
     format!(
         "{} varied training pairs, {} test pairs per family, rendered at 128×96; the default \
          network (`train` without `--model`, its MAE loss on log distance and mirrored pairs), \
-         {epochs} epochs with cosine decay; out-of-the-box check {} thesis-room pairs, \
+         {epochs} epochs with cosine decay, evaluated as `eval` does by default (for the varied \
+         network each answer is the mean of its answers for the pair and for the pair's mirror \
+         image; the converged rig of the out-of-the-box check has no such mean); out-of-the-box check {} thesis-room pairs, \
          {box_epochs} epochs{}",
         s.pairs(TRAIN_PAIRS),
         s.pairs(TEST_PAIRS),

@@ -356,16 +356,13 @@ impl Plan {
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let roots: Vec<PathBuf> = data.iter().map(|d| self.dir.join(d)).collect();
-        let pairs =
-            dataset::reader::list_pairs_all(&roots).context("cannot list the test pairs")?;
-        let mut points = Vec::with_capacity(pairs.len());
-        for p in &pairs {
-            let predicted = trained
-                .predict(&p.images[0], &p.images[1])
-                .with_context(|| format!("cannot predict pair {}", p.label.display()))?;
-            points.push((p.distance_m, predicted.distance_m));
-        }
-        Ok(points)
+        let loader = trainer::loader::LoaderConfig {
+            workers: 2,
+            prefetch: 4,
+        };
+        trained
+            .distances(&roots, loader)
+            .with_context(|| format!("cannot predict the pairs of {}", data.join(", ")))
     }
 
     /// Plot predicted against true distance of a run on datasets, as a PNG in the folder.
