@@ -62,6 +62,15 @@ const LOADER: LoaderConfig = LoaderConfig {
     prefetch: 3,
 };
 
+/// A temporary folder (kept while the first value lives) with one toy dataset of `pairs` pairs
+/// in its `data` folder.
+fn toy_data(pairs: u64) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data, pairs, 0);
+    (dir, data)
+}
+
 fn session(stop: Option<u64>) -> SessionOptions {
     SessionOptions {
         loader: LOADER,
@@ -72,9 +81,7 @@ fn session(stop: Option<u64>) -> SessionOptions {
 #[test]
 fn overfits_and_round_trips() {
     let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    make_dataset(&data, 16, 0);
+    let (dir, data) = toy_data(16);
     let s = setup(vec![data.clone()], 40, 0.0);
     let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
     let config = train::prepare(s, &run_data).unwrap();
@@ -195,9 +202,7 @@ fn drive_output(net: &mut trainer::model::Net, value: f32) {
 #[test]
 fn old_configs_load_and_predict_as_before() {
     let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    make_dataset(&data, 8, 0);
+    let (dir, data) = toy_data(8);
     let s = setup(vec![data.clone()], 1, 0.0);
     let run_data = train::load_data(&s.data, s.target, s.val_fraction).unwrap();
     let config = train::prepare(s, &run_data).unwrap();
@@ -239,9 +244,7 @@ fn old_configs_load_and_predict_as_before() {
 #[test]
 fn resume_equals_uninterrupted() {
     let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    make_dataset(&data, 12, 0);
+    let (dir, data) = toy_data(12);
     let mut s = setup(vec![data.clone()], 3, 0.25);
     // Dropout and SGD momentum exercise the RNG reseeding and the optimiser state.
     s.model
@@ -407,9 +410,7 @@ fn loader_split_shuffle_and_errors() {
 
 #[test]
 fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path().join("m");
-    make_dataset(&root, 12, 0);
+    let (_dir, root) = toy_data(12);
     // Give camera 1 its own distance (the toy labels give both cameras the same one).
     for i in 0..12 {
         let path = root.join(format!("labels/{i:06}.json"));
@@ -503,9 +504,7 @@ fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
 #[test]
 fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path().join("d");
-    make_dataset(&root, 16, 0);
+    let (dir, root) = toy_data(16);
     let run_data = train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
     let mirrored = RunSetup {
         mirror: true,
@@ -533,9 +532,7 @@ fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
 #[test]
 fn mirror_average_is_the_geometric_mean_and_only_for_equidistant_cameras() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path().join("d");
-    make_dataset(&root, 16, 0);
+    let (dir, root) = toy_data(16);
     let train_run = |name: &str, mirror: bool| {
         let run_data =
             train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
