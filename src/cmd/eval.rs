@@ -1,9 +1,9 @@
 //! `parallax eval`: the thesis's Table 5.1 for a trained run on a dataset.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use trainer::infer::Trained;
+use trainer::infer::{PairAnswer, Trained};
 use trainer::loader::LoaderConfig;
 
 /// Arguments of `parallax eval`.
@@ -34,6 +34,10 @@ pub struct Args {
     /// answers for the pair and for the pair's mirror image (both views flipped and swapped).
     #[arg(long)]
     pub no_mirror_average: bool,
+    /// Also write every pair's answer to this CSV file (label, target, true and predicted
+    /// distance, error in metres and percent), in dataset order.
+    #[arg(long, value_name = "FILE.csv")]
+    pub predictions: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -63,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         trainer::plot::plot_grouped(&plot, report)
             .with_context(|| format!("cannot write the plot {}", plot.display()))?;
+        write_predictions(args.predictions.as_deref(), &evaluation.pairs)?;
         if args.json {
             let mut value = serde_json::to_value(&evaluation)?;
             value["plot"] = serde_json::Value::String(plot.display().to_string());
@@ -77,6 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let evaluation = trained
         .evaluate(&args.data, loader)
         .context("evaluation failed")?;
+    write_predictions(args.predictions.as_deref(), &evaluation.pairs)?;
     if args.json {
         println!("{}", serde_json::to_string(&evaluation)?);
     } else {
@@ -84,4 +90,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print!("{}", evaluation.notes());
     }
     Ok(())
+}
+
+/// Write `--predictions`, when given, whole or not at all.
+fn write_predictions(path: Option<&Path>, pairs: &[PairAnswer]) -> anyhow::Result<()> {
+    let Some(path) = path else {
+        return Ok(());
+    };
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| {
+            format!("cannot create the folder {} for --predictions", parent.display())
+        })?;
+    }
+    dataset::fsio::write_atomic(path, PairAnswer::csv(pairs).as_bytes())
+        .with_context(|| format!("cannot write --predictions {}", path.display()))
 }

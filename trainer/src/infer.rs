@@ -86,6 +86,67 @@ pub struct Evaluation<R> {
     /// Whether each prediction is the mean of the network's answers for the pair and for its
     /// mirror image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
+    /// Every pair's answer, in dataset order (`eval --predictions` writes them as CSV; not in
+    /// the JSON, whose size must not grow with the dataset).
+    #[serde(skip)]
+    pub pairs: Vec<PairAnswer>,
+}
+
+/// One evaluated pair: what it is, its true and its predicted distance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairAnswer {
+    /// The pair's label file.
+    pub label: PathBuf,
+    /// The target's name.
+    pub target: String,
+    /// True distance from camera 2, metres.
+    pub true_m: f64,
+    /// Predicted distance from camera 2 (for x, y, z runs the norm of the answer), metres.
+    pub predicted_m: f64,
+}
+
+impl PairAnswer {
+    /// The CSV `eval --predictions` writes: a header, then one line per pair (label path,
+    /// target, true and predicted distance, signed error in metres and percent).
+    pub fn csv(answers: &[PairAnswer]) -> String {
+        let mut out = String::from("label,target,true_m,predicted_m,error_m,error_percent\n");
+        for a in answers {
+            let error = a.predicted_m - a.true_m;
+            out.push_str(&format!(
+                "{},{},{:.6},{:.6},{:.6},{:.4}\n",
+                csv_field(&a.label.display().to_string()),
+                csv_field(&a.target),
+                a.true_m,
+                a.predicted_m,
+                error,
+                100.0 * error / a.true_m
+            ));
+        }
+        out
+    }
+}
+
+/// A CSV field, quoted when it holds a comma, quote or line break (a path may).
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// Each sample's [`PairAnswer`] from its prediction.
+fn pair_answers(samples: &[Sample], preds: &[Vec<f64>]) -> Vec<PairAnswer> {
+    samples
+        .iter()
+        .zip(preds)
+        .map(|(s, p)| PairAnswer {
+            label: s.pair.label.clone(),
+            target: s.pair.target.clone(),
+            true_m: s.pair.distance_m,
+            predicted_m: p.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        })
+        .collect()
 }
 
 impl<R> Evaluation<R> {
@@ -437,25 +498,8 @@ impl Trained {
             outside_training_range: self.outside_range(&preds),
             warnings,
             mirror_average: self.mirror_average,
+            pairs: pair_answers(&samples, &preds),
         })
-    }
-
-    /// `(true, predicted)` distance of every pair of the datasets, in order, predicted as
-    /// [`Trained::evaluate`] does (in batches, with the mirror average when it is on).
-    pub fn distances(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Vec<(f64, f64)>> {
-        let pairs = dataset::reader::list_pairs_all(data)?;
-        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        let preds = self.predict_all(&samples, loader)?;
-        Ok(samples
-            .iter()
-            .zip(&preds)
-            .map(|(s, p)| {
-                (
-                    s.pair.distance_m,
-                    p.iter().map(|v| v * v).sum::<f64>().sqrt(),
-                )
-            })
-            .collect())
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
@@ -482,6 +526,7 @@ impl Trained {
             outside_training_range: self.outside_range(&preds),
             warnings,
             mirror_average: self.mirror_average,
+            pairs: pair_answers(&samples, &preds),
         })
     }
 }

@@ -360,9 +360,14 @@ impl Plan {
             workers: 2,
             prefetch: 4,
         };
-        trained
-            .distances(&roots, loader)
-            .with_context(|| format!("cannot predict the pairs of {}", data.join(", ")))
+        let evaluation = trained
+            .evaluate(&roots, loader)
+            .with_context(|| format!("cannot predict the pairs of {}", data.join(", ")))?;
+        Ok(evaluation
+            .pairs
+            .iter()
+            .map(|p| (p.true_m, p.predicted_m))
+            .collect())
     }
 
     /// Plot predicted against true distance of a run on datasets, as a PNG in the folder.
