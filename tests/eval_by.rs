@@ -1,7 +1,8 @@
 //! End-to-end test of `parallax eval --by KEY`: a hand-made dataset whose labels carry a
 //! `sweep_value` (as a lighting sweep writes it) and two target names; the grouped numbers must
 //! equal statistics computed here from `predict` on every pair, the plot must be a PNG, and a
-//! label without the key must be named in the error.
+//! label without the key must be named in the error. `eval --predictions` must write the same
+//! per-pair answers as CSV.
 
 mod common;
 use common::{parallax, parallax_ok as ok, path_str as s, predicted_distance};
@@ -69,10 +70,13 @@ fn eval_by_matches_per_pair_predictions() {
     ]);
 
     // Per-pair predictions, grouped by hand.
+    let predicted: Vec<f64> = (0..distances.len())
+        .map(|i| predicted_distance(&run, &data, i))
+        .collect();
     let mut by_sweep: BTreeMap<u64, Hand> = BTreeMap::new();
     let mut by_name: BTreeMap<&str, Hand> = BTreeMap::new();
     for (i, d) in distances.iter().enumerate() {
-        let e = (predicted_distance(&run, &data, i) - d).abs();
+        let e = (predicted[i] - d).abs();
         for h in [
             by_sweep.entry(SWEEP[i % 3] as u64).or_default(),
             by_name
@@ -129,6 +133,7 @@ fn eval_by_matches_per_pair_predictions() {
         assert_eq!(g["value"].as_f64().unwrap(), *value as f64);
         check(g, hand);
     }
+    let csv = dir.path().join("answers/pairs.csv");
     let plain: serde_json::Value = serde_json::from_str(&ok(&[
         "eval",
         "--run",
@@ -136,8 +141,11 @@ fn eval_by_matches_per_pair_predictions() {
         "--data",
         s(&data),
         "--json",
+        "--predictions",
+        s(&csv),
     ]))
     .unwrap();
+    check_predictions_csv(&csv, &distances, &predicted, &plain);
     for k in ["count", "mape_percent", "mae_m", "rmse_m"] {
         assert!(
             close(&report["overall"][k], plain[k].as_f64().unwrap()),
@@ -210,5 +218,39 @@ fn eval_by_matches_per_pair_predictions() {
     assert!(
         err.contains("000007.json") && err.contains("sweep_value") && !err.contains("panicked"),
         "{err}"
+    );
+}
+
+/// The `--predictions` CSV: a header, one row per pair in dataset order whose true distance is
+/// the label's, whose answer is `predict`'s for that pair, whose errors follow from the two, and
+/// whose mean relative error is the report's MAPE.
+fn check_predictions_csv(
+    csv: &Path,
+    distances: &[f64],
+    predicted: &[f64],
+    report: &serde_json::Value,
+) {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("label,target,true_m,predicted_m,error_m,error_percent")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), distances.len());
+    let mut relative = 0.0;
+    for (i, ((row, d), want)) in rows.iter().zip(distances).zip(predicted).enumerate() {
+        assert!(row[0].ends_with(&format!("labels/{i:06}.json")), "{row:?}");
+        let [t, p, e, pct] = [2, 3, 4, 5].map(|k| row[k].parse::<f64>().unwrap());
+        assert!((t - d).abs() < 1e-5, "{row:?}");
+        assert!((p - want).abs() < 1e-5, "{row:?}");
+        assert!((e - (p - t)).abs() < 2e-6, "{row:?}");
+        assert!((pct - 100.0 * (p - t) / t).abs() < 1e-3, "{row:?}");
+        relative += (p - t).abs() / t;
+    }
+    let mape = 100.0 * relative / distances.len() as f64;
+    assert!(
+        (mape - report["mape_percent"].as_f64().unwrap()).abs() < 1e-3,
+        "{mape} vs {report}"
     );
 }
