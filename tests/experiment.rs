@@ -173,6 +173,8 @@ fn generalise_reports_every_held_out_family_per_band_and_the_out_of_the_box_chec
         "| rooms with a ceiling |",
         "0.6–2 m: pairs / MAPE / MAE / largest",
         "4–8.6 m",
+        "| 95 % interval |",
+        "± 1.96 standard errors",
         "Out-of-the-box check",
         "| thesis rooms, targets moved 2.5 m |",
         "parallax train --out runs/default --data data/varied-train",

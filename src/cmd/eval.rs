@@ -99,7 +99,10 @@ fn write_predictions(path: Option<&Path>, pairs: &[PairAnswer]) -> anyhow::Resul
     };
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).with_context(|| {
-            format!("cannot create the folder {} for --predictions", parent.display())
+            format!(
+                "cannot create the folder {} for --predictions",
+                parent.display()
+            )
         })?;
     }
     dataset::fsio::write_atomic(path, PairAnswer::csv(pairs).as_bytes())

@@ -26,7 +26,10 @@ const TRAIN_PAIRS: u64 = 8000;
 const TEST_PAIRS: u64 = 1000;
 /// Test pairs of each set of the out-of-the-box check (issue 13's table had 300).
 const OUT_OF_BOX_TEST_PAIRS: u64 = 300;
-/// Epochs of the default network on the varied family.
+/// Epochs of the default network on the varied family (`train`'s default). 12 did better on 10
+/// of the 14 test families of two seeds, by 0.11 points on average, but the whole experiment
+/// then took 28.8 min on 2026-12-24 and would pass 30 min on the slower days of this machine
+/// kind (docs/experiments.md); `--epochs 12` runs it so.
 const VARIED_EPOCHS: u64 = 10;
 /// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
 const OUT_OF_BOX_PAIRS: u64 = 1500;
@@ -129,6 +132,38 @@ fn band_numbers(points: &[(f64, f64)]) -> Vec<BandNumbers> {
         .collect()
 }
 
+/// The 95 % interval of a MAPE from its pairs' (true, predicted) distances: the mean relative
+/// error ± 1.96 standard errors, percent. Why: another test set drawn from the same family
+/// moves the MAPE by this much — the default network of seed 1 scored 2.82 % on its own
+/// 1 000-pair training-family set and 3.56 % on seed 2's (2026-12-24), a few pairs 60–250 %
+/// off making most of the difference. `None` for fewer than two pairs.
+fn mape_interval(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    let errors: Vec<f64> = points
+        .iter()
+        .map(|&(t, p)| 100.0 * (p - t).abs() / t)
+        .collect();
+    let mean = errors.iter().sum::<f64>() / n as f64;
+    let variance = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let half = 1.96 * (variance / n as f64).sqrt();
+    Some((mean - half, mean + half))
+}
+
+/// The goal column: met or missed, and whether the MAPE's 95 % interval lies on the same side
+/// of the goal (when it does not, another test set of the family could land on the other side).
+fn verdict(mape: f64, interval: Option<(f64, f64)>, goal: f64) -> String {
+    let met = mape <= goal;
+    let head = if met { "met" } else { "**missed**" };
+    match interval {
+        Some((_, hi)) if met && hi > goal => format!("{head}; its interval reaches above"),
+        Some((lo, _)) if !met && lo <= goal => format!("{head}; its interval reaches below"),
+        _ => head.to_string(),
+    }
+}
+
 /// Run the experiment; returns its report.
 pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let s = plan.settings;
@@ -164,15 +199,21 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     )?;
     let mut rows = Vec::new();
     for (family, dir) in FAMILIES.iter().zip(&test_dirs) {
-        let numbers = plan.eval(
+        let (numbers, points) = plan.eval_with_answers(
             &format!("evaluate on {}", family.name),
             "runs/default",
             &[dir.as_str()],
+            &format!("answers/default-{}.csv", slug(family.scene)),
         )?;
         let png = format!("plots/default-{}.png", slug(family.scene));
-        let points = plan.predictions("runs/default", &[dir.as_str()])?;
         plan.scatter_points(&png, &format!("varied network on {}", family.name), &points)?;
-        rows.push((family, numbers, band_numbers(&points), png));
+        rows.push((
+            family,
+            numbers,
+            band_numbers(&points),
+            mape_interval(&points),
+            png,
+        ));
     }
 
     // The out-of-the-box check: the default network on the thesis rooms alone, as a new user's
@@ -245,7 +286,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     );
     let plots: String = rows
         .iter()
-        .map(|(f, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
+        .map(|(f, _, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
         .collect();
     report.section("Predicted against true distance", &plots);
     Ok(report)
@@ -275,37 +316,48 @@ fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
     )
 }
 
+/// A test family's row: its numbers from `eval`, per band, the MAPE's 95 % interval
+/// ([`mape_interval`]) and its scatter plot.
 type Row<'a> = (
     &'a Family,
     super::report::EvalNumbers,
     Vec<BandNumbers>,
+    Option<(f64, f64)>,
     String,
 );
 
 fn family_table(rows: &[Row]) -> String {
     let mut t = String::from(
         "Trained on the varied family only; each row is a test family.\n\n\
-         | test family | holds out | pairs | MAPE | MAE | largest error | goal |\n\
-         |---|---|---:|---:|---:|---:|---|\n",
+         | test family | holds out | pairs | MAPE | 95 % interval | MAE | largest error | goal |\n\
+         |---|---|---:|---:|---:|---:|---:|---|\n",
     );
-    for (i, (f, e, _, _)) in rows.iter().enumerate() {
+    for (i, (f, e, _, interval, _)) in rows.iter().enumerate() {
         let goal = if i == 0 {
             TARGET_TRAINING_MAPE
         } else {
             TARGET_HELD_OUT_MAPE
         };
-        let verdict = if e.mape_percent <= goal {
-            "met"
-        } else {
-            "**missed**"
-        };
         let largest = e.distance.map_or(f64::NAN, |d| d.max);
+        let range = interval.map_or("–".to_string(), |(lo, hi)| format!("{lo:.2}–{hi:.2} %"));
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.2} % | {:.3} m | {:.3} m | ≤ {goal} %: {verdict} |",
-            f.name, f.holds_out, e.count, e.mape_percent, e.mae_m, largest
+            "| {} | {} | {} | {:.2} % | {range} | {:.3} m | {:.3} m | ≤ {goal} %: {} |",
+            f.name,
+            f.holds_out,
+            e.count,
+            e.mape_percent,
+            e.mae_m,
+            largest,
+            verdict(e.mape_percent, *interval, goal)
         );
     }
+    t.push_str(
+        "\nThe interval is the MAPE ± 1.96 standard errors of the pairs' relative errors: how \
+         far another test set of the same family could move it. A few pairs the rig cannot \
+         triangulate (a target whose near side no two views share, a thin lamp against a \
+         far wall) are 50–250 % off and widen it.\n",
+    );
     t
 }
 
@@ -317,7 +369,7 @@ fn band_table(rows: &[Row]) -> String {
     t.push_str("\n|---|");
     t.push_str(&"---|".repeat(BANDS.len()));
     t.push('\n');
-    for (f, _, bands, _) in rows {
+    for (f, _, bands, _, _) in rows {
         let _ = write!(t, "| {} |", f.name);
         for b in bands {
             if b.count == 0 {
@@ -352,6 +404,26 @@ mod tests {
         assert_eq!((b[1].count, b[1].mae_m), (1, 0.0));
         assert!((b[2].mape_percent - 12.5).abs() < 1e-12);
         assert_eq!(b[2].max_error_m, 1.0);
+    }
+
+    #[test]
+    fn the_mape_interval_is_two_standard_errors_wide_each_side() {
+        // Relative errors 0 %, 2 %, 4 %: mean 2, sample standard deviation 2.
+        let points = [(1.0, 1.0), (2.0, 2.04), (5.0, 4.8)];
+        let (lo, hi) = mape_interval(&points).unwrap();
+        let half = 1.96 * 2.0 / 3f64.sqrt();
+        assert!((lo - (2.0 - half)).abs() < 1e-9 && (hi - (2.0 + half)).abs() < 1e-9);
+        assert_eq!(mape_interval(&points[..1]), None);
+        assert_eq!(
+            verdict(2.0, Some((lo, hi)), 3.0),
+            "met; its interval reaches above"
+        );
+        assert_eq!(verdict(2.0, Some((1.5, 2.5)), 3.0), "met");
+        assert_eq!(
+            verdict(3.2, Some((2.8, 3.6)), 3.0),
+            "**missed**; its interval reaches below"
+        );
+        assert_eq!(verdict(3.2, Some((3.1, 3.3)), 3.0), "**missed**");
     }
 
     #[test]

@@ -278,6 +278,35 @@ impl Plan {
         report::EvalNumbers::parse(&self.runner.run(title, &args)?)
     }
 
+    /// [`Plan::eval`] that also writes every pair's answer to `csv` (`eval --predictions`, a
+    /// path in the folder) and returns them as (true, predicted) distances: one inference
+    /// pass gives both the numbers and a scatter plot's points.
+    pub fn eval_with_answers(
+        &mut self,
+        title: &str,
+        run: &str,
+        data: &[&str],
+        csv: &str,
+    ) -> anyhow::Result<(report::EvalNumbers, Vec<(f64, f64)>)> {
+        let mut args: Vec<String> = vec![
+            "eval".into(),
+            "--run".into(),
+            run.into(),
+            "--json".into(),
+            "--predictions".into(),
+            csv.into(),
+        ];
+        for d in data {
+            args.extend(["--data".into(), d.to_string()]);
+        }
+        let numbers = report::EvalNumbers::parse(&self.runner.run(title, &args)?)?;
+        let path = self.dir.join(csv);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let answers = parse_answers(&text).with_context(|| format!("in {}", path.display()))?;
+        Ok((numbers, answers))
+    }
+
     /// Run any `parallax` subcommand as a step; returns its stdout.
     pub fn run_step(&mut self, title: &str, args: &[&str]) -> anyhow::Result<String> {
         let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
@@ -533,6 +562,27 @@ fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
 
+/// (true, predicted) distances from `eval --predictions`'s CSV. The numbers are read from the
+/// right (`…,true_m,predicted_m,error_m,error_percent`), so a label path or target name with a
+/// comma in it (quoted) cannot shift them.
+fn parse_answers(csv: &str) -> anyhow::Result<Vec<(f64, f64)>> {
+    csv.lines()
+        .skip(1)
+        .filter(|line| !line.is_empty())
+        .enumerate()
+        .map(|(i, line)| {
+            let fields: Vec<&str> = line.rsplitn(5, ',').collect();
+            let number = |k: usize| -> anyhow::Result<f64> {
+                let field = fields.get(k).copied().unwrap_or_default();
+                field
+                    .parse()
+                    .with_context(|| format!("line {}: {field:?} is not a number", i + 2))
+            };
+            Ok((number(3)?, number(2)?))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -563,5 +613,15 @@ mod tests {
             assert_eq!(a, b, "{name}: only the rig may change");
         }
         assert!(with_rig("[1, 2]", "parallel").is_err());
+    }
+
+    #[test]
+    fn answers_are_read_from_the_right_of_each_line() {
+        let csv = "label,target,true_m,predicted_m,error_m,error_percent\n\
+                   a/labels/000000.json,builtin:vase,2.000000,2.100000,0.100000,5.0000\n\
+                   \"b,c/labels/000001.json\",\"odd,name\",4.000000,3.000000,-1.000000,-25.0000\n";
+        assert_eq!(parse_answers(csv).unwrap(), vec![(2.0, 2.1), (4.0, 3.0)]);
+        let err = parse_answers("header\nx,y,z\n").unwrap_err();
+        assert!(format!("{err:#}").contains("line 2"), "{err:#}");
     }
 }
