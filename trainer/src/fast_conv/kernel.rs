@@ -1,10 +1,14 @@
 //! Stride-1 2-D convolution on plain `f32` slices in NCHW layout: forward, and the weight, bias
-//! and input gradients, as per-sample im2col + `gemm` calls spread over the batch.
+//! and input gradients, as per-sample im2col + `gemm` calls spread over the batch, or per-sample
+//! direct kernels where [`super::direct`] applies.
 //!
 //! Determinism: every sample is computed on one thread with a single-threaded gemm, and the
 //! weight and bias gradients are summed from per-sample partials in sample order, so the result
 //! does not depend on the number of threads or on which thread took which sample.
 
+use std::mem::MaybeUninit;
+
+use super::direct::{DirectConv, DirectWeightGrad};
 use crate::batch_parallel::{assume_written, collect_samples, for_each_sample};
 use crate::simd::{Simd, multiversion};
 
@@ -65,11 +69,28 @@ pub struct ConvGrads {
 
 /// `y = conv(x, weight) + bias`, `batch × cout × oh × ow`; `max(y, 0)` when `relu` (applied to
 /// each sample's block while it is still in cache, instead of a separate pass over the batch).
-pub fn forward(x: &[f32], weight: &[f32], bias: &[f32], s: &ConvShape, relu: bool) -> Vec<f32> {
-    let simd = Simd::detect();
+/// `simd` is the vector path, which also decides between the direct and the im2col kernels.
+pub fn forward(
+    simd: Simd,
+    x: &[f32],
+    weight: &[f32],
+    bias: &[f32],
+    s: &ConvShape,
+    relu: bool,
+) -> Vec<f32> {
     let (k, hw, ow) = (s.k(), s.out_hw(), s.ow());
     // The bias fills every output row below, so it must have one value per output channel.
     assert_eq!(bias.len(), s.cout, "convolution bias length");
+    if let Some(conv) = DirectConv::forward(s, weight, bias, relu, simd) {
+        return collect_samples(
+            s.batch,
+            conv.out_len(),
+            conv.scratch_len(),
+            |b, yb, padded| {
+                conv.sample(&x[b * s.in_len()..(b + 1) * s.in_len()], padded, yb);
+            },
+        );
+    }
     let rows = block_rows(s);
     collect_samples(s.batch, s.cout * hw, k * rows * ow, |b, yb, col| {
         // Every element is written here (one bias per output channel row) before gemm
@@ -156,8 +177,10 @@ multiversion! {
 
 /// Gradients of [`forward`] given the output gradient `dy`; the input gradient only when
 /// `need_x` (not for the network's input image). With `relu_out` (the forward's output when it
-/// applied the ReLU) the gradient is first masked to where that output is positive.
+/// applied the ReLU) the gradient is first masked to where that output is positive. `simd` as
+/// for [`forward`].
 pub fn backward(
+    simd: Simd,
     x: &[f32],
     weight: &[f32],
     dy: &[f32],
@@ -165,7 +188,6 @@ pub fn backward(
     need_x: bool,
     relu_out: Option<&[f32]>,
 ) -> ConvGrads {
-    let simd = Simd::detect();
     let (k, hw) = (s.k(), s.out_hw());
     let masked_len = if relu_out.is_some() { s.cout * hw } else { 0 };
     let wlen = s.cout * k;
@@ -173,6 +195,21 @@ pub fn backward(
     let mut db_parts = vec![0.0f32; s.batch * s.cout];
     let mut dx = vec![0.0f32; if need_x { s.batch * s.in_len() } else { 0 }];
     let dx_len = if need_x { s.in_len() } else { 0 };
+    // Each gradient by the direct kernels where they apply (see `direct`), else by gemm: the
+    // weight gradient from patch rows, the input gradient as `Wᵀ · dy` and a col2im scatter.
+    let dw_direct = DirectWeightGrad::new(s, simd);
+    let dx_direct = need_x
+        .then(|| DirectConv::input_gradient(s, weight, simd))
+        .flatten();
+    let gemm_dx = need_x && dx_direct.is_none();
+    let col_len = if dw_direct.is_none() || gemm_dx {
+        k * hw
+    } else {
+        0
+    };
+    let xcl_len = if dw_direct.is_none() { s.in_len() } else { 0 };
+    let dw_scratch = dw_direct.as_ref().map_or(0, DirectWeightGrad::scratch_len);
+    let dx_scratch = dx_direct.as_ref().map_or(0, DirectConv::scratch_len);
     {
         let mut outs: Vec<(&mut [f32], usize)> = vec![
             (dw_parts.as_mut_slice(), wlen),
@@ -181,10 +218,11 @@ pub fn backward(
         if need_x {
             outs.push((dx.as_mut_slice(), dx_len));
         }
-        let scratch_len = k * hw + s.in_len() + masked_len;
+        let scratch_len = col_len + xcl_len + masked_len + dw_scratch.max(dx_scratch);
         for_each_sample(&mut outs, scratch_len, |b, outs, scratch| {
-            let (col, rest_scratch) = scratch.split_at_mut(k * hw);
-            let (xcl, masked) = rest_scratch.split_at_mut(s.in_len());
+            let (col, rest_scratch) = scratch.split_at_mut(col_len);
+            let (xcl, rest_scratch) = rest_scratch.split_at_mut(xcl_len);
+            let (masked, direct_scratch) = rest_scratch.split_at_mut(masked_len);
             let block = b * s.cout * hw..(b + 1) * s.cout * hw;
             let dyb: &[f32] = match relu_out {
                 Some(y) => {
@@ -193,25 +231,11 @@ pub fn backward(
                 }
                 None => &dy[block],
             };
+            let xb = &x[b * s.in_len()..(b + 1) * s.in_len()];
             let (dwb, rest) = outs.split_first_mut().unwrap_or_else(|| unreachable!());
-            // The weight gradient sums over output positions, so it wants the patches as rows
-            // (`hw × k`, contiguous along k): with the `k × hw` im2col layout gemm had to gather
-            // the big operand while packing, and this product took ~3× the forward's time.
-            to_channels_last(&x[b * s.in_len()..(b + 1) * s.in_len()], s, xcl);
-            im2row(xcl, s, col);
-            // dW_b[cout, (ky,kx,c)] = dy_b[cout, hw] · rows[hw, (ky,kx,c)]
-            // SAFETY: matrices inside `dwb`, `dyb`, `col` with these strides.
-            unsafe {
-                matmul(
-                    s.cout,
-                    k,
-                    hw,
-                    dwb.as_mut_ptr(),
-                    k,
-                    false,
-                    (dyb.as_ptr(), hw as isize, 1),
-                    (col.as_ptr(), k as isize, 1),
-                );
+            match &dw_direct {
+                Some(grad) => grad.sample(xb, dyb, direct_scratch, dwb),
+                None => weight_grad_gemm(xb, dyb, s, xcl, col, dwb),
             }
             for (d, row) in rest[0].iter_mut().zip(dyb.chunks_exact(hw)) {
                 // A fixed 16-lane order that vectorises (a sequential sum is one long
@@ -219,29 +243,89 @@ pub fn backward(
                 *d = crate::simd::lane_sum(row);
             }
             if let Some(dxb) = rest.get_mut(1) {
-                // dcol[k, hw] = Wᵀ[k, cout] · dy_b[cout, hw], then scatter-add into dx_b.
-                // SAFETY: matrices inside `col`, `weight`, `dyb` with these strides.
-                unsafe {
-                    matmul(
-                        k,
-                        hw,
-                        s.cout,
-                        col.as_mut_ptr(),
-                        hw,
-                        false,
-                        (weight.as_ptr(), 1, k as isize),
-                        (dyb.as_ptr(), hw as isize, 1),
-                    );
+                match &dx_direct {
+                    Some(conv) => {
+                        // SAFETY: viewing initialised floats as possibly uninitialised ones
+                        // is sound; only floats are written through the view.
+                        let dxb =
+                            unsafe { &mut *(&mut **dxb as *mut [f32] as *mut [MaybeUninit<f32>]) };
+                        conv.sample(dyb, direct_scratch, dxb);
+                    }
+                    None => input_grad_gemm(simd, weight, dyb, s, col, dxb),
                 }
-                col2im_add(simd, col, s, dxb);
             }
         });
     }
+    let dw = sum_parts(&dw_parts, wlen);
     ConvGrads {
         x: need_x.then_some(dx),
-        weight: kernel_major(&sum_parts(&dw_parts, wlen), s),
+        // The gemm path's per-sample gradients are in the patch rows' (ky, kx, c) order.
+        weight: if dw_direct.is_some() {
+            dw
+        } else {
+            kernel_major(&dw, s)
+        },
         bias: sum_parts(&db_parts, s.cout),
     }
+}
+
+/// One sample's weight gradient by gemm, in the patch rows' `cout × (ky, kx, c)` order;
+/// `xcl` (`in_len`) and `col` (`hw × k`) are scratch.
+fn weight_grad_gemm(
+    xb: &[f32],
+    dyb: &[f32],
+    s: &ConvShape,
+    xcl: &mut [f32],
+    col: &mut [f32],
+    dwb: &mut [f32],
+) {
+    let (k, hw) = (s.k(), s.out_hw());
+    // The weight gradient sums over output positions, so it wants the patches as rows
+    // (`hw × k`, contiguous along k): with the `k × hw` im2col layout gemm had to gather
+    // the big operand while packing, and this product took ~3× the forward's time.
+    to_channels_last(xb, s, xcl);
+    im2row(xcl, s, col);
+    // dW_b[cout, (ky,kx,c)] = dy_b[cout, hw] · rows[hw, (ky,kx,c)]
+    // SAFETY: matrices inside `dwb`, `dyb`, `col` with these strides.
+    unsafe {
+        matmul(
+            s.cout,
+            k,
+            hw,
+            dwb.as_mut_ptr(),
+            k,
+            false,
+            (dyb.as_ptr(), hw as isize, 1),
+            (col.as_ptr(), k as isize, 1),
+        );
+    }
+}
+
+/// One sample's input gradient by gemm, added to `dxb`: `dcol[k, hw] = Wᵀ[k, cout] ·
+/// dy_b[cout, hw]` (in `col`), then scattered back onto the input's pixels.
+fn input_grad_gemm(
+    simd: Simd,
+    weight: &[f32],
+    dyb: &[f32],
+    s: &ConvShape,
+    col: &mut [f32],
+    dxb: &mut [f32],
+) {
+    let (k, hw) = (s.k(), s.out_hw());
+    // SAFETY: matrices inside `col`, `weight`, `dyb` with these strides.
+    unsafe {
+        matmul(
+            k,
+            hw,
+            s.cout,
+            col.as_mut_ptr(),
+            hw,
+            false,
+            (weight.as_ptr(), 1, k as isize),
+            (dyb.as_ptr(), hw as isize, 1),
+        );
+    }
+    col2im_add(simd, col, s, dxb);
 }
 
 /// Sum `parts` (consecutive blocks of `len`) block by block, in order.
@@ -446,8 +530,8 @@ mod tests {
         let dy = data(s.batch * s.cout * s.out_hw(), 4);
         let run = |threads: usize| {
             on_threads(threads, || {
-                let y = forward(&x, &w, &b, &s, true);
-                let g = backward(&x, &w, &dy, &s, true, Some(&y));
+                let y = forward(Simd::detect(), &x, &w, &b, &s, true);
+                let g = backward(Simd::detect(), &x, &w, &dy, &s, true, Some(&y));
                 (y, g.x, g.weight, g.bias)
             })
         };

@@ -23,6 +23,9 @@
 //! first 3.3 ms / 3.6 ms; `parallax bench train` 160–172 (thesis-a) and 118–132 (thesis-b)
 //! training samples/s (with [`crate::fast_pool`] too).
 //!
+//! On the AVX2 path the forward and both gradients of maps at least 16 columns wide and kernels
+//! larger than 1×1 run direct kernels instead (`direct.rs`: no patch matrices; measured there).
+//!
 //! [`conv2d_relu`] also applies a following ReLU in the same per-sample pass (the thesis
 //! networks' convolutions have no batch norm), its backward masking the output gradient where
 //! the output is 0: burn's separate ReLU op, its pass over the batch and its buffer are saved.
@@ -31,6 +34,7 @@
 //! bias, symmetric padding. [`conv2d`] falls back to burn's own `Conv2d::forward` for anything
 //! else, so results never depend on whether the fast path applies (the test compares the two).
 
+mod direct;
 mod kernel;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -47,6 +51,8 @@ use burn::tensor::ops::ConvOptions;
 use burn::tensor::{DType, Shape, Tensor, TensorData};
 
 use kernel::ConvShape;
+
+use crate::simd::Simd;
 
 /// Backend operation: stride-1, one-group 2-D convolution with bias and symmetric zero padding.
 #[backend_extension(Flex, Autodiff)]
@@ -170,7 +176,7 @@ fn flex_forward(
         bc.as_slice::<f32>(),
     ) {
         (Some(xs), Some(ws), Some(bs)) => flex_tensor(
-            kernel::forward(xs, ws, bs, &s, relu),
+            kernel::forward(Simd::detect(), xs, ws, bs, &s, relu),
             vec![s.batch, s.cout, s.oh(), s.ow()],
         ),
         _ => {
@@ -221,7 +227,15 @@ impl Backward<Flex, 3> for Im2colConvBackward {
             dyc.as_slice::<f32>(),
         ) {
             (Some(xs), Some(ws), Some(dys)) if relu_out.is_none() || relu_values.is_some() => {
-                let g = kernel::backward(xs, ws, dys, &s, node_x.is_some(), relu_values);
+                let g = kernel::backward(
+                    Simd::detect(),
+                    xs,
+                    ws,
+                    dys,
+                    &s,
+                    node_x.is_some(),
+                    relu_values,
+                );
                 (
                     g.x.map(|v| flex_tensor(v, vec![s.batch, s.cin, s.h, s.w])),
                     flex_tensor(g.weight, vec![s.cout, s.cin, s.kh, s.kw]),
