@@ -26,11 +26,12 @@ const TRAIN_PAIRS: u64 = 8000;
 const TEST_PAIRS: u64 = 1000;
 /// Test pairs of each set of the out-of-the-box check (issue 13's table had 300).
 const OUT_OF_BOX_TEST_PAIRS: u64 = 300;
-/// Epochs of the default network on the varied family (`train`'s default). 12 did better on 10
-/// of the 14 test families of two seeds, by 0.11 points on average, but the whole experiment
-/// then took 28.8 min on 2026-12-24 and would pass 30 min on the slower days of this machine
-/// kind (docs/experiments.md); `--epochs 12` runs it so.
-const VARIED_EPOCHS: u64 = 10;
+/// Epochs of the default network on the varied family (`train`'s default is 10). 12 did better
+/// than 10 on 10 of the 14 test families of two seeds, by 0.11 points on average; with the
+/// direct convolution kernels the whole experiment takes 22.6 min on the 2-core AVX2 machine
+/// (2026-12-24; 28.8 min before them), which leaves room for this machine kind's slower days
+/// (docs/experiments.md).
+const VARIED_EPOCHS: u64 = 12;
 /// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
 const OUT_OF_BOX_PAIRS: u64 = 1500;
 const OUT_OF_BOX_EPOCHS: u64 = 10;
