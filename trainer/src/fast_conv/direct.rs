@@ -1,6 +1,6 @@
-//! Direct (no im2col) stride-1 convolution of one sample on the AVX2 path: the forward and
-//! the input gradient ([`DirectConv`]: each output row in tiles of [`TILE_CHANNELS`] output
-//! channels × [`TILE_PIXELS`] columns held in registers, summed over every input channel and
+//! Direct (no im2col) stride-1 convolution of one sample on the AVX2 and AVX-512 paths: the
+//! forward and the input gradient ([`DirectConv`]: each output row in tiles of a few output
+//! channels × two vectors of columns held in registers, summed over every input channel and
 //! kernel tap straight from a zero-padded copy of the input) and the weight gradient
 //! ([`DirectWeightGrad`]: per input channel and kernel row, a few output channels × every
 //! kernel column of vector accumulators run over all output positions).
@@ -15,42 +15,90 @@
 //! forward operation again: a correlation of the output gradient with the kernels turned by
 //! 180° and the channels swapped, padding `k − 1 − pad`.
 //!
-//! Only the AVX2 path takes it ([`applies`]; it is written with AVX2 + FMA intrinsics): on
-//! AVX-512 machines gemm's 512-bit kernels run the im2col path and this tiling was not
-//! measured there; the scalar path keeps gemm too. Each value is a fixed sequence of fused
-//! multiply-adds (forward: `bias`, then input channel, kernel row, kernel column; weight
-//! gradient: 8 lanes over the output positions in order, then the lanes in a fixed order), so
-//! it does not depend on the tile a value falls in or on the thread that computed it.
+//! The kernels are written once, generic over the register type ([`Vector`]: 8-lane AVX2 or
+//! 16-lane AVX-512 vectors), and compiled for each width inside a `#[target_feature]`
+//! function. [`Width::choose`] takes the CPU path's own width where the rows hold one tile (32
+//! columns for AVX-512, 16 for AVX2), gemm otherwise and on the scalar path (docs/training.md
+//! has the measurements). Each value is a fixed sequence of fused multiply-adds (forward:
+//! `bias`, then input channel, kernel row, kernel column; weight gradient: the vector's lanes
+//! over the output positions in order, then the lanes pairwise), so it does not depend on the
+//! tile a value falls in or on the thread that computed it; the two widths sum the weight
+//! gradient in different orders.
 
 use std::mem::MaybeUninit;
 
 use super::kernel::ConvShape;
 use crate::simd::{Level, Simd};
 
-/// Output channels per register tile.
-const TILE_CHANNELS: usize = 4;
-/// Output columns per register tile (two 8-lane AVX2 vectors per channel).
-const TILE_PIXELS: usize = 16;
+/// The register width a direct kernel runs at, and the tiles that fit its register file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Width {
+    /// 8-lane vectors, 16 registers.
+    Avx2,
+    /// 16-lane vectors, 32 registers.
+    Avx512,
+}
 
-/// Whether the direct kernel computes this convolution on this CPU path: the AVX2 path, output
-/// rows at least one tile wide (narrower maps would waste most of each tile) and a kernel
-/// larger than 1×1 (a 1×1 convolution needs no patch matrix, and its input gradient was
-/// ~15 % faster through gemm).
-pub(super) fn applies(s: &ConvShape, simd: Simd) -> bool {
-    cfg!(target_arch = "x86_64")
-        && simd.level() == Level::Avx2
-        && s.ow() >= TILE_PIXELS
-        && s.kh * s.kw > 1
-        && s.cout > 0
-        && s.cin > 0
+impl Width {
+    /// Floats per vector.
+    const fn lanes(self) -> usize {
+        match self {
+            Width::Avx2 => 8,
+            Width::Avx512 => 16,
+        }
+    }
+
+    /// Output columns per forward tile: two vectors per channel.
+    const fn tile_pixels(self) -> usize {
+        2 * self.lanes()
+    }
+
+    /// Output channels per forward tile: two accumulators per channel, two input vectors and
+    /// one broadcast weight fill the register file (8 + 3 of 16, 16 + 3 of 32).
+    const fn tile_channels(self) -> usize {
+        match self {
+            Width::Avx2 => 4,
+            Width::Avx512 => 8,
+        }
+    }
+
+    /// Output channels per weight-gradient tile for a kernel `kw` (3 or 5) wide: `channels ×
+    /// kw` accumulators, `kw` input vectors and one gradient vector fit the register file.
+    const fn grad_channels(self, kw: usize) -> usize {
+        match (self, kw) {
+            (Width::Avx2, 3) => 4,
+            (Width::Avx2, _) => 2,
+            (Width::Avx512, 3) => 8,
+            (Width::Avx512, _) => 4,
+        }
+    }
+
+    /// The width the direct kernels compute `s` at on path `simd` (the path's own width), or
+    /// `None` for gemm: rows at least one tile wide (narrower maps would waste most of each
+    /// tile) and a kernel larger than 1×1 (a 1×1 convolution needs no patch matrix, and its
+    /// input gradient was ~15 % faster through gemm).
+    fn choose(s: &ConvShape, simd: Simd) -> Option<Width> {
+        if !cfg!(target_arch = "x86_64") || s.kh * s.kw <= 1 || s.cout == 0 || s.cin == 0 {
+            return None;
+        }
+        let ow = s.ow();
+        let fits = |w: Width| (ow >= w.tile_pixels()).then_some(w);
+        match simd.level() {
+            // Narrower maps stay with gemm's 512-bit kernels: the AVX2 tiles there made
+            // whole networks 20–45 % slower (docs/training.md).
+            Level::Avx512 => fits(Width::Avx512),
+            Level::Avx2 => fits(Width::Avx2),
+            Level::Scalar => None,
+        }
+    }
 }
 
 /// A convolution prepared for the direct kernel: its geometry and its weights in tile order.
-/// Only made where [`applies`] holds, so holding one proves the CPU has AVX2 and FMA.
+/// Only made where [`Width::choose`] gives a width, so holding one proves the CPU has its width's features.
 #[derive(Debug)]
 pub(super) struct DirectConv {
     plan: Plan,
-    /// `[channel block][input channel][ky][kx][TILE_CHANNELS]`, zeros past the last channel.
+    /// `[channel block][input channel][ky][kx][tile channel]`, zeros past the last channel.
     weights: Vec<f32>,
     /// One per output channel, or empty for none.
     bias: Vec<f32>,
@@ -70,11 +118,12 @@ impl DirectConv {
         relu: bool,
         simd: Simd,
     ) -> Option<DirectConv> {
+        let width = Width::choose(s, simd)?;
         let taps = s.kh * s.kw;
-        let tiled = tile(s.cout, s.cin, taps, |co, ci, t| {
+        let tiled = tile(width, s.cout, s.cin, taps, |co, ci, t| {
             weight[(co * s.cin + ci) * taps + t]
         });
-        DirectConv::new(s, tiled, bias.to_vec(), relu, simd)
+        Some(DirectConv::new(s, width, tiled, bias.to_vec(), relu))
     }
 
     /// The input gradient of the convolution `s` as a convolution of its output gradient:
@@ -83,34 +132,26 @@ impl DirectConv {
     /// kernel does not apply.
     pub(super) fn input_gradient(s: &ConvShape, weight: &[f32], simd: Simd) -> Option<DirectConv> {
         let g = input_gradient_shape(s)?;
+        let width = Width::choose(&g, simd)?;
         let taps = s.kh * s.kw;
-        let tiled = tile(s.cin, s.cout, taps, |ci, co, t| {
+        let tiled = tile(width, s.cin, s.cout, taps, |ci, co, t| {
             weight[(co * s.cin + ci) * taps + (taps - 1 - t)]
         });
-        DirectConv::new(&g, tiled, Vec::new(), false, simd)
+        Some(DirectConv::new(&g, width, tiled, Vec::new(), false))
     }
 
-    fn new(
-        s: &ConvShape,
-        weights: Vec<f32>,
-        bias: Vec<f32>,
-        relu: bool,
-        simd: Simd,
-    ) -> Option<DirectConv> {
-        if !applies(s, simd) {
-            return None;
-        }
-        let plan = Plan::new(s);
+    fn new(s: &ConvShape, width: Width, weights: Vec<f32>, bias: Vec<f32>, relu: bool) -> Self {
+        let plan = Plan::new(s, width);
         let row_offsets = (0..plan.cin)
             .flat_map(|ci| (0..plan.kh).map(move |ky| (ci * plan.hp + ky) * plan.wp))
             .collect();
-        Some(DirectConv {
+        DirectConv {
             plan,
             weights,
             bias,
             relu,
             row_offsets,
-        })
+        }
     }
 
     /// Floats of scratch one sample needs (its padded input).
@@ -130,14 +171,18 @@ impl DirectConv {
         pad_input(&self.plan, x, padded);
         #[cfg(target_arch = "x86_64")]
         {
-            let row = match self.plan.kw {
-                3 => conv_row_avx2::<3>,
-                5 => conv_row_avx2::<5>,
-                _ => conv_row_avx2::<0>,
+            type Row = unsafe fn(&DirectConv, &[f32], usize, &mut [MaybeUninit<f32>]);
+            let row: Row = match (self.plan.width, self.plan.kw) {
+                (Width::Avx2, 3) => conv_row_avx2::<3>,
+                (Width::Avx2, 5) => conv_row_avx2::<5>,
+                (Width::Avx2, _) => conv_row_avx2::<0>,
+                (Width::Avx512, 3) => conv_row_avx512::<3>,
+                (Width::Avx512, 5) => conv_row_avx512::<5>,
+                (Width::Avx512, _) => conv_row_avx512::<0>,
             };
             for oy in 0..self.plan.oh {
-                // SAFETY: a `DirectConv` exists only where the CPU has AVX2 and FMA
-                // (`applies`); `padded` is laid out as its plan says.
+                // SAFETY: a `DirectConv` exists only where the CPU has its width's features
+                // (`Width::choose`); `padded` is laid out as its plan says.
                 unsafe { row(self, padded, oy, out) };
             }
         }
@@ -146,9 +191,10 @@ impl DirectConv {
     }
 }
 
-/// The geometry of one sample's padded input and output.
+/// The geometry of one sample's padded input and output, and the width that reads it.
 #[derive(Debug, Clone, Copy)]
 struct Plan {
+    width: Width,
     cin: usize,
     cout: usize,
     kw: usize,
@@ -157,8 +203,8 @@ struct Plan {
     ow: usize,
     /// Rows of the padded input (`h + 2·pad_h`).
     hp: usize,
-    /// Columns of the padded input: every tile's reach (`⌈ow / TILE_PIXELS⌉·TILE_PIXELS +
-    /// kw − 1`), zeros beyond the input's right padding.
+    /// Columns of the padded input: every tile's reach (`⌈ow / tile⌉·tile + kw − 1` for the
+    /// width's tile of columns), zeros beyond the input's right padding.
     wp: usize,
     pad_h: usize,
     pad_w: usize,
@@ -167,9 +213,11 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(s: &ConvShape) -> Plan {
+    fn new(s: &ConvShape, width: Width) -> Plan {
         let ow = s.ow();
+        let tile = width.tile_pixels();
         Plan {
+            width,
             cin: s.cin,
             cout: s.cout,
             kh: s.kh,
@@ -177,7 +225,7 @@ impl Plan {
             oh: s.oh(),
             ow,
             hp: s.h + 2 * s.pad_h,
-            wp: ow.div_ceil(TILE_PIXELS) * TILE_PIXELS + s.kw - 1,
+            wp: ow.div_ceil(tile) * tile + s.kw - 1,
             pad_h: s.pad_h,
             pad_w: s.pad_w,
             h: s.h,
@@ -186,16 +234,23 @@ impl Plan {
     }
 }
 
-/// `weights` regrouped for the tiles: `w(out, in, tap)` at `[out / TILE_CHANNELS][in][tap][out
-/// % TILE_CHANNELS]`, zeros for the lanes past `outs`.
-fn tile(outs: usize, ins: usize, taps: usize, w: impl Fn(usize, usize, usize) -> f32) -> Vec<f32> {
-    let blocks = outs.div_ceil(TILE_CHANNELS);
-    let mut packed = vec![0.0f32; blocks * ins * taps * TILE_CHANNELS];
+/// `weights` regrouped for the width's tiles of `c` channels: `w(out, in, tap)` at `[out /
+/// c][in][tap][out % c]`, zeros for the lanes past `outs`.
+fn tile(
+    width: Width,
+    outs: usize,
+    ins: usize,
+    taps: usize,
+    w: impl Fn(usize, usize, usize) -> f32,
+) -> Vec<f32> {
+    let c = width.tile_channels();
+    let blocks = outs.div_ceil(c);
+    let mut packed = vec![0.0f32; blocks * ins * taps * c];
     for (i, v) in packed.iter_mut().enumerate() {
-        let lane = i % TILE_CHANNELS;
-        let t = (i / TILE_CHANNELS) % taps;
-        let input = (i / (TILE_CHANNELS * taps)) % ins;
-        let out = (i / (TILE_CHANNELS * taps * ins)) * TILE_CHANNELS + lane;
+        let lane = i % c;
+        let t = (i / c) % taps;
+        let input = (i / (c * taps)) % ins;
+        let out = (i / (c * taps * ins)) * c + lane;
         if out < outs {
             *v = w(out, input, t);
         }
@@ -236,12 +291,99 @@ fn pad_input(plan: &Plan, x: &[f32], padded: &mut [f32]) {
     }
 }
 
-/// Output row `oy` of every channel; `KW` is the kernel width (0: read it from the plan), a
-/// constant so the loop over the kernel's columns unrolls.
+/// The register types the kernels are generic over. Every method is `#[inline(always)]`, so
+/// inside the `#[target_feature]` functions below each compiles to its one instruction.
+#[cfg(target_arch = "x86_64")]
+mod vector {
+    use std::arch::x86_64::{
+        __m256, __m512, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_storeu_ps,
+        _mm512_fmadd_ps, _mm512_loadu_ps, _mm512_set1_ps, _mm512_storeu_ps,
+    };
+
+    /// A vector of `LANES` floats.
+    ///
+    /// # Safety
+    /// Callers run the methods only on a CPU with the type's features (AVX2 + FMA for
+    /// [`Ymm`], AVX-512F for [`Zmm`]), and `load`/`store` only on `LANES` valid floats.
+    pub(super) trait Vector: Copy {
+        /// Floats per vector.
+        const LANES: usize;
+        /// Every lane `v`.
+        unsafe fn splat(v: f32) -> Self;
+        /// `LANES` floats from `p` (any alignment).
+        unsafe fn load(p: *const f32) -> Self;
+        /// The lanes to `p` (any alignment).
+        unsafe fn store(self, p: *mut f32);
+        /// `a · b + c` per lane, rounded once.
+        unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self;
+    }
+
+    /// An AVX2 register.
+    #[derive(Clone, Copy)]
+    pub(super) struct Ymm(__m256);
+
+    /// An AVX-512 register.
+    #[derive(Clone, Copy)]
+    pub(super) struct Zmm(__m512);
+
+    impl Vector for Ymm {
+        const LANES: usize = 8;
+        #[inline(always)]
+        unsafe fn splat(v: f32) -> Self {
+            // SAFETY: the trait's contract (the CPU has AVX2).
+            Ymm(unsafe { _mm256_set1_ps(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> Self {
+            // SAFETY: the trait's contract (AVX2; 8 valid floats at `p`).
+            Ymm(unsafe { _mm256_loadu_ps(p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f32) {
+            // SAFETY: the trait's contract (AVX2; room for 8 floats at `p`).
+            unsafe { _mm256_storeu_ps(p, self.0) }
+        }
+        #[inline(always)]
+        unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self {
+            // SAFETY: the trait's contract (FMA).
+            Ymm(unsafe { _mm256_fmadd_ps(a.0, b.0, c.0) })
+        }
+    }
+
+    impl Vector for Zmm {
+        const LANES: usize = 16;
+        #[inline(always)]
+        unsafe fn splat(v: f32) -> Self {
+            // SAFETY: the trait's contract (the CPU has AVX-512F).
+            Zmm(unsafe { _mm512_set1_ps(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> Self {
+            // SAFETY: the trait's contract (AVX-512F; 16 valid floats at `p`).
+            Zmm(unsafe { _mm512_loadu_ps(p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f32) {
+            // SAFETY: the trait's contract (AVX-512F; room for 16 floats at `p`).
+            unsafe { _mm512_storeu_ps(p, self.0) }
+        }
+        #[inline(always)]
+        unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self {
+            // SAFETY: the trait's contract (AVX-512F).
+            Zmm(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) })
+        }
+    }
+}
+#[cfg(target_arch = "x86_64")]
+use vector::{Vector, Ymm, Zmm};
+
+/// The most floats a vector of any width holds (a store buffer's size).
+const MAX_LANES: usize = Width::Avx512.lanes();
+
+/// [`conv_row`] at AVX2 width.
 ///
 /// # Safety
-/// The CPU has AVX2 and FMA; `padded` is laid out as `job`'s plan says and `KW` is 0 or the
-/// plan's kernel width.
+/// The CPU has AVX2 and FMA; otherwise as [`conv_row`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn conv_row_avx2<const KW: usize>(
@@ -250,59 +392,89 @@ unsafe fn conv_row_avx2<const KW: usize>(
     oy: usize,
     out: &mut [MaybeUninit<f32>],
 ) {
-    use std::arch::x86_64::{
-        _mm256_broadcast_ss, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_storeu_ps,
-    };
+    // SAFETY: the caller's contract; the plan was made for this width.
+    unsafe { conv_row::<Ymm, KW, { Width::Avx2.tile_channels() }>(job, padded, oy, out) }
+}
+
+/// [`conv_row`] at AVX-512 width.
+///
+/// # Safety
+/// The CPU has AVX-512F; otherwise as [`conv_row`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn conv_row_avx512<const KW: usize>(
+    job: &DirectConv,
+    padded: &[f32],
+    oy: usize,
+    out: &mut [MaybeUninit<f32>],
+) {
+    // SAFETY: the caller's contract; the plan was made for this width.
+    unsafe { conv_row::<Zmm, KW, { Width::Avx512.tile_channels() }>(job, padded, oy, out) }
+}
+
+/// Output row `oy` of every channel, in tiles of `CH` channels × two vectors `V`; `KW` is the
+/// kernel width (0: read it from the plan), a constant so the loop over the kernel's columns
+/// unrolls.
+///
+/// # Safety
+/// The CPU has `V`'s features; `job`'s plan was made for `V`'s width and `CH` channels a tile;
+/// `padded` is laid out as the plan says and `KW` is 0 or the plan's kernel width.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn conv_row<V: Vector, const KW: usize, const CH: usize>(
+    job: &DirectConv,
+    padded: &[f32],
+    oy: usize,
+    out: &mut [MaybeUninit<f32>],
+) {
     let plan = &job.plan;
     let kw = if KW == 0 { plan.kw } else { KW };
     let taps = job.row_offsets.len() * kw;
+    let tile_pixels = 2 * V::LANES;
     for (block, wblock) in job
         .weights
-        .chunks_exact(taps * TILE_CHANNELS)
-        .take(plan.cout.div_ceil(TILE_CHANNELS))
+        .chunks_exact(taps * CH)
+        .take(plan.cout.div_ceil(CH))
         .enumerate()
     {
-        let co0 = block * TILE_CHANNELS;
-        for ox0 in (0..plan.ow).step_by(TILE_PIXELS) {
-            let mut acc = [[_mm256_set1_ps(0.0); 2]; TILE_CHANNELS];
+        let co0 = block * CH;
+        for ox0 in (0..plan.ow).step_by(tile_pixels) {
+            // SAFETY (every vector operation below): the CPU has `V`'s features.
+            let mut acc = [[unsafe { V::splat(0.0) }; 2]; CH];
             for (t, a) in acc.iter_mut().enumerate() {
                 let b = job.bias.get(co0 + t).copied().unwrap_or(0.0);
-                *a = [_mm256_set1_ps(b); 2];
+                *a = [unsafe { V::splat(b) }; 2];
             }
             let base = oy * plan.wp + ox0;
-            for (&offset, wrow) in job
-                .row_offsets
-                .iter()
-                .zip(wblock.chunks_exact(kw * TILE_CHANNELS))
-            {
+            for (&offset, wrow) in job.row_offsets.iter().zip(wblock.chunks_exact(kw * CH)) {
                 // SAFETY: row `offset / wp + oy` of the padded input holds `wp ≥ ox0 +
-                // TILE_PIXELS + kw − 1` floats (`Plan::wp`), so every load below stays in it;
-                // `wrow` holds `kw · TILE_CHANNELS` weights.
+                // tile_pixels + kw − 1` floats (`Plan::wp`), so every load below stays in it;
+                // `wrow` holds `kw · CH` weights.
                 unsafe {
                     let xp = padded.as_ptr().add(base + offset);
                     let wp = wrow.as_ptr();
                     for kx in 0..kw {
-                        let x0 = _mm256_loadu_ps(xp.add(kx));
-                        let x1 = _mm256_loadu_ps(xp.add(kx + 8));
+                        let x0 = V::load(xp.add(kx));
+                        let x1 = V::load(xp.add(kx + V::LANES));
                         for (t, a) in acc.iter_mut().enumerate() {
-                            let w = _mm256_broadcast_ss(&*wp.add(kx * TILE_CHANNELS + t));
-                            a[0] = _mm256_fmadd_ps(x0, w, a[0]);
-                            a[1] = _mm256_fmadd_ps(x1, w, a[1]);
+                            let w = V::splat(*wp.add(kx * CH + t));
+                            a[0] = V::mul_add(x0, w, a[0]);
+                            a[1] = V::mul_add(x1, w, a[1]);
                         }
                     }
                 }
             }
-            let n = TILE_PIXELS.min(plan.ow - ox0);
+            let n = tile_pixels.min(plan.ow - ox0);
             for (t, a) in acc.iter().enumerate() {
                 let co = co0 + t;
                 if co >= plan.cout {
                     break;
                 }
-                let mut v = [0.0f32; TILE_PIXELS];
+                let mut v = [0.0f32; 2 * MAX_LANES];
                 // SAFETY: `v` holds two vectors' worth of floats.
                 unsafe {
-                    _mm256_storeu_ps(v.as_mut_ptr(), a[0]);
-                    _mm256_storeu_ps(v.as_mut_ptr().add(8), a[1]);
+                    a[0].store(v.as_mut_ptr());
+                    a[1].store(v.as_mut_ptr().add(V::LANES));
                 }
                 let at = (co * plan.oh + oy) * plan.ow + ox0;
                 for (o, &v) in out[at..at + n].iter_mut().zip(&v) {
@@ -316,10 +488,10 @@ unsafe fn conv_row_avx2<const KW: usize>(
 }
 
 /// The weight gradient of a convolution by the direct kernel: for each input channel and
-/// kernel row, [`GRAD_CHANNELS`]`(kw)` output channels × `kw` kernel columns of vector
+/// kernel row, [`Width::grad_channels`] output channels × `kw` kernel columns of vector
 /// accumulators run over every output position, reading the output gradient and the padded
 /// input row by row (no patch matrix). Only for 3- and 5-wide kernels (the accumulators must
-/// fit the 16 vector registers) where [`applies`] holds.
+/// fit the register file) where [`Width::choose`] gives a width.
 #[derive(Debug)]
 pub(super) struct DirectWeightGrad {
     plan: Plan,
@@ -327,23 +499,18 @@ pub(super) struct DirectWeightGrad {
     dy_width: usize,
 }
 
-/// Output channels per weight-gradient tile for a kernel `kw` wide: `channels × kw`
-/// accumulators plus `kw` input vectors and one gradient vector fill the 16 registers.
-const fn grad_channels(kw: usize) -> usize {
-    if kw == 3 { 4 } else { 2 }
-}
-
 impl DirectWeightGrad {
     /// The weight gradient of `s`, or `None` where the direct kernel does not apply.
     pub(super) fn new(s: &ConvShape, simd: Simd) -> Option<DirectWeightGrad> {
-        (applies(s, simd) && matches!(s.kw, 3 | 5)).then(|| DirectWeightGrad {
-            plan: Plan::new(s),
-            dy_width: s.ow().div_ceil(8) * 8,
+        let width = Width::choose(s, simd).filter(|_| matches!(s.kw, 3 | 5))?;
+        Some(DirectWeightGrad {
+            plan: Plan::new(s, width),
+            dy_width: s.ow().div_ceil(width.lanes()) * width.lanes(),
         })
     }
 
     /// Floats of scratch one sample needs: the padded input, and the output gradient with
-    /// its rows widened to whole vectors (zeros) when `ow` is not a multiple of 8.
+    /// its rows widened to whole vectors (zeros) when `ow` is not a multiple of the vector.
     pub(super) fn scratch_len(&self) -> usize {
         let p = &self.plan;
         let dy = if self.dy_width == p.ow {
@@ -375,28 +542,26 @@ impl DirectWeightGrad {
         };
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: a `DirectWeightGrad` exists only where the CPU has AVX2 and FMA and the
-            // kernel is 3 or 5 wide; `padded` and `dy` are laid out as the plan says.
-            unsafe {
-                if p.kw == 3 {
-                    weight_grad_avx2::<3, { grad_channels(3) }>(self, padded, dy, dw);
-                } else {
-                    weight_grad_avx2::<5, { grad_channels(5) }>(self, padded, dy, dw);
-                }
-            }
+            type Grad = unsafe fn(&DirectWeightGrad, &[f32], &[f32], &mut [f32]);
+            let grad: Grad = match (p.width, p.kw) {
+                (Width::Avx2, 3) => weight_grad_avx2::<3, { Width::Avx2.grad_channels(3) }>,
+                (Width::Avx2, _) => weight_grad_avx2::<5, { Width::Avx2.grad_channels(5) }>,
+                (Width::Avx512, 3) => weight_grad_avx512::<3, { Width::Avx512.grad_channels(3) }>,
+                (Width::Avx512, _) => weight_grad_avx512::<5, { Width::Avx512.grad_channels(5) }>,
+            };
+            // SAFETY: a `DirectWeightGrad` exists only where the CPU has its width's features
+            // and the kernel is 3 or 5 wide; `padded` and `dy` are laid out as the plan says.
+            unsafe { grad(self, padded, dy, dw) };
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = (dy, dw);
     }
 }
 
-/// [`DirectWeightGrad::sample`]'s loops for a kernel `KW` wide, `CH` output channels a tile.
-/// Each weight's products are summed in 8 lanes over the output positions in order (row by
-/// row, vector by vector), then the lanes in a fixed order.
+/// [`weight_grad`] at AVX2 width (`CH`: [`Width::grad_channels`]).
 ///
 /// # Safety
-/// The CPU has AVX2 and FMA; `KW` is the plan's kernel width; `padded` and `dy` are laid out as
-/// `job` says.
+/// The CPU has AVX2 and FMA; otherwise as [`weight_grad`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
@@ -405,11 +570,47 @@ unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
     dy: &[f32],
     dw: &mut [f32],
 ) {
-    use std::arch::x86_64::{
-        _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_setzero_ps, _mm256_storeu_ps,
-    };
+    // SAFETY: the caller's contract.
+    unsafe {
+        weight_grad::<Ymm, KW, CH>(job, padded, dy, dw);
+    }
+}
+
+/// [`weight_grad`] at AVX-512 width (`CH`: [`Width::grad_channels`]).
+///
+/// # Safety
+/// The CPU has AVX-512F; otherwise as [`weight_grad`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn weight_grad_avx512<const KW: usize, const CH: usize>(
+    job: &DirectWeightGrad,
+    padded: &[f32],
+    dy: &[f32],
+    dw: &mut [f32],
+) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        weight_grad::<Zmm, KW, CH>(job, padded, dy, dw);
+    }
+}
+
+/// [`DirectWeightGrad::sample`]'s loops for a kernel `KW` wide, `CH` output channels a tile.
+/// Each weight's products are summed in `V`'s lanes over the output positions in order (row by
+/// row, vector by vector), then the lanes pairwise ([`pairwise_sum`]).
+///
+/// # Safety
+/// The CPU has `V`'s features; `KW` is the plan's kernel width and the plan was made for `V`'s
+/// width; `padded` and `dy` are laid out as `job` says.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn weight_grad<V: Vector, const KW: usize, const CH: usize>(
+    job: &DirectWeightGrad,
+    padded: &[f32],
+    dy: &[f32],
+    dw: &mut [f32],
+) {
     let p = &job.plan;
-    let vectors = job.dy_width / 8;
+    let vectors = job.dy_width / V::LANES;
     let taps = p.kh * KW;
     for c0 in (0..p.cout).step_by(CH) {
         // The last tile may reach past the last channel: it reads that channel again and
@@ -417,7 +618,8 @@ unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
         let channel = |c: usize| (c0 + c).min(p.cout - 1);
         for ci in 0..p.cin {
             for ky in 0..p.kh {
-                let mut acc = [[_mm256_setzero_ps(); KW]; CH];
+                // SAFETY (every vector operation below): the CPU has `V`'s features.
+                let mut acc = [[unsafe { V::splat(0.0) }; KW]; CH];
                 for oy in 0..p.oh {
                     let x_row = (ci * p.hp + oy + ky) * p.wp;
                     let dy_rows: [usize; CH] =
@@ -426,12 +628,12 @@ unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
                         // SAFETY: the input row holds `wp ≥ dy_width + KW − 1` floats and
                         // every gradient row `dy_width`, so the loads stay inside them.
                         unsafe {
-                            let xp = padded.as_ptr().add(x_row + 8 * v);
-                            let xs: [_; KW] = std::array::from_fn(|kx| _mm256_loadu_ps(xp.add(kx)));
+                            let xp = padded.as_ptr().add(x_row + V::LANES * v);
+                            let xs: [V; KW] = std::array::from_fn(|kx| V::load(xp.add(kx)));
                             for (a, &row) in acc.iter_mut().zip(&dy_rows) {
-                                let d = _mm256_loadu_ps(dy.as_ptr().add(row + 8 * v));
+                                let d = V::load(dy.as_ptr().add(row + V::LANES * v));
                                 for (a_kx, &x) in a.iter_mut().zip(&xs) {
-                                    *a_kx = _mm256_fmadd_ps(d, x, *a_kx);
+                                    *a_kx = V::mul_add(d, x, *a_kx);
                                 }
                             }
                         }
@@ -443,16 +645,28 @@ unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
                     }
                     let at = ((c0 + c) * p.cin + ci) * taps + ky * KW;
                     for (out, &v) in dw[at..at + KW].iter_mut().zip(a) {
-                        let mut lanes = [0.0f32; 8];
-                        // SAFETY: `lanes` holds one vector.
-                        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), v) };
-                        *out = ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3]))
-                            + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
+                        let mut lanes = [0.0f32; MAX_LANES];
+                        // SAFETY: `lanes` holds a vector of any width.
+                        unsafe { v.store(lanes.as_mut_ptr()) };
+                        *out = pairwise_sum(&mut lanes[..V::LANES]);
                     }
                 }
             }
         }
     }
+}
+
+/// Sum of `v` (a power-of-two length, overwritten) by halving: neighbours first, then
+/// neighbouring sums, i.e. `((v0 + v1) + (v2 + v3)) + ((v4 + v5) + (v6 + v7))` for eight lanes.
+fn pairwise_sum(v: &mut [f32]) -> f32 {
+    let mut n = v.len();
+    while n > 1 {
+        n /= 2;
+        for i in 0..n {
+            v[i] = v[2 * i] + v[2 * i + 1];
+        }
+    }
+    v.first().copied().unwrap_or(0.0)
 }
 
 #[cfg(test)]
@@ -482,11 +696,12 @@ mod tests {
         }
     }
 
-    /// The AVX2 path, if this CPU has it (the direct kernels run nowhere else).
-    fn avx2() -> Option<Simd> {
+    /// The CPU paths that run direct kernels on this machine (AVX2, and AVX-512 if it has it).
+    fn direct_paths() -> Vec<Simd> {
         Simd::available()
             .into_iter()
-            .find(|s| s.level() == Level::Avx2)
+            .filter(|s| s.level() != Level::Scalar)
+            .collect()
     }
 
     fn assert_close(what: &str, got: &[f32], want: &[f32]) {
@@ -500,65 +715,90 @@ mod tests {
         }
     }
 
-    /// The direct kernels (forward, input and weight gradients) give the im2col path's values, on
-    /// shapes with a partial last tile of columns, channel counts that are no multiple of the
-    /// tile, every special-cased kernel width and an odd one, no padding and uneven padding.
+    /// The direct kernels (forward, input and weight gradients) give the im2col path's values
+    /// on every direct path of this CPU, on shapes with a partial last tile of columns, channel
+    /// counts that are no multiple of either width's tile, every special-cased kernel width and
+    /// an odd one, no padding and uneven padding; the first six are narrower than an AVX-512
+    /// tile (the AVX2 path runs them directly, the AVX-512 path by gemm), the last three wider.
     #[test]
     fn matches_the_im2col_path() {
-        let Some(avx2) = avx2() else {
-            eprintln!("no AVX2 on this CPU: the direct kernels never run here");
-            return;
-        };
         let gemm = *Simd::available().last().unwrap_or_else(|| unreachable!());
         let shapes = [
             shape(3, 2, [7, 19], 6, [3, 3], [1, 1]),
-            shape(2, 5, [9, 33], 4, [5, 5], [2, 2]),
+            shape(2, 5, [9, 29], 4, [5, 5], [2, 2]),
             shape(2, 3, [6, 17], 5, [3, 5], [1, 2]),
             shape(2, 4, [8, 20], 3, [3, 3], [0, 0]),
             shape(2, 2, [6, 18], 3, [2, 4], [1, 1]),
-            shape(1, 1, [12, 40], 16, [3, 3], [1, 1]),
+            shape(1, 1, [12, 24], 16, [3, 3], [1, 1]),
+            shape(2, 3, [7, 37], 10, [3, 3], [1, 1]),
+            shape(2, 9, [6, 40], 5, [5, 5], [2, 2]),
+            shape(1, 2, [5, 36], 3, [3, 4], [1, 0]),
         ];
-        for s in shapes {
-            assert!(applies(&s, avx2), "{s:?}: the direct path should apply");
-            let x = data(s.batch * s.cin * s.h * s.w, 1);
-            let w = data(s.cout * s.cin * s.kh * s.kw, 2);
-            let b = data(s.cout, 3);
-            let dy = data(s.batch * s.cout * s.oh() * s.ow(), 4);
-            for relu in [false, true] {
-                let want = forward(gemm, &x, &w, &b, &s, relu);
-                let got = forward(avx2, &x, &w, &b, &s, relu);
-                assert_close(&format!("{s:?} forward relu={relu}"), &got, &want);
-                let y = relu.then_some(want.as_slice());
-                let want = backward(gemm, &x, &w, &dy, &s, true, y);
-                let got = backward(avx2, &x, &w, &dy, &s, true, y);
-                let (gx, wx) = (got.x.unwrap_or_default(), want.x.unwrap_or_default());
-                assert!(!wx.is_empty());
-                assert_close(&format!("{s:?} input gradient relu={relu}"), &gx, &wx);
-                assert_close(&format!("{s:?} weight gradient"), &got.weight, &want.weight);
+        for simd in direct_paths() {
+            for s in shapes {
+                let want_width = match simd.level() {
+                    Level::Avx512 => (s.ow() >= 32).then_some(Width::Avx512),
+                    _ => Some(Width::Avx2),
+                };
+                assert_eq!(Width::choose(&s, simd), want_width, "{s:?}");
+                let x = data(s.batch * s.cin * s.h * s.w, 1);
+                let w = data(s.cout * s.cin * s.kh * s.kw, 2);
+                let b = data(s.cout, 3);
+                let dy = data(s.batch * s.cout * s.oh() * s.ow(), 4);
+                for relu in [false, true] {
+                    let what = format!("{} {s:?} relu={relu}", simd.name());
+                    let want = forward(gemm, &x, &w, &b, &s, relu);
+                    let got = forward(simd, &x, &w, &b, &s, relu);
+                    assert_close(&format!("{what} forward"), &got, &want);
+                    let y = relu.then_some(want.as_slice());
+                    let want = backward(gemm, &x, &w, &dy, &s, true, y);
+                    let got = backward(simd, &x, &w, &dy, &s, true, y);
+                    let (gx, wx) = (got.x.unwrap_or_default(), want.x.unwrap_or_default());
+                    assert!(!wx.is_empty());
+                    assert_close(&format!("{what} input gradient"), &gx, &wx);
+                    assert_close(
+                        &format!("{what} weight gradient"),
+                        &got.weight,
+                        &want.weight,
+                    );
+                }
             }
         }
     }
 
-    /// One thread and three give the same bits through the direct kernels.
+    /// One thread and three give the same bits through the direct kernels of every width.
     #[test]
     fn same_bits_for_any_thread_count() {
-        let Some(avx2) = avx2() else {
-            return;
-        };
-        let s = shape(5, 3, [6, 21], 6, [3, 3], [1, 1]);
-        let x = data(s.batch * s.cin * s.h * s.w, 5);
-        let w = data(s.cout * s.cin * s.kh * s.kw, 6);
-        let b = data(s.cout, 7);
-        let dy = data(s.batch * s.cout * s.oh() * s.ow(), 8);
-        let run = |threads: usize| {
-            on_threads(threads, || {
-                let y = forward(avx2, &x, &w, &b, &s, true);
-                let g = backward(avx2, &x, &w, &dy, &s, true, Some(&y));
-                (y, g.x)
-            })
-        };
-        let once = run(1);
-        assert_eq!(once, run(3));
+        for simd in direct_paths() {
+            for s in [
+                shape(5, 3, [6, 21], 6, [3, 3], [1, 1]),
+                shape(5, 3, [6, 35], 9, [5, 5], [2, 2]),
+            ] {
+                let x = data(s.batch * s.cin * s.h * s.w, 5);
+                let w = data(s.cout * s.cin * s.kh * s.kw, 6);
+                let b = data(s.cout, 7);
+                let dy = data(s.batch * s.cout * s.oh() * s.ow(), 8);
+                let run = |threads: usize| {
+                    on_threads(threads, || {
+                        let y = forward(simd, &x, &w, &b, &s, true);
+                        let g = backward(simd, &x, &w, &dy, &s, true, Some(&y));
+                        (y, g.x, g.weight)
+                    })
+                };
+                let once = run(1);
+                assert_eq!(once, run(3), "{} {s:?}", simd.name());
+            }
+        }
+    }
+
+    /// The lanes of the weight gradient are summed in the documented order.
+    #[test]
+    fn pairwise_sum_order() {
+        let v: Vec<f32> = (0..8).map(|i| 1.0 / (3.0 + i as f32)).collect();
+        let want = ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+        assert_eq!(pairwise_sum(&mut v.clone()), want);
+        let mut sixteen: Vec<f32> = v.iter().chain(&v).copied().collect();
+        assert_eq!(pairwise_sum(&mut sixteen), want + want);
     }
 
     /// Shapes the direct kernels leave to the im2col path: maps narrower than a tile, 1×1
@@ -566,8 +806,8 @@ mod tests {
     #[test]
     fn leaves_narrow_maps_and_wide_padding_alone() {
         for simd in Simd::available() {
-            assert!(!applies(&shape(1, 2, [8, 15], 4, [3, 3], [1, 1]), simd));
-            assert!(!applies(&shape(1, 2, [8, 40], 4, [1, 1], [0, 0]), simd));
+            assert!(Width::choose(&shape(1, 2, [8, 15], 4, [3, 3], [1, 1]), simd).is_none());
+            assert!(Width::choose(&shape(1, 2, [8, 40], 4, [1, 1], [0, 0]), simd).is_none());
         }
         let wide_pad = shape(1, 2, [8, 30], 4, [3, 3], [3, 3]);
         assert!(input_gradient_shape(&wide_pad).is_none());

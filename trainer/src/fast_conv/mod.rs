@@ -23,8 +23,9 @@
 //! first 3.3 ms / 3.6 ms; `parallax bench train` 160–172 (thesis-a) and 118–132 (thesis-b)
 //! training samples/s (with [`crate::fast_pool`] too).
 //!
-//! On the AVX2 path the forward and both gradients of maps at least 16 columns wide and kernels
-//! larger than 1×1 run direct kernels instead (`direct.rs`: no patch matrices; measured there).
+//! On the AVX2 and AVX-512 paths the forward and both gradients of kernels larger than 1×1 on
+//! maps at least one tile wide (16 and 32 columns) run direct kernels of the path's width
+//! instead (`direct.rs`: no patch matrices; measured there).
 //!
 //! [`conv2d_relu`] also applies a following ReLU in the same per-sample pass (the thesis
 //! networks' convolutions have no batch norm), its backward masking the output gradient where
