@@ -318,61 +318,50 @@ mod vector {
         unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self;
     }
 
-    /// An AVX2 register.
-    #[derive(Clone, Copy)]
-    pub(super) struct Ymm(__m256);
+    /// `impl Vector for $name` through the four intrinsics of its width.
+    macro_rules! vector_type {
+        ($(#[$doc:meta])* $name:ident($reg:ty), $lanes:literal,
+         $splat:ident, $load:ident, $store:ident, $fma:ident) => {
+            $(#[$doc])*
+            #[derive(Clone, Copy)]
+            pub(super) struct $name($reg);
 
-    /// An AVX-512 register.
-    #[derive(Clone, Copy)]
-    pub(super) struct Zmm(__m512);
-
-    impl Vector for Ymm {
-        const LANES: usize = 8;
-        #[inline(always)]
-        unsafe fn splat(v: f32) -> Self {
-            // SAFETY: the trait's contract (the CPU has AVX2).
-            Ymm(unsafe { _mm256_set1_ps(v) })
-        }
-        #[inline(always)]
-        unsafe fn load(p: *const f32) -> Self {
-            // SAFETY: the trait's contract (AVX2; 8 valid floats at `p`).
-            Ymm(unsafe { _mm256_loadu_ps(p) })
-        }
-        #[inline(always)]
-        unsafe fn store(self, p: *mut f32) {
-            // SAFETY: the trait's contract (AVX2; room for 8 floats at `p`).
-            unsafe { _mm256_storeu_ps(p, self.0) }
-        }
-        #[inline(always)]
-        unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self {
-            // SAFETY: the trait's contract (FMA).
-            Ymm(unsafe { _mm256_fmadd_ps(a.0, b.0, c.0) })
-        }
+            impl Vector for $name {
+                const LANES: usize = $lanes;
+                #[inline(always)]
+                unsafe fn splat(v: f32) -> Self {
+                    // SAFETY: the trait's contract (the CPU has the type's features).
+                    $name(unsafe { $splat(v) })
+                }
+                #[inline(always)]
+                unsafe fn load(p: *const f32) -> Self {
+                    // SAFETY: the trait's contract (the features; `LANES` floats at `p`).
+                    $name(unsafe { $load(p) })
+                }
+                #[inline(always)]
+                unsafe fn store(self, p: *mut f32) {
+                    // SAFETY: the trait's contract (the features; room for `LANES` at `p`).
+                    unsafe { $store(p, self.0) }
+                }
+                #[inline(always)]
+                unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self {
+                    // SAFETY: the trait's contract (the features).
+                    $name(unsafe { $fma(a.0, b.0, c.0) })
+                }
+            }
+        };
     }
 
-    impl Vector for Zmm {
-        const LANES: usize = 16;
-        #[inline(always)]
-        unsafe fn splat(v: f32) -> Self {
-            // SAFETY: the trait's contract (the CPU has AVX-512F).
-            Zmm(unsafe { _mm512_set1_ps(v) })
-        }
-        #[inline(always)]
-        unsafe fn load(p: *const f32) -> Self {
-            // SAFETY: the trait's contract (AVX-512F; 16 valid floats at `p`).
-            Zmm(unsafe { _mm512_loadu_ps(p) })
-        }
-        #[inline(always)]
-        unsafe fn store(self, p: *mut f32) {
-            // SAFETY: the trait's contract (AVX-512F; room for 16 floats at `p`).
-            unsafe { _mm512_storeu_ps(p, self.0) }
-        }
-        #[inline(always)]
-        unsafe fn mul_add(a: Self, b: Self, c: Self) -> Self {
-            // SAFETY: the trait's contract (AVX-512F).
-            Zmm(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) })
-        }
-    }
+    vector_type!(
+        /// An AVX2 register (needs AVX2 + FMA).
+        Ymm(__m256), 8,
+        _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_fmadd_ps
+    );
+    vector_type!(
+        /// An AVX-512 register (needs AVX-512F).
+        Zmm(__m512), 16,
+        _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_fmadd_ps
+    );
 }
 #[cfg(target_arch = "x86_64")]
 use vector::{Vector, Ymm, Zmm};
