@@ -18,20 +18,24 @@ const TARGET_HELD_OUT_MAPE: f64 = 5.0;
 /// Goal MAPE on held-out pairs of the training family, percent (issue 13).
 const TARGET_TRAINING_MAPE: f64 = 3.0;
 
-/// Training pairs of the varied family at full size.
-const TRAIN_PAIRS: u64 = 8000;
+/// Training pairs of the varied family at full size. 12 000 since 2026-12-24 (8 000 before, 12
+/// epochs): the network overfitted 8 000 pairs (its training MAPE 0.3 points under its
+/// validation MAPE at the end), and 12 000 pairs for 8 epochs — the same steps — did better on
+/// all seven test families of a paired trial (seed 1; training family 2.76 → 2.41 %; 1 000
+/// pairs more for 12 epochs, or 1 000 pairs with near cameras, helped about as much at 12 %
+/// more time; docs/experiments.md). Generating them takes about a minute longer.
+const TRAIN_PAIRS: u64 = 12000;
 /// Test pairs of each family at full size. 1000 since 2026-12-24 (300 before): a few pairs the
 /// rig cannot triangulate are 50–100 % off, so one pair moved a 300-pair MAPE by up to 0.3
 /// points — as much as the training family's distance to its 3 % goal.
 const TEST_PAIRS: u64 = 1000;
 /// Test pairs of each set of the out-of-the-box check (issue 13's table had 300).
 const OUT_OF_BOX_TEST_PAIRS: u64 = 300;
-/// Epochs of the default network on the varied family (`train`'s default is 10). 12 did better
-/// than 10 on 10 of the 14 test families of two seeds, by 0.11 points on average; with the
-/// direct convolution kernels the whole experiment takes 22.6 min on the 2-core AVX2 machine
-/// (2026-12-24; 28.8 min before them), which leaves room for this machine kind's slower days
-/// (docs/experiments.md).
-const VARIED_EPOCHS: u64 = 12;
+/// Epochs of the default network on the varied family (`train`'s default is 10): as many steps
+/// as 12 epochs of 8 000 pairs, which took the whole experiment 22.6 min on the 2-core AVX2
+/// machine with the direct convolution kernels (2026-12-24; 28.8 min before them), leaving
+/// room for this machine kind's slower days (docs/experiments.md).
+const VARIED_EPOCHS: u64 = 8;
 /// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
 const OUT_OF_BOX_PAIRS: u64 = 1500;
 const OUT_OF_BOX_EPOCHS: u64 = 10;
