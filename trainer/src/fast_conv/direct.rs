@@ -85,7 +85,7 @@ impl Width {
         let fits = |w: Width| (ow >= w.tile_pixels()).then_some(w);
         match simd.level() {
             // Narrower maps stay with gemm's 512-bit kernels: the AVX2 tiles there made
-            // whole networks 20–45 % slower (docs/training.md).
+            // whole networks 3–10 % slower (docs/training.md).
             Level::Avx512 => fits(Width::Avx512),
             Level::Avx2 => fits(Width::Avx2),
             Level::Scalar => None,
@@ -94,7 +94,8 @@ impl Width {
 }
 
 /// A convolution prepared for the direct kernel: its geometry and its weights in tile order.
-/// Only made where [`Width::choose`] gives a width, so holding one proves the CPU has its width's features.
+/// Only made where [`Width::choose`] gives a width, so holding one proves the CPU has that
+/// width's features.
 #[derive(Debug)]
 pub(super) struct DirectConv {
     plan: Plan,
