@@ -19,7 +19,7 @@ const TARGET_HELD_OUT_MAPE: f64 = 5.0;
 const TARGET_TRAINING_MAPE: f64 = 3.0;
 
 /// Training pairs of the varied family at full size. 12 000 since 2026-12-24 (8 000 before, 12
-/// epochs): the network overfitted 8 000 pairs (its training MAPE 0.3 points under its
+/// epochs): the network overfitted 8 000 pairs (its training MAPE 0.3–0.5 points under its
 /// validation MAPE at the end), and 12 000 pairs for 8 epochs — the same steps — did better on
 /// all seven test families of a paired trial (seed 1; training family 2.76 → 2.41 %; 1 000
 /// pairs more for 12 epochs, or 1 000 pairs with near cameras, helped about as much at 12 %
