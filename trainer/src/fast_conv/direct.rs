@@ -174,12 +174,12 @@ impl DirectConv {
         {
             type Row = unsafe fn(&DirectConv, &[f32], usize, &mut [MaybeUninit<f32>]);
             let row: Row = match (self.plan.width, self.plan.kw) {
-                (Width::Avx2, 3) => conv_row_avx2::<3>,
-                (Width::Avx2, 5) => conv_row_avx2::<5>,
-                (Width::Avx2, _) => conv_row_avx2::<0>,
-                (Width::Avx512, 3) => conv_row_avx512::<3>,
-                (Width::Avx512, 5) => conv_row_avx512::<5>,
-                (Width::Avx512, _) => conv_row_avx512::<0>,
+                (Width::Avx2, 3) => conv_row_avx2::<3, { Width::Avx2.tile_channels() }>,
+                (Width::Avx2, 5) => conv_row_avx2::<5, { Width::Avx2.tile_channels() }>,
+                (Width::Avx2, _) => conv_row_avx2::<0, { Width::Avx2.tile_channels() }>,
+                (Width::Avx512, 3) => conv_row_avx512::<3, { Width::Avx512.tile_channels() }>,
+                (Width::Avx512, 5) => conv_row_avx512::<5, { Width::Avx512.tile_channels() }>,
+                (Width::Avx512, _) => conv_row_avx512::<0, { Width::Avx512.tile_channels() }>,
             };
             for oy in 0..self.plan.oh {
                 // SAFETY: a `DirectConv` exists only where the CPU has its width's features
@@ -370,37 +370,42 @@ use vector::{Vector, Ymm, Zmm};
 /// The most floats a vector of any width holds (a store buffer's size).
 const MAX_LANES: usize = Width::Avx512.lanes();
 
-/// [`conv_row`] at AVX2 width.
+/// The kernels' entry points at one width: `$conv` runs [`conv_row`] and `$grad`
+/// [`weight_grad`] (`CH`: [`Width::grad_channels`]) with register `$v`, compiled with the
+/// width's `$features` so that its intrinsics inline.
 ///
-/// # Safety
-/// The CPU has AVX2 and FMA; otherwise as [`conv_row`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn conv_row_avx2<const KW: usize>(
-    job: &DirectConv,
-    padded: &[f32],
-    oy: usize,
-    out: &mut [MaybeUninit<f32>],
-) {
-    // SAFETY: the caller's contract; the plan was made for this width.
-    unsafe { conv_row::<Ymm, KW, { Width::Avx2.tile_channels() }>(job, padded, oy, out) }
+/// # Safety (of each function made)
+/// The CPU has `$features`; otherwise as [`conv_row`] and [`weight_grad`].
+macro_rules! entry_points {
+    ($features:literal, $v:ty, $conv:ident, $grad:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        unsafe fn $conv<const KW: usize, const CH: usize>(
+            job: &DirectConv,
+            padded: &[f32],
+            oy: usize,
+            out: &mut [MaybeUninit<f32>],
+        ) {
+            // SAFETY: the caller's contract; the plan was made for this width.
+            unsafe { conv_row::<$v, KW, CH>(job, padded, oy, out) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        unsafe fn $grad<const KW: usize, const CH: usize>(
+            job: &DirectWeightGrad,
+            padded: &[f32],
+            dy: &[f32],
+            dw: &mut [f32],
+        ) {
+            // SAFETY: the caller's contract; the plan was made for this width.
+            unsafe { weight_grad::<$v, KW, CH>(job, padded, dy, dw) }
+        }
+    };
 }
 
-/// [`conv_row`] at AVX-512 width.
-///
-/// # Safety
-/// The CPU has AVX-512F; otherwise as [`conv_row`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn conv_row_avx512<const KW: usize>(
-    job: &DirectConv,
-    padded: &[f32],
-    oy: usize,
-    out: &mut [MaybeUninit<f32>],
-) {
-    // SAFETY: the caller's contract; the plan was made for this width.
-    unsafe { conv_row::<Zmm, KW, { Width::Avx512.tile_channels() }>(job, padded, oy, out) }
-}
+entry_points!("avx2,fma", Ymm, conv_row_avx2, weight_grad_avx2);
+entry_points!("avx512f,avx2,fma", Zmm, conv_row_avx512, weight_grad_avx512);
 
 /// Output row `oy` of every channel, in tiles of `CH` channels × two vectors `V`; `KW` is the
 /// kernel width (0: read it from the plan), a constant so the loop over the kernel's columns
@@ -545,42 +550,6 @@ impl DirectWeightGrad {
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = (dy, dw);
-    }
-}
-
-/// [`weight_grad`] at AVX2 width (`CH`: [`Width::grad_channels`]).
-///
-/// # Safety
-/// The CPU has AVX2 and FMA; otherwise as [`weight_grad`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn weight_grad_avx2<const KW: usize, const CH: usize>(
-    job: &DirectWeightGrad,
-    padded: &[f32],
-    dy: &[f32],
-    dw: &mut [f32],
-) {
-    // SAFETY: the caller's contract.
-    unsafe {
-        weight_grad::<Ymm, KW, CH>(job, padded, dy, dw);
-    }
-}
-
-/// [`weight_grad`] at AVX-512 width (`CH`: [`Width::grad_channels`]).
-///
-/// # Safety
-/// The CPU has AVX-512F; otherwise as [`weight_grad`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn weight_grad_avx512<const KW: usize, const CH: usize>(
-    job: &DirectWeightGrad,
-    padded: &[f32],
-    dy: &[f32],
-    dw: &mut [f32],
-) {
-    // SAFETY: the caller's contract.
-    unsafe {
-        weight_grad::<Zmm, KW, CH>(job, padded, dy, dw);
     }
 }
 
