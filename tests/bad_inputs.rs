@@ -998,7 +998,7 @@ const PIPELINE_CASES: &[PipelineCase] = &[
         "index-escape",
         [],
         [
-            "index-escape/index.jsonl: line 2: path \"../../x.png\" must be relative to the dataset folder"
+            "index-escape/index.jsonl: line 2: path \"../../x.png\" is not a path inside the dataset folder"
         ],
         &[]
     ),

@@ -63,6 +63,35 @@ pub fn read(path: &Path) -> Result<Vec<u8>> {
     })
 }
 
+/// Read a whole file that must be a plain file, without following a link in its last
+/// component (`O_NOFOLLOW`): for files of a folder someone else wrote, checked by
+/// `inventory::scan` but possibly swapped for a link since.
+pub fn read_plain(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let io = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut options = fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW);
+    }
+    let mut file = options.open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if !meta.is_file() {
+        return Err(Error::InvalidDataset {
+            path: path.to_path_buf(),
+            message: "is not a plain file: refused".into(),
+        });
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    file.read_to_end(&mut bytes).map_err(io)?;
+    Ok(bytes)
+}
+
 /// Lower-case hex SHA-256 of some bytes.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     hex::encode(Sha256::digest(bytes))
@@ -125,6 +154,21 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("busy")]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn read_plain_refuses_a_link_and_a_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("target.txt");
+        fs::write(&target, b"secret").unwrap();
+        let link = dir.path().join("link.txt");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        assert_eq!(read_plain(&target).unwrap(), b"secret");
+        let e = read_plain(&link).unwrap_err().to_string();
+        assert!(e.contains("link.txt"), "{e}");
+        let e = read_plain(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("not a plain file"), "{e}");
     }
 
     #[test]

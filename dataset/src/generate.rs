@@ -21,6 +21,7 @@ use scenes::Scene;
 
 use crate::error::{Error, Result};
 use crate::fsio;
+use crate::inventory;
 use crate::label::{IndexLine, PairLabel};
 use crate::layout::{FOLDERS, INDEX, MANIFEST, PairPaths, RUN_STATE};
 use crate::manifest::{DATASET_SCHEMA, Manifest, RunParams, RunState, read_json, to_json_bytes};
@@ -244,10 +245,12 @@ fn prepare_folder(out: &Path, run: &RunParams, shard: Shard, resume: bool) -> Re
                 "is not empty: pass --resume to continue the run in it, or choose an empty or new folder".into(),
             ));
         }
+        // A link inside the folder could make the resumed run write outside it.
+        inventory::scan(out)?;
         let previous = if out.join(RUN_STATE).is_file() {
             read_json::<RunState>(&out.join(RUN_STATE))?
         } else if out.join(MANIFEST).is_file() {
-            let m: Manifest = read_json(&out.join(MANIFEST))?;
+            let m = inventory::read_manifest(out)?;
             RunState {
                 run: m.run,
                 shard: m.shard.unwrap_or(Shard::WHOLE),

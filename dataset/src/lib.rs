@@ -6,10 +6,12 @@
 //! [`manifest`] records what was made; [`varied`] draws a procedural room per pair. Formats: `docs/dataset-format.md`.
 
 pub mod clearance;
+pub mod dataset_path;
 pub mod encode;
 pub mod error;
 pub mod fsio;
 pub mod generate;
+pub mod inventory;
 pub mod label;
 pub mod layout;
 pub mod lens;

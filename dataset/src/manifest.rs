@@ -121,7 +121,9 @@ pub struct Manifest {
     pub draws: u64,
     /// Rejected draws by reason, summed over the pairs in this folder.
     pub rejections: BTreeMap<String, u64>,
-    /// SHA-256 of every file in the folder except the manifest, by relative path.
+    /// SHA-256 of every file in the folder except the manifest, by relative path. A path listed
+    /// twice is an error, not the last one winning.
+    #[serde(deserialize_with = "crate::inventory::unique_keys")]
     pub files: BTreeMap<String, String>,
 }
 

@@ -8,12 +8,16 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::fsio;
 use crate::generate::finalise;
+use crate::inventory;
 use crate::layout::{FOLDERS, INDEX, MANIFEST};
-use crate::manifest::{Manifest, read_json};
+use crate::manifest::Manifest;
 use crate::shard::Shard;
 
-/// Merge complete shard folders into `out` (which must be new or empty). Every copied file is
-/// checked against its shard manifest's SHA-256. Returns the merged manifest.
+/// Merge complete shard folders into `out` (which must be new or empty). Each shard folder is
+/// checked first (`inventory::check_shard`: only plain files, exactly the files its run
+/// writes, every path inside it); every copied file is checked against its shard manifest's
+/// SHA-256; nothing is written outside `out`, and on any error nothing is left behind.
+/// Returns the merged manifest.
 pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
     let invalid = |path: &Path, message: String| Error::InvalidDataset {
         path: path.to_path_buf(),
@@ -26,7 +30,6 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
     }
     let mut manifests = Vec::new();
     for dir in shard_dirs {
-        let path = dir.join(MANIFEST);
         if !dir.is_dir() {
             let what = if dir.exists() {
                 "is not a folder"
@@ -38,14 +41,13 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
                 format!("{what}: give the shard folders `generate --shard K/N --out DIR` wrote"),
             ));
         }
-        if !path.is_file() {
+        if fs::symlink_metadata(dir.join(MANIFEST)).is_err() {
             return Err(invalid(
                 dir,
                 "no manifest.json: the shard run is unfinished (rerun it with --resume)".into(),
             ));
         }
-        let m: Manifest = read_json(&path)?;
-        manifests.push((dir.clone(), m));
+        manifests.push((dir.clone(), inventory::check_shard(dir)?));
     }
     let first = &manifests[0].1;
     let count = first.shard.unwrap_or(Shard::WHOLE).count;
@@ -88,33 +90,14 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
         )));
     }
 
-    if out.exists() {
-        let empty = out.is_dir()
-            && fs::read_dir(out)
-                .map_err(|source| Error::Io {
-                    path: out.to_path_buf(),
-                    source,
-                })?
-                .next()
-                .is_none();
-        if !empty {
-            return Err(Error::OutputFolder {
-                path: out.to_path_buf(),
-                message: "must be a new or empty folder for merge".into(),
-            });
-        }
-    }
-    fsio::create_dir(out)?;
-    for folder in FOLDERS {
-        fsio::create_dir(&out.join(folder))?;
-    }
+    let output = Output::create(out)?;
     let mut known = BTreeMap::new();
     for (dir, m) in &manifests {
         for (path, sha) in &m.files {
             if path == INDEX {
                 continue;
             }
-            let bytes = fsio::read(&dir.join(path))?;
+            let bytes = fsio::read_plain(&dir.join(path))?;
             if &fsio::sha256_hex(&bytes) != sha {
                 return Err(invalid(
                     &dir.join(path),
@@ -126,5 +109,86 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
         }
     }
     let indices: Vec<u64> = (0..first.run.pairs).collect();
-    finalise(out, &first.run, Shard::WHOLE, &indices, &known)
+    let manifest = finalise(out, &first.run, Shard::WHOLE, &indices, &known)?;
+    output.keep();
+    Ok(manifest)
+}
+
+/// The output folder while a merge fills it: unless [`Output::keep`] is called, dropping it
+/// removes everything the merge created — the folder's contents, the folder itself and any
+/// parent folders it had to create — so a refused merge leaves the disk as it found it.
+struct Output {
+    /// The outermost folder this merge created (`None`: `--out` existed, empty).
+    created: Option<PathBuf>,
+    /// The `--out` folder.
+    path: PathBuf,
+    kept: bool,
+}
+
+impl Output {
+    /// Check that `out` is new or an empty folder, then create it and the dataset's folders.
+    fn create(out: &Path) -> Result<Self> {
+        if out.exists() {
+            let empty = out.is_dir()
+                && fs::read_dir(out)
+                    .map_err(|source| Error::Io {
+                        path: out.to_path_buf(),
+                        source,
+                    })?
+                    .next()
+                    .is_none();
+            if !empty {
+                return Err(Error::OutputFolder {
+                    path: out.to_path_buf(),
+                    message: "must be a new or empty folder for merge".into(),
+                });
+            }
+        }
+        let created = out
+            .ancestors()
+            .filter(|a| !a.as_os_str().is_empty())
+            .take_while(|a| fs::symlink_metadata(a).is_err())
+            .last()
+            .map(Path::to_path_buf);
+        let output = Self {
+            created,
+            path: out.to_path_buf(),
+            kept: false,
+        };
+        fsio::create_dir(out)?;
+        for folder in FOLDERS {
+            fsio::create_dir(&out.join(folder))?;
+        }
+        Ok(output)
+    }
+
+    /// The merge succeeded: leave the folder.
+    fn keep(mut self) {
+        self.kept = true;
+    }
+}
+
+impl Drop for Output {
+    fn drop(&mut self) {
+        if self.kept {
+            return;
+        }
+        // Best effort: the merge's own error is what the user must see.
+        match &self.created {
+            Some(created) => {
+                let _ = fs::remove_dir_all(created);
+            }
+            None => {
+                if let Ok(entries) = fs::read_dir(&self.path) {
+                    for entry in entries.flatten() {
+                        let path = entry.path();
+                        let _ = match entry.file_type() {
+                            Ok(kind) if kind.is_dir() => fs::remove_dir_all(&path),
+                            _ => fs::remove_file(&path),
+                        };
+                    }
+                }
+            }
+        }
+    }
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::dataset_path;
 use crate::{Error, Result};
 
 /// The label schema this reader understands.
@@ -192,7 +193,7 @@ pub fn parse_index(bytes: &[u8], root: &Path, index_path: &Path) -> Result<Vec<P
             })?;
             check_distance(l.distance_m).map_err(&bad)?;
             for p in [&l.label, &l.images[0], &l.images[1]] {
-                check_relative(p).map_err(&bad)?;
+                dataset_path::check(p).map_err(&bad)?;
             }
             Ok(PairEntry {
                 root: root.to_path_buf(),
@@ -214,25 +215,6 @@ fn check_distance(d: f64) -> std::result::Result<(), String> {
         Err(format!(
             "distance_m = {d} must be a finite number of metres >= 0"
         ))
-    }
-}
-
-/// A path inside the dataset: not empty, relative, without `..` (so a label cannot make the
-/// trainer read files outside the dataset folder).
-fn check_relative(p: &str) -> std::result::Result<(), String> {
-    let path = Path::new(p);
-    let escapes = path.components().any(|c| {
-        !matches!(
-            c,
-            std::path::Component::Normal(_) | std::path::Component::CurDir
-        )
-    });
-    if p.is_empty() || escapes {
-        Err(format!(
-            "path {p:?} must be relative to the dataset folder, without \"..\""
-        ))
-    } else {
-        Ok(())
     }
 }
 
@@ -296,7 +278,7 @@ pub fn parse_label(bytes: &[u8], path: &Path) -> Result<PairLabel> {
     for (n, cam) in label.cameras.iter().enumerate() {
         let field = |m: String| bad(format!("cameras[{n}]: {m}"));
         check_distance(cam.distance_m).map_err(field)?;
-        check_relative(&cam.image).map_err(field)?;
+        dataset_path::check(&cam.image).map_err(field)?;
         let vectors = [
             ("target_in_cam", cam.target_in_cam),
             ("target_offset_world", cam.target_offset_world),

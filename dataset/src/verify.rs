@@ -1,5 +1,7 @@
 //! `parallax verify`: check a dataset's files against its manifest and re-render pairs to
-//! compare byte for byte.
+//! compare byte for byte. The folder is checked first as `merge` checks a shard
+//! (`inventory`): a link, a special file or a file the manifest does not list is an error, and
+//! no file outside the folder is opened.
 
 use std::path::Path;
 
@@ -8,10 +10,12 @@ use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 use scenes::Scene;
 
+use crate::dataset_path;
 use crate::error::{Error, Result};
 use crate::fsio;
+use crate::inventory::{self, Discrepancy};
 use crate::layout::MANIFEST;
-use crate::manifest::{AdapterInfo, Manifest, read_json};
+use crate::manifest::{AdapterInfo, Manifest};
 use crate::pair::{PairMaker, encode_pair, pair_files};
 use crate::shard::Shard;
 
@@ -37,18 +41,6 @@ impl VerifyReport {
     }
 }
 
-/// Read a dataset's manifest.
-pub fn read_manifest(dir: &Path) -> Result<Manifest> {
-    let path = dir.join(MANIFEST);
-    if !path.is_file() {
-        return Err(Error::InvalidDataset {
-            path: dir.to_path_buf(),
-            message: "no manifest.json: not a finished parallax dataset".into(),
-        });
-    }
-    read_json(&path)
-}
-
 /// Verify `dir`: hash every file of the manifest, then re-render all pairs of the folder or
 /// `sample` of them chosen with `pick_seed`, calling `progress` after each re-rendered pair.
 pub fn verify(
@@ -61,9 +53,23 @@ pub fn verify(
     progress: &dyn Fn(usize, usize),
 ) -> Result<VerifyReport> {
     let mut report = VerifyReport::default();
+    for path in manifest.files.keys() {
+        dataset_path::check(path).map_err(|message| Error::InvalidDataset {
+            path: dir.join(MANIFEST),
+            message: format!("file table: {message}"),
+        })?;
+    }
+    // A link or a stray file is refused outright; a missing file is what verify reports.
+    let listing = inventory::scan(dir)?;
+    for discrepancy in inventory::compare(manifest, &listing) {
+        match discrepancy {
+            Discrepancy::Missing(_) => {}
+            other => return Err(other.to_error(dir)),
+        }
+    }
     for (path, sha) in &manifest.files {
         report.files_hashed += 1;
-        match std::fs::read(dir.join(path)) {
+        match fsio::read_plain(&dir.join(path)) {
             Ok(bytes) if &fsio::sha256_hex(&bytes) == sha => {}
             _ => report.corrupt.push(path.clone()),
         }
@@ -98,7 +104,7 @@ pub fn verify(
             pair_files(index, &manifest.run)
         );
         for (path, bytes) in files {
-            match std::fs::read(dir.join(&path)) {
+            match fsio::read_plain(&dir.join(&path)) {
                 Ok(on_disk) if on_disk == bytes => {}
                 _ => report.mismatches.push(path),
             }

@@ -71,7 +71,7 @@ fn manifest_scene(
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let manifest = dataset::verify::read_manifest(&args.dir)
+    let manifest = dataset::inventory::read_manifest(&args.dir)
         .with_context(|| format!("cannot verify {}", args.dir.display()))?;
     let doc = manifest_scene(&manifest, args.scene.as_deref())?;
     if doc.text != manifest.run.scene.text {
