@@ -25,6 +25,8 @@ enum Command {
     Merge(cmd::merge::Args),
     /// Re-render a dataset's pairs and report any byte mismatch.
     Verify(cmd::verify::Args),
+    /// Add COCO instance annotations (annotations/coco_{1,2}.json) to a dataset.
+    Coco(cmd::coco::Args),
     /// Preprocess images as the trainer does (files in, files out).
     Prep(cmd::prep::Args),
     /// Train a distance network on parallax datasets.
@@ -49,6 +51,7 @@ fn main() -> std::process::ExitCode {
         Command::Generate(args) => cmd::generate::run(args),
         Command::Merge(args) => cmd::merge::run(args),
         Command::Verify(args) => cmd::verify::run(args),
+        Command::Coco(args) => cmd::coco::run(args),
         Command::Prep(args) => cmd::prep::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Eval(args) => cmd::eval::run(args),

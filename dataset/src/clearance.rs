@@ -230,6 +230,7 @@ mod tests {
             meshes: vec![Arc::new(cuboid(size, Material::default()))],
             transform: Mat4::from_translation(at),
             kind,
+            mesh_source: name.into(),
         };
         Scene {
             objects: vec![
@@ -275,6 +276,7 @@ mod tests {
                 meshes: vec![Arc::new(cuboid([4.0, 4.0, 4.0], Material::default()))],
                 transform: Mat4::IDENTITY,
                 kind: ObjectKind::Room,
+                mesh_source: "wall".into(),
             }],
             ..scene()
         });

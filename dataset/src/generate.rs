@@ -207,6 +207,10 @@ pub fn generate(
     }
 
     progress(Progress::Finalising);
+    if run.coco {
+        let table = crate::coco::objects::ObjectTable::of_maker(&makers[0]);
+        hashes.extend(crate::coco::annotate(out, run, &indices, &table)?);
+    }
     let manifest = finalise(out, run, shard, &indices, &hashes)?;
     summary.draws = manifest.draws;
     summary.rejections = manifest.rejections.clone();
@@ -304,8 +308,9 @@ fn differing_fields(a: &RunState, b: &RunState) -> String {
     names.join(", ")
 }
 
-/// Write `index.jsonl` and `manifest.json` for the pairs `indices` of a folder, then drop the
-/// run-state file. Files not in `known` are hashed from disk. Returns the manifest.
+/// Write `index.jsonl` and `manifest.json` for the pairs `indices` of a folder (and its
+/// annotation files, written before), then drop the run-state file. Files not in `known` are
+/// hashed from disk. Returns the manifest.
 pub fn finalise(
     out: &Path,
     run: &RunParams,
@@ -314,17 +319,24 @@ pub fn finalise(
     known: &BTreeMap<String, String>,
 ) -> Result<Manifest> {
     let mut files = BTreeMap::new();
+    let mut list = |path: &String| -> Result<()> {
+        let sha = match known.get(path) {
+            Some(sha) => sha.clone(),
+            None => fsio::sha256_hex(&fsio::read(&out.join(path))?),
+        };
+        files.insert(path.clone(), sha);
+        Ok(())
+    };
+    for path in crate::coco::files(run) {
+        list(&path)?;
+    }
     let mut index_text = String::new();
     let mut rejections: BTreeMap<String, u64> = BTreeMap::new();
     let mut draws = 0u64;
     for &i in indices {
         let paths = pair_files(i, run);
         for path in &paths {
-            let sha = match known.get(path) {
-                Some(sha) => sha.clone(),
-                None => fsio::sha256_hex(&fsio::read(&out.join(path))?),
-            };
-            files.insert(path.clone(), sha);
+            list(path)?;
         }
         let label_path = paths.last().cloned().unwrap_or_default();
         let label: PairLabel = read_json(&out.join(&label_path))?;

@@ -6,6 +6,7 @@
 //! [`manifest`] records what was made; [`varied`] draws a procedural room per pair. Formats: `docs/dataset-format.md`.
 
 pub mod clearance;
+pub mod coco;
 pub mod dataset_path;
 pub mod encode;
 pub mod error;

@@ -102,6 +102,10 @@ pub struct RunParams {
     pub recipe: Recipe,
     /// The renderer adapter.
     pub adapter: AdapterInfo,
+    /// Whether `annotations/coco_{1,2}.json` are written (`generate --coco`, `recipe.coco`,
+    /// `parallax coco`). Absent when false, so datasets without them keep their bytes.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub coco: bool,
 }
 
 /// The dataset manifest.

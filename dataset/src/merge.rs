@@ -94,7 +94,7 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
     let mut known = BTreeMap::new();
     for (dir, m) in &manifests {
         for (path, sha) in &m.files {
-            if path == INDEX {
+            if path == INDEX || crate::coco::is_annotation_file(path) {
                 continue;
             }
             let bytes = fsio::read_plain(&dir.join(path))?;
@@ -108,6 +108,7 @@ pub fn merge(out: &Path, shard_dirs: &[PathBuf]) -> Result<Manifest> {
             known.insert(path.clone(), sha.clone());
         }
     }
+    known.extend(crate::coco::merge_shards(out, &manifests)?);
     let indices: Vec<u64> = (0..first.run.pairs).collect();
     let manifest = finalise(out, &first.run, Shard::WHOLE, &indices, &known)?;
     output.keep();

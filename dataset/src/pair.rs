@@ -92,9 +92,21 @@ pub struct PairMaker {
     pub timings: MakeTimings,
 }
 
-impl PairMaker {
-    /// Upload the scene and prepare sampling for the run parameters.
-    pub fn new(mut renderer: Renderer, mut scene: Scene, run: &RunParams) -> Result<Self> {
+/// The renderer-free half of a [`PairMaker`]: the scene with every object a pair can show
+/// (the file's, the randomiser's distractors, the procedural rooms and pool), the sampler and
+/// the plans that draw a pair. `parallax coco` needs its object list without a renderer.
+pub struct PreparedScene {
+    scene: Scene,
+    sampler: Sampler,
+    obstacles: Obstacles,
+    optics: Optics,
+    randomizer: Randomizer,
+    varied: Option<Varied>,
+}
+
+impl PreparedScene {
+    /// Check the recipe against `scene` and append the objects the run's recipe adds.
+    pub fn new(mut scene: Scene, run: &RunParams) -> Result<Self> {
         // The recipe's lens at the run's size; without one the scene's (sensor fitted
         // horizontally, square pixels kept).
         let (width, height) = (run.image_size.width, run.image_size.height);
@@ -118,22 +130,56 @@ impl PairMaker {
         crate::randomize::lighting::check_light_budget(&scene.lighting, &run.recipe)
             .map_err(|e| Error::InvalidArgument(format!("{}: {e}", run.scene.source)))?;
         let base_dir = run.scene.base_dir();
-        let mut randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
-        randomizer.upload_textures(run.seed, &base_dir, &mut renderer)?;
+        let randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
         // After the randomiser's plan: its material rules never select procedural objects.
-        let mut varied = Varied::prepare(&run.recipe, &mut scene, &base_dir)?;
-        let sampler = match (thesis, &mut varied) {
+        let varied = Varied::prepare(&run.recipe, &mut scene, &base_dir)?;
+        let sampler = match (thesis, &varied) {
             (Some(s), _) => s,
-            (None, Some(v)) => {
-                v.upload_textures(run.seed, &mut renderer)?;
-                Sampler::with_targets(&scene, &run.recipe, intrinsics, v.targets())?
-            }
+            (None, Some(v)) => Sampler::with_targets(&scene, &run.recipe, intrinsics, v.targets())?,
             (None, None) => {
                 return Err(Error::InvalidArgument(
                     "recipe.procedural was not prepared".into(),
                 ));
             }
         };
+        Ok(Self {
+            scene,
+            sampler,
+            obstacles,
+            optics,
+            randomizer,
+            varied,
+        })
+    }
+
+    /// Every object a pair can show (instance id = object index + 1).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Scene indices of the objects a pair may take as its target.
+    pub fn targets(&self) -> &[usize] {
+        self.sampler.targets()
+    }
+}
+
+impl PairMaker {
+    /// Upload the scene and prepare sampling for the run parameters.
+    pub fn new(mut renderer: Renderer, scene: Scene, run: &RunParams) -> Result<Self> {
+        let PreparedScene {
+            scene,
+            sampler,
+            obstacles,
+            optics,
+            mut randomizer,
+            mut varied,
+        } = PreparedScene::new(scene, run)?;
+        // Textures in this order (the randomiser's, then the styles'), as the renderer's
+        // texture slots were always assigned.
+        randomizer.upload_textures(run.seed, &run.scene.base_dir(), &mut renderer)?;
+        if let Some(v) = &mut varied {
+            v.upload_textures(run.seed, &mut renderer)?;
+        }
         let gpu_scene = renderer.upload(&scene)?;
         let RenderSettings {
             msaa,

@@ -313,6 +313,7 @@ mod tests {
             meshes: vec![Arc::new(cuboid([0.4, 0.4, 0.4], Material::default()))],
             transform: Mat4::from_translation(at),
             kind: ObjectKind::Item,
+            mesh_source: name.into(),
         };
         Scene {
             objects: vec![

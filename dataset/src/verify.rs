@@ -112,5 +112,8 @@ pub fn verify(
         report.pairs_rendered += 1;
         progress(done + 1, chosen.len());
     }
+    report
+        .mismatches
+        .extend(crate::coco::differing(dir, manifest, &maker));
     Ok(report)
 }

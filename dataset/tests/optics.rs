@@ -51,6 +51,7 @@ fn run_params(
         },
         recipe,
         adapter,
+        coco: false,
     }
 }
 

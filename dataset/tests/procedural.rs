@@ -46,6 +46,7 @@ fn run_params(doc: &SceneDocument, seed: u64, adapter: AdapterInfo) -> RunParams
         },
         recipe: doc.recipe.clone(),
         adapter,
+        coco: false,
     }
 }
 

@@ -35,6 +35,7 @@ fn run_params(recipe: Recipe, pairs: u64, adapter: AdapterInfo, text: &str) -> R
         },
         recipe,
         adapter,
+        coco: false,
     }
 }
 

@@ -1120,6 +1120,7 @@ mod tests {
                     meshes: vec![cube.clone()],
                     transform: Mat4::from_translation(Vec3::new(0.0, 2.0 * k as f32 - 1.0, 0.0)),
                     kind: ObjectKind::Item,
+                    mesh_source: "builtin:box".into(),
                 })
                 .collect(),
             lighting: Lighting::default(),

@@ -65,6 +65,7 @@ fn object(name: &str, mesh: &Arc<Mesh>, y: f32) -> Object {
         meshes: vec![mesh.clone()],
         transform: Mat4::from_translation(Vec3::new(0.0, y, 0.0)),
         kind: ObjectKind::Item,
+        mesh_source: name.to_owned(),
     }
 }
 

@@ -308,6 +308,7 @@ pub fn load_gltf_scene_slice(bytes: &[u8], path: &Path) -> Result<GltfScene> {
                 .unwrap_or_else(|| format!("node{}", node.index()));
             let name = unique_name(&base_name, &mut used_names);
             objects.push(Object {
+                mesh_source: format!("{}#{name}", path.display()),
                 name,
                 meshes,
                 transform: y_up_to_z_up() * world,

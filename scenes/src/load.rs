@@ -14,6 +14,7 @@ use crate::gltf_loader::ImportedLight;
 use crate::mesh_util::bake_transform;
 use crate::model::{
     Light, Lighting, Material, Mesh, Object, ObjectKind, RangedLight, Sampler, Scene, Texture,
+    parts,
 };
 use crate::primitives;
 use crate::recipe::Recipe;
@@ -461,7 +462,7 @@ impl Resolver {
 
     fn room(&mut self, room: &RoomSpec, out: &mut Vec<Object>) -> Result<()> {
         if let Some(floor) = &room.floor {
-            self.surface(&format!("{}/floor", room.name), floor, out)?;
+            self.surface(&format!("{}/floor", room.name), parts::FLOOR, floor, out)?;
         }
         let mut wall_names = HashSet::new();
         for (i, wall) in room.walls.iter().enumerate() {
@@ -486,15 +487,26 @@ impl Resolver {
                     room.name
                 )));
             }
-            self.surface(&format!("{}/{name}", room.name), wall, out)?;
+            self.surface(&format!("{}/{name}", room.name), parts::WALL, wall, out)?;
         }
         if let Some(ceiling) = &room.ceiling {
-            self.surface(&format!("{}/ceiling", room.name), ceiling, out)?;
+            self.surface(
+                &format!("{}/ceiling", room.name),
+                parts::CEILING,
+                ceiling,
+                out,
+            )?;
         }
         Ok(())
     }
 
-    fn surface(&mut self, name: &str, s: &SurfaceSpec, out: &mut Vec<Object>) -> Result<()> {
+    fn surface(
+        &mut self,
+        name: &str,
+        part: &str,
+        s: &SurfaceSpec,
+        out: &mut Vec<Object>,
+    ) -> Result<()> {
         let material = self.material(&s.material, Material::default(), name)?;
         let (mesh, transform) = match (&s.cuboid, &s.plane) {
             (Some(b), None) => self.box_mesh(b, name, material)?,
@@ -506,6 +518,7 @@ impl Resolver {
             meshes: vec![Arc::new(mesh)],
             transform,
             kind: ObjectKind::Room,
+            mesh_source: part.to_string(),
         });
         Ok(())
     }
@@ -597,6 +610,7 @@ impl Resolver {
             meshes,
             transform,
             kind: ObjectKind::Item,
+            mesh_source: spec.mesh.clone(),
         };
         let bounds = object.world_bounds();
         out.push(object);
@@ -630,6 +644,7 @@ impl Resolver {
                 meshes: vec![Arc::new(mesh)],
                 transform: Mat4::from_translation(centre),
                 kind: ObjectKind::Item,
+                mesh_source: parts::PEDESTAL.to_string(),
             });
         }
         Ok(())

@@ -33,6 +33,24 @@ pub struct Object {
     pub transform: Mat4,
     /// Whether this is room structure (floor, wall, ceiling) or a placed object.
     pub kind: ObjectKind,
+    /// What the object's meshes are, for instance annotations (COCO categories): the
+    /// `builtin:NAME` or mesh file path a scene or recipe names, `FILE#NODE` for a node of a
+    /// bare mesh-file scene, or one of [`parts`] for generated geometry.
+    pub mesh_source: String,
+}
+
+/// [`Object::mesh_source`] of generated geometry (scene-file rooms, pedestals, procedural rooms).
+pub mod parts {
+    /// A floor slab or plane.
+    pub const FLOOR: &str = "floor";
+    /// A wall (any name a scene gives it).
+    pub const WALL: &str = "wall";
+    /// A ceiling.
+    pub const CEILING: &str = "ceiling";
+    /// A pedestal under an object.
+    pub const PEDESTAL: &str = "pedestal";
+    /// A box of a procedural furniture piece.
+    pub const FURNITURE: &str = "furniture";
 }
 
 /// What role an object plays in the scene.

@@ -110,8 +110,10 @@ pub fn load_obj_str(text: &str, path: &Path) -> Result<Vec<Object>> {
                 } else {
                     model.name.clone()
                 };
+                let name = unique_name(&base, &mut used);
                 objects.push(Object {
-                    name: unique_name(&base, &mut used),
+                    mesh_source: format!("{}#{name}", path.display()),
+                    name,
                     meshes: vec![Arc::new(mesh)],
                     transform: y_up_to_z_up(),
                     kind: ObjectKind::Item,

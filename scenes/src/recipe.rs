@@ -57,6 +57,9 @@ pub struct Recipe {
     /// A new procedural room, target and placement per pair (`docs/procedural.md`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub procedural: Option<Procedural>,
+    /// Write COCO instance annotations beside the dataset by default (`generate --coco`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub coco: bool,
 }
 
 impl Default for Recipe {
@@ -77,6 +80,7 @@ impl Default for Recipe {
             sensor: SensorSpec::default(),
             calibration: None,
             procedural: None,
+            coco: false,
         }
     }
 }

@@ -48,6 +48,10 @@ pub struct Args {
     /// Also write pairs/NNNNNN.* with both views side by side (as the thesis fed its network).
     #[arg(long)]
     pub side_by_side: bool,
+    /// Also write COCO instance annotations, annotations/coco_{1,2}.json (the default when the
+    /// scene's recipe says "coco": true).
+    #[arg(long)]
+    pub coco: bool,
     /// Graphics backend: auto (Vulkan, then GL), vulkan or gl.
     #[arg(long, default_value = "auto")]
     pub backend: renderer::Backend,
@@ -135,6 +139,7 @@ pub fn run_params(
         render,
         recipe: doc.recipe.clone(),
         adapter: AdapterInfo::from(renderer.adapter()),
+        coco: doc.recipe.coco,
     }
 }
 
@@ -189,6 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         jpeg_quality: args.quality,
         side_by_side: args.side_by_side,
+        coco: args.coco || doc.recipe.coco,
         ..run_params(
             &doc,
             args.seed,

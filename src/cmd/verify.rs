@@ -31,7 +31,7 @@ pub struct Args {
 
 /// The scene a manifest records: the built-in scene, the recorded path if its text still
 /// matches, or the recorded text itself.
-fn manifest_scene(
+pub fn manifest_scene(
     manifest: &Manifest,
     override_path: Option<&Path>,
 ) -> anyhow::Result<SceneDocument> {

@@ -114,6 +114,7 @@ impl DistractorPool {
                     meshes,
                     transform: Mat4::IDENTITY,
                     kind: ObjectKind::Item,
+                    mesh_source: name.clone(),
                 });
             }
         }

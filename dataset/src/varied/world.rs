@@ -6,6 +6,7 @@ use glam::{DVec3, Mat4, Quat, Vec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use renderer::MaterialOverride;
+use scenes::model::parts;
 use scenes::recipe::Procedural;
 use scenes::recipe::procedural::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
 use scenes::rooms::styles::{self, SurfaceStyle};
@@ -68,21 +69,37 @@ impl Layout {
         with_ceiling: bool,
     ) -> Self {
         let unit = Arc::new(unit_box(Material::default()));
-        let push = |scene: &mut Scene, name: String, kind| {
+        let push = |scene: &mut Scene, name: String, kind, part: &str| {
             scene.objects.push(Object {
                 name,
                 meshes: vec![unit.clone()],
                 transform: Mat4::IDENTITY,
                 kind,
+                mesh_source: part.to_string(),
             });
             scene.objects.len() - 1
         };
-        let floor = push(scene, "procedural/floor".into(), ObjectKind::Room);
+        let floor = push(
+            scene,
+            "procedural/floor".into(),
+            ObjectKind::Room,
+            parts::FLOOR,
+        );
         let walls = scene.objects.len();
         for k in 0..MAX_WALLS {
-            push(scene, format!("procedural/wall-{k}"), ObjectKind::Room);
+            push(
+                scene,
+                format!("procedural/wall-{k}"),
+                ObjectKind::Room,
+                parts::WALL,
+            );
         }
-        let pedestal = push(scene, "procedural/pedestal".into(), ObjectKind::Item);
+        let pedestal = push(
+            scene,
+            "procedural/pedestal".into(),
+            ObjectKind::Item,
+            parts::PEDESTAL,
+        );
         let furniture = scene.objects.len();
         let slots = max_furniture + 1;
         for s in 0..slots {
@@ -91,6 +108,7 @@ impl Layout {
                     scene,
                     format!("procedural/furniture-{s}-{k}"),
                     ObjectKind::Item,
+                    parts::FURNITURE,
                 );
             }
         }
@@ -101,10 +119,17 @@ impl Layout {
                 meshes: m.meshes.clone(),
                 transform: Mat4::IDENTITY,
                 kind: ObjectKind::Item,
+                mesh_source: m.name.clone(),
             });
         }
-        let ceiling =
-            with_ceiling.then(|| push(scene, "procedural/ceiling".into(), ObjectKind::Room));
+        let ceiling = with_ceiling.then(|| {
+            push(
+                scene,
+                "procedural/ceiling".into(),
+                ObjectKind::Room,
+                parts::CEILING,
+            )
+        });
         Self {
             floor,
             walls,

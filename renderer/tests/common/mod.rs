@@ -37,6 +37,7 @@ pub fn scene(objects: Vec<(&str, Mesh, Mat4)>, lighting: Lighting, background: [
                 meshes: vec![Arc::new(mesh)],
                 transform,
                 kind: ObjectKind::Item,
+                mesh_source: name.to_owned(),
             })
             .collect(),
         lighting,
