@@ -25,6 +25,14 @@ fn json(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
+/// A number, or every number of an array.
+fn u64s(v: &Value) -> Vec<u64> {
+    match v.as_array() {
+        Some(items) => items.iter().flat_map(u64s).collect(),
+        None => vec![v.as_u64().expect("a whole number")],
+    }
+}
+
 /// The files of a tree whose path starts with `prefix`.
 fn under(tree: &BTreeMap<String, Vec<u8>>, prefix: &str) -> BTreeMap<String, Vec<u8>> {
     tree.iter()
@@ -66,12 +74,7 @@ fn check_against_labels(dir: &Path, pairs: u64) -> usize {
                 let id = a["parallax_id"].as_u64().unwrap();
                 assert_eq!(a["id"].as_u64().unwrap(), i as u64 * 65536 + id);
                 assert_eq!(a["iscrowd"], 0);
-                let bbox: Vec<u64> = a["bbox"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|v| v.as_u64().unwrap())
-                    .collect();
+                let bbox = u64s(&a["bbox"]);
                 assert!(bbox[2] > 0 && bbox[3] > 0, "{a}");
                 assert!(bbox[0] + bbox[2] <= 96 && bbox[1] + bbox[3] <= 72, "{a}");
                 assert!(a["area"].as_u64().unwrap() <= bbox[2] * bbox[3], "{a}");
@@ -160,7 +163,7 @@ fn two_shards_merge_to_the_annotations_of_one_run() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|i| i["id"].as_u64().unwrap())
+        .flat_map(|i| u64s(&i["id"]))
         .collect();
     assert_eq!(ids, [1, 3]);
     let whole = json(&single.join("annotations/coco_1.json"));
