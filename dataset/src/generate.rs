@@ -66,6 +66,8 @@ pub struct Summary {
     pub encode: Duration,
     /// Writer thread: hashing and writing files.
     pub write: Duration,
+    /// Writing the COCO annotation files (zero without them).
+    pub coco: Duration,
     /// Whole run.
     pub wall: Duration,
 }
@@ -208,8 +210,10 @@ pub fn generate(
 
     progress(Progress::Finalising);
     if run.coco {
+        let t = Instant::now();
         let table = crate::coco::objects::ObjectTable::of_maker(&makers[0]);
         hashes.extend(crate::coco::annotate(out, run, &indices, &table)?);
+        summary.coco = t.elapsed();
     }
     let manifest = finalise(out, run, shard, &indices, &hashes)?;
     summary.draws = manifest.draws;

@@ -310,11 +310,16 @@ pub fn print_summary(
         reasons.join(", ")
     );
     println!(
-        "time: renders {:.2} s, sampling/checks {:.2} s; writer: encode {:.2} s, write+hash {:.2} s",
+        "time: renders {:.2} s, sampling/checks {:.2} s; writer: encode {:.2} s, write+hash {:.2} s{}",
         secs(s.make.renders),
         secs(s.make.other),
         secs(s.encode),
-        secs(s.write)
+        secs(s.write),
+        if s.coco.is_zero() {
+            String::new()
+        } else {
+            format!("; COCO annotations {:.2} s", secs(s.coco))
+        }
     );
 }
 

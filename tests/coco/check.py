@@ -11,6 +11,8 @@ the same categories.
 Usage: python check.py DATASET...   Prints "coco: N passed, M failed"; exits 1 on a failure.
 """
 
+import contextlib
+import io
 import json
 import os
 import sys
@@ -100,7 +102,9 @@ def check_dataset(dataset):
     for camera in (0, 1):
         name = os.path.join(dataset, f"annotations/coco_{camera + 1}.json")
         try:
-            coco = COCO(name)
+            # COCO() prints its progress; only the checks' outcome is wanted here.
+            with contextlib.redirect_stdout(io.StringIO()):
+                coco = COCO(name)
         except Exception as e:  # noqa: BLE001 - any load failure is a failed check
             check(False, f"{name}: COCO() cannot load it: {e}")
             continue
