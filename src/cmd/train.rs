@@ -9,10 +9,11 @@ use trainer::loader::LoaderConfig;
 use trainer::loss::Loss;
 use trainer::model::ModelSpec;
 use trainer::optim::OptimSpec;
+use trainer::run::MetricsLine;
 use trainer::run::RunDir;
 use trainer::schedule::LrSchedule;
 use trainer::target::Target;
-use trainer::train::{self, MetricsLine, Observer, RunSetup, SessionOptions, StepInfo};
+use trainer::train::{self, Observer, RunSetup, SessionOptions, StepInfo};
 
 use super::prep::PrepArgs;
 

@@ -10,6 +10,7 @@ use std::thread::JoinHandle;
 use crossbeam_channel::{Receiver, Sender};
 use dataset::prep::PrepConfig;
 use dataset::reader::PairEntry;
+use dataset::sampling::splitmix64;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -99,14 +100,6 @@ pub fn split(all: Vec<Sample>, roots: &[PathBuf], fraction: f64) -> (Vec<Sample>
         let ordinal = roots.iter().position(|r| *r == s.pair.root).unwrap_or(0);
         !is_validation(ordinal, s.pair.index, fraction)
     })
-}
-
-/// SplitMix64 finaliser: a well-mixed 64-bit hash.
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// The sample order of one epoch: a shuffle seeded by (seed, epoch), or identity.

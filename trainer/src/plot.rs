@@ -5,14 +5,14 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use dataset::fsio::write_atomic;
 use image::{Rgb, RgbImage};
 use plotters::prelude::*;
 
 use crate::group::{GroupValue, GroupedReport};
 use crate::metrics::Report;
 use crate::model::Net;
-use crate::run::{RunDir, write_atomic};
-use crate::train::MetricsLine;
+use crate::run::{MetricsLine, RunDir};
 use crate::{Error, Result};
 
 /// Where the curve labels' font is looked for (Debian/Ubuntu package `fonts-dejavu-core`).
@@ -68,7 +68,7 @@ pub(crate) fn save_png(path: &Path, image: &RgbImage) -> Result<()> {
             image::ImageFormat::Png,
         )
         .map_err(|e| Error::Invalid(format!("{}: cannot encode PNG: {e}", path.display())))?;
-    write_atomic(path, &bytes)
+    Ok(write_atomic(path, &bytes)?)
 }
 
 /// Train (blue) and validation (red) curves against the step.

@@ -8,6 +8,7 @@ use burn::module::Module;
 use burn::optim::ModuleOptimizer;
 use burn::store::{BurnToPyTorchAdapter, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Device;
+use dataset::fsio::write_atomic;
 use dataset::prep::PrepConfig;
 use serde::{Deserialize, Serialize};
 
@@ -127,24 +128,28 @@ impl Progress {
     }
 }
 
-/// Write bytes to `path` via a temporary file in the same folder. On failure (e.g. "No space
-/// left on device") the temporary file is deleted and the error names it.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    let removing = |e: std::io::Error| {
-        let _ = std::fs::remove_file(&tmp);
-        e
-    };
-    std::fs::write(&tmp, bytes)
-        .map_err(removing)
-        .map_err(Error::io(&tmp))?;
-    std::fs::rename(&tmp, path)
-        .map_err(removing)
-        .map_err(Error::io(path))
+/// One line of `metrics.jsonl`, written after every validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsLine {
+    /// Epoch (0-based) the validation happened in.
+    pub epoch: u64,
+    /// Steps done.
+    pub step: u64,
+    /// Whether this closes an epoch.
+    pub epoch_end: bool,
+    /// Mean training loss since the previous line (absent on the line of step 0, which
+    /// `--until-mape` writes before any training).
+    pub train_loss: Option<f64>,
+    /// Training MAPE since the previous line, percent (absent on step 0).
+    pub train_mape: Option<f64>,
+    /// Validation loss (absent without validation pairs).
+    pub val_loss: Option<f64>,
+    /// Validation MAPE, percent.
+    pub val_mape: Option<f64>,
+    /// Validation MAE, metres.
+    pub val_mae_m: Option<f64>,
+    /// Training seconds so far.
+    pub elapsed_s: f64,
 }
 
 /// Write `value` as pretty JSON, atomically.
@@ -154,7 +159,7 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
         message: e.to_string(),
     })?;
     text.push('\n');
-    write_atomic(path, text.as_bytes())
+    Ok(write_atomic(path, text.as_bytes())?)
 }
 
 /// Read a JSON file.
@@ -344,7 +349,7 @@ pub fn write_model(net: &Net, path: &Path) -> Result<()> {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-    write_atomic(path, &bytes)
+    Ok(write_atomic(path, &bytes)?)
 }
 
 /// Load burnpack weights into a model of the right structure.
@@ -376,5 +381,5 @@ pub fn write_safetensors(net: &Net, path: &Path) -> Result<()> {
         .metadata("format", "pt");
     net.save_into(&mut store).map_err(|e| err(e.to_string()))?;
     let bytes = store.get_bytes().map_err(|e| err(e.to_string()))?;
-    write_atomic(path, &bytes)
+    Ok(write_atomic(path, &bytes)?)
 }

@@ -8,7 +8,8 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
-use serde::{Deserialize, Serialize};
+use dataset::fsio::write_atomic;
+use dataset::sampling::splitmix64;
 
 use crate::domain::TrainingData;
 use crate::loader::{self, BatchStream, LoaderConfig, Mirror, Sample};
@@ -16,7 +17,7 @@ use crate::loss::{Loss, ToMetres};
 use crate::metrics::{Report, relative_error};
 use crate::model::Net;
 pub use crate::run::RunSetup;
-use crate::run::{Progress, RUN_SCHEMA, RunConfig, RunDir, read_model, write_atomic, write_json};
+use crate::run::{MetricsLine, Progress, RUN_SCHEMA, RunConfig, RunDir, read_model, write_json};
 use crate::target::{Normalisation, Target};
 use crate::{Error, Result};
 
@@ -151,30 +152,6 @@ pub struct StepInfo {
     pub mape: f64,
     /// Training throughput of this session.
     pub samples_per_s: f64,
-}
-
-/// One line of `metrics.jsonl`, written after every validation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MetricsLine {
-    /// Epoch (0-based) the validation happened in.
-    pub epoch: u64,
-    /// Steps done.
-    pub step: u64,
-    /// Whether this closes an epoch.
-    pub epoch_end: bool,
-    /// Mean training loss since the previous line (absent on the line of step 0, which
-    /// `--until-mape` writes before any training).
-    pub train_loss: Option<f64>,
-    /// Training MAPE since the previous line, percent (absent on step 0).
-    pub train_mape: Option<f64>,
-    /// Validation loss (absent without validation pairs).
-    pub val_loss: Option<f64>,
-    /// Validation MAPE, percent.
-    pub val_mape: Option<f64>,
-    /// Validation MAE, metres.
-    pub val_mae_m: Option<f64>,
-    /// Training seconds so far.
-    pub elapsed_s: f64,
 }
 
 /// Options of one training session that are not part of the run's config.
@@ -432,9 +409,7 @@ pub fn train(
     'epochs: while progress.epoch < config.setup.epochs {
         let order = loader::epoch_order(data.train.len(), config.setup.seed, progress.epoch, true);
         let mirror = match config.setup.mirror {
-            true => Mirror::Seeded(loader::splitmix64(
-                config.setup.seed ^ loader::splitmix64(!progress.epoch),
-            )),
+            true => Mirror::Seeded(splitmix64(config.setup.seed ^ splitmix64(!progress.epoch))),
             false => Mirror::Off,
         };
         let stream = BatchStream::new(
@@ -451,7 +426,7 @@ pub fn train(
             let batch = batch?;
             // Dropout draws from burn's global RNG: reseed per step so a resumed run draws
             // exactly what the uninterrupted one would have.
-            device.seed(loader::splitmix64(
+            device.seed(splitmix64(
                 config.setup.seed ^ (progress.step + 1).rotate_left(17),
             ));
             let (x, y) = batch_tensors(&batch, config, &device);
@@ -603,5 +578,5 @@ fn write_metrics(path: &Path, lines: &[MetricsLine]) -> Result<()> {
         })?;
         text.push('\n');
     }
-    write_atomic(path, text.as_bytes())
+    Ok(write_atomic(path, text.as_bytes())?)
 }

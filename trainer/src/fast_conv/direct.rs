@@ -27,7 +27,7 @@
 
 use std::mem::MaybeUninit;
 
-use super::kernel::ConvShape;
+use super::shape::ConvShape;
 use crate::simd::{Level, Simd};
 
 /// The register width a direct kernel runs at, and the tiles that fit its register file.
@@ -630,7 +630,8 @@ fn pairwise_sum(v: &mut [f32]) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernel::{ConvShape, backward, forward};
+    use super::super::kernel::{backward, forward};
+    use super::super::shape::ConvShape;
     use super::*;
     use crate::test_support::{hashed_values as data, on_threads};
 
@@ -665,7 +666,7 @@ mod tests {
 
     fn assert_close(what: &str, got: &[f32], want: &[f32]) {
         assert_eq!(got.len(), want.len(), "{what}: length");
-        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1.0);
+        let scale = crate::compare::max_abs(want).max(1.0);
         for (i, (g, w)) in got.iter().zip(want).enumerate() {
             assert!(
                 (g - w).abs() <= 1e-5 * scale,

@@ -37,6 +37,7 @@
 
 mod direct;
 mod kernel;
+mod shape;
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -51,7 +52,7 @@ use burn::nn::conv::Conv2d;
 use burn::tensor::ops::ConvOptions;
 use burn::tensor::{DType, Shape, Tensor, TensorData};
 
-use kernel::ConvShape;
+use shape::ConvShape;
 
 use crate::simd::Simd;
 
@@ -339,12 +340,7 @@ mod tests {
         let a = a.into_data().try_to_vec::<f32>().unwrap();
         let b = b.into_data().try_to_vec::<f32>().unwrap();
         assert_eq!(a.len(), b.len());
-        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-12);
-        let diff = a
-            .iter()
-            .zip(&b)
-            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
-        diff / scale
+        crate::compare::relative_difference(&a, &b, 1e-12)
     }
 
     /// Output and all three gradients of the im2col path against burn's own `Conv2d`, with
