@@ -141,6 +141,16 @@ fn metrics_without_time(run: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The step of the checkpoint a `--resume` would load (`checkpoint/`, or `.checkpoint.old/`
+/// left by a kill inside the swap), if there is one.
+fn saved_step(run: &Path) -> Option<u64> {
+    ["checkpoint", ".checkpoint.old"].iter().find_map(|dir| {
+        let text = std::fs::read_to_string(run.join(dir).join("progress.json")).ok()?;
+        let progress: serde_json::Value = serde_json::from_str(&text).ok()?;
+        progress["step"].as_u64()
+    })
+}
+
 #[test]
 fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
     let dir = tempfile::tempdir().unwrap();
@@ -173,8 +183,12 @@ fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
     plan.extend([Kill::DuringCheckpointWrite, Kill::DuringCheckpointWrite]);
 
     let killed = dir.path().join("killed");
-    let (mut kills, mut mid_write) = (0, 0);
+    // Kills that hit a running process, those of them that hit a resumed run, and those
+    // that landed during a checkpoint write; the checkpoint's step after the last kill.
+    let (mut kills, mut resumed_kills, mut mid_write) = (0, 0, 0);
+    let mut checkpoint_step = 0;
     for (attempt, kill) in plan.iter().enumerate() {
+        let resuming = killed.join("config.json").is_file();
         let mut child = spawn_train(&data, &killed, &model);
         let was_running = match *kill {
             Kill::AtConfig => kill_when(&mut child, || killed.join("config.json").is_file()),
@@ -186,15 +200,26 @@ fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
                 kill_when(&mut child, || start.elapsed() >= Duration::from_millis(ms))
             }
         };
-        assert!(
-            was_running,
-            "attempt {attempt} ({kill:?}): the run ended before it was killed; make it longer"
-        );
+        if !was_running {
+            println!("attempt {attempt} ({kill:?}): the run ended before it was killed");
+            continue;
+        }
         kills += 1;
+        if resuming {
+            resumed_kills += 1;
+        }
         if killed.join(".checkpoint.tmp").exists() {
             mid_write += 1;
         }
         assert_not_torn(&killed);
+        // A resumed run continues from its checkpoint: the saved step never goes back.
+        if let Some(step) = saved_step(&killed) {
+            assert!(
+                step >= checkpoint_step,
+                "attempt {attempt}: the checkpoint went back from step {checkpoint_step} to {step}"
+            );
+            checkpoint_step = step;
+        }
         assert!(
             !killed.join("model.safetensors").exists(),
             "attempt {attempt}: the run reached its last checkpoint during the kills; make it longer"
@@ -210,7 +235,14 @@ fn killed_training_resumes_to_the_weights_of_an_uninterrupted_run() {
         }
     }
     println!("{kills} kills, {mid_write} of them during a checkpoint write");
-    assert!(kills >= 10, "only {kills} kills");
+    assert_eq!(
+        kills,
+        plan.len(),
+        "only {kills} of {} attempts were killed while running; make the run longer",
+        plan.len()
+    );
+    // Every attempt but the first started with `--resume` from the state the kill left.
+    assert_eq!(resumed_kills, plan.len() - 1, "kills of a resumed run");
     assert!(
         mid_write >= 2,
         "only {mid_write} of {kills} kills landed during a checkpoint write"

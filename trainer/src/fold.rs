@@ -130,14 +130,7 @@ mod tests {
 
     /// Largest difference relative to the largest reference magnitude.
     fn relative_difference(got: &[f32], want: &[f32]) -> f64 {
-        assert_eq!(got.len(), want.len());
-        let scale = want.iter().map(|v| v.abs() as f64).fold(0.0, f64::max);
-        let worst = got
-            .iter()
-            .zip(want)
-            .map(|(a, b)| (*a as f64 - *b as f64).abs())
-            .fold(0.0, f64::max);
-        worst / scale.max(1e-30)
+        crate::compare::relative_difference(got, want, 1e-30) as f64
     }
 
     /// Random `batch × c × h × w` inputs on the inference device.

@@ -5,6 +5,7 @@
 mod alloc_tuning;
 mod batch_parallel;
 pub mod bench;
+pub mod compare;
 pub mod domain;
 pub mod error;
 pub mod fast_conv;

@@ -7,6 +7,7 @@ use std::sync::Mutex;
 use burn::module::Module;
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
+use trainer::compare::{max_abs, max_abs_difference};
 use trainer::loader::LoaderConfig;
 use trainer::loss::Loss;
 use trainer::model::{LayerSpec, ModelSpec};
@@ -63,13 +64,6 @@ fn naive(x: &[f32], [n, c2, h, w]: [usize; 4], min: i64, max: i64) -> Vec<f32> {
     out
 }
 
-fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
-}
-
 #[test]
 fn correlation_matches_the_naive_loops() {
     let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -85,9 +79,9 @@ fn correlation_matches_the_naive_loops() {
             let shifts = (max - min + 1) as usize;
             let ours = correlation(x.clone(), min, max);
             assert_eq!(ours.dims(), [dims[0], shifts, dims[2], dims[3]]);
-            let e = max_abs_diff(&values(ours), &reference);
+            let e = max_abs_difference(&values(ours), &reference);
             assert!(e < 1e-5, "{dims:?} {min}..{max}: loops differ by {e}");
-            let e = max_abs_diff(&values(correlation_composed(x, min, max)), &reference);
+            let e = max_abs_difference(&values(correlation_composed(x, min, max)), &reference);
             assert!(
                 e < 1e-5,
                 "{dims:?} {min}..{max}: composed ops differ by {e}"
@@ -149,7 +143,7 @@ fn correlation_gradient_matches_finite_differences() {
         values(xg.grad(&grads).unwrap())
     };
     let analytic = grad(false);
-    assert!(max_abs_diff(&analytic, &grad(true)) < 1e-5);
+    assert!(max_abs_difference(&analytic, &grad(true)) < 1e-5);
     // The loss Σ r · corr(x) is quadratic in x, so a central difference is exact up to rounding;
     // it is computed in f64 from the naive reference.
     let xs = values(x.clone());
@@ -162,15 +156,16 @@ fn correlation_gradient_matches_finite_differences() {
             .sum()
     };
     let eps = 0.05f32;
-    let mut worst = 0.0f64;
-    for i in 0..xs.len() {
-        let (mut up, mut down) = (xs.clone(), xs.clone());
-        up[i] += eps;
-        down[i] -= eps;
-        let numeric = (loss(&up) - loss(&down)) / (2.0 * eps as f64);
-        worst = worst.max((numeric - analytic[i] as f64).abs());
-    }
-    let scale = analytic.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
+    let numeric: Vec<f32> = (0..xs.len())
+        .map(|i| {
+            let (mut up, mut down) = (xs.clone(), xs.clone());
+            up[i] += eps;
+            down[i] -= eps;
+            ((loss(&up) - loss(&down)) / (2.0 * eps as f64)) as f32
+        })
+        .collect();
+    let worst = max_abs_difference(&numeric, &analytic);
+    let scale = max_abs(&analytic);
     assert!(scale > 0.1, "gradient unexpectedly small: {scale}");
     assert!(
         worst < 1e-3 * scale,
@@ -259,9 +254,9 @@ fn siamese_tower_shares_its_weights_between_the_views() {
     for s in 0..2 {
         let (a1, a2) = a[s * 2 * block..(s + 1) * 2 * block].split_at(block);
         let (b1, b2) = b[s * 2 * block..(s + 1) * 2 * block].split_at(block);
-        assert!(max_abs_diff(a1, b2) < 1e-6 && max_abs_diff(a2, b1) < 1e-6);
+        assert!(max_abs_difference(a1, b2) < 1e-6 && max_abs_difference(a2, b1) < 1e-6);
         assert!(
-            max_abs_diff(a1, a2) > 1e-3,
+            max_abs_difference(a1, a2) > 1e-3,
             "the two views gave the same features"
         );
     }
@@ -504,11 +499,11 @@ fn expected_shift_loops_match_the_tensor_ops_with_gradients() {
         };
         let (fast, reference) = (run(false), run(true));
         assert!(
-            max_abs_diff(&fast.0, &reference.0) < 1e-5,
+            max_abs_difference(&fast.0, &reference.0) < 1e-5,
             "{shape:?}: output"
         );
         assert!(
-            max_abs_diff(&fast.1, &reference.1) < 1e-4,
+            max_abs_difference(&fast.1, &reference.1) < 1e-4,
             "{shape:?}: input gradient"
         );
         let (a, b) = (fast.2[0], reference.2[0]);

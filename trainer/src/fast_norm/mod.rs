@@ -297,12 +297,7 @@ mod tests {
     /// Largest |a − b| relative to the largest |b|.
     fn rel_err(a: &[f32], b: &[f32]) -> f32 {
         assert_eq!(a.len(), b.len());
-        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-12);
-        let diff = a
-            .iter()
-            .zip(b)
-            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
-        diff / scale
+        crate::compare::relative_difference(a, b, 1e-12)
     }
 
     /// A fresh batch norm layer with the given `gamma` and `beta`.
