@@ -9,7 +9,8 @@ use scenes::{FilterMode, Mesh, Sampler, Scene, Texture, WrapMode};
 use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
-use crate::pipelines::{Layouts, MATERIAL_UNIFORM_SIZE, OBJECT_UNIFORM_SIZE, VERTEX_STRIDE};
+use crate::pipelines::{Layouts, VERTEX_STRIDE};
+use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms, OBJECT_UNIFORM_SIZE};
 
 /// A scene resident on the GPU, made by [`crate::Renderer::upload`] and drawn by
 /// [`crate::Renderer::render`] any number of times.
@@ -225,7 +226,7 @@ impl Uploader<'_> {
             vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
         for (i, mesh) in distinct.iter().enumerate() {
             let m = &mesh.material;
-            let block = material_block(
+            let block = MaterialUniforms::new(
                 m.base_color,
                 m.metallic,
                 m.roughness,
@@ -238,7 +239,8 @@ impl Uploader<'_> {
                 },
             );
             let at = i * material_stride as usize;
-            material_data[at..at + block.len() * 4].copy_from_slice(bytemuck::cast_slice(&block));
+            material_data[at..][..size_of::<MaterialUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&block));
         }
         let material_uniforms = self
             .device
@@ -407,36 +409,6 @@ fn is_closed_outward(mesh: &Mesh) -> bool {
         && edges
             .iter()
             .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
-}
-
-/// The `Material` uniform block of `scene.wgsl`: base colour, (metallic, roughness,
-/// double-sided), (uv scale), (emissive).
-pub(crate) fn material_block(
-    base_color: [f32; 4],
-    metallic: f32,
-    roughness: f32,
-    double_sided: bool,
-    uv_scale: [f32; 2],
-    emissive: [f32; 3],
-) -> [f32; 16] {
-    [
-        base_color[0],
-        base_color[1],
-        base_color[2],
-        base_color[3],
-        metallic,
-        roughness,
-        if double_sided { 1.0 } else { 0.0 },
-        0.0,
-        uv_scale[0],
-        uv_scale[1],
-        0.0,
-        0.0,
-        emissive[0],
-        emissive[1],
-        emissive[2],
-        0.0,
-    ]
 }
 
 /// A sampler for a scene sampler state (mipmaps filtered like the minification filter).

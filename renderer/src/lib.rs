@@ -25,13 +25,14 @@ pub mod projection;
 mod render;
 mod shadow;
 mod targets;
+mod uniforms;
 
 pub use context::{AdapterDescription, Backend};
 pub use error::{Error, Result};
 pub use gpu_scene::GpuScene;
 pub use materials::{MaterialOverride, TextureChoice, TextureId};
-pub use pipelines::MAX_LIGHTS;
 pub use render::Renderer;
+pub use uniforms::MAX_LIGHTS;
 
 /// How a view is rendered.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,8 +11,9 @@ use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use crate::error::{Error, Result};
-use crate::gpu_scene::{GpuScene, create_sampler, create_texture, material_block};
-use crate::pipelines::{Layouts, MATERIAL_UNIFORM_SIZE};
+use crate::gpu_scene::{GpuScene, create_sampler, create_texture};
+use crate::pipelines::Layouts;
+use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms};
 
 /// Handle of a texture uploaded with [`crate::Renderer::upload_texture`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -324,7 +325,7 @@ impl Overrides {
                 crate::TextureChoice::Use(_) => true,
             };
             // An override is a whole PBR material: no emission, lit.
-            let block = material_block(
+            let block = MaterialUniforms::new(
                 o.base_color,
                 o.metallic,
                 o.roughness,
@@ -332,8 +333,8 @@ impl Overrides {
                 o.uv_scale,
                 [0.0; 3],
             );
-            self.staging[k * stride..][..block.len() * 4]
-                .copy_from_slice(bytemuck::cast_slice(&block));
+            self.staging[k * stride..][..size_of::<MaterialUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&block));
             let key = match o.texture {
                 crate::TextureChoice::Keep => GroupKey::Keep {
                     scene: scene.uid,

@@ -4,6 +4,8 @@
 use std::collections::HashMap;
 use std::num::NonZeroU64;
 
+use crate::uniforms::{FRAME_UNIFORM_SIZE, MATERIAL_UNIFORM_SIZE, OBJECT_UNIFORM_SIZE};
+
 /// Colour target: 8-bit sRGB (the hardware encodes linear shader output).
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 /// Label target: x = planar depth as f32 bits, y = instance id. GL cannot render R32Float, and
@@ -16,15 +18,6 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Vertex layout: position, normal, uv, colour (interleaved, 48 bytes).
 pub const VERTEX_STRIDE: u64 = 48;
-
-/// Byte sizes of the uniform blocks in `scene.wgsl`.
-pub const FRAME_UNIFORM_SIZE: u64 = 64 * 2 + 16 * 4 + MAX_LIGHTS as u64 * 64;
-/// Size of one `Object` uniform block.
-pub const OBJECT_UNIFORM_SIZE: u64 = 64 * 3 + 16;
-/// Size of one `Material` uniform block.
-pub const MATERIAL_UNIFORM_SIZE: u64 = 64;
-/// Lights a frame can hold (`MAX_LIGHTS` in the shader).
-pub const MAX_LIGHTS: usize = 16;
 
 /// Layouts shared by the scene upload and the renderer.
 pub struct Layouts {

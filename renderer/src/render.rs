@@ -2,7 +2,7 @@
 
 use std::sync::mpsc;
 
-use glam::{DVec3, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 use scenes::{Light, Lighting};
 
 use crate::context::{AdapterDescription, Backend, Gpu};
@@ -10,12 +10,13 @@ use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuMesh, GpuScene, Uploader};
 use crate::materials::{MaterialBindings, Overrides, TextureSlots};
 use crate::pipelines::{
-    ColorKey, DEPTH_FORMAT, FRAME_UNIFORM_SIZE, LIT_VARIANTS, Layouts, LitMaterial, MAX_LIGHTS,
-    Pipelines, lit_variant,
+    ColorKey, DEPTH_FORMAT, LIT_VARIANTS, Layouts, LitMaterial, Pipelines, lit_variant,
 };
-use crate::projection;
-use crate::shadow::{self, ShadowKey};
+use crate::shadow::{self, ShadowKey, first_sun};
 use crate::targets::{Targets, padded_row_bytes};
+use crate::uniforms::{
+    FRAME_UNIFORM_SIZE, FrameUniforms, MAX_LIGHTS, ObjectUniforms, ShadowInputs,
+};
 use crate::{Frame, Passes, TextureId, View};
 
 /// Bytes a pixel of the largest readback buffer (the labels target: depth bits + ids).
@@ -618,20 +619,9 @@ impl Renderer {
         self.object_staging.clear();
         self.object_staging.resize(stride * scene.objects.len(), 0);
         for (i, model) in transforms.iter().enumerate() {
-            let model_view = projection::model_view(view.camera, model).as_mat4();
-            let normal = if model.determinant().abs() > 1e-20 {
-                model.inverse().transpose()
-            } else {
-                *model
-            };
-            let mut block = [0u32; 52];
-            for (k, m) in [model, &model_view, &normal].iter().enumerate() {
-                for (j, v) in m.to_cols_array().iter().enumerate() {
-                    block[k * 16 + j] = v.to_bits();
-                }
-            }
-            block[48] = i as u32 + 1;
-            self.object_staging[i * stride..][..208].copy_from_slice(bytemuck::cast_slice(&block));
+            let block = ObjectUniforms::new(view.camera, model, i);
+            self.object_staging[i * stride..][..size_of::<ObjectUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&block));
         }
         if !self.object_staging.is_empty() {
             self.gpu
@@ -641,119 +631,16 @@ impl Renderer {
     }
 
     fn write_frame_uniforms(&self, view: &View, shadows_off: bool) {
-        let mut block = [0u32; (FRAME_UNIFORM_SIZE / 4) as usize];
-        let mut put = |at: usize, values: &[f32]| {
-            for (k, v) in values.iter().enumerate() {
-                block[at + k] = v.to_bits();
-            }
+        let shadow = ShadowInputs {
+            on: !shadows_off,
+            view_proj: self.shadow.view_proj,
+            texel_world_size: self.shadow.texel_world_size,
+            map_size: self.shadow.size,
         };
-        put(
-            0,
-            &projection::projection(view.camera)
-                .as_mat4()
-                .to_cols_array(),
-        );
-        put(16, &self.shadow.view_proj.to_cols_array());
-        let eye: DVec3 = view.camera.position_world();
-        put(32, &eye.as_vec3().extend(1.0).to_array());
-        let a = view.lighting.ambient;
-        put(36, &[a[0], a[1], a[2], 0.0]);
-        let softness = match first_sun(view.lighting) {
-            Some(Light::Sun { softness, .. }) => softness.max(0.0),
-            _ => 0.0,
-        };
-        let texel = self.shadow.texel_world_size;
-        let on = if shadows_off { 0.0 } else { 1.0 };
-        // Normal offset grows with the PCF radius: wider kernels reach further across the surface.
-        put(
-            40,
-            &[
-                on,
-                softness,
-                1.0 / self.shadow.size as f32,
-                texel * (1.5 + softness),
-            ],
-        );
-        let mut shadow_index = u32::MAX;
-        let mut count = 0usize;
-        // Suns first (the shader has one loop per kind); the first sun is the shadow caster.
-        let is_sun = |l: &(&Light, Option<f32>)| matches!(l.0, Light::Sun { .. });
-        let lighting = view.lighting;
-        let suns = lighting.all_lights().filter(is_sun).count();
-        for (light, range) in lighting
-            .all_lights()
-            .filter(is_sun)
-            .chain(lighting.all_lights().filter(|l| !is_sun(l)))
-        {
-            let base = 48 + count * 16;
-            let (kind, position, direction, color, intensity, cos_inner, cos_outer) = match *light {
-                Light::Sun {
-                    direction,
-                    color,
-                    intensity,
-                    ..
-                } => {
-                    if shadow_index == u32::MAX && !shadows_off {
-                        shadow_index = count as u32;
-                    }
-                    (
-                        0.0,
-                        Vec3::ZERO,
-                        direction.normalize(),
-                        color,
-                        intensity,
-                        0.0,
-                        0.0,
-                    )
-                }
-                Light::Point {
-                    position,
-                    color,
-                    intensity,
-                } => (1.0, position, Vec3::Z, color, intensity, 0.0, 0.0),
-                Light::Spot {
-                    position,
-                    direction,
-                    color,
-                    intensity,
-                    inner_angle,
-                    outer_angle,
-                } => {
-                    let (ci, co) = (inner_angle.cos(), outer_angle.cos());
-                    // smoothstep needs edge0 < edge1; a degenerate cone becomes a hard edge.
-                    let co = if co >= ci { ci - 1e-4 } else { co };
-                    (
-                        2.0,
-                        position,
-                        direction.normalize(),
-                        color,
-                        intensity,
-                        ci,
-                        co,
-                    )
-                }
-            };
-            let pi = std::f32::consts::PI;
-            put(base, &[kind, cos_inner, cos_outer, range.unwrap_or(0.0)]);
-            put(base + 4, &position.extend(1.0).to_array());
-            put(base + 8, &direction.extend(0.0).to_array());
-            put(
-                base + 12,
-                &[
-                    color[0] * intensity * pi,
-                    color[1] * intensity * pi,
-                    color[2] * intensity * pi,
-                    0.0,
-                ],
-            );
-            count += 1;
-        }
-        block[44] = count as u32;
-        block[45] = shadow_index;
-        block[46] = suns as u32;
+        let block = FrameUniforms::new(view.camera, view.lighting, &shadow);
         self.gpu
             .queue
-            .write_buffer(&self.frame_uniforms, 0, bytemuck::cast_slice(&block));
+            .write_buffer(&self.frame_uniforms, 0, bytemuck::bytes_of(&block));
     }
 
     fn read_back(&self, passes: Passes, width: u32, height: u32) -> Result<Frame> {
@@ -879,14 +766,6 @@ fn attachment(
         resolve_target: None,
         ops,
     })
-}
-
-/// The sun that casts the shadow map: the first one in the list.
-fn first_sun(lighting: &Lighting) -> Option<&Light> {
-    lighting
-        .lights
-        .iter()
-        .find(|l| matches!(l, Light::Sun { .. }))
 }
 
 fn validate_lighting(lighting: &Lighting) -> Result<()> {

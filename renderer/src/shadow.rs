@@ -2,6 +2,15 @@
 //! that decides when the map must be re-rendered.
 
 use glam::{Mat4, Vec3};
+use scenes::{Light, Lighting};
+
+/// The sun that casts the shadow map: the first one in the list.
+pub fn first_sun(lighting: &Lighting) -> Option<&Light> {
+    lighting
+        .lights
+        .iter()
+        .find(|l| matches!(l, Light::Sun { .. }))
+}
 
 /// Light view-projection (wgpu depth 0..1) and the world size of one shadow-map texel.
 pub struct ShadowProjection {
