@@ -16,16 +16,21 @@
 //! Conventions, backends and the GL workarounds are documented in `docs/renderer.md`.
 
 mod context;
+mod draw;
 mod error;
 mod gpu_scene;
 mod materials;
 mod mips;
+mod passes;
 mod pipelines;
 pub mod projection;
+mod readback;
 mod render;
 mod shadow;
+mod shadow_map;
 mod targets;
 mod uniforms;
+mod validate;
 
 pub use context::{AdapterDescription, Backend};
 pub use error::{Error, Result};

@@ -309,6 +309,23 @@ impl Pipelines {
         }
     }
 
+    /// The lit colour pipelines for `key` indexed by [`lit_variant`], filled for every variant
+    /// in `variants` (compiled on first use), `None` for the others.
+    pub fn lit_table(
+        &mut self,
+        device: &wgpu::Device,
+        key: ColorKey,
+        variants: impl IntoIterator<Item = usize>,
+    ) -> [Option<wgpu::RenderPipeline>; LIT_VARIANTS] {
+        let mut table: [Option<wgpu::RenderPipeline>; LIT_VARIANTS] = Default::default();
+        for variant in variants {
+            if table[variant].is_none() {
+                table[variant] = Some(self.color(device, key, variant));
+            }
+        }
+        table
+    }
+
     /// The lit colour pipeline for `key` and [`lit_variant`] `variant`, compiled on first use.
     /// Pipelines are reference-counted handles: the clone shares the compiled pipeline.
     pub fn color(
