@@ -16,22 +16,28 @@
 //! Conventions, backends and the GL workarounds are documented in `docs/renderer.md`.
 
 mod context;
+mod draw;
 mod error;
 mod gpu_scene;
 mod materials;
 mod mips;
+mod passes;
 mod pipelines;
 pub mod projection;
+mod readback;
 mod render;
 mod shadow;
+mod shadow_map;
 mod targets;
+mod uniforms;
+mod validate;
 
 pub use context::{AdapterDescription, Backend};
 pub use error::{Error, Result};
 pub use gpu_scene::GpuScene;
 pub use materials::{MaterialOverride, TextureChoice, TextureId};
-pub use pipelines::MAX_LIGHTS;
 pub use render::Renderer;
+pub use uniforms::MAX_LIGHTS;
 
 /// How a view is rendered.
 #[derive(Debug, Clone, PartialEq)]
