@@ -59,7 +59,7 @@ pub struct PairLabel {
     pub calibration: Option<crate::optics::CalibrationLabel>,
     /// The pair's procedural room, placement and mesh (only with `recipe.procedural`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub procedural: Option<crate::varied::label::ProceduralLabel>,
+    pub procedural: Option<crate::procedural::label::ProceduralLabel>,
 }
 
 /// The target object of a pair.

@@ -20,12 +20,13 @@ pub mod merge;
 pub mod optics;
 pub mod pair;
 pub mod prep;
+pub mod procedural;
 pub mod randomize;
 pub mod reader;
 pub mod sampling;
 pub mod sensor;
 pub mod shard;
-pub mod varied;
+
 pub mod verify;
 
 pub use error::{Error, Result};

@@ -11,8 +11,8 @@
 //! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
 //!    (or lies outside the image) in a view — for `recipe.procedural` pairs without a lens
 //!    also tested before rendering, where the ray through that pixel missing the target's
-//!    mesh already settles it ([`varied::sightline`]), and where another box is crossed first
-//!    ([`varied::rejection`]);
+//!    mesh already settles it ([`procedural::sightline`]), and where another box is crossed first
+//!    ([`procedural::rejection`]);
 //! 5. `board_corner_not_visible` (`recipe.calibration` only): a board corner is not on the board
 //!    at least 2 px inside a view.
 //!
@@ -43,7 +43,7 @@ use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
 use crate::sampling::{Draw, Sampler, sample_rng};
-use crate::varied::{self, Varied};
+use crate::procedural::{self, Varied};
 
 /// Draws a procedural world gets before the pair moves on to the next world (`recipe.procedural`).
 pub const ATTEMPTS_PER_WORLD: u32 = 100;
@@ -200,7 +200,7 @@ impl PairMaker {
         let (camera_pair, value_index) = self.randomizer.split_index(index);
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
-        let mut world_rng = varied::procedural_rng(self.seed, camera_pair);
+        let mut world_rng = procedural::procedural_rng(self.seed, camera_pair);
         let mut world = match &self.varied {
             Some(v) => Some(v.draw_world(&self.scene, &mut world_rng)?),
             None => None,
@@ -263,7 +263,7 @@ impl PairMaker {
             let mut draw = match (self.optics.calibration(), &world) {
                 (Some(board), _) => board.draw(slot, &pair.intrinsics, &mut rng)?,
                 (None, Some(w)) => {
-                    let (draw, a) = varied::draw_cameras(
+                    let (draw, a) = procedural::draw_cameras(
                         w,
                         self.sampler.recipe(),
                         &mut rng,
@@ -281,12 +281,12 @@ impl PairMaker {
             };
             let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
             if let Some(w) = &world {
-                if let Some(reason) = varied::rejection(w, &draw.cameras, validity.camera_margin_m)
+                if let Some(reason) = procedural::rejection(w, &draw.cameras, validity.camera_margin_m)
                 {
                     reject(&mut rejections, reason);
                     continue;
                 }
-                // Check 4 before rendering where a ray settles it (varied::sightline).
+                // Check 4 before rendering where a ray settles it (procedural::sightline).
                 if !self.optics.distorts()
                     && draw
                         .cameras
@@ -413,7 +413,7 @@ impl PairMaker {
         &self,
         camera: &Camera,
         draw: &Draw,
-        world: &varied::world::World,
+        world: &procedural::world::World,
     ) -> bool {
         let Some(px) = self.optics.project(camera, draw.target_center) else {
             return false;
@@ -433,7 +433,7 @@ impl PairMaker {
         ) else {
             return true;
         };
-        varied::sightline::pixel_ray_hits(camera, pixel, &object.meshes, *transform)
+        procedural::sightline::pixel_ray_hits(camera, pixel, &object.meshes, *transform)
     }
 
     fn render(

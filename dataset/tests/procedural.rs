@@ -9,7 +9,7 @@ use dataset::label::PairLabel;
 use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
 use dataset::pair::{MadePair, PairMaker, encode_pair};
-use dataset::varied::label::BoxLabel;
+use dataset::procedural::label::BoxLabel;
 use glam::DVec3;
 use scenes::camera::ImageSize;
 use scenes::load::SceneDocument;
@@ -68,8 +68,8 @@ fn box_distance(b: &BoxLabel, p: DVec3) -> f64 {
 }
 
 /// An approach for labelling a world drawn without cameras (the tests read its room only).
-fn placeholder_approach() -> dataset::varied::Approach {
-    dataset::varied::Approach {
+fn placeholder_approach() -> dataset::procedural::Approach {
+    dataset::procedural::Approach {
         yaw_deg: 0.0,
         distance_m: 1.0,
         lateral_m: [0.0, 1.0],
@@ -233,7 +233,7 @@ fn procedural_pairs_are_byte_reproducible_in_any_order() {
     let open = varied_rooms();
     let mut closed = varied_rooms();
     closed.recipe.procedural.as_mut().unwrap().room.ceiling =
-        Some(scenes::recipe::procedural::CeilingSpec::default());
+        Some(scenes::procedural::recipe::CeilingSpec::default());
     for doc in [open, closed] {
         assert_order_free(&doc);
     }
@@ -282,7 +282,7 @@ fn a_scene_with_objects_of_its_own_is_refused() {
 /// the target's support; only drawn objects are visible and only they get materials.
 #[test]
 fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
-    use dataset::varied::Varied;
+    use dataset::procedural::Varied;
     let doc = varied_rooms();
     let mut scene = doc.scene.clone();
     let mut varied = Varied::prepare(&doc.recipe, &mut scene, Path::new("."))
@@ -308,7 +308,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
     let mut pieces = 0;
     for i in 0..500u64 {
         let world = varied
-            .draw_world(&scene, &mut dataset::varied::procedural_rng(3, i))
+            .draw_world(&scene, &mut dataset::procedural::procedural_rng(3, i))
             .unwrap();
         let label = varied.label(&world, &placeholder_approach());
         let inside = |r: [f64; 4]| {
@@ -373,7 +373,7 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
     use dataset::label::LightLabel;
     let mut doc = varied_rooms();
     let room = &mut doc.recipe.procedural.as_mut().unwrap().room;
-    room.ceiling = Some(scenes::recipe::procedural::CeilingSpec::default());
+    room.ceiling = Some(scenes::procedural::recipe::CeilingSpec::default());
     let (mut maker, _) = maker(&doc, 12);
     let (mut closed, mut open) = (0, 0);
     for index in 0..24u64 {
@@ -453,12 +453,12 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
 /// recipe without `room.ceiling` writes no ceiling fields at all.
 #[test]
 fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
-    use dataset::varied::Varied;
+    use dataset::procedural::Varied;
     let doc = varied_rooms();
     let prepared = |probability: Option<f64>| {
         let mut recipe = doc.recipe.clone();
         let room = &mut recipe.procedural.as_mut().unwrap().room;
-        room.ceiling = probability.map(|p| scenes::recipe::procedural::CeilingSpec {
+        room.ceiling = probability.map(|p| scenes::procedural::recipe::CeilingSpec {
             probability: p,
             ..Default::default()
         });
@@ -476,7 +476,7 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
     assert_eq!(scene_b.objects.len(), scene_a.objects.len() + 1);
     let approach = placeholder_approach();
     for i in 0..100u64 {
-        let rng = || dataset::varied::procedural_rng(5, i);
+        let rng = || dataset::procedural::procedural_rng(5, i);
         let a = without.draw_world(&scene_a, &mut rng()).unwrap();
         let b = always.draw_world(&scene_b, &mut rng()).unwrap();
         let n = never.draw_world(&scene_b, &mut rng()).unwrap();

@@ -16,9 +16,8 @@ pub mod obj_loader;
 pub mod primitives;
 pub mod procedural;
 pub mod recipe;
-pub mod recipe_optics;
-pub mod rooms;
 pub mod scene_file;
+pub mod texture_gen;
 
 pub use camera::{Camera, Intrinsics};
 pub use distribution::Distribution;

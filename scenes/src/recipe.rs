@@ -6,15 +6,15 @@
 
 use serde::{Deserialize, Serialize};
 
-pub mod procedural;
+pub mod optics;
 pub mod randomize;
 pub mod sweep;
 
-pub use procedural::Procedural;
+pub use crate::procedural::recipe::Procedural;
 pub use randomize::Randomize;
 pub use sweep::{Sweep, SweepParameter};
 
-pub use crate::recipe_optics::{CalibrationPoses, LensSpec, SensorSpec};
+pub use optics::{CalibrationPoses, LensSpec, SensorSpec};
 
 /// How camera pairs are sampled from a scene, and when a sample is rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -26,7 +26,7 @@ use glam::{Mat3, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use renderer::{MaterialOverride, TextureChoice, TextureId};
-use scenes::procedural::{self, Checker, Patches, Procedural, Stripes, ValueNoise};
+use scenes::texture_gen::{self, Checker, Patches, Procedural, Stripes, ValueNoise};
 use scenes::recipe::randomize::{MaterialRule, TextureKind, TextureRule};
 use scenes::{Mesh, Object, ObjectKind, Sampler, Scene, Texture};
 use serde::{Deserialize, Serialize};
@@ -487,7 +487,7 @@ fn procedural_texture(
         }
         _ => 0,
     };
-    let texture = procedural::generate(&recipe, seed)?;
+    let texture = texture_gen::generate(&recipe, seed)?;
     Ok((texture, info))
 }
 

@@ -22,7 +22,7 @@ use glam::{DVec3, Vec3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use scenes::recipe::{Procedural, Recipe};
-use scenes::rooms::styles::{self, Style};
+use scenes::procedural::styles::{self, Style};
 use scenes::{Light, Lighting, Scene};
 
 use crate::clearance::Aabb;

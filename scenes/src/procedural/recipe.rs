@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::distribution::Distribution;
-use crate::rooms::styles;
+use super::styles;
 
 /// Largest room side or height accepted, metres.
 const MAX_ROOM_M: f64 = 100.0;

@@ -12,7 +12,7 @@
 use glam::DVec3;
 use rand_chacha::ChaCha8Rng;
 use scenes::recipe::Recipe;
-use scenes::rooms::Piece;
+use scenes::procedural::Piece;
 use scenes::{Camera, Intrinsics};
 use serde::{Deserialize, Serialize};
 

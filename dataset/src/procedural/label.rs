@@ -2,7 +2,7 @@
 //! the placement, the mesh drawn and the approach. World frame, metres, degrees
 //! counter-clockwise about +Z; `docs/procedural.md` lists every field.
 
-use scenes::rooms::{FurniturePlan, Piece, furniture_parts};
+use scenes::procedural::{FurniturePlan, Piece, furniture_parts};
 use serde::{Deserialize, Serialize};
 
 use super::cameras::Approach;

@@ -3,7 +3,7 @@
 use glam::DVec3;
 
 use super::Piece;
-use crate::recipe::procedural::FurnitureKind;
+use super::recipe::FurnitureKind;
 
 /// Most boxes one piece of furniture is made of (a shelf: two sides and four boards).
 pub const MAX_PARTS: usize = 6;

@@ -7,9 +7,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use renderer::MaterialOverride;
 use scenes::recipe::Procedural;
-use scenes::recipe::procedural::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
-use scenes::rooms::styles::{self, SurfaceStyle};
-use scenes::rooms::{
+use scenes::procedural::recipe::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
+use scenes::procedural::styles::{self, SurfaceStyle};
+use scenes::procedural::{
     FurniturePlan, MAX_PARTS, Piece, Rect, RoomGeometry, RoomPlan, ShapePlan, build_room,
     furniture_parts, unit_box,
 };

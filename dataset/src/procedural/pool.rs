@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use scenes::Mesh;
-use scenes::recipe::procedural::PoolEntry;
+use scenes::procedural::recipe::PoolEntry;
 use scenes::recipe::randomize::glob_match;
 
 use crate::clearance::Aabb;

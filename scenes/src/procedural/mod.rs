@@ -8,6 +8,7 @@
 
 pub mod furniture;
 pub mod plan;
+pub mod recipe;
 pub mod styles;
 
 use glam::{DVec3, Mat4, Quat, Vec3};
