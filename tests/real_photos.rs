@@ -10,9 +10,9 @@ use common::{parallax_fails as fails, parallax_ok as ok, path_str as s};
 
 use std::path::{Path, PathBuf};
 
-use dataset::lens::lens_preset;
-use dataset::prep::photo::{mean_abs_difference, reproject_pinhole, simulate_photo};
-use dataset::sensor::SensorEffects;
+use dataset::optics::lens::lens_preset;
+use dataset::optics::photo::{mean_abs_difference, reproject_pinhole, simulate_photo};
+use dataset::optics::sensor::SensorEffects;
 use image::RgbImage;
 use scenes::Intrinsics;
 

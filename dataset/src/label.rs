@@ -137,7 +137,7 @@ pub struct CameraLabel {
     pub target_pixels: u64,
     /// Sensor effects applied to this view's image (only with `recipe.sensor`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensor: Option<crate::sensor::SensorEffects>,
+    pub sensor: Option<crate::optics::sensor::SensorEffects>,
     /// Pixels (x, y) of the board's inner corners in this (distorted) image, in the order of
     /// `calibration.corners_world` (only with `recipe.calibration`).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -3,7 +3,8 @@
 //! Generation: [`sampling`] draws the thesis's camera pairs from a per-sample RNG,
 //! [`clearance`] rejects cameras inside geometry, the generator renders and checks the target's
 //! visibility, [`encode`] turns frames into files written atomically by [`fsio`], and
-//! [`manifest`] records what was made; [`varied`] draws a procedural room per pair. Formats: `docs/dataset-format.md`.
+//! [`manifest`] records what was made; [`procedural`] draws a procedural room per pair;
+//! [`optics`] holds the lens, sensor and real-photo models. Formats: `docs/dataset-format.md`.
 
 pub mod clearance;
 pub mod dataset_path;
@@ -14,7 +15,6 @@ pub mod generate;
 pub mod inventory;
 pub mod label;
 pub mod layout;
-pub mod lens;
 pub mod manifest;
 pub mod merge;
 pub mod optics;
@@ -24,9 +24,7 @@ pub mod procedural;
 pub mod randomize;
 pub mod reader;
 pub mod sampling;
-pub mod sensor;
 pub mod shard;
-
 pub mod verify;
 
 pub use error::{Error, Result};

@@ -39,11 +39,11 @@ use crate::label::{
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::optics::{self, Optics};
+use crate::procedural::{self, Varied};
 use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
 use crate::sampling::{Draw, Sampler, sample_rng};
-use crate::procedural::{self, Varied};
 
 /// Draws a procedural world gets before the pair moves on to the next world (`recipe.procedural`).
 pub const ATTEMPTS_PER_WORLD: u32 = 100;
@@ -281,7 +281,8 @@ impl PairMaker {
             };
             let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
             if let Some(w) = &world {
-                if let Some(reason) = procedural::rejection(w, &draw.cameras, validity.camera_margin_m)
+                if let Some(reason) =
+                    procedural::rejection(w, &draw.cameras, validity.camera_margin_m)
                 {
                     reject(&mut rejections, reason);
                     continue;

@@ -7,10 +7,8 @@
 //! values in `[0, 1]`. The same [`PrepConfig`] is stored in a training run so `train`, `eval` and
 //! `predict` preprocess identically.
 //!
-//! [`photo`] holds the real-photo steps (undistort, rotate, aspect crop, resize) that `prep` and
+//! [`crate::optics::photo`] holds the real-photo steps (undistort, rotate, aspect crop, resize) that `prep` and
 //! `predict` apply to camera photos *before* this preprocessing; training never uses them.
-
-pub mod photo;
 
 use std::path::Path;
 

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use dataset::label::{CameraLabel, PairLabel};
 use dataset::layout::ImageFormat;
-use dataset::lens::{DistCoeffs, Lens, WarpMap, lens_preset, warp_rgb8};
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
+use dataset::optics::lens::{DistCoeffs, Lens, WarpMap, lens_preset, warp_rgb8};
 use dataset::pair::{MadePair, PairMaker};
 use glam::{DMat3, DVec2, DVec3};
 use renderer::{Passes, RenderOptions, View};
@@ -87,7 +87,7 @@ fn camera_of(c: &CameraLabel) -> Camera {
     }
 }
 
-/// OpenCV's `projectPoints` written out independently of `dataset::lens`: the label's K,
+/// OpenCV's `projectPoints` written out independently of `dataset::optics::lens`: the label's K,
 /// R, t and dist_coeffs applied to a world point.
 fn project_points(c: &CameraLabel, p_world: DVec3) -> DVec2 {
     let p = mat(c.r_world_to_cam) * p_world + DVec3::from_array(c.t_world_to_cam);

@@ -56,7 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let steps = args.photo.steps()?;
     let baseline_m = match (args.baseline, &args.photo.calibration) {
         (Some(b), _) => Some(b),
-        (None, Some(file)) => dataset::prep::photo::baseline_from_calibration_file(file)
+        (None, Some(file)) => dataset::optics::photo::baseline_from_calibration_file(file)
             .context("cannot read the baseline of the calibration file")?,
         (None, None) => None,
     };

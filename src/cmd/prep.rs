@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dataset::prep::photo::{Aspect, LensSource, PhotoSteps, PinholeK, Rotation, parse_dist};
+use dataset::optics::photo::{Aspect, LensSource, PhotoSteps, PinholeK, Rotation, parse_dist};
 use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
 
 /// Parse `WIDTHxHEIGHT` for the flag `flag`.
@@ -69,7 +69,7 @@ impl PhotoArgs {
     /// The photo steps the flags describe (all off by default).
     pub fn steps(&self) -> anyhow::Result<PhotoSteps> {
         let undistort = if let Some(name) = &self.lens {
-            dataset::lens::lens_preset(name).with_context(|| format!("--lens {name}"))?;
+            dataset::optics::lens::lens_preset(name).with_context(|| format!("--lens {name}"))?;
             Some(LensSource::Preset(name.clone()))
         } else if let (Some(k), Some(d)) = (&self.k, &self.dist) {
             Some(LensSource::Calibrated {

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use burn::tensor::{Tensor, TensorData};
-use dataset::prep::photo::{PhotoSteps, reframe};
+use dataset::optics::photo::{PhotoSteps, reframe};
 use serde::Serialize;
 
 use crate::domain::{self, ImageFacts, OutsideRange, Warning};

@@ -6,7 +6,7 @@
 //! are independent, so adding or changing a `sensor` section never changes a camera, a light
 //! or a material. Draw order: every present field of view 1 in the order `exposure_ev`,
 //! `vignette`, `blur_sigma_px`, `photons_at_white`, `noise_sigma`, `jpeg_quality`, then the same
-//! for view 2; then view 1's noise, then view 2's (see [`crate::sensor::SensorEffects::apply`]).
+//! for view 2; then view 1's noise, then view 2's (see [`crate::optics::sensor::SensorEffects::apply`]).
 //! With a `sweep`, every value of the sweep uses the camera pair's stream: the same noise.
 
 use rand::SeedableRng;
@@ -15,9 +15,9 @@ use renderer::Frame;
 use scenes::recipe::SensorSpec;
 
 use crate::error::Result;
+use crate::optics::sensor::SensorEffects;
 use crate::randomize::draw::draw_opt;
 use crate::sampling::splitmix64;
-use crate::sensor::SensorEffects;
 
 /// ChaCha8 stream of the sensor RNG (0 draws the cameras, 1 the randomisation).
 pub const SENSOR_STREAM: u64 = 2;

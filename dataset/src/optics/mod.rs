@@ -1,11 +1,11 @@
 //! Generation glue of the recipe sections `lens`, `sensor` and `calibration`
 //! (`docs/lens-and-sensor.md`).
 //!
-//! * **Lens**: every view is rendered as a pinhole image with [`crate::lens::Lens::render_intrinsics`]
+//! * **Lens**: every view is rendered as a pinhole image with [`crate::optics::lens::Lens::render_intrinsics`]
 //!   (a margin render) and warped to the distorted frame — colour bilinear, depth and ids
-//!   nearest — by one [`crate::lens::WarpMap`] per distinct camera geometry (cached, see
+//!   nearest — by one [`crate::optics::lens::WarpMap`] per distinct camera geometry (cached, see
 //!   [`warp`]). The generator's validity checks then run on the warped ids, and every pixel
-//!   label (target centre, board corners) is [`crate::lens::Lens::project`], i.e. OpenCV's
+//!   label (target centre, board corners) is [`crate::optics::lens::Lens::project`], i.e. OpenCV's
 //!   `projectPoints(K, dist_coeffs)`.
 //! * **Sensor**: [`effects`] draws each view's effects from the pair's own sensor RNG stream and
 //!   applies them last, to the colour image only.
@@ -17,6 +17,9 @@
 
 pub mod calibration;
 pub mod effects;
+pub mod lens;
+pub mod photo;
+pub mod sensor;
 pub mod warp;
 
 use glam::{DVec2, DVec3};
@@ -25,7 +28,7 @@ use scenes::recipe::{Recipe, RigKind};
 use scenes::{Camera, Intrinsics, Scene};
 
 use crate::error::{Error, Result};
-use crate::lens::{DistCoeffs, Lens, lens_preset};
+use crate::optics::lens::{DistCoeffs, Lens, lens_preset};
 
 pub use calibration::{BoardTarget, CalibrationLabel};
 pub use effects::{SENSOR_STREAM, sensor_rng};
@@ -122,7 +125,7 @@ impl Optics {
         if p.z <= 0.0 || DVec2::new(p.x / p.z, p.y / p.z).length() >= self.fold_radius {
             return None;
         }
-        crate::lens::project_point(p, &camera.intrinsics, &self.dist)
+        crate::optics::lens::project_point(p, &camera.intrinsics, &self.dist)
     }
 
     /// Render `camera`'s view through the lens: `render` draws a pinhole frame for the camera

@@ -11,7 +11,7 @@ use renderer::Frame;
 use scenes::Intrinsics;
 
 use crate::error::{Error, Result};
-use crate::lens::{DistCoeffs, Lens, WarpMap, warp_depth, warp_ids, warp_rgb8};
+use crate::optics::lens::{DistCoeffs, Lens, WarpMap, warp_depth, warp_ids, warp_rgb8};
 
 /// Geometries kept at most (each map is 16 bytes per output pixel).
 const CAPACITY: usize = 16;
@@ -126,7 +126,7 @@ impl WarpCache {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lens::lens_preset;
+    use crate::optics::lens::lens_preset;
 
     #[test]
     fn one_map_per_geometry_and_frames_keep_their_values() {

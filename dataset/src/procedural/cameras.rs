@@ -11,8 +11,8 @@
 
 use glam::DVec3;
 use rand_chacha::ChaCha8Rng;
-use scenes::recipe::Recipe;
 use scenes::procedural::Piece;
+use scenes::recipe::Recipe;
 use scenes::{Camera, Intrinsics};
 use serde::{Deserialize, Serialize};
 

@@ -21,8 +21,8 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use scenes::recipe::{Procedural, Recipe};
 use scenes::procedural::styles::{self, Style};
+use scenes::recipe::{Procedural, Recipe};
 use scenes::{Light, Lighting, Scene};
 
 use crate::clearance::Aabb;

@@ -6,13 +6,13 @@ use glam::{DVec3, Mat4, Quat, Vec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use renderer::MaterialOverride;
-use scenes::recipe::Procedural;
 use scenes::procedural::recipe::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
 use scenes::procedural::styles::{self, SurfaceStyle};
 use scenes::procedural::{
     FurniturePlan, MAX_PARTS, Piece, Rect, RoomGeometry, RoomPlan, ShapePlan, build_room,
     furniture_parts, unit_box,
 };
+use scenes::recipe::Procedural;
 use scenes::{Material, Object, ObjectKind, Scene};
 use std::sync::Arc;
 

@@ -26,8 +26,8 @@ use glam::{Mat3, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use renderer::{MaterialOverride, TextureChoice, TextureId};
-use scenes::texture_gen::{self, Checker, Patches, Procedural, Stripes, ValueNoise};
 use scenes::recipe::randomize::{MaterialRule, TextureKind, TextureRule};
+use scenes::texture_gen::{self, Checker, Patches, Procedural, Stripes, ValueNoise};
 use scenes::{Mesh, Object, ObjectKind, Sampler, Scene, Texture};
 use serde::{Deserialize, Serialize};
 

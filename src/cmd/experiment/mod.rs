@@ -334,7 +334,7 @@ impl Plan {
         photos: &str,
         path: PhotoPath,
     ) -> anyhow::Result<report::EvalNumbers> {
-        use dataset::prep::photo::{LensSource, PhotoSteps, baseline_from_calibration_file};
+        use dataset::optics::photo::{LensSource, PhotoSteps, baseline_from_calibration_file};
         let trained = trainer::infer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let pairs = dataset::reader::list_pairs(&self.dir.join(photos))

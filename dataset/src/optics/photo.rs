@@ -1,5 +1,5 @@
 //! The real-photo path: the steps that turn a camera's photo into an image like a parallax
-//! render, before the run's preprocessing ([`super::PrepConfig`]) sees it.
+//! render, before the run's preprocessing ([`crate::prep::PrepConfig`]) sees it.
 //!
 //! Order, fixed: **undistort → rotate → crop to an aspect ratio → resize**.
 //!
@@ -21,8 +21,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use scenes::Intrinsics;
 
-use crate::lens::{DistCoeffs, Lens, WarpMap, lens_preset, warp_rgb8};
-use crate::sensor::SensorEffects;
+use crate::optics::lens::{DistCoeffs, Lens, WarpMap, lens_preset, warp_rgb8};
+use crate::optics::sensor::SensorEffects;
 use crate::{Error, Result};
 
 /// A clockwise rotation by a multiple of 90°.
@@ -167,7 +167,7 @@ fn parse_numbers(text: &str) -> Option<Vec<f64>> {
 /// Where the lens of a photo comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LensSource {
-    /// A named preset of [`crate::lens::LENS_PRESETS`], scaled to each photo's size
+    /// A named preset of [`crate::optics::lens::LENS_PRESETS`], scaled to each photo's size
     /// (`fx = fy = fx_per_width · width`, centred principal point).
     Preset(String),
     /// Calibrated values. `size` is the image size `k` was calibrated at: photos of another size
@@ -444,14 +444,14 @@ impl PhotoSteps {
         if let Some((w, h)) = self.resize
             && (w, h) != img.dimensions()
         {
-            img = super::resize_bilinear(&img, w, h);
+            img = crate::prep::resize_bilinear(&img, w, h);
         }
         Ok(img)
     }
 
     /// Decode a photo file and apply the steps; errors name the file.
     pub fn load(&self, path: &Path) -> Result<RgbImage> {
-        let photo = super::load_rgb(path)?;
+        let photo = crate::prep::load_rgb(path)?;
         self.apply(&photo).map_err(|e| match e {
             Error::InvalidArgument(message) => Error::Image {
                 path: path.to_path_buf(),
@@ -464,8 +464,8 @@ impl PhotoSteps {
     /// Decode a left/right pair (view 1, view 2) and apply the steps to both. The two photos
     /// must have the same size (they come from one camera).
     pub fn load_pair(&self, first: &Path, second: &Path) -> Result<[RgbImage; 2]> {
-        let a = super::load_rgb(first)?;
-        let b = super::load_rgb(second)?;
+        let a = crate::prep::load_rgb(first)?;
+        let b = crate::prep::load_rgb(second)?;
         if a.dimensions() != b.dimensions() {
             return Err(Error::Image {
                 path: second.to_path_buf(),
