@@ -39,7 +39,7 @@ use crate::label::{
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::optics::{self, Optics};
-use crate::procedural::{self, Varied};
+use crate::procedural::{self, ProceduralRooms};
 use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
@@ -86,7 +86,7 @@ pub struct PairMaker {
     seed: u64,
     format: ImageFormat,
     randomizer: Randomizer,
-    varied: Option<Varied>,
+    rooms: Option<ProceduralRooms>,
     optics: Optics,
     /// Accumulated timings.
     pub timings: MakeTimings,
@@ -121,8 +121,8 @@ impl PairMaker {
         let mut randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
         randomizer.upload_textures(run.seed, &base_dir, &mut renderer)?;
         // After the randomiser's plan: its material rules never select procedural objects.
-        let mut varied = Varied::prepare(&run.recipe, &mut scene, &base_dir)?;
-        let sampler = match (thesis, &mut varied) {
+        let mut rooms = ProceduralRooms::prepare(&run.recipe, &mut scene, &base_dir)?;
+        let sampler = match (thesis, &mut rooms) {
             (Some(s), _) => s,
             (None, Some(v)) => {
                 v.upload_textures(run.seed, &mut renderer)?;
@@ -154,7 +154,7 @@ impl PairMaker {
         Ok(Self {
             obstacles,
             randomizer,
-            varied,
+            rooms,
             optics,
             lighting: scene.lighting.clone(),
             scene,
@@ -201,11 +201,11 @@ impl PairMaker {
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
         let mut world_rng = procedural::procedural_rng(self.seed, camera_pair);
-        let mut world = match &self.varied {
+        let mut world = match &self.rooms {
             Some(v) => Some(v.draw_world(&self.scene, &mut world_rng)?),
             None => None,
         };
-        let (slot, room) = match (&self.varied, &world) {
+        let (slot, room) = match (&self.rooms, &world) {
             (Some(v), Some(w)) => (0, Some(v.light_room(w))),
             _ => {
                 let slot = self.sampler.pair_target(camera_pair, &mut rng);
@@ -223,7 +223,7 @@ impl PairMaker {
             value_index,
             &mut random,
         )?;
-        if let (Some(v), Some(w)) = (&self.varied, &world) {
+        if let (Some(v), Some(w)) = (&self.rooms, &world) {
             v.light_world(w, &mut pair.lighting)?;
         }
         // A procedural pair's boxes get their style's materials on top of the randomiser's.
@@ -240,7 +240,7 @@ impl PairMaker {
             // A procedural world where the camera ranges found no valid pair in
             // ATTEMPTS_PER_WORLD draws (a target in a narrow corner, say) is replaced by the
             // next world of the same stream, with its own lights and materials.
-            if let Some(v) = &self.varied
+            if let Some(v) = &self.rooms
                 && attempt_no > 1
                 && (attempt_no - 1).is_multiple_of(ATTEMPTS_PER_WORLD)
             {
@@ -391,7 +391,7 @@ impl PairMaker {
             label.randomization = self.randomizer.label(&self.scene, &pair, &attempt);
             label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
             label.sweep = pair.sweep.clone();
-            if let (Some(v), Some(w), Some(a)) = (&self.varied, &world, &approach) {
+            if let (Some(v), Some(w), Some(a)) = (&self.rooms, &world, &approach) {
                 label.procedural = Some(v.label(w, a));
             }
             return Ok(MadePair { label, frames });

@@ -282,15 +282,15 @@ fn a_scene_with_objects_of_its_own_is_refused() {
 /// the target's support; only drawn objects are visible and only they get materials.
 #[test]
 fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
-    use dataset::procedural::Varied;
+    use dataset::procedural::ProceduralRooms;
     let doc = varied_rooms();
     let mut scene = doc.scene.clone();
-    let mut varied = Varied::prepare(&doc.recipe, &mut scene, Path::new("."))
+    let mut rooms = ProceduralRooms::prepare(&doc.recipe, &mut scene, Path::new("."))
         .unwrap()
         .unwrap();
     let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
-    varied.upload_textures(3, &mut renderer).unwrap();
-    let layout = varied.layout().clone();
+    rooms.upload_textures(3, &mut renderer).unwrap();
+    let slots = rooms.slots().clone();
     let footprint = |b: &BoxLabel| {
         let (s, c) = b.yaw_deg.to_radians().sin_cos();
         let (hx, hy) = (b.size_m[0] / 2.0, b.size_m[1] / 2.0);
@@ -307,10 +307,10 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         |a: [f64; 4], b: [f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
     let mut pieces = 0;
     for i in 0..500u64 {
-        let world = varied
+        let world = rooms
             .draw_world(&scene, &mut dataset::procedural::procedural_rng(3, i))
             .unwrap();
-        let label = varied.label(&world, &placeholder_approach());
+        let label = rooms.label(&world, &placeholder_approach());
         let inside = |r: [f64; 4]| {
             label.room.interior.iter().any(|q| {
                 r[0] >= q[0] - 1e-9
@@ -352,7 +352,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         }
         pieces += furniture.len();
         // Visible: floor, walls, supports, furniture boxes and the one target.
-        let shown = world.visible[layout.floor..layout.end]
+        let shown = world.visible[slots.floor..slots.end]
             .iter()
             .filter(|v| **v)
             .count();
@@ -364,7 +364,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
     assert!(pieces > 500, "{pieces} furniture pieces in 500 rooms");
 }
 
-/// Rendered pairs of the shipped varied recipe with a ceiling in half of the rooms: a ceiling
+/// Rendered pairs of the shipped varied-rooms recipe with a ceiling in half of the rooms: a ceiling
 /// closes the room at the walls' top (every pixel of both views hits geometry), hangs its
 /// lamps inside the room just under it, and the pair's lights are those lamps without the
 /// sun; a room without one keeps the sun.
@@ -453,7 +453,7 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
 /// recipe without `room.ceiling` writes no ceiling fields at all.
 #[test]
 fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
-    use dataset::procedural::Varied;
+    use dataset::procedural::ProceduralRooms;
     let doc = varied_rooms();
     let prepared = |probability: Option<f64>| {
         let mut recipe = doc.recipe.clone();
@@ -463,12 +463,12 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
             ..Default::default()
         });
         let mut scene = doc.scene.clone();
-        let mut varied = Varied::prepare(&recipe, &mut scene, Path::new("."))
+        let mut rooms = ProceduralRooms::prepare(&recipe, &mut scene, Path::new("."))
             .unwrap()
             .unwrap();
         let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
-        varied.upload_textures(5, &mut renderer).unwrap();
-        (varied, scene)
+        rooms.upload_textures(5, &mut renderer).unwrap();
+        (rooms, scene)
     };
     let (without, scene_a) = prepared(None);
     let (always, scene_b) = prepared(Some(1.0));
@@ -501,7 +501,8 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
         assert_eq!(mb[..ma.len()], ma[..], "pair {i}");
         assert_eq!(b.transforms[..a.transforms.len()], a.transforms[..]);
         assert!(a.ceiling.is_none() && n.ceiling.is_none() && b.ceiling.is_some());
-        let label = |v: &Varied, w| serde_json::to_value(v.label(w, &approach).room).unwrap();
+        let label =
+            |v: &ProceduralRooms, w| serde_json::to_value(v.label(w, &approach).room).unwrap();
         let (la, lb, ln) = (label(&without, &a), label(&always, &b), label(&never, &n));
         assert!(la.get("ceiling").is_none() && la.get("ceiling_detail").is_none());
         assert_eq!(lb["ceiling"], serde_json::json!(true));

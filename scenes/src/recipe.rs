@@ -10,7 +10,7 @@ pub mod optics;
 pub mod randomize;
 pub mod sweep;
 
-pub use crate::procedural::recipe::Procedural;
+use crate::procedural::ProceduralRecipe;
 pub use randomize::Randomize;
 pub use sweep::{Sweep, SweepParameter};
 
@@ -56,7 +56,7 @@ pub struct Recipe {
     pub calibration: Option<CalibrationPoses>,
     /// A new procedural room, target and placement per pair (`docs/procedural.md`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub procedural: Option<Procedural>,
+    pub procedural: Option<ProceduralRecipe>,
 }
 
 impl Default for Recipe {

@@ -3,7 +3,7 @@
 //! approach, with every validity check of the thesis pipeline.
 //!
 //! **Upload once.** Every room part, furniture box and pool mesh is a hidden object of the
-//! uploaded scene ([`world::Layout`]); a pair only sets transforms, visibility and material
+//! uploaded scene ([`world::SceneSlots`]); a pair only sets transforms, visibility and material
 //! overrides, so the renderer's scene is never rebuilt.
 //!
 //! **RNG streams.** The world is drawn from stream 2 ([`procedural_rng`]) of the pair's key;
@@ -21,8 +21,9 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use scenes::procedural::ProceduralRecipe;
 use scenes::procedural::styles::{self, Style};
-use scenes::recipe::{Procedural, Recipe};
+use scenes::recipe::Recipe;
 use scenes::{Light, Lighting, Scene};
 
 use crate::clearance::Aabb;
@@ -36,7 +37,7 @@ use label::{
     RoomLabel,
 };
 use pool::TargetPool;
-use world::{Layout, World};
+use world::{SceneSlots, World};
 
 pub use cameras::{Approach, CAMERA_OUTSIDE_ROOM, draw_cameras, rejection};
 
@@ -59,16 +60,16 @@ pub fn procedural_rng(seed: u64, camera_pair: u64) -> ChaCha8Rng {
     rng
 }
 
-/// The procedural part of one dataset: pool, style presets, scene layout, texture bank.
-pub struct Varied {
-    config: Procedural,
+/// The procedural part of one dataset: pool, style presets, scene slots, texture bank.
+pub struct ProceduralRooms {
+    config: ProceduralRecipe,
     styles: Vec<Style>,
     pool: TargetPool,
-    layout: Layout,
+    slots: SceneSlots,
     bank: Option<TextureBank>,
 }
 
-impl Varied {
+impl ProceduralRooms {
     /// With `recipe.procedural`: check it, load the target pool and append every procedural
     /// object (hidden) to `scene`, which must hold no objects of its own. `None` without.
     pub fn prepare(recipe: &Recipe, scene: &mut Scene, base_dir: &Path) -> Result<Option<Self>> {
@@ -95,12 +96,12 @@ impl Varied {
             .collect::<Result<Vec<_>>>()?;
         let pool = pool::load_pool(&config.targets, base_dir)?;
         let max_furniture = config.furniture.count.support().1.round().max(0.0) as usize;
-        let layout = Layout::append(scene, &pool, max_furniture, config.room.ceiling.is_some());
+        let slots = SceneSlots::append(scene, &pool, max_furniture, config.room.ceiling.is_some());
         Ok(Some(Self {
             config: config.clone(),
             styles,
             pool,
-            layout,
+            slots,
             bank: None,
         }))
     }
@@ -123,12 +124,12 @@ impl Varied {
 
     /// Scene indices of the pool's target objects.
     pub fn targets(&self) -> Vec<usize> {
-        (self.layout.targets..self.layout.end).collect()
+        (self.slots.targets..self.slots.end).collect()
     }
 
-    /// The scene layout of the procedural objects.
-    pub fn layout(&self) -> &Layout {
-        &self.layout
+    /// The scene slots of the procedural objects.
+    pub fn slots(&self) -> &SceneSlots {
+        &self.slots
     }
 
     /// Draw a world (room, target, placement, furniture, materials) from `rng`, a camera
@@ -141,7 +142,7 @@ impl Varied {
             &self.config,
             &self.styles,
             &self.pool,
-            &self.layout,
+            &self.slots,
             scene,
             bank,
             rng,
@@ -152,7 +153,7 @@ impl Varied {
     pub fn light_room(&self, world: &World) -> Room {
         let r = world.room.largest();
         Room {
-            floor: self.layout.floor,
+            floor: self.slots.floor,
             floor_bounds: Aabb {
                 min: DVec3::new(r.min[0], r.min[1], -0.1),
                 max: DVec3::new(r.max[0], r.max[1], 0.0),

@@ -6,13 +6,14 @@ use glam::{DVec3, Mat4, Quat, Vec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use renderer::MaterialOverride;
-use scenes::procedural::recipe::{FurnitureKind, PlacementKind, RoomShape, SizeMeasure};
+use scenes::procedural::recipe::{
+    FurnitureKind, PlacementKind, ProceduralRecipe, RoomShape, SizeMeasure,
+};
 use scenes::procedural::styles::{self, SurfaceStyle};
 use scenes::procedural::{
     FurniturePlan, MAX_PARTS, Piece, Rect, RoomGeometry, RoomPlan, ShapePlan, build_room,
     furniture_parts, unit_box,
 };
-use scenes::recipe::Procedural;
 use scenes::{Material, Object, ObjectKind, Scene};
 use std::sync::Arc;
 
@@ -38,7 +39,7 @@ pub const LAMP_WALL_GAP_M: f64 = 1.0;
 
 /// Scene indices of the procedural objects (appended after the scene's own).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Layout {
+pub struct SceneSlots {
     /// The floor slab.
     pub floor: usize,
     /// First of [`MAX_WALLS`] walls.
@@ -48,7 +49,7 @@ pub struct Layout {
     /// First furniture part; slot `s` part `k` is `furniture + s·MAX_PARTS + k`.
     pub furniture: usize,
     /// Furniture slots: the recipe's largest count, plus one for a target's table.
-    pub slots: usize,
+    pub furniture_slots: usize,
     /// First target-pool object (one per pool mesh).
     pub targets: usize,
     /// The ceiling slab, present when the recipe draws ceilings (`room.ceiling`).
@@ -57,7 +58,7 @@ pub struct Layout {
     pub end: usize,
 }
 
-impl Layout {
+impl SceneSlots {
     /// Append the procedural objects (all sharing one unit-box mesh, hidden until drawn) and
     /// the pool's meshes to `scene`; the ceiling last, only `with_ceiling` (so a recipe
     /// without ceilings keeps its scene, and its bytes, as before).
@@ -84,8 +85,8 @@ impl Layout {
         }
         let pedestal = push(scene, "procedural/pedestal".into(), ObjectKind::Item);
         let furniture = scene.objects.len();
-        let slots = max_furniture + 1;
-        for s in 0..slots {
+        let furniture_slots = max_furniture + 1;
+        for s in 0..furniture_slots {
             for k in 0..MAX_PARTS {
                 push(
                     scene,
@@ -110,7 +111,7 @@ impl Layout {
             walls,
             pedestal,
             furniture,
-            slots,
+            furniture_slots,
             targets,
             ceiling,
             end: scene.objects.len(),
@@ -138,7 +139,7 @@ pub struct CeilingDraw {
     pub piece: Piece,
     /// Its drawn look (from the style's walls).
     pub look: SurfaceLook,
-    /// The lamps under the ceiling (downlights: `Varied::light_world` makes them spots).
+    /// The lamps under the ceiling (downlights: `ProceduralRooms::light_world` makes them spots).
     pub lamps: Vec<PointLightValues>,
 }
 
@@ -233,7 +234,7 @@ fn pick_rect(room: &RoomGeometry, rng: &mut ChaCha8Rng) -> Rect {
     room.interior[room.interior.len() - 1]
 }
 
-fn draw_room(cfg: &Procedural, rng: &mut ChaCha8Rng) -> RoomPlan {
+fn draw_room(cfg: &ProceduralRecipe, rng: &mut ChaCha8Rng) -> RoomPlan {
     let r = &cfg.room;
     let shape = choose(&r.shapes, rng);
     let length = draw(&r.length_m, rng);
@@ -322,10 +323,10 @@ fn footprint(plan: &FurniturePlan) -> Rect {
 /// Draw a pair's world (see the module docs). `styles` are the recipe's style presets in
 /// order; their surfaces are rules `4·style + surface` of `bank`.
 pub fn draw_world(
-    cfg: &Procedural,
+    cfg: &ProceduralRecipe,
     styles: &[styles::Style],
     pool: &TargetPool,
-    layout: &Layout,
+    slots: &SceneSlots,
     scene: &Scene,
     bank: &TextureBank,
     rng: &mut ChaCha8Rng,
@@ -459,7 +460,7 @@ pub fn draw_world(
     };
 
     // 5. Furniture.
-    let furniture_drawn = draw_count(&cfg.furniture.count, rng).min(layout.slots - 1);
+    let furniture_drawn = draw_count(&cfg.furniture.count, rng).min(slots.furniture_slots - 1);
     let mut furniture: Vec<FurniturePlan> = Vec::new();
     for _ in 0..furniture_drawn {
         let kind = choose(&cfg.furniture.kinds, rng);
@@ -498,7 +499,7 @@ pub fn draw_world(
     let n = scene.objects.len();
     let mut transforms: Vec<Mat4> = scene.objects.iter().map(|o| o.transform).collect();
     let mut visible = vec![true; n];
-    for v in &mut visible[layout.floor..layout.end] {
+    for v in &mut visible[slots.floor..slots.end] {
         *v = false;
     }
     let mut obstacles = Vec::new();
@@ -507,26 +508,26 @@ pub fn draw_world(
         visible[object] = true;
         obstacles.push(piece);
     };
-    show(layout.floor, room.floor, &mut obstacles);
+    show(slots.floor, room.floor, &mut obstacles);
     for (k, w) in room.walls.iter().enumerate() {
-        show(layout.walls + k, *w, &mut obstacles);
+        show(slots.walls + k, *w, &mut obstacles);
     }
     if let Some(p) = pedestal {
-        show(layout.pedestal, p, &mut obstacles);
+        show(slots.pedestal, p, &mut obstacles);
     }
     let mut furniture_parts_of: Vec<(usize, Vec<Piece>)> = Vec::new();
     for (s, f) in furniture.iter().enumerate() {
         furniture_parts_of.push((s, furniture_parts(f)));
     }
     if let Some(t) = &table {
-        furniture_parts_of.push((layout.slots - 1, furniture_parts(t)));
+        furniture_parts_of.push((slots.furniture_slots - 1, furniture_parts(t)));
     }
     for (s, parts) in &furniture_parts_of {
         for (k, p) in parts.iter().enumerate() {
-            show(layout.part(*s, k), *p, &mut obstacles);
+            show(slots.part(*s, k), *p, &mut obstacles);
         }
     }
-    let target_object = layout.targets + mesh;
+    let target_object = slots.targets + mesh;
     let target_transform = Mat4::from_scale_rotation_translation(
         Vec3::splat(scale as f32),
         Quat::from_rotation_z(yaw_deg.to_radians() as f32),
@@ -563,7 +564,7 @@ pub fn draw_world(
         .iter()
         .zip(&room.wall_lengths)
         .enumerate()
-        .map(|(k, (w, len))| (layout.walls + k, [*len, w.size.z]))
+        .map(|(k, (w, len))| (slots.walls + k, [*len, w.size.z]))
         .collect();
     looks[0] = paint(&st.walls, rule(0), bank, &walls, &mut materials, rng);
     let f = room.floor.size;
@@ -571,7 +572,7 @@ pub fn draw_world(
         &st.floor,
         rule(1),
         bank,
-        &[(layout.floor, [f.x, f.y])],
+        &[(slots.floor, [f.x, f.y])],
         &mut materials,
         rng,
     );
@@ -580,7 +581,7 @@ pub fn draw_world(
             &st.pedestal,
             rule(3),
             bank,
-            &[(layout.pedestal, [p.size.x, p.size.z])],
+            &[(slots.pedestal, [p.size.x, p.size.z])],
             &mut materials,
             rng,
         );
@@ -589,13 +590,13 @@ pub fn draw_world(
         let faces: Vec<(usize, [f64; 2])> = parts
             .iter()
             .enumerate()
-            .map(|(k, p)| (layout.part(*s, k), [p.size.x, p.size.z]))
+            .map(|(k, p)| (slots.part(*s, k), [p.size.x, p.size.z]))
             .collect();
         paint(&st.furniture, rule(2), bank, &faces, &mut materials, rng);
     }
 
     // 8. The ceiling and its lamps, drawn last so a recipe without them draws as before.
-    let ceiling = match (&cfg.room.ceiling, layout.ceiling) {
+    let ceiling = match (&cfg.room.ceiling, slots.ceiling) {
         (Some(spec), Some(object)) if rng.random::<f64>() < spec.probability => {
             let piece = room.ceiling();
             transforms[object] = piece.transform();

@@ -27,7 +27,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use renderer::{MaterialOverride, TextureChoice, TextureId};
 use scenes::recipe::randomize::{MaterialRule, TextureKind, TextureRule};
-use scenes::texture_gen::{self, Checker, Patches, Procedural, Stripes, ValueNoise};
+use scenes::texture_gen::{self, Checker, Patches, Stripes, TextureRecipe, ValueNoise};
 use scenes::{Mesh, Object, ObjectKind, Sampler, Scene, Texture};
 use serde::{Deserialize, Serialize};
 
@@ -428,7 +428,7 @@ fn procedural_texture(
             let square_px = (size / squares).max(1);
             let (a, b) = (pastel(rng), pastel(rng));
             info.colors = vec![a, b];
-            Procedural::Checker(Checker {
+            TextureRecipe::Checker(Checker {
                 width: square_px * squares,
                 height: square_px * squares,
                 square_px,
@@ -444,7 +444,7 @@ fn procedural_texture(
             info.colors = vec![a, b];
             info.angle_deg = Some(angle);
             info.duty = Some(duty);
-            Procedural::Stripes(Stripes {
+            TextureRecipe::Stripes(Stripes {
                 width: period * n,
                 height: period * n,
                 period_px: period as f32,
@@ -457,7 +457,7 @@ fn procedural_texture(
         TextureKind::Noise => {
             let (a, b) = (pastel(rng), pastel(rng));
             info.colors = vec![a, b];
-            Procedural::ValueNoise(ValueNoise {
+            TextureRecipe::ValueNoise(ValueNoise {
                 width: size,
                 height: size,
                 cell_px: size as f32 / n as f32,
@@ -467,7 +467,7 @@ fn procedural_texture(
                 color_b: b,
             })
         }
-        TextureKind::Patches => Procedural::Patches(Patches {
+        TextureKind::Patches => TextureRecipe::Patches(Patches {
             width: size,
             height: size,
             cell_px: size as f32 / n as f32,

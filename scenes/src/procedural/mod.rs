@@ -4,7 +4,7 @@
 //! a new room per pair changes transforms only and never re-uploads geometry.
 //!
 //! World frame: the floor top is z = 0 and the room is centred on the origin, its length along
-//! x and its width along y. The dataset crate draws the parameters (`dataset/src/varied/`).
+//! x and its width along y. The dataset crate draws the parameters (`dataset/src/procedural/`).
 
 pub mod furniture;
 pub mod plan;
@@ -18,6 +18,7 @@ use crate::primitives::cuboid;
 
 pub use furniture::{FurniturePlan, MAX_PARTS, furniture_parts};
 pub use plan::{RoomGeometry, RoomPlan, ShapePlan, build_room};
+pub use recipe::ProceduralRecipe;
 
 /// A box in the world: centre, full size along its own axes, and a rotation about +Z.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,25 +1,25 @@
 //! The `recipe.procedural` section: a new room, target, placement and furniture per pair
 //! (`docs/procedural.md` documents every field). This module only describes and checks the
-//! section; [`crate::rooms`] builds the geometry and the dataset crate draws the values.
+//! section; [`crate::procedural`] builds the geometry and the dataset crate draws the values.
 
 use serde::{Deserialize, Serialize};
 
-use crate::distribution::Distribution;
 use super::styles;
+use crate::distribution::Distribution;
 
 /// Largest room side or height accepted, metres.
 const MAX_ROOM_M: f64 = 100.0;
 /// Most furniture pieces per room.
 pub const MAX_FURNITURE: f64 = 16.0;
 
-/// Procedural scenes: every pair gets its own room (size, shape, style, furniture), target
+/// ProceduralRecipe scenes: every pair gets its own room (size, shape, style, furniture), target
 /// mesh from a pool, placement and camera approach.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Procedural {
+pub struct ProceduralRecipe {
     /// Room size and shape ranges.
     pub room: RoomRanges,
-    /// Style presets drawn from (uniformly), see [`crate::rooms::styles::STYLE_NAMES`].
+    /// Style presets drawn from (uniformly), see [`crate::procedural::styles::STYLE_NAMES`].
     pub styles: Vec<String>,
     /// Furniture and clutter standing in the room.
     pub furniture: FurnitureSpec,
@@ -37,7 +37,7 @@ pub struct Procedural {
     pub shadow_map_px: u32,
 }
 
-impl Default for Procedural {
+impl Default for ProceduralRecipe {
     fn default() -> Self {
         Self {
             room: RoomRanges::default(),
@@ -339,7 +339,7 @@ impl PlacementKind {
     }
 }
 
-impl Procedural {
+impl ProceduralRecipe {
     /// Check every number and name; the message names the field. `camera_z` is the recipe's
     /// camera height range (it must fit under the lowest wall top).
     pub fn validate(&self, camera_z: [f64; 2]) -> Result<(), String> {
@@ -472,8 +472,8 @@ impl Procedural {
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<Procedural, String> {
-        let p: Procedural = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    fn parse(text: &str) -> Result<ProceduralRecipe, String> {
+        let p: ProceduralRecipe = serde_json::from_str(text).map_err(|e| e.to_string())?;
         p.validate([0.75, 2.0])?;
         Ok(p)
     }
@@ -481,7 +481,7 @@ mod tests {
     #[test]
     fn empty_section_takes_the_documented_defaults() {
         let p = parse("{}").unwrap();
-        assert_eq!(p, Procedural::default());
+        assert_eq!(p, ProceduralRecipe::default());
         assert_eq!(
             p.room.length_m,
             Distribution::Uniform {
@@ -495,7 +495,8 @@ mod tests {
             p.placements[1].height(),
             Some(Distribution::Uniform { min: 0.3, max: 1.5 })
         );
-        let again: Procedural = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        let again: ProceduralRecipe =
+            serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
         assert_eq!(again, p);
         assert_eq!(p.room.ceiling, None);
         let c = parse(r#"{"room": {"ceiling": {}}}"#).unwrap();
@@ -551,12 +552,12 @@ mod tests {
             let err = parse(text).unwrap_err();
             assert!(err.contains(want), "{text}: {err}");
         }
-        let low = Procedural {
+        let low = ProceduralRecipe {
             room: RoomRanges {
                 height_m: Distribution::Fixed(1.8),
                 ..RoomRanges::default()
             },
-            ..Procedural::default()
+            ..ProceduralRecipe::default()
         };
         assert!(low.validate([0.75, 2.0]).unwrap_err().contains("z_range_m"));
     }
