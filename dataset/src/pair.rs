@@ -11,8 +11,8 @@
 //! 4. `target_centre_hidden`: the pixel where the target centre projects is not a target pixel
 //!    (or lies outside the image) in a view — for `recipe.procedural` pairs without a lens
 //!    also tested before rendering, where the ray through that pixel missing the target's
-//!    mesh already settles it ([`varied::sightline`]), and where another box is crossed first
-//!    ([`varied::rejection`]);
+//!    mesh already settles it ([`procedural::sightline`]), and where another box is crossed first
+//!    ([`procedural::rejection`]);
 //! 5. `board_corner_not_visible` (`recipe.calibration` only): a board corner is not on the board
 //!    at least 2 px inside a view.
 //!
@@ -39,11 +39,11 @@ use crate::label::{
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::optics::{self, Optics};
+use crate::procedural::{self, ProceduralRooms};
 use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
 use crate::sampling::{Draw, Sampler, sample_rng};
-use crate::varied::{self, Varied};
 
 /// Draws a procedural world gets before the pair moves on to the next world (`recipe.procedural`).
 pub const ATTEMPTS_PER_WORLD: u32 = 100;
@@ -86,7 +86,7 @@ pub struct PairMaker {
     seed: u64,
     format: ImageFormat,
     randomizer: Randomizer,
-    varied: Option<Varied>,
+    rooms: Option<ProceduralRooms>,
     optics: Optics,
     /// Accumulated timings.
     pub timings: MakeTimings,
@@ -101,7 +101,7 @@ pub struct PreparedScene {
     obstacles: Obstacles,
     optics: Optics,
     randomizer: Randomizer,
-    varied: Option<Varied>,
+    rooms: Option<ProceduralRooms>,
 }
 
 impl PreparedScene {
@@ -132,8 +132,8 @@ impl PreparedScene {
         let base_dir = run.scene.base_dir();
         let randomizer = Randomizer::prepare(&run.recipe, &mut scene, &base_dir)?;
         // After the randomiser's plan: its material rules never select procedural objects.
-        let varied = Varied::prepare(&run.recipe, &mut scene, &base_dir)?;
-        let sampler = match (thesis, &varied) {
+        let rooms = ProceduralRooms::prepare(&run.recipe, &mut scene, &base_dir)?;
+        let sampler = match (thesis, &rooms) {
             (Some(s), _) => s,
             (None, Some(v)) => Sampler::with_targets(&scene, &run.recipe, intrinsics, v.targets())?,
             (None, None) => {
@@ -148,7 +148,7 @@ impl PreparedScene {
             obstacles,
             optics,
             randomizer,
-            varied,
+            rooms,
         })
     }
 
@@ -172,12 +172,12 @@ impl PairMaker {
             obstacles,
             optics,
             mut randomizer,
-            mut varied,
+            mut rooms,
         } = PreparedScene::new(scene, run)?;
         // Textures in this order (the randomiser's, then the styles'), as the renderer's
         // texture slots were always assigned.
         randomizer.upload_textures(run.seed, &run.scene.base_dir(), &mut renderer)?;
-        if let Some(v) = &mut varied {
+        if let Some(v) = &mut rooms {
             v.upload_textures(run.seed, &mut renderer)?;
         }
         let gpu_scene = renderer.upload(&scene)?;
@@ -200,7 +200,7 @@ impl PairMaker {
         Ok(Self {
             obstacles,
             randomizer,
-            varied,
+            rooms,
             optics,
             lighting: scene.lighting.clone(),
             scene,
@@ -246,12 +246,12 @@ impl PairMaker {
         let (camera_pair, value_index) = self.randomizer.split_index(index);
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
-        let mut world_rng = varied::procedural_rng(self.seed, camera_pair);
-        let mut world = match &self.varied {
+        let mut world_rng = procedural::procedural_rng(self.seed, camera_pair);
+        let mut world = match &self.rooms {
             Some(v) => Some(v.draw_world(&self.scene, &mut world_rng)?),
             None => None,
         };
-        let (slot, room) = match (&self.varied, &world) {
+        let (slot, room) = match (&self.rooms, &world) {
             (Some(v), Some(w)) => (0, Some(v.light_room(w))),
             _ => {
                 let slot = self.sampler.pair_target(camera_pair, &mut rng);
@@ -269,7 +269,7 @@ impl PairMaker {
             value_index,
             &mut random,
         )?;
-        if let (Some(v), Some(w)) = (&self.varied, &world) {
+        if let (Some(v), Some(w)) = (&self.rooms, &world) {
             v.light_world(w, &mut pair.lighting)?;
         }
         // A procedural pair's boxes get their style's materials on top of the randomiser's.
@@ -286,7 +286,7 @@ impl PairMaker {
             // A procedural world where the camera ranges found no valid pair in
             // ATTEMPTS_PER_WORLD draws (a target in a narrow corner, say) is replaced by the
             // next world of the same stream, with its own lights and materials.
-            if let Some(v) = &self.varied
+            if let Some(v) = &self.rooms
                 && attempt_no > 1
                 && (attempt_no - 1).is_multiple_of(ATTEMPTS_PER_WORLD)
             {
@@ -309,7 +309,7 @@ impl PairMaker {
             let mut draw = match (self.optics.calibration(), &world) {
                 (Some(board), _) => board.draw(slot, &pair.intrinsics, &mut rng)?,
                 (None, Some(w)) => {
-                    let (draw, a) = varied::draw_cameras(
+                    let (draw, a) = procedural::draw_cameras(
                         w,
                         self.sampler.recipe(),
                         &mut rng,
@@ -327,12 +327,13 @@ impl PairMaker {
             };
             let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
             if let Some(w) = &world {
-                if let Some(reason) = varied::rejection(w, &draw.cameras, validity.camera_margin_m)
+                if let Some(reason) =
+                    procedural::rejection(w, &draw.cameras, validity.camera_margin_m)
                 {
                     reject(&mut rejections, reason);
                     continue;
                 }
-                // Check 4 before rendering where a ray settles it (varied::sightline).
+                // Check 4 before rendering where a ray settles it (procedural::sightline).
                 if !self.optics.distorts()
                     && draw
                         .cameras
@@ -436,7 +437,7 @@ impl PairMaker {
             label.randomization = self.randomizer.label(&self.scene, &pair, &attempt);
             label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
             label.sweep = pair.sweep.clone();
-            if let (Some(v), Some(w), Some(a)) = (&self.varied, &world, &approach) {
+            if let (Some(v), Some(w), Some(a)) = (&self.rooms, &world, &approach) {
                 label.procedural = Some(v.label(w, a));
             }
             return Ok(MadePair { label, frames });
@@ -459,7 +460,7 @@ impl PairMaker {
         &self,
         camera: &Camera,
         draw: &Draw,
-        world: &varied::world::World,
+        world: &procedural::world::World,
     ) -> bool {
         let Some(px) = self.optics.project(camera, draw.target_center) else {
             return false;
@@ -479,7 +480,7 @@ impl PairMaker {
         ) else {
             return true;
         };
-        varied::sightline::pixel_ray_hits(camera, pixel, &object.meshes, *transform)
+        procedural::sightline::pixel_ray_hits(camera, pixel, &object.meshes, *transform)
     }
 
     fn render(

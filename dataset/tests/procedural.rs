@@ -9,7 +9,7 @@ use dataset::label::PairLabel;
 use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
 use dataset::pair::{MadePair, PairMaker, encode_pair};
-use dataset::varied::label::BoxLabel;
+use dataset::procedural::label::BoxLabel;
 use glam::DVec3;
 use scenes::camera::ImageSize;
 use scenes::load::SceneDocument;
@@ -69,8 +69,8 @@ fn box_distance(b: &BoxLabel, p: DVec3) -> f64 {
 }
 
 /// An approach for labelling a world drawn without cameras (the tests read its room only).
-fn placeholder_approach() -> dataset::varied::Approach {
-    dataset::varied::Approach {
+fn placeholder_approach() -> dataset::procedural::Approach {
+    dataset::procedural::Approach {
         yaw_deg: 0.0,
         distance_m: 1.0,
         lateral_m: [0.0, 1.0],
@@ -234,7 +234,7 @@ fn procedural_pairs_are_byte_reproducible_in_any_order() {
     let open = varied_rooms();
     let mut closed = varied_rooms();
     closed.recipe.procedural.as_mut().unwrap().room.ceiling =
-        Some(scenes::recipe::procedural::CeilingSpec::default());
+        Some(scenes::procedural::recipe::CeilingSpec::default());
     for doc in [open, closed] {
         assert_order_free(&doc);
     }
@@ -283,15 +283,15 @@ fn a_scene_with_objects_of_its_own_is_refused() {
 /// the target's support; only drawn objects are visible and only they get materials.
 #[test]
 fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
-    use dataset::varied::Varied;
+    use dataset::procedural::ProceduralRooms;
     let doc = varied_rooms();
     let mut scene = doc.scene.clone();
-    let mut varied = Varied::prepare(&doc.recipe, &mut scene, Path::new("."))
+    let mut rooms = ProceduralRooms::prepare(&doc.recipe, &mut scene, Path::new("."))
         .unwrap()
         .unwrap();
     let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
-    varied.upload_textures(3, &mut renderer).unwrap();
-    let layout = varied.layout().clone();
+    rooms.upload_textures(3, &mut renderer).unwrap();
+    let slots = rooms.slots().clone();
     let footprint = |b: &BoxLabel| {
         let (s, c) = b.yaw_deg.to_radians().sin_cos();
         let (hx, hy) = (b.size_m[0] / 2.0, b.size_m[1] / 2.0);
@@ -308,10 +308,10 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         |a: [f64; 4], b: [f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
     let mut pieces = 0;
     for i in 0..500u64 {
-        let world = varied
-            .draw_world(&scene, &mut dataset::varied::procedural_rng(3, i))
+        let world = rooms
+            .draw_world(&scene, &mut dataset::procedural::procedural_rng(3, i))
             .unwrap();
-        let label = varied.label(&world, &placeholder_approach());
+        let label = rooms.label(&world, &placeholder_approach());
         let inside = |r: [f64; 4]| {
             label.room.interior.iter().any(|q| {
                 r[0] >= q[0] - 1e-9
@@ -353,7 +353,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
         }
         pieces += furniture.len();
         // Visible: floor, walls, supports, furniture boxes and the one target.
-        let shown = world.visible[layout.floor..layout.end]
+        let shown = world.visible[slots.floor..slots.end]
             .iter()
             .filter(|v| **v)
             .count();
@@ -365,7 +365,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
     assert!(pieces > 500, "{pieces} furniture pieces in 500 rooms");
 }
 
-/// Rendered pairs of the shipped varied recipe with a ceiling in half of the rooms: a ceiling
+/// Rendered pairs of the shipped varied-rooms recipe with a ceiling in half of the rooms: a ceiling
 /// closes the room at the walls' top (every pixel of both views hits geometry), hangs its
 /// lamps inside the room just under it, and the pair's lights are those lamps without the
 /// sun; a room without one keeps the sun.
@@ -374,7 +374,7 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
     use dataset::label::LightLabel;
     let mut doc = varied_rooms();
     let room = &mut doc.recipe.procedural.as_mut().unwrap().room;
-    room.ceiling = Some(scenes::recipe::procedural::CeilingSpec::default());
+    room.ceiling = Some(scenes::procedural::recipe::CeilingSpec::default());
     let (mut maker, _) = maker(&doc, 12);
     let (mut closed, mut open) = (0, 0);
     for index in 0..24u64 {
@@ -454,22 +454,22 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
 /// recipe without `room.ceiling` writes no ceiling fields at all.
 #[test]
 fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
-    use dataset::varied::Varied;
+    use dataset::procedural::ProceduralRooms;
     let doc = varied_rooms();
     let prepared = |probability: Option<f64>| {
         let mut recipe = doc.recipe.clone();
         let room = &mut recipe.procedural.as_mut().unwrap().room;
-        room.ceiling = probability.map(|p| scenes::recipe::procedural::CeilingSpec {
+        room.ceiling = probability.map(|p| scenes::procedural::recipe::CeilingSpec {
             probability: p,
             ..Default::default()
         });
         let mut scene = doc.scene.clone();
-        let mut varied = Varied::prepare(&recipe, &mut scene, Path::new("."))
+        let mut rooms = ProceduralRooms::prepare(&recipe, &mut scene, Path::new("."))
             .unwrap()
             .unwrap();
         let mut renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
-        varied.upload_textures(5, &mut renderer).unwrap();
-        (varied, scene)
+        rooms.upload_textures(5, &mut renderer).unwrap();
+        (rooms, scene)
     };
     let (without, scene_a) = prepared(None);
     let (always, scene_b) = prepared(Some(1.0));
@@ -477,7 +477,7 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
     assert_eq!(scene_b.objects.len(), scene_a.objects.len() + 1);
     let approach = placeholder_approach();
     for i in 0..100u64 {
-        let rng = || dataset::varied::procedural_rng(5, i);
+        let rng = || dataset::procedural::procedural_rng(5, i);
         let a = without.draw_world(&scene_a, &mut rng()).unwrap();
         let b = always.draw_world(&scene_b, &mut rng()).unwrap();
         let n = never.draw_world(&scene_b, &mut rng()).unwrap();
@@ -502,7 +502,8 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
         assert_eq!(mb[..ma.len()], ma[..], "pair {i}");
         assert_eq!(b.transforms[..a.transforms.len()], a.transforms[..]);
         assert!(a.ceiling.is_none() && n.ceiling.is_none() && b.ceiling.is_some());
-        let label = |v: &Varied, w| serde_json::to_value(v.label(w, &approach).room).unwrap();
+        let label =
+            |v: &ProceduralRooms, w| serde_json::to_value(v.label(w, &approach).room).unwrap();
         let (la, lb, ln) = (label(&without, &a), label(&always, &b), label(&never, &n));
         assert!(la.get("ceiling").is_none() && la.get("ceiling_detail").is_none());
         assert_eq!(lb["ceiling"], serde_json::json!(true));

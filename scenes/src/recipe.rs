@@ -6,15 +6,15 @@
 
 use serde::{Deserialize, Serialize};
 
-pub mod procedural;
+pub mod optics;
 pub mod randomize;
 pub mod sweep;
 
-pub use procedural::Procedural;
+use crate::procedural::ProceduralRecipe;
 pub use randomize::Randomize;
 pub use sweep::{Sweep, SweepParameter};
 
-pub use crate::recipe_optics::{CalibrationPoses, LensSpec, SensorSpec};
+pub use optics::{CalibrationPoses, LensSpec, SensorSpec};
 
 /// How camera pairs are sampled from a scene, and when a sample is rejected.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -56,7 +56,7 @@ pub struct Recipe {
     pub calibration: Option<CalibrationPoses>,
     /// A new procedural room, target and placement per pair (`docs/procedural.md`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub procedural: Option<Procedural>,
+    pub procedural: Option<ProceduralRecipe>,
     /// Write COCO instance annotations beside the dataset by default (`generate --coco`).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub coco: bool,
