@@ -214,6 +214,7 @@ pub fn expected_files(manifest: &Manifest) -> BTreeSet<String> {
         .flat_map(|i| pair_files(i, &manifest.run))
         .collect();
     files.insert(INDEX.to_string());
+    files.extend(crate::coco::files(&manifest.run));
     files
 }
 

@@ -17,7 +17,7 @@ pub struct Args {
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let what = || format!("cannot write COCO annotations for {}", args.dir.display());
-    let manifest = dataset::verify::read_manifest(&args.dir).with_context(what)?;
+    let manifest = dataset::inventory::read_manifest(&args.dir).with_context(what)?;
     // The scene only names the objects behind the id maps: nothing is rendered.
     let doc = super::verify::manifest_scene(&manifest, args.scene.as_deref())?;
     let written =

@@ -159,7 +159,7 @@ fn read_ids(path: &Path, size: ImageSize) -> Result<Vec<u16>> {
         path: path.to_path_buf(),
         message,
     };
-    let bytes = fsio::read(path)?;
+    let bytes = fsio::read_plain(path)?;
     let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .map_err(|e| fault(e.to_string()))?;
     let image::DynamicImage::ImageLuma16(ids) = image else {
@@ -215,7 +215,7 @@ pub fn differing(dir: &Path, manifest: &Manifest, maker: &PairMaker) -> Vec<Stri
         .into_iter()
         .enumerate()
         .filter(|(k, p)| match &built {
-            Ok(bytes) => std::fs::read(dir.join(p)).ok().as_ref() != Some(&bytes[*k]),
+            Ok(bytes) => fsio::read_plain(&dir.join(p)).ok().as_ref() != Some(&bytes[*k]),
             Err(_) => true,
         })
         .map(|(_, p)| p)
@@ -276,7 +276,7 @@ fn read_shard_file(path: &Path, sha: Option<&String>) -> Result<CocoFile> {
         message: message.into(),
     };
     let sha = sha.ok_or_else(|| invalid("is not listed in its shard's manifest"))?;
-    let bytes = fsio::read(path)?;
+    let bytes = fsio::read_plain(path)?;
     if &fsio::sha256_hex(&bytes) != sha {
         return Err(invalid(
             "content does not match its manifest SHA-256 (corrupted shard)",
@@ -292,6 +292,11 @@ fn read_shard_file(path: &Path, sha: Option<&String>) -> Result<CocoFile> {
 /// them, from its id PNGs, and rewrite its manifest as `generate --coco` would have written
 /// it. `scene` is the dataset's scene (as `verify` loads it). Returns the new manifest.
 pub fn add_to_dataset(dir: &Path, manifest: &Manifest, scene: Scene) -> Result<Manifest> {
+    // The folder is read before anything is written: no links, no stray or missing files.
+    let listing = crate::inventory::scan(dir)?;
+    if let Some(first) = crate::inventory::compare(manifest, &listing).first() {
+        return Err(first.to_error(dir));
+    }
     let run = RunParams {
         coco: true,
         ..manifest.run.clone()
