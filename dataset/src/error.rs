@@ -76,6 +76,7 @@ pub enum Error {
     #[error(transparent)]
     Scene(#[from] scenes::Error),
     /// Rendering failed.
+    #[cfg(feature = "render")]
     #[error(transparent)]
     Render(#[from] renderer::Error),
 }
