@@ -1,5 +1,5 @@
 //! The `label` fuzz target's inputs in the normal test suite: its seeds (`tests/fuzz/seeds/label/`)
-//! must parse, and every crasher or hang the fuzzer found (`tests/fuzz/regressions/label/`,
+//! must parse, and so must the `manifest` target's (`tests/fuzz/seeds/manifest/`), and every crasher or hang the fuzzer found (`tests/fuzz/regressions/label/`,
 //! minimised) must give an error naming the file — the fuzz target's two calls, without the
 //! fuzzer. Crashers of the scene, glTF and OBJ targets live in `scenes/tests/fixtures/fuzz/`;
 //! those found later, in `tests/fuzz/regressions/gltf/`, are loaded here through
@@ -32,6 +32,23 @@ fn label_seeds_parse() {
             let label = dataset::reader::parse_label(&bytes, &path).unwrap();
             assert!(label.distance_m > 0.0);
         }
+    }
+}
+
+#[test]
+fn manifest_seeds_parse_and_a_hostile_path_is_refused() {
+    let seeds = files("tests/fuzz/seeds/manifest");
+    assert!(seeds.len() >= 2, "seeds missing: {seeds:?}");
+    for path in seeds {
+        let bytes = std::fs::read(&path).unwrap();
+        let manifest = dataset::inventory::parse_manifest(&bytes, &path).unwrap();
+        assert!(manifest.files.len() > 10, "{}", path.display());
+        // The same manifest with one listed path turned into `../x` must be refused by name.
+        let text = String::from_utf8(bytes).unwrap();
+        let hostile = text.replacen("\"index.jsonl\"", "\"../index.jsonl\"", 1);
+        assert_ne!(hostile, text, "{}: no index.jsonl entry", path.display());
+        let e = dataset::inventory::parse_manifest(hostile.as_bytes(), &path).unwrap_err();
+        assert!(e.to_string().contains("../index.jsonl"), "{e}");
     }
 }
 
