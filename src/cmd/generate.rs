@@ -81,17 +81,6 @@ pub enum FormatArg {
     Jpeg,
 }
 
-/// Load the scene argument or the built-in default.
-pub fn load_scene(scene: Option<&Path>) -> anyhow::Result<SceneDocument> {
-    match scene {
-        Some(path) => scenes::load::load_path(path)
-            .with_context(|| format!("cannot load scene {}", path.display())),
-        None => {
-            scenes::load::default_scene().context("cannot load the built-in thesis-rooms scene")
-        }
-    }
-}
-
 /// [`renderer::Renderer::check_image_size`] with a hint for the command line (shared with
 /// `render-view`).
 pub fn check_image_size(
@@ -154,7 +143,7 @@ pub fn render_settings(msaa: u32, no_shadows: bool) -> RenderSettings {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let doc = load_scene(args.scene.as_deref())?;
+    let doc = super::common::load_scene(args.scene.as_deref())?;
     // Checked here too so the message names the scene file (the dataset crate checks again).
     if let Err(message) = doc.recipe.validate() {
         anyhow::bail!("{}: {message}", doc.source_name);

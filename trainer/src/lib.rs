@@ -16,6 +16,7 @@ pub mod group;
 pub mod infer;
 pub mod loader;
 pub mod loss;
+pub mod machine;
 pub mod metrics;
 pub mod model;
 pub mod optim;

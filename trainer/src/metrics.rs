@@ -1,12 +1,12 @@
 //! Error statistics in metres: the thesis's Table 5.1 (average, minimum and maximum absolute
 //! error per axis or for the distance) plus MAPE, MAE and RMSE.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::target::Target;
 
 /// Average, minimum and maximum absolute error, metres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
     /// Mean absolute error.
     pub avg: f64,
@@ -17,7 +17,7 @@ pub struct ErrorStats {
 }
 
 /// Per-axis statistics for x, y, z targets.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PerAxis {
     /// x.
     pub x: ErrorStats,
@@ -27,8 +27,9 @@ pub struct PerAxis {
     pub z: ErrorStats,
 }
 
-/// The evaluation of predictions against truths.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The evaluation of predictions against truths (also read back from `parallax eval --json`,
+/// whose top level holds these fields).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     /// Samples evaluated.
     pub count: usize,
@@ -91,6 +92,15 @@ pub fn relative_error(pred: &[f64], truth: &[f64]) -> f64 {
 }
 
 impl Report {
+    /// The thesis's Table 5.1 "average": the mean over x, y, z of the average absolute error in
+    /// world axes (for distance runs, the average distance error; else the MAE).
+    pub fn average_error_m(&self) -> f64 {
+        match (&self.per_axis_world, &self.per_axis, &self.distance) {
+            (Some(a), _, _) | (None, Some(a), _) => (a.x.avg + a.y.avg + a.z.avg) / 3.0,
+            (None, None, Some(d)) => d.avg,
+            (None, None, None) => self.mae_m,
+        }
+    }
     /// Compare `preds` with `truths` (one row of metres per sample).
     pub fn compute(target: Target, preds: &[Vec<f64>], truths: &[Vec<f64>]) -> Report {
         let count = preds.len().min(truths.len());
@@ -180,6 +190,68 @@ impl Report {
     }
 }
 
+/// Errors of the predictions whose true distance lies in one band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandErrors {
+    /// Pairs in the band.
+    pub count: usize,
+    /// Mean absolute percentage error (NaN for an empty band, never a misleading 0).
+    pub mape_percent: f64,
+    /// Mean absolute error, metres (NaN for an empty band).
+    pub mae_m: f64,
+    /// Largest absolute error, metres (NaN for an empty band).
+    pub max_error_m: f64,
+}
+
+/// Split (true, predicted) distances into bands by true distance — `lower_bounds` ascending,
+/// band *k* from `lower_bounds[k]` up to the next bound, the last open — and summarise each.
+pub fn band_errors(points: &[(f64, f64)], lower_bounds: &[f64]) -> Vec<BandErrors> {
+    (0..lower_bounds.len())
+        .map(|b| {
+            let lo = lower_bounds[b];
+            let hi = lower_bounds.get(b + 1).copied().unwrap_or(f64::INFINITY);
+            let errors: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|(t, _)| *t >= lo && *t < hi)
+                .map(|&(t, p)| ((p - t).abs(), t))
+                .collect();
+            let n = errors.len();
+            let mean = |f: &dyn Fn(&(f64, f64)) -> f64| {
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    errors.iter().map(f).sum::<f64>() / n as f64
+                }
+            };
+            BandErrors {
+                count: n,
+                mape_percent: mean(&|(e, t)| 100.0 * e / t),
+                mae_m: mean(&|(e, _)| *e),
+                max_error_m: errors.iter().map(|(e, _)| *e).fold(f64::NAN, f64::max),
+            }
+        })
+        .collect()
+}
+
+/// The 95 % interval of a MAPE from its pairs' (true, predicted) distances: the mean relative
+/// error ± 1.96 standard errors, percent. Why: another test set drawn from the same family
+/// moves the MAPE by about this much, a few pairs far off making most of the difference.
+/// `None` for fewer than two pairs.
+pub fn mape_interval(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    let errors: Vec<f64> = points
+        .iter()
+        .map(|&(t, p)| 100.0 * (p - t).abs() / t)
+        .collect();
+    let mean = errors.iter().sum::<f64>() / n as f64;
+    let variance = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let half = 1.96 * (variance / n as f64).sqrt();
+    Some((mean - half, mean + half))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,5 +287,49 @@ mod tests {
         assert!((r.rmse_m - ((0.04 + 1.0) / 3.0f64).sqrt()).abs() < 1e-9);
         let json = serde_json::to_value(&r).unwrap();
         assert!(json.get("per_axis").is_none() && json["distance"]["max"].is_number());
+    }
+
+    #[test]
+    fn bands_split_by_true_distance_and_summarise() {
+        // (true, predicted): two near pairs, one middle, one far with a 1 m error.
+        let points = [(1.0, 1.1), (1.5, 1.2), (3.0, 3.0), (8.0, 9.0)];
+        let b = band_errors(&points, &[0.0, 2.0, 4.0]);
+        assert_eq!(b.len(), 3);
+        assert_eq!(b[0].count, 2);
+        assert!((b[0].mae_m - 0.2).abs() < 1e-12, "{:?}", b[0]);
+        assert!((b[0].mape_percent - 15.0).abs() < 1e-9, "(10 % + 20 %) / 2");
+        assert!((b[0].max_error_m - 0.3).abs() < 1e-12);
+        assert_eq!((b[1].count, b[1].mae_m), (1, 0.0));
+        assert!((b[2].mape_percent - 12.5).abs() < 1e-12);
+        assert_eq!(b[2].max_error_m, 1.0);
+    }
+
+    #[test]
+    fn an_empty_band_reports_no_numbers_instead_of_zeros() {
+        let b = band_errors(&[(3.0, 3.5)], &[0.0, 2.0, 4.0]);
+        assert_eq!(b[0].count, 0);
+        assert!(b[0].mape_percent.is_nan() && b[0].max_error_m.is_nan());
+    }
+
+    #[test]
+    fn the_mape_interval_is_two_standard_errors_wide_each_side() {
+        // Relative errors 0 %, 2 %, 4 %: mean 2, sample standard deviation 2.
+        let points = [(1.0, 1.0), (2.0, 2.04), (5.0, 4.8)];
+        let (lo, hi) = mape_interval(&points).unwrap();
+        let half = 1.96 * 2.0 / 3f64.sqrt();
+        assert!((lo - (2.0 - half)).abs() < 1e-9 && (hi - (2.0 + half)).abs() < 1e-9);
+        assert_eq!(mape_interval(&points[..1]), None);
+    }
+
+    #[test]
+    fn a_report_reads_back_from_its_json_and_gives_the_thesis_average() {
+        let json = r#"{"count":4,"mape_percent":12.5,"mae_m":0.3,"rmse_m":0.4,"warnings":[],
+            "per_axis":{"x":{"avg":0.3,"min":0.1,"max":0.6},"y":{"avg":0.2,"min":0.0,"max":0.3},
+                        "z":{"avg":0.4,"min":0.2,"max":0.9}}}"#;
+        let r: Report = serde_json::from_str(json).unwrap();
+        assert_eq!((r.count, r.distance, r.per_axis_world), (4, None, None));
+        assert!((r.average_error_m() - 0.3).abs() < 1e-12);
+        let again: Report = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(again, r);
     }
 }

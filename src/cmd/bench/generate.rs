@@ -31,7 +31,7 @@ pub struct Args {
 
 /// Run the benchmark.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let doc = crate::cmd::generate::load_scene(None)?;
+    let doc = crate::cmd::common::load_scene(None)?;
     let mut results = serde_json::Map::new();
     for (width, height) in [(320u32, 240u32), (640, 480)] {
         let renderer =

@@ -13,6 +13,7 @@ use trainer::bench::{
     LayerParams, TORCH_TWIN_PY, Throughput, correlation_fingerprint, data_batch, describe, measure,
     peak_rss_mib, reset_peak_rss,
 };
+use trainer::machine::{Cpu, cpu};
 use trainer::model::ModelSpec;
 
 /// Arguments of `parallax bench train`.
@@ -219,54 +220,6 @@ fn max_option(a: Option<f64>, b: Option<f64>) -> Option<f64> {
         (Some(x), Some(y)) => Some(x.max(y)),
         (x, None) => x,
         (None, y) => y,
-    }
-}
-
-/// The CPU: model name and the widest vector instructions its flags announce.
-#[derive(Debug, Clone, Serialize)]
-pub struct Cpu {
-    /// `model name` of /proc/cpuinfo.
-    pub model: String,
-    /// "AVX-512" (avx512f), "AVX2", "no AVX2" or "unknown" (no /proc/cpuinfo).
-    pub vector_width: String,
-}
-
-/// Read /proc/cpuinfo (first processor).
-pub fn cpu() -> Cpu {
-    let Ok(text) = std::fs::read_to_string("/proc/cpuinfo") else {
-        return Cpu {
-            model: "unknown".into(),
-            vector_width: "unknown".into(),
-        };
-    };
-    cpu_from_cpuinfo(&text)
-}
-
-/// [`cpu`] from the text of /proc/cpuinfo.
-pub fn cpu_from_cpuinfo(text: &str) -> Cpu {
-    let field = |name: &str| {
-        text.lines()
-            .find(|l| l.split(':').next().map(str::trim) == Some(name))
-            .and_then(|l| l.split_once(':'))
-            .map(|(_, v)| v.trim().to_string())
-    };
-    let model = field("model name").unwrap_or_else(|| "unknown".into());
-    let vector_width = match field("flags") {
-        None => "unknown",
-        Some(flags) => {
-            let has = |f: &str| flags.split_whitespace().any(|x| x == f);
-            if has("avx512f") {
-                "AVX-512"
-            } else if has("avx2") {
-                "AVX2"
-            } else {
-                "no AVX2"
-            }
-        }
-    };
-    Cpu {
-        model,
-        vector_width: vector_width.into(),
     }
 }
 
@@ -659,23 +612,6 @@ fn table(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn vector_width_from_cpuinfo_flags() {
-        let info = |flags: &str| {
-            format!(
-                "processor\t: 0\nmodel name\t: Test CPU\nflags\t\t: fpu sse2 {flags}\n\nprocessor\t: 1\n"
-            )
-        };
-        let c = cpu_from_cpuinfo(&info("avx avx2 avx512f avx512bw"));
-        assert_eq!(
-            (c.model.as_str(), c.vector_width.as_str()),
-            ("Test CPU", "AVX-512")
-        );
-        assert_eq!(cpu_from_cpuinfo(&info("avx avx2 fma")).vector_width, "AVX2");
-        assert_eq!(cpu_from_cpuinfo(&info("avx")).vector_width, "no AVX2");
-        assert_eq!(cpu_from_cpuinfo("").vector_width, "unknown");
-    }
 
     #[test]
     fn a_twin_with_other_layers_gets_no_ratio() {

@@ -10,12 +10,14 @@
 
 use std::fmt::Write as _;
 
+use trainer::metrics::{self, BandErrors, band_errors};
+
 use super::report::{Report, eval_row};
 use super::{Plan, Settings};
 
-/// Goal MAPE on every held-out family, percent (issue 13).
+/// Goal MAPE on every held-out family, percent (the generalisation goal).
 const TARGET_HELD_OUT_MAPE: f64 = 5.0;
-/// Goal MAPE on held-out pairs of the training family, percent (issue 13).
+/// Goal MAPE on held-out pairs of the training family, percent (the generalisation goal).
 const TARGET_TRAINING_MAPE: f64 = 3.0;
 
 /// Training pairs of the varied family at full size. 12 000 since 2026-12-24 (8 000 before, 12
@@ -29,14 +31,14 @@ const TRAIN_PAIRS: u64 = 12000;
 /// rig cannot triangulate are 50–100 % off, so one pair moved a 300-pair MAPE by up to 0.3
 /// points — as much as the training family's distance to its 3 % goal.
 const TEST_PAIRS: u64 = 1000;
-/// Test pairs of each set of the out-of-the-box check (issue 13's table had 300).
+/// Test pairs of each set of the out-of-the-box check (a new user's first try had 300).
 const OUT_OF_BOX_TEST_PAIRS: u64 = 300;
 /// Epochs of the default network on the varied family (`train`'s default is 10): as many steps
 /// as 12 epochs of 8 000 pairs, which took the whole experiment 22.6 min on the 2-core AVX2
 /// machine with the direct convolution kernels (2026-12-24; 28.8 min before them), leaving
 /// room for this machine kind's slower days (docs/experiments.md).
 const VARIED_EPOCHS: u64 = 8;
-/// The out-of-the-box check: pairs and epochs as a new user's first try (issue 13's table).
+/// The out-of-the-box check: pairs and epochs as a new user's first try.
 const OUT_OF_BOX_PAIRS: u64 = 1500;
 const OUT_OF_BOX_EPOCHS: u64 = 10;
 
@@ -99,62 +101,9 @@ const FAMILIES: [Family; 7] = [
 /// Distance bands of the report, metres (from camera 2): lower bounds, the last is open.
 const BANDS: [(f64, &str); 3] = [(0.0, "0.6–2 m"), (2.0, "2–4 m"), (4.0, "4–8.6 m")];
 
-/// Errors of predictions in one distance band.
-#[derive(Debug, Clone, PartialEq)]
-struct BandNumbers {
-    count: usize,
-    mape_percent: f64,
-    mae_m: f64,
-    max_error_m: f64,
-}
-
-/// Split (true, predicted) distances into [`BANDS`] and summarise each.
-fn band_numbers(points: &[(f64, f64)]) -> Vec<BandNumbers> {
-    (0..BANDS.len())
-        .map(|b| {
-            let lo = BANDS[b].0;
-            let hi = BANDS.get(b + 1).map_or(f64::INFINITY, |n| n.0);
-            let errors: Vec<(f64, f64)> = points
-                .iter()
-                .filter(|(t, _)| *t >= lo && *t < hi)
-                .map(|&(t, p)| ((p - t).abs(), t))
-                .collect();
-            let n = errors.len();
-            let mean = |f: &dyn Fn(&(f64, f64)) -> f64| {
-                if n == 0 {
-                    f64::NAN
-                } else {
-                    errors.iter().map(f).sum::<f64>() / n as f64
-                }
-            };
-            BandNumbers {
-                count: n,
-                mape_percent: mean(&|(e, t)| 100.0 * e / t),
-                mae_m: mean(&|(e, _)| *e),
-                max_error_m: errors.iter().map(|(e, _)| *e).fold(f64::NAN, f64::max),
-            }
-        })
-        .collect()
-}
-
-/// The 95 % interval of a MAPE from its pairs' (true, predicted) distances: the mean relative
-/// error ± 1.96 standard errors, percent. Why: another test set drawn from the same family
-/// moves the MAPE by this much — the default network of seed 1 scored 2.82 % on its own
-/// 1 000-pair training-family set and 3.56 % on seed 2's (2026-12-24), a few pairs 60–250 %
-/// off making most of the difference. `None` for fewer than two pairs.
-fn mape_interval(points: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let n = points.len();
-    if n < 2 {
-        return None;
-    }
-    let errors: Vec<f64> = points
-        .iter()
-        .map(|&(t, p)| 100.0 * (p - t).abs() / t)
-        .collect();
-    let mean = errors.iter().sum::<f64>() / n as f64;
-    let variance = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    let half = 1.96 * (variance / n as f64).sqrt();
-    Some((mean - half, mean + half))
+/// [`BANDS`]' lower bounds.
+fn band_bounds() -> Vec<f64> {
+    BANDS.iter().map(|b| b.0).collect()
 }
 
 /// The goal column: met or missed, and whether the MAPE's 95 % interval lies on the same side
@@ -215,8 +164,8 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         rows.push((
             family,
             numbers,
-            band_numbers(&points),
-            mape_interval(&points),
+            band_errors(&points, &band_bounds()),
+            metrics::mape_interval(&points),
             png,
         ));
     }
@@ -322,11 +271,11 @@ fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
 }
 
 /// A test family's row: its numbers from `eval`, per band, the MAPE's 95 % interval
-/// ([`mape_interval`]) and its scatter plot.
+/// ([`metrics::mape_interval`]) and its scatter plot.
 type Row<'a> = (
     &'a Family,
     super::report::EvalNumbers,
-    Vec<BandNumbers>,
+    Vec<BandErrors>,
     Option<(f64, f64)>,
     String,
 );
@@ -397,28 +346,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn bands_split_by_true_distance_and_summarise() {
-        // (true, predicted): two near pairs, one middle, one far with a 1 m error.
-        let points = [(1.0, 1.1), (1.5, 1.2), (3.0, 3.0), (8.0, 9.0)];
-        let b = band_numbers(&points);
-        assert_eq!(b.len(), 3);
-        assert_eq!(b[0].count, 2);
-        assert!((b[0].mae_m - 0.2).abs() < 1e-12, "{:?}", b[0]);
-        assert!((b[0].mape_percent - 15.0).abs() < 1e-9, "(10 % + 20 %) / 2");
-        assert!((b[0].max_error_m - 0.3).abs() < 1e-12);
-        assert_eq!((b[1].count, b[1].mae_m), (1, 0.0));
-        assert!((b[2].mape_percent - 12.5).abs() < 1e-12);
-        assert_eq!(b[2].max_error_m, 1.0);
-    }
-
-    #[test]
-    fn the_mape_interval_is_two_standard_errors_wide_each_side() {
+    fn the_verdict_says_where_the_interval_reaches() {
         // Relative errors 0 %, 2 %, 4 %: mean 2, sample standard deviation 2.
         let points = [(1.0, 1.0), (2.0, 2.04), (5.0, 4.8)];
-        let (lo, hi) = mape_interval(&points).unwrap();
-        let half = 1.96 * 2.0 / 3f64.sqrt();
-        assert!((lo - (2.0 - half)).abs() < 1e-9 && (hi - (2.0 + half)).abs() < 1e-9);
-        assert_eq!(mape_interval(&points[..1]), None);
+        let (lo, hi) = metrics::mape_interval(&points).unwrap();
         assert_eq!(
             verdict(2.0, Some((lo, hi)), 3.0),
             "met; its interval reaches above"
@@ -429,12 +360,5 @@ mod tests {
             "**missed**; its interval reaches below"
         );
         assert_eq!(verdict(3.2, Some((3.1, 3.3)), 3.0), "**missed**");
-    }
-
-    #[test]
-    fn an_empty_band_reports_no_numbers_instead_of_zeros() {
-        let b = band_numbers(&[(3.0, 3.5)]);
-        assert_eq!(b[0].count, 0);
-        assert!(b[0].mape_percent.is_nan() && b[0].max_error_m.is_nan());
     }
 }

@@ -7,7 +7,6 @@
 mod first_results;
 mod generalise;
 mod lighting;
-mod machine;
 mod report;
 mod runner;
 mod simulated_photo;
@@ -275,7 +274,7 @@ impl Plan {
         for d in data {
             args.extend(["--data".into(), d.to_string()]);
         }
-        report::EvalNumbers::parse(&self.runner.run(title, &args)?)
+        report::parse_eval(&self.runner.run(title, &args)?)
     }
 
     /// [`Plan::eval`] that also writes every pair's answer to `csv` (`eval --predictions`, a
@@ -299,7 +298,7 @@ impl Plan {
         for d in data {
             args.extend(["--data".into(), d.to_string()]);
         }
-        let numbers = report::EvalNumbers::parse(&self.runner.run(title, &args)?)?;
+        let numbers = report::parse_eval(&self.runner.run(title, &args)?)?;
         let path = self.dir.join(csv);
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -377,7 +376,7 @@ impl Plan {
         }
         let report =
             trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
-        Ok(serde_json::from_value(serde_json::to_value(&report)?)?)
+        Ok(report)
     }
 
     /// (true, predicted) distance of every pair of the datasets, predicted by the run.

@@ -6,67 +6,18 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use super::machine;
+use trainer::metrics::ErrorStats;
+
 use super::runner::Runner;
+use trainer::machine;
 
-/// The numbers `parallax eval --json` prints.
-#[derive(Debug, Clone, serde::Deserialize)]
-pub struct EvalNumbers {
-    /// Pairs evaluated.
-    pub count: usize,
-    /// Mean absolute percentage error.
-    pub mape_percent: f64,
-    /// Mean absolute error over all predicted values, metres.
-    pub mae_m: f64,
-    /// Root mean squared error, metres.
-    pub rmse_m: f64,
-    /// Per-axis statistics (x, y, z runs).
-    pub per_axis: Option<PerAxis>,
-    /// Distance statistics (distance runs).
-    pub distance: Option<Stats>,
-    /// Camera-axes runs: the per-axis errors in world axes.
-    #[serde(default)]
-    pub per_axis_world: Option<PerAxis>,
-}
+/// The numbers `parallax eval --json` prints: the evaluation's [`Report`](trainer::metrics::Report).
+pub type EvalNumbers = trainer::metrics::Report;
 
-/// Average, minimum and maximum absolute error, metres.
-#[derive(Debug, Clone, Copy, serde::Deserialize)]
-pub struct Stats {
-    /// Mean absolute error.
-    pub avg: f64,
-    /// Smallest absolute error.
-    pub min: f64,
-    /// Largest absolute error.
-    pub max: f64,
-}
-
-/// Statistics per axis.
-#[derive(Debug, Clone, Copy, serde::Deserialize)]
-pub struct PerAxis {
-    /// x.
-    pub x: Stats,
-    /// y.
-    pub y: Stats,
-    /// z.
-    pub z: Stats,
-}
-
-impl EvalNumbers {
-    /// The thesis's Table 5.1 "average": the mean over x, y, z of the average absolute error in
-    /// world axes (for distance runs, the average distance error).
-    pub fn average_error_m(&self) -> f64 {
-        match (&self.per_axis_world, &self.per_axis, &self.distance) {
-            (Some(a), _, _) | (None, Some(a), _) => (a.x.avg + a.y.avg + a.z.avg) / 3.0,
-            (None, None, Some(d)) => d.avg,
-            (None, None, None) => self.mae_m,
-        }
-    }
-
-    /// Parse the output of `parallax eval --json`.
-    pub fn parse(stdout: &str) -> anyhow::Result<EvalNumbers> {
-        serde_json::from_str(stdout.trim())
-            .with_context(|| format!("unexpected output of eval --json: {stdout}"))
-    }
+/// Parse the output of `parallax eval --json`.
+pub fn parse_eval(stdout: &str) -> anyhow::Result<EvalNumbers> {
+    serde_json::from_str(stdout.trim())
+        .with_context(|| format!("unexpected output of eval --json: {stdout}"))
 }
 
 /// A report being written.
@@ -161,9 +112,12 @@ pub fn table_5_1(e: &EvalNumbers) -> Option<String> {
     let a = e.per_axis_world.or(e.per_axis)?;
     let mut t = String::from("| | x | y | z | average |\n|---|---:|---:|---:|---:|\n");
     for (name, get) in [
-        ("average error", (|s: Stats| s.avg) as fn(Stats) -> f64),
-        ("minimum error", |s: Stats| s.min),
-        ("maximum error", |s: Stats| s.max),
+        (
+            "average error",
+            (|s: ErrorStats| s.avg) as fn(ErrorStats) -> f64,
+        ),
+        ("minimum error", |s: ErrorStats| s.min),
+        ("maximum error", |s: ErrorStats| s.max),
     ] {
         let (x, y, z) = (get(a.x), get(a.y), get(a.z));
         let _ = writeln!(
@@ -185,7 +139,7 @@ mod tests {
 
     #[test]
     fn eval_output_parses_into_rows_and_table_5_1() {
-        let e = EvalNumbers::parse(EVAL).unwrap();
+        let e = parse_eval(EVAL).unwrap();
         assert_eq!(
             eval_row("m", &e),
             "| m | 4 | 12.50 % | 0.300 m | 0.400 m | 0.300 / 0.200 / 0.400 |"
@@ -200,11 +154,11 @@ mod tests {
             "{t}"
         );
         assert!((e.average_error_m() - 0.3).abs() < 1e-12);
-        assert!(EvalNumbers::parse("not json").is_err());
+        assert!(parse_eval("not json").is_err());
         // A camera-axes run: rows and table use its world-axes errors.
         let cam = EVAL.strip_suffix('}').unwrap().to_string()
             + r#","per_axis_world":{"x":{"avg":0.6,"min":0,"max":1},"y":{"avg":0.3,"min":0,"max":1},"z":{"avg":0.0,"min":0,"max":0}}}"#;
-        let e = EvalNumbers::parse(&cam).unwrap();
+        let e = parse_eval(&cam).unwrap();
         assert!(eval_row("m", &e).ends_with("| 0.600 / 0.300 / 0.000 |"));
         assert!((e.average_error_m() - 0.3).abs() < 1e-12);
         assert!(

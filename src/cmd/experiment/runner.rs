@@ -42,7 +42,7 @@ impl Runner {
             exe,
             dir: dir.to_path_buf(),
             records: Vec::new(),
-            load_at_start: super::machine::load_average(),
+            load_at_start: trainer::machine::load_average(),
         })
     }
 
