@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
+use dataset::prep::PrepConfig;
 use indicatif::{ProgressBar, ProgressStyle};
 use trainer::loader::LoaderConfig;
 use trainer::loss::Loss;
@@ -108,32 +108,12 @@ pub struct Args {
     pub prep: PrepArgs,
 }
 
-/// The network `train` uses without `--model`: the stereo preset, because it measures the rig's
-/// parallax instead of learning the room (docs/training.md, "Measured"; issue 13).
-pub const DEFAULT_MODEL: &str = "stereo";
+pub use trainer::preset::DEFAULT_MODEL;
 
 /// Preset defaults: model, preprocessing, target.
 fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepConfig, Target)> {
-    let mut prep = PrepConfig::default(); // grey, 64×48 per view, side by side
-    let mut target = Target::Distance;
-    let spec = if trainer::model::PRESETS.contains(&model) {
-        match model {
-            "thesis-b" => {
-                prep.colour = ColourMode::Colour;
-                target = Target::XyzWorld;
-            }
-            "parallax" => prep.layout = Layout::Channels,
-            // Twice the thesis's 64×48: twice the pixels per metre of disparity.
-            "stereo" => {
-                prep.layout = Layout::Channels;
-                prep.resize = Some(Resize::Size {
-                    width: 128,
-                    height: 96,
-                });
-            }
-            _ => {}
-        }
-        ModelSpec::preset(model)?
+    let (spec, prep, target) = if let Some((prep, target)) = trainer::preset::preset_inputs(model) {
+        (ModelSpec::preset(model)?, prep, target)
     } else {
         let path = Path::new(model);
         anyhow::ensure!(
@@ -141,7 +121,8 @@ fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepCon
             "--model {model:?} is neither a preset ({}) nor a JSON model file",
             trainer::model::PRESETS.join(", ")
         );
-        trainer::run::read_json(path).context("cannot read the model file")?
+        let spec = trainer::run::read_json(path).context("cannot read the model file")?;
+        (spec, PrepConfig::default(), Target::Distance)
     };
     Ok((model.to_string(), spec, prep, target))
 }

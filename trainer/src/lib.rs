@@ -21,6 +21,7 @@ pub mod metrics;
 pub mod model;
 pub mod optim;
 pub mod plot;
+pub mod preset;
 pub mod run;
 pub mod scatter;
 pub mod schedule;

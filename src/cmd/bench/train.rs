@@ -54,17 +54,19 @@ pub struct Args {
 /// One benchmarked network: preset, input `[c, h, w]`, outputs.
 type BenchNet = (&'static str, [usize; 3], usize);
 
-/// The default network of `train` at the input `train` gives it (see `cmd::train`).
-const DEFAULT_NET: BenchNet = ("stereo", [2, 96, 128], 1);
-
-/// The networks measured: the thesis's two, and with `all` the default one and `parallax`.
+/// The networks measured, each at the input `train` gives it ([`trainer::preset`]): the
+/// thesis's two, and with `all` the default one and `parallax`.
 fn bench_nets(all: bool) -> Vec<BenchNet> {
-    let mut nets = vec![("thesis-a", [1, 48, 128], 1), ("thesis-b", [3, 48, 128], 3)];
+    let mut names = vec!["thesis-a", "thesis-b"];
     if all {
-        nets.push(DEFAULT_NET);
-        nets.push(("parallax", [2, 48, 64], 1));
+        names.extend([trainer::preset::DEFAULT_MODEL, "parallax"]);
     }
-    nets
+    names
+        .into_iter()
+        .filter_map(|name| {
+            trainer::preset::preset_shape(name).map(|(input, outputs)| (name, input, outputs))
+        })
+        .collect()
 }
 
 /// One round of one network on our side: the figures and the peak resident memory while it ran.
@@ -645,10 +647,18 @@ mod tests {
     fn the_default_network_is_measured_with_its_correlation_checked() {
         // --all measures what `train` trains by default, at the input `train` gives it.
         let nets = bench_nets(true);
-        assert!(nets.contains(&DEFAULT_NET));
-        assert_eq!(DEFAULT_NET.0, crate::cmd::train::DEFAULT_MODEL);
-        assert!(!bench_nets(false).contains(&DEFAULT_NET));
-        let (name, input, outputs) = DEFAULT_NET;
+        let default_net = ("stereo", [2, 96, 128], 1);
+        assert_eq!(
+            nets,
+            vec![
+                ("thesis-a", [1, 48, 128], 1),
+                ("thesis-b", [3, 48, 128], 3),
+                default_net,
+                ("parallax", [2, 48, 64], 1)
+            ]
+        );
+        assert!(!bench_nets(false).contains(&default_net));
+        let (name, input, outputs) = default_net;
         let ours = OurDescription::of(name, input, outputs).unwrap();
         let corr = ours.correlation_fingerprint.unwrap();
         let t = |c: Option<f64>| TwinNetDescription {
