@@ -58,9 +58,11 @@ mod tests {
             (vec![1.0, 2.0, 3.0], vec![nan, 2.0, 3.0]),
             (vec![f32::INFINITY], vec![f32::INFINITY]),
         ] {
+            // The check as the kernel tests write it.
+            let passes = |difference: f32| difference < 1e-3;
             let d = max_abs_difference(&got, &want);
-            assert!(d.is_nan() && !(d < 1e-3), "{got:?} vs {want:?}: {d}");
-            assert!(!(relative_difference(&got, &want, 1e-12) < 1e-3));
+            assert!(d.is_nan() && !passes(d), "{got:?} vs {want:?}: {d}");
+            assert!(!passes(relative_difference(&got, &want, 1e-12)));
         }
         assert!(max_abs(&[1.0, nan]).is_nan());
         assert!(max_abs_difference(&[1.0], &[1.0, 2.0]).is_nan());

@@ -25,9 +25,9 @@ pub mod lens;
 pub mod photo;
 pub mod sensor;
 #[cfg(feature = "render")]
-pub mod warp;
-#[cfg(feature = "render")]
 mod setup;
+#[cfg(feature = "render")]
+pub mod warp;
 
 use scenes::Intrinsics;
 use scenes::recipe::{Recipe, RigKind};

@@ -7,8 +7,8 @@ use scenes::{Camera, Intrinsics, Scene};
 
 use super::calibration::BoardTarget;
 use super::lens::{DistCoeffs, Lens};
-use super::warp::WarpCache;
 use super::lens_at_size;
+use super::warp::WarpCache;
 use crate::error::{Error, Result};
 
 /// The lens, sensor and calibration setup of one dataset.
