@@ -8,6 +8,9 @@ use std::process::{Command, Output};
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 
+mod common;
+use common::tmpfs::Tmpfs;
+
 /// One bad input: what to run and what stderr must contain.
 struct Case {
     /// Short name shown on failure.
@@ -587,11 +590,46 @@ fn absurd_vertex_count_is_refused_before_allocating() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// Whether the tests run as root (who reads files without read permission).
+fn is_root() -> bool {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata("/proc/self")
+        .map(|m| m.uid())
+        .unwrap_or(0)
+        == 0
+}
+
+/// A command running `program` such that file permissions bind it: as root, under `setpriv`
+/// without the capabilities that let root read and search past them (CAP_DAC_OVERRIDE,
+/// CAP_DAC_READ_SEARCH); as another user, plainly.
+fn bound_by_permissions(program: &str) -> Command {
+    if !is_root() {
+        return Command::new(program);
+    }
+    let drop = "-dac_override,-dac_read_search";
+    let mut command = Command::new("setpriv");
+    command
+        .args(["--inh-caps", drop, "--bounding-set", drop, "--"])
+        .arg(program);
+    command
+}
+
+/// Run `command`, failing the test with what to install when it cannot start.
+fn output_of(mut command: Command) -> Output {
+    command.output().unwrap_or_else(|e| {
+        panic!(
+            "cannot run {:?} ({e}): this test drops root's file-permission override with \
+             `setpriv`; install util-linux (`apt-get install util-linux`)",
+            command.get_program()
+        )
+    })
+}
+
 #[test]
 fn unreadable_mesh_is_a_clear_error() {
-    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    use std::os::unix::fs::PermissionsExt;
     let tmp = tempfile::tempdir().unwrap();
-    let render = |mesh: &Path, expect: &[&str]| {
+    let render = |mesh: &Path, expect: &[&str], run: &dyn Fn(&[String]) -> Output| {
         let out = tmp.path().join("out");
         let args: Vec<String> = [
             "render-view",
@@ -605,27 +643,35 @@ fn unreadable_mesh_is_a_clear_error() {
         .iter()
         .map(|s| s.to_string())
         .collect();
-        let output = run(&args, None);
+        let output = run(&args);
         let wrong = problems("unreadable mesh", &output, 1, expect, &out);
         assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     };
     // A file whose reads fail even for root: /proc/self/mem has no mapping at offset 0.
     let broken = tmp.path().join("broken.obj");
     std::os::unix::fs::symlink("/proc/self/mem", &broken).unwrap();
-    render(&broken, &["broken.obj", "Input/output error"]);
-    // A file without read permission (root reads those anyway, so only as another user).
-    if std::fs::metadata("/proc/self")
-        .map(|m| m.uid())
-        .unwrap_or(0)
-        == 0
-    {
-        println!("note: running as root, which can read a chmod 000 file: permission case skipped");
-        return;
-    }
+    render(&broken, &["broken.obj", "Input/output error"], &|a| {
+        run(a, None)
+    });
+    // A file without read permission, read by a process that permissions bind.
     let mesh = tmp.path().join("locked.obj");
     std::fs::write(&mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     std::fs::set_permissions(&mesh, std::fs::Permissions::from_mode(0o000)).unwrap();
-    render(&mesh, &["locked.obj", "Permission denied"]);
+    // `setpriv` leaves the capabilities in place, silently, where it lacks CAP_SETPCAP: check
+    // that the lock holds before relying on it.
+    let mut probe = bound_by_permissions("cat");
+    probe.arg(&mesh);
+    assert!(
+        !output_of(probe).status.success(),
+        "{} is readable despite mode 000: the test cannot drop root's file-permission \
+         override here (setpriv needs CAP_SETPCAP; run as root without dropped capabilities)",
+        mesh.display()
+    );
+    render(&mesh, &["locked.obj", "Permission denied"], &|args| {
+        let mut command = bound_by_permissions(env!("CARGO_BIN_EXE_parallax"));
+        command.args(args).env("NODEVICE_SELECT", "1");
+        output_of(command)
+    });
 }
 
 #[test]
@@ -1593,34 +1639,12 @@ fn train_after_fixing_the_data_resumes_from_what_a_failed_run_left() {
 
 #[test]
 fn unwritable_output_folders_are_clear_errors() {
-    // A read-only tmpfs (root, as on CI, where chmod does not stop writes); else chmod 555.
+    // A read-only tmpfs (the tests run as root, where chmod does not stop writes); unmounted
+    // when `read_only` drops, also when an assertion below fails.
     let tmp = tempfile::tempdir().unwrap();
-    let ro = tmp.path().join("ro");
-    std::fs::create_dir(&ro).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "ro,size=64k", "tmpfs"])
-        .arg(&ro)
-        .status()
-        .is_ok_and(|s| s.success());
-    let is_root = {
-        use std::os::unix::fs::MetadataExt;
-        std::fs::metadata("/proc/self")
-            .map(|m| m.uid())
-            .unwrap_or(0)
-            == 0
-    };
-    let fault = if mounted {
-        "Read-only file system"
-    } else if !is_root {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-        "Permission denied"
-    } else {
-        println!(
-            "SKIPPED: root without permission to mount a read-only tmpfs: no unwritable folder to test"
-        );
-        return;
-    };
+    let read_only = Tmpfs::mount(&tmp.path().join("ro"), "ro,size=64k");
+    let ro = read_only.dir();
+    let fault = "Read-only file system";
     let data = tmp.path().join("data");
     toy_dataset::make_dataset(&data, 4, 0);
     let s = |p: PathBuf| p.to_str().unwrap().to_string();
@@ -1706,9 +1730,6 @@ fn unwritable_output_folders_are_clear_errors() {
             &[&target, fault],
             Path::new(&target),
         ));
-    }
-    if mounted {
-        let _ = Command::new("umount").arg(&ro).status();
     }
     assert!(
         failures.is_empty(),

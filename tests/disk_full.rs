@@ -1,132 +1,36 @@
 //! A full disk during `parallax generate` and `parallax train`: a clear error naming the file
-//! and "No space left on device" (or "File too large"), no half-written file under its final
-//! name, no temporary file left taking the space, and `--resume` ends with the bytes of an
-//! uninterrupted run once space is back.
+//! and "No space left on device", no half-written file under its final name, no temporary file
+//! left taking the space, and `--resume` ends with the bytes of an uninterrupted run once space
+//! is back.
 //!
-//! The full disk is a small tmpfs (`mount -t tmpfs -o size=…`, needs root or CAP_SYS_ADMIN, as
-//! on CI), grown with `mount -o remount` when space comes back. Where mounting is not allowed
-//! the test falls back to `ulimit -f` (every file write beyond the limit fails with EFBIG;
-//! SIGXFSZ is ignored so the write returns an error instead of killing the process), and space
-//! comes back by running without the limit.
+//! The full disk is a small tmpfs (`mount -t tmpfs -o size=…`; the tests run as root, as on
+//! CI), grown with `mount -o remount` when space comes back and unmounted when the test ends,
+//! also on failure. Where mounting is refused the tests fail, saying how to run them.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 #[path = "../trainer/tests/common/toy_dataset.rs"]
 mod toy_dataset;
 
 mod common;
+use common::tmpfs::Tmpfs;
 use common::{TINY_MODEL, TINY_TRAINING, assert_same_files, file_tree as tree};
 
 const BIN: &str = env!("CARGO_BIN_EXE_parallax");
 
-/// How a small disk is made.
-enum Limit {
-    /// A tmpfs mounted at the folder (unmounted on drop).
-    Tmpfs(PathBuf),
-    /// `ulimit -f` of this many blocks for the limited runs.
-    FileSize(u64),
+/// What a write to the full disk fails with.
+const FAULT: &str = "No space left on device";
+
+/// A folder on a tmpfs of `bytes` (rounded up to whole KiB): writes fail once they are used.
+fn small_disk(dir: &Path, bytes: u64) -> Tmpfs {
+    Tmpfs::mount(dir, &format!("size={}k", bytes.div_ceil(1024)))
 }
 
-/// A folder where writes fail once `bytes` are used (tmpfs) or once a file passes `bytes`
-/// (fallback).
-struct SmallDisk {
-    dir: PathBuf,
-    limit: Limit,
-}
-
-impl SmallDisk {
-    /// A tmpfs of `tmpfs_bytes` at `dir`, or else a file-size limit of `file_bytes`; `None`
-    /// (with the reason printed) when neither works here.
-    fn new(dir: &Path, tmpfs_bytes: u64, file_bytes: u64) -> Option<Self> {
-        std::fs::create_dir_all(dir).unwrap();
-        let mounted = Command::new("mount")
-            .args([
-                "-t",
-                "tmpfs",
-                "-o",
-                &format!("size={}k", tmpfs_bytes.div_ceil(1024)),
-            ])
-            .arg("tmpfs")
-            .arg(dir)
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if mounted {
-            return Some(Self {
-                dir: dir.to_path_buf(),
-                limit: Limit::Tmpfs(dir.to_path_buf()),
-            });
-        }
-        // `ulimit -f` counts 512- or 1024-byte blocks depending on the shell: 1024-byte blocks
-        // of file_bytes / 1024 stay below file_bytes either way.
-        let blocks = (file_bytes / 1024).max(1);
-        let probe = Command::new("sh")
-            .arg("-c")
-            .arg(format!("trap '' XFSZ; ulimit -f {blocks} && true"))
-            .status()
-            .is_ok_and(|s| s.success());
-        if probe {
-            println!("note: mount -t tmpfs not permitted here; using ulimit -f {blocks} instead");
-            Some(Self {
-                dir: dir.to_path_buf(),
-                limit: Limit::FileSize(blocks),
-            })
-        } else {
-            println!("SKIPPED: neither `mount -t tmpfs` nor `ulimit -f` is available here");
-            None
-        }
-    }
-
-    /// Run the binary with the disk still small.
-    fn run_limited(&self, args: &[&str]) -> Output {
-        let mut command = match self.limit {
-            Limit::Tmpfs(_) => Command::new(BIN),
-            Limit::FileSize(blocks) => {
-                let mut c = Command::new("sh");
-                c.arg("-c")
-                    .arg(format!(
-                        "trap '' XFSZ; ulimit -f {blocks} && exec \"$0\" \"$@\""
-                    ))
-                    .arg(BIN);
-                c
-            }
-        };
-        command
-            .args(args)
-            .env("NODEVICE_SELECT", "1")
-            .output()
-            .unwrap()
-    }
-
-    /// Give the space back (remount bigger; the fallback simply runs without the limit).
-    fn grow(&self) {
-        if let Limit::Tmpfs(dir) = &self.limit {
-            let ok = Command::new("mount")
-                .args(["-o", "remount,size=256m"])
-                .arg(dir)
-                .status()
-                .unwrap()
-                .success();
-            assert!(ok, "cannot remount {} bigger", dir.display());
-        }
-    }
-
-    /// The phrase the error must contain.
-    fn fault(&self) -> &'static str {
-        match self.limit {
-            Limit::Tmpfs(_) => "No space left on device",
-            Limit::FileSize(_) => "File too large",
-        }
-    }
-}
-
-impl Drop for SmallDisk {
-    fn drop(&mut self) {
-        if let Limit::Tmpfs(dir) = &self.limit {
-            let _ = Command::new("umount").arg(dir).status();
-        }
-    }
+/// Give the space back.
+fn grow(disk: &Tmpfs) {
+    disk.remount("size=256m");
 }
 
 fn run(args: &[&str]) -> Output {
@@ -207,19 +111,12 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
     let reference = tmp.path().join("reference");
     ok(run(&generate_args(&reference)));
     let files = tree(&reference);
-    let largest = files.values().map(Vec::len).max().unwrap() as u64;
-    // Room for about half the dataset; or a file-size limit below the largest file.
-    let Some(disk) = SmallDisk::new(
-        &tmp.path().join("disk"),
-        pages_bytes(&files) / 2,
-        largest / 2,
-    ) else {
-        return;
-    };
-    let out = disk.dir.join("ds");
-    let failed = disk.run_limited(&generate_args(&out));
-    assert_clear_failure(&failed, &out, disk.fault());
-    // The binary recognises ENOSPC / EFBIG and says how to continue.
+    // Room for about half the dataset.
+    let disk = small_disk(&tmp.path().join("disk"), pages_bytes(&files) / 2);
+    let out = disk.dir().join("ds");
+    let failed = run(&generate_args(&out));
+    assert_clear_failure(&failed, &out, FAULT);
+    // The binary recognises ENOSPC and says how to continue.
     let err = String::from_utf8_lossy(&failed.stderr);
     assert!(
         err.contains("(hint: free some space, then rerun with --resume)"),
@@ -247,7 +144,7 @@ fn generate_on_a_full_disk_fails_cleanly_and_resumes() {
         }
     }
 
-    disk.grow();
+    grow(&disk);
     let mut args = generate_args(&out);
     args.push("--resume");
     ok(run(&args));
@@ -290,15 +187,12 @@ fn train_on_a_full_disk_fails_cleanly_and_resumes() {
     let reference = tmp.path().join("reference");
     ok(run(&train_args(&data, &reference, &model)));
     let checkpoint = tree(&reference.join("checkpoint"));
-    let largest = checkpoint.values().map(Vec::len).max().unwrap() as u64;
     // One checkpoint fits, the second (written next to the first before the swap) does not.
     let room = pages_bytes(&checkpoint) * 3 / 2 + 64 * 1024;
-    let Some(disk) = SmallDisk::new(&tmp.path().join("disk"), room, largest / 2) else {
-        return;
-    };
-    let out = disk.dir.join("run");
-    let failed = disk.run_limited(&train_args(&data, &out, &model));
-    assert_clear_failure(&failed, &out, disk.fault());
+    let disk = small_disk(&tmp.path().join("disk"), room);
+    let out = disk.dir().join("run");
+    let failed = run(&train_args(&data, &out, &model));
+    assert_clear_failure(&failed, &out, FAULT);
     assert!(!out.join("model.safetensors").exists() && !out.join("model.bpk").exists());
     assert_eq!(
         temp_files(&out),
@@ -310,7 +204,7 @@ fn train_on_a_full_disk_fails_cleanly_and_resumes() {
         serde_json::from_str::<serde_json::Value>(&progress).expect("a whole progress.json");
     }
 
-    disk.grow();
+    grow(&disk);
     ok(run(&[
         "train",
         "--data",

@@ -2,6 +2,8 @@
 //! different subset, hence the `dead_code` allowance.
 #![allow(dead_code)] // see the module comment: each test crate uses a different subset
 
+pub mod tmpfs;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
