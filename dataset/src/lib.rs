@@ -33,6 +33,7 @@ pub mod procedural;
 #[cfg(feature = "render")]
 pub mod randomize;
 pub mod reader;
+pub mod rejection;
 pub mod sampling;
 pub mod shard;
 #[cfg(feature = "render")]

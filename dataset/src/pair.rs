@@ -43,18 +43,11 @@ use crate::procedural::{self, ProceduralRooms};
 use crate::randomize::Randomizer;
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
+use crate::rejection::Rejection;
 use crate::sampling::{Draw, Sampler, sample_rng};
 
 /// Draws a procedural world gets before the pair moves on to the next world (`recipe.procedural`).
 pub const ATTEMPTS_PER_WORLD: u32 = 100;
-
-/// Rejection reasons, as written in labels and the manifest.
-pub const REJECTION_REASONS: [&str; 4] = [
-    "camera_in_geometry",
-    "target_too_small",
-    "target_occluded",
-    "target_centre_hidden",
-];
 
 /// A pair that passed every check, with its rendered frames.
 #[derive(Debug, Clone)]
@@ -278,8 +271,8 @@ impl PairMaker {
             None => pair.materials.clone(),
         };
         let mut rejections: BTreeMap<String, u32> = BTreeMap::new();
-        let reject = |rejections: &mut BTreeMap<String, u32>, reason: &str| {
-            *rejections.entry(reason.to_string()).or_insert(0) += 1
+        let reject = |rejections: &mut BTreeMap<String, u32>, reason: Rejection| {
+            *rejections.entry(reason.name().to_string()).or_insert(0) += 1
         };
         let mut full = self.full.clone();
         for attempt_no in 1..=validity.max_attempts {
@@ -340,7 +333,7 @@ impl PairMaker {
                         .iter()
                         .any(|c| !self.centre_ray_may_hit(c, &draw, w))
                 {
-                    reject(&mut rejections, REJECTION_REASONS[3]);
+                    reject(&mut rejections, Rejection::TargetCentreHidden);
                     continue;
                 }
             } else {
@@ -350,7 +343,7 @@ impl PairMaker {
                         .check(c.position_world(), validity.camera_margin_m, scaled)
                         .is_err()
                 }) {
-                    reject(&mut rejections, REJECTION_REASONS[0]);
+                    reject(&mut rejections, Rejection::CameraInGeometry);
                     continue;
                 }
             }
@@ -386,7 +379,7 @@ impl PairMaker {
                 .iter()
                 .any(|&n| n < u64::from(validity.min_target_pixels))
             {
-                reject(&mut rejections, REJECTION_REASONS[1]);
+                reject(&mut rejections, Rejection::TargetTooSmall);
                 continue;
             }
             let visible_pixels = [
@@ -398,13 +391,13 @@ impl PairMaker {
                 .iter()
                 .any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent)
             {
-                reject(&mut rejections, REJECTION_REASONS[2]);
+                reject(&mut rejections, Rejection::TargetOccluded);
                 continue;
             }
             if (0..2).any(|k| {
                 !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], &draw, target_id)
             }) {
-                reject(&mut rejections, REJECTION_REASONS[3]);
+                reject(&mut rejections, Rejection::TargetCentreHidden);
                 continue;
             }
             if let Some(board) = self.optics.calibration() {
@@ -412,7 +405,7 @@ impl PairMaker {
                 if (0..2)
                     .any(|k| !board.corners_visible(&draw, &draw.cameras[k], &frames[k], project))
                 {
-                    reject(&mut rejections, optics::calibration::CORNER_REJECTION);
+                    reject(&mut rejections, Rejection::BoardCornerNotVisible);
                     continue;
                 }
             }

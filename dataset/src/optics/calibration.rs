@@ -21,10 +21,6 @@ use crate::error::{Error, Result};
 use crate::randomize::draw::draw;
 use crate::sampling::Draw;
 
-/// Rejection reason: a board corner projects outside the image (or within
-/// [`CORNER_MARGIN_PX`] of its edge), or onto a pixel that does not show the board.
-pub const CORNER_REJECTION: &str = "board_corner_not_visible";
-
 /// Labelled corners keep at least this distance from the image border, pixels (corner
 /// detectors need a neighbourhood).
 pub const CORNER_MARGIN_PX: f64 = 2.0;

@@ -18,15 +18,13 @@ use serde::{Deserialize, Serialize};
 
 use super::world::World;
 use crate::error::Result;
+use crate::rejection::Rejection;
 use crate::sampling::{Draw, rig_cameras, uniform};
 
 /// Directions tried per attempt before `camera_outside_room`.
 pub const DIRECTIONS: u32 = 8;
 /// The golden angle, degrees: successive directions spread evenly over the circle.
 const GOLDEN_DEG: f64 = 137.507_764_050_037_85;
-
-/// Rejection reason: a camera centre outside the room (or within the margin of its walls).
-pub const CAMERA_OUTSIDE_ROOM: &str = "camera_outside_room";
 
 /// How the cameras approach the target (label `procedural.approach`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -106,12 +104,12 @@ pub fn draw_cameras(
 /// `camera_in_geometry` (within `margin` of a box of the room, of a support or furniture, or
 /// of the target's bounds), `target_centre_hidden` (the ray to the target centre enters
 /// another box before the target's bounds: the rendered centre pixel could not be the target).
-pub fn rejection(world: &World, cameras: &[Camera; 2], margin: f64) -> Option<&'static str> {
+pub fn rejection(world: &World, cameras: &[Camera; 2], margin: f64) -> Option<Rejection> {
     let positions = cameras.each_ref().map(|c| c.position_world());
     if positions.iter().any(|p| {
         !world.room.inside(p.x, p.y, margin) || p.z < margin || p.z > world.room.height - margin
     }) {
-        return Some(CAMERA_OUTSIDE_ROOM);
+        return Some(Rejection::CameraOutsideRoom);
     }
     let b = world.target_bounds;
     let target_box = Piece::new((b.min + b.max) / 2.0, b.max - b.min, 0.0);
@@ -119,7 +117,7 @@ pub fn rejection(world: &World, cameras: &[Camera; 2], margin: f64) -> Option<&'
         .iter()
         .any(|p| b.near(*p, margin) || world.obstacles.iter().any(|o| o.distance(*p) < margin))
     {
-        return Some("camera_in_geometry");
+        return Some(Rejection::CameraInGeometry);
     }
     let centre = world.target_center();
     for p in positions {
@@ -131,7 +129,7 @@ pub fn rejection(world: &World, cameras: &[Camera; 2], margin: f64) -> Option<&'
             .iter()
             .any(|o| o.ray_entry(p, dir).is_some_and(|s| s < reach))
         {
-            return Some("target_centre_hidden");
+            return Some(Rejection::TargetCentreHidden);
         }
     }
     None

@@ -39,7 +39,7 @@ use label::{
 use pool::TargetPool;
 use world::{SceneSlots, World};
 
-pub use cameras::{Approach, CAMERA_OUTSIDE_ROOM, draw_cameras, rejection};
+pub use cameras::{Approach, draw_cameras, rejection};
 
 /// ChaCha8 stream of the procedural world (0: cameras, 1: randomisation).
 pub const PROCEDURAL_STREAM: u64 = 2;
