@@ -2,6 +2,7 @@
 
 pub mod assets;
 pub mod bench;
+pub mod choices;
 pub mod coco;
 pub mod common;
 pub mod eval;

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use trainer::infer::{RigCalibration, Trained};
 
+use super::choices::RigArg;
+
 /// Arguments of `parallax predict`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -22,8 +24,8 @@ pub struct Args {
     pub json: bool,
     /// The rig the two photos come from (default: the rig the run was trained on). A rig the
     /// run was not trained on is refused.
-    #[arg(long, value_parser = ["converged", "parallel"])]
-    pub rig: Option<String>,
+    #[arg(long, value_enum)]
+    pub rig: Option<RigArg>,
     /// Resample both photos, after the photo steps, to the camera of the run's training data
     /// (its field of view per pixel and principal point), so a disparity means the distance it
     /// meant in training. Needs undistortion (--calibration, --K and --dist, or --lens).
@@ -51,7 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         trained = trained.without_mirror_average();
     }
     trained
-        .check_rig(args.rig.as_deref())
+        .check_rig(args.rig.map(RigArg::name))
         .context("the run cannot answer for this pair")?;
     let steps = args.photo.steps()?;
     let baseline_m = match (args.baseline, &args.photo.calibration) {

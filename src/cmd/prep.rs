@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use dataset::optics::photo::{Aspect, LensSource, PhotoSteps, PinholeK, Rotation, parse_dist};
-use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
+use dataset::prep::{PrepConfig, Resize};
+
+use super::choices::{ColourArg, LayoutArg};
 
 /// Parse `WIDTHxHEIGHT` for the flag `flag`.
 fn parse_size(flag: &str, s: &str) -> anyhow::Result<(u32, u32)> {
@@ -179,8 +181,8 @@ pub fn photo_context(steps: &PhotoSteps, photo: &PhotoArgs) -> String {
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct PrepArgs {
     /// Greyscale (`grey`) or colour (`colour`) views.
-    #[arg(long, value_parser = ["grey", "colour"])]
-    pub colour: Option<String>,
+    #[arg(long, value_enum)]
+    pub colour: Option<ColourArg>,
     /// Resize every view to WIDTHxHEIGHT pixels (after cropping), e.g. 64x48.
     #[arg(long, value_name = "WxH", conflicts_with = "resize_percent")]
     pub size: Option<String>,
@@ -203,19 +205,15 @@ pub struct PrepArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub beta: Option<f32>,
     /// Combine the two views side by side or stacked as channels.
-    #[arg(long, value_parser = ["side-by-side", "channels"])]
-    pub layout: Option<String>,
+    #[arg(long, value_enum)]
+    pub layout: Option<LayoutArg>,
 }
 
 impl PrepArgs {
     /// Apply the given flags over `base`.
     pub fn apply(&self, mut base: PrepConfig) -> anyhow::Result<PrepConfig> {
-        if let Some(c) = &self.colour {
-            base.colour = if c == "grey" {
-                ColourMode::Grey
-            } else {
-                ColourMode::Colour
-            };
+        if let Some(c) = self.colour {
+            base.colour = c.into();
         }
         if let Some(s) = &self.size {
             let (w, h) = parse_size("--size", s)?;
@@ -242,12 +240,8 @@ impl PrepArgs {
         if let Some(v) = self.beta {
             base.beta = v;
         }
-        if let Some(l) = &self.layout {
-            base.layout = if l == "channels" {
-                Layout::Channels
-            } else {
-                Layout::SideBySide
-            };
+        if let Some(l) = self.layout {
+            base.layout = l.into();
         }
         base.validate()?;
         Ok(base)

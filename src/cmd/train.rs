@@ -8,13 +8,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use trainer::loader::LoaderConfig;
 use trainer::loss::Loss;
 use trainer::model::ModelSpec;
-use trainer::optim::OptimSpec;
 use trainer::run::MetricsLine;
 use trainer::run::RunDir;
 use trainer::schedule::LrSchedule;
 use trainer::target::Target;
 use trainer::train::{self, Observer, RunSetup, SessionOptions, StepInfo};
 
+use super::choices::{LossArg, OptimiserArg, ScheduleArg, Switch, TargetArg};
 use super::prep::PrepArgs;
 
 /// Arguments of `parallax train`.
@@ -30,9 +30,9 @@ pub struct Args {
     /// --init the model, preprocessing and target of that run].
     #[arg(long)]
     pub model: Option<String>,
-    /// distance | xyz-world | xyz-camera (default: xyz-world for thesis-b, else distance).
-    #[arg(long, value_parser = ["distance", "xyz-world", "xyz-camera"])]
-    pub target: Option<String>,
+    /// What the network predicts (default: xyz-world for thesis-b, else distance).
+    #[arg(long, value_enum)]
+    pub target: Option<TargetArg>,
     /// Passes over the training pairs.
     #[arg(long, default_value_t = 10)]
     pub epochs: u64,
@@ -42,14 +42,14 @@ pub struct Args {
     /// Learning rate (default 0.001; 0.01 for sgd).
     #[arg(long)]
     pub lr: Option<f64>,
-    /// constant | cosine (decays to 1 % of --lr at the last step) [default: cosine for the
-    /// default `stereo` network, whose recipe it is; constant for the thesis presets and model
-    /// files, as the thesis trained].
-    #[arg(long, value_parser = ["constant", "cosine"])]
-    pub lr_schedule: Option<String>,
-    /// sgd | adam | adamw | rmsprop | adagrad.
-    #[arg(long, default_value = "adam", value_parser = ["sgd", "adam", "adamw", "rmsprop", "adagrad"])]
-    pub optimiser: String,
+    /// Learning-rate schedule (cosine decays to 1 % of --lr at the last step) [default: cosine
+    /// for the default `stereo` network, whose recipe it is; constant for the thesis presets and
+    /// model files, as the thesis trained].
+    #[arg(long, value_enum)]
+    pub lr_schedule: Option<ScheduleArg>,
+    /// Optimiser.
+    #[arg(long, value_enum, default_value_t = OptimiserArg::Adam)]
+    pub optimiser: OptimiserArg,
     /// Momentum for sgd and rmsprop (dampening 0, as PyTorch/Keras).
     #[arg(long, default_value_t = 0.9)]
     pub momentum: f64,
@@ -59,18 +59,18 @@ pub struct Args {
     /// Weight decay (decoupled for adamw, L2 otherwise).
     #[arg(long, default_value_t = 0.0)]
     pub weight_decay: f64,
-    /// mse | mae | mape | msle | log-cosh | huber [default: mae for the default `stereo`
-    /// network — on its log-distance targets an absolute error is a relative one, what MAPE
-    /// scores; mse for the thesis presets and model files, as the thesis trained].
-    #[arg(long, value_parser = ["mse", "mae", "mape", "msle", "log-cosh", "huber"])]
-    pub loss: Option<String>,
+    /// Loss [default: mae for the default `stereo` network — on its log-distance targets an
+    /// absolute error is a relative one, what MAPE scores; mse for the thesis presets and model
+    /// files, as the thesis trained].
+    #[arg(long, value_enum)]
+    pub loss: Option<LossArg>,
     /// Mirror augmentation: each epoch half the training pairs are shown mirrored (both views
     /// flipped left to right and swapped; the target is the distance from camera 1, read from
     /// the label). Distance target only [default: on for the default `stereo` network with the
     /// distance target — better on all six scene families in a 3-epoch trial, even to better in
     /// full runs (docs/experiments.md); off otherwise].
-    #[arg(long, value_parser = ["on", "off"])]
-    pub mirror: Option<String>,
+    #[arg(long, value_enum)]
+    pub mirror: Option<Switch>,
     /// Seed of initialisation, shuffling and dropout: the same seed gives the same run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -144,25 +144,6 @@ fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepCon
         trainer::run::read_json(path).context("cannot read the model file")?
     };
     Ok((model.to_string(), spec, prep, target))
-}
-
-fn parse_target(t: &str) -> Target {
-    match t {
-        "xyz-world" => Target::XyzWorld,
-        "xyz-camera" => Target::XyzCamera,
-        _ => Target::Distance,
-    }
-}
-
-fn parse_loss(l: &str) -> Loss {
-    match l {
-        "mae" => Loss::Mae,
-        "mape" => Loss::Mape,
-        "msle" => Loss::Msle,
-        "log-cosh" => Loss::LogCosh,
-        "huber" => Loss::Huber,
-        _ => Loss::Mse,
-    }
 }
 
 struct Bar {
@@ -260,30 +241,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (model, _) => model_and_defaults(model.as_deref().unwrap_or(DEFAULT_MODEL))?,
         };
         let prep = args.prep.apply(prep)?;
-        let target = args
-            .target
-            .as_deref()
-            .map(parse_target)
-            .unwrap_or(default_target);
-        let lr = args
-            .lr
-            .unwrap_or(if args.optimiser == "sgd" { 0.01 } else { 0.001 });
-        let optimiser = OptimSpec::by_name(
-            &args.optimiser,
-            args.momentum,
-            args.nesterov,
-            args.weight_decay,
-        )
-        .context("unknown optimiser")?;
-        let lr_schedule = match args.lr_schedule.as_deref() {
-            Some("cosine") => LrSchedule::Cosine,
-            Some(_) => LrSchedule::Constant,
+        let target = args.target.map_or(default_target, Target::from);
+        let lr = args.lr.unwrap_or(args.optimiser.default_lr());
+        let optimiser = args
+            .optimiser
+            .spec(args.momentum, args.nesterov, args.weight_decay);
+        let lr_schedule = match args.lr_schedule {
+            Some(choice) => LrSchedule::from(choice),
             None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
             None => LrSchedule::Constant,
         };
         let model_name_is_default = model_name == DEFAULT_MODEL;
-        let loss = match args.loss.as_deref() {
-            Some(name) => parse_loss(name),
+        let loss = match args.loss {
+            Some(choice) => Loss::from(choice),
             None if model_name == DEFAULT_MODEL => Loss::Mae,
             None => Loss::Mse,
         };
@@ -305,8 +275,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             val_every: args.val_every,
             until_mape: args.until_mape,
             init_from: args.init.clone(),
-            mirror: match args.mirror.as_deref() {
-                Some(choice) => choice == "on",
+            mirror: match args.mirror {
+                Some(choice) => choice.is_on(),
                 None => model_name_is_default && target == Target::Distance,
             },
         };

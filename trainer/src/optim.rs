@@ -46,25 +46,6 @@ pub enum OptimSpec {
 }
 
 impl OptimSpec {
-    /// An optimiser by name with its default hyper-parameters.
-    pub fn by_name(name: &str, momentum: f64, nesterov: bool, weight_decay: f64) -> Option<Self> {
-        Some(match name {
-            "sgd" => OptimSpec::Sgd {
-                momentum,
-                nesterov,
-                weight_decay,
-            },
-            "adam" => OptimSpec::Adam { weight_decay },
-            "adamw" => OptimSpec::AdamW { weight_decay },
-            "rmsprop" => OptimSpec::RmsProp {
-                momentum,
-                weight_decay,
-            },
-            "adagrad" => OptimSpec::AdaGrad { weight_decay },
-            _ => return None,
-        })
-    }
-
     /// Build the burn optimiser.
     pub fn build(&self) -> ModuleOptimizer {
         let decay = |w: f64| (w > 0.0).then(|| WeightDecayConfig::new(w as f32));

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 
+use crate::cmd::choices::RigArg;
 use crate::cmd::common::BackendArg;
 use runner::Runner;
 
@@ -64,8 +65,8 @@ pub struct Args {
     /// thesis's converged rig). `parallel` with `--model stereo` tries the default network on
     /// its own rig; not for `generalise` (which uses both rigs by design) nor for the
     /// default-network arm of `simulated-photo` (always the parallel rig).
-    #[arg(long, value_parser = ["converged", "parallel"])]
-    pub rig: Option<String>,
+    #[arg(long, value_enum)]
+    pub rig: Option<RigArg>,
     /// A tiny smoke run (a few pairs, one epoch) that checks the pipeline, not the numbers.
     #[arg(long)]
     pub quick: bool,
@@ -521,7 +522,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         epochs: args.epochs,
         model: args.model,
-        rig: args.rig,
+        rig: args.rig.map(|r| r.name().to_string()),
         settings: Settings { quick: args.quick },
         backend: args.backend,
         runner: Runner::new(&args.out)?,
