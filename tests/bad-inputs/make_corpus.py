@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Writes the bad-input corpus used by tests/bad_inputs.rs (run from anywhere; rewrites this folder).
+"""Writes the bad-input corpus used by tests/bad_inputs/ (run from anywhere; rewrites this folder).
 
 Every file here is ours and small. Each is broken in exactly one way, described in
-tests/bad_inputs.rs next to the message the binary must print for it.
+tests/bad_inputs/scene_cases.rs next to the message the binary must print for it.
 """
 import base64
 import json
