@@ -11,8 +11,8 @@ use scenes::camera::{ImageSize, rows};
 use scenes::{Camera, Light, Lighting};
 use serde::{Deserialize, Serialize};
 
-/// `schema` value of a pair label.
-pub const PAIR_SCHEMA: &str = "parallax.pair/1";
+/// `schema` value of a pair label (defined once, with the reader that checks it).
+pub use crate::reader::PAIR_SCHEMA;
 
 /// The conventions every number in a label follows.
 pub const CONVENTIONS: &str = "world: right-handed, Z up, metres; camera: OpenCV (x right, y down, z forward), \

@@ -8,7 +8,7 @@ use serde::Deserialize;
 use crate::dataset_path;
 use crate::{Error, Result};
 
-/// The label schema this reader understands.
+/// `schema` of a pair label: the one schema the generator writes and this reader understands.
 pub const PAIR_SCHEMA: &str = "parallax.pair/1";
 
 /// One pair as listed in a dataset's `index.jsonl`, with paths resolved against its root.
@@ -28,14 +28,8 @@ pub struct PairEntry {
     pub target: String,
 }
 
-/// `image_size` of a camera.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-pub struct ImageSize {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-}
+/// `image_size` of a camera (the type the generator writes).
+pub use scenes::camera::ImageSize;
 
 /// One camera of a pair label (OpenCV camera axes: x right, y down, z forward; metres).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
