@@ -58,8 +58,9 @@ mod tests {
             (vec![1.0, 2.0, 3.0], vec![nan, 2.0, 3.0]),
             (vec![f32::INFINITY], vec![f32::INFINITY]),
         ] {
+            // The check as the kernel tests write it.
+            let passes = |difference: f32| difference < 1e-3;
             let d = max_abs_difference(&got, &want);
-            let passes = |x: f32| x < 1e-3;
             assert!(d.is_nan() && !passes(d), "{got:?} vs {want:?}: {d}");
             assert!(!passes(relative_difference(&got, &want, 1e-12)));
         }
