@@ -218,14 +218,21 @@ pub fn expected_files(manifest: &Manifest) -> BTreeSet<String> {
     files
 }
 
+/// Check 2 and the listing half of check 3 on the folder `dir` of `manifest`: only plain files
+/// and folders, exactly the files the manifest lists. The first discrepancy is the error.
+pub fn check_listing(dir: &Path, manifest: &Manifest) -> Result<()> {
+    let listing = scan(dir)?;
+    match compare(manifest, &listing).first() {
+        Some(first) => Err(first.to_error(dir)),
+        None => Ok(()),
+    }
+}
+
 /// Checks 1–4 on a shard folder `merge` is about to read: returns its manifest. Every error
 /// names the shard folder and the path inside it.
 pub fn check_shard(dir: &Path) -> Result<Manifest> {
     let manifest = read_manifest(dir)?;
-    let listing = scan(dir)?;
-    if let Some(first) = compare(&manifest, &listing).first() {
-        return Err(first.to_error(dir));
-    }
+    check_listing(dir, &manifest)?;
     let shard = manifest.shard.unwrap_or(Shard::WHOLE);
     if shard.count == 0 || shard.index >= shard.count {
         return Err(Error::InvalidDataset {

@@ -293,10 +293,7 @@ fn read_shard_file(path: &Path, sha: Option<&String>) -> Result<CocoFile> {
 /// it. `scene` is the dataset's scene (as `verify` loads it). Returns the new manifest.
 pub fn add_to_dataset(dir: &Path, manifest: &Manifest, scene: Scene) -> Result<Manifest> {
     // The folder is read before anything is written: no links, no stray or missing files.
-    let listing = crate::inventory::scan(dir)?;
-    if let Some(first) = crate::inventory::compare(manifest, &listing).first() {
-        return Err(first.to_error(dir));
-    }
+    crate::inventory::check_listing(dir, manifest)?;
     let run = RunParams {
         coco: true,
         ..manifest.run.clone()
