@@ -234,14 +234,18 @@ fn check_predictions_csv(
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("label,target,true_m,predicted_m,error_m,error_percent")
+        Some("label,target,verdict,true_m,predicted_m,error_m,error_percent")
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), distances.len());
     let mut relative = 0.0;
     for (i, ((row, d), want)) in rows.iter().zip(distances).zip(predicted).enumerate() {
         assert!(row[0].ends_with(&format!("labels/{i:06}.json")), "{row:?}");
-        let [t, p, e, pct] = [2, 3, 4, 5].map(|k| row[k].parse::<f64>().unwrap());
+        assert!(
+            ["ok", "uncertain", "no_answer"].contains(&row[2]),
+            "{row:?}"
+        );
+        let [t, p, e, pct] = [3, 4, 5, 6].map(|k| row[k].parse::<f64>().unwrap());
         assert!((t - d).abs() < 1e-5, "{row:?}");
         assert!((p - want).abs() < 1e-5, "{row:?}");
         assert!((e - (p - t)).abs() < 2e-6, "{row:?}");

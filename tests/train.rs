@@ -132,6 +132,36 @@ fn train_eval_predict_resume() {
     ]))
     .unwrap();
     assert_eq!(report["count"], 16);
+    // Every pair is judged, and the shares add up.
+    let v = &report["verdicts"];
+    let judged: u64 = ["ok", "uncertain", "no_answer"]
+        .iter()
+        .map(|k| v[k].as_u64().unwrap())
+        .sum();
+    assert_eq!((v["pairs"].as_u64(), judged), (Some(16), 16), "{v}");
+    // One image given as both views has no answer, in JSON and in words.
+    let view = data.join("images/000000_1.png");
+    let args = [
+        "predict",
+        "--run",
+        s(&run),
+        "--left",
+        s(&view),
+        "--right",
+        s(&view),
+    ];
+    let p: serde_json::Value =
+        serde_json::from_str(&ok(&[&args[..], &["--json"]].concat())).unwrap();
+    assert_eq!(
+        (&p["verdict"], &p["check"]),
+        (&"no_answer".into(), &"identical".into()),
+        "{p}"
+    );
+    let text = ok(&args);
+    assert!(
+        text.contains("distance from camera 2: no answer — the two views are the same image"),
+        "{text}"
+    );
     let mut abs = Vec::new();
     let mut rel = 0.0;
     for (i, d) in distances.iter().enumerate() {

@@ -1,9 +1,10 @@
-//! `parallax predict`: distance (and x, y, z) for one image pair.
+//! `parallax predict`: distance (and x, y, z) for one image pair, with its verdict.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use trainer::infer::{RigCalibration, Trained};
+use trainer::verdict::VerdictKind;
 
 use super::choices::RigArg;
 
@@ -84,7 +85,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&p)?);
     } else {
-        println!("distance from camera 2: {:.3} m", p.distance_m);
+        let v = &p.verdict;
+        match v.verdict {
+            VerdictKind::NoAnswer => {
+                println!("distance from camera 2: no answer — {}", v.reason);
+                println!(
+                    "(the network's output, {:.3} m, means nothing for this input)",
+                    p.distance_m
+                );
+            }
+            kind => {
+                println!("distance from camera 2: {:.3} m", p.distance_m);
+                println!("verdict: {} — {}", kind.name(), v.reason);
+            }
+        }
+        if let Some(c) = &v.cross_check
+            && let (Some(d), Some(m)) = (c.nearest_disparity_px, c.nearest_distance_m)
+        {
+            println!(
+                "cross-check: the answer implies a disparity of {:.1} px; {} block matches agree, \
+                 the nearest moves {d:.1} px ({m:.3} m)",
+                0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]),
+                c.supporting_blocks
+            );
+        }
         if let (Some([x, y, z]), Some(frame)) = (p.xyz_m, p.frame) {
             println!("x {x:.3} m  y {y:.3} m  z {z:.3} m  ({frame} axes)");
         }

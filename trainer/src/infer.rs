@@ -15,6 +15,9 @@ use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
 use crate::target::{Target, camera2_to_world};
 use crate::train::{infer_device, predict_samples};
+use crate::verdict::{
+    self, Answer, StereoEvidence, TrainedGeometry, Verdict, VerdictKind, VerdictShares,
+};
 use crate::{Error, Result};
 
 /// A trained run ready for inference.
@@ -56,6 +59,10 @@ pub struct Prediction {
     /// Whether the answer is the mean of the network's answers for the pair and for its mirror
     /// image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
+    /// Whether to trust the answer ([`crate::verdict`]): `verdict`, `reason`, the stereo
+    /// evidence and the cross-check, at the top level of the JSON.
+    #[serde(flatten)]
+    pub verdict: Verdict,
 }
 
 /// What is known of the rig that took a photo pair, to show the network the pair as its
@@ -86,6 +93,8 @@ pub struct Evaluation<R> {
     /// Whether each prediction is the mean of the network's answers for the pair and for its
     /// mirror image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
+    /// How the answers were judged ([`crate::verdict`]).
+    pub verdicts: VerdictShares,
     /// Every pair's answer, in dataset order (`eval --predictions` writes them as CSV; not in
     /// the JSON, whose size must not grow with the dataset).
     #[serde(skip)]
@@ -103,19 +112,23 @@ pub struct PairAnswer {
     pub true_m: f64,
     /// Predicted distance from camera 2 (for x, y, z runs the norm of the answer), metres.
     pub predicted_m: f64,
+    /// The answer's verdict.
+    pub verdict: VerdictKind,
 }
 
 impl PairAnswer {
     /// The CSV `eval --predictions` writes: a header, then one line per pair (label path,
-    /// target, true and predicted distance, signed error in metres and percent).
+    /// target, verdict, true and predicted distance, signed error in metres and percent).
     pub fn csv(answers: &[PairAnswer]) -> String {
-        let mut out = String::from("label,target,true_m,predicted_m,error_m,error_percent\n");
+        let mut out =
+            String::from("label,target,verdict,true_m,predicted_m,error_m,error_percent\n");
         for a in answers {
             let error = a.predicted_m - a.true_m;
             out.push_str(&format!(
-                "{},{},{:.6},{:.6},{:.6},{:.4}\n",
+                "{},{},{},{:.6},{:.6},{:.6},{:.4}\n",
                 csv_field(&a.label.display().to_string()),
                 csv_field(&a.target),
+                a.verdict.name(),
                 a.true_m,
                 a.predicted_m,
                 error,
@@ -135,16 +148,18 @@ fn csv_field(text: &str) -> String {
     }
 }
 
-/// Each sample's [`PairAnswer`] from its prediction.
-fn pair_answers(samples: &[Sample], preds: &[Vec<f64>]) -> Vec<PairAnswer> {
+/// Each sample's [`PairAnswer`] from its prediction and verdict.
+fn pair_answers(samples: &[Sample], preds: &[Vec<f64>], verdicts: &[Verdict]) -> Vec<PairAnswer> {
     samples
         .iter()
         .zip(preds)
-        .map(|(s, p)| PairAnswer {
+        .zip(verdicts)
+        .map(|((s, p), v)| PairAnswer {
             label: s.pair.label.clone(),
             target: s.pair.target.clone(),
             true_m: s.pair.distance_m,
             predicted_m: p.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            verdict: v.verdict,
         })
         .collect()
 }
@@ -157,6 +172,7 @@ impl<R> Evaluation<R> {
             s += "each prediction: the mean of the network's answers for the pair and for its \
                   mirror image (--no-mirror-average: the pair alone)\n";
         }
+        s += &format!("{}\n", self.verdicts.line());
         if let Some(o) = &self.outside_training_range {
             let lead = if o.count > 0 { "warning: " } else { "" };
             s += &format!("{lead}{}\n", o.message);
@@ -331,9 +347,16 @@ impl Trained {
             p.warnings.extend(t.images.differences(&facts, what));
         }
         p.matched_camera = matched_camera;
+        let network_m = p.distance_m;
         if let Some(baseline) = rig.baseline_m {
             self.scale_for_baseline(&mut p, baseline)?;
         }
+        p.verdict = self.judge(
+            p.verdict.stereo.clone(),
+            network_m,
+            p.baseline_factor,
+            &p.warnings,
+        );
         Ok(p)
     }
 
@@ -406,6 +429,32 @@ impl Trained {
         Some(t.outside_range(&distances))
     }
 
+    /// Every sample's verdict: its views' evidence (the pair preprocessed as for the
+    /// network) judged with its answer, the answer's range warning and the data's `warnings`.
+    fn judge_samples(
+        &self,
+        samples: &[Sample],
+        preds: &[Vec<f64>],
+        warnings: &[Warning],
+    ) -> Result<Vec<Verdict>> {
+        use rayon::prelude::*;
+        samples
+            .par_iter()
+            .zip(preds)
+            .map(|(s, p)| {
+                let [first, second] = &s.pair.images;
+                let x = self.config.setup.prep.load_pair(first, second)?;
+                let stereo = self.stereo_evidence(&x)?;
+                let distance_m = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let mut all = warnings.to_vec();
+                if let Some(t) = &self.config.training_data {
+                    all.extend(t.distance_warning(distance_m));
+                }
+                Ok(self.judge(stereo, distance_m, None, &all))
+            })
+            .collect()
+    }
+
     /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`): the
     /// network's answer for it alone (no mirror average).
     pub fn predict_input(&self, x: Vec<f32>) -> Result<Prediction> {
@@ -416,6 +465,7 @@ impl Trained {
     /// mirror image) when given.
     fn predict_inputs(&self, x: Vec<f32>, mirrored: Option<Vec<f32>>) -> Result<Prediction> {
         let mirror_average = mirrored.is_some();
+        let stereo = self.stereo_evidence(&x)?;
         let mut v = self.forward_one(x)?;
         if let Some(m) = mirrored {
             let vm = self.forward_one(m)?;
@@ -423,34 +473,76 @@ impl Trained {
                 .zip(vm)
                 .for_each(|(a, b)| *a = geometric_mean(*a, b));
         }
-        let mut p = match self.config.setup.target {
-            Target::Distance => Prediction {
-                distance_m: v[0],
-                xyz_m: None,
-                frame: None,
-                warnings: Vec::new(),
-                matched_camera: None,
-                baseline_factor: None,
-                mirror_average,
-            },
-            t => Prediction {
-                distance_m: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
-                xyz_m: Some([v[0], v[1], v[2]]),
-                frame: Some(if t == Target::XyzWorld {
+        let (distance_m, xyz_m, frame) = match self.config.setup.target {
+            Target::Distance => (v[0], None, None),
+            t => (
+                (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+                Some([v[0], v[1], v[2]]),
+                Some(if t == Target::XyzWorld {
                     "world"
                 } else {
                     "camera2"
                 }),
-                warnings: Vec::new(),
-                matched_camera: None,
-                baseline_factor: None,
-                mirror_average,
-            },
+            ),
         };
-        if let Some(t) = &self.config.training_data {
-            p.warnings.extend(t.distance_warning(p.distance_m));
+        let warnings: Vec<Warning> = match &self.config.training_data {
+            Some(t) => t.distance_warning(distance_m).into_iter().collect(),
+            None => Vec::new(),
+        };
+        let verdict = self.judge(stereo, distance_m, None, &warnings);
+        Ok(Prediction {
+            distance_m,
+            xyz_m,
+            frame,
+            warnings,
+            matched_camera: None,
+            baseline_factor: None,
+            mirror_average,
+            verdict,
+        })
+    }
+
+    /// What block matching finds between the two views of a combined input.
+    fn stereo_evidence(&self, x: &[f32]) -> Result<StereoEvidence> {
+        let shape = self.config.input_shape;
+        if x.len() != shape.iter().product::<usize>() {
+            return Err(Error::Invalid(format!(
+                "input has {} values but the run's network takes {}×{}×{}",
+                x.len(),
+                shape[0],
+                shape[1],
+                shape[2]
+            )));
         }
-        Ok(p)
+        let [a, b] = verdict::views_of_input(x, shape, &self.config.setup.prep);
+        Ok(StereoEvidence::measure(&a, &b))
+    }
+
+    /// The verdict on the network's answer `network_m` (metres on the training rig, before
+    /// any baseline factor) for views with evidence `stereo` ([`crate::verdict::judge`]).
+    fn judge(
+        &self,
+        stereo: StereoEvidence,
+        network_m: f64,
+        baseline_factor: Option<f64>,
+        warnings: &[Warning],
+    ) -> Verdict {
+        let training = self.config.training_data.as_ref();
+        let [_, _, w] = self.config.input_shape;
+        let view_width = match self.config.setup.prep.layout {
+            dataset::prep::Layout::SideBySide => w / 2,
+            dataset::prep::Layout::Channels => w,
+        };
+        verdict::judge(
+            stereo,
+            &Answer {
+                network_m,
+                baseline_factor,
+                geometry: training.and_then(|t| TrainedGeometry::of(t, view_width)),
+                parallel: training.is_some_and(|t| t.rigs == ["parallel"]),
+                warnings,
+            },
+        )
     }
 
     /// The network's denormalised outputs for one preprocessed input.
@@ -482,6 +574,7 @@ impl Trained {
         let samples = Arc::new(loader::samples(pairs, target)?);
         let preds = self.predict_all(&samples, loader)?;
         let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
+        let verdicts = self.judge_samples(&samples, &preds, &warnings)?;
         let mut report = Report::compute(target, &preds, &truths);
         if target == Target::XyzCamera {
             let mut world_preds = Vec::with_capacity(preds.len());
@@ -496,9 +589,10 @@ impl Trained {
         Ok(Evaluation {
             report,
             outside_training_range: self.outside_range(&preds),
+            verdicts: VerdictShares::compute(&verdicts, &preds, &truths),
+            pairs: pair_answers(&samples, &preds, &verdicts),
             warnings,
             mirror_average: self.mirror_average,
-            pairs: pair_answers(&samples, &preds),
         })
     }
 
@@ -521,12 +615,14 @@ impl Trained {
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
         let preds = self.predict_all(&samples, loader)?;
         let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
+        let verdicts = self.judge_samples(&samples, &preds, &warnings)?;
         Ok(Evaluation {
             report: GroupedReport::compute(self.config.setup.target, key, &values, &preds, &truths),
             outside_training_range: self.outside_range(&preds),
+            verdicts: VerdictShares::compute(&verdicts, &preds, &truths),
+            pairs: pair_answers(&samples, &preds, &verdicts),
             warnings,
             mirror_average: self.mirror_average,
-            pairs: pair_answers(&samples, &preds),
         })
     }
 }

@@ -31,5 +31,6 @@ pub mod target;
 #[cfg(test)]
 mod test_support;
 pub mod train;
+pub mod verdict;
 
 pub use error::{Error, Result};

@@ -20,3 +20,23 @@ pub fn on_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
         .expect("a test thread pool")
         .install(f)
 }
+
+/// Smooth value noise in about `[0.1, 0.9]` at `(u, v)`: random values of `seed` on a
+/// 3-pixel lattice, interpolated bilinearly. A texture that never repeats, so every block of
+/// it has one right match (the stereo checks' test images).
+pub fn value_noise(seed: u64, u: f32, v: f32) -> f32 {
+    let lattice = |i: i64, j: i64| {
+        let h = dataset::sampling::splitmix64(
+            dataset::sampling::splitmix64(seed)
+                ^ (i as u64).wrapping_mul(0x9E37_79B9)
+                ^ (j as u64).wrapping_mul(0x85EB_CA6B),
+        );
+        0.1 + 0.8 * (h >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let (gu, gv) = (u / 3.0, v / 3.0);
+    let (i, j) = (gu.floor() as i64, gv.floor() as i64);
+    let (fu, fv) = (gu - i as f32, gv - j as f32);
+    let top = lattice(i, j) * (1.0 - fu) + lattice(i + 1, j) * fu;
+    let bottom = lattice(i, j + 1) * (1.0 - fu) + lattice(i + 1, j + 1) * fu;
+    top * (1.0 - fv) + bottom * fv
+}

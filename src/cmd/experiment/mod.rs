@@ -563,7 +563,7 @@ fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
 }
 
 /// (true, predicted) distances from `eval --predictions`'s CSV. The numbers are read from the
-/// right (`…,true_m,predicted_m,error_m,error_percent`), so a label path or target name with a
+/// right (`…,verdict,true_m,predicted_m,error_m,error_percent`), so a label path or target name with a
 /// comma in it (quoted) cannot shift them.
 fn parse_answers(csv: &str) -> anyhow::Result<Vec<(f64, f64)>> {
     csv.lines()
@@ -617,9 +617,9 @@ mod tests {
 
     #[test]
     fn answers_are_read_from_the_right_of_each_line() {
-        let csv = "label,target,true_m,predicted_m,error_m,error_percent\n\
-                   a/labels/000000.json,builtin:vase,2.000000,2.100000,0.100000,5.0000\n\
-                   \"b,c/labels/000001.json\",\"odd,name\",4.000000,3.000000,-1.000000,-25.0000\n";
+        let csv = "label,target,verdict,true_m,predicted_m,error_m,error_percent\n\
+                   a/labels/000000.json,builtin:vase,ok,2.000000,2.100000,0.100000,5.0000\n\
+                   \"b,c/labels/000001.json\",\"odd,name\",no_answer,4.000000,3.000000,-1.000000,-25.0000\n";
         assert_eq!(parse_answers(csv).unwrap(), vec![(2.0, 2.1), (4.0, 3.0)]);
         let err = parse_answers("header\nx,y,z\n").unwrap_err();
         assert!(format!("{err:#}").contains("line 2"), "{err:#}");

@@ -1,0 +1,532 @@
+//! Whether an answer can be trusted: every prediction carries a verdict — `ok`, `uncertain` or
+//! `no_answer` — with its reason in words, from what the two views themselves show (classical
+//! block matching, [`matching`]) set against what the network answered and what it was
+//! trained on. A network answers a number for any input; these checks are how parallax says
+//! when that number means nothing.
+//!
+//! The checks, in order; the first that fails decides:
+//! 1. **Identical views** (no pixel differs by more than two grey levels): no parallax, so the
+//!    target is infinitely far or one image was given twice — `no_answer`.
+//! 2. **Texture**: fewer than [`MIN_TEXTURED`] of the blocks of either view have texture
+//!    (black, white, saturated or featureless frames) — `no_answer`.
+//! 3. **Correspondence**: fewer than [`MIN_COHERENT`] blocks of view 1 find a clear, two-way,
+//!    coherent match along the same rows of view 2 (noise, two different scenes, views that
+//!    are not a rectified pair) — `no_answer`. Only coherent matches count from here on.
+//! 4. **Parallax sign** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
+//!    and they outnumber the right way [`SWAP_RATIO`] to one, so view 2 stood to the left of
+//!    view 1 (views swapped, or the rig the other way round) — `no_answer`.
+//! 5. **Parallax at all**: nine in ten matches move by less than half a pixel — `no_answer`.
+//! 6. **Disparity range** (runs that record their training camera and baseline): nothing in
+//!    view moves by as much as the farthest training target did (everything is farther than
+//!    the network can tell), or everything moves more than the nearest did — `no_answer`.
+//! 7. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
+//!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
+//! 8. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
+//!    ends (a target beyond an end gets an answer near it: the network saturates), or the
+//!    input's aspect or camera differs from the training data's — `uncertain`.
+//!
+//! Otherwise `ok`. Disparities are `x₁ − x₂` in pixels of the network's input.
+
+pub mod matching;
+mod shares;
+
+use dataset::prep::{Layout, PrepConfig};
+use serde::Serialize;
+
+use crate::domain::{TrainingData, Warning};
+pub use matching::Plane;
+use matching::{Matches, match_views};
+pub use shares::VerdictShares;
+
+/// The two views of a combined network input (CHW of `shape`, as
+/// [`PrepConfig::combine`] lays them out), each grey: the mean of its channels.
+pub fn views_of_input(x: &[f32], shape: [usize; 3], prep: &PrepConfig) -> [Plane; 2] {
+    let [channels, height, width] = shape;
+    let (c, w) = match prep.layout {
+        Layout::Channels => (channels / 2, width),
+        Layout::SideBySide => (channels, width / 2),
+    };
+    let at = |view: usize, ch: usize, y: usize, xx: usize| match prep.layout {
+        Layout::Channels => x[((view * c + ch) * height + y) * w + xx],
+        Layout::SideBySide => x[(ch * height + y) * 2 * w + view * w + xx],
+    };
+    [0, 1].map(|view| {
+        let mut data = Vec::with_capacity(w * height);
+        for y in 0..height {
+            for xx in 0..w {
+                data.push((0..c).map(|ch| at(view, ch, y, xx)).sum::<f32>() / c.max(1) as f32);
+            }
+        }
+        Plane {
+            width: w,
+            height,
+            data,
+        }
+    })
+}
+
+/// Check 1: views whose largest difference is at most this are the same image.
+const IDENTICAL: f32 = 2.0 / 255.0;
+/// Check 2: the least share of textured blocks in each view.
+pub const MIN_TEXTURED: f64 = 0.02;
+/// Check 3: the fewest coherent matches that show two views of one scene. Two: on the
+/// held-out rendered rooms one pair in a hundred has fewer, independent noise frames none.
+pub const MIN_COHERENT: usize = 2;
+/// Check 4: how many times the wrong-way matches must outnumber the right-way ones.
+pub const SWAP_RATIO: usize = 2;
+/// Matches shifting less than this (pixels) count as no shift.
+const NO_SHIFT_PX: f64 = 0.5;
+/// Checks 6–7: a disparity counts as the one sought when within this fraction of it, plus
+/// [`SLACK_PX`].
+const TOLERANCE: f64 = 0.15;
+/// Check 8: answers this close (a fraction of the end) to either end of the training
+/// distances are uncertain: on a 0.2 m rig, targets 1.8–2.3 m away (9–11.5 m for the 1 m
+/// training rig, beyond its 8.7 m) were answered 7.5–8.7 m, up to 37 % off.
+pub const EDGE: f64 = 0.1;
+/// Checks 6–7: an absolute slack, for sub-pixel error at small disparities.
+const SLACK_PX: f64 = 1.0;
+/// Checks 6–7: blocks needed to count a disparity as present: at least this many, and at
+/// least [`MIN_SUPPORT_SHARE`] of the matches (a few matches are always wrong).
+const MIN_SUPPORT: usize = 2;
+/// See [`MIN_SUPPORT`].
+const MIN_SUPPORT_SHARE: f64 = 0.03;
+
+/// How far an answer can be trusted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VerdictKind {
+    /// The views and the answer agree with what the network was trained on.
+    Ok,
+    /// An answer, but something about it or the input is off; see the reason.
+    Uncertain,
+    /// The input has no answer the network can give; the number printed means nothing.
+    NoAnswer,
+}
+
+impl VerdictKind {
+    /// The name in text and JSON: `ok`, `uncertain`, `no_answer`.
+    pub fn name(self) -> &'static str {
+        match self {
+            VerdictKind::Ok => "ok",
+            VerdictKind::Uncertain => "uncertain",
+            VerdictKind::NoAnswer => "no_answer",
+        }
+    }
+}
+
+/// What block matching found between the two views, in numbers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StereoEvidence {
+    /// Blocks on the matching grid.
+    pub blocks: usize,
+    /// Share of textured blocks, view 1 and view 2.
+    pub textured: [f64; 2],
+    /// Blocks of view 1 with a clear two-way match in view 2.
+    pub matched: usize,
+    /// Of them, the coherent ones (a neighbour matched with nearly the same disparity).
+    pub coherent: usize,
+    /// 10th, 50th and 90th percentile of the coherent matches' disparities, input pixels
+    /// (`None` without any).
+    pub disparity_px: Option<[f64; 3]>,
+    /// Coherent matches shifting the right way (disparity above ½ px) and the wrong way
+    /// (below −½ px).
+    pub shifts: [usize; 2],
+    /// The largest difference between the views, in `[0, 1]`.
+    pub max_difference: f64,
+    #[serde(skip)]
+    disparities: Vec<f32>,
+}
+
+impl StereoEvidence {
+    /// Match the two views and summarise.
+    pub fn measure(first: &Plane, second: &Plane) -> StereoEvidence {
+        let Matches {
+            blocks,
+            textured,
+            matched,
+            disparities_px,
+        } = match_views(first, second);
+        let share = |n: usize, of: usize| n as f64 / of.max(1) as f64;
+        let max_difference = if first.data.len() == second.data.len() {
+            first
+                .data
+                .iter()
+                .zip(&second.data)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max)
+        } else {
+            1.0
+        };
+        let quantile = |q: f64| {
+            let i = ((disparities_px.len() - 1) as f64 * q).round() as usize;
+            f64::from(disparities_px[i])
+        };
+        StereoEvidence {
+            blocks,
+            textured: [share(textured[0], blocks), share(textured[1], blocks)],
+            matched,
+            coherent: disparities_px.len(),
+            disparity_px: (!disparities_px.is_empty())
+                .then(|| [quantile(0.1), quantile(0.5), quantile(0.9)]),
+            shifts: [
+                disparities_px
+                    .iter()
+                    .filter(|&&d| f64::from(d) > NO_SHIFT_PX)
+                    .count(),
+                disparities_px
+                    .iter()
+                    .filter(|&&d| f64::from(d) < -NO_SHIFT_PX)
+                    .count(),
+            ],
+            max_difference: f64::from(max_difference),
+            disparities: disparities_px,
+        }
+    }
+
+    /// Matches with a disparity in `[lo, hi]`.
+    fn count_within(&self, lo: f64, hi: f64) -> usize {
+        self.disparities
+            .iter()
+            .filter(|&&d| (lo..=hi).contains(&f64::from(d)))
+            .count()
+    }
+
+    /// The match disparity nearest to `d`.
+    fn nearest(&self, d: f64) -> Option<f64> {
+        self.disparities
+            .iter()
+            .map(|&v| f64::from(v))
+            .min_by(|a, b| (a - d).abs().total_cmp(&(b - d).abs()))
+    }
+
+    /// Whether `count` matches are enough to say a disparity is present ([`MIN_SUPPORT`]).
+    fn supported(&self, count: usize) -> bool {
+        count >= MIN_SUPPORT && count as f64 >= MIN_SUPPORT_SHARE * self.disparities.len() as f64
+    }
+
+    /// Share of matches shifting by less than [`NO_SHIFT_PX`].
+    fn unshifted(&self) -> f64 {
+        self.disparities
+            .iter()
+            .filter(|&&d| f64::from(d).abs() < NO_SHIFT_PX)
+            .count() as f64
+            / self.disparities.len().max(1) as f64
+    }
+}
+
+/// The stereo geometry a run was trained on, at the network's input size: what turns a
+/// distance into a disparity (`d = fx·B/Z` for a parallel rig).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainedGeometry {
+    /// The training camera's focal length at the input's view width, pixels.
+    pub fx_px: f64,
+    /// The training rigs' baselines, metres, `[min, max]`.
+    pub baseline_m: [f64; 2],
+    /// The training targets' distances, metres, `[min, max]`.
+    pub distance_m: [f64; 2],
+}
+
+impl TrainedGeometry {
+    /// The geometry of a run's training data for views `view_width` pixels wide; `None` when
+    /// the run was not trained on the parallel rig only, or records no camera or baseline.
+    pub fn of(training: &TrainingData, view_width: usize) -> Option<TrainedGeometry> {
+        if training.rigs != ["parallel"] {
+            return None;
+        }
+        let k = training.images.intrinsics.as_ref()?;
+        let fx_px = 0.5 * (k.fx_per_width[0] + k.fx_per_width[1]) * view_width as f64;
+        Some(TrainedGeometry {
+            fx_px,
+            baseline_m: training.baseline_m?,
+            distance_m: training.distance_m,
+        })
+    }
+
+    /// The disparities the training targets showed, pixels, `[min, max]`.
+    pub fn disparity_range_px(&self) -> [f64; 2] {
+        [
+            self.fx_px * self.baseline_m[0] / self.distance_m[1],
+            self.fx_px * self.baseline_m[1] / self.distance_m[0],
+        ]
+    }
+
+    /// The disparities a target at `distance_m` showed on the training rigs, `[min, max]`.
+    pub fn disparity_at(&self, distance_m: f64) -> [f64; 2] {
+        [
+            self.fx_px * self.baseline_m[0] / distance_m,
+            self.fx_px * self.baseline_m[1] / distance_m,
+        ]
+    }
+
+    /// The distance a disparity meant on the training rigs (their middle baseline), metres.
+    pub fn distance_at(&self, disparity_px: f64) -> f64 {
+        self.fx_px * 0.5 * (self.baseline_m[0] + self.baseline_m[1]) / disparity_px
+    }
+}
+
+/// The cross-check of an answer against the views' own disparities (check 7).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrossCheck {
+    /// The disparity the answer implies on the training rig, input pixels, `[min, max]` over
+    /// the training baselines.
+    pub implied_disparity_px: [f64; 2],
+    /// Matched blocks whose disparity agrees with it.
+    pub supporting_blocks: usize,
+    /// The matched disparity nearest to it, input pixels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nearest_disparity_px: Option<f64>,
+    /// The distance that nearest disparity means for the pair (training geometry, then the
+    /// photo rig's baseline factor when one was given), metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nearest_distance_m: Option<f64>,
+}
+
+/// Which check decided a verdict (the numbered checks of the module comment).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Check {
+    /// 1: the views are the same image.
+    Identical,
+    /// 2: a view without texture.
+    Texture,
+    /// 3: the views do not match.
+    Correspondence,
+    /// 4: negative parallax.
+    NegativeParallax,
+    /// 5: no parallax.
+    NoParallax,
+    /// 6: everything farther than the trained disparities.
+    Farther,
+    /// 6: everything nearer than the trained disparities.
+    Nearer,
+    /// 7: nothing moves by the disparity the answer implies.
+    CrossCheck,
+    /// 8: the answer or the input outside the training data.
+    Domain,
+    /// Every check passed.
+    Passed,
+}
+
+impl Check {
+    /// The name in JSON and text.
+    pub fn name(self) -> &'static str {
+        match self {
+            Check::Identical => "identical",
+            Check::Texture => "texture",
+            Check::Correspondence => "correspondence",
+            Check::NegativeParallax => "negative_parallax",
+            Check::NoParallax => "no_parallax",
+            Check::Farther => "farther",
+            Check::Nearer => "nearer",
+            Check::CrossCheck => "cross_check",
+            Check::Domain => "domain",
+            Check::Passed => "passed",
+        }
+    }
+}
+
+/// A verdict on one answer.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    /// `ok`, `uncertain` or `no_answer`.
+    pub verdict: VerdictKind,
+    /// The check that decided it.
+    pub check: Check,
+    /// Why, in words (for `ok`, what was checked).
+    pub reason: String,
+    /// What block matching found.
+    pub stereo: StereoEvidence,
+    /// The answer set against the views' disparities, when the run's geometry is known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cross_check: Option<CrossCheck>,
+}
+
+/// What a verdict is judged from besides the views.
+#[derive(Debug, Clone, Copy)]
+pub struct Answer<'a> {
+    /// The network's distance before any baseline factor, metres.
+    pub network_m: f64,
+    /// The photo rig's baseline over the training rigs', when one was given.
+    pub baseline_factor: Option<f64>,
+    /// The run's training geometry, when known ([`TrainedGeometry::of`]).
+    pub geometry: Option<TrainedGeometry>,
+    /// Whether the run was trained on the parallel rig only (the sign of disparity is then
+    /// known).
+    pub parallel: bool,
+    /// The domain warnings of the answer.
+    pub warnings: &'a [Warning],
+}
+
+/// Metres in the user's rig: `m` on the training rig times the baseline factor.
+fn metres(m: f64, factor: Option<f64>) -> String {
+    match factor {
+        Some(f) => format!("{:.2} m at this rig's baseline", m * f),
+        None => format!("{m:.2} m"),
+    }
+}
+
+/// Judge one answer from the evidence of its views (the checks of the module comment).
+pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
+    let no = |check: Check, reason: String, stereo: StereoEvidence| Verdict {
+        verdict: VerdictKind::NoAnswer,
+        check,
+        reason,
+        stereo,
+        cross_check: None,
+    };
+    if stereo.max_difference <= f64::from(IDENTICAL) {
+        return no(
+            Check::Identical,
+            "the two views are the same image: without parallax the target is infinitely far \
+             away, or one photo was given twice"
+                .into(),
+            stereo,
+        );
+    }
+    if let Some(view) = (0..2).find(|&v| stereo.textured[v] < MIN_TEXTURED) {
+        let reason = format!(
+            "view {} has almost no texture ({:.0} % of its blocks; at least {:.0} % needed): a \
+             black, white, saturated or featureless frame shows nothing to measure",
+            view + 1,
+            100.0 * stereo.textured[view],
+            100.0 * MIN_TEXTURED
+        );
+        return no(Check::Texture, reason, stereo);
+    }
+    if stereo.coherent < MIN_COHERENT {
+        let reason = format!(
+            "the views do not show the same scene: {} of view 1's blocks have a clear, coherent \
+             match along the same rows of view 2 (at least {MIN_COHERENT} needed) — noise, two \
+             different scenes, or photos that are not a rectified pair",
+            stereo.coherent
+        );
+        return no(Check::Correspondence, reason, stereo);
+    }
+    let [right_way, wrong_way] = stereo.shifts;
+    if answer.parallel && wrong_way >= MIN_COHERENT && wrong_way >= SWAP_RATIO * right_way {
+        let reason = format!(
+            "negative parallax: {wrong_way} matches shift the wrong way and {right_way} the right \
+             way, so camera 2 stood to the left of camera 1 — the views are swapped, or the rig \
+             the other way round"
+        );
+        return no(Check::NegativeParallax, reason, stereo);
+    }
+    if stereo.unshifted() >= 0.9 {
+        let reason = format!(
+            "no parallax: {:.0} % of the matches move by less than {NO_SHIFT_PX} px, so \
+             everything in view is too far away for this baseline",
+            100.0 * stereo.unshifted()
+        );
+        return no(Check::NoParallax, reason, stereo);
+    }
+    let mut cross_check = None;
+    if let Some(g) = answer.geometry {
+        let [d_lo, d_hi] = g.disparity_range_px();
+        let [z_lo, z_hi] = g.distance_m;
+        let trained = format!(
+            "the network tells {d_lo:.1}–{d_hi:.1} px: {} to {}",
+            metres(z_lo, answer.baseline_factor),
+            metres(z_hi, answer.baseline_factor)
+        );
+        let median = stereo.disparity_px.map_or(0.0, |q| q[1]);
+        let far_edge = d_lo * (1.0 - TOLERANCE) - SLACK_PX;
+        if !stereo.supported(stereo.count_within(far_edge, f64::INFINITY)) {
+            let reason = format!(
+                "everything in view is farther than the network can tell: no match moves by \
+                 {far_edge:.1} px or more (median {median:.1} px); {trained}"
+            );
+            return no(Check::Farther, reason, stereo);
+        }
+        let near_edge = d_hi * (1.0 + TOLERANCE) + SLACK_PX;
+        if !stereo.supported(stereo.count_within(NO_SHIFT_PX, near_edge)) {
+            let reason = format!(
+                "everything in view is nearer than the network can tell: every match moves by \
+                 more than {near_edge:.1} px (median {median:.1} px); {trained}"
+            );
+            return no(Check::Nearer, reason, stereo);
+        }
+        let implied = g.disparity_at(answer.network_m);
+        let supporting = stereo.count_within(
+            implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
+            implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
+        );
+        let nearest = stereo.nearest(0.5 * (implied[0] + implied[1]));
+        cross_check = Some(CrossCheck {
+            implied_disparity_px: implied,
+            supporting_blocks: supporting,
+            nearest_disparity_px: nearest,
+            nearest_distance_m: nearest
+                .filter(|&d| d > 0.0)
+                .map(|d| g.distance_at(d) * answer.baseline_factor.unwrap_or(1.0)),
+        });
+        if !stereo.supported(supporting) {
+            let nearest_text = match nearest {
+                Some(d) if d > 0.0 => format!(
+                    "; the nearest moves by {d:.1} px, {}",
+                    metres(g.distance_at(d), answer.baseline_factor)
+                ),
+                _ => String::new(),
+            };
+            return Verdict {
+                verdict: VerdictKind::Uncertain,
+                check: Check::CrossCheck,
+                reason: format!(
+                    "nothing in view moves by the {:.1} px the answer implies{nearest_text}",
+                    0.5 * (implied[0] + implied[1])
+                ),
+                stereo,
+                cross_check,
+            };
+        }
+    }
+    let mut doubts: Vec<String> = answer
+        .warnings
+        .iter()
+        .filter(|w| matches!(w.kind, "outside_training_range" | "aspect" | "intrinsics"))
+        .map(|w| w.message.clone())
+        .collect();
+    if let Some(g) = answer.geometry {
+        let [lo, hi] = g.distance_m;
+        let m = answer.network_m;
+        if (lo..=lo * (1.0 + EDGE)).contains(&m) || (hi * (1.0 - EDGE)..=hi).contains(&m) {
+            doubts.push(format!(
+                "the answer {} is near an end of the distances the network was trained on \
+                 ({} to {}): a target beyond that end gets an answer like it",
+                metres(m, answer.baseline_factor),
+                metres(lo, answer.baseline_factor),
+                metres(hi, answer.baseline_factor)
+            ));
+        }
+    }
+    if !doubts.is_empty() {
+        return Verdict {
+            verdict: VerdictKind::Uncertain,
+            check: Check::Domain,
+            reason: doubts.join("; "),
+            stereo,
+            cross_check,
+        };
+    }
+    let reason = match &cross_check {
+        Some(c) => format!(
+            "the views match ({} coherent block matches) and {} of them move by the disparity \
+             the answer implies",
+            stereo.coherent, c.supporting_blocks
+        ),
+        None => format!(
+            "the views match ({} coherent block matches) with parallax; the run records no \
+             training geometry to cross-check the answer with",
+            stereo.coherent
+        ),
+    };
+    Verdict {
+        verdict: VerdictKind::Ok,
+        check: Check::Passed,
+        reason,
+        stereo,
+        cross_check,
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,300 @@
+//! The verdict checks on synthetic stereo pairs whose disparities are exact: textured layers,
+//! each shifted by its own disparity between the views.
+
+use super::*;
+
+const W: usize = 128;
+const H: usize = 96;
+
+use crate::test_support::value_noise as texture;
+
+/// A layer: its disparity (px), the columns of view 1 it covers, its texture's seed.
+struct Layer {
+    disparity: f32,
+    columns: std::ops::Range<f32>,
+    seed: u64,
+}
+
+/// Both views of layers (nearest first wins): view 1 sees a layer's point at `x₁`, view 2 at
+/// `x₂ = x₁ − d`.
+fn render(layers: &[Layer]) -> [Plane; 2] {
+    let view = |second: bool| {
+        let mut data = Vec::with_capacity(W * H);
+        for y in 0..H {
+            for x in 0..W {
+                let mut best: Option<(&Layer, f32)> = None;
+                for l in layers {
+                    let x1 = x as f32 + if second { l.disparity } else { 0.0 };
+                    if l.columns.contains(&x1)
+                        && best.is_none_or(|(b, _)| l.disparity > b.disparity)
+                    {
+                        best = Some((l, x1));
+                    }
+                }
+                data.push(best.map_or(0.5, |(l, x1)| texture(l.seed, x1, y as f32)));
+            }
+        }
+        Plane {
+            width: W,
+            height: H,
+            data,
+        }
+    };
+    [view(false), view(true)]
+}
+
+/// A far textured wall (6 px) with a near box (30 px) in front of its middle.
+fn room() -> [Plane; 2] {
+    render(&[
+        Layer {
+            disparity: 6.0,
+            columns: -1000.0..1000.0,
+            seed: 1,
+        },
+        Layer {
+            disparity: 30.0,
+            columns: 40.0..84.0,
+            seed: 2,
+        },
+    ])
+}
+
+/// A run trained on the parallel rig: fx 100 px at this width, 1 m, targets 1.5–8.7 m
+/// (disparities 11.5–66.7 px).
+fn geometry() -> TrainedGeometry {
+    TrainedGeometry {
+        fx_px: 100.0,
+        baseline_m: [1.0, 1.0],
+        distance_m: [1.5, 8.7],
+    }
+}
+
+fn answer(network_m: f64) -> Answer<'static> {
+    Answer {
+        network_m,
+        baseline_factor: None,
+        geometry: Some(geometry()),
+        parallel: true,
+        warnings: &[],
+    }
+}
+
+fn judged(views: &[Plane; 2], network_m: f64) -> Verdict {
+    judge(
+        StereoEvidence::measure(&views[0], &views[1]),
+        &answer(network_m),
+    )
+}
+
+fn assert_no_answer(v: &Verdict, words: &str) {
+    assert_eq!(v.verdict, VerdictKind::NoAnswer, "{v:?}");
+    assert!(v.reason.contains(words), "{}", v.reason);
+}
+
+#[test]
+fn a_normal_pair_with_a_consistent_answer_is_ok() {
+    // The box at 30 px is 100/30 = 3.33 m away.
+    let v = judged(&room(), 3.3);
+    assert_eq!(v.verdict, VerdictKind::Ok, "{v:?}");
+    let c = v.cross_check.as_ref().unwrap();
+    assert!(c.supporting_blocks >= 10, "{c:?}");
+    let nearest = c.nearest_distance_m.unwrap();
+    assert!((nearest - 3.333).abs() < 0.1, "{nearest}");
+    let [right_way, wrong_way] = v.stereo.shifts;
+    assert!(
+        right_way > 200 && wrong_way * 50 < right_way,
+        "{:?}",
+        v.stereo
+    );
+}
+
+#[test]
+fn an_answer_nothing_in_view_supports_is_uncertain() {
+    // 7 m implies 14.3 px; the views move by 6 and 30 px only.
+    let v = judged(&room(), 7.0);
+    assert_eq!(v.verdict, VerdictKind::Uncertain, "{v:?}");
+    assert!(v.reason.contains("14.3 px"), "{}", v.reason);
+    assert_eq!(v.cross_check.unwrap().supporting_blocks, 0);
+}
+
+#[test]
+fn identical_views_have_no_answer() {
+    let [a, _] = room();
+    assert_no_answer(&judged(&[a.clone(), a], 3.0), "same image");
+}
+
+#[test]
+fn swapped_views_have_no_answer() {
+    let [a, b] = room();
+    assert_no_answer(&judged(&[b, a], 3.0), "negative parallax");
+}
+
+#[test]
+fn black_white_and_flat_frames_have_no_answer() {
+    for value in [0.0, 1.0, 0.4] {
+        let flat = Plane {
+            width: W,
+            height: H,
+            data: vec![value; W * H],
+        };
+        // Both flat, and one flat beside a textured view.
+        assert_no_answer(&judged(&[flat.clone(), flat.clone()], 3.0), "same image");
+        let [a, _] = room();
+        assert_no_answer(&judged(&[a, flat], 3.0), "no texture");
+    }
+    // Black and white: different, but neither has texture.
+    let black = Plane {
+        width: W,
+        height: H,
+        data: vec![0.0; W * H],
+    };
+    let white = Plane {
+        data: vec![1.0; W * H],
+        ..black.clone()
+    };
+    assert_no_answer(&judged(&[black, white], 3.0), "no texture");
+}
+
+#[test]
+fn noise_frames_have_no_answer() {
+    let noise = |seed: u64| Plane {
+        width: W,
+        height: H,
+        data: (0..W * H)
+            .map(|i| (dataset::sampling::splitmix64(seed ^ i as u64) >> 40) as f32 / 16_777_216.0)
+            .collect(),
+    };
+    assert_no_answer(
+        &judged(&[noise(1), noise(2)], 3.0),
+        "do not show the same scene",
+    );
+}
+
+#[test]
+fn views_of_two_scenes_have_no_answer() {
+    let [a, _] = room();
+    let [_, other] = render(&[
+        Layer {
+            disparity: 10.0,
+            columns: -1000.0..1000.0,
+            seed: 7,
+        },
+        Layer {
+            disparity: 40.0,
+            columns: 20.0..60.0,
+            seed: 8,
+        },
+    ]);
+    assert_no_answer(&judged(&[a, other], 3.0), "do not show the same scene");
+}
+
+#[test]
+fn views_without_parallax_have_no_answer() {
+    // The same scene twice with a grey-level offset: different images, zero shift.
+    let [a, _] = room();
+    let mut b = a.clone();
+    b.data.iter_mut().for_each(|v| *v = (*v + 0.03).min(1.0));
+    assert_no_answer(&judged(&[a, b], 3.0), "no parallax");
+}
+
+#[test]
+fn a_scene_beyond_the_trained_disparities_has_no_answer() {
+    // Everything moves 6–8 px; the network tells 11.5 px and more (8.7 m at most).
+    let far = render(&[
+        Layer {
+            disparity: 6.0,
+            columns: -1000.0..1000.0,
+            seed: 1,
+        },
+        Layer {
+            disparity: 8.0,
+            columns: 40.0..84.0,
+            seed: 2,
+        },
+    ]);
+    let v = judged(&far, 8.5);
+    assert_no_answer(&v, "farther than the network can tell");
+    // An answer near an end of the trained distances, for a scene that moves by it, is
+    // uncertain: a target beyond the end would get the same answer.
+    let with_far_box = render(&[
+        Layer {
+            disparity: 6.0,
+            columns: -1000.0..1000.0,
+            seed: 1,
+        },
+        Layer {
+            disparity: 12.2,
+            columns: 40.0..84.0,
+            seed: 2,
+        },
+    ]);
+    let v = judged(&with_far_box, 8.2);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::Domain),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("near an end"), "{}", v.reason);
+    assert!(v.reason.contains("1.50 m to 8.70 m"), "{}", v.reason);
+    // With a 0.2 m rig the reason speaks of that rig's metres.
+    let small_rig = Answer {
+        baseline_factor: Some(0.2),
+        ..answer(8.5)
+    };
+    let v = judge(StereoEvidence::measure(&far[0], &far[1]), &small_rig);
+    assert!(
+        v.reason.contains("1.74 m at this rig's baseline"),
+        "{}",
+        v.reason
+    );
+}
+
+#[test]
+fn a_scene_nearer_than_the_trained_disparities_has_no_answer() {
+    let near = render(&[Layer {
+        disparity: 90.0,
+        columns: -1000.0..1000.0,
+        seed: 3,
+    }]);
+    assert_no_answer(&judged(&near, 1.5), "nearer than the network can tell");
+}
+
+#[test]
+fn without_a_training_geometry_only_the_view_checks_run() {
+    let plain = Answer {
+        geometry: None,
+        ..answer(7.0)
+    };
+    let [a, b] = room();
+    let v = judge(StereoEvidence::measure(&a, &b), &plain);
+    assert_eq!(v.verdict, VerdictKind::Ok, "{v:?}");
+    assert!(v.cross_check.is_none());
+    let v = judge(StereoEvidence::measure(&b, &a), &plain);
+    assert_eq!(v.verdict, VerdictKind::NoAnswer);
+}
+
+#[test]
+fn the_views_of_a_combined_input_are_split_back() {
+    let prep = PrepConfig::default();
+    let (a, b) = (vec![0.25f32; 6], vec![0.75f32; 6]);
+    // Side by side, grey: rows of [view 1 | view 2].
+    let mut x = Vec::new();
+    for y in 0..2 {
+        x.extend_from_slice(&a[y * 3..y * 3 + 3]);
+        x.extend_from_slice(&b[y * 3..y * 3 + 3]);
+    }
+    let [p, q] = views_of_input(&x, [1, 2, 6], &prep);
+    assert_eq!((p.width, p.height, &p.data, &q.data), (3, 2, &a, &b));
+    // Channels, colour: view 1's three planes, then view 2's; grey is their mean.
+    let prep = PrepConfig {
+        layout: Layout::Channels,
+        ..prep
+    };
+    let x: Vec<f32> = [0.1, 0.2, 0.6, 0.3, 0.3, 0.9]
+        .iter()
+        .flat_map(|&v| [v; 4])
+        .collect();
+    let [p, q] = views_of_input(&x, [6, 2, 2], &prep);
+    assert!(p.data.iter().all(|v| (v - 0.3).abs() < 1e-6), "{p:?}");
+    assert!(q.data.iter().all(|v| (v - 0.5).abs() < 1e-6), "{q:?}");
+}
