@@ -11,9 +11,10 @@ use super::choices::RigArg;
 /// Arguments of `parallax predict`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Run folder written by `parallax train`.
+    /// Run folder written by `parallax train` (default: the built-in default network, the
+    /// `runs/default` of `parallax experiment generalise`; see trainer/default-run/README.md).
     #[arg(long)]
-    pub run: PathBuf,
+    pub run: Option<PathBuf>,
     /// View 1 (camera 1) image.
     #[arg(long)]
     pub left: PathBuf,
@@ -48,8 +49,12 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut trained = Trained::load(&args.run)
-        .with_context(|| format!("cannot load the run {}", args.run.display()))?;
+    let mut trained = match &args.run {
+        Some(run) => {
+            Trained::load(run).with_context(|| format!("cannot load the run {}", run.display()))?
+        }
+        None => Trained::shipped().context("cannot load the built-in default network")?,
+    };
     if args.no_mirror_average {
         trained = trained.without_mirror_average();
     }

@@ -189,7 +189,20 @@ impl Trained {
     pub fn load(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
         let config = dir.load_config()?;
-        let net = crate::fold::for_inference(&dir.load_model(&config, &infer_device())?);
+        let net = dir.load_model(&config, &infer_device())?;
+        Ok(Trained::from_parts(config, net))
+    }
+
+    /// The default network that ships inside parallax ([`crate::shipped`]): what `predict`
+    /// and `eval` use without `--run`.
+    pub fn shipped() -> Result<Trained> {
+        let (config, net) = crate::shipped::load(&infer_device())?;
+        Ok(Trained::from_parts(config, net))
+    }
+
+    /// A run's configuration and trained network, ready for inference (batch norms folded).
+    fn from_parts(config: RunConfig, net: Net) -> Trained {
+        let net = crate::fold::for_inference(&net);
         // A mirrored pair (both views flipped and swapped) is another pair the rig could have
         // taken, with camera 1 as camera 2. When both cameras stood equally far from the
         // target in every training pair and the network was trained on mirrored pairs too,
@@ -203,11 +216,11 @@ impl Trained {
                 .training_data
                 .as_ref()
                 .is_some_and(|t| t.cameras_equidistant == Some(true));
-        Ok(Trained {
+        Trained {
             config,
             net,
             mirror_average,
-        })
+        }
     }
 
     /// Whether predictions average the network's answer for a pair and for its mirror image

@@ -25,6 +25,7 @@ pub mod preset;
 pub mod run;
 pub mod scatter;
 pub mod schedule;
+pub mod shipped;
 pub mod simd;
 pub mod stereo;
 pub mod target;

@@ -355,6 +355,11 @@ pub fn write_model(net: &Net, path: &Path) -> Result<()> {
 /// Load burnpack weights into a model of the right structure.
 pub fn read_model(net: Net, path: &Path) -> Result<Net> {
     let bytes = std::fs::read(path).map_err(Error::io(path))?;
+    read_model_bytes(net, bytes, path)
+}
+
+/// Load burnpack weights held in memory (`path` names them in errors).
+pub fn read_model_bytes(net: Net, bytes: Vec<u8>, path: &Path) -> Result<Net> {
     let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
         .map_err(|e| Error::Record {
             path: path.to_path_buf(),

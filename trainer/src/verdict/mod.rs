@@ -19,9 +19,11 @@
 //! 6. **Disparity range** (runs that record their training camera and baseline): nothing in
 //!    view moves by as much as the farthest training target did (everything is farther than
 //!    the network can tell), or everything moves more than the nearest did — `no_answer`.
-//! 7. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
+//! 7. **Mixed parallax** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
+//!    and they number at least half the right-way ones, too many for chance — `uncertain`.
+//! 8. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
 //!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
-//! 8. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
+//! 9. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
 //!    ends (a target beyond an end gets an answer near it: the network saturates), or the
 //!    input's aspect or camera differs from the training data's — `uncertain`.
 //!
@@ -299,9 +301,11 @@ pub enum Check {
     Farther,
     /// 6: everything nearer than the trained disparities.
     Nearer,
-    /// 7: nothing moves by the disparity the answer implies.
+    /// 7: many matches shift the wrong way.
+    MixedParallax,
+    /// 8: nothing moves by the disparity the answer implies.
     CrossCheck,
-    /// 8: the answer or the input outside the training data.
+    /// 9: the answer or the input outside the training data.
     Domain,
     /// Every check passed.
     Passed,
@@ -318,6 +322,7 @@ impl Check {
             Check::NoParallax => "no_parallax",
             Check::Farther => "farther",
             Check::Nearer => "nearer",
+            Check::MixedParallax => "mixed_parallax",
             Check::CrossCheck => "cross_check",
             Check::Domain => "domain",
             Check::Passed => "passed",
@@ -362,6 +367,28 @@ fn metres(m: f64, factor: Option<f64>) -> String {
     match factor {
         Some(f) => format!("{:.2} m at this rig's baseline", m * f),
         None => format!("{m:.2} m"),
+    }
+}
+
+/// Check 7: why the views are `uncertain` when their matches shift both ways, if they do.
+fn mixed_parallax(stereo: &StereoEvidence, answer: &Answer) -> Option<String> {
+    let [right_way, wrong_way] = stereo.shifts;
+    (answer.parallel && wrong_way >= MIN_COHERENT && 2 * wrong_way >= right_way).then(|| {
+        format!(
+            "the views' matches shift both ways ({right_way} the right way, {wrong_way} the \
+             wrong way): repeating texture, or views swapped"
+        )
+    })
+}
+
+/// An `uncertain` verdict without a cross-check.
+fn uncertain(check: Check, reason: String, stereo: StereoEvidence) -> Verdict {
+    Verdict {
+        verdict: VerdictKind::Uncertain,
+        check,
+        reason,
+        stereo,
+        cross_check: None,
     }
 }
 
@@ -445,6 +472,9 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
             );
             return no(Check::Nearer, reason, stereo);
         }
+        if let Some(reason) = mixed_parallax(&stereo, answer) {
+            return uncertain(Check::MixedParallax, reason, stereo);
+        }
         let implied = g.disparity_at(answer.network_m);
         let supporting = stereo.count_within(
             implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
@@ -478,6 +508,11 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
                 cross_check,
             };
         }
+    }
+    if answer.geometry.is_none()
+        && let Some(reason) = mixed_parallax(&stereo, answer)
+    {
+        return uncertain(Check::MixedParallax, reason, stereo);
     }
     let mut doubts: Vec<String> = answer
         .warnings

@@ -118,6 +118,26 @@ fn an_answer_nothing_in_view_supports_is_uncertain() {
 }
 
 #[test]
+fn views_whose_matches_shift_both_ways_are_uncertain() {
+    // The left half of view 2 from the pair, the right half from the swapped pair.
+    let [a, b] = room();
+    let mut first = a.clone();
+    let mut second = b.clone();
+    for y in 0..H {
+        for x in W / 2..W {
+            first.data[y * W + x] = b.data[y * W + x];
+            second.data[y * W + x] = a.data[y * W + x];
+        }
+    }
+    let v = judged(&[first, second], 3.3);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::MixedParallax),
+        "{v:?}"
+    );
+}
+
+#[test]
 fn identical_views_have_no_answer() {
     let [a, _] = room();
     assert_no_answer(&judged(&[a.clone(), a], 3.0), "same image");

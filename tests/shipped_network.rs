@@ -1,0 +1,83 @@
+//! The network that ships in the binary (`trainer/default-run`): `predict` without `--run`
+//! answers rendered pairs of the default training recipe it never saw within a few percent,
+//! judged `ok`, refuses the same pairs given as one view twice, and never judges them `ok` with
+//! the views swapped (most it refuses; views whose matches go both ways are `uncertain`).
+
+mod common;
+use common::{parallax_ok as ok, path_str as s};
+
+/// `predict --json` without `--run`: (distance, verdict, check).
+fn predict(first: &std::path::Path, second: &std::path::Path) -> (f64, String, String) {
+    let p: serde_json::Value = serde_json::from_str(&ok(&[
+        "predict",
+        "--json",
+        "--left",
+        s(first),
+        "--right",
+        s(second),
+    ]))
+    .unwrap();
+    (
+        p["distance_m"].as_f64().unwrap(),
+        p["verdict"].as_str().unwrap().to_string(),
+        p["check"].as_str().unwrap().to_string(),
+    )
+}
+
+#[test]
+fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("rooms");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/scenes/varied-rooms.json"
+    );
+    ok(&[
+        "generate",
+        scene,
+        "--out",
+        s(&data),
+        "--pairs",
+        "6",
+        "--seed",
+        "4242",
+        "--width",
+        "128",
+        "--height",
+        "96",
+        "--quiet",
+    ]);
+    let (mut answered, mut refused_swapped) = (0, 0);
+    for i in 0..6 {
+        let view = |v: u32| data.join(format!("images/{i:06}_{v}.png"));
+        let label: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(data.join(format!("labels/{i:06}.json"))).unwrap(),
+        )
+        .unwrap();
+        let truth = label["distance_m"].as_f64().unwrap();
+        let (d, verdict, check) = predict(&view(1), &view(2));
+        if verdict == "ok" {
+            answered += 1;
+            let error = (d - truth).abs() / truth;
+            assert!(
+                error < 0.10,
+                "pair {i}: {d:.3} m for {truth:.3} m, judged ok"
+            );
+        }
+        assert_ne!(verdict, "no_answer", "pair {i}: refused ({check})");
+        let (_, verdict, check) = predict(&view(1), &view(1));
+        assert_eq!(
+            (verdict.as_str(), check.as_str()),
+            ("no_answer", "identical"),
+            "pair {i}"
+        );
+        let (_, verdict, check) = predict(&view(2), &view(1));
+        assert_ne!(verdict, "ok", "pair {i} swapped: judged ok ({check})");
+        refused_swapped += usize::from(verdict == "no_answer");
+    }
+    assert!(answered >= 4, "only {answered} of 6 pairs judged ok");
+    assert!(
+        refused_swapped >= 4,
+        "only {refused_swapped} of 6 swapped pairs refused"
+    );
+}
