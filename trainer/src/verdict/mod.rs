@@ -19,7 +19,9 @@
 //! 6. **Disparity range** (runs that record their training camera and baseline): nothing in
 //!    view moves by as much as the farthest training target did (everything is farther than
 //!    the network can tell), or everything moves more than the nearest did — `no_answer`.
-//! 7. **Mixed parallax** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
+//! 7. **Few matches**: fewer than [`FEW_COHERENT`] coherent matches (two different scenes
+//!    often give a handful by chance) — `uncertain`.
+//!    **Mixed parallax** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
 //!    and they number at least half the right-way ones, too many for chance — `uncertain`.
 //! 8. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
 //!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
@@ -74,6 +76,10 @@ pub const MIN_TEXTURED: f64 = 0.02;
 /// Check 3: the fewest coherent matches that show two views of one scene. Two: on the
 /// held-out rendered rooms one pair in a hundred has fewer, independent noise frames none.
 pub const MIN_COHERENT: usize = 2;
+/// Check 7: with fewer coherent matches than this the views may show two scenes (on the
+/// held-out rendered rooms about one valid pair in twenty has fewer, and half the pairs of two
+/// different rooms).
+pub const FEW_COHERENT: usize = 6;
 /// Check 4: how many times the wrong-way matches must outnumber the right-way ones.
 pub const SWAP_RATIO: usize = 2;
 /// Matches shifting less than this (pixels) count as no shift.
@@ -301,6 +307,8 @@ pub enum Check {
     Farther,
     /// 6: everything nearer than the trained disparities.
     Nearer,
+    /// 7: few coherent matches.
+    FewMatches,
     /// 7: many matches shift the wrong way.
     MixedParallax,
     /// 8: nothing moves by the disparity the answer implies.
@@ -312,6 +320,18 @@ pub enum Check {
 }
 
 impl Check {
+    /// Whether this check, failing, refuses the answer (`no_answer`) rather than doubting it.
+    pub fn refuses(self) -> bool {
+        !matches!(
+            self,
+            Check::FewMatches
+                | Check::MixedParallax
+                | Check::CrossCheck
+                | Check::Domain
+                | Check::Passed
+        )
+    }
+
     /// The name in JSON and text.
     pub fn name(self) -> &'static str {
         match self {
@@ -322,6 +342,7 @@ impl Check {
             Check::NoParallax => "no_parallax",
             Check::Farther => "farther",
             Check::Nearer => "nearer",
+            Check::FewMatches => "few_matches",
             Check::MixedParallax => "mixed_parallax",
             Check::CrossCheck => "cross_check",
             Check::Domain => "domain",
@@ -370,13 +391,27 @@ fn metres(m: f64, factor: Option<f64>) -> String {
     }
 }
 
-/// Check 7: why the views are `uncertain` when their matches shift both ways, if they do.
-fn mixed_parallax(stereo: &StereoEvidence, answer: &Answer) -> Option<String> {
+/// Check 7: why the views' matches leave the answer `uncertain` — too few of them, or
+/// shifting both ways —, if they do.
+fn weak_matches(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
     let [right_way, wrong_way] = stereo.shifts;
+    if stereo.coherent < FEW_COHERENT {
+        return Some((
+            Check::FewMatches,
+            format!(
+                "only {} blocks match coherently between the views (at least {FEW_COHERENT} \
+                 expected): they may show two different scenes",
+                stereo.coherent
+            ),
+        ));
+    }
     (answer.parallel && wrong_way >= MIN_COHERENT && 2 * wrong_way >= right_way).then(|| {
-        format!(
-            "the views' matches shift both ways ({right_way} the right way, {wrong_way} the \
-             wrong way): repeating texture, or views swapped"
+        (
+            Check::MixedParallax,
+            format!(
+                "the views' matches shift both ways ({right_way} the right way, {wrong_way} the \
+                 wrong way): repeating texture, or views swapped"
+            ),
         )
     })
 }
@@ -472,8 +507,8 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
             );
             return no(Check::Nearer, reason, stereo);
         }
-        if let Some(reason) = mixed_parallax(&stereo, answer) {
-            return uncertain(Check::MixedParallax, reason, stereo);
+        if let Some((check, reason)) = weak_matches(&stereo, answer) {
+            return uncertain(check, reason, stereo);
         }
         let implied = g.disparity_at(answer.network_m);
         let supporting = stereo.count_within(
@@ -510,9 +545,9 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
         }
     }
     if answer.geometry.is_none()
-        && let Some(reason) = mixed_parallax(&stereo, answer)
+        && let Some((check, reason)) = weak_matches(&stereo, answer)
     {
-        return uncertain(Check::MixedParallax, reason, stereo);
+        return uncertain(check, reason, stereo);
     }
     let mut doubts: Vec<String> = answer
         .warnings

@@ -66,7 +66,7 @@ impl VerdictShares {
         let refused: Vec<String> = self
             .checks
             .iter()
-            .filter(|(c, _)| !matches!(c, Check::Passed | Check::CrossCheck | Check::Domain))
+            .filter(|(c, _)| c.refuses())
             .map(|(c, n)| format!("{} {n}", c.name()))
             .collect();
         let why = match refused.is_empty() {

@@ -138,6 +138,30 @@ fn views_whose_matches_shift_both_ways_are_uncertain() {
 }
 
 #[test]
+fn views_with_only_a_few_matches_are_uncertain() {
+    // Four coherent matches at the disparity the answer implies, on textured views: enough to
+    // show a scene, too few to rule out two.
+    let disparities = vec![29.9, 30.0, 30.1, 30.2];
+    let stereo = StereoEvidence {
+        blocks: 682,
+        textured: [0.5, 0.5],
+        matched: 40,
+        coherent: disparities.len(),
+        disparity_px: Some([29.9, 30.0, 30.2]),
+        shifts: [4, 0],
+        max_difference: 0.5,
+        disparities,
+    };
+    let v = judge(stereo, &answer(3.3));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::FewMatches),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("only 4 blocks"), "{}", v.reason);
+}
+
+#[test]
 fn identical_views_have_no_answer() {
     let [a, _] = room();
     assert_no_answer(&judged(&[a.clone(), a], 3.0), "same image");
