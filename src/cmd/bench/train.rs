@@ -4,17 +4,14 @@
 //! their PyTorch twin in the same run, the only way this project states a speed ratio.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
-use anyhow::Context;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use trainer::bench::{
-    LayerParams, TORCH_TWIN_PY, Throughput, correlation_fingerprint, data_batch, describe, measure,
-    peak_rss_mib, reset_peak_rss,
+    BenchNet, Figure, Throughput, TwinDescription, TwinRun, TwinTiming, bench_nets, describe,
+    measure, peak_rss_mib, reset_peak_rss,
 };
 use trainer::machine::{Cpu, cpu};
-use trainer::model::ModelSpec;
 
 /// Arguments of `parallax bench train`.
 #[derive(clap::Args, Debug)]
@@ -51,24 +48,6 @@ pub struct Args {
     pub no_fold: bool,
 }
 
-/// One benchmarked network: preset, input `[c, h, w]`, outputs.
-type BenchNet = (&'static str, [usize; 3], usize);
-
-/// The networks measured, each at the input `train` gives it ([`trainer::preset`]): the
-/// thesis's two, and with `all` the default one and `parallax`.
-fn bench_nets(all: bool) -> Vec<BenchNet> {
-    let mut names = vec!["thesis-a", "thesis-b"];
-    if all {
-        names.extend([trainer::preset::DEFAULT_MODEL, "parallax"]);
-    }
-    names
-        .into_iter()
-        .filter_map(|name| {
-            trainer::preset::preset_shape(name).map(|(input, outputs)| (name, input, outputs))
-        })
-        .collect()
-}
-
 /// One round of one network on our side: the figures and the peak resident memory while it ran.
 struct Ours {
     throughput: Throughput,
@@ -97,15 +76,17 @@ fn measure_ours(args: &Args, net: BenchNet) -> anyhow::Result<Ours> {
 /// Run the benchmark.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let nets = bench_nets(args.all);
+    let timing = TwinTiming {
+        batch: args.batch,
+        warmup: args.warmup,
+        iters: args.iters.max(1),
+    };
+    // The twin's folder is removed when it drops, after the rounds.
     let twin = match &args.vs_pytorch {
-        Some(python) => Some(TwinRun::prepare(&args, &nets, python)?),
+        Some(python) => Some(TwinRun::prepare(timing, &nets, python)?),
         None => None,
     };
-    let result = run_rounds(&args, &nets, twin.as_ref());
-    if let Some(t) = &twin {
-        let _ = std::fs::remove_dir_all(&t.dir);
-    }
-    result
+    run_rounds(&args, &nets, twin.as_ref())
 }
 
 fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow::Result<()> {
@@ -126,7 +107,7 @@ fn run_rounds(args: &Args, nets: &[BenchNet], twin: Option<&TwinRun>) -> anyhow:
         }
         if let Some(t) = twin.filter(|t| !t.twins.is_empty()) {
             eprintln!("round {}: PyTorch twin", round + 1);
-            let bench: TwinBench = run_twin(&t.python, &t.script, &t.bench_spec, "--bench")?;
+            let bench = t.bench()?;
             for (name, v) in bench.nets {
                 theirs.entry(name).or_default().push(v);
             }
@@ -225,74 +206,6 @@ fn max_option(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-/// The spec file the twin reads.
-#[derive(Serialize)]
-struct TwinSpec<'a> {
-    batch: usize,
-    warmup: usize,
-    iters: usize,
-    threads: usize,
-    nets: Vec<TwinNet<'a>>,
-}
-
-#[derive(Serialize)]
-struct TwinNet<'a> {
-    name: &'a str,
-    input: [usize; 3],
-    outputs: usize,
-    model: ModelSpec,
-}
-
-#[derive(Deserialize)]
-struct TwinDescription {
-    torch_version: String,
-    threads: usize,
-    nets: BTreeMap<String, TwinNetDescription>,
-}
-
-#[derive(Deserialize)]
-struct TwinNetDescription {
-    layers: Vec<LayerParams>,
-    data_fingerprint: [f64; 2],
-    /// The twin's [`correlation_fingerprint`] (nets with a correlation layer).
-    #[serde(default)]
-    correlation_fingerprint: Option<f64>,
-}
-
-#[derive(Deserialize)]
-struct TwinBench {
-    nets: BTreeMap<String, Throughput>,
-    /// The twin process's peak RSS (`ru_maxrss`), all its nets.
-    #[serde(default)]
-    peak_rss_mib: Option<f64>,
-}
-
-/// Best and range of one figure over the rounds.
-#[derive(Debug, Clone, Copy, Serialize)]
-struct Figure {
-    best: f64,
-    range: [f64; 2],
-}
-
-impl Figure {
-    fn of(values: &[f64]) -> Figure {
-        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Figure {
-            best: hi,
-            range: [lo, hi],
-        }
-    }
-
-    /// `best (lo–hi)`.
-    fn text(&self) -> String {
-        format!(
-            "{:.1} ({:.1}–{:.1})",
-            self.best, self.range[0], self.range[1]
-        )
-    }
-}
-
 /// One network's result.
 #[derive(Debug, Clone, Serialize)]
 struct Row {
@@ -315,195 +228,6 @@ struct Row {
     /// Why there is no ratio.
     #[serde(skip_serializing_if = "Option::is_none")]
     mismatch: Option<String>,
-}
-
-/// Run `python TWIN --spec SPEC MODE` and parse its JSON.
-fn run_twin<T: for<'de> Deserialize<'de>>(
-    python: &Path,
-    script: &Path,
-    spec: &Path,
-    mode: &str,
-) -> anyhow::Result<T> {
-    let out = Command::new(python)
-        .arg(script)
-        .arg("--spec")
-        .arg(spec)
-        .arg(mode)
-        .output()
-        .with_context(|| {
-            format!(
-                "cannot run {} (hint: make a venv with `python3 -m venv DIR && DIR/bin/pip \
-                 install torch numpy` and pass --vs-pytorch DIR/bin/python)",
-                python.display()
-            )
-        })?;
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    anyhow::ensure!(
-        out.status.success(),
-        "the PyTorch twin ({} {mode}) failed: {}",
-        python.display(),
-        stderr.trim()
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout
-        .lines()
-        .rev()
-        .find(|l| l.starts_with('{'))
-        .unwrap_or("");
-    serde_json::from_str(line).with_context(|| {
-        format!("the PyTorch twin ({mode}) printed no result JSON: {stdout}{stderr}")
-    })
-}
-
-/// Our side of what the twin is checked against, for one network.
-struct OurDescription {
-    layers: Vec<LayerParams>,
-    data_fingerprint: [f64; 2],
-    correlation_fingerprint: Option<f64>,
-}
-
-impl OurDescription {
-    fn of(name: &str, input: [usize; 3], outputs: usize) -> anyhow::Result<OurDescription> {
-        Ok(OurDescription {
-            layers: describe(name, input, outputs)?,
-            data_fingerprint: fingerprint(name, input, outputs)?,
-            correlation_fingerprint: correlation_fingerprint(&ModelSpec::preset(name)?),
-        })
-    }
-}
-
-/// Why our description and the twin's differ, if they do.
-fn compare_twin(ours: &OurDescription, theirs: &TwinNetDescription) -> Option<String> {
-    let layers = &ours.layers;
-    if layers != &theirs.layers {
-        let sum = |l: &[LayerParams]| l.iter().map(|p| p.params).sum::<usize>();
-        return Some(format!(
-            "the twin's layers differ from ours ({} parameters in {} layers vs our {} in {}): \
-             ours {:?}, the twin's {:?}",
-            sum(&theirs.layers),
-            theirs.layers.len(),
-            sum(layers),
-            layers.len(),
-            layers,
-            theirs.layers
-        ));
-    }
-    let close = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.abs().max(b.abs()).max(1.0);
-    let print = ours.data_fingerprint;
-    if !(close(print[0], theirs.data_fingerprint[0], 1e-9)
-        && close(print[1], theirs.data_fingerprint[1], 1e-9))
-    {
-        return Some(format!(
-            "the twin's data differs from ours (first sample sums {:?} vs our {print:?})",
-            theirs.data_fingerprint
-        ));
-    }
-    match (ours.correlation_fingerprint, theirs.correlation_fingerprint) {
-        (None, None) => None,
-        // f32 sums of products on both sides, in different orders.
-        (Some(a), Some(b)) if close(a, b, 1e-4) => None,
-        (a, b) => Some(format!(
-            "the twin's correlation differs from ours (probe {b:?} vs our {a:?})"
-        )),
-    }
-}
-
-/// Sums of the first sample's inputs and targets (what the twin reports as its fingerprint).
-fn fingerprint(name: &str, input: [usize; 3], outputs: usize) -> anyhow::Result<[f64; 2]> {
-    let spec = ModelSpec::preset(name)?;
-    let (x, y) = data_batch(&spec, input, outputs, 1, 0);
-    let sum = |v: &[f32]| v.iter().map(|&a| f64::from(a)).sum::<f64>();
-    Ok([sum(&x), sum(&y)])
-}
-
-/// The PyTorch side of a run: the script and spec files, the twin's description and the nets
-/// whose twin matches ours.
-struct TwinRun {
-    python: PathBuf,
-    dir: PathBuf,
-    script: PathBuf,
-    bench_spec: PathBuf,
-    description: TwinDescription,
-    twins: Vec<BenchNet>,
-    mismatches: BTreeMap<&'static str, String>,
-}
-
-impl TwinRun {
-    /// Write the twin script, have it describe every network and compare with ours.
-    fn prepare(args: &Args, nets: &[BenchNet], python: &Path) -> anyhow::Result<TwinRun> {
-        let threads = std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1);
-        let dir = std::env::temp_dir().join(format!("parallax-torch-twin-{}", std::process::id()));
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
-        let prepared = (|| {
-            let script = dir.join("torch_twin.py");
-            std::fs::write(&script, TORCH_TWIN_PY)
-                .with_context(|| format!("cannot write {}", script.display()))?;
-            let spec_of = |chosen: &[BenchNet], file: &str| -> anyhow::Result<PathBuf> {
-                let spec = TwinSpec {
-                    batch: args.batch,
-                    warmup: args.warmup,
-                    iters: args.iters.max(1),
-                    threads,
-                    nets: chosen
-                        .iter()
-                        .map(|&(name, input, outputs)| {
-                            Ok(TwinNet {
-                                name,
-                                input,
-                                outputs,
-                                model: ModelSpec::preset(name)?,
-                            })
-                        })
-                        .collect::<anyhow::Result<_>>()?,
-                };
-                let path = dir.join(file);
-                std::fs::write(&path, serde_json::to_string(&spec)?)
-                    .with_context(|| format!("cannot write {}", path.display()))?;
-                Ok(path)
-            };
-            // The twin's layers and data against ours: no ratio for a net that differs.
-            let description: TwinDescription = run_twin(
-                python,
-                &script,
-                &spec_of(nets, "describe.json")?,
-                "--describe",
-            )?;
-            let mut mismatches = BTreeMap::new();
-            for &(name, input, outputs) in nets {
-                let why = match description.nets.get(name) {
-                    None => Some("the twin did not describe it".to_string()),
-                    Some(theirs) => {
-                        compare_twin(&OurDescription::of(name, input, outputs)?, theirs)
-                    }
-                };
-                if let Some(why) = why {
-                    mismatches.insert(name, why);
-                }
-            }
-            let twins: Vec<BenchNet> = nets
-                .iter()
-                .copied()
-                .filter(|(n, _, _)| !mismatches.contains_key(n))
-                .collect();
-            let bench_spec = spec_of(&twins, "bench.json")?;
-            Ok(TwinRun {
-                python: python.to_path_buf(),
-                dir: dir.clone(),
-                script,
-                bench_spec,
-                description,
-                twins,
-                mismatches,
-            })
-        })();
-        if prepared.is_err() {
-            let _ = std::fs::remove_dir_all(&dir);
-        }
-        prepared
-    }
 }
 
 /// Peak resident memory figures for the table's notes.
@@ -609,66 +333,4 @@ fn table(
     }
     s += "\n";
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_twin_with_other_layers_gets_no_ratio() {
-        let ours = OurDescription::of("thesis-a", [1, 48, 128], 1).unwrap();
-        let theirs = |layers: Vec<LayerParams>, data_fingerprint, correlation_fingerprint| {
-            TwinNetDescription {
-                layers,
-                data_fingerprint,
-                correlation_fingerprint,
-            }
-        };
-        let print = ours.data_fingerprint;
-        let same = theirs(ours.layers.clone(), print, None);
-        assert!(compare_twin(&ours, &same).is_none());
-        let mut layers = ours.layers.clone();
-        layers[1].params -= 64; // a convolution without bias
-        let why = compare_twin(&ours, &theirs(layers, print, None)).unwrap();
-        assert!(
-            why.contains("76609 parameters in 3 layers vs our 76673 in 3"),
-            "{why}"
-        );
-        let shifted = theirs(ours.layers.clone(), [print[0] + 1.0, print[1]], None);
-        assert!(
-            compare_twin(&ours, &shifted)
-                .unwrap()
-                .contains("data differs")
-        );
-    }
-
-    #[test]
-    fn the_default_network_is_measured_with_its_correlation_checked() {
-        // --all measures what `train` trains by default, at the input `train` gives it.
-        let nets = bench_nets(true);
-        let default_net = ("stereo", [2, 96, 128], 1);
-        assert_eq!(
-            nets,
-            vec![
-                ("thesis-a", [1, 48, 128], 1),
-                ("thesis-b", [3, 48, 128], 3),
-                default_net,
-                ("parallax", [2, 48, 64], 1)
-            ]
-        );
-        assert!(!bench_nets(false).contains(&default_net));
-        let (name, input, outputs) = default_net;
-        let ours = OurDescription::of(name, input, outputs).unwrap();
-        let corr = ours.correlation_fingerprint.unwrap();
-        let t = |c: Option<f64>| TwinNetDescription {
-            layers: ours.layers.clone(),
-            data_fingerprint: ours.data_fingerprint,
-            correlation_fingerprint: c,
-        };
-        assert!(compare_twin(&ours, &t(Some(corr * (1.0 + 1e-6)))).is_none());
-        let why = compare_twin(&ours, &t(Some(corr * 1.01))).unwrap();
-        assert!(why.contains("correlation differs"), "{why}");
-        assert!(compare_twin(&ours, &t(None)).is_some());
-    }
 }

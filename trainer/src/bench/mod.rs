@@ -1,7 +1,8 @@
 //! Throughput of the benchmarked networks on this machine (train step and inference, batch 20),
 //! on deterministic data that the PyTorch twin (`trainer/benches/torch_twin.py`) makes the same
 //! way, the description of each network's parameters (and of its correlation's convention) the
-//! twin is checked against, and the peak resident memory.
+//! twin is checked against ([`TwinRun`]: the protocol with the twin), and the peak resident
+//! memory.
 
 use std::time::Instant;
 
@@ -9,6 +10,13 @@ use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::Serialize;
+
+mod twin;
+
+pub use twin::{
+    OurDescription, TwinBench, TwinDescription, TwinNetDescription, TwinRun, TwinTiming,
+    compare_twin, fingerprint,
+};
 
 use crate::Result;
 use crate::loss::{Loss, ToMetres};
@@ -26,8 +34,55 @@ pub struct Throughput {
     pub infer_samples_per_s: f64,
 }
 
+/// One benchmarked network: preset, input `[c, h, w]`, outputs.
+pub type BenchNet = (&'static str, [usize; 3], usize);
+
+/// The networks `parallax bench train` measures, each at the input `train` gives it
+/// ([`crate::preset`]): the thesis's two, and with `all` the default one and `parallax`.
+pub fn bench_nets(all: bool) -> Vec<BenchNet> {
+    let mut names = vec!["thesis-a", "thesis-b"];
+    if all {
+        names.extend([crate::preset::DEFAULT_MODEL, "parallax"]);
+    }
+    names
+        .into_iter()
+        .filter_map(|name| {
+            crate::preset::preset_shape(name).map(|(input, outputs)| (name, input, outputs))
+        })
+        .collect()
+}
+
+/// Best and range of one figure over the rounds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Figure {
+    /// The largest value (samples/s: higher is better).
+    pub best: f64,
+    /// The smallest and the largest value.
+    pub range: [f64; 2],
+}
+
+impl Figure {
+    /// The figure of one or more rounds' values.
+    pub fn of(values: &[f64]) -> Figure {
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Figure {
+            best: hi,
+            range: [lo, hi],
+        }
+    }
+
+    /// `best (lo–hi)`.
+    pub fn text(&self) -> String {
+        format!(
+            "{:.1} ({:.1}–{:.1})",
+            self.best, self.range[0], self.range[1]
+        )
+    }
+}
+
 /// The PyTorch twin: builds a network from the same model config and times it the same way.
-pub const TORCH_TWIN_PY: &str = include_str!("../benches/torch_twin.py");
+pub const TORCH_TWIN_PY: &str = include_str!("../../benches/torch_twin.py");
 
 /// Distinct batches of deterministic data, cycled through.
 pub const DATA_BATCHES: usize = 4;
@@ -280,6 +335,35 @@ pub fn measure(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_network_is_measured_at_its_training_input() {
+        // --all measures what `train` trains by default, at the input `train` gives it.
+        let default_net = ("stereo", [2, 96, 128], 1);
+        assert_eq!(
+            bench_nets(true),
+            vec![
+                ("thesis-a", [1, 48, 128], 1),
+                ("thesis-b", [3, 48, 128], 3),
+                default_net,
+                ("parallax", [2, 48, 64], 1)
+            ]
+        );
+        assert!(!bench_nets(false).contains(&default_net));
+    }
+
+    #[test]
+    fn a_figure_keeps_the_best_and_the_range() {
+        let f = Figure::of(&[3.0, 5.0, 4.0]);
+        assert_eq!(
+            f,
+            Figure {
+                best: 5.0,
+                range: [3.0, 5.0]
+            }
+        );
+        assert_eq!(f.text(), "5.0 (3.0–5.0)");
+    }
 
     #[test]
     fn hashed_data_matches_the_twins_definition() {
