@@ -1,5 +1,6 @@
 //! Dataset reader: list a dataset's pairs cheaply from `index.jsonl` (or by scanning `labels/`),
-//! and load a pair's label. Unknown JSON keys are ignored so newer writers stay readable.
+//! and load a pair's label as a [`PairSummary`], the fields the trainer reads. Unknown JSON keys
+//! are ignored so newer writers stay readable.
 
 use std::path::{Path, PathBuf};
 
@@ -31,9 +32,10 @@ pub struct PairEntry {
 /// `image_size` of a camera (the type the generator writes).
 pub use scenes::camera::ImageSize;
 
-/// One camera of a pair label (OpenCV camera axes: x right, y down, z forward; metres).
+/// The trainer's view of one camera of a pair label (OpenCV camera axes: x right, y down,
+/// z forward; metres); the full camera the generator writes is `label::CameraLabel`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct CameraLabel {
+pub struct CameraSummary {
     /// Image path relative to the dataset root.
     pub image: String,
     /// Image size in pixels.
@@ -56,9 +58,10 @@ pub struct CameraLabel {
     pub distance_m: f64,
 }
 
-/// The target of a pair.
+/// The trainer's view of the target of a pair; the full one the generator writes is
+/// `label::TargetLabel`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct TargetLabel {
+pub struct TargetSummary {
     /// Target name.
     pub name: String,
     /// Target centre, world coordinates.
@@ -67,9 +70,12 @@ pub struct TargetLabel {
     pub size_m: serde_json::Value,
 }
 
-/// A pair's label (`labels/NNNNNN.json`).
+/// The trainer's view of a pair's label (`labels/NNNNNN.json`): the fields it reads, lenient
+/// so that old and hand-made toy datasets stay readable (`K` and `R` as raw JSON, `rig`
+/// optional, unknown keys ignored). The full label written by generation is
+/// `label::PairLabel` (with the `render` feature); every label it writes reads back as this.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct PairLabel {
+pub struct PairSummary {
     /// Always [`PAIR_SCHEMA`].
     pub schema: String,
     /// Pair index.
@@ -77,19 +83,20 @@ pub struct PairLabel {
     /// Seed the pair was sampled from.
     pub seed: u64,
     /// The target.
-    pub target: TargetLabel,
+    pub target: TargetSummary,
     /// Camera 1 then camera 2.
-    pub cameras: [CameraLabel; 2],
+    pub cameras: [CameraSummary; 2],
     /// Distance from camera 2 to the target, metres.
     pub distance_m: f64,
     /// The camera rig (absent in labels written before the rig was recorded).
     #[serde(default)]
-    pub rig: Option<RigKindLabel>,
+    pub rig: Option<RigSummary>,
 }
 
-/// The kind and baseline of the camera rig of a pair (`rig` of the label).
+/// The trainer's view of the camera rig of a pair (`rig` of the label): its kind and baseline;
+/// the full rig the generator writes is `label::RigLabel`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct RigKindLabel {
+pub struct RigSummary {
     /// `converged`, `parallel` or `calibration`.
     pub kind: String,
     /// Distance between the camera centres, metres.
@@ -244,7 +251,7 @@ fn scan_labels(root: &Path) -> Result<Vec<PairEntry>> {
 }
 
 /// Read and check one label file.
-pub fn load_label(path: &Path) -> Result<PairLabel> {
+pub fn load_label(path: &Path) -> Result<PairSummary> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
@@ -255,12 +262,12 @@ pub fn load_label(path: &Path) -> Result<PairLabel> {
 /// Parse and check the bytes of a label file (`path` names it in errors): the schema, a
 /// finite non-negative distance per camera and for the pair, relative image paths inside the
 /// dataset, finite target vectors.
-pub fn parse_label(bytes: &[u8], path: &Path) -> Result<PairLabel> {
+pub fn parse_label(bytes: &[u8], path: &Path) -> Result<PairSummary> {
     let bad = |message: String| Error::Json {
         path: path.to_path_buf(),
         message,
     };
-    let label: PairLabel =
+    let label: PairSummary =
         serde_json::from_slice(bytes).map_err(|e| bad(format!("not a valid pair label: {e}")))?;
     if label.schema != PAIR_SCHEMA {
         return Err(bad(format!(
@@ -289,7 +296,7 @@ pub fn parse_label(bytes: &[u8], path: &Path) -> Result<PairLabel> {
 
 impl PairEntry {
     /// Load this pair's label.
-    pub fn load_label(&self) -> Result<PairLabel> {
+    pub fn load_label(&self) -> Result<PairSummary> {
         load_label(&self.label)
     }
 }

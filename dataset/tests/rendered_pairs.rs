@@ -1,4 +1,5 @@
-//! Rendered pairs of the built-in thesis rooms: labels agree with the written images.
+//! Rendered pairs of the built-in thesis rooms: labels agree with the written images and read
+//! back as the trainer's summary of them.
 
 use std::path::Path;
 
@@ -6,6 +7,7 @@ use dataset::generate::generate;
 use dataset::label::PairLabel;
 use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, Manifest, RenderSettings, RunParams, SceneInfo};
+use dataset::reader::{self, CameraSummary, PairSummary, RigSummary, TargetSummary};
 use dataset::shard::Shard;
 use glam::{DMat3, DVec3};
 use scenes::camera::ImageSize;
@@ -281,6 +283,68 @@ fn scaled_targets_are_rendered_at_the_labelled_size() {
             let (u, v) = ((p.x / p.z).round() as usize, (p.y / p.z).round() as usize);
             let (width, id_pixels) = ids(&dir.path().join(&cam.ids));
             assert_eq!(id_pixels[v * width as usize + u], label.target.id);
+        }
+    }
+}
+
+/// What the trainer's reader should see of a written label: every field the two types share.
+fn summary_of(label: &PairLabel) -> PairSummary {
+    let json = |v: &[[f64; 3]; 3]| serde_json::to_value(v).unwrap();
+    let camera = |c: &dataset::label::CameraLabel| CameraSummary {
+        image: c.image.clone(),
+        image_size: c.image_size,
+        k: json(&c.k),
+        r_world_to_cam: json(&c.r_world_to_cam),
+        t_world_to_cam: c.t_world_to_cam,
+        position_world: c.position_world,
+        target_in_cam: c.target_in_cam,
+        target_offset_world: c.target_offset_world,
+        distance_m: c.distance_m,
+    };
+    PairSummary {
+        schema: label.schema.clone(),
+        index: label.index,
+        seed: label.seed,
+        target: TargetSummary {
+            name: label.target.name.clone(),
+            center_world: label.target.center_world,
+            size_m: serde_json::to_value(label.target.size_m).unwrap(),
+        },
+        cameras: [camera(&label.cameras[0]), camera(&label.cameras[1])],
+        distance_m: label.distance_m,
+        rig: Some(RigSummary {
+            kind: label.rig.kind.clone(),
+            baseline_m: Some(label.rig.baseline_m),
+        }),
+    }
+}
+
+#[test]
+fn generated_labels_read_back_as_the_trainers_summary() {
+    for rig in [RigKind::Converged, RigKind::Parallel] {
+        let dir = tempfile::tempdir().unwrap();
+        let recipe = Recipe {
+            rig,
+            ..Recipe::default()
+        };
+        let (labels, _) = make(dir.path(), recipe, 3);
+        let entries = reader::list_pairs(dir.path()).unwrap();
+        assert_eq!(entries.len(), labels.len());
+        for (label, entry) in labels.iter().zip(&entries) {
+            assert_eq!(label.schema, dataset::label::PAIR_SCHEMA);
+            assert_eq!(entry.load_label().unwrap(), summary_of(label), "{rig:?}");
+            // The index line the reader lists agrees with the label too.
+            assert_eq!(entry.index, label.index);
+            assert_eq!(entry.distance_m, label.distance_m);
+            assert_eq!(entry.target, label.target.name);
+            assert_eq!(
+                entry.images,
+                [0, 1].map(|i| dir.path().join(&label.cameras[i].image))
+            );
+            assert_eq!(
+                entry.label,
+                dir.path().join(format!("labels/{:06}.json", label.index))
+            );
         }
     }
 }

@@ -8,7 +8,7 @@
 //! integers), which a resize leaves unchanged: the same camera rendered at another size is the
 //! same camera. A different aspect ratio is reported on its own.
 
-use dataset::reader::{PairEntry, PairLabel};
+use dataset::reader::{PairEntry, PairSummary};
 use serde::{Deserialize, Serialize};
 
 use crate::loader::Sample;
@@ -372,7 +372,7 @@ pub fn survey<'a>(pairs: impl IntoIterator<Item = &'a PairEntry>) -> Result<Surv
     let mut baseline_m = None;
     let mut cameras_equidistant = true;
     for pair in pairs {
-        let label: PairLabel = pair.load_label()?;
+        let label: PairSummary = pair.load_label()?;
         cameras_equidistant &= match label.cameras.as_slice() {
             [one, two] => (one.distance_m - two.distance_m).abs() <= EQUIDISTANT_M,
             _ => false,

@@ -1,6 +1,6 @@
 //! What the network predicts (distance or x, y, z) and how targets are normalised.
 
-use dataset::reader::PairLabel;
+use dataset::reader::PairSummary;
 use serde::{Deserialize, Serialize};
 
 use crate::model::Activation;
@@ -33,7 +33,7 @@ impl Target {
     }
 
     /// The target values of a pair, metres.
-    pub fn values(self, label: &PairLabel) -> Vec<f64> {
+    pub fn values(self, label: &PairSummary) -> Vec<f64> {
         let cam2 = &label.cameras[1];
         match self {
             Target::Distance => vec![label.distance_m],
@@ -46,7 +46,11 @@ impl Target {
 /// Camera-2 axes to world axes for one pair: `R_world_to_camᵀ · v`, with camera 2's rotation
 /// from the label — the attitude a drone knows from its IMU and compass, not a fact about
 /// the target. Lets a camera-axes run report errors along the thesis's world x, y, z.
-pub fn camera2_to_world(label: &PairLabel, path: &std::path::Path, v: &[f64]) -> Result<[f64; 3]> {
+pub fn camera2_to_world(
+    label: &PairSummary,
+    path: &std::path::Path,
+    v: &[f64],
+) -> Result<[f64; 3]> {
     let bad = || {
         Error::Invalid(format!(
             "{}: cameras[1].R_world_to_cam is not a 3×3 matrix of numbers",
