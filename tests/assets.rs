@@ -59,7 +59,7 @@ fn exported_glb_files_load_back_with_the_same_triangles_and_size() {
     parallax_ok(&["assets", "export", dir.path().to_str().unwrap()]);
     for name in BUILTIN_NAMES {
         let path = dir.path().join(format!("{name}.glb"));
-        let objects = scenes::gltf_loader::load_gltf(&path).unwrap();
+        let objects = scenes::load_gltf(&path).unwrap();
         assert_eq!(objects.len(), 1, "{name}");
         let back: Vec<std::sync::Arc<scenes::Mesh>> = objects[0]
             .meshes

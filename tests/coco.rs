@@ -131,8 +131,7 @@ fn generate_coco_equals_the_coco_command_and_verifies() {
     assert_ne!(edited, text);
     std::fs::write(&path, &edited).unwrap();
     let mut manifest = json(&with.join("manifest.json"));
-    manifest["files"]["annotations/coco_2.json"] =
-        dataset::fsio::sha256_hex(edited.as_bytes()).into();
+    manifest["files"]["annotations/coco_2.json"] = dataset::sha256_hex(edited.as_bytes()).into();
     let mut bytes = serde_json::to_vec_pretty(&manifest).unwrap();
     bytes.push(b'\n');
     std::fs::write(with.join("manifest.json"), bytes).unwrap();

@@ -75,7 +75,7 @@ fn gltf_crashers_are_errors() {
     for path in cases {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         // Catch a panic so every case runs and the failure names the file.
-        match std::panic::catch_unwind(|| scenes::gltf_loader::load_gltf(&path)) {
+        match std::panic::catch_unwind(|| scenes::load_gltf(&path)) {
             Err(_) => failures.push(format!("{name}: the loader panicked")),
             Ok(Ok(objects)) => failures.push(format!("{name}: loaded {} objects", objects.len())),
             Ok(Err(e)) => {

@@ -14,6 +14,13 @@ use serde::{Deserialize, Serialize};
 /// `schema` value of a pair label (defined once, with the reader that checks it).
 pub use crate::reader::PAIR_SCHEMA;
 
+// The parts of a label that the procedural rooms and the randomisation define.
+pub use crate::procedural::label::{
+    BoxLabel, CeilingLabel, FurnitureLabel, PlacementLabel, PoolTargetLabel, ProceduralLabel,
+    RoomLabel,
+};
+pub use crate::randomize::{CameraJitterLabel, DistractorsLabel, RandomizationLabel, SweepLabel};
+
 /// The conventions every number in a label follows.
 pub const CONVENTIONS: &str = "world: right-handed, Z up, metres; camera: OpenCV (x right, y down, z forward), \
 p_cam = R_world_to_cam * p_world + t_world_to_cam; pixel (0,0)'s centre is at (0,0); \

@@ -66,15 +66,6 @@ impl PairPaths {
     }
 }
 
-/// Pair index encoded in a label file name `NNNNNN.json`, if it is one.
-pub fn index_of_label_name(name: &str) -> Option<u64> {
-    let stem = name.strip_suffix(".json")?;
-    if stem.len() < 6 || !stem.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    stem.parse().ok()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -91,9 +82,5 @@ mod tests {
             ]
         );
         assert_eq!(p.depth[1], "depth/000042_2.exr");
-        assert_eq!(index_of_label_name("000042.json"), Some(42));
-        assert_eq!(index_of_label_name("1234567.json"), Some(1_234_567));
-        assert_eq!(index_of_label_name(".000042.json.tmp"), None);
-        assert_eq!(index_of_label_name("42.json"), None);
     }
 }

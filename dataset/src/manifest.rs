@@ -31,7 +31,7 @@ impl SceneInfo {
     /// The folder relative paths of the recipe (distractor meshes, `textures_dir`) are resolved
     /// against: the scene file's folder, or `.` for the built-in scene.
     pub fn base_dir(&self) -> std::path::PathBuf {
-        if self.source == scenes::load::DEFAULT_SCENE_NAME {
+        if self.source == scenes::DEFAULT_SCENE_NAME {
             return ".".into();
         }
         match Path::new(&self.source).parent() {

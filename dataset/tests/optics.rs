@@ -3,15 +3,15 @@
 
 use std::path::{Path, PathBuf};
 
+use dataset::ImageFormat;
 use dataset::label::{CameraLabel, PairLabel};
-use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
 use dataset::optics::lens::{DistCoeffs, Lens, WarpMap, lens_preset, warp_rgb8};
-use dataset::pair::{MadePair, PairMaker};
+use dataset::{MadePair, PairMaker};
 use glam::{DMat3, DVec2, DVec3};
 use renderer::{Passes, RenderOptions, View};
+use scenes::SceneDocument;
 use scenes::camera::ImageSize;
-use scenes::load::SceneDocument;
 use scenes::recipe::{LensSpec, Recipe, SensorSpec};
 use scenes::{Camera, Distribution, Intrinsics};
 
@@ -32,7 +32,7 @@ fn run_params(
         parallax_version: "test".into(),
         scene: SceneInfo {
             source: doc.source_name.clone(),
-            sha256: dataset::fsio::sha256_hex(doc.text.as_bytes()),
+            sha256: dataset::sha256_hex(doc.text.as_bytes()),
             text: doc.text.clone(),
         },
         seed: 21,
@@ -116,7 +116,7 @@ fn drone_recipe() -> Recipe {
 /// (undistortPoints) times its depth lies on the target.
 #[test]
 fn distorted_pairs_label_opencv_projections_that_land_on_their_masks() {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let pairs = make(&doc, drone_recipe(), (W, H), 0..6);
     let preset = lens_preset("drone-wide").unwrap();
     for pair in &pairs {
@@ -181,7 +181,7 @@ fn distorted_pairs_label_opencv_projections_that_land_on_their_masks() {
 /// render of the same camera.
 #[test]
 fn undistorting_a_distorted_render_recovers_the_pinhole_render() {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let pair = make(&doc, drone_recipe(), (W, H), 3..4).remove(0);
     let cam = &pair.label.cameras[0];
     let camera = camera_of(cam);
@@ -258,7 +258,7 @@ fn sensor_recipe() -> Recipe {
 /// it; the same seed gives the same bytes; labelled values lie in their distributions.
 #[test]
 fn sensor_effects_change_only_colour_and_are_reproducible() {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let plain = make(&doc, Recipe::default(), (96, 72), 0..3);
     let noisy = make(&doc, sensor_recipe(), (96, 72), 0..3);
     let again = make(&doc, sensor_recipe(), (96, 72), 0..3);
@@ -367,7 +367,7 @@ fn junctions(
 /// without distortion miss the junction wherever they are more than 2 px off.
 #[test]
 fn calibration_example_labels_corners_on_the_rendered_junctions() {
-    let doc = scenes::load::load_path(&examples().join("calibration.json")).unwrap();
+    let doc = scenes::load_path(&examples().join("calibration.json")).unwrap();
     // 320×240: distortion moves the outer corners by several pixels (at 160×120 only ~2).
     let (w, h) = (320u32, 240u32);
     let pairs = make(&doc, doc.recipe.clone(), (w, h), 0..3);

@@ -5,14 +5,14 @@
 
 use std::path::{Path, PathBuf};
 
+use dataset::ImageFormat;
+use dataset::label::BoxLabel;
 use dataset::label::PairLabel;
-use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
-use dataset::pair::{MadePair, PairMaker, encode_pair};
-use dataset::procedural::label::BoxLabel;
+use dataset::{MadePair, PairMaker, encode_pair};
 use glam::DVec3;
+use scenes::SceneDocument;
 use scenes::camera::ImageSize;
-use scenes::load::SceneDocument;
 
 const W: u32 = 96;
 const H: u32 = 72;
@@ -27,7 +27,7 @@ fn run_params(doc: &SceneDocument, seed: u64, adapter: AdapterInfo) -> RunParams
         parallax_version: "test".into(),
         scene: SceneInfo {
             source: doc.source_name.clone(),
-            sha256: dataset::fsio::sha256_hex(doc.text.as_bytes()),
+            sha256: dataset::sha256_hex(doc.text.as_bytes()),
             text: doc.text.clone(),
         },
         seed,
@@ -69,8 +69,8 @@ fn box_distance(b: &BoxLabel, p: DVec3) -> f64 {
 }
 
 /// An approach for labelling a world drawn without cameras (the tests read its room only).
-fn placeholder_approach() -> dataset::procedural::Approach {
-    dataset::procedural::Approach {
+fn placeholder_approach() -> dataset::Approach {
+    dataset::Approach {
         yaw_deg: 0.0,
         distance_m: 1.0,
         lateral_m: [0.0, 1.0],
@@ -283,7 +283,7 @@ fn a_scene_with_objects_of_its_own_is_refused() {
 /// the target's support; only drawn objects are visible and only they get materials.
 #[test]
 fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
-    use dataset::procedural::ProceduralRooms;
+    use dataset::ProceduralRooms;
     let doc = varied_rooms();
     let mut scene = doc.scene.clone();
     let mut rooms = ProceduralRooms::prepare(&doc.recipe, &mut scene, Path::new("."))
@@ -309,7 +309,7 @@ fn furniture_stands_inside_the_room_apart_and_clear_of_the_target() {
     let mut pieces = 0;
     for i in 0..500u64 {
         let world = rooms
-            .draw_world(&scene, &mut dataset::procedural::procedural_rng(3, i))
+            .draw_world(&scene, &mut dataset::procedural_rng(3, i))
             .unwrap();
         let label = rooms.label(&world, &placeholder_approach());
         let inside = |r: [f64; 4]| {
@@ -454,7 +454,7 @@ fn a_ceiling_closes_the_room_and_its_lamps_replace_the_sun() {
 /// recipe without `room.ceiling` writes no ceiling fields at all.
 #[test]
 fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
-    use dataset::procedural::ProceduralRooms;
+    use dataset::ProceduralRooms;
     let doc = varied_rooms();
     let prepared = |probability: Option<f64>| {
         let mut recipe = doc.recipe.clone();
@@ -477,7 +477,7 @@ fn ceilings_are_drawn_last_and_absent_ones_leave_no_trace() {
     assert_eq!(scene_b.objects.len(), scene_a.objects.len() + 1);
     let approach = placeholder_approach();
     for i in 0..100u64 {
-        let rng = || dataset::procedural::procedural_rng(5, i);
+        let rng = || dataset::procedural_rng(5, i);
         let a = without.draw_world(&scene_a, &mut rng()).unwrap();
         let b = always.draw_world(&scene_b, &mut rng()).unwrap();
         let n = never.draw_world(&scene_b, &mut rng()).unwrap();

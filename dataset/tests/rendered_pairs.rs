@@ -3,12 +3,12 @@
 
 use std::path::Path;
 
-use dataset::generate::generate;
+use dataset::ImageFormat;
+use dataset::Shard;
+use dataset::generate;
 use dataset::label::PairLabel;
-use dataset::layout::ImageFormat;
 use dataset::manifest::{AdapterInfo, Manifest, RenderSettings, RunParams, SceneInfo};
 use dataset::reader::{self, CameraSummary, PairSummary, RigSummary, TargetSummary};
-use dataset::shard::Shard;
 use glam::{DMat3, DVec3};
 use scenes::camera::ImageSize;
 use scenes::recipe::{Recipe, RigKind};
@@ -18,7 +18,7 @@ fn run_params(recipe: Recipe, pairs: u64, adapter: AdapterInfo, text: &str) -> R
         parallax_version: "test".into(),
         scene: SceneInfo {
             source: "builtin:thesis-rooms".into(),
-            sha256: dataset::fsio::sha256_hex(text.as_bytes()),
+            sha256: dataset::sha256_hex(text.as_bytes()),
             text: text.into(),
         },
         seed: 11,
@@ -43,7 +43,7 @@ fn run_params(recipe: Recipe, pairs: u64, adapter: AdapterInfo, text: &str) -> R
 
 /// Generate `pairs` pairs of the default scene with `recipe` into `dir`.
 fn make(dir: &Path, recipe: Recipe, pairs: u64) -> (Vec<PairLabel>, Manifest) {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let renderer = renderer::Renderer::new(renderer::Backend::Auto).unwrap();
     let run = run_params(
         recipe,
@@ -100,7 +100,7 @@ fn mat(m: [[f64; 3]; 3]) -> DMat3 {
 fn converged_labels_match_masks_geometry_and_distance() {
     let dir = tempfile::tempdir().unwrap();
     let (labels, manifest) = make(dir.path(), Recipe::default(), 8);
-    let scene = scenes::load::default_scene().unwrap().scene;
+    let scene = scenes::default_scene().unwrap().scene;
     assert_eq!(manifest.pairs_written, 8);
     assert_eq!(
         manifest.files.len(),
@@ -266,7 +266,7 @@ fn scaled_targets_are_rendered_at_the_labelled_size() {
         ..Recipe::default()
     };
     let (labels, _) = make(dir.path(), recipe, 6);
-    let scene = scenes::load::default_scene().unwrap().scene;
+    let scene = scenes::default_scene().unwrap().scene;
     for label in &labels {
         assert_eq!(label.target.scale, 1.6);
         let (lo, hi) = scene.objects[label.target.id as usize - 1]

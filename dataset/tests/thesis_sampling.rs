@@ -1,14 +1,14 @@
 //! Sampling only (no rendering) on the built-in thesis rooms: 1 000 pairs follow the thesis's
 //! ranges exactly and the clearance test keeps cameras out of walls, pedestals and targets.
 
-use dataset::clearance::Obstacles;
-use dataset::sampling::{Sampler, sample_rng};
+use dataset::Obstacles;
+use dataset::{Sampler, sample_rng};
 use glam::DVec3;
 use scenes::recipe::Recipe;
 
 #[test]
 fn thousand_thesis_room_pairs_stay_in_range_with_a_one_metre_baseline() {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let scene = &doc.scene;
     let recipe = Recipe::default();
     let sampler = Sampler::new(scene, &recipe, scene.intrinsics).unwrap();
@@ -90,7 +90,7 @@ fn thousand_thesis_room_pairs_stay_in_range_with_a_one_metre_baseline() {
 
 #[test]
 fn a_camera_pushed_into_a_wall_or_pedestal_is_caught() {
-    let doc = scenes::load::default_scene().unwrap();
+    let doc = scenes::default_scene().unwrap();
     let obstacles = Obstacles::new(&doc.scene);
     // Room r1 spans y −2..2 with walls 3 cm thick at y = ±2; monkey-035 stands at (9, 0).
     assert!(

@@ -11,8 +11,8 @@ use common::*;
 use glam::{DMat3, DVec3, Vec3};
 use gltf_writer::{GltfWriter, SHORT, UNSIGNED_SHORT, png_uri, quat};
 use renderer::RenderOptions;
-use scenes::gltf_loader::{GLTF_LIGHT_UNITS_PER_INTENSITY, load_gltf_scene_slice};
 use scenes::{Camera, Intrinsics, Light, Lighting, Scene};
+use scenes::{GLTF_LIGHT_UNITS_PER_INTENSITY, load_gltf_scene_slice};
 use serde_json::{Value, json};
 
 /// A camera at `eye` looking straight down (image up = world +Y).
@@ -107,7 +107,7 @@ fn an_imported_sun_of_s_lux_lights_a_white_floor_to_the_analytic_value() {
         let scene = load_file(&text);
         let e = lux / GLTF_LIGHT_UNITS_PER_INTENSITY;
         assert!((e - blender_strength / std::f32::consts::PI).abs() < 1e-6);
-        let ambient = scenes::load::MESH_FILE_AMBIENT[0] * 1.04;
+        let ambient = scenes::MESH_FILE_AMBIENT[0] * 1.04;
         let expected = white_head_on(e) + ambient;
         for (backend, mut r) in renderers() {
             let gpu = r.upload(&scene).unwrap();
@@ -125,7 +125,7 @@ fn an_imported_sun_of_s_lux_lights_a_white_floor_to_the_analytic_value() {
 fn a_point_light_range_fades_its_light_with_the_gltf_window() {
     let camera = down_camera(33, 25, 30.0, DVec3::new(0.0, 0.0, 3.0));
     let candela = 0.5 * GLTF_LIGHT_UNITS_PER_INTENSITY;
-    let ambient = scenes::load::MESH_FILE_AMBIENT[0] * 1.04;
+    let ambient = scenes::MESH_FILE_AMBIENT[0] * 1.04;
     // Lights 1 m above the floor's centre: each gives the head-on value × 1 − (1/range)⁴; a
     // light without a range keeps × 1 also beside a ranged one.
     let cases: [(&[Option<f32>], f32); 5] = [

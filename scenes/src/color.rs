@@ -50,7 +50,7 @@ fn planck_relative(lambda_nm: f64, kelvin: f64) -> f64 {
 
 /// Colour of a black body at `kelvin` as linear sRGB, largest channel = 1.
 ///
-/// Accepts [`KELVIN_MIN`]..=[`KELVIN_MAX`]; see the module docs for the method.
+/// Accepts `KELVIN_MIN..=KELVIN_MAX` (1000–40000 K).
 pub fn kelvin_to_linear_rgb(kelvin: f64) -> Result<[f32; 3]> {
     if !(KELVIN_MIN..=KELVIN_MAX).contains(&kelvin) {
         return Err(Error::Value(format!(
@@ -99,7 +99,7 @@ pub fn rgb_to_hsv(rgb: [f32; 3]) -> [f32; 3] {
     [hue.rem_euclid(360.0), saturation, max]
 }
 
-/// HSV → linear RGB, the inverse of [`rgb_to_hsv`]. Hue wraps; saturation is clamped to [0, 1]
+/// HSV → linear RGB, the inverse of `rgb_to_hsv`. Hue wraps; saturation is clamped to [0, 1]
 /// and value to ≥ 0.
 pub fn hsv_to_rgb(hsv: [f32; 3]) -> [f32; 3] {
     let h = hsv[0].rem_euclid(360.0) / 60.0;

@@ -6,9 +6,9 @@
 
 use serde::{Deserialize, Serialize};
 
-pub mod optics;
+mod optics;
 pub mod randomize;
-pub mod sweep;
+mod sweep;
 
 use crate::procedural::ProceduralRecipe;
 pub use randomize::Randomize;

@@ -1,6 +1,6 @@
 //! The serde schema of a native scene file (`*.json`). Field meanings, units and defaults are
-//! documented in `docs/scene-format.md`; [`crate::load`] validates and resolves it into a
-//! [`crate::model::Scene`].
+//! documented in `docs/scene-format.md`; [`crate::load_path`] validates and resolves it into a
+//! [`crate::Scene`].
 
 use serde::{Deserialize, Serialize};
 

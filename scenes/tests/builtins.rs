@@ -10,7 +10,7 @@ use std::collections::HashMap;
 use common::{close, face_cross, triangles};
 use glam::Vec3;
 use scenes::assets::{self, BUILTIN_NAMES, BUILTINS, STICK_TILTS_DEG, Sizing};
-use scenes::gltf_loader::load_gltf;
+use scenes::load_gltf;
 use scenes::{Mesh, mesh_util};
 
 fn bounds(meshes: &[std::sync::Arc<Mesh>]) -> (Vec3, Vec3) {

@@ -34,7 +34,7 @@ fn gltf_crashers_are_errors() {
     let dir = empty_dir();
     for file in files {
         let bytes = std::fs::read(&file).unwrap();
-        let result = scenes::gltf_loader::load_gltf_slice(&bytes, &dir.path().join("fuzz.glb"));
+        let result = scenes::load_gltf_slice(&bytes, &dir.path().join("fuzz.glb"));
         assert!(result.is_err(), "{} loaded", file.display());
     }
 }
@@ -44,9 +44,7 @@ fn a_node_listed_twice_as_a_child_is_refused_not_walked_exponentially() {
     // Nodes 0..39 each list their successor twice: 2^40 paths to the mesh node.
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/fuzz/gltf/node-shared-child-chain.gltf");
-    let message = scenes::gltf_loader::load_gltf(&file)
-        .unwrap_err()
-        .to_string();
+    let message = scenes::load_gltf(&file).unwrap_err().to_string();
     assert!(message.contains("node 40 is reached twice"), "{message}");
 }
 
@@ -55,9 +53,7 @@ fn a_position_accessor_that_does_not_exist_is_an_error() {
     // gltf-json 1.4.1's validation indexed it unchecked and panicked (fuzzer, gltf target).
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/fuzz/gltf/position-accessor-missing-min.gltf");
-    let message = scenes::gltf_loader::load_gltf(&file)
-        .unwrap_err()
-        .to_string();
+    let message = scenes::load_gltf(&file).unwrap_err().to_string();
     assert!(
         message.contains("mesh 0 primitive 0: POSITION refers to accessor 0 but the file has 0"),
         "{message}"
@@ -69,9 +65,7 @@ fn float_indices_are_an_error() {
     // The gltf crate's index reader hit `unreachable!` on a float index accessor (fuzzer).
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/fuzz/gltf/float-indices-min.gltf");
-    let message = scenes::gltf_loader::load_gltf(&file)
-        .unwrap_err()
-        .to_string();
+    let message = scenes::load_gltf(&file).unwrap_err().to_string();
     assert!(
         message.contains("mesh 0 primitive 0 indices: F32 Scalar is not allowed"),
         "{message}"

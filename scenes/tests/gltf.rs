@@ -4,8 +4,8 @@ mod common;
 
 use common::{close, face_cross, fixture, object, triangles};
 use glam::{Mat4, Vec3};
-use scenes::gltf_loader::{load_gltf, y_up_to_z_up};
 use scenes::{Error, FilterMode, WrapMode};
+use scenes::{load_gltf, y_up_to_z_up};
 
 #[test]
 fn y_up_to_z_up_maps_x_y_z_to_x_minus_z_y() {
@@ -222,7 +222,7 @@ fn textured_mesh_round_trips_through_glb_export() {
 mod gltf_writer;
 
 use gltf_writer::{BYTE, GltfWriter, SHORT, UNSIGNED_BYTE, UNSIGNED_SHORT, png_uri, quat};
-use scenes::gltf_loader::{
+use scenes::{
     CameraProjection, GLTF_LIGHT_UNITS_PER_INTENSITY, GltfScene, find_camera_node,
     load_gltf_scene_slice,
 };
@@ -336,7 +336,7 @@ fn a_mesh_file_with_lights_is_lit_by_them_and_one_without_keeps_the_default_sun(
     assert_eq!(l.lights.len(), 2, "sun and point; the spot has a range");
     assert_eq!(l.ranged.len(), 1);
     assert_eq!(l.ranged[0].range, 4.0);
-    assert_eq!(l.ambient, scenes::load::MESH_FILE_AMBIENT);
+    assert_eq!(l.ambient, scenes::MESH_FILE_AMBIENT);
     assert!(
         doc.text.contains("the file's lights (sun, bulb, light2)"),
         "{}",
@@ -363,7 +363,7 @@ fn a_scene_file_imports_or_ignores_the_lights_of_a_placed_gltf() {
         // No `lights` in the scene file: only the imported sun and point light, over
         // Blender's default world (as the same file given as the scene) — no default sun.
         assert_eq!(l.lights.len(), 2, "{flag}");
-        assert_eq!(l.ambient, scenes::load::MESH_FILE_AMBIENT);
+        assert_eq!(l.ambient, scenes::MESH_FILE_AMBIENT);
         assert!(!l.lights.contains(&Lighting::default().lights[0]));
         let Light::Point { position, .. } = &l.lights[1] else {
             panic!("{:?}", l.lights);

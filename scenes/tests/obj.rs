@@ -4,8 +4,8 @@ mod common;
 
 use common::{close, face_cross, fixture, object, triangles};
 use glam::{Vec2, Vec3};
-use scenes::gltf_loader::y_up_to_z_up;
-use scenes::obj_loader::load_obj;
+use scenes::load_obj;
+use scenes::y_up_to_z_up;
 
 #[test]
 fn quads_are_split_into_outward_triangles() {

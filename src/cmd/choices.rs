@@ -3,10 +3,10 @@
 //! default for a word they did not expect. Each converts to the library type it selects.
 
 use dataset::prep::{ColourMode, Layout};
-use trainer::loss::Loss;
-use trainer::optim::OptimSpec;
-use trainer::schedule::LrSchedule;
-use trainer::target::Target;
+use trainer::Loss;
+use trainer::LrSchedule;
+use trainer::OptimSpec;
+use trainer::Target;
 
 /// `train --target`: what the network predicts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

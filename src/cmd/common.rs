@@ -36,11 +36,12 @@ pub fn open_renderer(backend: BackendArg) -> anyhow::Result<renderer::Renderer> 
 }
 
 /// Load a scene file (JSON, glTF, GLB or OBJ), or the built-in thesis rooms when `path` is `None`.
-pub fn load_scene(path: Option<&Path>) -> anyhow::Result<scenes::load::SceneDocument> {
+pub fn load_scene(path: Option<&Path>) -> anyhow::Result<scenes::SceneDocument> {
     match path {
-        Some(path) => scenes::load::load_path(path)
-            .with_context(|| format!("cannot load scene {}", path.display())),
-        None => scenes::load::default_scene().context("cannot load the built-in scene"),
+        Some(path) => {
+            scenes::load_path(path).with_context(|| format!("cannot load scene {}", path.display()))
+        }
+        None => scenes::default_scene().context("cannot load the built-in scene"),
     }
 }
 

@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use trainer::infer::{PairAnswer, Trained};
 use trainer::loader::LoaderConfig;
+use trainer::{PairAnswer, Trained};
 
 /// Arguments of `parallax eval`.
 #[derive(clap::Args, Debug)]
@@ -59,13 +59,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let plot = args
             .plot
             .clone()
-            .unwrap_or_else(|| args.run.join(trainer::plot::grouped_plot_name(key)));
+            .unwrap_or_else(|| args.run.join(trainer::grouped_plot_name(key)));
         if let Some(parent) = plot.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent).with_context(|| {
                 format!("cannot create the folder {} for --plot", parent.display())
             })?;
         }
-        trainer::plot::plot_grouped(&plot, report)
+        trainer::plot_grouped(&plot, report)
             .with_context(|| format!("cannot write the plot {}", plot.display()))?;
         write_predictions(args.predictions.as_deref(), &evaluation.pairs)?;
         if args.json {
@@ -105,6 +105,6 @@ fn write_predictions(path: Option<&Path>, pairs: &[PairAnswer]) -> anyhow::Resul
             )
         })?;
     }
-    dataset::fsio::write_atomic(path, PairAnswer::csv(pairs).as_bytes())
+    dataset::write_atomic(path, PairAnswer::csv(pairs).as_bytes())
         .with_context(|| format!("cannot write --predictions {}", path.display()))
 }

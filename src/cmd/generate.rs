@@ -4,13 +4,13 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context;
-use dataset::generate::{Progress, Summary};
-use dataset::layout::ImageFormat;
+use dataset::ImageFormat;
+use dataset::Shard;
 use dataset::manifest::{AdapterInfo, RenderSettings, RunParams, SceneInfo};
-use dataset::shard::Shard;
+use dataset::{Progress, Summary};
 use indicatif::{ProgressBar, ProgressStyle};
+use scenes::SceneDocument;
 use scenes::camera::ImageSize;
-use scenes::load::SceneDocument;
 
 /// Arguments of `parallax generate`.
 #[derive(clap::Args)]
@@ -99,7 +99,7 @@ pub fn check_image_size(
 
 /// SHA-256 of a text, hex.
 pub fn sha256_text(text: &str) -> String {
-    dataset::fsio::sha256_hex(text.as_bytes())
+    dataset::sha256_hex(text.as_bytes())
 }
 
 /// The run parameters of a PNG dataset of `doc` without side-by-side images (the encoding
@@ -214,7 +214,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Progress::PairWritten => bar.inc(1),
         Progress::Finalising => bar.set_message("writing index and manifest"),
     };
-    let summary = dataset::generate::generate(
+    let summary = dataset::generate(
         doc.scene,
         &run,
         shard,

@@ -17,7 +17,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let manifest = dataset::merge::merge(&args.out, &args.shards).with_context(|| {
+    let manifest = dataset::merge(&args.out, &args.shards).with_context(|| {
         format!(
             "cannot merge {} shard folder(s) into {}",
             args.shards.len(),

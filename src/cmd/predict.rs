@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use trainer::infer::{RigCalibration, Trained};
+use trainer::{RigCalibration, Trained};
 
 use super::choices::RigArg;
 

@@ -6,11 +6,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dataset::pair::PairMaker;
+use dataset::PairMaker;
 use glam::DVec3;
 use renderer::{Frame, Renderer};
+use scenes::SceneDocument;
 use scenes::camera::ImageSize;
-use scenes::load::SceneDocument;
 use scenes::{Camera, Intrinsics, Scene};
 
 use super::common::{self, BackendArg};
@@ -186,17 +186,14 @@ fn write_view(
     renderer: &Renderer,
 ) -> anyhow::Result<()> {
     let (w, h) = (frame.width, frame.height);
-    write_atomic(
-        &out.join("rgb.png"),
-        &dataset::encode::png_rgb8(&frame.rgb, w, h)?,
-    )?;
+    write_atomic(&out.join("rgb.png"), &dataset::png_rgb8(&frame.rgb, w, h)?)?;
     write_atomic(
         &out.join("depth.exr"),
-        &dataset::encode::exr_depth(&frame.depth, w, h)?,
+        &dataset::exr_depth(&frame.depth, w, h)?,
     )?;
     write_atomic(
         &out.join("ids.png"),
-        &dataset::encode::png_gray16(&frame.ids, w, h)?,
+        &dataset::png_gray16(&frame.ids, w, h)?,
     )?;
     write_atomic(&out.join("ids.json"), ids_json(scene)?.as_bytes())?;
     let mut camera_json = serde_json::to_value(camera)?;
@@ -238,8 +235,7 @@ fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    dataset::fsio::write_atomic(path, bytes)
-        .with_context(|| format!("cannot write {}", path.display()))
+    dataset::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The camera from `--camera`, `--camera-node`, `--eye/--look-at`, or one that frames the
@@ -296,8 +292,8 @@ fn gltf_camera(
                 .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
         })
         .context("--camera-node needs a .gltf or .glb --scene (hint: a scene JSON has no cameras; use --camera or --eye/--look-at)")?;
-    let file = scenes::gltf_loader::load_gltf_scene(path)?;
-    let node = scenes::gltf_loader::find_camera_node(&file.cameras, selector)
+    let file = scenes::load_gltf_scene(path)?;
+    let node = scenes::find_camera_node(&file.cameras, selector)
         .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?;
     node.opencv_camera(width, height)
         .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))

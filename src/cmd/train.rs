@@ -5,13 +5,13 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use dataset::prep::PrepConfig;
 use indicatif::{ProgressBar, ProgressStyle};
+use trainer::Loss;
+use trainer::LrSchedule;
+use trainer::MetricsLine;
+use trainer::RunDir;
+use trainer::Target;
 use trainer::loader::LoaderConfig;
-use trainer::loss::Loss;
 use trainer::model::ModelSpec;
-use trainer::run::MetricsLine;
-use trainer::run::RunDir;
-use trainer::schedule::LrSchedule;
-use trainer::target::Target;
 use trainer::train::{self, Observer, RunSetup, SessionOptions, StepInfo};
 
 use super::choices::{LossArg, OptimiserArg, ScheduleArg, Switch, TargetArg};
@@ -121,7 +121,7 @@ fn model_and_defaults(model: &str) -> anyhow::Result<(String, ModelSpec, PrepCon
             "--model {model:?} is neither a preset ({}) nor a JSON model file",
             trainer::model::PRESETS.join(", ")
         );
-        let spec = trainer::run::read_json(path).context("cannot read the model file")?;
+        let spec = trainer::read_json(path).context("cannot read the model file")?;
         (spec, PrepConfig::default(), Target::Distance)
     };
     Ok((model.to_string(), spec, prep, target))

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use dataset::manifest::Manifest;
 use indicatif::{ProgressBar, ProgressStyle};
-use scenes::load::SceneDocument;
+use scenes::SceneDocument;
 
 /// Arguments of `parallax verify`.
 #[derive(clap::Args)]
@@ -37,7 +37,7 @@ pub fn manifest_scene(
 ) -> anyhow::Result<SceneDocument> {
     let info = &manifest.run.scene;
     if let Some(path) = override_path {
-        let doc = scenes::load::load_path(path)
+        let doc = scenes::load_path(path)
             .with_context(|| format!("cannot load scene {}", path.display()))?;
         if super::generate::sha256_text(&doc.text) != info.sha256 {
             anyhow::bail!(
@@ -47,12 +47,12 @@ pub fn manifest_scene(
         }
         return Ok(doc);
     }
-    if info.source == scenes::load::DEFAULT_SCENE_NAME {
-        return scenes::load::default_scene().context("cannot load the built-in scene");
+    if info.source == scenes::DEFAULT_SCENE_NAME {
+        return scenes::default_scene().context("cannot load the built-in scene");
     }
     let path = Path::new(&info.source);
     if path.is_file()
-        && let Ok(doc) = scenes::load::load_path(path)
+        && let Ok(doc) = scenes::load_path(path)
         && super::generate::sha256_text(&doc.text) == info.sha256
     {
         return Ok(doc);
@@ -61,7 +61,7 @@ pub fn manifest_scene(
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    scenes::load::load_scene_str(&info.text, &info.source, base).with_context(|| {
+    scenes::load_scene_str(&info.text, &info.source, base).with_context(|| {
         format!(
             "cannot rebuild the scene {} from the manifest; pass --scene FILE",
             info.source
@@ -93,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let report = dataset::verify::verify(
+    let report = dataset::verify(
         &args.dir,
         &manifest,
         doc.scene,

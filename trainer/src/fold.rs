@@ -71,7 +71,8 @@ pub fn fold_into(mut conv: Conv2d, norm: &BatchNorm) -> Conv2d {
 }
 
 /// How many batch norms a network has (inside siamese towers too).
-pub fn batch_norm_count(net: &Net) -> usize {
+#[cfg(test)]
+fn batch_norm_count(net: &Net) -> usize {
     fn count(layers: &[MapLayer]) -> usize {
         layers
             .iter()

@@ -22,7 +22,7 @@ pub struct Trained {
     /// The run's configuration.
     pub config: RunConfig,
     /// The network for inference: no autodiff, batch norms folded into their convolutions
-    /// ([`crate::fold::for_inference`]).
+    /// (as evaluation and prediction always run it).
     pub net: Net,
     /// Whether a prediction is the geometric mean of the network's answers for the pair and
     /// for its mirror image ([`Trained::mirror_average`]).
@@ -67,7 +67,7 @@ pub struct RigCalibration {
     /// distance it meant in training. Needs the photos' camera, i.e. undistortion.
     pub match_camera: bool,
     /// The photo rig's baseline, metres: the answer is scaled by it over the training rigs'
-    /// ([`crate::domain::TrainingData::baseline_factor`]).
+    /// (the baseline factor of the training data).
     pub baseline_m: Option<f64>,
 }
 
@@ -503,7 +503,7 @@ impl Trained {
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
-    /// [`crate::group`]). Every label is read first, so a missing key fails before any
+    /// `docs/training.md`). Every label is read first, so a missing key fails before any
     /// prediction.
     pub fn evaluate_by(
         &self,

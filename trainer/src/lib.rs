@@ -2,34 +2,52 @@
 //! backend, trained from parallax datasets with a streaming loader, checkpoints that resume
 //! bit-identically, evaluation in metres and single-pair prediction.
 
-mod alloc_tuning;
-mod batch_parallel;
+// Public namespaces: the training session, its loader, the network description, the metrics,
+// the benchmark and the machine it ran on.
 pub mod bench;
 pub mod compare;
-pub mod domain;
-pub mod error;
-pub mod fast_conv;
-pub mod fast_norm;
-pub mod fast_pool;
-pub mod fold;
-pub mod group;
-pub mod infer;
 pub mod loader;
-pub mod loss;
 pub mod machine;
 pub mod metrics;
 pub mod model;
-pub mod optim;
-pub mod plot;
 pub mod preset;
-pub mod run;
-pub mod scatter;
-pub mod schedule;
-pub mod simd;
 pub mod stereo;
-pub mod target;
-#[cfg(test)]
-mod test_support;
 pub mod train;
 
+// Implementation: the CPU kernels, inference, the run folder and the plots.
+mod alloc_tuning;
+mod batch_parallel;
+mod domain;
+mod error;
+mod fast_conv;
+mod fast_norm;
+mod fast_pool;
+mod fold;
+mod group;
+mod infer;
+mod loss;
+mod optim;
+mod plot;
+mod run;
+mod scatter;
+mod schedule;
+mod simd;
+mod target;
+#[cfg(test)]
+mod test_support;
+
 pub use error::{Error, Result};
+
+// What a network is trained for and how.
+pub use loss::Loss;
+pub use optim::OptimSpec;
+pub use schedule::LrSchedule;
+pub use target::Target;
+
+// A trained run: its folder, evaluation and prediction.
+pub use infer::{PairAnswer, RigCalibration, Trained};
+pub use run::{MetricsLine, RunDir, read_json};
+
+// Plots of a run's metrics and of its predictions.
+pub use plot::{grouped_plot_name, plot_files, plot_grouped};
+pub use scatter::plot_scatter;

@@ -10,7 +10,7 @@ use std::thread::JoinHandle;
 use crossbeam_channel::{Receiver, Sender};
 use dataset::prep::PrepConfig;
 use dataset::reader::PairEntry;
-use dataset::sampling::splitmix64;
+use dataset::splitmix64;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use dataset::fsio::write_atomic;
+use dataset::write_atomic;
 use image::{Rgb, RgbImage};
 use plotters::prelude::*;
 

@@ -8,8 +8,8 @@ use burn::module::Module;
 use burn::optim::ModuleOptimizer;
 use burn::store::{BurnToPyTorchAdapter, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Device;
-use dataset::fsio::write_atomic;
 use dataset::prep::PrepConfig;
+use dataset::write_atomic;
 use serde::{Deserialize, Serialize};
 
 use crate::loss::Loss;
@@ -21,7 +21,8 @@ use crate::{Error, Result};
 /// The schema tag of `config.json`.
 pub const RUN_SCHEMA: &str = "parallax.run/1";
 
-/// What the user chose for a new run; [`prepare`] completes it into a [`RunConfig`].
+/// What the user chose for a new run; [`crate::train::prepare`] completes it into the run's
+/// config (`config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSetup {
     /// Dataset folders.

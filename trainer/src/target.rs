@@ -87,7 +87,7 @@ impl Target {
     /// Per output: whether the quantity is positive whatever the scene — the distance, and the
     /// forward component z of camera axes (a target the camera sees is in front of it). Such
     /// outputs are parameterised so that no network output can make them ≤ 0 (see
-    /// [`Normalisation::fit`]). World-axes offsets have no sign of their own.
+    /// `Normalisation::fit`). World-axes offsets have no sign of their own.
     pub fn positive_outputs(self) -> Vec<bool> {
         match self {
             Target::Distance => vec![true],

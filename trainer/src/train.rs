@@ -8,8 +8,8 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
-use dataset::fsio::write_atomic;
-use dataset::sampling::splitmix64;
+use dataset::splitmix64;
+use dataset::write_atomic;
 
 use crate::domain::TrainingData;
 use crate::loader::{self, BatchStream, LoaderConfig, Mirror, Sample};

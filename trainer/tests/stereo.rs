@@ -7,17 +7,17 @@ use std::sync::Mutex;
 use burn::module::Module;
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use dataset::prep::{ColourMode, Layout, PrepConfig, Resize};
+use trainer::Loss;
+use trainer::OptimSpec;
+use trainer::RunDir;
+use trainer::Target;
 use trainer::compare::{max_abs, max_abs_difference};
 use trainer::loader::LoaderConfig;
-use trainer::loss::Loss;
 use trainer::model::{LayerSpec, ModelSpec};
-use trainer::optim::OptimSpec;
-use trainer::run::RunDir;
 use trainer::stereo::{
     batch_to_views, correlation, correlation_composed, expected_shift, expected_shift_composed,
     views_to_batch,
 };
-use trainer::target::Target;
 use trainer::train::{self, Quiet, RunSetup, SessionOptions};
 
 /// burn's flex RNG is process-global (weight initialisation draws from it too): every test that
@@ -378,7 +378,7 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
         until_mape: None,
         init_from: None,
         mirror: false,
-        lr_schedule: trainer::schedule::LrSchedule::Constant,
+        lr_schedule: trainer::LrSchedule::Constant,
     };
     let run_data = train::load_data(&setup.data, setup.target, setup.val_fraction).unwrap();
     let config = train::prepare(setup, &run_data).unwrap();
@@ -400,7 +400,7 @@ fn stereo_preset_learns_a_tiny_disparity_problem() {
         last * 4.0 <= first,
         "loss fell only from {first} to {last}: {losses:?}"
     );
-    let trained = trainer::infer::Trained::load(&run.root).unwrap();
+    let trained = trainer::Trained::load(&run.root).unwrap();
     let report = trained
         .evaluate(
             &[data],

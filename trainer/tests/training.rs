@@ -5,12 +5,12 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use dataset::prep::{ColourMode, Layout, PrepConfig};
+use trainer::Loss;
+use trainer::OptimSpec;
+use trainer::RunDir;
+use trainer::Target;
 use trainer::loader::{self, BatchStream, LoaderConfig, Mirror};
-use trainer::loss::Loss;
 use trainer::model::ModelSpec;
-use trainer::optim::OptimSpec;
-use trainer::run::RunDir;
-use trainer::target::Target;
 use trainer::train::{self, Quiet, RunSetup, SessionOptions};
 
 /// burn's flex RNG is process-global: training tests must not interleave.
@@ -53,7 +53,7 @@ fn setup(data: Vec<PathBuf>, epochs: u64, val_fraction: f64) -> RunSetup {
         until_mape: None,
         init_from: None,
         mirror: false,
-        lr_schedule: trainer::schedule::LrSchedule::Constant,
+        lr_schedule: trainer::LrSchedule::Constant,
     }
 }
 
@@ -114,7 +114,7 @@ fn overfits_and_round_trips() {
         last * 10.0 <= first,
         "loss fell only from {first} to {last}"
     );
-    for f in trainer::plot::plot_files(&run) {
+    for f in trainer::plot_files(&run) {
         assert!(image::open(&f).is_ok(), "{} is not a PNG", f.display());
     }
     // The safetensors header names tensors the PyTorch way, dense weights as [out, in].
@@ -135,7 +135,7 @@ fn overfits_and_round_trips() {
     assert_eq!(header["head.1.linear.weight"]["dtype"], "F32");
 
     // Reloaded weights predict exactly what the trained network predicts on the pairs.
-    let trained = trainer::infer::Trained::load(&run.root).unwrap();
+    let trained = trainer::Trained::load(&run.root).unwrap();
     let evaluation = trained
         .evaluate(std::slice::from_ref(&data), LOADER)
         .unwrap();
@@ -148,7 +148,7 @@ fn overfits_and_round_trips() {
         "over-fitted MAPE {}",
         report.mape_percent
     );
-    let again = trainer::infer::Trained::load(&run.root).unwrap();
+    let again = trainer::Trained::load(&run.root).unwrap();
     let a = trained
         .predict(
             &data.join("images/000003_1.png"),
@@ -166,7 +166,7 @@ fn overfits_and_round_trips() {
 
     // The network's output driven far negative (output layer: zero weights, bias −10⁶) is
     // still a positive distance, flagged as outside the training range.
-    let mut driven = trainer::infer::Trained::load(&run.root).unwrap();
+    let mut driven = trainer::Trained::load(&run.root).unwrap();
     drive_output(&mut driven.net, -1e6);
     let input = vec![0.5f32; 24 * 64];
     let p = driven.predict_input(input.clone()).unwrap();
@@ -216,7 +216,7 @@ fn old_configs_load_and_predict_as_before() {
     json.as_object_mut().unwrap().remove("training_data");
     json["normalisation"].as_object_mut().unwrap().remove("log");
     std::fs::write(run.config(), json.to_string()).unwrap();
-    let old = trainer::infer::Trained::load(&run.root).unwrap();
+    let old = trainer::Trained::load(&run.root).unwrap();
     assert!(old.config.training_data.is_none() && old.config.normalisation.log.is_empty());
     // Exactly the affine map of the raw output, no warnings, and every rig accepted.
     let input = vec![0.25f32; 24 * 64];
@@ -543,7 +543,7 @@ fn mirror_average_is_the_geometric_mean_and_only_for_equidistant_cameras() {
         let config = train::prepare(setup, &run_data).unwrap();
         let run = RunDir::new(dir.path().join(name));
         train::train(&run, &config, &run_data, false, session(None), &mut Quiet).unwrap();
-        trainer::infer::Trained::load(&run.root).unwrap()
+        trainer::Trained::load(&run.root).unwrap()
     };
     // The toy labels give both cameras the same distance: trained with mirrored pairs, the run
     // averages; trained without, it does not.
@@ -575,7 +575,7 @@ fn mirror_average_is_the_geometric_mean_and_only_for_equidistant_cameras() {
         .evaluate(std::slice::from_ref(&root), LOADER)
         .unwrap();
     assert!(with.mirror_average && with.notes().contains("mirror image"));
-    let averaged_copy = trainer::infer::Trained::load(&dir.path().join("mirrored")).unwrap();
+    let averaged_copy = trainer::Trained::load(&dir.path().join("mirrored")).unwrap();
     let alone_eval = averaged_copy
         .without_mirror_average()
         .evaluate(std::slice::from_ref(&root), LOADER)

@@ -2,14 +2,14 @@
 //! the views of camera 1 and camera 2 in the COCO instances format (`docs/dataset-format.md`).
 //!
 //! Both files are made from what the dataset already holds, the labels and the id PNGs, plus
-//! the category table of the prepared scene ([`objects`]). So `generate --coco` (after its
+//! the category table of the prepared scene (`objects`). So `generate --coco` (after its
 //! pairs are written, resumed ones included), `parallax coco` on an older dataset and
 //! `verify` share one code path; `merge` joins the shards' files, whose categories agree
 //! because no shard's table depends on its pairs.
 
-pub mod format;
-pub mod objects;
-pub mod rle;
+mod format;
+pub(crate) mod objects;
+mod rle;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

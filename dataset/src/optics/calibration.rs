@@ -198,7 +198,7 @@ impl BoardTarget {
     }
 
     /// Whether every inner corner of the draw's board projects (through `project`) inside
-    /// `frame` with [`CORNER_MARGIN_PX`] to spare, onto a pixel showing the board.
+    /// `frame` with `CORNER_MARGIN_PX` to spare, onto a pixel showing the board.
     pub fn corners_visible(
         &self,
         draw: &Draw,

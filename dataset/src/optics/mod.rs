@@ -6,28 +6,28 @@
 //! * **Lens**: every view is rendered as a pinhole image with [`crate::optics::lens::Lens::render_intrinsics`]
 //!   (a margin render) and warped to the distorted frame — colour bilinear, depth and ids
 //!   nearest — by one [`crate::optics::lens::WarpMap`] per distinct camera geometry (cached, see
-//!   [`warp`]). The generator's validity checks then run on the warped ids, and every pixel
+//!   `warp`). The generator's validity checks then run on the warped ids, and every pixel
 //!   label (target centre, board corners) is [`crate::optics::lens::Lens::project`], i.e. OpenCV's
 //!   `projectPoints(K, dist_coeffs)`.
-//! * **Sensor**: [`effects`] draws each view's effects from the pair's own sensor RNG stream and
+//! * **Sensor**: `effects` draws each view's effects from the pair's own sensor RNG stream and
 //!   applies them last, to the colour image only.
-//! * **Calibration**: [`calibration`] poses each camera around a checkerboard target and labels
+//! * **Calibration**: `calibration` poses each camera around a checkerboard target and labels
 //!   the board's inner corners.
 //!
 //! With empty `lens` and `sensor` sections and no `calibration`, nothing here draws a random
 //! number or touches a pixel: datasets are byte for byte those rendered without this module.
 
 #[cfg(feature = "render")]
-pub mod calibration;
+mod calibration;
 #[cfg(feature = "render")]
-pub mod effects;
+pub(crate) mod effects;
 pub mod lens;
 pub mod photo;
 pub mod sensor;
 #[cfg(feature = "render")]
 mod setup;
 #[cfg(feature = "render")]
-pub mod warp;
+mod warp;
 
 use scenes::Intrinsics;
 use scenes::recipe::{Recipe, RigKind};

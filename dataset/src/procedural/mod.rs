@@ -53,7 +53,7 @@ pub const LAMP_OUTER_DEG: f32 = 80.0;
 const STYLE_BANK_KEY: u64 = 0x726f_6f6d_7374_796c;
 
 /// The procedural RNG of camera pair `camera_pair`: the key of
-/// [`crate::sampling::sample_rng`], stream [`PROCEDURAL_STREAM`].
+/// [`crate::sample_rng`], stream `PROCEDURAL_STREAM`.
 pub fn procedural_rng(seed: u64, camera_pair: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(camera_pair)));
     rng.set_stream(PROCEDURAL_STREAM);

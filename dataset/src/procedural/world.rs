@@ -6,7 +6,7 @@ use glam::{DVec3, Mat4, Quat, Vec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use renderer::MaterialOverride;
-use scenes::model::parts;
+use scenes::parts;
 use scenes::procedural::recipe::{
     FurnitureKind, PlacementKind, ProceduralRecipe, RoomShape, SizeMeasure,
 };

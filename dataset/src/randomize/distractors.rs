@@ -90,7 +90,7 @@ impl DistractorPool {
         let first = scene.objects.len();
         for slot in 0..slots {
             // Boxes get a distinct colour per slot (golden-angle hues); meshes keep theirs.
-            let rgb = scenes::color::hsv_to_rgb([(slot as f32 * 137.5) % 360.0, 0.55, 0.7]);
+            let rgb = scenes::hsv_to_rgb([(slot as f32 * 137.5) % 360.0, 0.55, 0.7]);
             for (m, name) in config.meshes.iter().enumerate() {
                 let meshes = if name == "builtin:box" {
                     normalised[m]
@@ -206,7 +206,8 @@ impl DistractorPool {
         placed
     }
 
-    /// World bounds of a placed distractor (for tests and clearance).
+    /// World bounds of a placed distractor.
+    #[cfg(test)]
     pub fn placed_bounds(&self, c: &Chosen, at: DVec3) -> Aabb {
         world_box(&self.unit_bounds[c.mesh], &Self::transform(c, at))
     }
@@ -261,8 +262,8 @@ pub(crate) fn load_meshes(name: &str, base_dir: &Path, field: &str) -> Result<Ve
         .unwrap_or("")
         .to_ascii_lowercase();
     let objects = match ext.as_str() {
-        "gltf" | "glb" => scenes::gltf_loader::load_gltf(&path),
-        "obj" => scenes::obj_loader::load_obj(&path),
+        "gltf" | "glb" => scenes::load_gltf(&path),
+        "obj" => scenes::load_obj(&path),
         _ => {
             return Err(Error::InvalidArgument(format!(
                 "{field}: {} must be builtin:NAME or a .gltf, .glb or .obj file",

@@ -7,7 +7,7 @@
 
 use glam::DVec3;
 use rand_chacha::ChaCha8Rng;
-use scenes::color::kelvin_to_linear_rgb;
+use scenes::kelvin_to_linear_rgb;
 use scenes::recipe::randomize::{Randomize, Region};
 use scenes::recipe::{Recipe, SweepParameter};
 use scenes::{Light, Lighting};

@@ -141,11 +141,6 @@ impl MaterialPlan {
         Self { targets }
     }
 
-    /// Whether no mesh is selected.
-    pub fn is_empty(&self) -> bool {
-        self.targets.is_empty()
-    }
-
     /// Room objects that a rule with a texture selects (they get metre UVs).
     pub fn textured_rooms(&self, rules: &[MaterialRule], scene: &Scene) -> Vec<usize> {
         let mut out: Vec<usize> = self
@@ -263,7 +258,7 @@ pub fn draw_material(
     let roughness = draw_opt(&rule.roughness, rng).map_or(material.roughness, |v| v as f32);
     let metallic = draw_opt(&rule.metallic, rng).map_or(material.metallic, |v| v as f32);
     let c = material.base_color;
-    let rgb = scenes::color::jitter_hsv(
+    let rgb = scenes::jitter_hsv(
         [c[0], c[1], c[2]],
         hue.unwrap_or(0.0) as f32,
         sat.unwrap_or(0.0) as f32,
@@ -375,6 +370,7 @@ impl TextureBank {
     }
 
     /// Number of uploaded textures.
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.images.len()
             + self
@@ -384,11 +380,6 @@ impl TextureBank {
                 .map(|(_, t)| t.len())
                 .sum::<usize>()
     }
-
-    /// Whether nothing was uploaded.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 }
 
 /// A light, moderately saturated sRGB colour (textures multiply the surface colour, so dark
@@ -397,7 +388,7 @@ fn pastel(rng: &mut ChaCha8Rng) -> [u8; 3] {
     let h = 360.0 * rng.random::<f32>();
     let s = 0.6 * rng.random::<f32>();
     let v = 0.55 + 0.45 * rng.random::<f32>();
-    scenes::color::hsv_to_rgb([h, s, v]).map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8)
+    scenes::hsv_to_rgb([h, s, v]).map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
 
 /// One pool texture. Draw order: features, then per kind: checker colours a, b; stripes
@@ -522,7 +513,7 @@ pub fn load_images(dir: &Path) -> Result<Vec<(String, Texture)>> {
         };
         let image =
             image::open(&path).map_err(|e| bad(format!("cannot be read as a texture: {e}")))?;
-        scenes::model::check_texture_size(image.width(), image.height()).map_err(bad)?;
+        scenes::check_texture_size(image.width(), image.height()).map_err(bad)?;
         let rgba = image.to_rgba8();
         out.push((
             name,

@@ -54,7 +54,7 @@ fn outer_radius(z: f32) -> f32 {
 }
 
 /// Inner radius of the rim and of the narrowest point of the neck, in the normalised frame of
-/// [`vase`] (whose body is `body_height` tall there).
+/// `vase` (whose body is `body_height` tall there).
 pub fn opening_radii(body_height: f32) -> (f32, f32) {
     let scale = body_height / (BODY_HEIGHT + WALL / 2.0);
     let neck = (0..=1000)

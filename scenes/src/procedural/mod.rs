@@ -6,8 +6,8 @@
 //! World frame: the floor top is z = 0 and the room is centred on the origin, its length along
 //! x and its width along y. The dataset crate draws the parameters (`dataset/src/procedural/`).
 
-pub mod furniture;
-pub mod plan;
+mod furniture;
+mod plan;
 pub mod recipe;
 pub mod styles;
 

@@ -5,8 +5,8 @@
 use std::time::Instant;
 
 use anyhow::Context;
-use dataset::pair::PairMaker;
-use dataset::shard::Shard;
+use dataset::PairMaker;
+use dataset::Shard;
 use scenes::camera::ImageSize;
 
 /// Arguments of `parallax bench generate`.
@@ -68,7 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             renderer::Renderer::new(args.backend).context("cannot start the renderer")?;
         let renderers =
             crate::cmd::generate::start_renderers(renderer, args.render_threads, args.backend)?;
-        let summary = dataset::generate::generate(
+        let summary = dataset::generate(
             doc.scene.clone(),
             &run,
             Shard::WHOLE,

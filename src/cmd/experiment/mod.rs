@@ -186,7 +186,7 @@ impl Plan {
         let path = self.dir.join(&rel);
         std::fs::create_dir_all(self.dir.join("scenes"))
             .with_context(|| format!("cannot create {}", self.dir.join("scenes").display()))?;
-        dataset::fsio::write_atomic(&path, text.as_bytes())
+        dataset::write_atomic(&path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(rel)
     }
@@ -335,7 +335,7 @@ impl Plan {
         path: PhotoPath,
     ) -> anyhow::Result<report::EvalNumbers> {
         use dataset::optics::photo::{LensSource, PhotoSteps, baseline_from_calibration_file};
-        let trained = trainer::infer::Trained::load(&self.dir.join(run))
+        let trained = trainer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let pairs = dataset::reader::list_pairs(&self.dir.join(photos))
             .context("cannot list the photo pairs")?;
@@ -349,11 +349,11 @@ impl Plan {
                 ..PhotoSteps::default()
             };
             let rig = match path {
-                PhotoPath::Calibrated => trainer::infer::RigCalibration {
+                PhotoPath::Calibrated => trainer::RigCalibration {
                     match_camera: true,
                     baseline_m: baseline_from_calibration_file(&p.label)?,
                 },
-                _ => trainer::infer::RigCalibration::default(),
+                _ => trainer::RigCalibration::default(),
             };
             let predicted = trained
                 .predict_photos(&p.images[0], &p.images[1], &steps, &rig)
@@ -373,16 +373,15 @@ impl Plan {
             };
             let png = self.dir.join(format!("plots/{name}-photos{suffix}.png"));
             std::fs::create_dir_all(self.dir.join("plots")).context("cannot create plots/")?;
-            trainer::scatter::plot_scatter(&png, &format!("{run} on the {how} photos"), &points)?;
+            trainer::plot_scatter(&png, &format!("{run} on the {how} photos"), &points)?;
         }
-        let report =
-            trainer::metrics::Report::compute(trainer::target::Target::Distance, &preds, &truths);
+        let report = trainer::metrics::Report::compute(trainer::Target::Distance, &preds, &truths);
         Ok(report)
     }
 
     /// (true, predicted) distance of every pair of the datasets, predicted by the run.
     pub fn predictions(&self, run: &str, data: &[&str]) -> anyhow::Result<Vec<(f64, f64)>> {
-        let trained = trainer::infer::Trained::load(&self.dir.join(run))
+        let trained = trainer::Trained::load(&self.dir.join(run))
             .with_context(|| format!("cannot load the run {run}"))?;
         let roots: Vec<PathBuf> = data.iter().map(|d| self.dir.join(d)).collect();
         let loader = trainer::loader::LoaderConfig {
@@ -417,7 +416,7 @@ impl Plan {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        trainer::scatter::plot_scatter(&path, title, points)
+        trainer::plot_scatter(&path, title, points)
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }
@@ -451,7 +450,7 @@ fn with_rig(scene: &str, rig: &str) -> anyhow::Result<String> {
 /// Text of a shipped experiment scene (`scenes/scenes/experiments/`).
 fn scene_text(name: &str) -> Option<&'static str> {
     Some(match name {
-        "thesis-rooms.json" => scenes::load::DEFAULT_SCENE_TEXT,
+        "thesis-rooms.json" => scenes::DEFAULT_SCENE_TEXT,
         "photo-train-randomized.json" => {
             include_str!("../../../scenes/scenes/experiments/photo-train-randomized.json")
         }
@@ -589,7 +588,7 @@ mod tests {
     use scenes::recipe::RigKind;
 
     fn rig_of(text: &str) -> RigKind {
-        scenes::load::load_scene_str(text, "test", Path::new("."))
+        scenes::load_scene_str(text, "test", Path::new("."))
             .unwrap()
             .recipe
             .rig

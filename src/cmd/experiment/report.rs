@@ -80,7 +80,7 @@ impl Report {
     /// Write `report.md` into `dir` (temporary name, then rename).
     pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join("report.md");
-        dataset::fsio::write_atomic(&path, self.text.as_bytes())
+        dataset::write_atomic(&path, self.text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())
     }

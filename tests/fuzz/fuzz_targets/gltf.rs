@@ -17,5 +17,5 @@ fn path() -> &'static PathBuf {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let _ = scenes::gltf_loader::load_gltf_slice(data, path());
+    let _ = scenes::load_gltf_slice(data, path());
 });

@@ -12,7 +12,7 @@ fuzz_target!(|data: &[u8]| {
         dataset::inventory::parse_manifest(data, Path::new("shard/manifest.json"))
     {
         for path in manifest.files.keys() {
-            assert!(dataset::dataset_path::check(path).is_ok(), "{path:?}");
+            assert!(dataset::check_dataset_path(path).is_ok(), "{path:?}");
         }
     }
 });

@@ -18,6 +18,6 @@ fn path() -> &'static PathBuf {
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(text) = std::str::from_utf8(data) {
-        let _ = scenes::obj_loader::load_obj_str(text, path());
+        let _ = scenes::load_obj_str(text, path());
     }
 });

@@ -18,6 +18,6 @@ fn base_dir() -> &'static PathBuf {
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(text) = std::str::from_utf8(data) {
-        let _ = scenes::load::load_scene_str(text, "fuzz.json", base_dir());
+        let _ = scenes::load_scene_str(text, "fuzz.json", base_dir());
     }
 });

@@ -30,7 +30,7 @@ pub struct Throughput {
     /// Forward + backward + SGD step.
     pub train_samples_per_s: f64,
     /// Forward only: no autodiff, batch norm folded into the convolutions
-    /// ([`crate::fold::for_inference`]) unless measured without.
+    /// (as `eval` does) unless measured without.
     pub infer_samples_per_s: f64,
 }
 

@@ -52,7 +52,7 @@ pub enum MapLayer {
     CentreCrop(CentreCropLayer),
 }
 
-/// The region [`LayerSpec::CentreCrop`] keeps, planned for the map size the layer sees.
+/// The region [`crate::model::LayerSpec::CentreCrop`] keeps, planned for the map size the layer sees.
 #[derive(Module, Debug)]
 pub struct CentreCropLayer {
     #[module(skip)]
@@ -81,7 +81,7 @@ pub struct CorrelationLayer {
     pub(super) max_shift: i64,
 }
 
-/// The expected-shift channel of [`LayerSpec::ExpectedShift`], with its learned sharpness.
+/// The expected-shift channel of [`crate::model::LayerSpec::ExpectedShift`], with its learned sharpness.
 #[derive(Module, Debug)]
 pub struct ExpectedShiftLayer {
     /// Multiplies the correlation before the softmax (a scalar).

@@ -16,7 +16,7 @@
 //! Why its own op: built from burn tensor ops (a slice of each view, a product and a channel sum
 //! per shift) the autodiff graph keeps two `C × H × W` copies per shift — for the `stereo`
 //! preset's 80 shifts over a 32-channel 48×64 map at batch 20 that is ~1.3 GB per step (counted). This op keeps only its input and
-//! does both passes in plain loops ([`kernel`]); the composed version, [`correlation_composed`],
+//! does both passes in plain loops (the `kernel` module); the composed version, [`correlation_composed`],
 //! is kept as the fallback off the flex device and as a second reference in the tests.
 
 mod expected;
