@@ -86,19 +86,7 @@ pub fn generate(
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Summary> {
     let started = Instant::now();
-    if renderers.is_empty() {
-        return Err(Error::InvalidArgument(
-            "generate needs at least one renderer".into(),
-        ));
-    }
-    if renderers
-        .iter()
-        .any(|r| crate::manifest::AdapterInfo::from(r.adapter()) != run.adapter)
-    {
-        return Err(Error::InvalidArgument(
-            "run.adapter does not describe the renderers passed to generate".into(),
-        ));
-    }
+    check_renderers(&renderers, run)?;
     // The scene and recipe are checked (and assets loaded) before the folder is touched, so a
     // mistake in the scene file leaves no half-started run behind.
     let mut makers = renderers
@@ -126,83 +114,11 @@ pub fn generate(
         resumed: (indices.len() - todo.len()) as u64,
         ..Summary::default()
     };
-    let mut hashes: BTreeMap<String, String> = BTreeMap::new();
-
-    let (sender, receiver) = bounded::<crate::pair::MadePair>(QUEUE_DEPTH);
-    let writer_result = std::thread::scope(|scope| -> Result<()> {
-        let writer = scope.spawn(
-            || -> Result<(BTreeMap<String, String>, Duration, Duration)> {
-                let mut hashes = BTreeMap::new();
-                let (mut encode_time, mut write_time) = (Duration::ZERO, Duration::ZERO);
-                for pair in receiver {
-                    let t = Instant::now();
-                    let files = encode_pair(&pair, run)?;
-                    encode_time += t.elapsed();
-                    let t = Instant::now();
-                    for (path, bytes) in files {
-                        fsio::write_atomic(&out.join(&path), &bytes)?;
-                        hashes.insert(path, fsio::sha256_hex(&bytes));
-                    }
-                    write_time += t.elapsed();
-                    progress(Progress::PairWritten);
-                }
-                Ok((hashes, encode_time, write_time))
-            },
-        );
-        // Render threads share one counter over `todo`; the first failure (lowest index)
-        // is reported and stops the others at their next pair.
-        let next = AtomicUsize::new(0);
-        let stop = AtomicBool::new(false);
-        let failure: Mutex<Option<(u64, Error)>> = Mutex::new(None);
-        let rendered = AtomicUsize::new(0);
-        std::thread::scope(|renderers| {
-            for maker in makers.iter_mut() {
-                let (sender, todo, next, stop, failure, rendered) =
-                    (sender.clone(), &todo, &next, &stop, &failure, &rendered);
-                renderers.spawn(move || {
-                    while !stop.load(Ordering::Relaxed) {
-                        let Some(&index) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                            break;
-                        };
-                        match maker.make(index) {
-                            Ok(pair) => {
-                                if sender.send(pair).is_err() {
-                                    break; // the writer failed: its error is reported below
-                                }
-                                rendered.fetch_add(1, Ordering::Relaxed);
-                            }
-                            Err(e) => {
-                                stop.store(true, Ordering::Relaxed);
-                                let mut slot = failure.lock().unwrap_or_else(|p| p.into_inner());
-                                if slot.as_ref().is_none_or(|(i, _)| index < *i) {
-                                    *slot = Some((index, e));
-                                }
-                                break;
-                            }
-                        }
-                    }
-                });
-            }
-        });
-        summary.rendered = rendered.into_inner() as u64;
-        let render_error = failure
-            .into_inner()
-            .unwrap_or_else(|p| p.into_inner())
-            .map(|(_, e)| e);
-        drop(sender);
-        let joined = writer
-            .join()
-            .map_err(|_| Error::InvalidArgument("the writer thread panicked".into()))?;
-        let (written, encode_time, write_time) = joined?;
-        if let Some(e) = render_error {
-            return Err(e);
-        }
-        hashes = written;
-        summary.encode = encode_time;
-        summary.write = write_time;
-        Ok(())
-    });
-    writer_result?;
+    let written = make_and_write(&mut makers, &todo, run, out, progress)?;
+    let mut hashes = written.hashes;
+    summary.rendered = written.rendered;
+    summary.encode = written.encode;
+    summary.write = written.write;
     for maker in &makers {
         summary.make.renders += maker.timings.renders;
         summary.make.other += maker.timings.other;
@@ -220,6 +136,137 @@ pub fn generate(
     summary.rejections = manifest.rejections.clone();
     summary.wall = started.elapsed();
     Ok(summary)
+}
+
+/// At least one renderer, each on the adapter `run.adapter` describes.
+fn check_renderers(renderers: &[renderer::Renderer], run: &RunParams) -> Result<()> {
+    if renderers.is_empty() {
+        return Err(Error::InvalidArgument(
+            "generate needs at least one renderer".into(),
+        ));
+    }
+    if renderers
+        .iter()
+        .any(|r| crate::manifest::AdapterInfo::from(r.adapter()) != run.adapter)
+    {
+        return Err(Error::InvalidArgument(
+            "run.adapter does not describe the renderers passed to generate".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// What the render threads and the writer did: the written files' hashes, the pairs rendered
+/// and the writer's encoding and writing time.
+struct Written {
+    hashes: BTreeMap<String, String>,
+    rendered: u64,
+    encode: Duration,
+    write: Duration,
+}
+
+/// Make the pairs `todo` on one thread per maker and write them on a writer thread, through
+/// a queue of [`QUEUE_DEPTH`] pairs. A render failure (the lowest index) is reported after
+/// the writer has finished what it was sent.
+fn make_and_write(
+    makers: &mut [PairMaker],
+    todo: &[u64],
+    run: &RunParams,
+    out: &Path,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Written> {
+    let (sender, receiver) = bounded::<crate::pair::MadePair>(QUEUE_DEPTH);
+    std::thread::scope(|scope| -> Result<Written> {
+        let writer = scope.spawn(|| write_pairs(receiver, run, out, progress));
+        let (rendered, render_error) = render_pairs(makers, todo, &sender);
+        drop(sender);
+        let joined = writer
+            .join()
+            .map_err(|_| Error::InvalidArgument("the writer thread panicked".into()))?;
+        let (hashes, encode, write) = joined?;
+        if let Some(e) = render_error {
+            return Err(e);
+        }
+        Ok(Written {
+            hashes,
+            rendered,
+            encode,
+            write,
+        })
+    })
+}
+
+/// The writer thread: encode and atomically write every pair received, hashing each file.
+/// Returns the hashes and the time spent encoding and writing.
+fn write_pairs(
+    receiver: crossbeam_channel::Receiver<crate::pair::MadePair>,
+    run: &RunParams,
+    out: &Path,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<(BTreeMap<String, String>, Duration, Duration)> {
+    let mut hashes = BTreeMap::new();
+    let (mut encode_time, mut write_time) = (Duration::ZERO, Duration::ZERO);
+    for pair in receiver {
+        let t = Instant::now();
+        let files = encode_pair(&pair, run)?;
+        encode_time += t.elapsed();
+        let t = Instant::now();
+        for (path, bytes) in files {
+            fsio::write_atomic(&out.join(&path), &bytes)?;
+            hashes.insert(path, fsio::sha256_hex(&bytes));
+        }
+        write_time += t.elapsed();
+        progress(Progress::PairWritten);
+    }
+    Ok((hashes, encode_time, write_time))
+}
+
+/// The render threads, one per maker, sharing one counter over `todo` and sending each made
+/// pair to the writer. The first failure (lowest index) stops the others at their next pair.
+/// Returns the pairs rendered and that failure.
+fn render_pairs(
+    makers: &mut [PairMaker],
+    todo: &[u64],
+    sender: &crossbeam_channel::Sender<crate::pair::MadePair>,
+) -> (u64, Option<Error>) {
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let failure: Mutex<Option<(u64, Error)>> = Mutex::new(None);
+    let rendered = AtomicUsize::new(0);
+    std::thread::scope(|renderers| {
+        for maker in makers.iter_mut() {
+            let (sender, next, stop, failure, rendered) =
+                (sender.clone(), &next, &stop, &failure, &rendered);
+            renderers.spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    let Some(&index) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    match maker.make(index) {
+                        Ok(pair) => {
+                            if sender.send(pair).is_err() {
+                                break; // the writer failed: its error is reported below
+                            }
+                            rendered.fetch_add(1, Ordering::Relaxed);
+                        }
+                        Err(e) => {
+                            stop.store(true, Ordering::Relaxed);
+                            let mut slot = failure.lock().unwrap_or_else(|p| p.into_inner());
+                            if slot.as_ref().is_none_or(|(i, _)| index < *i) {
+                                *slot = Some((index, e));
+                            }
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let render_error = failure
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+        .map(|(_, e)| e);
+    (rendered.into_inner() as u64, render_error)
 }
 
 /// Check the output folder and record (or compare) the run parameters.

@@ -26,8 +26,9 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use rand_chacha::ChaCha8Rng;
 use renderer::{Frame, GpuScene, Passes, RenderOptions, Renderer, View};
-use scenes::recipe::RigKind;
+use scenes::recipe::{RigKind, Validity};
 use scenes::{Camera, Lighting, Scene};
 
 use crate::clearance::Obstacles;
@@ -39,10 +40,11 @@ use crate::label::{
 use crate::layout::{ImageFormat, PairPaths};
 use crate::manifest::{RenderSettings, RunParams};
 use crate::optics::{self, Optics};
-use crate::procedural::{self, ProceduralRooms};
-use crate::randomize::Randomizer;
+use crate::procedural::world::World;
+use crate::procedural::{self, Approach, ProceduralRooms};
 use crate::randomize::draw::randomize_rng;
 use crate::randomize::room::Room;
+use crate::randomize::{AttemptDraw, PairDraw, Randomizer};
 use crate::rejection::Rejection;
 use crate::sampling::{Draw, Sampler, sample_rng};
 
@@ -57,6 +59,51 @@ pub struct MadePair {
     /// Frames of camera 1 and camera 2 (colour, depth, ids).
     pub frames: [Frame; 2],
 }
+
+/// What every draw of one pair shares: its index, camera pair, sweep value, target slot and
+/// validity rules.
+struct PairContext<'a> {
+    index: u64,
+    camera_pair: u64,
+    value_index: Option<usize>,
+    slot: usize,
+    validity: &'a Validity,
+}
+
+/// The lights, materials and (procedural) world a pair's draws share until a procedural pair
+/// moves on to its next world.
+struct PairScene {
+    pair: PairDraw,
+    world: Option<World>,
+    /// The randomiser's materials, then (procedural pairs) the boxes' style materials on top.
+    materials: Vec<renderer::MaterialOverride>,
+}
+
+impl PairScene {
+    fn new(pair: PairDraw, world: Option<World>) -> Self {
+        let materials = match &world {
+            Some(w) => pair.materials.iter().chain(&w.materials).cloned().collect(),
+            None => pair.materials.clone(),
+        };
+        PairScene {
+            pair,
+            world,
+            materials,
+        }
+    }
+}
+
+/// How one draw of a pair ended.
+enum Attempt {
+    /// It passed every check.
+    Made(Box<MadePair>),
+    /// It failed this check (drawn again).
+    Rejected(Rejection),
+}
+
+/// An accepted draw's frames (silhouettes dropped), each view's visible share of the target
+/// and its visible pixels.
+type Checked = ([Frame; 2], [f64; 2], [u64; 2]);
 
 /// Where the time of making pairs went (console summary and benchmark only).
 #[derive(Debug, Clone, Default)]
@@ -240,7 +287,7 @@ impl PairMaker {
         let mut rng = sample_rng(self.seed, camera_pair);
         let mut random = randomize_rng(self.seed, camera_pair);
         let mut world_rng = procedural::procedural_rng(self.seed, camera_pair);
-        let mut world = match &self.rooms {
+        let world = match &self.rooms {
             Some(v) => Some(v.draw_world(&self.scene, &mut world_rng)?),
             None => None,
         };
@@ -252,28 +299,16 @@ impl PairMaker {
                 (slot, Room::around(&self.scene, centre))
             }
         };
-        let mut pair = self.randomizer.draw_pair(
-            &self.scene,
-            &self.lighting,
-            self.sampler.intrinsics(),
-            self.sampler.recipe().baseline_m,
-            room,
+        let ctx = PairContext {
+            index,
             camera_pair,
             value_index,
-            &mut random,
-        )?;
-        if let (Some(v), Some(w)) = (&self.rooms, &world) {
-            v.light_world(w, &mut pair.lighting)?;
-        }
-        // A procedural pair's boxes get their style's materials on top of the randomiser's.
-        let mut materials: Vec<renderer::MaterialOverride> = match &world {
-            Some(w) => pair.materials.iter().chain(&w.materials).cloned().collect(),
-            None => pair.materials.clone(),
+            slot,
+            validity: &validity,
         };
+        let pair = self.draw_lit_pair(&ctx, room, world.as_ref(), &mut random)?;
+        let mut scene = PairScene::new(pair, world);
         let mut rejections: BTreeMap<String, u32> = BTreeMap::new();
-        let reject = |rejections: &mut BTreeMap<String, u32>, reason: Rejection| {
-            *rejections.entry(reason.name().to_string()).or_insert(0) += 1
-        };
         let mut full = self.full.clone();
         for attempt_no in 1..=validity.max_attempts {
             // A procedural world where the camera ranges found no valid pair in
@@ -284,156 +319,17 @@ impl PairMaker {
                 && (attempt_no - 1).is_multiple_of(ATTEMPTS_PER_WORLD)
             {
                 let w = v.draw_world(&self.scene, &mut world_rng)?;
-                pair = self.randomizer.draw_pair(
-                    &self.scene,
-                    &self.lighting,
-                    self.sampler.intrinsics(),
-                    self.sampler.recipe().baseline_m,
-                    Some(v.light_room(&w)),
-                    camera_pair,
-                    value_index,
-                    &mut random,
-                )?;
-                v.light_world(&w, &mut pair.lighting)?;
-                materials = pair.materials.iter().chain(&w.materials).cloned().collect();
-                world = Some(w);
+                let room = Some(v.light_room(&w));
+                let pair = self.draw_lit_pair(&ctx, room, Some(&w), &mut random)?;
+                scene = PairScene::new(pair, Some(w));
             }
-            let mut approach = None;
-            let mut draw = match (self.optics.calibration(), &world) {
-                (Some(board), _) => board.draw(slot, &pair.intrinsics, &mut rng)?,
-                (None, Some(w)) => {
-                    let (draw, a) = procedural::draw_cameras(
-                        w,
-                        self.sampler.recipe(),
-                        &mut rng,
-                        pair.baseline_m,
-                        &pair.intrinsics,
-                        validity.camera_margin_m,
-                    )?;
-                    approach = Some(a);
-                    draw
-                }
-                (None, None) => {
-                    self.sampler
-                        .draw_with(slot, &mut rng, pair.baseline_m, &pair.intrinsics)?
-                }
-            };
-            let attempt = self.randomizer.draw_attempt(&pair, &mut draw, &mut random);
-            if let Some(w) = &world {
-                if let Some(reason) =
-                    procedural::rejection(w, &draw.cameras, validity.camera_margin_m)
-                {
-                    reject(&mut rejections, reason);
-                    continue;
-                }
-                // Check 4 before rendering where a ray settles it (procedural::sightline).
-                if !self.optics.distorts()
-                    && draw
-                        .cameras
-                        .iter()
-                        .any(|c| !self.centre_ray_may_hit(c, &draw, w))
-                {
-                    reject(&mut rejections, Rejection::TargetCentreHidden);
-                    continue;
-                }
-            } else {
-                let scaled = Some((draw.target, draw.pivot, draw.scale));
-                if draw.cameras.iter().any(|c| {
-                    self.obstacles
-                        .check(c.position_world(), validity.camera_margin_m, scaled)
-                        .is_err()
-                }) {
-                    reject(&mut rejections, Rejection::CameraInGeometry);
-                    continue;
+            let rngs = (&mut rng, &mut random);
+            match self.attempt(&ctx, attempt_no, &scene, &mut full, rngs, &mut rejections)? {
+                Attempt::Made(made) => return Ok(*made),
+                Attempt::Rejected(reason) => {
+                    *rejections.entry(reason.name().to_string()).or_insert(0) += 1;
                 }
             }
-            let owned = match &world {
-                Some(_) => None,
-                None => Some(self.randomizer.transforms_and_visibility(
-                    &self.scene,
-                    draw.object_transforms(&self.scene),
-                    &attempt,
-                )),
-            };
-            let (transforms, vis): (Option<&[glam::Mat4]>, Option<&[bool]>) = match (&world, &owned)
-            {
-                (Some(w), _) => (Some(&w.transforms), Some(&w.visible)),
-                (None, Some((t, v))) => (t.as_deref(), v.as_deref()),
-                (None, None) => (None, None),
-            };
-            let target_id = (draw.target + 1) as u16;
-
-            // Both views back to back: the renderer reuses the sun's shadow map.
-            full.passes.silhouette = Some(draw.target);
-            let t = Instant::now();
-            let lit = (&pair.lighting, materials.as_slice());
-            let f1 = self.render(&draw.cameras[0], &full, transforms, vis, lit)?;
-            let f2 = self.render(&draw.cameras[1], &full, transforms, vis, lit)?;
-            self.timings.renders += t.elapsed();
-            let mut frames = [f1, f2];
-            // The silhouettes are only the reference for these counts: not kept in the pair.
-            let silhouette_pixels = frames
-                .each_mut()
-                .map(|f| count(&std::mem::take(&mut f.silhouette), target_id));
-            if silhouette_pixels
-                .iter()
-                .any(|&n| n < u64::from(validity.min_target_pixels))
-            {
-                reject(&mut rejections, Rejection::TargetTooSmall);
-                continue;
-            }
-            let visible_pixels = [
-                count(&frames[0].ids, target_id),
-                count(&frames[1].ids, target_id),
-            ];
-            let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / silhouette_pixels[k] as f64);
-            if fractions
-                .iter()
-                .any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent)
-            {
-                reject(&mut rejections, Rejection::TargetOccluded);
-                continue;
-            }
-            if (0..2).any(|k| {
-                !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], &draw, target_id)
-            }) {
-                reject(&mut rejections, Rejection::TargetCentreHidden);
-                continue;
-            }
-            if let Some(board) = self.optics.calibration() {
-                let project = |c: &Camera, p| self.optics.project(c, p);
-                if (0..2)
-                    .any(|k| !board.corners_visible(&draw, &draw.cameras[k], &frames[k], project))
-                {
-                    reject(&mut rejections, Rejection::BoardCornerNotVisible);
-                    continue;
-                }
-            }
-            let sensor = optics::effects::apply_to_views(
-                self.optics.sensor(),
-                self.seed,
-                camera_pair,
-                &mut frames,
-            )?;
-            let mut label = self.label(
-                index,
-                &draw,
-                attempt_no,
-                rejections,
-                fractions,
-                visible_pixels,
-            )?;
-            for (c, s) in label.cameras.iter_mut().zip(sensor.iter().flatten()) {
-                c.sensor = Some(*s);
-            }
-            label.lighting = LightingLabel::from(&pair.lighting);
-            label.randomization = self.randomizer.label(&self.scene, &pair, &attempt);
-            label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
-            label.sweep = pair.sweep.clone();
-            if let (Some(v), Some(w), Some(a)) = (&self.rooms, &world, &approach) {
-                label.procedural = Some(v.label(w, a));
-            }
-            return Ok(MadePair { label, frames });
         }
         Err(Error::TooManyRejections {
             index,
@@ -444,6 +340,209 @@ impl PairMaker {
                 .collect::<Vec<_>>()
                 .join(", "),
         })
+    }
+
+    /// The randomiser's draw of a pair's lights and materials (in `room`), with a procedural
+    /// world's own lights added.
+    fn draw_lit_pair(
+        &self,
+        ctx: &PairContext,
+        room: Option<Room>,
+        world: Option<&World>,
+        random: &mut ChaCha8Rng,
+    ) -> Result<PairDraw> {
+        let mut pair = self.randomizer.draw_pair(
+            &self.scene,
+            &self.lighting,
+            self.sampler.intrinsics(),
+            self.sampler.recipe().baseline_m,
+            room,
+            ctx.camera_pair,
+            ctx.value_index,
+            random,
+        )?;
+        if let (Some(v), Some(w)) = (&self.rooms, world) {
+            v.light_world(w, &mut pair.lighting)?;
+        }
+        Ok(pair)
+    }
+
+    /// One draw of a pair: cameras, the checks before rendering, both renders, the checks on
+    /// the images; an accepted draw gets its sensor effects and label.
+    fn attempt(
+        &mut self,
+        ctx: &PairContext,
+        attempt_no: u32,
+        scene: &PairScene,
+        full: &mut RenderOptions,
+        (rng, random): (&mut ChaCha8Rng, &mut ChaCha8Rng),
+        rejections: &mut BTreeMap<String, u32>,
+    ) -> Result<Attempt> {
+        let (mut draw, approach) = self.draw_cameras(ctx, scene, rng)?;
+        let attempt = self.randomizer.draw_attempt(&scene.pair, &mut draw, random);
+        if let Some(reason) = self.geometry_rejection(ctx, scene.world.as_ref(), &draw) {
+            return Ok(Attempt::Rejected(reason));
+        }
+        let (mut frames, fractions, visible_pixels) =
+            match self.render_and_check(ctx, scene, &draw, &attempt, full)? {
+                Ok(checked) => checked,
+                Err(reason) => return Ok(Attempt::Rejected(reason)),
+            };
+        let sensor = optics::effects::apply_to_views(
+            self.optics.sensor(),
+            self.seed,
+            ctx.camera_pair,
+            &mut frames,
+        )?;
+        let mut label = self.label(
+            ctx.index,
+            &draw,
+            attempt_no,
+            std::mem::take(rejections),
+            fractions,
+            visible_pixels,
+        )?;
+        for (c, s) in label.cameras.iter_mut().zip(sensor.iter().flatten()) {
+            c.sensor = Some(*s);
+        }
+        let pair = &scene.pair;
+        label.lighting = LightingLabel::from(&pair.lighting);
+        label.randomization = self.randomizer.label(&self.scene, pair, &attempt);
+        label.sweep_value = pair.sweep.as_ref().map(|s| s.value);
+        label.sweep = pair.sweep.clone();
+        if let (Some(v), Some(w), Some(a)) = (&self.rooms, &scene.world, &approach) {
+            label.procedural = Some(v.label(w, a));
+        }
+        Ok(Attempt::Made(Box::new(MadePair { label, frames })))
+    }
+
+    /// The cameras of one draw: around the calibration board, by a procedural world's
+    /// approach, or by the thesis's sampling.
+    fn draw_cameras(
+        &self,
+        ctx: &PairContext,
+        scene: &PairScene,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(Draw, Option<Approach>)> {
+        let pair = &scene.pair;
+        Ok(match (self.optics.calibration(), &scene.world) {
+            (Some(board), _) => (board.draw(ctx.slot, &pair.intrinsics, rng)?, None),
+            (None, Some(w)) => {
+                let (draw, a) = procedural::draw_cameras(
+                    w,
+                    self.sampler.recipe(),
+                    rng,
+                    pair.baseline_m,
+                    &pair.intrinsics,
+                    ctx.validity.camera_margin_m,
+                )?;
+                (draw, Some(a))
+            }
+            (None, None) => (
+                self.sampler
+                    .draw_with(ctx.slot, rng, pair.baseline_m, &pair.intrinsics)?,
+                None,
+            ),
+        })
+    }
+
+    /// Checks 1 and (for procedural pairs, where a ray settles it) 4 before rendering.
+    fn geometry_rejection(
+        &self,
+        ctx: &PairContext,
+        world: Option<&World>,
+        draw: &Draw,
+    ) -> Option<Rejection> {
+        let margin = ctx.validity.camera_margin_m;
+        let Some(w) = world else {
+            let scaled = Some((draw.target, draw.pivot, draw.scale));
+            let inside = draw.cameras.iter().any(|c| {
+                self.obstacles
+                    .check(c.position_world(), margin, scaled)
+                    .is_err()
+            });
+            return inside.then_some(Rejection::CameraInGeometry);
+        };
+        if let Some(reason) = procedural::rejection(w, &draw.cameras, margin) {
+            return Some(reason);
+        }
+        // Check 4 before rendering where a ray settles it (procedural::sightline).
+        let hidden = !self.optics.distorts()
+            && draw
+                .cameras
+                .iter()
+                .any(|c| !self.centre_ray_may_hit(c, draw, w));
+        hidden.then_some(Rejection::TargetCentreHidden)
+    }
+
+    /// Render both views and run checks 2 to 5 on them: the frames (silhouettes dropped), each
+    /// view's visible share of the target and its visible pixels, or why the draw fails.
+    fn render_and_check(
+        &mut self,
+        ctx: &PairContext,
+        scene: &PairScene,
+        draw: &Draw,
+        attempt: &AttemptDraw,
+        full: &mut RenderOptions,
+    ) -> Result<std::result::Result<Checked, Rejection>> {
+        let validity = ctx.validity;
+        let owned = match &scene.world {
+            Some(_) => None,
+            None => Some(self.randomizer.transforms_and_visibility(
+                &self.scene,
+                draw.object_transforms(&self.scene),
+                attempt,
+            )),
+        };
+        let (transforms, vis): (Option<&[glam::Mat4]>, Option<&[bool]>) =
+            match (&scene.world, &owned) {
+                (Some(w), _) => (Some(&w.transforms), Some(&w.visible)),
+                (None, Some((t, v))) => (t.as_deref(), v.as_deref()),
+                (None, None) => (None, None),
+            };
+        let target_id = (draw.target + 1) as u16;
+
+        // Both views back to back: the renderer reuses the sun's shadow map.
+        full.passes.silhouette = Some(draw.target);
+        let t = Instant::now();
+        let lit = (&scene.pair.lighting, scene.materials.as_slice());
+        let f1 = self.render(&draw.cameras[0], full, transforms, vis, lit)?;
+        let f2 = self.render(&draw.cameras[1], full, transforms, vis, lit)?;
+        self.timings.renders += t.elapsed();
+        let mut frames = [f1, f2];
+        // The silhouettes are only the reference for these counts: not kept in the pair.
+        let silhouette_pixels = frames
+            .each_mut()
+            .map(|f| count(&std::mem::take(&mut f.silhouette), target_id));
+        if silhouette_pixels
+            .iter()
+            .any(|&n| n < u64::from(validity.min_target_pixels))
+        {
+            return Ok(Err(Rejection::TargetTooSmall));
+        }
+        let visible_pixels = [
+            count(&frames[0].ids, target_id),
+            count(&frames[1].ids, target_id),
+        ];
+        let fractions = [0, 1].map(|k| visible_pixels[k] as f64 / silhouette_pixels[k] as f64);
+        if fractions
+            .iter()
+            .any(|f| 100.0 * (1.0 - f) > validity.max_occluded_percent)
+        {
+            return Ok(Err(Rejection::TargetOccluded));
+        }
+        if (0..2)
+            .any(|k| !centre_on_target(&self.optics, &draw.cameras[k], &frames[k], draw, target_id))
+        {
+            return Ok(Err(Rejection::TargetCentreHidden));
+        }
+        if let Some(board) = self.optics.calibration() {
+            let project = |c: &Camera, p| self.optics.project(c, p);
+            if (0..2).any(|k| !board.corners_visible(draw, &draw.cameras[k], &frames[k], project)) {
+                return Ok(Err(Rejection::BoardCornerNotVisible));
+            }
+        }
+        Ok(Ok((frames, fractions, visible_pixels)))
     }
 
     /// False when the ray through the pixel where the target centre projects misses the

@@ -120,7 +120,21 @@ fn filter_mode(mode: FilterMode) -> wgpu::FilterMode {
     }
 }
 
+/// The textures and samplers of an upload: each texture uploaded once (view 0 is a white
+/// texel for materials without one), each distinct sampler state made once.
+struct TextureSet {
+    textures: Vec<wgpu::Texture>,
+    views: Vec<wgpu::TextureView>,
+    by_texture: HashMap<*const Texture, usize>,
+    samplers: HashMap<(u8, u8, u8, u8), wgpu::Sampler>,
+}
+
+/// A mesh's index range in the scene's buffers: first index, index count, base vertex.
+type IndexRange = (u32, u32, i32);
+
 impl Uploader<'_> {
+    /// Upload `scene`: its objects (checked), the geometry of its distinct meshes, their
+    /// materials and textures, and the per-object uniform buffer.
     pub fn upload(&self, scene: &Scene) -> Result<GpuScene> {
         if scene.objects.len() > usize::from(u16::MAX) {
             return Err(Error::Scene(format!(
@@ -129,48 +143,43 @@ impl Uploader<'_> {
                 u16::MAX
             )));
         }
-        // Distinct meshes, shared between objects that reference the same `Arc<Mesh>`.
-        let mut mesh_index: HashMap<*const Mesh, usize> = HashMap::new();
-        let mut distinct: Vec<&Arc<Mesh>> = Vec::new();
-        let mut objects = Vec::with_capacity(scene.objects.len());
-        for object in &scene.objects {
-            let mut meshes = Vec::with_capacity(object.meshes.len());
-            let mut bounds: Option<(Vec3, Vec3)> = None;
-            for mesh in &object.meshes {
-                let index = *mesh_index.entry(Arc::as_ptr(mesh)).or_insert_with(|| {
-                    distinct.push(mesh);
-                    distinct.len() - 1
-                });
-                validate_mesh(&object.name, mesh)?;
-                for p in &mesh.positions {
-                    let p = Vec3::from(*p);
-                    if !p.is_finite() {
-                        return Err(Error::Scene(format!(
-                            "object `{}`: a vertex position is not finite",
-                            object.name
-                        )));
-                    }
-                    bounds = Some(match bounds {
-                        None => (p, p),
-                        Some((lo, hi)) => (lo.min(p), hi.max(p)),
-                    });
-                }
-                meshes.push(index);
-            }
-            if !object.transform.is_finite() {
-                return Err(Error::Scene(format!(
-                    "object `{}`: transform is not finite",
-                    object.name
-                )));
-            }
-            objects.push(GpuObject {
-                meshes,
-                transform: object.transform,
-                local_bounds: bounds,
-            });
+        let (objects, distinct) = distinct_meshes(scene)?;
+        let (vertices, indices, ranges) = self.geometry(&distinct)?;
+        let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(1);
+        let (material_uniforms, material_stride) = self.material_uniforms(&distinct, align);
+        let mut set = self.texture_set()?;
+        let mut meshes = Vec::with_capacity(distinct.len());
+        for (i, mesh) in distinct.iter().enumerate() {
+            let uniforms = wgpu::BufferBinding {
+                buffer: &material_uniforms,
+                offset: i as u64 * material_stride,
+                size: wgpu::BufferSize::new(MATERIAL_UNIFORM_SIZE),
+            };
+            meshes.push(self.gpu_mesh(mesh, ranges[i], uniforms, &mut set)?);
         }
+        let (object_uniforms, object_bind_group, object_stride) =
+            self.object_uniforms(objects.len(), align);
+        Ok(GpuScene {
+            uid: self.uid,
+            vertices,
+            indices,
+            meshes,
+            objects,
+            object_uniforms,
+            object_bind_group,
+            object_stride,
+            background: scene.background,
+            _material_uniforms: material_uniforms,
+            _textures: set.textures,
+        })
+    }
 
-        // Geometry: one interleaved vertex buffer, one u32 index buffer.
+    /// Geometry: one interleaved vertex buffer and one u32 index buffer for the distinct
+    /// meshes, with each mesh's range in them.
+    fn geometry(
+        &self,
+        distinct: &[&Arc<Mesh>],
+    ) -> Result<(wgpu::Buffer, wgpu::Buffer, Vec<IndexRange>)> {
         let vertex_count: usize = distinct.iter().map(|m| m.positions.len()).sum();
         let index_count: usize = distinct.iter().map(|m| m.indices.len()).sum();
         let vertex_bytes = vertex_count as u64 * VERTEX_STRIDE;
@@ -185,7 +194,7 @@ impl Uploader<'_> {
         let mut vertex_data: Vec<f32> = Vec::with_capacity(vertex_count * 12);
         let mut index_data: Vec<u32> = Vec::with_capacity(index_count);
         let mut ranges = Vec::with_capacity(distinct.len());
-        for mesh in &distinct {
+        for mesh in distinct {
             let base_vertex = (vertex_data.len() / 12) as i32;
             for i in 0..mesh.positions.len() {
                 vertex_data.extend_from_slice(&mesh.positions[i]);
@@ -218,9 +227,12 @@ impl Uploader<'_> {
                 contents: bytemuck::cast_slice(&index_data),
                 usage: wgpu::BufferUsages::INDEX,
             });
+        Ok((vertices, indices, ranges))
+    }
 
-        // Materials: one uniform block per distinct mesh, at aligned offsets of one buffer.
-        let align = u64::from(self.limits.min_uniform_buffer_offset_alignment).max(1);
+    /// Materials: one uniform block per distinct mesh, at `align`ed offsets of one buffer.
+    /// Returns the buffer and the stride between blocks.
+    fn material_uniforms(&self, distinct: &[&Arc<Mesh>], align: u64) -> (wgpu::Buffer, u64) {
         let material_stride = MATERIAL_UNIFORM_SIZE.div_ceil(align) * align;
         let mut material_data =
             vec![0u8; (material_stride * distinct.len().max(1) as u64) as usize];
@@ -242,109 +254,121 @@ impl Uploader<'_> {
             material_data[at..][..size_of::<MaterialUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&block));
         }
-        let material_uniforms = self
+        let buffer = self
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("materials"),
                 contents: &material_data,
                 usage: wgpu::BufferUsages::UNIFORM,
             });
+        (buffer, material_stride)
+    }
 
-        let mut textures: Vec<wgpu::Texture> = Vec::new();
-        let mut texture_views: HashMap<*const Texture, usize> = HashMap::new();
-        let mut views: Vec<wgpu::TextureView> = Vec::new();
+    /// An empty texture set holding the white texel.
+    fn texture_set(&self) -> Result<TextureSet> {
         let white = self.texture(&Texture {
             width: 1,
             height: 1,
             rgba8: vec![255; 4],
             sampler: Sampler::default(),
         })?;
-        views.push(white.create_view(&Default::default()));
-        textures.push(white);
-        let mut samplers: HashMap<(u8, u8, u8, u8), wgpu::Sampler> = HashMap::new();
+        Ok(TextureSet {
+            views: vec![white.create_view(&Default::default())],
+            textures: vec![white],
+            by_texture: HashMap::new(),
+            samplers: HashMap::new(),
+        })
+    }
 
-        let mut meshes = Vec::with_capacity(distinct.len());
-        for (i, mesh) in distinct.iter().enumerate() {
-            // Index into `views` of a texture (0: the white texel), uploading it once.
-            let mut view_of = |texture: Option<&Arc<Texture>>| -> Result<usize> {
-                Ok(match texture {
-                    None => 0,
-                    Some(t) => match texture_views.get(&Arc::as_ptr(t)) {
-                        Some(&v) => v,
-                        None => {
-                            let uploaded = self.texture(t)?;
-                            views.push(uploaded.create_view(&Default::default()));
-                            textures.push(uploaded);
-                            texture_views.insert(Arc::as_ptr(t), views.len() - 1);
-                            views.len() - 1
-                        }
-                    },
-                })
-            };
-            let texture = mesh.material.base_color_texture.as_ref();
-            let emissive = mesh.material.is_emissive();
-            let emissive_texture = mesh.material.emissive_texture.as_ref().filter(|_| emissive);
-            let view_index = view_of(texture)?;
-            let emissive_index = view_of(emissive_texture)?;
-            let mut sampler_of = |t: Option<&Arc<Texture>>| {
-                let state = t.map(|t| t.sampler).unwrap_or_default();
-                samplers
-                    .entry(sampler_key(&state))
-                    .or_insert_with(|| create_sampler(self.device, &state))
-                    .clone()
-            };
-            let sampler = sampler_of(texture);
-            let emissive_sampler = sampler_of(emissive_texture);
-            let material = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("material"),
-                layout: &self.layouts.material,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                            buffer: &material_uniforms,
-                            offset: i as u64 * material_stride,
-                            size: wgpu::BufferSize::new(MATERIAL_UNIFORM_SIZE),
-                        }),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&views[view_index]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::TextureView(&views[emissive_index]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: wgpu::BindingResource::Sampler(&emissive_sampler),
-                    },
-                ],
-            });
-            let (first_index, index_count, base_vertex) = ranges[i];
-            meshes.push(GpuMesh {
-                first_index,
-                index_count,
-                base_vertex,
-                double_sided: mesh.material.double_sided,
-                closed: is_closed_outward(mesh),
-                material,
-                texture_view: views[view_index].clone(),
-                sampler,
-                textured: texture.is_some(),
-                emissive,
-                unlit: mesh.material.unlit,
-            });
+    /// Index into `set.views` of a texture (0: the white texel), uploading it once.
+    fn view_of(&self, set: &mut TextureSet, texture: Option<&Arc<Texture>>) -> Result<usize> {
+        let Some(t) = texture else {
+            return Ok(0);
+        };
+        if let Some(&v) = set.by_texture.get(&Arc::as_ptr(t)) {
+            return Ok(v);
         }
+        let uploaded = self.texture(t)?;
+        set.views.push(uploaded.create_view(&Default::default()));
+        set.textures.push(uploaded);
+        set.by_texture.insert(Arc::as_ptr(t), set.views.len() - 1);
+        Ok(set.views.len() - 1)
+    }
 
+    /// The sampler of a texture's state (the default state without a texture), made once.
+    fn sampler_of(&self, set: &mut TextureSet, texture: Option<&Arc<Texture>>) -> wgpu::Sampler {
+        let state = texture.map(|t| t.sampler).unwrap_or_default();
+        set.samplers
+            .entry(sampler_key(&state))
+            .or_insert_with(|| create_sampler(self.device, &state))
+            .clone()
+    }
+
+    /// One distinct mesh on the GPU: its textures and samplers, its material bind group (the
+    /// uniform block at `uniforms`) and its index range.
+    fn gpu_mesh(
+        &self,
+        mesh: &Mesh,
+        range: IndexRange,
+        uniforms: wgpu::BufferBinding,
+        set: &mut TextureSet,
+    ) -> Result<GpuMesh> {
+        let texture = mesh.material.base_color_texture.as_ref();
+        let emissive = mesh.material.is_emissive();
+        let emissive_texture = mesh.material.emissive_texture.as_ref().filter(|_| emissive);
+        let view_index = self.view_of(set, texture)?;
+        let emissive_index = self.view_of(set, emissive_texture)?;
+        let sampler = self.sampler_of(set, texture);
+        let emissive_sampler = self.sampler_of(set, emissive_texture);
+        let material = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("material"),
+            layout: &self.layouts.material,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(uniforms),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&set.views[view_index]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&set.views[emissive_index]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&emissive_sampler),
+                },
+            ],
+        });
+        let (first_index, index_count, base_vertex) = range;
+        Ok(GpuMesh {
+            first_index,
+            index_count,
+            base_vertex,
+            double_sided: mesh.material.double_sided,
+            closed: is_closed_outward(mesh),
+            material,
+            texture_view: set.views[view_index].clone(),
+            sampler,
+            textured: texture.is_some(),
+            emissive,
+            unlit: mesh.material.unlit,
+        })
+    }
+
+    /// The per-object uniform buffer (`count` blocks at an `align`ed stride, rewritten every
+    /// frame) and its bind group; returns them and the stride.
+    fn object_uniforms(&self, count: usize, align: u64) -> (wgpu::Buffer, wgpu::BindGroup, u64) {
         let object_stride = OBJECT_UNIFORM_SIZE.div_ceil(align) * align;
         let object_uniforms = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object uniforms"),
-            size: object_stride * objects.len().max(1) as u64,
+            size: object_stride * count.max(1) as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -360,25 +384,57 @@ impl Uploader<'_> {
                 }),
             }],
         });
-
-        Ok(GpuScene {
-            uid: self.uid,
-            vertices,
-            indices,
-            meshes,
-            objects,
-            object_uniforms,
-            object_bind_group,
-            object_stride,
-            background: scene.background,
-            _material_uniforms: material_uniforms,
-            _textures: textures,
-        })
+        (object_uniforms, object_bind_group, object_stride)
     }
 
     fn texture(&self, texture: &Texture) -> Result<wgpu::Texture> {
         create_texture(self.device, self.queue, self.limits, texture).map_err(Error::Scene)
     }
+}
+
+/// The scene's objects (each mesh checked, local bounds from finite vertices, a finite
+/// transform) and its distinct meshes: objects that reference the same `Arc<Mesh>` share it.
+fn distinct_meshes(scene: &Scene) -> Result<(Vec<GpuObject>, Vec<&Arc<Mesh>>)> {
+    let mut mesh_index: HashMap<*const Mesh, usize> = HashMap::new();
+    let mut distinct: Vec<&Arc<Mesh>> = Vec::new();
+    let mut objects = Vec::with_capacity(scene.objects.len());
+    for object in &scene.objects {
+        let mut meshes = Vec::with_capacity(object.meshes.len());
+        let mut bounds: Option<(Vec3, Vec3)> = None;
+        for mesh in &object.meshes {
+            let index = *mesh_index.entry(Arc::as_ptr(mesh)).or_insert_with(|| {
+                distinct.push(mesh);
+                distinct.len() - 1
+            });
+            validate_mesh(&object.name, mesh)?;
+            for p in &mesh.positions {
+                let p = Vec3::from(*p);
+                if !p.is_finite() {
+                    return Err(Error::Scene(format!(
+                        "object `{}`: a vertex position is not finite",
+                        object.name
+                    )));
+                }
+                bounds = Some(match bounds {
+                    None => (p, p),
+                    Some((lo, hi)) => (lo.min(p), hi.max(p)),
+                });
+            }
+            meshes.push(index);
+        }
+        if !object.transform.is_finite() {
+            return Err(Error::Scene(format!(
+                "object `{}`: transform is not finite",
+                object.name
+            )));
+        }
+        objects.push(GpuObject {
+            meshes,
+            transform: object.transform,
+            local_bounds: bounds,
+        });
+    }
+    Ok((objects, distinct))
 }
 
 /// Whether every edge is shared by exactly one triangle in each direction (a watertight,

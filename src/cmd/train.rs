@@ -8,11 +8,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use trainer::Loss;
 use trainer::LrSchedule;
 use trainer::MetricsLine;
+use trainer::RunConfig;
 use trainer::RunDir;
 use trainer::Target;
 use trainer::loader::LoaderConfig;
 use trainer::model::ModelSpec;
-use trainer::train::{self, Observer, RunSetup, SessionOptions, StepInfo};
+use trainer::train::{self, Observer, RunData, RunSetup, SessionOptions, StepInfo};
 
 use super::choices::{LossArg, OptimiserArg, ScheduleArg, Switch, TargetArg};
 use super::prep::PrepArgs;
@@ -186,81 +187,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stop_after_steps: args.stop_after,
     };
     let (config, data) = if args.resume {
-        let config = run
-            .load_config()
-            .context("--resume needs a run folder written by `parallax train`")?;
-        let data = train::load_data(
-            &config.setup.data,
-            config.setup.target,
-            config.setup.val_fraction,
-        )
-        .context("cannot read the training data")?;
-        (config, data)
+        resumed_run(&run)?
     } else {
         anyhow::ensure!(
             !run.config().exists(),
             "{} already holds a run: continue it with --resume or pick another --out",
             args.out.display()
         );
-        let init_config = match &args.init {
-            Some(init) => Some(
-                RunDir::new(init)
-                    .load_config()
-                    .with_context(|| format!("--init {}: not a run folder", init.display()))?,
-            ),
-            None => None,
-        };
-        // Fine-tuning continues the other run's network: its model, preprocessing and target
-        // are the defaults, so `--init RUN --data NEW` is enough.
-        let (model_name, model, prep, default_target) = match (&args.model, &init_config) {
-            (None, Some(c)) => (
-                c.setup.model_name.clone(),
-                c.setup.model.clone(),
-                c.setup.prep.clone(),
-                c.setup.target,
-            ),
-            (model, _) => model_and_defaults(model.as_deref().unwrap_or(DEFAULT_MODEL))?,
-        };
-        let prep = args.prep.apply(prep)?;
-        let target = args.target.map_or(default_target, Target::from);
-        let lr = args.lr.unwrap_or(args.optimiser.default_lr());
-        let optimiser = args
-            .optimiser
-            .spec(args.momentum, args.nesterov, args.weight_decay);
-        let lr_schedule = match args.lr_schedule {
-            Some(choice) => LrSchedule::from(choice),
-            None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
-            None => LrSchedule::Constant,
-        };
-        let model_name_is_default = model_name == DEFAULT_MODEL;
-        let loss = match args.loss {
-            Some(choice) => Loss::from(choice),
-            None if model_name == DEFAULT_MODEL => Loss::Mae,
-            None => Loss::Mse,
-        };
-        let setup = RunSetup {
-            data: args.data.clone(),
-            model_name,
-            model,
-            prep,
-            target,
-            loss,
-            optimiser,
-            lr,
-            lr_schedule,
-            batch: args.batch,
-            epochs: args.epochs,
-            seed: args.seed,
-            val_fraction: args.val_fraction,
-            checkpoint_every: args.checkpoint_every,
-            val_every: args.val_every,
-            until_mape: args.until_mape,
-            init_from: args.init.clone(),
-            mirror: match args.mirror {
-                Some(choice) => choice.is_on(),
-                None => model_name_is_default && target == Target::Distance,
-            },
-        };
+        let setup = new_setup(&args)?;
         let data = train::load_data(&setup.data, setup.target, setup.val_fraction)
             .context("cannot read the training data")?;
         let config = train::prepare(setup, &data).context("invalid training setup")?;
@@ -279,17 +213,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(t) = &config.training_data {
         eprintln!("{}", t.summary());
     }
-    let bar = (!args.quiet).then(|| {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        );
-        b
-    });
     let mut observer = Bar {
-        bar,
+        bar: (!args.quiet).then(progress_bar),
         epochs: config.setup.epochs,
     };
     let summary = train::train(&run, &config, &data, args.resume, options, &mut observer)
@@ -297,6 +222,102 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(b) = &observer.bar {
         b.finish_and_clear();
     }
+    report(&args, &run, &config, &summary);
+    Ok(())
+}
+
+/// The config and data of the run in `run`, to resume it.
+fn resumed_run(run: &RunDir) -> anyhow::Result<(RunConfig, RunData)> {
+    let config = run
+        .load_config()
+        .context("--resume needs a run folder written by `parallax train`")?;
+    let data = train::load_data(
+        &config.setup.data,
+        config.setup.target,
+        config.setup.val_fraction,
+    )
+    .context("cannot read the training data")?;
+    Ok((config, data))
+}
+
+/// The setup of a new run from the options: the model's (or with `--init` the other run's)
+/// preprocessing and target unless given, and the default network's loss, schedule and
+/// mirroring when it is the one trained.
+fn new_setup(args: &Args) -> anyhow::Result<RunSetup> {
+    let init_config = match &args.init {
+        Some(init) => Some(
+            RunDir::new(init)
+                .load_config()
+                .with_context(|| format!("--init {}: not a run folder", init.display()))?,
+        ),
+        None => None,
+    };
+    // Fine-tuning continues the other run's network: its model, preprocessing and target
+    // are the defaults, so `--init RUN --data NEW` is enough.
+    let (model_name, model, prep, default_target) = match (&args.model, &init_config) {
+        (None, Some(c)) => (
+            c.setup.model_name.clone(),
+            c.setup.model.clone(),
+            c.setup.prep.clone(),
+            c.setup.target,
+        ),
+        (model, _) => model_and_defaults(model.as_deref().unwrap_or(DEFAULT_MODEL))?,
+    };
+    let prep = args.prep.apply(prep)?;
+    let target = args.target.map_or(default_target, Target::from);
+    let lr = args.lr.unwrap_or(args.optimiser.default_lr());
+    let optimiser = args
+        .optimiser
+        .spec(args.momentum, args.nesterov, args.weight_decay);
+    let lr_schedule = match args.lr_schedule {
+        Some(choice) => LrSchedule::from(choice),
+        None if model_name == DEFAULT_MODEL => LrSchedule::Cosine,
+        None => LrSchedule::Constant,
+    };
+    let model_name_is_default = model_name == DEFAULT_MODEL;
+    let loss = match args.loss {
+        Some(choice) => Loss::from(choice),
+        None if model_name == DEFAULT_MODEL => Loss::Mae,
+        None => Loss::Mse,
+    };
+    Ok(RunSetup {
+        data: args.data.clone(),
+        model_name,
+        model,
+        prep,
+        target,
+        loss,
+        optimiser,
+        lr,
+        lr_schedule,
+        batch: args.batch,
+        epochs: args.epochs,
+        seed: args.seed,
+        val_fraction: args.val_fraction,
+        checkpoint_every: args.checkpoint_every,
+        val_every: args.val_every,
+        until_mape: args.until_mape,
+        init_from: args.init.clone(),
+        mirror: match args.mirror {
+            Some(choice) => choice.is_on(),
+            None => model_name_is_default && target == Target::Distance,
+        },
+    })
+}
+
+/// The progress bar of the training steps.
+fn progress_bar() -> ProgressBar {
+    let b = ProgressBar::new(0);
+    b.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    b
+}
+
+/// How the session ended: done or stopped, and whether the MAPE goal was reached.
+fn report(args: &Args, run: &RunDir, config: &RunConfig, summary: &train::Summary) {
     if summary.finished {
         eprintln!(
             "done: {} steps, {} epochs in {:.1} s; weights in {}",
@@ -325,5 +346,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
         }
     }
-    Ok(())
 }

@@ -46,7 +46,7 @@ pub use target::Target;
 
 // A trained run: its folder, evaluation and prediction.
 pub use infer::{PairAnswer, RigCalibration, Trained};
-pub use run::{MetricsLine, RunDir, read_json};
+pub use run::{MetricsLine, RunConfig, RunDir, read_json};
 
 // Plots of a run's metrics and of its predictions.
 pub use plot::{grouped_plot_name, plot_files, plot_grouped};

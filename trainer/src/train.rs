@@ -321,14 +321,47 @@ pub fn train(
     observer: &mut dyn Observer,
 ) -> Result<Summary> {
     let device = train_device();
-    let mut net = fresh_model(config, &device)?;
+    let (net, optim, mut progress, history) = open_run(run, config, resume, &device)?;
+    let summary = summary_so_far(config, &progress, &history);
+    let mut session = Session {
+        run,
+        config,
+        data,
+        options,
+        observer,
+        history,
+        summary,
+    };
+    if progress.finished {
+        return Ok(session.summary);
+    }
+    // The goal may hold before any training (a fine-tune from weights that already
+    // generalise): measure the starting point, and stop at once if it is met.
+    if !resume
+        && config.setup.until_mape.is_some()
+        && session.goal_before_training(&net, &optim, &mut progress)?
+    {
+        return Ok(session.summary);
+    }
+    session.train_epochs(net, optim, progress, &device)
+}
+
+/// The model, optimiser, progress and metrics a session starts from: the checkpoint's and the
+/// metrics written up to it when resuming (later lines are redone), else a fresh model after
+/// writing `config.json`. The kept metrics are written back either way.
+fn open_run(
+    run: &RunDir,
+    config: &RunConfig,
+    resume: bool,
+    device: &Device,
+) -> Result<(Net, ModuleOptimizer, Progress, Vec<MetricsLine>)> {
+    let mut net = fresh_model(config, device)?;
     let mut optim: ModuleOptimizer = config.setup.optimiser.build();
     let mut progress = Progress::start();
     let mut history: Vec<MetricsLine> = Vec::new();
     if resume {
         let (n, o, p) = run.load_checkpoint(net, optim)?;
         (net, optim, progress) = (n, o, p);
-        // Keep the metrics written up to the checkpoint; later lines are redone.
         if let Ok(text) = std::fs::read_to_string(run.metrics()) {
             history = text
                 .lines()
@@ -341,196 +374,296 @@ pub fn train(
         write_json(&run.config(), config)?;
     }
     write_metrics(&run.metrics(), &history)?;
-    let goal_already = history
-        .iter()
-        .find(|l| goal_met(config, l.val_mape))
-        .map(|l| l.elapsed_s);
-    let mut summary = Summary {
+    Ok((net, optim, progress, history))
+}
+
+/// The summary of a run as far as `progress` and `history` go.
+fn summary_so_far(config: &RunConfig, progress: &Progress, history: &[MetricsLine]) -> Summary {
+    Summary {
         steps: progress.step,
         epochs: progress.epoch,
         elapsed_s: progress.elapsed_s,
         finished: progress.finished,
-        goal_reached_s: goal_already,
+        goal_reached_s: history
+            .iter()
+            .find(|l| goal_met(config, l.val_mape))
+            .map(|l| l.elapsed_s),
         last_val_mape: history.last().and_then(|l| l.val_mape),
         last: history.last().cloned(),
-    };
-    if progress.finished {
-        return Ok(summary);
     }
-    if !resume && config.setup.until_mape.is_some() {
-        // The goal may hold before any training (a fine-tune from weights that already
-        // generalise): measure the starting point, and stop at once if it is met.
+}
+
+/// One training session: the run, its data and options, and the metrics and summary so far.
+struct Session<'a> {
+    run: &'a RunDir,
+    config: &'a RunConfig,
+    data: &'a RunData,
+    options: SessionOptions,
+    observer: &'a mut dyn Observer,
+    history: Vec<MetricsLine>,
+    summary: Summary,
+}
+
+/// Samples, loss and MAPE summed since the last metrics line.
+type Sums = (f64, f64, usize);
+
+/// The session's clock and sample count, for the steps' elapsed time and throughput.
+struct Clock {
+    start: Instant,
+    base_elapsed: f64,
+    samples: usize,
+}
+
+impl Session<'_> {
+    /// Validate the untrained model; when it already meets the goal, finish the run (checkpoint,
+    /// final weights, plots) and return `true`.
+    fn goal_before_training(
+        &mut self,
+        net: &Net,
+        optim: &ModuleOptimizer,
+        progress: &mut Progress,
+    ) -> Result<bool> {
         let line = validation_line(
-            &net,
-            config,
-            data,
-            options.loader,
-            &progress,
+            net,
+            self.config,
+            self.data,
+            self.options.loader,
+            progress,
             false,
             (0.0, 0.0, 0),
         )?;
-        observer.validated(&line);
-        summary.last_val_mape = line.val_mape;
-        if goal_met(config, line.val_mape) {
-            summary.goal_reached_s = Some(0.0);
+        self.observer.validated(&line);
+        self.summary.last_val_mape = line.val_mape;
+        if goal_met(self.config, line.val_mape) {
+            self.summary.goal_reached_s = Some(0.0);
         }
-        history.push(line.clone());
-        summary.last = Some(line);
-        write_metrics(&run.metrics(), &history)?;
-        if summary.goal_reached_s.is_some() {
-            progress.finished = true;
-            run.save_checkpoint(&net, &optim, &progress)?;
-            run.save_final(&net.valid())?;
-            crate::plot::write_plots(run, &history, &net)?;
-            summary.finished = true;
-            return Ok(summary);
+        self.history.push(line.clone());
+        self.summary.last = Some(line);
+        write_metrics(&self.run.metrics(), &self.history)?;
+        if self.summary.goal_reached_s.is_none() {
+            return Ok(false);
         }
+        progress.finished = true;
+        self.run.save_checkpoint(net, optim, progress)?;
+        self.run.save_final(&net.valid())?;
+        crate::plot::write_plots(self.run, &self.history, net)?;
+        self.summary.finished = true;
+        Ok(true)
     }
 
-    let to_metres = ToMetres::new(&config.normalisation, &device);
-    let k = config.setup.target.outputs();
-    let session_start = Instant::now();
-    let base_elapsed = progress.elapsed_s;
-    let mut session_samples = 0usize;
-    let (mut loss_acc, mut mape_acc, mut seen) =
-        (progress.loss_sum, progress.mape_sum, progress.samples);
-    let batches_per_epoch = data.train.len().div_ceil(config.setup.batch);
-    let mut stopped = false;
-    // Mirrored pairs need camera 1's distance, read from the labels once per session.
-    let train_samples = if config.setup.mirror {
-        check_mirror(&config.setup)?;
-        let mut samples = data.train.as_ref().clone();
+    /// The training samples of this session: mirrored pairs need camera 1's distance, read
+    /// from the labels once per session.
+    fn train_samples(&self) -> Result<Arc<Vec<Sample>>> {
+        if !self.config.setup.mirror {
+            return Ok(self.data.train.clone());
+        }
+        check_mirror(&self.config.setup)?;
+        let mut samples = self.data.train.as_ref().clone();
         loader::add_mirror_targets(&mut samples)?;
-        Arc::new(samples)
-    } else {
-        data.train.clone()
-    };
+        Ok(Arc::new(samples))
+    }
 
-    'epochs: while progress.epoch < config.setup.epochs {
-        let order = loader::epoch_order(data.train.len(), config.setup.seed, progress.epoch, true);
-        let mirror = match config.setup.mirror {
-            true => Mirror::Seeded(splitmix64(config.setup.seed ^ splitmix64(!progress.epoch))),
+    /// The batches of the epoch in progress, from the batch it is at.
+    fn epoch_stream(&self, samples: &Arc<Vec<Sample>>, progress: &Progress) -> BatchStream {
+        let setup = &self.config.setup;
+        let order = loader::epoch_order(self.data.train.len(), setup.seed, progress.epoch, true);
+        let mirror = match setup.mirror {
+            true => Mirror::Seeded(splitmix64(setup.seed ^ splitmix64(!progress.epoch))),
             false => Mirror::Off,
         };
-        let stream = BatchStream::new(
-            train_samples.clone(),
-            &config.setup.prep,
-            config.input_shape,
+        BatchStream::new(
+            samples.clone(),
+            &setup.prep,
+            self.config.input_shape,
             &order,
-            config.setup.batch,
+            setup.batch,
             progress.batch_in_epoch as usize,
-            options.loader,
+            self.options.loader,
             mirror,
-        );
-        for batch in stream {
-            let batch = batch?;
-            // Dropout draws from burn's global RNG: reseed per step so a resumed run draws
-            // exactly what the uninterrupted one would have.
-            device.seed(splitmix64(
-                config.setup.seed ^ (progress.step + 1).rotate_left(17),
-            ));
-            let (x, y) = batch_tensors(&batch, config, &device);
-            let pred = net.forward(x);
-            let loss = config.setup.loss.compute(pred.clone(), y, &to_metres);
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            let total_steps = config.setup.epochs * batches_per_epoch as u64;
-            let lr = config
-                .setup
-                .lr_schedule
-                .rate(config.setup.lr, progress.step, total_steps);
-            net = optim.step(lr, net, grads);
-            let loss_value = loss.into_scalar::<f32>() as f64;
-            if !loss_value.is_finite() {
-                return Err(Error::Invalid(format!(
-                    "the loss became {loss_value} at step {}: lower --lr or pick another loss",
-                    progress.step + 1
-                )));
-            }
-            let p = config
-                .normalisation
-                .denormalise(&tensor_values(pred.detach())?);
-            let mape: f64 = p
-                .chunks(k)
-                .zip(batch.targets.chunks(k))
-                .map(|(p, t)| relative_error(p, t))
-                .sum();
-            loss_acc += loss_value * batch.len as f64;
-            mape_acc += 100.0 * mape;
-            seen += batch.len;
-            session_samples += batch.len;
-            progress.step += 1;
-            progress.batch_in_epoch += 1;
-            progress.elapsed_s = base_elapsed + session_start.elapsed().as_secs_f64();
-            observer.step(&StepInfo {
-                epoch: progress.epoch,
-                batch: progress.batch_in_epoch as usize,
-                batches: batches_per_epoch,
-                step: progress.step,
-                loss: loss_acc / seen.max(1) as f64,
-                mape: mape_acc / seen.max(1) as f64,
-                samples_per_s: session_samples as f64 / session_start.elapsed().as_secs_f64(),
-            });
-            let epoch_end = progress.batch_in_epoch as usize >= batches_per_epoch;
-            if epoch_end {
-                progress.epoch += 1;
-                progress.batch_in_epoch = 0;
-            }
-            let validate = epoch_end
-                || (config.setup.val_every > 0
-                    && progress.step.is_multiple_of(config.setup.val_every));
-            if validate {
-                let line = validation_line(
-                    &net,
-                    config,
-                    data,
-                    options.loader,
-                    &progress,
-                    epoch_end,
-                    (loss_acc, mape_acc, seen),
-                )?;
-                (loss_acc, mape_acc, seen) = (0.0, 0.0, 0);
-                if summary.goal_reached_s.is_none() && goal_met(config, line.val_mape) {
-                    summary.goal_reached_s = Some(line.elapsed_s);
+        )
+    }
+
+    /// Train epoch by epoch until the run is done, the goal is met or the session's step limit
+    /// is reached; then the final weights and plots (unless stopped).
+    fn train_epochs(
+        mut self,
+        mut net: Net,
+        mut optim: ModuleOptimizer,
+        mut progress: Progress,
+        device: &Device,
+    ) -> Result<Summary> {
+        let to_metres = ToMetres::new(&self.config.normalisation, device);
+        let mut clock = Clock {
+            start: Instant::now(),
+            base_elapsed: progress.elapsed_s,
+            samples: 0,
+        };
+        let mut sums: Sums = (progress.loss_sum, progress.mape_sum, progress.samples);
+        let batches_per_epoch = self.batches_per_epoch();
+        let mut stopped = false;
+        let train_samples = self.train_samples()?;
+        'epochs: while progress.epoch < self.config.setup.epochs {
+            for batch in self.epoch_stream(&train_samples, &progress) {
+                let batch = batch?;
+                let (stepped, loss_value, mape) =
+                    self.step(net, &mut optim, &batch, device, &to_metres, &progress)?;
+                net = stepped;
+                sums.0 += loss_value * batch.len as f64;
+                sums.1 += 100.0 * mape;
+                sums.2 += batch.len;
+                clock.samples += batch.len;
+                progress.step += 1;
+                progress.batch_in_epoch += 1;
+                progress.elapsed_s = clock.base_elapsed + clock.start.elapsed().as_secs_f64();
+                self.observer.step(&StepInfo {
+                    epoch: progress.epoch,
+                    batch: progress.batch_in_epoch as usize,
+                    batches: batches_per_epoch,
+                    step: progress.step,
+                    loss: sums.0 / sums.2.max(1) as f64,
+                    mape: sums.1 / sums.2.max(1) as f64,
+                    samples_per_s: clock.samples as f64 / clock.start.elapsed().as_secs_f64(),
+                });
+                match self.after_step(&net, &optim, &mut progress, &mut sums)? {
+                    AfterStep::Go => {}
+                    AfterStep::Done => break 'epochs,
+                    AfterStep::Stopped => {
+                        stopped = true;
+                        break 'epochs;
+                    }
                 }
-                summary.last_val_mape = line.val_mape;
-                observer.validated(&line);
-                history.push(line.clone());
-                summary.last = Some(line);
-                write_metrics(&run.metrics(), &history)?;
-            }
-            let goal = summary.goal_reached_s.is_some() && config.setup.until_mape.is_some();
-            let done = goal || progress.epoch >= config.setup.epochs;
-            let stop = options.stop_after_steps.is_some_and(|s| progress.step >= s);
-            let periodic = config.setup.checkpoint_every > 0
-                && progress.step.is_multiple_of(config.setup.checkpoint_every);
-            if done {
-                progress.finished = true;
-            }
-            if done || stop || periodic || epoch_end {
-                (progress.loss_sum, progress.mape_sum, progress.samples) =
-                    (loss_acc, mape_acc, seen);
-                run.save_checkpoint(&net, &optim, &progress)?;
-            }
-            if done {
-                break 'epochs;
-            }
-            if stop {
-                stopped = true;
-                break 'epochs;
             }
         }
+        if !stopped {
+            // The last step saved the finished checkpoint; the final weights and plots remain.
+            progress.finished = true;
+            self.run.save_final(&net.valid())?;
+            crate::plot::write_plots(self.run, &self.history, &net)?;
+        }
+        self.summary.steps = progress.step;
+        self.summary.epochs = progress.epoch;
+        self.summary.elapsed_s = progress.elapsed_s;
+        self.summary.finished = progress.finished;
+        Ok(self.summary)
     }
-    if !stopped {
-        // The last step saved the finished checkpoint; the final weights and plots remain.
-        progress.finished = true;
-        run.save_final(&net.valid())?;
-        crate::plot::write_plots(run, &history, &net)?;
+
+    fn batches_per_epoch(&self) -> usize {
+        self.data.train.len().div_ceil(self.config.setup.batch)
     }
-    summary.steps = progress.step;
-    summary.epochs = progress.epoch;
-    summary.elapsed_s = progress.elapsed_s;
-    summary.finished = progress.finished;
-    Ok(summary)
+
+    /// One optimiser step on `batch` (dropout reseeded from the step, so a resumed run draws
+    /// what the uninterrupted one would have): the stepped model, the batch's loss and its
+    /// summed relative error. A loss that is not finite is an error.
+    fn step(
+        &self,
+        net: Net,
+        optim: &mut ModuleOptimizer,
+        batch: &loader::Batch,
+        device: &Device,
+        to_metres: &ToMetres,
+        progress: &Progress,
+    ) -> Result<(Net, f64, f64)> {
+        let setup = &self.config.setup;
+        // Dropout draws from burn's global RNG: reseed per step so a resumed run draws
+        // exactly what the uninterrupted one would have.
+        device.seed(splitmix64(setup.seed ^ (progress.step + 1).rotate_left(17)));
+        let (x, y) = batch_tensors(batch, self.config, device);
+        let pred = net.forward(x);
+        let loss = setup.loss.compute(pred.clone(), y, to_metres);
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        let total_steps = setup.epochs * self.batches_per_epoch() as u64;
+        let lr = setup.lr_schedule.rate(setup.lr, progress.step, total_steps);
+        let net = optim.step(lr, net, grads);
+        let loss_value = loss.into_scalar::<f32>() as f64;
+        if !loss_value.is_finite() {
+            return Err(Error::Invalid(format!(
+                "the loss became {loss_value} at step {}: lower --lr or pick another loss",
+                progress.step + 1
+            )));
+        }
+        let k = setup.target.outputs();
+        let p = self
+            .config
+            .normalisation
+            .denormalise(&tensor_values(pred.detach())?);
+        let mape: f64 = p
+            .chunks(k)
+            .zip(batch.targets.chunks(k))
+            .map(|(p, t)| relative_error(p, t))
+            .sum();
+        Ok((net, loss_value, mape))
+    }
+
+    /// After a step: the epoch's end, validation (at the end of an epoch and every
+    /// `val_every` steps) and checkpoints (when done, stopped, periodic or at an epoch's end).
+    fn after_step(
+        &mut self,
+        net: &Net,
+        optim: &ModuleOptimizer,
+        progress: &mut Progress,
+        sums: &mut Sums,
+    ) -> Result<AfterStep> {
+        let setup = &self.config.setup;
+        let epoch_end = progress.batch_in_epoch as usize >= self.batches_per_epoch();
+        if epoch_end {
+            progress.epoch += 1;
+            progress.batch_in_epoch = 0;
+        }
+        let validate =
+            epoch_end || (setup.val_every > 0 && progress.step.is_multiple_of(setup.val_every));
+        if validate {
+            let line = validation_line(
+                net,
+                self.config,
+                self.data,
+                self.options.loader,
+                progress,
+                epoch_end,
+                *sums,
+            )?;
+            *sums = (0.0, 0.0, 0);
+            if self.summary.goal_reached_s.is_none() && goal_met(self.config, line.val_mape) {
+                self.summary.goal_reached_s = Some(line.elapsed_s);
+            }
+            self.summary.last_val_mape = line.val_mape;
+            self.observer.validated(&line);
+            self.history.push(line.clone());
+            self.summary.last = Some(line);
+            write_metrics(&self.run.metrics(), &self.history)?;
+        }
+        let goal = self.summary.goal_reached_s.is_some() && setup.until_mape.is_some();
+        let done = goal || progress.epoch >= setup.epochs;
+        let stop = self
+            .options
+            .stop_after_steps
+            .is_some_and(|s| progress.step >= s);
+        let periodic =
+            setup.checkpoint_every > 0 && progress.step.is_multiple_of(setup.checkpoint_every);
+        if done {
+            progress.finished = true;
+        }
+        if done || stop || periodic || epoch_end {
+            (progress.loss_sum, progress.mape_sum, progress.samples) = *sums;
+            self.run.save_checkpoint(net, optim, progress)?;
+        }
+        Ok(if done {
+            AfterStep::Done
+        } else if stop {
+            AfterStep::Stopped
+        } else {
+            AfterStep::Go
+        })
+    }
+}
+
+/// What the session does after a step.
+enum AfterStep {
+    /// Train on.
+    Go,
+    /// The run is done (its epochs, or the goal).
+    Done,
+    /// The session's step limit is reached: stopped with a checkpoint, to be resumed.
+    Stopped,
 }
 
 fn goal_met(config: &RunConfig, val_mape: Option<f64>) -> bool {

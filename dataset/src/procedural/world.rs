@@ -345,8 +345,73 @@ fn footprint(plan: &FurniturePlan) -> Rect {
     Rect::of_bounds(lo, hi)
 }
 
+/// The drawn target: pool mesh, size and orientation.
+struct TargetDraw {
+    /// Pool mesh index.
+    mesh: usize,
+    /// Drawn size, metres.
+    size_m: f64,
+    /// Factor on the normalised mesh.
+    scale: f64,
+    /// Rotation about +Z, degrees.
+    yaw_deg: f64,
+    /// Radius of the scaled mesh seen from above, metres.
+    radius: f64,
+    /// The normalised mesh's bounds.
+    unit: Aabb,
+}
+
+/// The drawn support of the target: placement kind, its height, the table (if any), the
+/// target's offset on it and how far the support reaches from its centre.
+struct SupportDraw {
+    placement: PlacementKind,
+    height: Option<f64>,
+    table: Option<FurniturePlan>,
+    offset: [f64; 2],
+    reach: f64,
+}
+
+/// Where the target stands: on the floor, a pedestal or a table.
+struct Stand {
+    pedestal: Option<Piece>,
+    support_height: f64,
+    at: DVec3,
+}
+
+/// Transforms, visibility, obstacles and material overrides of the scene being drawn.
+struct Shown {
+    transforms: Vec<Mat4>,
+    visible: Vec<bool>,
+    obstacles: Vec<Piece>,
+    materials: Vec<MaterialOverride>,
+}
+
+impl Shown {
+    /// The scene's own objects as they are; every procedural object hidden.
+    fn of(scene: &Scene, slots: &SceneSlots) -> Self {
+        let mut visible = vec![true; scene.objects.len()];
+        for v in &mut visible[slots.floor..slots.end] {
+            *v = false;
+        }
+        Shown {
+            transforms: scene.objects.iter().map(|o| o.transform).collect(),
+            visible,
+            obstacles: Vec::new(),
+            materials: Vec::new(),
+        }
+    }
+
+    /// Show `object` as the box `piece`, an obstacle for the cameras.
+    fn show(&mut self, object: usize, piece: Piece) {
+        self.transforms[object] = piece.transform();
+        self.visible[object] = true;
+        self.obstacles.push(piece);
+    }
+}
+
 /// Draw a pair's world (see the module docs). `styles` are the recipe's style presets in
-/// order; their surfaces are rules `4·style + surface` of `bank`.
+/// order; their surfaces are rules `4·style + surface` of `bank`. The steps draw from `rng`
+/// in the order the module docs give; each step's helper keeps its own draws in order.
 pub fn draw_world(
     cfg: &ProceduralRecipe,
     styles: &[styles::Style],
@@ -360,8 +425,73 @@ pub fn draw_world(
     let style = rng.random_range(0..styles.len());
     let mut plan = draw_room(cfg, rng);
     let mut room = build_room(&plan);
-
     // 2. Target: entry, mesh, size, yaw.
+    let target = draw_target(cfg, pool, rng);
+    // 3. Placement: kind and its support.
+    let mut support = draw_support(cfg, plan.height, &target, rng);
+    // 4. The target's place: inside the room, clear of the walls and any partition.
+    let (spot, target_tries, partition_dropped) =
+        place_target(cfg, &mut plan, &mut room, support.reach, rng);
+    let stand = stand_target(spot, &target, &mut support);
+    let zone = support_zone(support.table.as_ref(), &stand, target.radius);
+    // 5. Furniture.
+    let furniture_drawn = draw_count(&cfg.furniture.count, rng).min(slots.furniture_slots - 1);
+    let furniture = place_furniture(cfg, furniture_drawn, plan.height, &room, &zone, rng);
+    // 6. Transforms, visibility and obstacles.
+    let mut shown = Shown::of(scene, slots);
+    let furniture_parts_of = show_boxes(&mut shown, slots, &room, &stand, &furniture, &support);
+    let target_object = slots.targets + target.mesh;
+    let target_bounds = show_target(&mut shown, pool, target_object, &target, stand.at);
+    // 7. Materials: walls, floor, pedestal, then each furniture piece (the table last).
+    let st = &styles[style];
+    let surfaces = Surfaces {
+        style: st,
+        first_rule: 4 * style,
+        bank,
+    };
+    let looks = paint_boxes(
+        &surfaces,
+        &mut shown,
+        slots,
+        &room,
+        &stand,
+        &furniture_parts_of,
+        rng,
+    );
+    // 8. The ceiling and its lamps, drawn last so a recipe without them draws as before.
+    let ceiling = draw_ceiling(cfg, &surfaces, &mut shown, slots, &room, rng);
+
+    World {
+        style,
+        plan,
+        room,
+        partition_dropped,
+        mesh: target.mesh,
+        size_m: target.size_m,
+        scale: target.scale,
+        yaw_deg: target.yaw_deg,
+        placement: support.placement,
+        support_height: stand.support_height,
+        position: stand.at,
+        target_tries,
+        pedestal: stand.pedestal,
+        table: support.table,
+        furniture,
+        furniture_drawn,
+        target_object,
+        target_bounds,
+        obstacles: shown.obstacles,
+        transforms: shown.transforms,
+        visible: shown.visible,
+        materials: shown.materials,
+        looks,
+        ceilings_drawn: cfg.room.ceiling.is_some(),
+        ceiling,
+    }
+}
+
+/// Step 2: the target's pool entry, mesh, size and yaw.
+fn draw_target(cfg: &ProceduralRecipe, pool: &TargetPool, rng: &mut ChaCha8Rng) -> TargetDraw {
     let entry = rng.random_range(0..cfg.targets.len());
     let files = &pool.entries[entry];
     let mesh = files[rng.random_range(0..files.len())];
@@ -373,14 +503,30 @@ pub fn draw_world(
         SizeMeasure::Height => size_m / (unit.max.z - unit.min.z),
     };
     let yaw_deg = draw(&cfg.target_yaw_deg, rng);
-    let radius = pool.meshes[mesh].radius * scale;
+    TargetDraw {
+        mesh,
+        size_m,
+        scale,
+        yaw_deg,
+        radius: pool.meshes[mesh].radius * scale,
+        unit,
+    }
+}
 
-    // 3. Placement: kind and its support.
+/// Step 3: the placement, its height, the table under the target (sized to hold it) and the
+/// target's offset on the table.
+fn draw_support(
+    cfg: &ProceduralRecipe,
+    room_height: f64,
+    target: &TargetDraw,
+    rng: &mut ChaCha8Rng,
+) -> SupportDraw {
+    let radius = target.radius;
     let placement = cfg.placements[rng.random_range(0..cfg.placements.len())].clone();
     let height = placement.height().map(|d| draw(&d, rng));
-    let mut table = match placement.kind {
+    let table = match placement.kind {
         PlacementKind::Table => {
-            let mut t = draw_furniture(FurnitureKind::Table, plan.height, rng);
+            let mut t = draw_furniture(FurnitureKind::Table, room_height, rng);
             t.size[0] = t.size[0].max(2.0 * radius + 0.1);
             t.size[1] = t.size[1].max(2.0 * radius + 0.1);
             t.size[2] = height.unwrap_or(t.size[2]);
@@ -389,22 +535,47 @@ pub fn draw_world(
         _ => None,
     };
     let offset = [rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5];
-    let support_reach = match (&table, placement.kind) {
+    let reach = match (&table, placement.kind) {
         (Some(t), _) => t.size[0].hypot(t.size[1]) / 2.0,
         (None, PlacementKind::Pedestal) => {
-            let fx = (unit.max.x - unit.min.x) * scale + 0.06;
-            let fy = (unit.max.y - unit.min.y) * scale + 0.06;
-            radius.max(fx.max(0.2).hypot(fy.max(0.2)) / 2.0)
+            let [fx, fy] = pedestal_footprint(target);
+            radius.max(fx.hypot(fy) / 2.0)
         }
         _ => radius,
     };
+    SupportDraw {
+        placement: placement.kind,
+        height,
+        table,
+        offset,
+        reach,
+    }
+}
 
-    // 4. The target's place: inside the room, clear of the walls and any partition.
+/// The pedestal's sides under the target: its footprint with 3 cm to spare each side, at
+/// least 20 cm.
+fn pedestal_footprint(target: &TargetDraw) -> [f64; 2] {
+    let u = &target.unit;
+    [
+        ((u.max.x - u.min.x) * target.scale + 0.06).max(0.2),
+        ((u.max.y - u.min.y) * target.scale + 0.06).max(0.2),
+    ]
+}
+
+/// Step 4: a spot for the support inside the room, clear of the walls and of any partition;
+/// after [`TARGET_TRIES`] misses the partition is dropped and the target stands at the middle
+/// of the largest free rectangle. Returns the spot, the tries and whether a partition was
+/// dropped.
+fn place_target(
+    cfg: &ProceduralRecipe,
+    plan: &mut RoomPlan,
+    room: &mut RoomGeometry,
+    support_reach: f64,
+    rng: &mut ChaCha8Rng,
+) -> ([f64; 2], u32, bool) {
     let margin = cfg.wall_clearance_m + support_reach;
-    let mut spot = None;
-    let mut target_tries = 0;
     for tries in 1..=TARGET_TRIES as u32 {
-        let rect = pick_rect(&room, rng);
+        let rect = pick_rect(room, rng);
         let Some(p) = point_in(&rect, margin, rng) else {
             continue;
         };
@@ -417,86 +588,98 @@ pub fn draw_world(
             Rect::of_bounds(lo, hi).overlaps(&zone.grown(cfg.wall_clearance_m))
         });
         if !blocked {
-            spot = Some(p);
-            target_tries = tries;
-            break;
+            return (p, tries, false);
         }
     }
-    let mut partition_dropped = false;
-    let spot = match spot {
-        Some(p) => p,
-        None => {
-            // Drop the partition and stand at the middle of the largest free rectangle.
-            partition_dropped = room.partition.is_some();
-            if partition_dropped {
-                plan.shape = ShapePlan::Box;
-                room = build_room(&plan);
-            }
-            let r = room.largest();
-            target_tries = TARGET_TRIES as u32;
-            [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0]
-        }
+    let partition_dropped = room.partition.is_some();
+    if partition_dropped {
+        plan.shape = ShapePlan::Box;
+        *room = build_room(plan);
+    }
+    let r = room.largest();
+    let middle = [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
+    (middle, TARGET_TRIES as u32, partition_dropped)
+}
+
+/// Stand the target at `spot`: on the floor, on a pedestal built there, or on the table
+/// (centred at the spot, the target moved by its drawn offset within the table's slack).
+fn stand_target(spot: [f64; 2], target: &TargetDraw, support: &mut SupportDraw) -> Stand {
+    let mut stand = Stand {
+        pedestal: None,
+        support_height: 0.0,
+        at: DVec3::new(spot[0], spot[1], 0.0),
     };
-    let mut pedestal = None;
-    let mut support_height = 0.0;
-    let mut at = DVec3::new(spot[0], spot[1], 0.0);
-    match placement.kind {
+    match support.placement {
         PlacementKind::Floor => {}
         PlacementKind::Pedestal => {
-            let h = height.unwrap_or(1.0);
-            let fx = ((unit.max.x - unit.min.x) * scale + 0.06).max(0.2);
-            let fy = ((unit.max.y - unit.min.y) * scale + 0.06).max(0.2);
-            pedestal = Some(Piece::new(
+            let h = support.height.unwrap_or(1.0);
+            let [fx, fy] = pedestal_footprint(target);
+            stand.pedestal = Some(Piece::new(
                 DVec3::new(spot[0], spot[1], h / 2.0),
                 DVec3::new(fx, fy, h),
-                yaw_deg,
+                target.yaw_deg,
             ));
-            support_height = h;
-            at.z = h;
+            stand.support_height = h;
+            stand.at.z = h;
         }
         PlacementKind::Table => {
-            if let Some(t) = table.as_mut() {
+            if let Some(t) = support.table.as_mut() {
                 t.center = spot;
                 let slack = [
-                    (t.size[0] / 2.0 - radius - 0.05).max(0.0),
-                    (t.size[1] / 2.0 - radius - 0.05).max(0.0),
+                    (t.size[0] / 2.0 - target.radius - 0.05).max(0.0),
+                    (t.size[1] / 2.0 - target.radius - 0.05).max(0.0),
                 ];
                 let (s, c) = t.yaw_deg.to_radians().sin_cos();
+                let offset = support.offset;
                 let (ox, oy) = (2.0 * offset[0] * slack[0], 2.0 * offset[1] * slack[1]);
-                at = DVec3::new(
+                stand.at = DVec3::new(
                     spot[0] + c * ox - s * oy,
                     spot[1] + s * ox + c * oy,
                     t.size[2],
                 );
-                support_height = t.size[2];
+                stand.support_height = t.size[2];
             }
         }
     }
-    let zone = match (&table, &pedestal) {
+    stand
+}
+
+/// The floor area the target and its support take, which furniture keeps clear of.
+fn support_zone(table: Option<&FurniturePlan>, stand: &Stand, radius: f64) -> Rect {
+    match (table, &stand.pedestal) {
         (Some(t), _) => footprint(t),
         (None, Some(p)) => {
             let (lo, hi) = p.bounds();
             Rect::of_bounds(lo, hi)
         }
         _ => Rect {
-            min: [at.x - radius, at.y - radius],
-            max: [at.x + radius, at.y + radius],
+            min: [stand.at.x - radius, stand.at.y - radius],
+            max: [stand.at.x + radius, stand.at.y + radius],
         },
-    };
+    }
+}
 
-    // 5. Furniture.
-    let furniture_drawn = draw_count(&cfg.furniture.count, rng).min(slots.furniture_slots - 1);
+/// Step 5: `count` furniture pieces, each placed inside the room clear of the target's `zone`,
+/// of the pieces before it and of any partition, or left out after [`FURNITURE_TRIES`].
+fn place_furniture(
+    cfg: &ProceduralRecipe,
+    count: usize,
+    room_height: f64,
+    room: &RoomGeometry,
+    zone: &Rect,
+    rng: &mut ChaCha8Rng,
+) -> Vec<FurniturePlan> {
     let mut furniture: Vec<FurniturePlan> = Vec::new();
-    for _ in 0..furniture_drawn {
+    for _ in 0..count {
         let kind = choose(&cfg.furniture.kinds, rng);
-        let mut piece = draw_furniture(kind, plan.height, rng);
+        let mut piece = draw_furniture(kind, room_height, rng);
         let local = footprint(&piece);
         let half = [
             (local.max[0] - local.min[0]) / 2.0,
             (local.max[1] - local.min[1]) / 2.0,
         ];
         for _ in 0..FURNITURE_TRIES {
-            let rect = pick_rect(&room, rng);
+            let rect = pick_rect(room, rng);
             let (u, v): (f64, f64) = (rng.random(), rng.random());
             let (x0, x1) = (rect.min[0] + half[0], rect.max[0] - half[0]);
             let (y0, y1) = (rect.min[1] + half[1], rect.max[1] - half[1]);
@@ -519,48 +702,58 @@ pub fn draw_world(
             }
         }
     }
+    furniture
+}
 
-    // 6. Transforms, visibility and obstacles.
-    let n = scene.objects.len();
-    let mut transforms: Vec<Mat4> = scene.objects.iter().map(|o| o.transform).collect();
-    let mut visible = vec![true; n];
-    for v in &mut visible[slots.floor..slots.end] {
-        *v = false;
-    }
-    let mut obstacles = Vec::new();
-    let mut show = |object: usize, piece: Piece, obstacles: &mut Vec<Piece>| {
-        transforms[object] = piece.transform();
-        visible[object] = true;
-        obstacles.push(piece);
-    };
-    show(slots.floor, room.floor, &mut obstacles);
+/// Step 6 (boxes): show the floor, walls, pedestal and every furniture piece's parts (the
+/// target's table in the last slot). Returns each piece's slot and parts, in that order.
+fn show_boxes(
+    shown: &mut Shown,
+    slots: &SceneSlots,
+    room: &RoomGeometry,
+    stand: &Stand,
+    furniture: &[FurniturePlan],
+    support: &SupportDraw,
+) -> Vec<(usize, Vec<Piece>)> {
+    shown.show(slots.floor, room.floor);
     for (k, w) in room.walls.iter().enumerate() {
-        show(slots.walls + k, *w, &mut obstacles);
+        shown.show(slots.walls + k, *w);
     }
-    if let Some(p) = pedestal {
-        show(slots.pedestal, p, &mut obstacles);
+    if let Some(p) = stand.pedestal {
+        shown.show(slots.pedestal, p);
     }
     let mut furniture_parts_of: Vec<(usize, Vec<Piece>)> = Vec::new();
     for (s, f) in furniture.iter().enumerate() {
         furniture_parts_of.push((s, furniture_parts(f)));
     }
-    if let Some(t) = &table {
+    if let Some(t) = &support.table {
         furniture_parts_of.push((slots.furniture_slots - 1, furniture_parts(t)));
     }
     for (s, parts) in &furniture_parts_of {
         for (k, p) in parts.iter().enumerate() {
-            show(slots.part(*s, k), *p, &mut obstacles);
+            shown.show(slots.part(*s, k), *p);
         }
     }
-    let target_object = slots.targets + mesh;
+    furniture_parts_of
+}
+
+/// Step 6 (target): show the target object at `at`, scaled and turned; returns its world
+/// bounds (a point at `at` for a mesh without vertices).
+fn show_target(
+    shown: &mut Shown,
+    pool: &TargetPool,
+    target_object: usize,
+    target: &TargetDraw,
+    at: DVec3,
+) -> Aabb {
     let target_transform = Mat4::from_scale_rotation_translation(
-        Vec3::splat(scale as f32),
-        Quat::from_rotation_z(yaw_deg.to_radians() as f32),
+        Vec3::splat(target.scale as f32),
+        Quat::from_rotation_z(target.yaw_deg.to_radians() as f32),
         at.as_vec3(),
     );
-    transforms[target_object] = target_transform;
-    visible[target_object] = true;
-    let target_bounds = pool.meshes[mesh]
+    shown.transforms[target_object] = target_transform;
+    shown.visible[target_object] = true;
+    pool.meshes[target.mesh]
         .meshes
         .iter()
         .filter_map(|m| crate::clearance::mesh_bounds(&m.positions, &target_transform))
@@ -568,22 +761,50 @@ pub fn draw_world(
             min: a.min.min(b.min),
             max: a.max.max(b.max),
         })
-        .unwrap_or(Aabb { min: at, max: at });
+        .unwrap_or(Aabb { min: at, max: at })
+}
 
-    // 7. Materials: walls, floor, pedestal, then each furniture piece (the table last).
-    let st = &styles[style];
-    let rule = |k: usize| 4 * style + k;
-    let mut materials = Vec::new();
-    let mut looks = [
-        SurfaceLook {
-            texture: "plain".into(),
-            tile_m: None,
-        },
-        SurfaceLook {
-            texture: "plain".into(),
-            tile_m: None,
-        },
-    ];
+/// The drawn style's surfaces and where their rules start in the texture bank.
+struct Surfaces<'a> {
+    style: &'a styles::Style,
+    /// Rule of the style's walls; floor, furniture and pedestal follow.
+    first_rule: usize,
+    bank: &'a TextureBank,
+}
+
+impl Surfaces<'_> {
+    /// Paint `objects` with `surface` (rule `first_rule + k`), see [`paint`].
+    fn paint(
+        &self,
+        surface: &SurfaceStyle,
+        k: usize,
+        objects: &[(usize, [f64; 2])],
+        shown: &mut Shown,
+        rng: &mut ChaCha8Rng,
+    ) -> SurfaceLook {
+        paint(
+            surface,
+            self.first_rule + k,
+            self.bank,
+            objects,
+            &mut shown.materials,
+            rng,
+        )
+    }
+}
+
+/// Step 7: materials of the walls, floor, pedestal, then each furniture piece (the table
+/// last). Returns the walls' and the floor's looks.
+fn paint_boxes(
+    surfaces: &Surfaces,
+    shown: &mut Shown,
+    slots: &SceneSlots,
+    room: &RoomGeometry,
+    stand: &Stand,
+    furniture_parts_of: &[(usize, Vec<Piece>)],
+    rng: &mut ChaCha8Rng,
+) -> [SurfaceLook; 2] {
+    let st = surfaces.style;
     let walls: Vec<(usize, [f64; 2])> = room
         .walls
         .iter()
@@ -591,96 +812,60 @@ pub fn draw_world(
         .enumerate()
         .map(|(k, (w, len))| (slots.walls + k, [*len, w.size.z]))
         .collect();
-    looks[0] = paint(&st.walls, rule(0), bank, &walls, &mut materials, rng);
+    let wall_look = surfaces.paint(&st.walls, 0, &walls, shown, rng);
     let f = room.floor.size;
-    looks[1] = paint(
-        &st.floor,
-        rule(1),
-        bank,
-        &[(slots.floor, [f.x, f.y])],
-        &mut materials,
-        rng,
-    );
-    if let Some(p) = pedestal {
-        paint(
-            &st.pedestal,
-            rule(3),
-            bank,
-            &[(slots.pedestal, [p.size.x, p.size.z])],
-            &mut materials,
-            rng,
-        );
+    let floor_look = surfaces.paint(&st.floor, 1, &[(slots.floor, [f.x, f.y])], shown, rng);
+    if let Some(p) = stand.pedestal {
+        let faces = [(slots.pedestal, [p.size.x, p.size.z])];
+        surfaces.paint(&st.pedestal, 3, &faces, shown, rng);
     }
-    for (s, parts) in &furniture_parts_of {
+    for (s, parts) in furniture_parts_of {
         let faces: Vec<(usize, [f64; 2])> = parts
             .iter()
             .enumerate()
             .map(|(k, p)| (slots.part(*s, k), [p.size.x, p.size.z]))
             .collect();
-        paint(&st.furniture, rule(2), bank, &faces, &mut materials, rng);
+        surfaces.paint(&st.furniture, 2, &faces, shown, rng);
     }
+    [wall_look, floor_look]
+}
 
-    // 8. The ceiling and its lamps, drawn last so a recipe without them draws as before.
-    let ceiling = match (&cfg.room.ceiling, slots.ceiling) {
-        (Some(spec), Some(object)) if rng.random::<f64>() < spec.probability => {
-            let piece = room.ceiling();
-            transforms[object] = piece.transform();
-            visible[object] = true;
-            obstacles.push(piece);
-            let look = paint(
-                &st.walls,
-                rule(0),
-                bank,
-                &[(object, [piece.size.x, piece.size.y])],
-                &mut materials,
-                rng,
-            );
-            let lamps = (0..draw_count(&spec.lamps.count, rng))
-                .map(|_| {
-                    let rect = pick_rect(&room, rng);
-                    let [x, y] = point_in(&rect, LAMP_WALL_GAP_M, rng).unwrap_or([
-                        (rect.min[0] + rect.max[0]) / 2.0,
-                        (rect.min[1] + rect.max[1]) / 2.0,
-                    ]);
-                    PointLightValues {
-                        position: [x, y, room.height - LAMP_DROP_M],
-                        intensity: draw(&spec.lamps.intensity, rng),
-                        kelvin: draw_opt(&spec.lamps.kelvin, rng),
-                    }
-                })
-                .collect();
-            Some(CeilingDraw { piece, look, lamps })
-        }
-        _ => None,
+/// Step 8: with the recipe's probability, the ceiling (painted like the walls) and its lamps,
+/// each at a point of the room away from the walls.
+fn draw_ceiling(
+    cfg: &ProceduralRecipe,
+    surfaces: &Surfaces,
+    shown: &mut Shown,
+    slots: &SceneSlots,
+    room: &RoomGeometry,
+    rng: &mut ChaCha8Rng,
+) -> Option<CeilingDraw> {
+    let (Some(spec), Some(object)) = (&cfg.room.ceiling, slots.ceiling) else {
+        return None;
     };
-
-    World {
-        style,
-        plan,
-        room,
-        partition_dropped,
-        mesh,
-        size_m,
-        scale,
-        yaw_deg,
-        placement: placement.kind,
-        support_height,
-        position: at,
-        target_tries,
-        pedestal,
-        table,
-        furniture,
-        furniture_drawn,
-        target_object,
-        target_bounds,
-        obstacles,
-        transforms,
-        visible,
-        materials,
-        looks,
-        ceilings_drawn: cfg.room.ceiling.is_some(),
-        ceiling,
+    let drawn = rng.random::<f64>() < spec.probability;
+    if !drawn {
+        return None;
     }
+    let piece = room.ceiling();
+    shown.show(object, piece);
+    let faces = [(object, [piece.size.x, piece.size.y])];
+    let look = surfaces.paint(&surfaces.style.walls, 0, &faces, shown, rng);
+    let lamps = (0..draw_count(&spec.lamps.count, rng))
+        .map(|_| {
+            let rect = pick_rect(room, rng);
+            let [x, y] = point_in(&rect, LAMP_WALL_GAP_M, rng).unwrap_or([
+                (rect.min[0] + rect.max[0]) / 2.0,
+                (rect.min[1] + rect.max[1]) / 2.0,
+            ]);
+            PointLightValues {
+                position: [x, y, room.height - LAMP_DROP_M],
+                intensity: draw(&spec.lamps.intensity, rng),
+                kelvin: draw_opt(&spec.lamps.kelvin, rng),
+            }
+        })
+        .collect();
+    Some(CeilingDraw { piece, look, lamps })
 }
 
 /// Draw one material of a surface (palette colour, then its rule) and give it to every

@@ -343,6 +343,13 @@ impl ProceduralRecipe {
     /// Check every number and name; the message names the field. `camera_z` is the recipe's
     /// camera height range (it must fit under the lowest wall top).
     pub fn validate(&self, camera_z: [f64; 2]) -> Result<(), String> {
+        self.validate_room(camera_z)?;
+        self.validate_styles_and_furniture()?;
+        self.validate_targets()
+    }
+
+    /// The room: its sizes, shapes, walls, ceiling, and the cameras' heights inside it.
+    fn validate_room(&self, camera_z: [f64; 2]) -> Result<(), String> {
         let p = "recipe.procedural";
         let r = &self.room;
         r.length_m
@@ -367,22 +374,7 @@ impl ProceduralRecipe {
         r.partition_fraction
             .validate_within(&format!("{p}.room.partition_fraction"), 0.1, 0.9)?;
         if let Some(c) = &r.ceiling {
-            let f = format!("{p}.room.ceiling");
-            if !(c.probability.is_finite() && (0.0..=1.0).contains(&c.probability)) {
-                return Err(format!(
-                    "{f}.probability must be in [0, 1], got {}",
-                    c.probability
-                ));
-            }
-            c.lamps
-                .count
-                .validate_within(&format!("{f}.lamps.count"), 1.0, MAX_LAMPS)?;
-            c.lamps
-                .intensity
-                .validate_within(&format!("{f}.lamps.intensity"), 0.0, 1000.0)?;
-            if let Some(k) = &c.lamps.kelvin {
-                k.validate_within(&format!("{f}.lamps.kelvin"), 1000.0, 40000.0)?;
-            }
+            Self::validate_ceiling(c)?;
         }
         let lowest = r.height_m.support().0;
         if camera_z[1] >= lowest {
@@ -398,6 +390,33 @@ impl ProceduralRecipe {
                 camera_z[0], camera_z[1]
             ));
         }
+        Ok(())
+    }
+
+    /// A ceiling: its probability and its lamps.
+    fn validate_ceiling(c: &CeilingSpec) -> Result<(), String> {
+        let f = "recipe.procedural.room.ceiling";
+        if !(c.probability.is_finite() && (0.0..=1.0).contains(&c.probability)) {
+            return Err(format!(
+                "{f}.probability must be in [0, 1], got {}",
+                c.probability
+            ));
+        }
+        c.lamps
+            .count
+            .validate_within(&format!("{f}.lamps.count"), 1.0, MAX_LAMPS)?;
+        c.lamps
+            .intensity
+            .validate_within(&format!("{f}.lamps.intensity"), 0.0, 1000.0)?;
+        if let Some(k) = &c.lamps.kelvin {
+            k.validate_within(&format!("{f}.lamps.kelvin"), 1000.0, 40000.0)?;
+        }
+        Ok(())
+    }
+
+    /// The styles (known presets) and the furniture's count and kinds.
+    fn validate_styles_and_furniture(&self) -> Result<(), String> {
+        let p = "recipe.procedural";
         if self.styles.is_empty() {
             return Err(format!(
                 "{p}.styles must list at least one style (known: {})",
@@ -422,6 +441,12 @@ impl ProceduralRecipe {
                 "{p}.furniture.kinds must list at least one of table, shelf, box, column"
             ));
         }
+        Ok(())
+    }
+
+    /// The target meshes and sizes, their placements, yaw and clearance, and the shadow map.
+    fn validate_targets(&self) -> Result<(), String> {
+        let p = "recipe.procedural";
         if self.targets.is_empty() {
             return Err(format!(
                 "{p}.targets must list at least one mesh (e.g. {{\"mesh\": \"builtin:monkey-head\", \"size_m\": {{\"uniform\": [0.2, 0.8]}}}})"

@@ -110,6 +110,7 @@ const PAINTS: [[f32; 3]; 4] = [
 use TextureKind::{Checker, Noise, Patches, Stripes};
 
 /// The preset of this name (see [`STYLE_NAMES`]).
+// Long on purpose: a flat table of presets, one arm per style, reads best in one place.
 pub fn preset(name: &str) -> Option<Style> {
     let pedestal = plain(&[[0.7, 0.7, 0.68], [0.5, 0.5, 0.5]], [0.5, 0.9]);
     Some(match name {

@@ -120,10 +120,16 @@ fn verdict(mape: f64, interval: Option<(f64, f64)>, goal: f64) -> String {
 
 /// Run the experiment; returns its report.
 pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
-    let s = plan.settings;
-    let epochs = s.epochs(plan.epochs.unwrap_or(VARIED_EPOCHS));
+    let epochs = plan.settings.epochs(plan.epochs.unwrap_or(VARIED_EPOCHS));
+    let rows = held_out_families(plan, epochs)?;
+    let out_of_box = out_of_the_box(plan)?;
+    Ok(report(plan, epochs, &rows, &out_of_box))
+}
 
-    // The fixed network: trained on the varied family only.
+/// The fixed network, trained on the varied family only, evaluated on every family: one row
+/// each.
+fn held_out_families(plan: &mut Plan, epochs: u64) -> anyhow::Result<Vec<Row<'static>>> {
+    let s = plan.settings;
     let varied = plan.write_scene(FAMILIES[0].scene)?;
     plan.generate(
         "generate varied training pairs",
@@ -169,9 +175,21 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
             png,
         ));
     }
+    Ok(rows)
+}
 
-    // The out-of-the-box check: the default network on the thesis rooms alone, as a new user's
-    // first try, against the same rooms with the targets moved.
+/// The out-of-the-box check's network (its epochs) on the thesis rooms and with the targets
+/// moved.
+struct OutOfBox {
+    epochs: u64,
+    same: super::report::EvalNumbers,
+    elsewhere: super::report::EvalNumbers,
+}
+
+/// The out-of-the-box check: the default network on the thesis rooms alone, as a new user's
+/// first try, against the same rooms with the targets moved.
+fn out_of_the_box(plan: &mut Plan) -> anyhow::Result<OutOfBox> {
+    let s = plan.settings;
     let thesis = plan.write_scene("thesis-rooms.json")?;
     let moved = plan.write_scene("thesis-moved.json")?;
     plan.generate(
@@ -212,7 +230,23 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         "runs/thesis-only",
         &["data/thesis-moved-test"],
     )?;
+    Ok(OutOfBox {
+        epochs: box_epochs,
+        same,
+        elsewhere,
+    })
+}
 
+/// The experiment's report: the held-out families, per distance band, the out-of-the-box
+/// check and the scatter plots.
+fn report(plan: &Plan, epochs: u64, rows: &[Row], out_of_box: &OutOfBox) -> Report {
+    let s = plan.settings;
+    let OutOfBox {
+        epochs: box_epochs,
+        same,
+        elsewhere,
+    } = out_of_box;
+    let box_epochs = *box_epochs;
     let mut report = Report::new(
         "Experiment: generalisation to scenes the network never saw",
         "A network that scores 1 % on the rooms it was trained in and 30 % once the target \
@@ -224,8 +258,8 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         plan.seed,
         &settings_line(&s, epochs, box_epochs),
     );
-    report.section("Held-out families", &family_table(&rows));
-    report.section("Per distance band", &band_table(&rows));
+    report.section("Held-out families", &family_table(rows));
+    report.section("Per distance band", &band_table(rows));
     report.section(
         "Out-of-the-box check: the room-memorising network",
         &format!(
@@ -234,8 +268,8 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
              with the targets moved shows how much of its accuracy was the room.",
             s.pairs(OUT_OF_BOX_PAIRS),
             super::report::EVAL_HEADER,
-            eval_row("thesis rooms, new pairs", &same),
-            eval_row("thesis rooms, targets moved 2.5 m", &elsewhere),
+            eval_row("thesis rooms, new pairs", same),
+            eval_row("thesis rooms, targets moved 2.5 m", elsewhere),
         ),
     );
     let plots: String = rows
@@ -243,7 +277,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         .map(|(f, _, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
         .collect();
     report.section("Predicted against true distance", &plots);
-    Ok(report)
+    report
 }
 
 /// A file-name-safe stem of a scene file name.

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use super::report::{EVAL_HEADER, Report, eval_row, table_5_1};
+use super::report::{EVAL_HEADER, EvalNumbers, Report, eval_row, table_5_1};
 use super::{Plan, Settings};
 
 /// Unseen-object average error target, metres (issue 7).
@@ -19,6 +19,23 @@ const FINE_TUNE_MAPE: f64 = 15.0;
 
 /// Run the experiment; returns its report.
 pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
+    generate_data(plan)?;
+    let results = train_and_evaluate(plan)?;
+    Ok(report(plan, &results))
+}
+
+/// What the report is written from: each network's evaluation on the vase and its fine-tune.
+struct Results {
+    thesis_epochs: u64,
+    ours_epochs: u64,
+    thesis: EvalNumbers,
+    thesis_ft: FineTune,
+    ours: EvalNumbers,
+    ours_ft: FineTune,
+}
+
+/// The monkey training sets (plain and randomised) and the vase test and fine-tune sets.
+fn generate_data(plan: &mut Plan) -> anyhow::Result<()> {
     let s = plan.settings;
     let monkeys = plan.write_scene("monkey-sizes.json")?;
     let randomized = plan.write_scene("monkey-randomized.json")?;
@@ -51,7 +68,13 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         s.pairs(1500),
         plan.seed + 2000,
     )?;
+    Ok(())
+}
 
+/// Train thesis-b and parallax on the monkeys, evaluate both on the unseen vase and fine-tune
+/// each on vase pairs.
+fn train_and_evaluate(plan: &mut Plan) -> anyhow::Result<Results> {
+    let s = plan.settings;
     let thesis_epochs = s.epochs(8);
     plan.train(
         "train thesis-b on monkeys",
@@ -74,7 +97,6 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     let thesis_ft = fine_tune(plan, "thesis-b")?;
 
     let ours_epochs = s.epochs(plan.epochs.unwrap_or(6));
-    let own_label = plan.own_label();
     // Camera-2 axes: the world x sign is invisible once lighting is randomised (the rooms at
     // x = ±9 m face each other), so the network predicts what the image shows and eval turns
     // it into world axes with the camera's known orientation.
@@ -96,7 +118,29 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         &["data/vase-test"],
         "plots/parallax-vase-scatter.png",
     )?;
+    Ok(Results {
+        thesis_epochs,
+        ours_epochs,
+        thesis,
+        thesis_ft,
+        ours,
+        ours_ft,
+    })
+}
 
+/// The experiment's report: before and after fine-tuning, against the thesis's figures.
+fn report(plan: &Plan, results: &Results) -> Report {
+    let s = plan.settings;
+    let own_label = plan.own_label();
+    let Results {
+        thesis_epochs,
+        ours_epochs,
+        thesis,
+        thesis_ft,
+        ours,
+        ours_ft,
+    } = results;
+    let (thesis_epochs, ours_epochs) = (*thesis_epochs, *ours_epochs);
     let mut report = Report::new(
         "Experiment 1: an unseen object (thesis §5)",
         "The thesis trained its colour x, y, z network (Fig. 4.13) on 2 500 pairs of monkey heads \
@@ -117,13 +161,13 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         "{EVAL_HEADER}\n{}\n{}\n| thesis (Table 5.1) | 250 | – | 2.215 m | – | 3.023 / 0.443 / 3.180 |\n\n\
          Target: average error (the mean of the x, y, z averages) ≤ {TARGET_ERROR_M} m on the \
          unseen object — **{}** ({:.3} m; thesis-b {:.3} m).",
-        eval_row("thesis-b (parallax trainer)", &thesis),
-        eval_row(&own_label, &ours),
+        eval_row("thesis-b (parallax trainer)", thesis),
+        eval_row(&own_label, ours),
         if ours.average_error_m() <= TARGET_ERROR_M { "met" } else { "missed" },
         ours.average_error_m(),
         thesis.average_error_m(),
     ));
-    for (name, e) in [("thesis-b", &thesis), (own_label.as_str(), &ours)] {
+    for (name, e) in [("thesis-b", thesis), (own_label.as_str(), ours)] {
         if let Some(t) = table_5_1(e) {
             report.section(&format!("Table 5.1 layout, {name} (metres)"), &t);
         }
@@ -146,7 +190,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
          parallax before fine-tuning, predicted against true distance on the vase: \
          ![scatter](plots/parallax-vase-scatter.png)",
     );
-    Ok(report)
+    report
 }
 
 fn settings_line(s: &Settings, thesis_epochs: u64, ours_epochs: u64) -> String {
