@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use trainer::infer::{RigCalibration, Trained};
 use trainer::verdict::VerdictKind;
+use trainer::{RigCalibration, Trained};
 
 use super::choices::RigArg;
 

@@ -26,8 +26,8 @@ pub fn on_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
 /// it has one right match (the stereo checks' test images).
 pub fn value_noise(seed: u64, u: f32, v: f32) -> f32 {
     let lattice = |i: i64, j: i64| {
-        let h = dataset::sampling::splitmix64(
-            dataset::sampling::splitmix64(seed)
+        let h = dataset::splitmix64(
+            dataset::splitmix64(seed)
                 ^ (i as u64).wrapping_mul(0x9E37_79B9)
                 ^ (j as u64).wrapping_mul(0x85EB_CA6B),
         );

@@ -205,7 +205,7 @@ fn noise_frames_have_no_answer() {
         width: W,
         height: H,
         data: (0..W * H)
-            .map(|i| (dataset::sampling::splitmix64(seed ^ i as u64) >> 40) as f32 / 16_777_216.0)
+            .map(|i| (dataset::splitmix64(seed ^ i as u64) >> 40) as f32 / 16_777_216.0)
             .collect(),
     };
     assert_no_answer(
