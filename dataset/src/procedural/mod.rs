@@ -12,6 +12,7 @@
 
 pub mod cameras;
 pub mod label;
+mod paint;
 pub mod pool;
 pub mod sightline;
 pub mod world;

@@ -10,7 +10,7 @@ use scenes::parts;
 use scenes::procedural::recipe::{
     FurnitureKind, PlacementKind, ProceduralRecipe, RoomShape, SizeMeasure,
 };
-use scenes::procedural::styles::{self, SurfaceStyle};
+use scenes::procedural::styles;
 use scenes::procedural::{
     FurniturePlan, MAX_PARTS, Piece, Rect, RoomGeometry, RoomPlan, ShapePlan, build_room,
     furniture_parts, unit_box,
@@ -18,11 +18,12 @@ use scenes::procedural::{
 use scenes::{Material, Object, ObjectKind, Scene};
 use std::sync::Arc;
 
+use super::paint::{Surfaces, draw_ceiling, paint_boxes};
 use super::pool::TargetPool;
 use crate::clearance::Aabb;
-use crate::randomize::draw::{draw, draw_count, draw_opt};
+use crate::randomize::draw::{draw, draw_count};
 use crate::randomize::lighting::PointLightValues;
-use crate::randomize::materials::{TextureBank, draw_material};
+use crate::randomize::materials::TextureBank;
 
 /// Wall objects in the scene: an L has six walls, a box with a partition five.
 pub const MAX_WALLS: usize = 7;
@@ -143,7 +144,8 @@ impl SceneSlots {
         }
     }
 
-    fn part(&self, slot: usize, k: usize) -> usize {
+    /// Scene index of part `k` of furniture slot `slot`.
+    pub(super) fn part(&self, slot: usize, k: usize) -> usize {
         self.furniture + slot * MAX_PARTS + k
     }
 }
@@ -239,7 +241,7 @@ fn between(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
 }
 
 /// A uniformly drawn point of `rect` shrunk by `margin` (None when too small; draws anyway).
-fn point_in(rect: &Rect, margin: f64, rng: &mut ChaCha8Rng) -> Option<[f64; 2]> {
+pub(super) fn point_in(rect: &Rect, margin: f64, rng: &mut ChaCha8Rng) -> Option<[f64; 2]> {
     let (u, v): (f64, f64) = (rng.random(), rng.random());
     let (x0, x1) = (rect.min[0] + margin, rect.max[0] - margin);
     let (y0, y1) = (rect.min[1] + margin, rect.max[1] - margin);
@@ -247,7 +249,7 @@ fn point_in(rect: &Rect, margin: f64, rng: &mut ChaCha8Rng) -> Option<[f64; 2]> 
 }
 
 /// One interior rectangle, chosen with probability proportional to its area.
-fn pick_rect(room: &RoomGeometry, rng: &mut ChaCha8Rng) -> Rect {
+pub(super) fn pick_rect(room: &RoomGeometry, rng: &mut ChaCha8Rng) -> Rect {
     let total: f64 = room.interior.iter().map(Rect::area).sum();
     let mut u = total * rng.random::<f64>();
     for r in &room.interior {
@@ -372,18 +374,18 @@ struct SupportDraw {
 }
 
 /// Where the target stands: on the floor, a pedestal or a table.
-struct Stand {
-    pedestal: Option<Piece>,
+pub(super) struct Stand {
+    pub(super) pedestal: Option<Piece>,
     support_height: f64,
     at: DVec3,
 }
 
 /// Transforms, visibility, obstacles and material overrides of the scene being drawn.
-struct Shown {
+pub(super) struct Shown {
     transforms: Vec<Mat4>,
     visible: Vec<bool>,
     obstacles: Vec<Piece>,
-    materials: Vec<MaterialOverride>,
+    pub(super) materials: Vec<MaterialOverride>,
 }
 
 impl Shown {
@@ -402,7 +404,7 @@ impl Shown {
     }
 
     /// Show `object` as the box `piece`, an obstacle for the cameras.
-    fn show(&mut self, object: usize, piece: Piece) {
+    pub(super) fn show(&mut self, object: usize, piece: Piece) {
         self.transforms[object] = piece.transform();
         self.visible[object] = true;
         self.obstacles.push(piece);
@@ -762,156 +764,4 @@ fn show_target(
             max: a.max.max(b.max),
         })
         .unwrap_or(Aabb { min: at, max: at })
-}
-
-/// The drawn style's surfaces and where their rules start in the texture bank.
-struct Surfaces<'a> {
-    style: &'a styles::Style,
-    /// Rule of the style's walls; floor, furniture and pedestal follow.
-    first_rule: usize,
-    bank: &'a TextureBank,
-}
-
-impl Surfaces<'_> {
-    /// Paint `objects` with `surface` (rule `first_rule + k`), see [`paint`].
-    fn paint(
-        &self,
-        surface: &SurfaceStyle,
-        k: usize,
-        objects: &[(usize, [f64; 2])],
-        shown: &mut Shown,
-        rng: &mut ChaCha8Rng,
-    ) -> SurfaceLook {
-        paint(
-            surface,
-            self.first_rule + k,
-            self.bank,
-            objects,
-            &mut shown.materials,
-            rng,
-        )
-    }
-}
-
-/// Step 7: materials of the walls, floor, pedestal, then each furniture piece (the table
-/// last). Returns the walls' and the floor's looks.
-fn paint_boxes(
-    surfaces: &Surfaces,
-    shown: &mut Shown,
-    slots: &SceneSlots,
-    room: &RoomGeometry,
-    stand: &Stand,
-    furniture_parts_of: &[(usize, Vec<Piece>)],
-    rng: &mut ChaCha8Rng,
-) -> [SurfaceLook; 2] {
-    let st = surfaces.style;
-    let walls: Vec<(usize, [f64; 2])> = room
-        .walls
-        .iter()
-        .zip(&room.wall_lengths)
-        .enumerate()
-        .map(|(k, (w, len))| (slots.walls + k, [*len, w.size.z]))
-        .collect();
-    let wall_look = surfaces.paint(&st.walls, 0, &walls, shown, rng);
-    let f = room.floor.size;
-    let floor_look = surfaces.paint(&st.floor, 1, &[(slots.floor, [f.x, f.y])], shown, rng);
-    if let Some(p) = stand.pedestal {
-        let faces = [(slots.pedestal, [p.size.x, p.size.z])];
-        surfaces.paint(&st.pedestal, 3, &faces, shown, rng);
-    }
-    for (s, parts) in furniture_parts_of {
-        let faces: Vec<(usize, [f64; 2])> = parts
-            .iter()
-            .enumerate()
-            .map(|(k, p)| (slots.part(*s, k), [p.size.x, p.size.z]))
-            .collect();
-        surfaces.paint(&st.furniture, 2, &faces, shown, rng);
-    }
-    [wall_look, floor_look]
-}
-
-/// Step 8: with the recipe's probability, the ceiling (painted like the walls) and its lamps,
-/// each at a point of the room away from the walls.
-fn draw_ceiling(
-    cfg: &ProceduralRecipe,
-    surfaces: &Surfaces,
-    shown: &mut Shown,
-    slots: &SceneSlots,
-    room: &RoomGeometry,
-    rng: &mut ChaCha8Rng,
-) -> Option<CeilingDraw> {
-    let (Some(spec), Some(object)) = (&cfg.room.ceiling, slots.ceiling) else {
-        return None;
-    };
-    let drawn = rng.random::<f64>() < spec.probability;
-    if !drawn {
-        return None;
-    }
-    let piece = room.ceiling();
-    shown.show(object, piece);
-    let faces = [(object, [piece.size.x, piece.size.y])];
-    let look = surfaces.paint(&surfaces.style.walls, 0, &faces, shown, rng);
-    let lamps = (0..draw_count(&spec.lamps.count, rng))
-        .map(|_| {
-            let rect = pick_rect(room, rng);
-            let [x, y] = point_in(&rect, LAMP_WALL_GAP_M, rng).unwrap_or([
-                (rect.min[0] + rect.max[0]) / 2.0,
-                (rect.min[1] + rect.max[1]) / 2.0,
-            ]);
-            PointLightValues {
-                position: [x, y, room.height - LAMP_DROP_M],
-                intensity: draw(&spec.lamps.intensity, rng),
-                kelvin: draw_opt(&spec.lamps.kelvin, rng),
-            }
-        })
-        .collect();
-    Some(CeilingDraw { piece, look, lamps })
-}
-
-/// Draw one material of a surface (palette colour, then its rule) and give it to every
-/// `(object, [a, b])`, the texture repeating every `tile_m` over sides a × b metres.
-fn paint(
-    surface: &SurfaceStyle,
-    rule: usize,
-    bank: &TextureBank,
-    objects: &[(usize, [f64; 2])],
-    out: &mut Vec<MaterialOverride>,
-    rng: &mut ChaCha8Rng,
-) -> SurfaceLook {
-    let c = surface.colors[rng.random_range(0..surface.colors.len())];
-    let base = Material {
-        base_color: [c[0], c[1], c[2], 1.0],
-        ..Material::default()
-    };
-    let d = draw_material(&surface.rule, rule, bank, &base, rng);
-    let tile = d.texture_info.as_ref().map(|(_, t)| *t);
-    for &(object, [a, b]) in objects {
-        let uv_scale = match tile {
-            Some(t) => [(a / t) as f32, (b / t) as f32],
-            None => [1.0, 1.0],
-        };
-        out.push(MaterialOverride {
-            object,
-            mesh: 0,
-            base_color: d.base_color,
-            metallic: d.metallic,
-            roughness: d.roughness,
-            texture: d.texture,
-            uv_scale,
-        });
-    }
-    SurfaceLook {
-        texture: d
-            .texture_info
-            .as_ref()
-            .map_or("plain".into(), |(info, _)| texture_name(info.kind)),
-        tile_m: tile,
-    }
-}
-
-fn texture_name(kind: scenes::recipe::randomize::TextureKind) -> String {
-    serde_json::to_value(kind)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
 }

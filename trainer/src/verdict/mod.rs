@@ -429,145 +429,48 @@ fn uncertain(check: Check, reason: String, stereo: StereoEvidence) -> Verdict {
 
 /// Judge one answer from the evidence of its views (the checks of the module comment).
 pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
-    let no = |check: Check, reason: String, stereo: StereoEvidence| Verdict {
-        verdict: VerdictKind::NoAnswer,
-        check,
-        reason,
-        stereo,
-        cross_check: None,
-    };
-    if stereo.max_difference <= f64::from(IDENTICAL) {
-        return no(
-            Check::Identical,
-            "the two views are the same image: without parallax the target is infinitely far \
-             away, or one photo was given twice"
-                .into(),
+    let refusal = view_refusal(&stereo, answer).or_else(|| {
+        answer
+            .geometry
+            .and_then(|g| range_refusal(&stereo, &g, answer))
+    });
+    if let Some((check, reason)) = refusal {
+        return Verdict {
+            verdict: VerdictKind::NoAnswer,
+            check,
+            reason,
             stereo,
-        );
+            cross_check: None,
+        };
     }
-    if let Some(view) = (0..2).find(|&v| stereo.textured[v] < MIN_TEXTURED) {
-        let reason = format!(
-            "view {} has almost no texture ({:.0} % of its blocks; at least {:.0} % needed): a \
-             black, white, saturated or featureless frame shows nothing to measure",
-            view + 1,
-            100.0 * stereo.textured[view],
-            100.0 * MIN_TEXTURED
-        );
-        return no(Check::Texture, reason, stereo);
-    }
-    if stereo.coherent < MIN_COHERENT {
-        let reason = format!(
-            "the views do not show the same scene: {} of view 1's blocks have a clear, coherent \
-             match along the same rows of view 2 (at least {MIN_COHERENT} needed) — noise, two \
-             different scenes, or photos that are not a rectified pair",
-            stereo.coherent
-        );
-        return no(Check::Correspondence, reason, stereo);
-    }
-    let [right_way, wrong_way] = stereo.shifts;
-    if answer.parallel && wrong_way >= MIN_COHERENT && wrong_way >= SWAP_RATIO * right_way {
-        let reason = format!(
-            "negative parallax: {wrong_way} matches shift the wrong way and {right_way} the right \
-             way, so camera 2 stood to the left of camera 1 — the views are swapped, or the rig \
-             the other way round"
-        );
-        return no(Check::NegativeParallax, reason, stereo);
-    }
-    if stereo.unshifted() >= 0.9 {
-        let reason = format!(
-            "no parallax: {:.0} % of the matches move by less than {NO_SHIFT_PX} px, so \
-             everything in view is too far away for this baseline",
-            100.0 * stereo.unshifted()
-        );
-        return no(Check::NoParallax, reason, stereo);
-    }
-    let mut cross_check = None;
-    if let Some(g) = answer.geometry {
-        let [d_lo, d_hi] = g.disparity_range_px();
-        let [z_lo, z_hi] = g.distance_m;
-        let trained = format!(
-            "the network tells {d_lo:.1}–{d_hi:.1} px: {} to {}",
-            metres(z_lo, answer.baseline_factor),
-            metres(z_hi, answer.baseline_factor)
-        );
-        let median = stereo.disparity_px.map_or(0.0, |q| q[1]);
-        let far_edge = d_lo * (1.0 - TOLERANCE) - SLACK_PX;
-        if !stereo.supported(stereo.count_within(far_edge, f64::INFINITY)) {
-            let reason = format!(
-                "everything in view is farther than the network can tell: no match moves by \
-                 {far_edge:.1} px or more (median {median:.1} px); {trained}"
-            );
-            return no(Check::Farther, reason, stereo);
-        }
-        let near_edge = d_hi * (1.0 + TOLERANCE) + SLACK_PX;
-        if !stereo.supported(stereo.count_within(NO_SHIFT_PX, near_edge)) {
-            let reason = format!(
-                "everything in view is nearer than the network can tell: every match moves by \
-                 more than {near_edge:.1} px (median {median:.1} px); {trained}"
-            );
-            return no(Check::Nearer, reason, stereo);
-        }
-        if let Some((check, reason)) = weak_matches(&stereo, answer) {
-            return uncertain(check, reason, stereo);
-        }
-        let implied = g.disparity_at(answer.network_m);
-        let supporting = stereo.count_within(
-            implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
-            implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
-        );
-        let nearest = stereo.nearest(0.5 * (implied[0] + implied[1]));
-        cross_check = Some(CrossCheck {
-            implied_disparity_px: implied,
-            supporting_blocks: supporting,
-            nearest_disparity_px: nearest,
-            nearest_distance_m: nearest
-                .filter(|&d| d > 0.0)
-                .map(|d| g.distance_at(d) * answer.baseline_factor.unwrap_or(1.0)),
-        });
-        if !stereo.supported(supporting) {
-            let nearest_text = match nearest {
-                Some(d) if d > 0.0 => format!(
-                    "; the nearest moves by {d:.1} px, {}",
-                    metres(g.distance_at(d), answer.baseline_factor)
-                ),
-                _ => String::new(),
-            };
-            return Verdict {
-                verdict: VerdictKind::Uncertain,
-                check: Check::CrossCheck,
-                reason: format!(
-                    "nothing in view moves by the {:.1} px the answer implies{nearest_text}",
-                    0.5 * (implied[0] + implied[1])
-                ),
-                stereo,
-                cross_check,
-            };
-        }
-    }
-    if answer.geometry.is_none()
-        && let Some((check, reason)) = weak_matches(&stereo, answer)
-    {
+    if let Some((check, reason)) = weak_matches(&stereo, answer) {
         return uncertain(check, reason, stereo);
     }
-    let mut doubts: Vec<String> = answer
-        .warnings
-        .iter()
-        .filter(|w| matches!(w.kind, "outside_training_range" | "aspect" | "intrinsics"))
-        .map(|w| w.message.clone())
-        .collect();
-    if let Some(g) = answer.geometry {
-        let [lo, hi] = g.distance_m;
-        let m = answer.network_m;
-        if (lo..=lo * (1.0 + EDGE)).contains(&m) || (hi * (1.0 - EDGE)..=hi).contains(&m) {
-            doubts.push(format!(
-                "the answer {} is near an end of the distances the network was trained on \
-                 ({} to {}): a target beyond that end gets an answer like it",
-                metres(m, answer.baseline_factor),
-                metres(lo, answer.baseline_factor),
-                metres(hi, answer.baseline_factor)
-            ));
-        }
+    let cross_check = answer
+        .geometry
+        .map(|g| cross_check(&stereo, &g, answer.network_m, answer.baseline_factor));
+    if let (Some(g), Some(c)) = (answer.geometry, &cross_check)
+        && !stereo.supported(c.supporting_blocks)
+    {
+        let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
+        let nearest = match c.nearest_disparity_px {
+            Some(d) if d > 0.0 => format!(
+                "; the nearest moves by {d:.1} px, {}",
+                metres(g.distance_at(d), answer.baseline_factor)
+            ),
+            _ => String::new(),
+        };
+        return Verdict {
+            verdict: VerdictKind::Uncertain,
+            check: Check::CrossCheck,
+            reason: format!(
+                "nothing in view moves by the {implied:.1} px the answer implies{nearest}"
+            ),
+            stereo,
+            cross_check,
+        };
     }
+    let doubts = domain_doubts(answer);
     if !doubts.is_empty() {
         return Verdict {
             verdict: VerdictKind::Uncertain,
@@ -596,6 +499,146 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
         stereo,
         cross_check,
     }
+}
+
+/// Checks 1–5: why the views themselves have no answer, if they have none.
+fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
+    if stereo.max_difference <= f64::from(IDENTICAL) {
+        return Some((
+            Check::Identical,
+            "the two views are the same image: without parallax the target is infinitely far \
+             away, or one photo was given twice"
+                .into(),
+        ));
+    }
+    if let Some(view) = (0..2).find(|&v| stereo.textured[v] < MIN_TEXTURED) {
+        return Some((
+            Check::Texture,
+            format!(
+                "view {} has almost no texture ({:.0} % of its blocks; at least {:.0} % needed): \
+                 a black, white, saturated or featureless frame shows nothing to measure",
+                view + 1,
+                100.0 * stereo.textured[view],
+                100.0 * MIN_TEXTURED
+            ),
+        ));
+    }
+    if stereo.coherent < MIN_COHERENT {
+        return Some((
+            Check::Correspondence,
+            format!(
+                "the views do not show the same scene: {} of view 1's blocks have a clear, \
+                 coherent match along the same rows of view 2 (at least {MIN_COHERENT} needed) — \
+                 noise, two different scenes, or photos that are not a rectified pair",
+                stereo.coherent
+            ),
+        ));
+    }
+    let [right_way, wrong_way] = stereo.shifts;
+    if answer.parallel && wrong_way >= MIN_COHERENT && wrong_way >= SWAP_RATIO * right_way {
+        return Some((
+            Check::NegativeParallax,
+            format!(
+                "negative parallax: {wrong_way} matches shift the wrong way and {right_way} the \
+                 right way, so camera 2 stood to the left of camera 1 — the views are swapped, \
+                 or the rig the other way round"
+            ),
+        ));
+    }
+    (stereo.unshifted() >= 0.9).then(|| {
+        (
+            Check::NoParallax,
+            format!(
+                "no parallax: {:.0} % of the matches move by less than {NO_SHIFT_PX} px, so \
+                 everything in view is too far away for this baseline",
+                100.0 * stereo.unshifted()
+            ),
+        )
+    })
+}
+
+/// Check 6: why the views lie outside the disparities the network was trained on, if they do.
+fn range_refusal(
+    stereo: &StereoEvidence,
+    g: &TrainedGeometry,
+    answer: &Answer,
+) -> Option<(Check, String)> {
+    let [d_lo, d_hi] = g.disparity_range_px();
+    let [z_lo, z_hi] = g.distance_m;
+    let trained = format!(
+        "the network tells {d_lo:.1}–{d_hi:.1} px: {} to {}",
+        metres(z_lo, answer.baseline_factor),
+        metres(z_hi, answer.baseline_factor)
+    );
+    let median = stereo.disparity_px.map_or(0.0, |q| q[1]);
+    let far_edge = d_lo * (1.0 - TOLERANCE) - SLACK_PX;
+    if !stereo.supported(stereo.count_within(far_edge, f64::INFINITY)) {
+        return Some((
+            Check::Farther,
+            format!(
+                "everything in view is farther than the network can tell: no match moves by \
+                 {far_edge:.1} px or more (median {median:.1} px); {trained}"
+            ),
+        ));
+    }
+    let near_edge = d_hi * (1.0 + TOLERANCE) + SLACK_PX;
+    (!stereo.supported(stereo.count_within(NO_SHIFT_PX, near_edge))).then(|| {
+        (
+            Check::Nearer,
+            format!(
+                "everything in view is nearer than the network can tell: every match moves by \
+                 more than {near_edge:.1} px (median {median:.1} px); {trained}"
+            ),
+        )
+    })
+}
+
+/// Check 8's numbers: the disparity `network_m` implies on the training rig and the matches
+/// that agree with it.
+fn cross_check(
+    stereo: &StereoEvidence,
+    g: &TrainedGeometry,
+    network_m: f64,
+    baseline_factor: Option<f64>,
+) -> CrossCheck {
+    let implied = g.disparity_at(network_m);
+    let nearest = stereo.nearest(0.5 * (implied[0] + implied[1]));
+    CrossCheck {
+        implied_disparity_px: implied,
+        supporting_blocks: stereo.count_within(
+            implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
+            implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
+        ),
+        nearest_disparity_px: nearest,
+        nearest_distance_m: nearest
+            .filter(|&d| d > 0.0)
+            .map(|d| g.distance_at(d) * baseline_factor.unwrap_or(1.0)),
+    }
+}
+
+/// Check 9: what about the answer or the input lies outside or at the edge of the training
+/// data.
+fn domain_doubts(answer: &Answer) -> Vec<String> {
+    let mut doubts: Vec<String> = answer
+        .warnings
+        .iter()
+        .filter(|w| matches!(w.kind, "outside_training_range" | "aspect" | "intrinsics"))
+        .map(|w| w.message.clone())
+        .collect();
+    if let Some(g) = answer.geometry {
+        let [lo, hi] = g.distance_m;
+        let m = answer.network_m;
+        if (lo..=lo * (1.0 + EDGE)).contains(&m) || (hi * (1.0 - EDGE)..=hi).contains(&m) {
+            doubts.push(format!(
+                "the answer {} is near an end of the distances the network was trained on \
+                 ({} to {}): a target beyond that end gets an answer like it",
+                metres(m, answer.baseline_factor),
+                metres(lo, answer.baseline_factor),
+                metres(hi, answer.baseline_factor)
+            ));
+        }
+    }
+    doubts
 }
 
 #[cfg(test)]
