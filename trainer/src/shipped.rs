@@ -67,6 +67,22 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_weights_are_the_regenerated_ones_byte_for_byte() {
+        // Burnpack files carry burn's random parameter ids, so two trainings give different
+        // model.bpk bytes for the same weights; the safetensors a run writes beside it hold the
+        // weights alone. Written from the shipped network they must be the documented file.
+        let (_, net) = load(&crate::train::infer_device()).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.safetensors");
+        crate::run::write_safetensors(&net, &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(
+            format!("{:x}", Sha256::digest(&bytes)),
+            stated("model.safetensors")
+        );
+    }
+
+    #[test]
     fn the_shipped_network_loads_and_is_the_default_stereo_network() {
         let (config, _net) = load(&crate::train::infer_device()).unwrap();
         assert_eq!(config.input_shape, [2, 96, 128]);
