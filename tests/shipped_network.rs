@@ -1,7 +1,8 @@
 //! The network that ships in the binary (`trainer/default-run`): `predict` without `--run`
 //! answers rendered pairs of the default training recipe it never saw within a few percent,
 //! judged `ok`, refuses the same pairs given as one view twice, and never judges them `ok` with
-//! the views swapped (most it refuses; views whose matches go both ways are `uncertain`).
+//! the views swapped (most it refuses; views whose matches go both ways are `uncertain`);
+//! black, white and noise frames have no answer.
 
 mod common;
 use common::{parallax_ok as ok, path_str as s};
@@ -80,4 +81,40 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
         refused_swapped >= 4,
         "only {refused_swapped} of 6 swapped pairs refused"
     );
+}
+
+#[test]
+fn the_shipped_network_refuses_black_white_and_noise_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let frame = |name: &str, pixel: &dyn Fn(u32, u32) -> [u8; 3]| {
+        let path = dir.path().join(name);
+        image::RgbImage::from_fn(128, 96, |x, y| image::Rgb(pixel(x, y)))
+            .save(&path)
+            .unwrap();
+        path
+    };
+    // Independent noise per frame: a hash of the pixel and the frame's seed.
+    let noise = |seed: u64| {
+        move |x: u32, y: u32| {
+            let h = dataset::splitmix64(seed ^ (u64::from(y) << 16 | u64::from(x)));
+            [h as u8, (h >> 8) as u8, (h >> 16) as u8]
+        }
+    };
+    let black = frame("black.png", &|_, _| [0, 0, 0]);
+    let white = frame("white.png", &|_, _| [255, 255, 255]);
+    let noise_1 = frame("noise_1.png", &noise(1));
+    let noise_2 = frame("noise_2.png", &noise(2));
+    for (first, second, check) in [
+        (&black, &black, "identical"),
+        (&white, &white, "identical"),
+        (&black, &white, "texture"),
+        (&noise_1, &noise_2, "correspondence"),
+    ] {
+        let (_, verdict, got) = predict(first, second);
+        assert_eq!(
+            (verdict.as_str(), got.as_str()),
+            ("no_answer", check),
+            "{first:?} {second:?}"
+        );
+    }
 }

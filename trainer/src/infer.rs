@@ -515,19 +515,22 @@ impl Trained {
         })
     }
 
+    /// Refuse a combined input that is not the run's `input_shape`.
+    fn check_input_len(&self, x: &[f32]) -> Result<()> {
+        let [c, h, w] = self.config.input_shape;
+        if x.len() == c * h * w {
+            return Ok(());
+        }
+        Err(Error::Invalid(format!(
+            "input has {} values but the run's network takes {c}×{h}×{w}",
+            x.len()
+        )))
+    }
+
     /// What block matching finds between the two views of a combined input.
     fn stereo_evidence(&self, x: &[f32]) -> Result<StereoEvidence> {
-        let shape = self.config.input_shape;
-        if x.len() != shape.iter().product::<usize>() {
-            return Err(Error::Invalid(format!(
-                "input has {} values but the run's network takes {}×{}×{}",
-                x.len(),
-                shape[0],
-                shape[1],
-                shape[2]
-            )));
-        }
-        let [a, b] = verdict::views_of_input(x, shape, &self.config.setup.prep);
+        self.check_input_len(x)?;
+        let [a, b] = verdict::views_of_input(x, self.config.input_shape, &self.config.setup.prep);
         Ok(StereoEvidence::measure(&a, &b))
     }
 
@@ -552,7 +555,7 @@ impl Trained {
                 network_m,
                 baseline_factor,
                 geometry: training.and_then(|t| TrainedGeometry::of(t, view_width)),
-                parallel: training.is_some_and(|t| t.rigs == ["parallel"]),
+                parallel: training.is_some_and(verdict::parallel_only),
                 warnings,
             },
         )
@@ -560,13 +563,8 @@ impl Trained {
 
     /// The network's denormalised outputs for one preprocessed input.
     fn forward_one(&self, x: Vec<f32>) -> Result<Vec<f64>> {
+        self.check_input_len(&x)?;
         let [c, h, w] = self.config.input_shape;
-        if x.len() != c * h * w {
-            return Err(Error::Invalid(format!(
-                "input has {} values but the run's network takes {c}×{h}×{w}",
-                x.len()
-            )));
-        }
         let device = infer_device();
         let input = Tensor::<4>::from_data(TensorData::new(x, [1, c, h, w]), &device);
         let out = self

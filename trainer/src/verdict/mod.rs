@@ -222,6 +222,12 @@ impl StereoEvidence {
     }
 }
 
+/// Whether every training pair of a run came from the parallel rig, whose disparities are all
+/// positive and `fx·B/Z` (checks 4, 6–8 rely on it).
+pub fn parallel_only(training: &TrainingData) -> bool {
+    training.rigs == ["parallel"]
+}
+
 /// The stereo geometry a run was trained on, at the network's input size: what turns a
 /// distance into a disparity (`d = fx·B/Z` for a parallel rig).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -238,7 +244,7 @@ impl TrainedGeometry {
     /// The geometry of a run's training data for views `view_width` pixels wide; `None` when
     /// the run was not trained on the parallel rig only, or records no camera or baseline.
     pub fn of(training: &TrainingData, view_width: usize) -> Option<TrainedGeometry> {
-        if training.rigs != ["parallel"] {
+        if !parallel_only(training) {
             return None;
         }
         let k = training.images.intrinsics.as_ref()?;
