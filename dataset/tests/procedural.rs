@@ -575,3 +575,57 @@ fn photos_cover_the_listed_surfaces_and_the_label_names_them() {
         .to_string();
     assert!(err.contains("broken.png"), "{err}");
 }
+
+/// `photos.rotation_deg` turns each photo by a drawn angle, labelled per surface and drawn
+/// after the surface's offset: the walls keep the photo, repeat and offset they drew without
+/// it. Without the key no turn is drawn or labelled.
+#[test]
+fn photo_rotation_is_drawn_after_the_offset_and_labelled() {
+    use scenes::Distribution;
+    use scenes::procedural::recipe::{PhotoSurface, PhotoTextures};
+    let dir = tempfile::tempdir().unwrap();
+    for (name, rgb) in [("red.png", [255, 0, 0]), ("blue.png", [0, 0, 255])] {
+        image::RgbImage::from_pixel(16, 16, image::Rgb(rgb))
+            .save(dir.path().join(name))
+            .unwrap();
+    }
+    let with_rotation = |rotation: Option<Distribution>| {
+        let mut doc = varied_rooms();
+        doc.recipe.procedural.as_mut().unwrap().photos = Some(PhotoTextures {
+            textures: format!("{}/*.png", dir.path().display()),
+            probability: 1.0,
+            surfaces: vec![PhotoSurface::Walls, PhotoSurface::Floor],
+            rotation_deg: rotation,
+            ..PhotoTextures::default()
+        });
+        let (mut maker, _) = maker(&doc, 2);
+        (0..4u64)
+            .map(|i| maker.make(i).unwrap().label.procedural.unwrap().room.photos)
+            .collect::<Vec<_>>()
+    };
+    let upright = with_rotation(None);
+    let turned = with_rotation(Some(Distribution::Uniform {
+        min: -40.0,
+        max: 40.0,
+    }));
+    let mut angles = Vec::new();
+    for (up, tu) in upright.iter().zip(&turned) {
+        assert!(up.iter().all(|p| p.rotation_deg.is_none()), "{up:?}");
+        let (a, b) = (&up[0], &tu[0]);
+        assert_eq!(
+            (&a.surface, &a.image, a.tile_m, a.offset),
+            (&b.surface, &b.image, b.tile_m, b.offset)
+        );
+        for p in tu {
+            let r = p.rotation_deg.unwrap_or(f64::NAN);
+            assert!((-40.0..=40.0).contains(&r), "{p:?}");
+            angles.push(r);
+        }
+    }
+    // Eight draws of a ±40° uniform spread out.
+    let spread = angles.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - angles.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(spread > 20.0, "{angles:?}");
+    let label = serde_json::to_value(&upright[0][0]).unwrap();
+    assert!(label.get("rotation_deg").is_none(), "{label}");
+}

@@ -10,7 +10,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::{Error, Result};
 use crate::pipelines::{Layouts, VERTEX_STRIDE};
-use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms, OBJECT_UNIFORM_SIZE};
+use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms, OBJECT_UNIFORM_SIZE, UvTransform};
 
 /// A scene resident on the GPU, made by [`crate::Renderer::upload`] and drawn by
 /// [`crate::Renderer::render`] any number of times.
@@ -243,7 +243,7 @@ impl Uploader<'_> {
                 m.metallic,
                 m.roughness,
                 m.double_sided,
-                [1.0, 1.0, 0.0, 0.0],
+                UvTransform::IDENTITY,
                 if m.is_emissive() {
                     m.emissive
                 } else {

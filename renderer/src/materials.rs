@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use crate::error::{Error, Result};
 use crate::gpu_scene::{GpuScene, create_sampler, create_texture};
 use crate::pipelines::Layouts;
-use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms};
+use crate::uniforms::{MATERIAL_UNIFORM_SIZE, MaterialUniforms, UvTransform};
 
 /// Handle of a texture uploaded with [`crate::Renderer::upload_texture`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -54,9 +54,13 @@ pub struct MaterialOverride {
     pub texture: TextureChoice,
     /// Multiplies the mesh's UVs (tiling a repeating texture over a 10 m wall); `[1, 1]` = unchanged.
     pub uv_scale: [f32; 2],
-    /// Added to the scaled UVs (where the texture's repeats start), in repeats; `[0, 0]` =
-    /// unchanged.
+    /// Added to the scaled (and turned) UVs (where the texture's repeats start), in repeats;
+    /// `[0, 0]` = unchanged.
     pub uv_offset: [f32; 2],
+    /// Turns the scaled UVs about the texture's origin before the offset, radians:
+    /// `(u, v) → (u cos a − v sin a, u sin a + v cos a)`. With equal scales a texture tiled on
+    /// a surface turns by `a` on it; 0 = unchanged.
+    pub uv_rotation_rad: f32,
 }
 
 /// A texture uploaded outside a scene.
@@ -272,7 +276,8 @@ impl Overrides {
                 && o.metallic.is_finite()
                 && o.roughness.is_finite()
                 && o.uv_scale.iter().all(|v| v.is_finite())
-                && o.uv_offset.iter().all(|v| v.is_finite());
+                && o.uv_offset.iter().all(|v| v.is_finite())
+                && o.uv_rotation_rad.is_finite();
             if !finite {
                 return Err(Error::View(format!(
                     "material override {k} (object {}, mesh {}) has a non-finite value",
@@ -334,7 +339,11 @@ impl Overrides {
                 o.metallic,
                 o.roughness,
                 mesh.double_sided,
-                [o.uv_scale[0], o.uv_scale[1], o.uv_offset[0], o.uv_offset[1]],
+                UvTransform {
+                    scale: o.uv_scale,
+                    rotation_rad: o.uv_rotation_rad,
+                    offset: o.uv_offset,
+                },
                 [0.0; 3],
             );
             self.staging[k * stride..][..size_of::<MaterialUniforms>()]

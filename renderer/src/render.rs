@@ -359,6 +359,7 @@ mod tests {
                     texture: TextureChoice::Use(id),
                     uv_scale: [2.0, 2.0],
                     uv_offset: [0.0, 0.0],
+                    uv_rotation_rad: 0.0,
                 },
                 MaterialOverride {
                     object: 1,
@@ -373,6 +374,7 @@ mod tests {
                     },
                     uv_scale: [1.0, 1.0],
                     uv_offset: [0.0, 0.0],
+                    uv_rotation_rad: 0.0,
                 },
             ];
             let view = View {

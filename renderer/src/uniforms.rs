@@ -116,23 +116,46 @@ pub struct ObjectUniforms {
 pub struct MaterialUniforms {
     /// Linear RGBA base colour, multiplied by the base texture.
     pub base_color: [f32; 4],
-    /// x: metallic, y: perceptual roughness, z: double-sided (1/0).
+    /// x: metallic, y: perceptual roughness, z: double-sided (1/0), w: UV rotation in radians,
+    /// applied after the scale and before the offset (0 = unchanged).
     pub params: [f32; 4],
     /// xy: UV scale (per-view overrides tile textures; 1 = unchanged); zw: UV offset, added
-    /// after the scale (0 = unchanged).
+    /// after the scale and the rotation (0 = unchanged).
     pub uv_transform: [f32; 4],
     /// rgb: emitted light (renderer units), multiplied by the emissive texture.
     pub emissive: [f32; 4],
 }
 
+/// How a material's texture coordinates are transformed before sampling:
+/// `(u, v) → R(rotation) · (scale ⊙ (u, v)) + offset`, with
+/// `R(a) · (x, y) = (x cos a − y sin a, x sin a + y cos a)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UvTransform {
+    /// Per-axis factor (tiles a repeating texture); `[1, 1]` = unchanged.
+    pub scale: [f32; 2],
+    /// Turn of the scaled coordinates about the texture's origin, radians; 0 = unchanged.
+    pub rotation_rad: f32,
+    /// Added last (where the repeats start), in repeats; `[0, 0]` = unchanged.
+    pub offset: [f32; 2],
+}
+
+impl UvTransform {
+    /// The mesh's own coordinates.
+    pub const IDENTITY: Self = Self {
+        scale: [1.0, 1.0],
+        rotation_rad: 0.0,
+        offset: [0.0, 0.0],
+    };
+}
+
 impl MaterialUniforms {
-    /// A material block from its factors; `uv_transform` is the UV scale (xy) and offset (zw).
+    /// A material block from its factors and its texture-coordinate transform.
     pub fn new(
         base_color: [f32; 4],
         metallic: f32,
         roughness: f32,
         double_sided: bool,
-        uv_transform: [f32; 4],
+        uv: UvTransform,
         emissive: [f32; 3],
     ) -> Self {
         Self {
@@ -141,9 +164,9 @@ impl MaterialUniforms {
                 metallic,
                 roughness,
                 if double_sided { 1.0 } else { 0.0 },
-                0.0,
+                uv.rotation_rad,
             ],
-            uv_transform,
+            uv_transform: [uv.scale[0], uv.scale[1], uv.offset[0], uv.offset[1]],
             emissive: [emissive[0], emissive[1], emissive[2], 0.0],
         }
     }

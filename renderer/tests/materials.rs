@@ -171,6 +171,7 @@ fn red_override(object: usize) -> MaterialOverride {
         texture: TextureChoice::Keep,
         uv_scale: [1.0, 1.0],
         uv_offset: [0.0, 0.0],
+        uv_rotation_rad: 0.0,
     }
 }
 
@@ -371,6 +372,7 @@ fn uv_scale_tiles_a_repeating_texture() {
                 texture: TextureChoice::Keep,
                 uv_scale: scale,
                 uv_offset: [0.0, 0.0],
+                uv_rotation_rad: 0.0,
             }];
             let frame = draw(&mut r, &gpu, &scene, &options(1), &over);
             assert_eq!(
@@ -407,6 +409,7 @@ fn uv_offset_moves_where_the_repeats_start() {
                 texture: TextureChoice::Keep,
                 uv_scale: [1.0, 1.0],
                 uv_offset: offset,
+                uv_rotation_rad: 0.0,
             }];
             draw(r, &gpu, &scene, &options(1), &over)
         };
@@ -430,6 +433,115 @@ fn uv_offset_moves_where_the_repeats_start() {
                 "{backend:?}: at {fraction} of the wall"
             );
         }
+    }
+}
+
+/// An 8×8 texture with no symmetry (red rises along u, green along v, blue marks one corner),
+/// sampled linearly and repeating; `turned` gives the texture whose texel (row j, column i)
+/// is this one's (row i, column 7 − j): the image a 90° UV turn samples.
+fn asymmetric(turned: bool) -> Texture {
+    const N: usize = 8;
+    let texel = |row: usize, col: usize| {
+        let blue = if row < 2 && col < 3 { 255 } else { 0 };
+        [(col * 32 + 16) as u8, (row * 32 + 16) as u8, blue, 255u8]
+    };
+    let mut rgba8 = Vec::with_capacity(N * N * 4);
+    for j in 0..N {
+        for i in 0..N {
+            let t = if turned {
+                texel(i, N - 1 - j)
+            } else {
+                texel(j, i)
+            };
+            rgba8.extend_from_slice(&t);
+        }
+    }
+    Texture {
+        width: N as u32,
+        height: N as u32,
+        rgba8,
+        sampler: Sampler {
+            mag_filter: FilterMode::Linear,
+            min_filter: FilterMode::Linear,
+            wrap_u: WrapMode::Repeat,
+            wrap_v: WrapMode::Repeat,
+        },
+    }
+}
+
+#[test]
+fn uv_rotation_turns_the_texture_within_the_surface() {
+    let scene = scene_of(
+        vec![object("wall", &Arc::new(wall(3.2, grey())), 0.0)],
+        ambient_only(),
+    );
+    for (backend, mut r) in renderers() {
+        let gpu = r.upload(&scene).unwrap();
+        let plain = r.upload_texture(&asymmetric(false)).unwrap();
+        let turned = r.upload_texture(&asymmetric(true)).unwrap();
+        let with = |texture, rotation: f32, offset: [f32; 2], r: &mut renderer::Renderer| {
+            let over = [MaterialOverride {
+                object: 0,
+                mesh: 0,
+                base_color: [1.0; 4],
+                metallic: 1.0,
+                roughness: 1.0,
+                texture: TextureChoice::Use(texture),
+                uv_scale: [1.5, 1.5],
+                uv_offset: offset,
+                uv_rotation_rad: rotation,
+            }];
+            draw(r, &gpu, &scene, &options(1), &over)
+        };
+        let wall_pixels = |f: &Frame| {
+            (0..f.ids.len())
+                .filter(|&i| f.ids[i] == 1)
+                .collect::<Vec<_>>()
+        };
+        let compare = |a: &Frame, b: &Frame| {
+            let pixels = wall_pixels(a);
+            assert!(
+                pixels.len() > 3000,
+                "{backend:?}: wall covers {} px",
+                pixels.len()
+            );
+            assert_eq!(
+                pixels,
+                wall_pixels(b),
+                "{backend:?}: the turn moved the wall"
+            );
+            let diffs: Vec<i32> = pixels
+                .iter()
+                .flat_map(|&i| (0..3).map(move |c| 3 * i + c))
+                .map(|k| (i32::from(a.rgb[k]) - i32::from(b.rgb[k])).abs())
+                .collect();
+            let max = diffs.iter().copied().max().unwrap_or(i32::MAX);
+            let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
+            (max, mean)
+        };
+        for offset in [[0.0, 0.0], [0.3, 0.7]] {
+            // Turning the coordinates by 90° samples exactly the texture turned on the CPU,
+            // whose offset is the same one turned back: R·x + o = R·(x + R⁻¹·o).
+            let by_uv = with(plain, std::f32::consts::FRAC_PI_2, offset, &mut r);
+            let by_texture = with(turned, 0.0, [offset[1], -offset[0]], &mut r);
+            let (max, _) = compare(&by_uv, &by_texture);
+            assert!(
+                max <= 2,
+                "{backend:?}: offset {offset:?}: max difference {max} levels"
+            );
+            // And the turn shows: the unturned texture looks clearly different.
+            let upright = with(plain, 0.0, offset, &mut r);
+            let (_, mean) = compare(&by_uv, &upright);
+            assert!(
+                mean > 20.0,
+                "{backend:?}: offset {offset:?}: mean difference {mean}"
+            );
+        }
+        // A full turn is the upright texture again, up to rounding.
+        let full = with(plain, std::f32::consts::TAU, [0.0, 0.0], &mut r);
+        let upright = with(plain, 0.0, [0.0, 0.0], &mut r);
+        let (max, _) = compare(&full, &upright);
+        assert!(max <= 2, "{backend:?}: a full turn differs by {max} levels");
     }
 }
 
@@ -458,6 +570,7 @@ fn uploaded_and_removed_textures_match_the_scene_with_that_texture() {
         texture,
         uv_scale: [1.0, 1.0],
         uv_offset: [0.0, 0.0],
+        uv_rotation_rad: 0.0,
     };
     for (backend, mut r) in renderers() {
         let plain_gpu = r.upload(&plain_scene).unwrap();
@@ -516,6 +629,7 @@ fn released_texture_slots_are_reused_and_stale_ids_are_errors() {
         texture: TextureChoice::Use(id),
         uv_scale: [1.0, 1.0],
         uv_offset: [0.0, 0.0],
+        uv_rotation_rad: 0.0,
     };
     let camera = camera();
     let (cu, cv) = ((W - 1) / 2, (H - 1) / 2);

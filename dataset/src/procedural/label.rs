@@ -95,6 +95,9 @@ pub struct SurfacePhoto {
     pub tile_m: f64,
     /// Where the repeats start: the UV offset added after the scale, in repeats, `[0, 1)²`.
     pub offset: [f32; 2],
+    /// Turn of the photo within the surface, degrees, when the recipe draws one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_deg: Option<f64>,
 }
 
 /// A drawn ceiling. With it the pair's lights hold no sun (the room is closed) and the lamps

@@ -63,6 +63,7 @@ impl Surfaces<'_> {
         let tile_m = draw(&photos.tile_m, rng);
         // Where the photo's repeats start on the surface, in repeats: anywhere.
         let offset = [rng.random::<f32>(), rng.random::<f32>()];
+        let rotation_deg = draw_opt(&photos.rotation_deg, rng);
         let Some((texture, info)) = self.bank.image(index) else {
             return look;
         };
@@ -72,6 +73,7 @@ impl Surfaces<'_> {
             m.texture = renderer::TextureChoice::Use(texture);
             m.uv_scale = [(a / tile_m) as f32, (b / tile_m) as f32];
             m.uv_offset = offset;
+            m.uv_rotation_rad = rotation_deg.map_or(0.0, |d| d.to_radians() as f32);
         }
         let image = info.image.clone().unwrap_or_default();
         shown.photos.push(SurfacePhoto {
@@ -79,6 +81,7 @@ impl Surfaces<'_> {
             image,
             tile_m,
             offset,
+            rotation_deg,
         });
         look.texture = "image".into();
         look.tile_m = Some(tile_m);
@@ -200,7 +203,8 @@ fn paint(
             roughness: d.roughness,
             texture: d.texture,
             uv_scale,
-            uv_offset: [0.0, 0.0],
+            uv_offset: d.uv_offset,
+            uv_rotation_rad: d.uv_rotation_rad(),
         });
     }
     SurfaceLook {

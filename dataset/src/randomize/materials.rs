@@ -127,6 +127,12 @@ pub struct TextureUse {
     pub tile_m: f64,
     /// UV multiplier used.
     pub uv_scale: [f32; 2],
+    /// Where the repeats start, in repeats, when the rule draws it (`random_offset`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uv_offset: Option<[f32; 2]>,
+    /// Turn of the texture within the surface, degrees, when the rule draws one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_deg: Option<f64>,
 }
 
 impl MaterialPlan {
@@ -181,7 +187,10 @@ impl MaterialPlan {
                 info: info.clone(),
                 tile_m: *tile_m,
                 uv_scale,
+                uv_offset: d.uv_offset_drawn.then_some(d.uv_offset),
+                rotation_deg: d.rotation_deg,
             });
+            let uv_rotation_rad = d.uv_rotation_rad();
             let DrawnMaterial {
                 hue,
                 sat,
@@ -191,6 +200,7 @@ impl MaterialPlan {
                 metallic,
                 texture,
                 texture_draw,
+                uv_offset,
                 ..
             } = d;
             overrides.push(MaterialOverride {
@@ -201,7 +211,8 @@ impl MaterialPlan {
                 roughness,
                 texture,
                 uv_scale,
-                uv_offset: [0.0, 0.0],
+                uv_offset,
+                uv_rotation_rad,
             });
             labels.push(MaterialLabel {
                 object: o.name.clone(),
@@ -242,11 +253,25 @@ pub struct DrawnMaterial {
     pub texture_draw: Option<f64>,
     /// The pool texture used and its drawn repeat size (metres), if textured.
     pub texture_info: Option<(TextureInfo, f64)>,
+    /// Where the texture's repeats start, in repeats (`[0, 0]` unless drawn).
+    pub uv_offset: [f32; 2],
+    /// Whether `uv_offset` was drawn (the rule's `random_offset`).
+    pub uv_offset_drawn: bool,
+    /// Drawn turn of the texture, degrees.
+    pub rotation_deg: Option<f64>,
+}
+
+impl DrawnMaterial {
+    /// The drawn turn for the renderer, radians (0 when none was drawn).
+    pub fn uv_rotation_rad(&self) -> f32 {
+        self.rotation_deg.map_or(0.0, |d| d.to_radians() as f32)
+    }
 }
 
 /// Draw one material of rule `rule_index` (its bank pools) from `material`: hue shift,
 /// saturation delta, value scale, roughness, metallic (each only when given), then with a
-/// texture rule a uniform u and, if u < probability, the kind, the pool index and `tile_m`.
+/// texture rule a uniform u and, if u < probability, the kind, the pool index, `tile_m`, the
+/// offset (u, v; with `random_offset`) and the turn (with `rotation_deg`).
 pub fn draw_material(
     rule: &MaterialRule,
     rule_index: usize,
@@ -270,6 +295,9 @@ pub fn draw_material(
     let mut texture = TextureChoice::Keep;
     let mut texture_draw = None;
     let mut texture_info = None;
+    let mut uv_offset = [0.0f32; 2];
+    let mut uv_offset_drawn = false;
+    let mut rotation_deg = None;
     if let Some(t) = &rule.texture {
         let u: f64 = rng.random();
         texture_draw = Some(u);
@@ -278,6 +306,11 @@ pub fn draw_material(
             let pool = bank.pool(rule_index, kind);
             let index = rng.random_range(0..pool.len().max(1));
             let tile_m = draw(&t.tile_m, rng);
+            if t.random_offset {
+                uv_offset = [rng.random::<f32>(), rng.random::<f32>()];
+                uv_offset_drawn = true;
+            }
+            rotation_deg = draw_opt(&t.rotation_deg, rng);
             if let Some(entry) = pool.get(index) {
                 texture = TextureChoice::Use(entry.id);
                 if kind == TextureKind::Image {
@@ -299,6 +332,9 @@ pub fn draw_material(
         texture,
         texture_draw,
         texture_info,
+        uv_offset,
+        uv_offset_drawn,
+        rotation_deg,
     }
 }
 

@@ -73,9 +73,10 @@ struct Object {
 
 struct Material {
     base_color: vec4<f32>,
-    // x: metallic, y: perceptual roughness, z: double-sided (1/0).
+    // x: metallic, y: perceptual roughness, z: double-sided (1/0), w: UV rotation (radians)
+    // between the scale and the offset.
     params: vec4<f32>,
-    // xy: UV scale (per-view overrides tile textures; 1 = unchanged); zw: UV offset after it.
+    // xy: UV scale (per-view overrides tile textures; 1 = unchanged); zw: UV offset, last.
     uv_transform: vec4<f32>,
     // rgb: emitted light (renderer units), multiplied by the emissive texture.
     emissive: vec4<f32>,
@@ -309,6 +310,20 @@ fn fs_background_both(@builtin(position) position: vec4<f32>) -> BothOut {
 
 // ---------------------------------------------------------------- lighting
 
+// The material's texture coordinates: scaled, turned, then offset. Unturned materials keep
+// the one multiply-add they always had, so their pixels do not move by a rounding.
+fn material_uv(uv: vec2<f32>) -> vec2<f32> {
+    let turn = material.params.w;
+    if turn == 0.0 {
+        return uv * material.uv_transform.xy + material.uv_transform.zw;
+    }
+    let scaled = uv * material.uv_transform.xy;
+    let c = cos(turn);
+    let s = sin(turn);
+    return vec2<f32>(c * scaled.x - s * scaled.y, s * scaled.x + c * scaled.y)
+        + material.uv_transform.zw;
+}
+
 fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
     var n = normalize(in.world_normal);
     if !front_facing {
@@ -318,7 +333,7 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
     // Untextured materials skip the fetch (it would return the white texel's 1.0).
     var texel = vec4<f32>(1.0);
     if TEXTURED {
-        texel = textureSample(base_texture, base_sampler, in.uv * material.uv_transform.xy + material.uv_transform.zw);
+        texel = textureSample(base_texture, base_sampler, material_uv(in.uv));
     }
     let base = (material.base_color * texel * in.color).rgb;
     if UNLIT {
@@ -369,8 +384,7 @@ fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
 fn surface_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
     var color = lit_color(in, front_facing);
     if EMISSIVE {
-        let uv = in.uv * material.uv_transform.xy + material.uv_transform.zw;
-        color += material.emissive.rgb * textureSample(emissive_texture, emissive_sampler, uv).rgb;
+        color += material.emissive.rgb * textureSample(emissive_texture, emissive_sampler, material_uv(in.uv)).rgb;
     }
     return color;
 }

@@ -54,6 +54,10 @@ pub struct PhotoTextures {
     pub surfaces: Vec<PhotoSurface>,
     /// Side of one repeat of the photo on the surface, metres.
     pub tile_m: Distribution,
+    /// Turn of the photo within the surface, degrees (within ±360), drawn per surface after
+    /// its offset; absent: upright.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_deg: Option<Distribution>,
 }
 
 impl Default for PhotoTextures {
@@ -69,6 +73,7 @@ impl Default for PhotoTextures {
                 PhotoSurface::Ceiling,
             ],
             tile_m: Distribution::Uniform { min: 1.0, max: 3.0 },
+            rotation_deg: None,
         }
     }
 }
@@ -528,6 +533,9 @@ impl ProceduralRecipe {
             photos
                 .tile_m
                 .validate_within(&format!("{q}.tile_m"), 1e-3, 1e3)?;
+            if let Some(r) = &photos.rotation_deg {
+                r.validate_within(&format!("{q}.rotation_deg"), -360.0, 360.0)?;
+            }
         }
         Ok(())
     }

@@ -71,6 +71,7 @@ fn texture(
         features: uniform(features[0], features[1]),
         pool_size: 4,
         size_px: 128,
+        ..TextureRule::default()
     }
 }
 

@@ -219,6 +219,13 @@ pub struct TextureRule {
     pub pool_size: u32,
     /// Side of each procedural texture, pixels (16..=2048).
     pub size_px: u32,
+    /// Start the texture's repeats anywhere (a uniform UV offset in `[0, 1)²` per mesh and
+    /// pair) instead of at the mesh's UV origin.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub random_offset: bool,
+    /// Turn of the texture within the surface, degrees (within ±360); absent: upright.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_deg: Option<Distribution>,
 }
 
 impl Default for TextureRule {
@@ -235,6 +242,8 @@ impl Default for TextureRule {
             features: Distribution::Uniform { min: 2.0, max: 8.0 },
             pool_size: 8,
             size_px: 256,
+            random_offset: false,
+            rotation_deg: None,
         }
     }
 }
@@ -480,6 +489,9 @@ impl MaterialRule {
                 .validate_within(&format!("{f}.tile_m"), 1e-3, 1e3)?;
             t.features
                 .validate_within(&format!("{f}.features"), 1.0, 256.0)?;
+            if let Some(r) = &t.rotation_deg {
+                r.validate_within(&format!("{f}.rotation_deg"), -360.0, 360.0)?;
+            }
             if !(1..=256).contains(&t.pool_size) {
                 return Err(format!(
                     "{f}.pool_size must be in 1..=256, got {}",
