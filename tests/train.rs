@@ -708,3 +708,160 @@ fn a_run_refuses_pairs_of_a_rig_it_was_not_trained_on() {
         "{e}"
     );
 }
+
+/// A disparity run answers `(fx/W)·B/Z` and turns it into metres with each pair's own camera
+/// and baseline: `eval` with the baseline in each label, `predict` with `--baseline` (twice the
+/// baseline, exactly twice the distance, the same disparity), and without a baseline it says
+/// which it assumed and does not answer `ok`. The run records its training disparities;
+/// pairs of a converged rig are refused by name.
+#[test]
+fn disparity_runs_answer_in_each_rigs_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let toy = Toy {
+        rig: Some("parallel"),
+        ..Toy::default()
+    };
+    let distances = make_toy_dataset(&data, 8, 0, toy);
+    // Odd pairs were taken with a 0.5 m rig.
+    let baseline = |i: usize| if i % 2 == 1 { 0.5 } else { 1.0 };
+    for i in 0..8 {
+        let path = data.join(format!("labels/{i:06}.json"));
+        let mut label: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        label["rig"]["baseline_m"] = serde_json::json!(baseline(i));
+        std::fs::write(&path, label.to_string()).unwrap();
+    }
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run = dir.path().join("run");
+    let mut args = train_args(s(&data), s(&run), s(&model), "3");
+    args.extend(["--target", "disparity"]);
+    ok(&args);
+
+    // The toy camera: fx = 30 px at 32 px width.
+    let fx_per_width = 30.0 / 32.0;
+    let truths: Vec<f64> = (0..8)
+        .map(|i| fx_per_width * baseline(i) / distances[i])
+        .collect();
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    let recorded = &config["training_data"]["disparity_per_width"];
+    let lo = truths.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = truths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for (k, want) in [lo, hi].into_iter().enumerate() {
+        let got = recorded[k].as_f64().unwrap_or(f64::NAN);
+        assert!((got - want).abs() < 1e-12, "{recorded} vs [{lo}, {hi}]");
+    }
+
+    let csv = dir.path().join("answers.csv");
+    ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&data),
+        "--predictions",
+        s(&csv),
+    ]);
+    let evaluated: Vec<f64> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(4)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN)
+        })
+        .collect();
+    assert_eq!(evaluated.len(), 8);
+    let predict = |i: usize, baseline: Option<f64>| {
+        let b = baseline.map(|b| b.to_string());
+        let mut args = vec![
+            "predict".to_string(),
+            "--run".into(),
+            s(&run).into(),
+            "--json".into(),
+            "--left".into(),
+            s(&data.join(format!("images/{i:06}_1.png"))).into(),
+            "--right".into(),
+            s(&data.join(format!("images/{i:06}_2.png"))).into(),
+        ];
+        if let Some(b) = b {
+            args.extend(["--baseline".into(), b]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        serde_json::from_str::<serde_json::Value>(&ok(&args)).unwrap()
+    };
+    let number = |p: &serde_json::Value, key: &str| p[key].as_f64().unwrap_or(f64::NAN);
+    for i in 0..8 {
+        let own = predict(i, Some(baseline(i)));
+        let twice = predict(i, Some(2.0 * baseline(i)));
+        let (d_own, d_twice) = (number(&own, "distance_m"), number(&twice, "distance_m"));
+        // eval's CSV keeps 6 decimals.
+        assert!(
+            (d_own - evaluated[i]).abs() < 2e-6,
+            "pair {i}: {d_own} vs eval {}",
+            evaluated[i]
+        );
+        assert!(
+            (d_twice / d_own - 2.0).abs() < 1e-9,
+            "pair {i}: {d_own} → {d_twice}"
+        );
+        assert_eq!(own["disparity_px"], twice["disparity_px"], "pair {i}");
+        // The disparity in input pixels is the distance's disparity at the toy camera.
+        let px = number(&own, "disparity_px");
+        let back = fx_per_width * baseline(i) / (px / 32.0);
+        assert!(
+            (back / d_own - 1.0).abs() < 1e-9,
+            "pair {i}: {px} px, {d_own} m"
+        );
+        assert_eq!(
+            own["converted_with"]["baseline_m"],
+            serde_json::json!(baseline(i))
+        );
+        assert!(
+            own["warnings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|w| w["kind"] != "baseline"),
+            "{own}"
+        );
+    }
+    // Without a baseline: the middle training baseline, said, and never an `ok`.
+    let assumed = predict(0, None);
+    assert_eq!(
+        assumed["converted_with"]["baseline_m"],
+        serde_json::json!(0.75)
+    );
+    assert!(
+        assumed["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w["kind"] == "baseline"),
+        "{assumed}"
+    );
+    assert_ne!(assumed["verdict"], "ok", "{assumed}");
+
+    let converged = dir.path().join("converged");
+    make_toy_dataset(
+        &converged,
+        4,
+        0,
+        Toy {
+            rig: Some("converged"),
+            ..Toy::default()
+        },
+    );
+    let run2 = dir.path().join("run2");
+    let mut args = train_args(s(&converged), s(&run2), s(&model), "1");
+    args.extend(["--target", "disparity"]);
+    let e = fails(&args);
+    assert!(
+        e.contains("parallel rig") && e.contains("000000.json"),
+        "{e}"
+    );
+}

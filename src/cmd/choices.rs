@@ -17,6 +17,9 @@ pub enum TargetArg {
     XyzWorld,
     /// Target centre in camera 2's axes.
     XyzCamera,
+    /// The target's disparity as a fraction of the view width, `(fx/W)·B/Z`: scale-free, turned
+    /// into metres with each pair's or photo rig's own camera and baseline (parallel rig only).
+    Disparity,
 }
 
 impl From<TargetArg> for Target {
@@ -25,6 +28,7 @@ impl From<TargetArg> for Target {
             TargetArg::Distance => Target::Distance,
             TargetArg::XyzWorld => Target::XyzWorld,
             TargetArg::XyzCamera => Target::XyzCamera,
+            TargetArg::Disparity => Target::Disparity,
         }
     }
 }

@@ -125,6 +125,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let (Some(f), Some(b)) = (p.baseline_factor, baseline_m) {
             println!("scaled ×{f:.4} for the photo rig's {b:.3} m baseline");
         }
+        if let (Some(d), Some(rig)) = (p.disparity_px, p.converted_with) {
+            println!(
+                "the network answers a disparity of {d:.2} px (at its input's width), turned into \
+                 the distance with this camera's fx/W {:.4} and a {:.3} m baseline",
+                rig.fx_per_width, rig.baseline_m
+            );
+        }
         if p.mirror_average {
             println!(
                 "the mean of the network's answers for the pair and for its mirror image \

@@ -65,8 +65,8 @@ pub struct Args {
     pub loss: Option<LossArg>,
     /// Mirror augmentation: each epoch half the training pairs are shown mirrored (both views
     /// flipped left to right and swapped; the target is the distance from camera 1, read from
-    /// the label). Distance target only [default: on for the default `stereo` network with the
-    /// distance target — better on all six scene families in a 3-epoch trial, even to better in
+    /// the label). Distance and disparity targets only [default: on for the default `stereo`
+    /// network with either — better on all six scene families in a 3-epoch trial, even to better in
     /// full runs (docs/experiments.md); off otherwise].
     #[arg(long, value_enum)]
     pub mirror: Option<Switch>,
@@ -286,7 +286,7 @@ fn new_setup(args: &Args) -> anyhow::Result<RunSetup> {
         init_from: args.init.clone(),
         mirror: match args.mirror {
             Some(choice) => choice.is_on(),
-            None => model_name_is_default && target == Target::Distance,
+            None => model_name_is_default && target.outputs() == 1,
         },
     })
 }

@@ -12,7 +12,8 @@ use dataset::reader::{PairEntry, PairSummary};
 use serde::{Deserialize, Serialize};
 
 use crate::loader::Sample;
-use crate::{Error, Result};
+use crate::target::RigScale;
+use crate::{Error, Result, Target};
 
 /// One intrinsics comparison: its name, the input's and the training data's (min, max) range,
 /// and the tolerance as a function of the value.
@@ -99,12 +100,17 @@ pub struct TrainingData {
     /// ([`crate::infer::Trained::mirror_average`]). Absent in runs made before it was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cameras_equidistant: Option<bool>,
+    /// Disparity runs ([`Target::Disparity`]): the training targets' disparities as fractions
+    /// of the view width, `[min, max]` — the range the network can tell, whatever the rig.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disparity_per_width: Option<[f64; 2]>,
 }
 
 /// One thing about an input that the training data did not cover.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Warning {
-    /// `outside_training_range`, `image_size`, `aspect` or `intrinsics`.
+    /// `outside_training_range`, `image_size`, `aspect`, `intrinsics` or `baseline` (a disparity
+    /// answer turned into metres with an assumed baseline).
     pub kind: &'static str,
     /// What differs, in words.
     pub message: String,
@@ -408,11 +414,16 @@ fn rigs_text(rigs: &[String]) -> String {
 }
 
 impl TrainingData {
-    /// Survey the training samples (distances from the index, the rest from the labels).
-    pub fn survey(train: &[Sample]) -> Result<TrainingData> {
+    /// Survey the training samples of a run learning `target` (distances from the index, the
+    /// rest from the labels; disparities from the samples' targets).
+    pub fn survey(train: &[Sample], target: Target) -> Result<TrainingData> {
         let mut distance: Option<[f64; 2]> = None;
+        let mut disparity: Option<[f64; 2]> = None;
         for s in train {
             widen(&mut distance, s.pair.distance_m);
+            if target == Target::Disparity {
+                widen(&mut disparity, s.target[0]);
+            }
         }
         let Survey {
             images,
@@ -428,6 +439,7 @@ impl TrainingData {
                 rigs,
                 baseline_m,
                 cameras_equidistant: Some(cameras_equidistant),
+                disparity_per_width: disparity,
             }),
             _ => Err(Error::Invalid(
                 "no training pairs to record the training data of".into(),
@@ -517,14 +529,69 @@ impl TrainingData {
         })
     }
 
-    /// How many of `distances` fall outside the training range.
+    /// Disparity runs: the middle training camera and baseline, which turn the network's
+    /// answer into the distance it meant on the training rigs (`None` for other runs, or when
+    /// the run records no camera or baseline).
+    pub fn reference_rig(&self) -> Option<RigScale> {
+        self.disparity_per_width?;
+        let k = self.images.intrinsics.as_ref()?;
+        let [b_lo, b_hi] = self.baseline_m?;
+        Some(RigScale {
+            fx_per_width: 0.5 * (k.fx_per_width[0] + k.fx_per_width[1]),
+            baseline_m: 0.5 * (b_lo + b_hi),
+        })
+    }
+
+    /// The distances the network tells on its reference rig, metres, `[min, max]`: for
+    /// disparity runs those of the training disparities on [`TrainingData::reference_rig`]
+    /// (wider than the training distances when the baselines varied), else the training
+    /// distances.
+    pub fn answer_distance_m(&self) -> [f64; 2] {
+        match (self.reference_rig(), self.disparity_per_width) {
+            (Some(rig), Some([d_lo, d_hi])) => [rig.distance_m(d_hi), rig.distance_m(d_lo)],
+            _ => self.distance_m,
+        }
+    }
+
+    /// The warning for one disparity answer (fraction of the width) outside the training
+    /// disparities, in pixels of views `view_width` wide; `None` inside, or for other runs.
+    pub fn disparity_warning(
+        &self,
+        disparity_per_width: f64,
+        view_width: usize,
+    ) -> Option<Warning> {
+        let [lo, hi] = self.disparity_per_width?;
+        if (lo..=hi).contains(&disparity_per_width) {
+            return None;
+        }
+        let w = view_width as f64;
+        Some(Warning {
+            kind: "outside_training_range",
+            message: format!(
+                "the predicted disparity {:.2} px is outside the training data's disparity range \
+                 {:.2}–{:.2} px (at the input's {view_width} px width): the network never saw \
+                 such a disparity, do not trust it",
+                disparity_per_width * w,
+                lo * w,
+                hi * w
+            ),
+            input: serde_json::json!(disparity_per_width * w),
+            training: serde_json::json!([lo * w, hi * w]),
+        })
+    }
+
+    /// How many of `distances` (the network's answers on its reference rig, see
+    /// [`TrainingData::answer_distance_m`]) fall outside the range it was trained on.
     pub fn outside_range(&self, distances: &[f64]) -> OutsideRange {
-        let [lo, hi] = self.distance_m;
+        let [lo, hi] = self.answer_distance_m();
         let below = distances.iter().filter(|&&d| d.is_nan() || d < lo).count();
         let above = distances.iter().filter(|&&d| d > hi).count();
         let count = below + above;
         let of = distances.len();
-        let range = format!("{lo:.2}–{hi:.2} m");
+        let range = match self.disparity_per_width {
+            Some(_) => format!("{lo:.2}–{hi:.2} m (its disparities, on the middle training rig)"),
+            None => format!("{lo:.2}–{hi:.2} m"),
+        };
         let message = if count == 0 {
             format!(
                 "none of the {of} predictions is outside the training data's distance range {range}"
@@ -541,7 +608,7 @@ impl TrainingData {
             below,
             above,
             of,
-            training_distance_m: self.distance_m,
+            training_distance_m: [lo, hi],
             message,
         }
     }
@@ -632,6 +699,7 @@ mod tests {
             rigs: vec!["converged".into()],
             baseline_m: Some([0.9, 1.1]),
             cameras_equidistant: Some(false),
+            disparity_per_width: None,
         };
         assert!((t.baseline_factor(0.5).unwrap() - 0.5).abs() < 1e-12);
         assert!(

@@ -13,7 +13,7 @@ use crate::loader::{self, LoaderConfig, Mirror, Sample};
 use crate::metrics::{Report, per_axis};
 use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
-use crate::target::{Target, camera2_to_world};
+use crate::target::{RigScale, Target, camera2_to_world};
 use crate::train::{infer_device, predict_samples};
 use crate::verdict::{
     self, Answer, StereoEvidence, TrainedGeometry, Verdict, VerdictKind, VerdictShares,
@@ -59,6 +59,13 @@ pub struct Prediction {
     /// Whether the answer is the mean of the network's answers for the pair and for its mirror
     /// image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
+    /// Disparity runs: the network's answer, the target's disparity in input pixels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disparity_px: Option<f64>,
+    /// Disparity runs: the camera (`fx / W`) and baseline the disparity was turned into the
+    /// distance with — the photos' own when known, else the middle training rig's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub converted_with: Option<RigScale>,
     /// Whether to trust the answer ([`crate::verdict`]): `verdict`, `reason`, the stereo
     /// evidence and the cross-check, at the top level of the JSON.
     #[serde(flatten)]
@@ -211,7 +218,7 @@ impl Trained {
         // `experiment generalise` runs, MAPE fell on 11 (by up to 0.35 points) and rose by at
         // most 0.06 on the other 3 (docs/training.md).
         let mirror_average = config.setup.mirror
-            && config.setup.target == Target::Distance
+            && config.setup.target.outputs() == 1
             && config
                 .training_data
                 .as_ref()
@@ -361,16 +368,90 @@ impl Trained {
         }
         p.matched_camera = matched_camera;
         let network_m = p.distance_m;
-        if let Some(baseline) = rig.baseline_m {
+        let mut factor = None;
+        if self.config.setup.target == Target::Disparity {
+            // The disparity means a distance on the photos' own camera and rig: exactly, with
+            // no scaling of a metric answer.
+            let reference = self.reference_rig()?;
+            let used = RigScale {
+                fx_per_width: k.map_or(reference.fx_per_width, |k| k[0] / f64::from(a.width())),
+                baseline_m: match rig.baseline_m {
+                    Some(b) if b.is_finite() && b > 0.0 => b,
+                    Some(b) => {
+                        return Err(Error::Invalid(format!(
+                            "baseline {b} m: expected a distance between the camera centres > 0"
+                        )));
+                    }
+                    None => {
+                        p.warnings
+                            .extend(self.assumed_baseline(reference.baseline_m));
+                        reference.baseline_m
+                    }
+                },
+            };
+            p.distance_m = used.distance_m(reference.disparity_per_width(network_m));
+            factor = Some(p.distance_m / network_m);
+            p.converted_with = Some(used);
+        } else if let Some(baseline) = rig.baseline_m {
             self.scale_for_baseline(&mut p, baseline)?;
+            factor = p.baseline_factor;
         }
-        p.verdict = self.judge(
-            p.verdict.stereo.clone(),
-            network_m,
-            p.baseline_factor,
-            &p.warnings,
-        );
+        p.verdict = self.judge(p.verdict.stereo.clone(), network_m, factor, &p.warnings);
         Ok(p)
+    }
+
+    /// A disparity run's middle training camera and baseline ([`TrainingData::reference_rig`]).
+    ///
+    /// [`TrainingData::reference_rig`]: crate::domain::TrainingData::reference_rig
+    fn reference_rig(&self) -> Result<RigScale> {
+        self.config
+            .training_data
+            .as_ref()
+            .and_then(|t| t.reference_rig())
+            .ok_or_else(|| {
+                Error::Invalid(
+                    "the disparity run records no training camera, baseline or disparities to \
+                     turn its answers into distances"
+                        .into(),
+                )
+            })
+    }
+
+    /// The warning for a disparity answer turned into metres with the middle training baseline
+    /// because no baseline was given, when the training baselines varied (then nothing else
+    /// says which baseline the photos were taken with).
+    fn assumed_baseline(&self, assumed_m: f64) -> Option<Warning> {
+        let [lo, hi] = self.config.training_data.as_ref()?.baseline_m?;
+        (hi - lo > 0.01 * hi).then(|| Warning {
+            kind: "baseline",
+            message: format!(
+                "no baseline given: the distance assumes {assumed_m:.3} m, the middle of the \
+                 training rigs' {lo:.2}–{hi:.2} m; give the photo rig's (--baseline, or \
+                 baseline_m in --calibration)"
+            ),
+            input: serde_json::Value::Null,
+            training: serde_json::json!([lo, hi]),
+        })
+    }
+
+    /// The width of one view of the network's input, pixels.
+    fn view_width(&self) -> usize {
+        let [_, _, w] = self.config.input_shape;
+        match self.config.setup.prep.layout {
+            dataset::prep::Layout::SideBySide => w / 2,
+            dataset::prep::Layout::Channels => w,
+        }
+    }
+
+    /// The range warning for the network's answer `network_m` (metres on its reference rig):
+    /// a disparity run's against its training disparities, the others' against their
+    /// training distances.
+    fn answer_warning(&self, network_m: f64) -> Option<Warning> {
+        let t = self.config.training_data.as_ref()?;
+        match t.reference_rig() {
+            Some(rig) => t.disparity_warning(rig.disparity_per_width(network_m), self.view_width()),
+            None => t.distance_warning(network_m),
+        }
     }
 
     /// Scale an answer for a rig of another baseline (see [`RigCalibration::baseline_m`]).
@@ -433,13 +514,44 @@ impl Trained {
         })
     }
 
-    fn outside_range(&self, preds: &[Vec<f64>]) -> Option<OutsideRange> {
+    fn outside_range(&self, answers: &Answers) -> Option<OutsideRange> {
         let t = self.config.training_data.as_ref()?;
-        let distances: Vec<f64> = preds
-            .iter()
-            .map(|p| p.iter().map(|v| v * v).sum::<f64>().sqrt())
-            .collect();
+        let distances: Vec<f64> = answers.network.iter().map(|(m, _)| *m).collect();
         Some(t.outside_range(&distances))
+    }
+
+    /// The network's outputs for `samples` as distances: metres on each pair's own rig (a
+    /// disparity run's through each label's camera and baseline), the truths beside them, and
+    /// what each verdict reads.
+    fn answers(&self, samples: &[Sample], preds: Vec<Vec<f64>>) -> Result<Answers> {
+        let target = self.config.setup.target;
+        if target != Target::Disparity {
+            let network = preds
+                .iter()
+                .map(|p| (p.iter().map(|v| v * v).sum::<f64>().sqrt(), None))
+                .collect();
+            return Ok(Answers {
+                target,
+                truths: samples.iter().map(|s| s.target.clone()).collect(),
+                metres: preds,
+                network,
+            });
+        }
+        let reference = self.reference_rig()?;
+        let mut answers = Answers {
+            target: Target::Distance,
+            metres: Vec::with_capacity(preds.len()),
+            truths: Vec::with_capacity(preds.len()),
+            network: Vec::with_capacity(preds.len()),
+        };
+        for (s, p) in samples.iter().zip(&preds) {
+            let own = RigScale::of_label(&s.pair.load_label()?, &s.pair.label)?;
+            let (network_m, metres) = (reference.distance_m(p[0]), own.distance_m(p[0]));
+            answers.metres.push(vec![metres]);
+            answers.truths.push(vec![s.pair.distance_m]);
+            answers.network.push((network_m, Some(metres / network_m)));
+        }
+        Ok(answers)
     }
 
     /// Every sample's verdict: its views' evidence (the pair preprocessed as for the
@@ -447,23 +559,20 @@ impl Trained {
     fn judge_samples(
         &self,
         samples: &[Sample],
-        preds: &[Vec<f64>],
+        answers: &Answers,
         warnings: &[Warning],
     ) -> Result<Vec<Verdict>> {
         use rayon::prelude::*;
         samples
             .par_iter()
-            .zip(preds)
-            .map(|(s, p)| {
+            .zip(&answers.network)
+            .map(|(s, &(network_m, factor))| {
                 let [first, second] = &s.pair.images;
                 let x = self.config.setup.prep.load_pair(first, second)?;
                 let stereo = self.stereo_evidence(&x)?;
-                let distance_m = p.iter().map(|v| v * v).sum::<f64>().sqrt();
                 let mut all = warnings.to_vec();
-                if let Some(t) = &self.config.training_data {
-                    all.extend(t.distance_warning(distance_m));
-                }
-                Ok(self.judge(stereo, distance_m, None, &all))
+                all.extend(self.answer_warning(network_m));
+                Ok(self.judge(stereo, network_m, factor, &all))
             })
             .collect()
     }
@@ -486,8 +595,16 @@ impl Trained {
                 .zip(vm)
                 .for_each(|(a, b)| *a = geometric_mean(*a, b));
         }
+        let mut disparity_px = None;
+        let mut converted_with = None;
         let (distance_m, xyz_m, frame) = match self.config.setup.target {
             Target::Distance => (v[0], None, None),
+            Target::Disparity => {
+                let reference = self.reference_rig()?;
+                disparity_px = Some(v[0] * self.view_width() as f64);
+                converted_with = Some(reference);
+                (reference.distance_m(v[0]), None, None)
+            }
             t => (
                 (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
                 Some([v[0], v[1], v[2]]),
@@ -498,10 +615,7 @@ impl Trained {
                 }),
             ),
         };
-        let warnings: Vec<Warning> = match &self.config.training_data {
-            Some(t) => t.distance_warning(distance_m).into_iter().collect(),
-            None => Vec::new(),
-        };
+        let warnings: Vec<Warning> = self.answer_warning(distance_m).into_iter().collect();
         let verdict = self.judge(stereo, distance_m, None, &warnings);
         Ok(Prediction {
             distance_m,
@@ -511,6 +625,8 @@ impl Trained {
             matched_camera: None,
             baseline_factor: None,
             mirror_average,
+            disparity_px,
+            converted_with,
             verdict,
         })
     }
@@ -544,11 +660,7 @@ impl Trained {
         warnings: &[Warning],
     ) -> Verdict {
         let training = self.config.training_data.as_ref();
-        let [_, _, w] = self.config.input_shape;
-        let view_width = match self.config.setup.prep.layout {
-            dataset::prep::Layout::SideBySide => w / 2,
-            dataset::prep::Layout::Channels => w,
-        };
+        let view_width = self.view_width();
         verdict::judge(
             stereo,
             &Answer {
@@ -583,14 +695,14 @@ impl Trained {
         let warnings = self.check_data(data, &pairs)?;
         let target = self.config.setup.target;
         let samples = Arc::new(loader::samples(pairs, target)?);
-        let preds = self.predict_all(&samples, loader)?;
-        let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
-        let verdicts = self.judge_samples(&samples, &preds, &warnings)?;
-        let mut report = Report::compute(target, &preds, &truths);
+        let answers = self.answers(&samples, self.predict_all(&samples, loader)?)?;
+        let verdicts = self.judge_samples(&samples, &answers, &warnings)?;
+        let (preds, truths) = (&answers.metres, &answers.truths);
+        let mut report = Report::compute(answers.target, preds, truths);
         if target == Target::XyzCamera {
             let mut world_preds = Vec::with_capacity(preds.len());
             let mut world_truths = Vec::with_capacity(preds.len());
-            for (s, p) in samples.iter().zip(&preds) {
+            for (s, p) in samples.iter().zip(preds) {
                 let label = s.pair.load_label()?;
                 world_preds.push(camera2_to_world(&label, &s.pair.label, p)?.to_vec());
                 world_truths.push(label.cameras[1].target_offset_world.to_vec());
@@ -599,9 +711,9 @@ impl Trained {
         }
         Ok(Evaluation {
             report,
-            outside_training_range: self.outside_range(&preds),
-            verdicts: VerdictShares::compute(&verdicts, &preds, &truths),
-            pairs: pair_answers(&samples, &preds, &verdicts),
+            outside_training_range: self.outside_range(&answers),
+            verdicts: VerdictShares::compute(&verdicts, preds, truths),
+            pairs: pair_answers(&samples, preds, &verdicts),
             warnings,
             mirror_average: self.mirror_average,
         })
@@ -624,18 +736,31 @@ impl Trained {
             .map(|p| group::read_value(&p.label, key))
             .collect::<Result<Vec<_>>>()?;
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        let preds = self.predict_all(&samples, loader)?;
-        let truths: Vec<Vec<f64>> = samples.iter().map(|s| s.target.clone()).collect();
-        let verdicts = self.judge_samples(&samples, &preds, &warnings)?;
+        let answers = self.answers(&samples, self.predict_all(&samples, loader)?)?;
+        let verdicts = self.judge_samples(&samples, &answers, &warnings)?;
+        let (preds, truths) = (&answers.metres, &answers.truths);
         Ok(Evaluation {
-            report: GroupedReport::compute(self.config.setup.target, key, &values, &preds, &truths),
-            outside_training_range: self.outside_range(&preds),
-            verdicts: VerdictShares::compute(&verdicts, &preds, &truths),
-            pairs: pair_answers(&samples, &preds, &verdicts),
+            report: GroupedReport::compute(answers.target, key, &values, preds, truths),
+            outside_training_range: self.outside_range(&answers),
+            verdicts: VerdictShares::compute(&verdicts, preds, truths),
+            pairs: pair_answers(&samples, preds, &verdicts),
             warnings,
             mirror_average: self.mirror_average,
         })
     }
+}
+
+/// An evaluation's answers as distances ([`Trained::answers`]).
+struct Answers {
+    /// What `metres` and `truths` hold: the run's target, or the distance for disparity runs.
+    target: Target,
+    /// Per pair the answer, metres (x, y, z runs: three values).
+    metres: Vec<Vec<f64>>,
+    /// Per pair the truth, in the same units.
+    truths: Vec<Vec<f64>>,
+    /// Per pair what the verdict reads: the distance on the run's reference rig and the
+    /// factor to the pair's own rig, when one applies.
+    network: Vec<(f64, Option<f64>)>,
 }
 
 /// `√(a·b)`, the mean in log space of two distance answers; a non-positive answer (a linear

@@ -44,7 +44,7 @@ pub use error::{Error, Result};
 pub use loss::Loss;
 pub use optim::OptimSpec;
 pub use schedule::LrSchedule;
-pub use target::Target;
+pub use target::{RigScale, Target};
 
 // A trained run: its folder, evaluation and prediction.
 pub use infer::{PairAnswer, RigCalibration, Trained};

@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use crate::target::Target;
+use crate::target::{RigScale, Target};
 use crate::{Error, Result};
 
 /// One training or evaluation sample: where its images are and its target in metres.
@@ -31,12 +31,19 @@ pub struct Sample {
 }
 
 /// Give every sample the target of its mirror image ([`dataset::prep::PrepConfig::load_pair_mirrored`]):
-/// the distance from camera 1, read from its label. Mirror augmentation shows a pair that way,
-/// so the target is the other camera's distance — for a symmetric parallel rig the same one.
-pub fn add_mirror_targets(samples: &mut [Sample]) -> Result<()> {
+/// the distance from camera 1, read from its label (for the disparity target, the disparity of
+/// that distance). Mirror augmentation shows a pair that way, so the target is the other
+/// camera's distance — for a symmetric parallel rig the same one.
+pub fn add_mirror_targets(samples: &mut [Sample], target: Target) -> Result<()> {
     for s in samples {
         let label = s.pair.load_label()?;
-        s.mirrored_target = Some(vec![label.cameras[0].distance_m]);
+        let distance_m = label.cameras[0].distance_m;
+        s.mirrored_target = Some(vec![match target {
+            Target::Disparity => {
+                RigScale::of_label(&label, &s.pair.label)?.disparity_per_width(distance_m)
+            }
+            _ => distance_m,
+        }]);
     }
     Ok(())
 }
@@ -70,7 +77,7 @@ pub fn samples(pairs: Vec<PairEntry>, target: Target) -> Result<Vec<Sample>> {
             let target = if target.from_index_only() {
                 vec![pair.distance_m]
             } else {
-                target.values(&pair.load_label()?)
+                target.values(&pair.load_label()?, &pair.label)?
             };
             if let Some(v) = target.iter().find(|v| !v.is_finite()) {
                 return Err(Error::Invalid(format!(

@@ -113,7 +113,7 @@ impl Report {
             100.0 * rows().map(|(p, t)| relative_error(p, t)).sum::<f64>() / count.max(1) as f64;
         let (preds, truths) = (&preds[..count], &truths[..count]);
         let (per_axis, distance) = match target {
-            Target::Distance => (
+            Target::Distance | Target::Disparity => (
                 None,
                 Some(stats(
                     preds.iter().zip(truths).map(|(p, t)| (p[0] - t[0]).abs()),

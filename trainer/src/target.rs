@@ -16,13 +16,20 @@ pub enum Target {
     XyzWorld,
     /// Target centre in camera 2's OpenCV axes (x right, y down, z forward), metres.
     XyzCamera,
+    /// The target's disparity as a fraction of the view's width, `(fx / W)·B / Z` — camera 2's
+    /// focal length over its image width, the rig's baseline, the distance from camera 2: the
+    /// same number at any resolution, and with a pair's own camera and baseline it gives the
+    /// distance back exactly, `Z = (fx / W)·B / answer` ([`RigScale`]). Times the input's view
+    /// width it is the disparity, in input pixels, of a target that far straight ahead. Pairs
+    /// of the parallel rig only.
+    Disparity,
 }
 
 impl Target {
     /// Values per sample.
     pub fn outputs(self) -> usize {
         match self {
-            Target::Distance => 1,
+            Target::Distance | Target::Disparity => 1,
             Target::XyzWorld | Target::XyzCamera => 3,
         }
     }
@@ -32,14 +39,81 @@ impl Target {
         self == Target::Distance
     }
 
-    /// The target values of a pair, metres.
-    pub fn values(self, label: &PairSummary) -> Vec<f64> {
+    /// Whether the values are distances in metres (or x, y, z in metres): all but the
+    /// disparity.
+    pub fn is_metric(self) -> bool {
+        self != Target::Disparity
+    }
+
+    /// The target values of the pair whose label (read from `path`) is `label`: metres, or
+    /// for the disparity a fraction of the view width.
+    pub fn values(self, label: &PairSummary, path: &std::path::Path) -> Result<Vec<f64>> {
         let cam2 = &label.cameras[1];
-        match self {
+        Ok(match self {
             Target::Distance => vec![label.distance_m],
             Target::XyzWorld => cam2.target_offset_world.to_vec(),
             Target::XyzCamera => cam2.target_in_cam.to_vec(),
+            Target::Disparity => {
+                vec![RigScale::of_label(label, path)?.disparity_per_width(label.distance_m)]
+            }
+        })
+    }
+}
+
+/// What turns a disparity answer into metres: a camera's focal length over its image width and
+/// a rig's baseline. `Z = fx_per_width · baseline_m / disparity_per_width`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RigScale {
+    /// `fx / W` of the camera the views were taken with (after any photo steps).
+    pub fx_per_width: f64,
+    /// Distance between the two camera centres, metres.
+    pub baseline_m: f64,
+}
+
+impl RigScale {
+    /// Camera 2's `fx / W` and the rig's baseline from a pair's label (read from `path`).
+    /// Only the parallel rig has a disparity `fx·B/Z` along its rows.
+    pub fn of_label(label: &PairSummary, path: &std::path::Path) -> Result<RigScale> {
+        let invalid = |what: String| Error::Invalid(format!("{}: {what}", path.display()));
+        let rig = label.rig.as_ref().ok_or_else(|| {
+            invalid("the disparity target needs the label's rig (kind and baseline)".into())
+        })?;
+        if rig.kind != "parallel" {
+            return Err(invalid(format!(
+                "the disparity target needs pairs of the parallel rig; this pair is of the {}                  rig (train it with --target distance)",
+                rig.kind
+            )));
         }
+        let baseline_m = rig
+            .baseline_m
+            .filter(|b| b.is_finite() && *b > 0.0)
+            .ok_or_else(|| invalid("rig.baseline_m is missing or not > 0".into()))?;
+        let cam2 = &label.cameras[1];
+        let fx = cam2
+            .k
+            .get(0)
+            .and_then(|row| row.get(0))
+            .and_then(serde_json::Value::as_f64)
+            .filter(|f| f.is_finite() && *f > 0.0)
+            .ok_or_else(|| invalid("cameras[1].K[0][0] (fx) is missing or not > 0".into()))?;
+        let width = f64::from(cam2.image_size.width);
+        if width < 1.0 {
+            return Err(invalid("cameras[1].image_size.width is 0".into()));
+        }
+        Ok(RigScale {
+            fx_per_width: fx / width,
+            baseline_m,
+        })
+    }
+
+    /// The distance a disparity (fraction of the view width) means on this rig, metres.
+    pub fn distance_m(&self, disparity_per_width: f64) -> f64 {
+        self.fx_per_width * self.baseline_m / disparity_per_width
+    }
+
+    /// The disparity (fraction of the view width) of a target `distance_m` away.
+    pub fn disparity_per_width(&self, distance_m: f64) -> f64 {
+        self.fx_per_width * self.baseline_m / distance_m
     }
 }
 
@@ -90,7 +164,7 @@ impl Target {
     /// `Normalisation::fit`). World-axes offsets have no sign of their own.
     pub fn positive_outputs(self) -> Vec<bool> {
         match self {
-            Target::Distance => vec![true],
+            Target::Distance | Target::Disparity => vec![true],
             Target::XyzWorld => vec![false; 3],
             Target::XyzCamera => vec![false, false, true],
         }
@@ -253,6 +327,62 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("000000.json") && e.contains("3×3"), "{e}");
+    }
+
+    /// The disparity of a parallel-rig label is `(fx/W)·B/Z`, and the rig scale turns it back;
+    /// labels without a parallel rig, a baseline or a focal length are refused by name.
+    #[test]
+    fn disparity_values_come_from_the_labels_camera_and_baseline() {
+        let cam = r#"{"image": "a.png", "image_size": {"width": 160, "height": 120},
+            "K": [[200, 0, 79.5], [0, 200, 59.5], [0, 0, 1]],
+            "R_world_to_cam": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+            "t_world_to_cam": [0, 0, 0], "position_world": [0, 0, 0],
+            "target_in_cam": [0, 0, 4], "target_offset_world": [0, 0, 4], "distance_m": 4}"#;
+        let label_with = |rig: &str| {
+            format!(
+                r#"{{"schema": "parallax.pair/1", "index": 0, "seed": 1, "conventions": "",
+                "target": {{"name": "t", "center_world": [0, 0, 4], "size_m": 0.1}},
+                "cameras": [{cam}, {cam}], "distance_m": 4{rig}}}"#
+            )
+        };
+        let path = std::path::Path::new("labels/000000.json");
+        let parse = |text: String| dataset::reader::parse_label(text.as_bytes(), path).unwrap();
+        let label = parse(label_with(
+            r#", "rig": {"kind": "parallel", "baseline_m": 0.5}"#,
+        ));
+        let v = Target::Disparity.values(&label, path).unwrap();
+        // fx/W = 200/160 = 1.25; 1.25 · 0.5 / 4 = 0.15625 of the width: 25 px at 160 px.
+        assert_eq!(v, vec![0.15625]);
+        let rig = RigScale::of_label(&label, path).unwrap();
+        assert_eq!(rig.distance_m(v[0]), 4.0);
+        for (rig, needle) in [
+            ("", "rig"),
+            (
+                r#", "rig": {"kind": "converged", "baseline_m": 0.5}"#,
+                "parallel rig",
+            ),
+            (r#", "rig": {"kind": "parallel"}"#, "baseline_m"),
+            (
+                r#", "rig": {"kind": "parallel", "baseline_m": 0}"#,
+                "baseline_m",
+            ),
+        ] {
+            let e = Target::Disparity
+                .values(&parse(label_with(rig)), path)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("000000.json") && e.contains(needle),
+                "{rig}: {e}"
+            );
+        }
+        let no_fx = label_with(r#", "rig": {"kind": "parallel", "baseline_m": 0.5}"#)
+            .replace("[[200, 0, 79.5]", "[[0, 0, 79.5]");
+        let e = Target::Disparity
+            .values(&parse(no_fx), path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("K[0][0]"), "{e}");
     }
 
     #[test]

@@ -46,13 +46,13 @@ pub fn load_data(data: &[PathBuf], target: Target, val_fraction: f64) -> Result<
     })
 }
 
-/// Mirror augmentation is for the distance target only: a mirrored pair's x, y, z would be in
-/// another camera's mirrored axes.
+/// Mirror augmentation is for the distance and disparity targets only: a mirrored pair's x, y, z
+/// would be in another camera's mirrored axes.
 fn check_mirror(setup: &RunSetup) -> Result<()> {
-    if setup.mirror && setup.target != Target::Distance {
+    if setup.mirror && setup.target.outputs() != 1 {
         return Err(Error::Invalid(
-            "mirror augmentation needs the distance target (a mirrored pair's x, y, z would be \
-             in another camera's mirrored axes): use --mirror off"
+            "mirror augmentation needs the distance or disparity target (a mirrored pair's x, y, \
+             z would be in another camera's mirrored axes): use --mirror off"
                 .into(),
         ));
     }
@@ -76,9 +76,9 @@ pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
             "the validation fraction must be in [0, 1)".into(),
         ));
     }
-    if setup.loss == Loss::Msle && setup.target != Target::Distance {
+    if setup.loss == Loss::Msle && setup.target.outputs() != 1 {
         return Err(Error::Invalid(
-            "msle needs positive targets: use it with --target distance".into(),
+            "msle needs positive targets: use it with --target distance or disparity".into(),
         ));
     }
     setup.prep.validate()?;
@@ -124,7 +124,7 @@ pub fn prepare(setup: RunSetup, data: &RunData) -> Result<RunConfig> {
             )?
         }
     };
-    let training_data = Some(TrainingData::survey(&data.train)?);
+    let training_data = Some(TrainingData::survey(&data.train, setup.target)?);
     Ok(RunConfig {
         schema: RUN_SCHEMA.into(),
         input_shape,
@@ -459,7 +459,7 @@ impl Session<'_> {
         }
         check_mirror(&self.config.setup)?;
         let mut samples = self.data.train.as_ref().clone();
-        loader::add_mirror_targets(&mut samples)?;
+        loader::add_mirror_targets(&mut samples, self.config.setup.target)?;
         Ok(Arc::new(samples))
     }
 

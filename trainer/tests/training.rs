@@ -421,7 +421,7 @@ fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
     }
     let data = train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
     let mut samples = data.train.as_ref().clone();
-    loader::add_mirror_targets(&mut samples).unwrap();
+    loader::add_mirror_targets(&mut samples, trainer::Target::Distance).unwrap();
     let samples = Arc::new(samples);
     let prep = PrepConfig {
         resize: None,

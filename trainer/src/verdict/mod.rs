@@ -243,16 +243,22 @@ pub struct TrainedGeometry {
 impl TrainedGeometry {
     /// The geometry of a run's training data for views `view_width` pixels wide; `None` when
     /// the run was not trained on the parallel rig only, or records no camera or baseline.
+    /// A disparity run answers on its reference rig (the middle training camera and baseline,
+    /// [`TrainingData::reference_rig`]) over the distances its training disparities mean there.
     pub fn of(training: &TrainingData, view_width: usize) -> Option<TrainedGeometry> {
         if !parallel_only(training) {
             return None;
         }
         let k = training.images.intrinsics.as_ref()?;
         let fx_px = 0.5 * (k.fx_per_width[0] + k.fx_per_width[1]) * view_width as f64;
+        let baseline_m = match training.reference_rig() {
+            Some(rig) => [rig.baseline_m; 2],
+            None => training.baseline_m?,
+        };
         Some(TrainedGeometry {
             fx_px,
-            baseline_m: training.baseline_m?,
-            distance_m: training.distance_m,
+            baseline_m,
+            distance_m: training.answer_distance_m(),
         })
     }
 
@@ -628,7 +634,12 @@ fn domain_doubts(answer: &Answer) -> Vec<String> {
     let mut doubts: Vec<String> = answer
         .warnings
         .iter()
-        .filter(|w| matches!(w.kind, "outside_training_range" | "aspect" | "intrinsics"))
+        .filter(|w| {
+            matches!(
+                w.kind,
+                "outside_training_range" | "aspect" | "intrinsics" | "baseline"
+            )
+        })
         .map(|w| w.message.clone())
         .collect();
     if let Some(g) = answer.geometry {
