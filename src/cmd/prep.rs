@@ -70,6 +70,7 @@ pub struct PhotoArgs {
 impl PhotoArgs {
     /// The photo steps the flags describe (all off by default).
     pub fn steps(&self) -> anyhow::Result<PhotoSteps> {
+        let mut view1_undistort = None;
         let undistort = if let Some(name) = &self.lens {
             dataset::optics::lens::lens_preset(name).with_context(|| format!("--lens {name}"))?;
             Some(LensSource::Preset(name.clone()))
@@ -80,7 +81,10 @@ impl PhotoArgs {
                 size: None,
             })
         } else if let Some(path) = &self.calibration {
-            Some(LensSource::from_calibration_file(path).context("--calibration")?)
+            let (second, first) =
+                LensSource::pair_from_calibration_file(path).context("--calibration")?;
+            view1_undistort = first;
+            Some(second)
         } else {
             None
         };
@@ -98,6 +102,7 @@ impl PhotoArgs {
         };
         Ok(PhotoSteps {
             undistort,
+            view1_undistort,
             rotate,
             crop_aspect,
             resize,
@@ -310,6 +315,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("{}", out.display());
         }
     } else {
+        anyhow::ensure!(
+            steps.view1_undistort.is_none(),
+            "{} gives each camera its own intrinsics, so it needs to know which photo is which: \
+             use --pairs (view 1, view 2, ...)",
+            args.photo
+                .calibration
+                .as_deref()
+                .map_or("the calibration".into(), |p| p.display().to_string())
+        );
         for input in &args.inputs {
             let view = load_view(&config, &steps, &args.photo, input)?;
             report_intrinsics(&steps, input)?;

@@ -223,16 +223,7 @@ impl LensSource {
     /// `dist_coeffs` (4 or 5 numbers, OpenCV order) at the top level, or in `cameras[0]` as in a
     /// parallax pair label; the image size from `image_size` {width, height} when present.
     pub fn from_calibration_file(path: &Path) -> Result<Self> {
-        let bad = |message: String| Error::Json {
-            path: path.to_path_buf(),
-            message,
-        };
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let root: serde_json::Value =
-            serde_json::from_slice(&bytes).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+        let (root, bad) = read_calibration(path)?;
         let obj = if root.get("K").is_some() {
             &root
         } else {
@@ -246,23 +237,58 @@ impl LensSource {
                     )
                 })?
         };
-        let k = json_numbers(&obj["K"]).ok_or_else(|| bad("\"K\" must be numbers".into()))?;
+        Self::from_camera(obj, &bad, "")
+    }
+
+    /// Read a calibration file for a pair: `(camera 2's lens, camera 1's own lens when it
+    /// differs)`. A file whose `cameras` list gives both cameras a `K` describes each camera
+    /// (the principal points of a rectified pair often differ); any other file, or two equal
+    /// cameras, gives one lens for both views, as [`LensSource::from_calibration_file`].
+    pub fn pair_from_calibration_file(path: &Path) -> Result<(Self, Option<Self>)> {
+        let (root, bad) = read_calibration(path)?;
+        let camera = |i: usize| {
+            root.pointer(&format!("/cameras/{i}"))
+                .filter(|c| c.get("K").is_some())
+        };
+        match (root.get("K"), camera(0), camera(1)) {
+            (None, Some(first), Some(second)) => {
+                let one = Self::from_camera(first, &bad, "cameras[0].")?;
+                let two = Self::from_camera(second, &bad, "cameras[1].")?;
+                Ok(if one == two {
+                    (two, None)
+                } else {
+                    (two, Some(one))
+                })
+            }
+            _ => Ok((Self::from_calibration_file(path)?, None)),
+        }
+    }
+
+    /// One camera's lens from its calibration object; `at` prefixes field names in errors.
+    fn from_camera(
+        obj: &serde_json::Value,
+        bad: &dyn Fn(String) -> Error,
+        at: &str,
+    ) -> Result<Self> {
+        let k = json_numbers(&obj["K"]).ok_or_else(|| bad(format!("\"{at}K\" must be numbers")))?;
         if k.len() != 9 || k[1] != 0.0 || k[3] != 0.0 || k[6..] != [0.0, 0.0, 1.0] {
             return Err(bad(format!(
-                "\"K\" {k:?}: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew)"
+                "\"{at}K\" {k:?}: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew)"
             )));
         }
         if !(k[0] > 0.0 && k[4] > 0.0) {
             return Err(bad(format!(
-                "\"K\": focal lengths {} and {} must be > 0",
+                "\"{at}K\": focal lengths {} and {} must be > 0",
                 k[0], k[4]
             )));
         }
         let dist = obj.get("dist_coeffs").ok_or_else(|| {
-            bad("no \"dist_coeffs\" next to \"K\" (use [0, 0, 0, 0, 0] for a pinhole)".into())
+            bad(format!(
+                "no \"{at}dist_coeffs\" next to \"{at}K\" (use [0, 0, 0, 0, 0] for a pinhole)"
+            ))
         })?;
         let dist = json_numbers(dist)
-            .ok_or_else(|| bad("\"dist_coeffs\" must be a list of numbers".into()))?;
+            .ok_or_else(|| bad(format!("\"{at}dist_coeffs\" must be a list of numbers")))?;
         let dist = DistCoeffs::from_opencv(&dist).map_err(|e| bad(e.to_string()))?;
         let size = match obj.get("image_size") {
             None => None,
@@ -273,9 +299,9 @@ impl LensSource {
                         Some((w as u32, h as u32))
                     }
                     _ => {
-                        return Err(bad(
-                            "\"image_size\" must be {\"width\": W, \"height\": H} in pixels".into(),
-                        ));
+                        return Err(bad(format!(
+                            "\"{at}image_size\" must be {{\"width\": W, \"height\": H}} in pixels"
+                        )));
                     }
                 }
             }
@@ -291,6 +317,21 @@ impl LensSource {
             size,
         })
     }
+}
+
+/// A calibration file's JSON and a maker of errors naming the file.
+fn read_calibration(path: &Path) -> Result<(serde_json::Value, impl Fn(String) -> Error + use<>)> {
+    let named = path.to_path_buf();
+    let bad = move |message: String| Error::Json {
+        path: named.clone(),
+        message,
+    };
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let root = serde_json::from_slice(&bytes).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    Ok((root, bad))
 }
 
 /// Numbers of a JSON number array, flattening one level of nesting (3×3 matrices).
@@ -345,8 +386,15 @@ fn image_from(width: u32, height: u32, data: Vec<u8>) -> Result<RgbImage> {
 /// The photo steps, applied in the order of the module docs. The default does nothing.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PhotoSteps {
-    /// Undistort with this lens (scaled to each photo's size).
+    /// Undistort with this lens (scaled to each photo's size): camera 2's, and camera 1's too
+    /// unless `view1_undistort` gives its own.
     pub undistort: Option<LensSource>,
+    /// Camera 1's own lens, when a calibration gives each camera one
+    /// ([`LensSource::pair_from_calibration_file`]). View 1 of a pair is then undistorted
+    /// straight into camera 2's pinhole camera (`undistort`'s K), so both views share one
+    /// camera and a shift along the rows is the disparity `fx·B/Z` whatever the two principal
+    /// points were. Used by [`PhotoSteps::load_pair`]; a single photo is taken as camera 2's.
+    pub view1_undistort: Option<LensSource>,
     /// Then rotate clockwise.
     pub rotate: Rotation,
     /// Then crop the centred region of this aspect ratio.
@@ -371,6 +419,15 @@ impl PhotoSteps {
             )));
         }
         if let Some(lens) = &self.undistort {
+            lens.lens(width, height)?;
+        }
+        if let Some(lens) = &self.view1_undistort {
+            if self.undistort.is_none() {
+                return Err(Error::InvalidArgument(
+                    "camera 1's own lens needs camera 2's too (both come from one calibration)"
+                        .into(),
+                ));
+            }
             lens.lens(width, height)?;
         }
         Ok(())
@@ -431,10 +488,30 @@ impl PhotoSteps {
     /// Apply every step to one photo.
     pub fn apply(&self, photo: &RgbImage) -> Result<RgbImage> {
         self.check(photo.width(), photo.height())?;
-        let mut img = match &self.undistort {
+        let img = match &self.undistort {
             Some(source) => undistort(photo, &source.lens(photo.width(), photo.height())?)?,
             None => photo.clone(),
         };
+        Ok(self.after_undistortion(img))
+    }
+
+    /// The steps for view 1 of a pair: with camera 1's own lens, undistortion into camera 2's
+    /// pinhole camera; otherwise [`PhotoSteps::apply`].
+    pub fn apply_view1(&self, photo: &RgbImage) -> Result<RgbImage> {
+        let (Some(own), Some(shared)) = (&self.view1_undistort, &self.undistort) else {
+            return self.apply(photo);
+        };
+        let (w, h) = photo.dimensions();
+        self.check(w, h)?;
+        let lens = own.lens(w, h)?;
+        check_size("camera 1's lens", lens.intrinsics(), photo, "the photo")?;
+        let map = WarpMap::undistort(&lens, shared.lens(w, h)?.intrinsics())?;
+        let img = image_from(w, h, warp_rgb8(&map, photo.as_raw())?)?;
+        Ok(self.after_undistortion(img))
+    }
+
+    /// The steps after undistortion: rotate, crop, resize.
+    fn after_undistortion(&self, mut img: RgbImage) -> RgbImage {
         if self.rotate != Rotation::None {
             img = rotate(&img, self.rotate);
         }
@@ -446,7 +523,7 @@ impl PhotoSteps {
         {
             img = crate::prep::resize_bilinear(&img, w, h);
         }
-        Ok(img)
+        img
     }
 
     /// Decode a photo file and apply the steps; errors name the file.
@@ -489,7 +566,7 @@ impl PhotoSteps {
             })
         };
         Ok([
-            named(first, self.apply(&a))?,
+            named(first, self.apply_view1(&a))?,
             named(second, self.apply(&b))?,
         ])
     }
@@ -840,6 +917,7 @@ mod tests {
         let img = RgbImage::from_fn(8, 4, |x, y| Rgb([(10 * x + y) as u8; 3]));
         let steps = PhotoSteps {
             undistort: Some(LensSource::Preset("pinhole".into())),
+            view1_undistort: None,
             rotate: Rotation::Cw90,
             crop_aspect: Some(Aspect::parse("1:1").unwrap()),
             resize: Some((2, 2)),
@@ -982,5 +1060,114 @@ mod tests {
         .load_pair(&a, &a)
         .unwrap();
         assert_eq!((l.dimensions(), r.dimensions()), ((6, 8), (6, 8)));
+    }
+}
+
+#[cfg(test)]
+mod per_camera_tests {
+    use super::*;
+
+    /// A smooth pattern of the world seen by a camera whose principal point is `cx`: the same
+    /// rays land `cx − 31.5` px further right than in a centred camera.
+    fn view(cx: f64) -> RgbImage {
+        RgbImage::from_fn(64, 48, |u, v| {
+            let x = f64::from(u) - (cx - 31.5);
+            let g = 128.0 + 60.0 * (x / 5.0).sin() + 40.0 * (f64::from(v) / 7.0).cos();
+            image::Rgb([g as u8, (255.0 - g) as u8, 90])
+        })
+    }
+
+    fn calibration(dir: &Path, name: &str, cx: [f64; 2]) -> std::path::PathBuf {
+        let camera = |cx: f64| {
+            serde_json::json!({"K": [[60.0, 0.0, cx], [0.0, 60.0, 23.5], [0.0, 0.0, 1.0]],
+                               "dist_coeffs": [0, 0, 0, 0, 0]})
+        };
+        let path = dir.join(name);
+        let doc = serde_json::json!({"cameras": [camera(cx[0]), camera(cx[1])], "baseline_m": 0.2});
+        std::fs::write(&path, doc.to_string()).unwrap();
+        path
+    }
+
+    /// Two cameras whose principal points differ by 6 px: view 1 is undistorted into camera
+    /// 2's camera, so it matches the view a camera-2-like camera 1 takes (the same rays in the
+    /// same pixels) within a level away from the border the shift uncovers; with one lens for
+    /// both it stays 6 px off.
+    #[test]
+    fn view_1_is_brought_into_camera_2s_camera() {
+        let dir = tempfile::tempdir().unwrap();
+        let (first, second) = (dir.path().join("1.png"), dir.path().join("2.png"));
+        view(37.5).save(&first).unwrap();
+        view(31.5).save(&second).unwrap();
+        let both = calibration(dir.path(), "rig.json", [37.5, 31.5]);
+        let (two, one) = LensSource::pair_from_calibration_file(&both).unwrap();
+        assert!(one.is_some());
+        let steps = PhotoSteps {
+            undistort: Some(two.clone()),
+            view1_undistort: one,
+            ..PhotoSteps::default()
+        };
+        let shared = PhotoSteps {
+            undistort: Some(two),
+            ..PhotoSteps::default()
+        };
+        let want = view(31.5);
+        let worst = |img: &RgbImage| {
+            let mut worst = 0i32;
+            for v in 0..48 {
+                for u in 8..56 {
+                    for c in 0..3 {
+                        let d =
+                            i32::from(img.get_pixel(u, v)[c]) - i32::from(want.get_pixel(u, v)[c]);
+                        worst = worst.max(d.abs());
+                    }
+                }
+            }
+            worst
+        };
+        let [a, b] = steps.load_pair(&first, &second).unwrap();
+        assert_eq!(b, want, "view 2 keeps its camera");
+        assert!(worst(&a) <= 1, "view 1 off by {} levels", worst(&a));
+        let [a_shared, _] = shared.load_pair(&first, &second).unwrap();
+        assert!(
+            worst(&a_shared) > 40,
+            "one lens for both: {}",
+            worst(&a_shared)
+        );
+
+        // Equal cameras, a top-level K: one lens for both views, as before.
+        let equal = calibration(dir.path(), "equal.json", [31.5, 31.5]);
+        assert!(
+            LensSource::pair_from_calibration_file(&equal)
+                .unwrap()
+                .1
+                .is_none()
+        );
+        let top = dir.path().join("top.json");
+        std::fs::write(
+            &top,
+            r#"{"K": [[60, 0, 31.5], [0, 60, 23.5], [0, 0, 1]], "dist_coeffs": [0, 0, 0, 0]}"#,
+        )
+        .unwrap();
+        assert!(
+            LensSource::pair_from_calibration_file(&top)
+                .unwrap()
+                .1
+                .is_none()
+        );
+        // A broken second camera is named.
+        let broken = dir.path().join("broken.json");
+        std::fs::write(
+            &broken,
+            r#"{"cameras": [{"K": [[60, 0, 31.5], [0, 60, 23.5], [0, 0, 1]], "dist_coeffs": [0, 0, 0, 0]},
+                            {"K": [[0, 0, 31.5], [0, 60, 23.5], [0, 0, 1]], "dist_coeffs": [0, 0, 0, 0]}]}"#,
+        )
+        .unwrap();
+        let e = LensSource::pair_from_calibration_file(&broken)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("broken.json") && e.contains("cameras[1].K"),
+            "{e}"
+        );
     }
 }
