@@ -795,15 +795,14 @@ fn disparity_runs_answer_in_each_rigs_metres() {
         serde_json::from_str::<serde_json::Value>(&ok(&args)).unwrap()
     };
     let number = |p: &serde_json::Value, key: &str| p[key].as_f64().unwrap_or(f64::NAN);
-    for i in 0..8 {
+    for (i, &from_eval) in evaluated.iter().enumerate() {
         let own = predict(i, Some(baseline(i)));
         let twice = predict(i, Some(2.0 * baseline(i)));
         let (d_own, d_twice) = (number(&own, "distance_m"), number(&twice, "distance_m"));
         // eval's CSV keeps 6 decimals.
         assert!(
-            (d_own - evaluated[i]).abs() < 2e-6,
-            "pair {i}: {d_own} vs eval {}",
-            evaluated[i]
+            (d_own - from_eval).abs() < 2e-6,
+            "pair {i}: {d_own} vs eval {from_eval}"
         );
         assert!(
             (d_twice / d_own - 2.0).abs() < 1e-9,

@@ -19,6 +19,8 @@ use super::{Plan, Settings};
 const TARGET_HELD_OUT_MAPE: f64 = 5.0;
 /// Goal MAPE on held-out pairs of the training family, percent (the generalisation goal).
 const TARGET_TRAINING_MAPE: f64 = 3.0;
+/// Goal MAPE on the far family (targets 8.7–40 m from a 1 m rig), percent.
+const TARGET_FAR_MAPE: f64 = 8.0;
 
 /// Training pairs of the varied family at full size. 12 000 since 2026-12-24 (8 000 before, 12
 /// epochs): the network overfitted 8 000 pairs (its training MAPE 0.3–0.5 points under its
@@ -42,21 +44,24 @@ const VARIED_EPOCHS: u64 = 8;
 const OUT_OF_BOX_PAIRS: u64 = 1500;
 const OUT_OF_BOX_EPOCHS: u64 = 10;
 
-/// One family of test scenes: what it holds out, its shipped scene file, and its seed offset.
+/// One family of test scenes: what it holds out, its shipped scene file, its seed offset and
+/// its goal MAPE (percent).
 struct Family {
     name: &'static str,
     holds_out: &'static str,
     scene: &'static str,
     seed_offset: u64,
+    goal: f64,
 }
 
 /// The training family and the families the varied network never trained on.
-const FAMILIES: [Family; 7] = [
+const FAMILIES: [Family; 8] = [
     Family {
         name: "varied rooms (training family)",
         holds_out: "only the pairs: new rooms, places and draws of the training recipe",
         scene: "varied-rooms.json",
         seed_offset: 1000,
+        goal: TARGET_TRAINING_MAPE,
     },
     Family {
         name: "thesis rooms",
@@ -64,30 +69,35 @@ const FAMILIES: [Family; 7] = [
                     network is trained on",
         scene: "thesis-parallel.json",
         seed_offset: 1001,
+        goal: TARGET_HELD_OUT_MAPE,
     },
     Family {
         name: "thesis rooms, targets moved",
         holds_out: "every target 2.5 m further from its end wall than any thesis target stood",
         scene: "thesis-parallel-moved.json",
         seed_offset: 1002,
+        goal: TARGET_HELD_OUT_MAPE,
     },
     Family {
         name: "placements left out",
         holds_out: "pedestals 1.5–2 m and counters 0.95–1.2 m high, rooms 20–26 × 12–16 m",
         scene: "varied-heldout-places.json",
         seed_offset: 1005,
+        goal: TARGET_HELD_OUT_MAPE,
     },
     Family {
         name: "objects left out",
         holds_out: "targets drawn only from library objects no training pair showed",
         scene: "varied-heldout-objects.json",
         seed_offset: 1003,
+        goal: TARGET_HELD_OUT_MAPE,
     },
     Family {
         name: "room styles left out",
         holds_out: "room shapes, materials and textures of styles no training room had",
         scene: "varied-heldout-styles.json",
         seed_offset: 1004,
+        goal: TARGET_HELD_OUT_MAPE,
     },
     Family {
         name: "rooms with a ceiling",
@@ -95,11 +105,25 @@ const FAMILIES: [Family; 7] = [
                     training rooms are open to the sky)",
         scene: "varied-heldout-ceilings.json",
         seed_offset: 1006,
+        goal: TARGET_HELD_OUT_MAPE,
+    },
+    Family {
+        name: "far targets in halls",
+        holds_out: "halls 45–70 m long, targets four times the training sizes 8.7–40 m away: \
+                    beyond the trained distances, where the verdicts should refuse",
+        scene: "varied-halls.json",
+        seed_offset: 1009,
+        goal: TARGET_FAR_MAPE,
     },
 ];
 
 /// Distance bands of the report, metres (from camera 2): lower bounds, the last is open.
-const BANDS: [(f64, &str); 3] = [(0.0, "0.6–2 m"), (2.0, "2–4 m"), (4.0, "4–8.6 m")];
+const BANDS: [(f64, &str); 4] = [
+    (0.0, "0.2–2 m"),
+    (2.0, "2–4 m"),
+    (4.0, "4–8.7 m"),
+    (8.7, "8.7–40 m"),
+];
 
 /// [`BANDS`]' lower bounds.
 fn band_bounds() -> Vec<f64> {
@@ -254,7 +278,8 @@ fn report(plan: &Plan, epochs: u64, rows: &[Row], out_of_box: &OutOfBox) -> Repo
          failure). Here the default network trains on procedurally varied rooms \
          (`varied-rooms.json`: room sizes, shapes and styles, furniture, targets drawn from the \
          object library and placed anywhere, approach directions drawn per pair) and is \
-         evaluated on families of scenes it never saw.",
+         evaluated on families of scenes it never saw, and on far targets (8.7–40 m) beyond \
+         the distances it was trained on.",
         plan.seed,
         &settings_line(&s, epochs, box_epochs),
     );
@@ -320,12 +345,8 @@ fn family_table(rows: &[Row]) -> String {
          | test family | holds out | pairs | MAPE | 95 % interval | MAE | largest error | goal |\n\
          |---|---|---:|---:|---:|---:|---:|---|\n",
     );
-    for (i, (f, e, _, interval, _)) in rows.iter().enumerate() {
-        let goal = if i == 0 {
-            TARGET_TRAINING_MAPE
-        } else {
-            TARGET_HELD_OUT_MAPE
-        };
+    for (f, e, _, interval, _) in rows {
+        let goal = f.goal;
         let largest = e.distance.map_or(f64::NAN, |d| d.max);
         let range = interval.map_or("–".to_string(), |(lo, hi)| format!("{lo:.2}–{hi:.2} %"));
         let _ = writeln!(

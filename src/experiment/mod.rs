@@ -485,6 +485,7 @@ fn scene_text(name: &str) -> Option<&'static str> {
         }
         "vase-sizes.json" => include_str!("../../scenes/scenes/experiments/vase-sizes.json"),
         "varied-rooms.json" => include_str!("../../scenes/scenes/varied-rooms.json"),
+        "varied-halls.json" => include_str!("../../scenes/scenes/experiments/varied-halls.json"),
         "thesis-moved.json" => include_str!("../../scenes/scenes/experiments/thesis-moved.json"),
         "thesis-parallel.json" => {
             include_str!("../../scenes/scenes/experiments/thesis-parallel.json")

@@ -502,7 +502,7 @@ fn mirrored_batches_flip_swap_and_read_camera_1s_distance() {
 }
 
 #[test]
-fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
+fn training_with_mirrored_pairs_learns_and_needs_the_distance_or_disparity_target() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (dir, root) = toy_data(16);
     let run_data = train::load_data(std::slice::from_ref(&root), Target::Distance, 0.0).unwrap();
@@ -526,7 +526,7 @@ fn training_with_mirrored_pairs_learns_and_needs_the_distance_target() {
     let err = train::prepare(xyz, &xyz_data)
         .expect_err("mirroring x, y, z is refused")
         .to_string();
-    assert!(err.contains("distance target"), "{err}");
+    assert!(err.contains("distance or disparity target"), "{err}");
 }
 
 #[test]
