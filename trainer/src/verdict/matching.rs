@@ -183,11 +183,14 @@ pub struct Matches {
     pub matched: usize,
     /// The disparities (`x₁ − x₂`, input pixels) of the coherent matches, ascending.
     pub disparities_px: Vec<f32>,
+    /// Those of them whose block of view 1 lies in the middle third of the view (both ways),
+    /// ascending: where a rig aimed at its target sees it.
+    pub central_px: Vec<f32>,
 }
 
-/// The disparities of the matches (grid column, grid row, disparity) that have a coherent
-/// neighbour among the eight around them.
-fn coherent(grid: &[(usize, usize, f32)]) -> Vec<f32> {
+/// The matches (grid column, grid row, disparity) that have a coherent neighbour among the
+/// eight around them.
+fn coherent(grid: &[(usize, usize, f32)]) -> Vec<(usize, usize, f32)> {
     grid.iter()
         .filter(|&&(x, y, d)| {
             grid.iter().any(|&(x2, y2, d2)| {
@@ -197,7 +200,7 @@ fn coherent(grid: &[(usize, usize, f32)]) -> Vec<f32> {
                     && (d - d2).abs() <= COHERENT_PX.max(COHERENT_FRACTION * d.abs())
             })
         })
-        .map(|g| g.2)
+        .copied()
         .collect()
 }
 
@@ -209,6 +212,7 @@ pub fn match_views(first: &Plane, second: &Plane) -> Matches {
         textured: [0, 0],
         matched: 0,
         disparities_px: Vec::new(),
+        central_px: Vec::new(),
     };
     if first.width != second.width
         || first.height != second.height
@@ -250,7 +254,20 @@ pub fn match_views(first: &Plane, second: &Plane) -> Matches {
         }
     }
     m.matched = grid.len();
-    m.disparities_px = coherent(&grid);
+    let coherent = coherent(&grid);
+    // The middle third of the view; a grid cell g holds the block centred within STEP pixels
+    // of g·STEP.
+    let central = |g: usize, size: usize| {
+        let at = g * STEP;
+        3 * at >= size && 3 * at < 2 * size
+    };
+    m.central_px = coherent
+        .iter()
+        .filter(|&&(x, y, _)| central(x, w) && central(y, h))
+        .map(|g| g.2)
+        .collect();
+    m.central_px.sort_by(f32::total_cmp);
+    m.disparities_px = coherent.into_iter().map(|g| g.2).collect();
     m.disparities_px.sort_by(f32::total_cmp);
     m
 }

@@ -25,6 +25,9 @@
 //!    and they number at least half the right-way ones, too many for chance — `uncertain`.
 //! 8. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
 //!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
+//!    **At the target** (parallel rigs): the middle third of the view, where a rig aimed at its
+//!    target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
+//!    that disparity — `uncertain` (something else in view agreed with the answer).
 //! 9. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
 //!    ends (a target beyond an end gets an answer near it: the network saturates), or the
 //!    input's aspect or camera differs from the training data's — `uncertain`.
@@ -98,6 +101,9 @@ const SLACK_PX: f64 = 1.0;
 const MIN_SUPPORT: usize = 2;
 /// See [`MIN_SUPPORT`].
 const MIN_SUPPORT_SHARE: f64 = 0.03;
+/// Check 8 at the target: coherent matches the middle third of the view must hold before
+/// it speaks for the target (fewer: a textureless or tiny target, and nothing is said).
+const MIN_CENTRAL: usize = 4;
 
 /// How far an answer can be trusted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -141,8 +147,12 @@ pub struct StereoEvidence {
     pub shifts: [usize; 2],
     /// The largest difference between the views, in `[0, 1]`.
     pub max_difference: f64,
+    /// Coherent matches in the middle third of the view (both ways).
+    pub central: usize,
     #[serde(skip)]
     disparities: Vec<f32>,
+    #[serde(skip)]
+    central_disparities: Vec<f32>,
 }
 
 impl StereoEvidence {
@@ -153,6 +163,7 @@ impl StereoEvidence {
             textured,
             matched,
             disparities_px,
+            central_px,
         } = match_views(first, second);
         let share = |n: usize, of: usize| n as f64 / of.max(1) as f64;
         let max_difference = if first.data.len() == second.data.len() {
@@ -187,8 +198,18 @@ impl StereoEvidence {
                     .count(),
             ],
             max_difference: f64::from(max_difference),
+            central: central_px.len(),
             disparities: disparities_px,
+            central_disparities: central_px,
         }
+    }
+
+    /// Coherent matches of the middle third with a disparity in `[lo, hi]`.
+    fn count_central_within(&self, lo: f64, hi: f64) -> usize {
+        self.central_disparities
+            .iter()
+            .filter(|&&d| (lo..=hi).contains(&f64::from(d)))
+            .count()
     }
 
     /// Matches with a disparity in `[lo, hi]`.
@@ -292,6 +313,8 @@ pub struct CrossCheck {
     pub implied_disparity_px: [f64; 2],
     /// Matched blocks whose disparity agrees with it.
     pub supporting_blocks: usize,
+    /// Of them, those in the middle third of the view (where a rig aimed at the target sees it).
+    pub central_supporting_blocks: usize,
     /// The matched disparity nearest to it, input pixels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nearest_disparity_px: Option<f64>,
@@ -325,6 +348,8 @@ pub enum Check {
     MixedParallax,
     /// 8: nothing moves by the disparity the answer implies.
     CrossCheck,
+    /// 8: nothing in the middle of the view moves by it.
+    AtTarget,
     /// 9: the answer or the input outside the training data.
     Domain,
     /// Every check passed.
@@ -339,6 +364,7 @@ impl Check {
             Check::FewMatches
                 | Check::MixedParallax
                 | Check::CrossCheck
+                | Check::AtTarget
                 | Check::Domain
                 | Check::Passed
         )
@@ -357,6 +383,7 @@ impl Check {
             Check::FewMatches => "few_matches",
             Check::MixedParallax => "mixed_parallax",
             Check::CrossCheck => "cross_check",
+            Check::AtTarget => "at_target",
             Check::Domain => "domain",
             Check::Passed => "passed",
         }
@@ -477,6 +504,26 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
             check: Check::CrossCheck,
             reason: format!(
                 "nothing in view moves by the {implied:.1} px the answer implies{nearest}"
+            ),
+            stereo,
+            cross_check,
+        };
+    }
+    if let Some(c) = &cross_check
+        && answer.parallel
+        && stereo.central >= MIN_CENTRAL
+        && c.central_supporting_blocks == 0
+    {
+        let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
+        let median = stereo.central_disparities[stereo.central_disparities.len() / 2];
+        return Verdict {
+            verdict: VerdictKind::Uncertain,
+            check: Check::AtTarget,
+            reason: format!(
+                "the middle of the view, where the rig aimed at the target, has {} block \
+                 matches (median {median:.1} px) and none moves by the {implied:.1} px the \
+                 answer implies: something else in view agrees with it, not the target",
+                stereo.central
             ),
             stereo,
             cross_check,
@@ -615,12 +662,14 @@ fn cross_check(
 ) -> CrossCheck {
     let implied = g.disparity_at(network_m);
     let nearest = stereo.nearest(0.5 * (implied[0] + implied[1]));
+    let (lo, hi) = (
+        implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
+        implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
+    );
     CrossCheck {
         implied_disparity_px: implied,
-        supporting_blocks: stereo.count_within(
-            implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
-            implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
-        ),
+        supporting_blocks: stereo.count_within(lo, hi),
+        central_supporting_blocks: stereo.count_central_within(lo, hi),
         nearest_disparity_px: nearest,
         nearest_distance_m: nearest
             .filter(|&d| d > 0.0)

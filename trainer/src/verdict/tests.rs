@@ -118,6 +118,45 @@ fn an_answer_nothing_in_view_supports_is_uncertain() {
 }
 
 #[test]
+fn an_answer_only_the_edges_of_the_view_support_is_uncertain_at_the_target() {
+    // The middle shows a target at 14 px (7.1 m) before a wall (6 px); a near pillar at the
+    // right edge moves 30 px (both views see it). An answer of 3.3 m implies 30 px: the pillar agrees, the middle
+    // does not. The target's own 7.1 m passes.
+    let views = render(&[
+        Layer {
+            disparity: 6.0,
+            columns: -1000.0..1000.0,
+            seed: 1,
+        },
+        Layer {
+            disparity: 14.0,
+            columns: 50.0..80.0,
+            seed: 3,
+        },
+        Layer {
+            disparity: 30.0,
+            columns: 96.0..128.0,
+            seed: 4,
+        },
+    ]);
+    let v = judged(&views, 3.3);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::AtTarget),
+        "{v:?}"
+    );
+    let c = v.cross_check.as_ref().unwrap();
+    assert!(
+        c.supporting_blocks >= 2 && c.central_supporting_blocks == 0,
+        "{c:?}"
+    );
+    assert!(v.stereo.central >= MIN_CENTRAL, "{:?}", v.stereo);
+    let v = judged(&views, 100.0 / 14.0);
+    assert_eq!(v.verdict, VerdictKind::Ok, "{v:?}");
+    assert!(v.cross_check.unwrap().central_supporting_blocks >= 2);
+}
+
+#[test]
 fn views_whose_matches_shift_both_ways_are_uncertain() {
     // The left half of view 2 from the pair, the right half from the swapped pair.
     let [a, b] = room();
@@ -150,7 +189,9 @@ fn views_with_only_a_few_matches_are_uncertain() {
         disparity_px: Some([29.9, 30.0, 30.2]),
         shifts: [4, 0],
         max_difference: 0.5,
+        central: 0,
         disparities,
+        central_disparities: Vec::new(),
     };
     let v = judge(stereo, &answer(3.3));
     assert_eq!(
