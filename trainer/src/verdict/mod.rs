@@ -515,7 +515,11 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
         && c.central_supporting_blocks == 0
     {
         let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
-        let median = stereo.central_disparities[stereo.central_disparities.len() / 2];
+        let middle = stereo.central_disparities.len() / 2;
+        let median = stereo
+            .central_disparities
+            .get(middle)
+            .map_or(f32::NAN, |d| *d);
         return Verdict {
             verdict: VerdictKind::Uncertain,
             check: Check::AtTarget,
