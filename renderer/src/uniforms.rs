@@ -116,13 +116,15 @@ pub struct ObjectUniforms {
 pub struct MaterialUniforms {
     /// Linear RGBA base colour, multiplied by the base texture.
     pub base_color: [f32; 4],
-    /// x: metallic, y: perceptual roughness, z: double-sided (1/0), w: UV rotation in radians,
-    /// applied after the scale and before the offset (0 = unchanged).
+    /// x: metallic, y: perceptual roughness, z: double-sided (1/0), w: sine of the UV turn
+    /// (applied after the scale and before the offset; 0 = unturned).
     pub params: [f32; 4],
     /// xy: UV scale (per-view overrides tile textures; 1 = unchanged); zw: UV offset, added
     /// after the scale and the rotation (0 = unchanged).
     pub uv_transform: [f32; 4],
-    /// rgb: emitted light (renderer units), multiplied by the emissive texture.
+    /// rgb: emitted light (renderer units), multiplied by the emissive texture; w: cosine of
+    /// the UV turn minus 1 (0 = unturned), so an unturned material's block is what it was
+    /// before turns existed.
     pub emissive: [f32; 4],
 }
 
@@ -164,10 +166,15 @@ impl MaterialUniforms {
                 metallic,
                 roughness,
                 if double_sided { 1.0 } else { 0.0 },
-                uv.rotation_rad,
+                uv.rotation_rad.sin(),
             ],
             uv_transform: [uv.scale[0], uv.scale[1], uv.offset[0], uv.offset[1]],
-            emissive: [emissive[0], emissive[1], emissive[2], 0.0],
+            emissive: [
+                emissive[0],
+                emissive[1],
+                emissive[2],
+                uv.rotation_rad.cos() - 1.0,
+            ],
         }
     }
 }

@@ -73,12 +73,13 @@ struct Object {
 
 struct Material {
     base_color: vec4<f32>,
-    // x: metallic, y: perceptual roughness, z: double-sided (1/0), w: UV rotation (radians)
+    // x: metallic, y: perceptual roughness, z: double-sided (1/0), w: sine of the UV turn
     // between the scale and the offset.
     params: vec4<f32>,
     // xy: UV scale (per-view overrides tile textures; 1 = unchanged); zw: UV offset, last.
     uv_transform: vec4<f32>,
-    // rgb: emitted light (renderer units), multiplied by the emissive texture.
+    // rgb: emitted light (renderer units), multiplied by the emissive texture; w: cosine of
+    // the UV turn minus 1.
     emissive: vec4<f32>,
 }
 
@@ -310,18 +311,17 @@ fn fs_background_both(@builtin(position) position: vec4<f32>) -> BothOut {
 
 // ---------------------------------------------------------------- lighting
 
-// The material's texture coordinates: scaled, turned, then offset. Unturned materials keep
+// The material's texture coordinates: scaled, turned, then offset. The turn's sine and
+// cosine come from the CPU (no trigonometry or branch per fragment); unturned materials pick
 // the one multiply-add they always had, so their pixels do not move by a rounding.
 fn material_uv(uv: vec2<f32>) -> vec2<f32> {
-    let turn = material.params.w;
-    if turn == 0.0 {
-        return uv * material.uv_transform.xy + material.uv_transform.zw;
-    }
+    let plain = uv * material.uv_transform.xy + material.uv_transform.zw;
+    let s = material.params.w;
+    let c = 1.0 + material.emissive.w;
     let scaled = uv * material.uv_transform.xy;
-    let c = cos(turn);
-    let s = sin(turn);
-    return vec2<f32>(c * scaled.x - s * scaled.y, s * scaled.x + c * scaled.y)
+    let turned = vec2<f32>(c * scaled.x - s * scaled.y, s * scaled.x + c * scaled.y)
         + material.uv_transform.zw;
+    return select(turned, plain, s == 0.0 && material.emissive.w == 0.0);
 }
 
 fn lit_color(in: ColorOut, front_facing: bool) -> vec3<f32> {
