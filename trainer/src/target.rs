@@ -39,12 +39,6 @@ impl Target {
         self == Target::Distance
     }
 
-    /// Whether the values are distances in metres (or x, y, z in metres): all but the
-    /// disparity.
-    pub fn is_metric(self) -> bool {
-        self != Target::Disparity
-    }
-
     /// The target values of the pair whose label (read from `path`) is `label`: metres, or
     /// for the disparity a fraction of the view width.
     pub fn values(self, label: &PairSummary, path: &std::path::Path) -> Result<Vec<f64>> {

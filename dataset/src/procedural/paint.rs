@@ -203,7 +203,7 @@ fn paint(
             roughness: d.roughness,
             texture: d.texture,
             uv_scale,
-            uv_offset: d.uv_offset,
+            uv_offset: d.uv_offset.unwrap_or([0.0; 2]),
             uv_rotation_rad: d.uv_rotation_rad(),
         });
     }

@@ -187,7 +187,7 @@ impl MaterialPlan {
                 info: info.clone(),
                 tile_m: *tile_m,
                 uv_scale,
-                uv_offset: d.uv_offset_drawn.then_some(d.uv_offset),
+                uv_offset: d.uv_offset,
                 rotation_deg: d.rotation_deg,
             });
             let uv_rotation_rad = d.uv_rotation_rad();
@@ -211,7 +211,7 @@ impl MaterialPlan {
                 roughness,
                 texture,
                 uv_scale,
-                uv_offset,
+                uv_offset: uv_offset.unwrap_or([0.0; 2]),
                 uv_rotation_rad,
             });
             labels.push(MaterialLabel {
@@ -253,10 +253,9 @@ pub struct DrawnMaterial {
     pub texture_draw: Option<f64>,
     /// The pool texture used and its drawn repeat size (metres), if textured.
     pub texture_info: Option<(TextureInfo, f64)>,
-    /// Where the texture's repeats start, in repeats (`[0, 0]` unless drawn).
-    pub uv_offset: [f32; 2],
-    /// Whether `uv_offset` was drawn (the rule's `random_offset`).
-    pub uv_offset_drawn: bool,
+    /// Where the texture's repeats start, in repeats, when the rule draws it
+    /// (`random_offset`).
+    pub uv_offset: Option<[f32; 2]>,
     /// Drawn turn of the texture, degrees.
     pub rotation_deg: Option<f64>,
 }
@@ -295,8 +294,7 @@ pub fn draw_material(
     let mut texture = TextureChoice::Keep;
     let mut texture_draw = None;
     let mut texture_info = None;
-    let mut uv_offset = [0.0f32; 2];
-    let mut uv_offset_drawn = false;
+    let mut uv_offset = None;
     let mut rotation_deg = None;
     if let Some(t) = &rule.texture {
         let u: f64 = rng.random();
@@ -307,8 +305,7 @@ pub fn draw_material(
             let index = rng.random_range(0..pool.len().max(1));
             let tile_m = draw(&t.tile_m, rng);
             if t.random_offset {
-                uv_offset = [rng.random::<f32>(), rng.random::<f32>()];
-                uv_offset_drawn = true;
+                uv_offset = Some([rng.random::<f32>(), rng.random::<f32>()]);
             }
             rotation_deg = draw_opt(&t.rotation_deg, rng);
             if let Some(entry) = pool.get(index) {
@@ -333,7 +330,6 @@ pub fn draw_material(
         texture_draw,
         texture_info,
         uv_offset,
-        uv_offset_drawn,
         rotation_deg,
     }
 }
