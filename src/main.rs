@@ -35,6 +35,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Predict distance for one image pair.
     Predict(cmd::predict::Args),
+    /// Fit a run's 90 % interval on held-out pairs (`train` does it for its validation pairs).
+    FitInterval(cmd::fit_interval::Args),
     /// Reproduce one of the thesis's experiments: data, training, evaluation, report.
     Experiment(cmd::experiment::Args),
     /// Print performance figures.
@@ -56,6 +58,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => cmd::train::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Predict(args) => cmd::predict::run(args),
+        Command::FitInterval(args) => cmd::fit_interval::run(args),
         Command::Experiment(args) => cmd::experiment::run(args),
         Command::Bench(command) => cmd::bench::run(command),
     };

@@ -236,7 +236,10 @@ fn check_predictions_csv(
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("label,target,verdict,true_m,predicted_m,error_m,error_percent")
+        Some(
+            "label,target,verdict,true_m,predicted_m,error_m,error_percent,interval_low_m,\
+             interval_high_m"
+        )
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), distances.len());

@@ -1,14 +1,24 @@
 //! The network that ships in the binary (`trainer/default-run`): `predict` without `--run`
 //! answers rendered pairs of the default training recipe it never saw within a few percent,
-//! judged `ok`, refuses the same pairs given as one view twice, and never judges them `ok` with
-//! the views swapped (most it refuses; views whose matches go both ways are `uncertain`);
-//! black, white and noise frames have no answer.
+//! judged `ok` with a 90 % interval within ±10 %, refuses the same pairs given as one view
+//! twice (with no interval), and never judges them `ok` with the views swapped (most it
+//! refuses; views whose matches go both ways are `uncertain`); black, white and noise frames
+//! have no answer.
 
 mod common;
 use common::{parallax_ok as ok, path_str as s};
 
 /// `predict --json` without `--run`: (distance, verdict, check).
 fn predict(first: &std::path::Path, second: &std::path::Path) -> (f64, String, String) {
+    let (d, verdict, check, _) = predict_with_interval(first, second);
+    (d, verdict, check)
+}
+
+/// `predict --json` without `--run`: (distance, verdict, check, 90 % interval).
+fn predict_with_interval(
+    first: &std::path::Path,
+    second: &std::path::Path,
+) -> (f64, String, String, Option<[f64; 2]>) {
     let p: serde_json::Value = serde_json::from_str(&ok(&[
         "predict",
         "--json",
@@ -18,10 +28,14 @@ fn predict(first: &std::path::Path, second: &std::path::Path) -> (f64, String, S
         s(second),
     ]))
     .unwrap();
+    let interval = p["interval_m"]
+        .as_array()
+        .map(|ends| [0, 1].map(|i| ends[i].as_f64().unwrap_or(f64::NAN)));
     (
         p["distance_m"].as_f64().unwrap(),
         p["verdict"].as_str().unwrap().to_string(),
         p["check"].as_str().unwrap().to_string(),
+        interval,
     )
 }
 
@@ -56,7 +70,7 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
         )
         .unwrap();
         let truth = label["distance_m"].as_f64().unwrap();
-        let (d, verdict, check) = predict(&view(1), &view(2));
+        let (d, verdict, check, interval) = predict_with_interval(&view(1), &view(2));
         if verdict == "ok" {
             answered += 1;
             let error = (d - truth).abs() / truth;
@@ -64,12 +78,18 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
                 error < 0.10,
                 "pair {i}: {d:.3} m for {truth:.3} m, judged ok"
             );
+            // The shipped interval head: an ok answer's 90 % interval lies within ±10 %.
+            let [low, high] = interval.unwrap_or([f64::NAN; 2]);
+            assert!(
+                low < d && d < high && high <= 1.1 * d + 1e-9,
+                "pair {i}: {d:.3} m with interval {interval:?}"
+            );
         }
         assert_ne!(verdict, "no_answer", "pair {i}: refused ({check})");
-        let (_, verdict, check) = predict(&view(1), &view(1));
+        let (_, verdict, check, interval) = predict_with_interval(&view(1), &view(1));
         assert_eq!(
-            (verdict.as_str(), check.as_str()),
-            ("no_answer", "identical"),
+            (verdict.as_str(), check.as_str(), interval),
+            ("no_answer", "identical", None),
             "pair {i}"
         );
         let (_, verdict, check) = predict(&view(2), &view(1));

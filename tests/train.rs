@@ -864,3 +864,145 @@ fn disparity_runs_answer_in_each_rigs_metres() {
         "{e}"
     );
 }
+
+#[test]
+fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_toy_dataset(&data, 120, 0, Toy::default());
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run = dir.path().join("run");
+    let mut args = train_args(s(&data), s(&run), s(&model), "2");
+    // Half the pairs held out: enough (≥ 40) to fit and calibrate the interval on.
+    let at = args.iter().position(|a| *a == "--val-fraction").unwrap();
+    args[at + 1] = "0.5";
+    let out = parallax(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("90 % interval fitted on"), "{stderr}");
+    let head: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("interval.json")).unwrap()).unwrap();
+    assert_eq!(head["schema"], "parallax.interval/1");
+    let pairs = head["fitted_on"]["pairs"].as_u64().unwrap();
+    assert!((40..=80).contains(&pairs), "{pairs} held-out pairs");
+    // Split-conformal: at least 90 % of the held-out scores lie within the factor.
+    let held = head["fitted_on"]["held_out_coverage_percent"]
+        .as_f64()
+        .unwrap();
+    assert!((90.0..=100.0).contains(&held), "{held}");
+
+    // eval: every answered pair has an interval around its answer; the coverage counts them.
+    let csv = dir.path().join("answers.csv");
+    let e = json(&ok(&[
+        "eval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&data),
+        "--json",
+        "--predictions",
+        s(&csv),
+    ]));
+    let coverage = &e["interval"];
+    assert_eq!(coverage["level_percent"], 90.0);
+    let n = coverage["pairs"].as_u64().unwrap() as usize;
+    let answered =
+        e["verdicts"]["pairs"].as_u64().unwrap() - e["verdicts"]["no_answer"].as_u64().unwrap();
+    assert_eq!(n as u64, answered);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with(
+        "label,target,verdict,true_m,predicted_m,error_m,error_percent,interval_low_m,interval_high_m\n"
+    ));
+    let mut inside = 0;
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[2] == "no_answer" {
+            assert_eq!((f[7], f[8]), ("", ""), "{line}");
+            continue;
+        }
+        let num = |i: usize| f[i].parse::<f64>().unwrap_or(f64::NAN);
+        let (truth, answer, low, high) = (num(3), num(4), num(7), num(8));
+        assert!(low < answer && answer < high, "{line}");
+        // A ratio around the answer.
+        assert!(
+            (low * high / (answer * answer) - 1.0).abs() < 1e-4,
+            "{line}"
+        );
+        inside += usize::from(low <= truth && truth <= high);
+    }
+    let covered = coverage["covered_percent"].as_f64().unwrap();
+    assert!((covered - 100.0 * inside as f64 / n as f64).abs() < 1e-9);
+
+    // predict: the same interval in JSON and text.
+    let left = data.join("images/000003_1.png");
+    let right = data.join("images/000003_2.png");
+    let p = json(&ok(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--json",
+        "--left",
+        s(&left),
+        "--right",
+        s(&right),
+    ]));
+    let d = p["distance_m"].as_f64().unwrap();
+    if p["verdict"] != "no_answer" {
+        let low = p["interval_m"][0].as_f64().unwrap();
+        let high = p["interval_m"][1].as_f64().unwrap();
+        assert!(low < d && d < high, "{p}");
+        let text = ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--left",
+            s(&left),
+            "--right",
+            s(&right),
+        ]);
+        assert!(
+            text.contains(&format!("90 % interval: {low:.3}–{high:.3} m")),
+            "{text}"
+        );
+    }
+    // One view twice has no answer, and so no interval.
+    let p = json(&ok(&[
+        "predict",
+        "--run",
+        s(&run),
+        "--json",
+        "--left",
+        s(&left),
+        "--right",
+        s(&left),
+    ]));
+    assert_eq!(p["verdict"], "no_answer");
+    assert!(p["interval_m"].is_null(), "{p}");
+
+    // fit-interval refits from the same validation pairs byte for byte ...
+    let first = std::fs::read(run.join("interval.json")).unwrap();
+    ok(&["fit-interval", "--run", s(&run), "--data", s(&data)]);
+    assert_eq!(std::fs::read(run.join("interval.json")).unwrap(), first);
+    // ... refuses too few pairs, naming the count ...
+    let few = dir.path().join("few");
+    make_toy_dataset(&few, 10, 500, Toy::default());
+    let err = fails(&[
+        "fit-interval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&few),
+        "--all-pairs",
+    ]);
+    assert!(
+        err.contains("holds 10 pairs") && err.contains("at least 40"),
+        "{err}"
+    );
+    // ... and a broken head is named by eval, while fit-interval replaces it.
+    std::fs::write(run.join("interval.json"), "{\"schema\": 3}").unwrap();
+    let err = fails(&["eval", "--run", s(&run), "--data", s(&data)]);
+    assert!(err.contains("interval.json"), "{err}");
+    ok(&["fit-interval", "--run", s(&run), "--data", s(&data)]);
+    assert_eq!(std::fs::read(run.join("interval.json")).unwrap(), first);
+}

@@ -7,6 +7,7 @@ pub mod coco;
 pub mod common;
 pub mod eval;
 pub mod experiment;
+pub mod fit_interval;
 pub mod generate;
 pub mod merge;
 pub mod predict;

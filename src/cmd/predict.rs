@@ -101,6 +101,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             kind => {
                 println!("distance from camera 2: {:.3} m", p.distance_m);
+                if let Some([low, high]) = p.interval_m {
+                    println!(
+                        "{:.0} % interval: {low:.3}–{high:.3} m",
+                        100.0 * trainer::interval::LEVEL
+                    );
+                }
                 println!("verdict: {} — {}", kind.name(), v.reason);
             }
         }

@@ -10,6 +10,7 @@ use trainer::MetricsLine;
 use trainer::RunConfig;
 use trainer::RunDir;
 use trainer::Target;
+use trainer::Trained;
 use trainer::loader::LoaderConfig;
 use trainer::train::{self, Observer, RunData, RunSetup, SessionOptions, StepInfo};
 
@@ -198,12 +199,40 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar: (!args.quiet).then(progress_bar),
         epochs: config.setup.epochs,
     };
+    let loader = options.loader;
     let summary = train::train(&run, &config, &data, args.resume, options, &mut observer)
         .with_context(|| format!("training {} failed", args.out.display()))?;
     if let Some(b) = &observer.bar {
         b.finish_and_clear();
     }
     report(&args, &run, &config, &summary);
+    if summary.finished {
+        fit_interval(&args, &run, &data, loader)?;
+    }
+    Ok(())
+}
+
+/// After training: the interval head on the validation pairs, when there are enough.
+fn fit_interval(
+    args: &Args,
+    run: &RunDir,
+    data: &RunData,
+    loader: LoaderConfig,
+) -> anyhow::Result<()> {
+    if data.val.len() < trainer::interval::MIN_PAIRS {
+        eprintln!(
+            "no interval: {} validation pairs, at least {} needed (fit one with `parallax \
+             fit-interval --run {} --data HELD_OUT --all-pairs`)",
+            data.val.len(),
+            trainer::interval::MIN_PAIRS,
+            args.out.display()
+        );
+        return Ok(());
+    }
+    let trained = Trained::load_network(&args.out)
+        .with_context(|| format!("cannot load the trained run {}", args.out.display()))?;
+    let head = super::fit_interval::fit_and_save(&trained, run, &data.val, loader)?;
+    eprintln!("{}", super::fit_interval::summary(&head, &args.out));
     Ok(())
 }
 

@@ -183,12 +183,13 @@ fn held_out_families(plan: &mut Plan, epochs: u64) -> anyhow::Result<Vec<Row<'st
     )?;
     let mut rows = Vec::new();
     for (family, dir) in FAMILIES.iter().zip(&test_dirs) {
-        let (numbers, points) = plan.eval_with_answers(
+        let (numbers, answers) = plan.eval_with_answers(
             &format!("evaluate on {}", family.name),
             "runs/default",
             &[dir.as_str()],
             &format!("answers/default-{}.csv", slug(family.scene)),
         )?;
+        let points: Vec<(f64, f64)> = answers.iter().map(|a| (a.true_m, a.predicted_m)).collect();
         let png = format!("plots/default-{}.png", slug(family.scene));
         plan.scatter_points(&png, &format!("varied network on {}", family.name), &points)?;
         rows.push((
@@ -196,6 +197,7 @@ fn held_out_families(plan: &mut Plan, epochs: u64) -> anyhow::Result<Vec<Row<'st
             numbers,
             band_errors(&points, &band_bounds()),
             metrics::mape_interval(&points),
+            super::interval_coverage(&answers),
             png,
         ));
     }
@@ -299,7 +301,7 @@ fn report(plan: &Plan, epochs: u64, rows: &[Row], out_of_box: &OutOfBox) -> Repo
     );
     let plots: String = rows
         .iter()
-        .map(|(f, _, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
+        .map(|(f, _, _, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
         .collect();
     report.section("Predicted against true distance", &plots);
     report
@@ -330,28 +332,31 @@ fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
 }
 
 /// A test family's row: its numbers from `eval`, per band, the MAPE's 95 % interval
-/// ([`metrics::mape_interval`]) and its scatter plot.
+/// ([`metrics::mape_interval`]), how often the answers' 90 % intervals held the truth
+/// ([`super::interval_coverage`]) and its scatter plot.
 type Row<'a> = (
     &'a Family,
     super::report::EvalNumbers,
     Vec<BandErrors>,
     Option<(f64, f64)>,
+    Option<(f64, usize)>,
     String,
 );
 
 fn family_table(rows: &[Row]) -> String {
     let mut t = String::from(
         "Trained on the varied family only; each row is a test family.\n\n\
-         | test family | holds out | pairs | MAPE | 95 % interval | MAE | largest error | goal |\n\
-         |---|---|---:|---:|---:|---:|---:|---|\n",
+         | test family | holds out | pairs | MAPE | 95 % interval | MAE | largest error | goal | truth in the answers' 90 % intervals |\n\
+         |---|---|---:|---:|---:|---:|---:|---|---:|\n",
     );
-    for (f, e, _, interval, _) in rows {
+    for (f, e, _, interval, coverage, _) in rows {
         let goal = f.goal;
         let largest = e.distance.map_or(f64::NAN, |d| d.max);
         let range = interval.map_or("–".to_string(), |(lo, hi)| format!("{lo:.2}–{hi:.2} %"));
+        let held = coverage.map_or("–".to_string(), |(c, n)| format!("{c:.1} % of {n}"));
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.2} % | {range} | {:.3} m | {:.3} m | ≤ {goal} %: {} |",
+            "| {} | {} | {} | {:.2} % | {range} | {:.3} m | {:.3} m | ≤ {goal} %: {} | {held} |",
             f.name,
             f.holds_out,
             e.count,
@@ -365,7 +370,9 @@ fn family_table(rows: &[Row]) -> String {
         "\nThe interval is the MAPE ± 1.96 standard errors of the pairs' relative errors: how \
          far another test set of the same family could move it. A few pairs the rig cannot \
          triangulate (a target whose near side no two views share, a thin lamp against a \
-         far wall) are 50–250 % off and widen it.\n",
+         far wall) are 50–250 % off and widen it. The last column counts the pairs not \
+         refused: the share whose true distance lay in the 90 % interval `predict` states \
+         (calibrated on the training family's validation pairs; goal 85–95 %).\n",
     );
     t
 }
@@ -378,7 +385,7 @@ fn band_table(rows: &[Row]) -> String {
     t.push_str("\n|---|");
     t.push_str(&"---|".repeat(BANDS.len()));
     t.push('\n');
-    for (f, _, bands, _, _) in rows {
+    for (f, _, bands, _, _, _) in rows {
         let _ = write!(t, "| {} |", f.name);
         for b in bands {
             if b.count == 0 {

@@ -280,15 +280,15 @@ impl Plan {
     }
 
     /// [`Plan::eval`] that also writes every pair's answer to `csv` (`eval --predictions`, a
-    /// path in the folder) and returns them as (true, predicted) distances: one inference
-    /// pass gives both the numbers and a scatter plot's points.
+    /// path in the folder) and returns them ([`parse_rows`]): one inference pass gives the
+    /// numbers, a scatter plot's points and the intervals' coverage.
     pub fn eval_with_answers(
         &mut self,
         title: &str,
         run: &str,
         data: &[&str],
         csv: &str,
-    ) -> anyhow::Result<(report::EvalNumbers, Vec<(f64, f64)>)> {
+    ) -> anyhow::Result<(report::EvalNumbers, Vec<AnsweredPair>)> {
         let mut args: Vec<String> = vec![
             "eval".into(),
             "--run".into(),
@@ -304,7 +304,7 @@ impl Plan {
         let path = self.dir.join(csv);
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let answers = parse_answers(&text).with_context(|| format!("in {}", path.display()))?;
+        let answers = parse_rows(&text).with_context(|| format!("in {}", path.display()))?;
         Ok((numbers, answers))
     }
 
@@ -586,25 +586,62 @@ fn prepare_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
 
-/// (true, predicted) distances from `eval --predictions`'s CSV. The numbers are read from the
-/// right (`…,verdict,true_m,predicted_m,error_m,error_percent`), so a label path or target name with a
-/// comma in it (quoted) cannot shift them.
-fn parse_answers(csv: &str) -> anyhow::Result<Vec<(f64, f64)>> {
+/// One row of `eval --predictions`'s CSV, as the experiments read it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnsweredPair {
+    /// True distance, metres.
+    pub true_m: f64,
+    /// Predicted distance, metres.
+    pub predicted_m: f64,
+    /// Whether the answer was refused (`no_answer`).
+    pub refused: bool,
+    /// The stated interval, metres (empty fields: none).
+    pub interval_m: Option<[f64; 2]>,
+}
+
+/// The rows of `eval --predictions`'s CSV. The fields are read from the right
+/// (`…,verdict,true_m,predicted_m,error_m,error_percent,interval_low_m,interval_high_m`), so a
+/// label path or target name with a comma in it (quoted) cannot shift them.
+pub fn parse_rows(csv: &str) -> anyhow::Result<Vec<AnsweredPair>> {
     csv.lines()
         .skip(1)
         .filter(|line| !line.is_empty())
         .enumerate()
         .map(|(i, line)| {
-            let fields: Vec<&str> = line.rsplitn(5, ',').collect();
+            let fields: Vec<&str> = line.rsplitn(8, ',').collect();
+            let field = |k: usize| fields.get(k).copied().unwrap_or_default();
             let number = |k: usize| -> anyhow::Result<f64> {
-                let field = fields.get(k).copied().unwrap_or_default();
-                field
+                field(k)
                     .parse()
-                    .with_context(|| format!("line {}: {field:?} is not a number", i + 2))
+                    .with_context(|| format!("line {}: {:?} is not a number", i + 2, field(k)))
             };
-            Ok((number(3)?, number(2)?))
+            let interval_m = match (field(1), field(0)) {
+                ("", "") => None,
+                _ => Some([number(1)?, number(0)?]),
+            };
+            Ok(AnsweredPair {
+                true_m: number(5)?,
+                predicted_m: number(4)?,
+                refused: field(6) == "no_answer",
+                interval_m,
+            })
         })
         .collect()
+}
+
+/// The share of answered pairs whose true distance lies in their interval, percent, and how
+/// many had one (`None` without any).
+pub fn interval_coverage(rows: &[AnsweredPair]) -> Option<(f64, usize)> {
+    let with: Vec<(f64, [f64; 2])> = rows
+        .iter()
+        .filter(|r| !r.refused)
+        .filter_map(|r| r.interval_m.map(|i| (r.true_m, i)))
+        .collect();
+    let inside = with
+        .iter()
+        .filter(|(t, [lo, hi])| lo <= t && t <= hi)
+        .count();
+    (!with.is_empty()).then(|| (100.0 * inside as f64 / with.len() as f64, with.len()))
 }
 
 #[cfg(test)]
@@ -641,11 +678,19 @@ mod tests {
 
     #[test]
     fn answers_are_read_from_the_right_of_each_line() {
-        let csv = "label,target,verdict,true_m,predicted_m,error_m,error_percent\n\
-                   a/labels/000000.json,builtin:vase,ok,2.000000,2.100000,0.100000,5.0000\n\
-                   \"b,c/labels/000001.json\",\"odd,name\",no_answer,4.000000,3.000000,-1.000000,-25.0000\n";
-        assert_eq!(parse_answers(csv).unwrap(), vec![(2.0, 2.1), (4.0, 3.0)]);
-        let err = parse_answers("header\nx,y,z\n").unwrap_err();
+        let csv = "label,target,verdict,true_m,predicted_m,error_m,error_percent,interval_low_m,interval_high_m\n\
+                   a/labels/000000.json,builtin:vase,ok,2.000000,2.100000,0.100000,5.0000,2.000000,2.200000\n\
+                   \"b,c/labels/000001.json\",\"odd,name\",no_answer,4.000000,3.000000,-1.000000,-25.0000,,\n\
+                   x/labels/000002.json,box,uncertain,4.000000,3.000000,-1.000000,-25.0000,2.500000,3.600000\n";
+        let rows = parse_rows(csv).unwrap();
+        let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.true_m, r.predicted_m)).collect();
+        assert_eq!(points, vec![(2.0, 2.1), (4.0, 3.0), (4.0, 3.0)]);
+        assert_eq!(rows[0].interval_m, Some([2.0, 2.2]));
+        assert!(rows[1].refused && rows[1].interval_m.is_none());
+        assert!(!rows[2].refused);
+        // Of the two answered pairs the first holds its truth, the second does not.
+        assert_eq!(interval_coverage(&rows), Some((50.0, 2)));
+        let err = parse_rows("header\nx,y,z\n").unwrap_err();
         assert!(format!("{err:#}").contains("line 2"), "{err:#}");
     }
 }

@@ -53,6 +53,8 @@ struct Answer {
     /// The rig-centre target (for [`Input::Pair`]).
     target: Option<RigCentreTarget>,
     distance_m: f64,
+    /// The stated 90 % interval, metres (absent for `no_answer` and runs without one).
+    interval_m: Option<[f64; 2]>,
     verdict: String,
     check: String,
     reason: String,
@@ -153,6 +155,13 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
                     _ => None,
                 },
                 distance_m: json["distance_m"].as_f64().unwrap_or(f64::NAN),
+                interval_m: match &json["interval_m"] {
+                    serde_json::Value::Array(ends) => match ends.as_slice() {
+                        [lo, hi] => lo.as_f64().zip(hi.as_f64()).map(|(l, h)| [l, h]),
+                        _ => None,
+                    },
+                    _ => None,
+                },
                 verdict: text("verdict"),
                 check: text("check"),
                 reason: text("reason"),
@@ -196,8 +205,8 @@ fn report(plan: &Plan, answers: &[Answer]) -> Report {
 
 fn answers_table(answers: &[Answer]) -> String {
     let mut t = String::from(
-        "| scene | input | truth | network range at this baseline | answer | error | verdict | reason |\n\
-         |---|---|---:|---|---:|---:|---|---|\n",
+        "| scene | input | truth | network range at this baseline | answer | 90 % interval | error | verdict | reason |\n\
+         |---|---|---:|---|---:|---|---:|---|---|\n",
     );
     for a in answers {
         let truth = a.target.map(|t| t.distance_m);
@@ -214,9 +223,12 @@ fn answers_table(answers: &[Answer]) -> String {
         };
         let (lo, hi) = a.range_m;
         let range = format!("{lo:.2}–{hi:.2} m");
+        let interval = a
+            .interval_m
+            .map_or("—".to_string(), |[l, h]| format!("{l:.2}–{h:.2} m"));
         let _ = writeln!(
             t,
-            "| {} | {} | {truth_text} | {range} | {:.2} m | {error_text} | {} ({}) | {} |",
+            "| {} | {} | {truth_text} | {range} | {:.2} m | {interval} | {error_text} | {} ({}) | {} |",
             a.scene,
             a.input.describe(),
             a.distance_m,

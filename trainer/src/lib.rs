@@ -3,9 +3,10 @@
 //! bit-identically, evaluation in metres and single-pair prediction.
 
 // Public namespaces: the training session, its loader, the network description, the metrics,
-// the verdicts on answers, the benchmark and the machine it ran on.
+// the answers' intervals, the verdicts on answers, the benchmark and the machine it ran on.
 pub mod bench;
 pub mod compare;
+pub mod interval;
 pub mod loader;
 pub mod machine;
 pub mod metrics;

@@ -8,6 +8,7 @@ use std::path::Path;
 
 use burn::tensor::Device;
 
+use crate::interval::IntervalHead;
 use crate::model::Net;
 use crate::run::{RUN_SCHEMA, RunConfig, read_model_bytes};
 use crate::{Error, Result};
@@ -18,9 +19,11 @@ pub const FOLDER: &str = "trainer/default-run";
 pub const CONFIG: &[u8] = include_bytes!("../default-run/config.json");
 /// The shipped run's weights (burnpack).
 pub const WEIGHTS: &[u8] = include_bytes!("../default-run/model.bpk");
+/// The shipped run's interval head ([`crate::interval`]).
+pub const INTERVAL: &[u8] = include_bytes!("../default-run/interval.json");
 
-/// The shipped run's configuration and network on `device`.
-pub fn load(device: &Device) -> Result<(RunConfig, Net)> {
+/// The shipped run's configuration, network on `device` and interval head.
+pub fn load(device: &Device) -> Result<(RunConfig, Net, IntervalHead)> {
     let config_path = Path::new(FOLDER).join("config.json");
     let config: RunConfig = serde_json::from_slice(CONFIG).map_err(|e| Error::Json {
         path: config_path.clone(),
@@ -38,7 +41,11 @@ pub fn load(device: &Device) -> Result<(RunConfig, Net)> {
             .model
             .build(config.input_shape, config.setup.target.outputs(), device)?;
     let net = read_model_bytes(net, WEIGHTS.to_vec(), &Path::new(FOLDER).join("model.bpk"))?;
-    Ok((config, net))
+    let head = serde_json::from_slice(INTERVAL).map_err(|e| Error::Json {
+        path: Path::new(FOLDER).join(crate::interval::FILE),
+        message: e.to_string(),
+    })?;
+    Ok((config, net, head))
 }
 
 #[cfg(test)]
@@ -64,6 +71,7 @@ mod tests {
         let hex = |b: &[u8]| format!("{:x}", Sha256::digest(b));
         assert_eq!(hex(CONFIG), stated("config.json"));
         assert_eq!(hex(WEIGHTS), stated("model.bpk"));
+        assert_eq!(hex(INTERVAL), stated("interval.json"));
     }
 
     #[test]
@@ -71,7 +79,7 @@ mod tests {
         // Burnpack files carry burn's random parameter ids, so two trainings give different
         // model.bpk bytes for the same weights; the safetensors a run writes beside it hold the
         // weights alone. Written from the shipped network they must be the documented file.
-        let (_, net) = load(&crate::train::infer_device()).unwrap();
+        let (_, net, _) = load(&crate::train::infer_device()).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("model.safetensors");
         crate::run::write_safetensors(&net, &path).unwrap();
@@ -84,7 +92,7 @@ mod tests {
 
     #[test]
     fn the_shipped_network_loads_and_is_the_default_stereo_network() {
-        let (config, _net) = load(&crate::train::infer_device()).unwrap();
+        let (config, _net, _head) = load(&crate::train::infer_device()).unwrap();
         assert_eq!(config.input_shape, [2, 96, 128]);
         let t = config.training_data.unwrap();
         assert_eq!(t.rigs, ["parallel"]);

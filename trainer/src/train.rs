@@ -264,6 +264,30 @@ pub fn predict_samples(
     loader: LoaderConfig,
     mirror: Mirror,
 ) -> Result<(Vec<Vec<f64>>, f64)> {
+    let f = forward_samples(net, config, samples, loader, mirror, false)?;
+    Ok((f.preds, f.loss))
+}
+
+/// What a pass of the network over samples gives ([`forward_samples`]).
+pub(crate) struct Forwarded {
+    /// Per sample the denormalised answer (metres, or the run's target).
+    pub preds: Vec<Vec<f64>>,
+    /// The mean loss.
+    pub loss: f64,
+    /// Per sample the last hidden layer's activations, when asked for.
+    pub hidden: Vec<Vec<f32>>,
+}
+
+/// The network over samples in order (with [`Mirror::All`] their mirror images): answers, mean
+/// loss and, with `keep_hidden`, the activations the output layer read.
+pub(crate) fn forward_samples(
+    net: &Net,
+    config: &RunConfig,
+    samples: &Arc<Vec<Sample>>,
+    loader: LoaderConfig,
+    mirror: Mirror,
+    keep_hidden: bool,
+) -> Result<Forwarded> {
     let device = infer_device();
     // No autodiff graph, batch norms folded (a no-op on a net folded already).
     let net = crate::fold::for_inference(net);
@@ -281,11 +305,12 @@ pub fn predict_samples(
     );
     let k = config.setup.target.outputs();
     let mut preds = Vec::with_capacity(samples.len());
+    let mut hidden = Vec::new();
     let (mut loss_sum, mut n) = (0.0, 0usize);
     for batch in stream {
         let batch = batch?;
         let (x, y) = batch_tensors(&batch, config, &device);
-        let p = net.forward(x);
+        let (h, p) = net.forward_with_hidden(x);
         let loss = config
             .setup
             .loss
@@ -295,8 +320,16 @@ pub fn predict_samples(
         n += batch.len;
         let values = config.normalisation.denormalise(&tensor_values(p)?);
         preds.extend(values.chunks(k).map(<[f64]>::to_vec));
+        if keep_hidden {
+            let width = h.dims()[1];
+            hidden.extend(tensor_values(h)?.chunks(width.max(1)).map(<[f32]>::to_vec));
+        }
     }
-    Ok((preds, loss_sum / n.max(1) as f64))
+    Ok(Forwarded {
+        preds,
+        loss: loss_sum / n.max(1) as f64,
+        hidden,
+    })
 }
 
 /// Evaluate a model on samples: the error report in metres and the mean loss.

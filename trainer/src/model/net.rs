@@ -170,15 +170,28 @@ impl Net {
 
     /// `B × C × H × W` inputs to `B × outputs` (normalised) predictions.
     pub fn forward(&self, input: Tensor<4>) -> Tensor<2> {
+        self.forward_with_hidden(input).1
+    }
+
+    /// The last hidden layer's `B × N` activations (what the output layer reads) and the
+    /// `B × outputs` predictions, from one pass: the answer's interval reads the first.
+    pub fn forward_with_hidden(&self, input: Tensor<4>) -> (Tensor<2>, Tensor<2>) {
         let x = self.feature_maps(input);
         let mut v: Tensor<2> = x.flatten(1, 3);
-        for layer in &self.head {
-            v = match layer {
-                VecLayer::Dense(b) => b.activation.apply(b.linear.forward(v)),
-                VecLayer::Dropout(d) => d.forward(v),
-            };
+        let Some((output, hidden_layers)) = self.head.split_last() else {
+            return (v.clone(), v);
+        };
+        for layer in hidden_layers {
+            v = Self::vec_forward(layer, v);
         }
-        v
+        (v.clone(), Self::vec_forward(output, v))
+    }
+
+    fn vec_forward(layer: &VecLayer, v: Tensor<2>) -> Tensor<2> {
+        match layer {
+            VecLayer::Dense(b) => b.activation.apply(b.linear.forward(v)),
+            VecLayer::Dropout(d) => d.forward(v),
+        }
     }
 
     /// The first convolution's weights as `[out, in, k, k]` values, for plotting.

@@ -31,6 +31,9 @@
 //! 9. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
 //!    ends (a target beyond an end gets an answer near it: the network saturates), or the
 //!    input's aspect or camera differs from the training data's — `uncertain`.
+//! 10. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
+//!     90 % interval reaches more than [`MAX_OK_HALF_WIDTH`] above it — the network itself
+//!     cannot tell the distance that closely — `uncertain`.
 //!
 //! Otherwise `ok`. Disparities are `x₁ − x₂` in pixels of the network's input.
 
@@ -72,6 +75,12 @@ pub fn views_of_input(x: &[f32], shape: [usize; 3], prep: &PrepConfig) -> [Plane
     })
 }
 
+/// Check 10: the widest interval an `ok` answer may have, as the upper end's distance above
+/// the answer (a fraction): ±10 %, the error an `ok` answer is to stay within. On the rendered
+/// 1.5–8.7 m test families it turns 1.6–4.5 % of the answers `uncertain` (those were 6.9 % off
+/// on average, the ones kept `ok` 0.8–1.9 %); on far targets beyond the training distances nine in ten
+/// of those that passed the other checks (docs/lab-notes/intervals.md).
+pub const MAX_OK_HALF_WIDTH: f64 = 0.10;
 /// Check 1: views whose largest difference is at most this are the same image.
 const IDENTICAL: f32 = 2.0 / 255.0;
 /// Check 2: the least share of textured blocks in each view.
@@ -352,6 +361,8 @@ pub enum Check {
     AtTarget,
     /// 9: the answer or the input outside the training data.
     Domain,
+    /// 10: the answer's interval is too wide.
+    Interval,
     /// Every check passed.
     Passed,
 }
@@ -366,6 +377,7 @@ impl Check {
                 | Check::CrossCheck
                 | Check::AtTarget
                 | Check::Domain
+                | Check::Interval
                 | Check::Passed
         )
     }
@@ -385,6 +397,7 @@ impl Check {
             Check::CrossCheck => "cross_check",
             Check::AtTarget => "at_target",
             Check::Domain => "domain",
+            Check::Interval => "interval",
             Check::Passed => "passed",
         }
     }
@@ -420,6 +433,9 @@ pub struct Answer<'a> {
     pub parallel: bool,
     /// The domain warnings of the answer.
     pub warnings: &'a [Warning],
+    /// The answer's stated interval as its upper end's distance above the answer (a
+    /// fraction), for runs with an interval head.
+    pub interval_half_width: Option<f64>,
 }
 
 /// Metres in the user's rig: `m` on the training rig times the baseline factor.
@@ -485,9 +501,7 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
     if let Some((check, reason)) = weak_matches(&stereo, answer) {
         return uncertain(check, reason, stereo);
     }
-    let cross_check = answer
-        .geometry
-        .map(|g| cross_check(&stereo, &g, answer.network_m, answer.baseline_factor));
+    let cross_check = answer.geometry.map(|g| cross_check(&stereo, &g, answer));
     if let (Some(g), Some(c)) = (answer.geometry, &cross_check)
         && !stereo.supported(c.supporting_blocks)
     {
@@ -539,6 +553,23 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
             verdict: VerdictKind::Uncertain,
             check: Check::Domain,
             reason: doubts.join("; "),
+            stereo,
+            cross_check,
+        };
+    }
+    if let Some(w) = answer
+        .interval_half_width
+        .filter(|w| w.is_nan() || *w > MAX_OK_HALF_WIDTH)
+    {
+        return Verdict {
+            verdict: VerdictKind::Uncertain,
+            check: Check::Interval,
+            reason: format!(
+                "the network's own 90 % interval reaches {:.0} % above its answer (at most \
+                 {:.0} % for ok): it cannot tell the distance that closely for this input",
+                100.0 * w,
+                100.0 * MAX_OK_HALF_WIDTH
+            ),
             stereo,
             cross_check,
         };
@@ -658,18 +689,19 @@ fn range_refusal(
 
 /// Check 8's numbers: the disparity `network_m` implies on the training rig and the matches
 /// that agree with it.
-fn cross_check(
-    stereo: &StereoEvidence,
-    g: &TrainedGeometry,
-    network_m: f64,
-    baseline_factor: Option<f64>,
-) -> CrossCheck {
-    let implied = g.disparity_at(network_m);
+fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) -> CrossCheck {
+    let implied = g.disparity_at(answer.network_m);
     let nearest = stereo.nearest(0.5 * (implied[0] + implied[1]));
+    // A fixed ±15 %, not the answer's own interval: at the network's 128-px width the block
+    // matches are too coarse to judge an answer at its ±3 % (tried: on the training family's
+    // new rooms 70 more answers per 1 000 turned `uncertain`, and they were 2.3 % off on
+    // average; docs/lab-notes/intervals.md). Answers whose interval is wider than ±10 % are
+    // `uncertain` anyway (check 10).
     let (lo, hi) = (
         implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
         implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
     );
+    let baseline_factor = answer.baseline_factor;
     CrossCheck {
         implied_disparity_px: implied,
         supporting_blocks: stereo.count_within(lo, hi),

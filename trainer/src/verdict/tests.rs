@@ -76,6 +76,7 @@ fn answer(network_m: f64) -> Answer<'static> {
         geometry: Some(geometry()),
         parallel: true,
         warnings: &[],
+        interval_half_width: None,
     }
 }
 
@@ -382,4 +383,46 @@ fn the_views_of_a_combined_input_are_split_back() {
     let [p, q] = views_of_input(&x, [6, 2, 2], &prep);
     assert!(p.data.iter().all(|v| (v - 0.3).abs() < 1e-6), "{p:?}");
     assert!(q.data.iter().all(|v| (v - 0.5).abs() < 1e-6), "{q:?}");
+}
+
+#[test]
+fn an_answer_whose_interval_is_too_wide_is_uncertain() {
+    let [a, b] = room();
+    let with = |w: f64| {
+        let answer = Answer {
+            interval_half_width: Some(w),
+            ..answer(3.3)
+        };
+        judge(StereoEvidence::measure(&a, &b), &answer)
+    };
+    // ±4 %: every check passes.
+    let v = with(0.04);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Ok, Check::Passed),
+        "{v:?}"
+    );
+    // Just beyond ±10 %: the network itself cannot tell it that closely.
+    let v = with(MAX_OK_HALF_WIDTH + 1e-9);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::Interval),
+        "{v:?}"
+    );
+    assert!(
+        v.reason.contains("90 % interval reaches 10 %"),
+        "{}",
+        v.reason
+    );
+    // Not a number: no interval to trust either.
+    assert_eq!(with(f64::NAN).check, Check::Interval);
+    // A refusal still comes first: the same views twice have no answer whatever the interval.
+    let same = judge(
+        StereoEvidence::measure(&a, &a),
+        &Answer {
+            interval_half_width: Some(0.04),
+            ..answer(3.3)
+        },
+    );
+    assert_eq!(same.verdict, VerdictKind::NoAnswer);
 }

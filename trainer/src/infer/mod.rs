@@ -1,23 +1,22 @@
-//! Using a trained run: load it, predict one pair, evaluate on a dataset.
+//! Using a trained run: load it, predict one pair ([`evaluate`]: evaluate on datasets).
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+mod evaluate;
+
+use std::path::Path;
 
 use burn::tensor::{Tensor, TensorData};
 use dataset::optics::photo::{PhotoSteps, reframe};
 use serde::Serialize;
 
-use crate::domain::{self, ImageFacts, OutsideRange, Warning};
-use crate::group::{self, GroupedReport};
-use crate::loader::{self, LoaderConfig, Mirror, Sample};
-use crate::metrics::{Report, per_axis};
+pub use evaluate::PairAnswer;
+
+use crate::domain::{ImageFacts, Warning};
+use crate::interval::{self, IntervalHead};
 use crate::model::Net;
 use crate::run::{RunConfig, RunDir};
-use crate::target::{RigScale, Target, camera2_to_world};
-use crate::train::{infer_device, predict_samples};
-use crate::verdict::{
-    self, Answer, StereoEvidence, TrainedGeometry, Verdict, VerdictKind, VerdictShares,
-};
+use crate::target::{RigScale, Target};
+use crate::train::infer_device;
+use crate::verdict::{self, Answer, StereoEvidence, TrainedGeometry, Verdict, VerdictKind};
 use crate::{Error, Result};
 
 /// A trained run ready for inference.
@@ -30,6 +29,8 @@ pub struct Trained {
     /// Whether a prediction is the geometric mean of the network's answers for the pair and
     /// for its mirror image ([`Trained::mirror_average`]).
     mirror_average: bool,
+    /// The run's interval head, when it has one ([`crate::interval`]).
+    interval: Option<IntervalHead>,
 }
 
 /// One pair's prediction, metres.
@@ -59,6 +60,9 @@ pub struct Prediction {
     /// Whether the answer is the mean of the network's answers for the pair and for its mirror
     /// image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
+    /// The stated interval around the answer, metres ([`crate::interval`]; its level is
+    /// [`interval::LEVEL`]): `None` for `no_answer` verdicts and runs without an interval head.
+    pub interval_m: Option<[f64; 2]>,
     /// Disparity runs: the network's answer, the target's disparity in input pixels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub disparity_px: Option<f64>,
@@ -85,115 +89,17 @@ pub struct RigCalibration {
     pub baseline_m: Option<f64>,
 }
 
-/// `eval`'s answer: the error report plus what the evaluated data has that the training data
-/// did not.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Evaluation<R> {
-    /// The errors ([`Report`] or [`GroupedReport`]); its fields sit at the top level of the
-    /// JSON.
-    #[serde(flatten)]
-    pub report: R,
-    /// Predictions outside the training data's distance range (`None` for old runs).
-    pub outside_training_range: Option<OutsideRange>,
-    /// Differences between the evaluated data's images and cameras and the training data's.
-    pub warnings: Vec<Warning>,
-    /// Whether each prediction is the mean of the network's answers for the pair and for its
-    /// mirror image ([`Trained::mirror_average`]).
-    pub mirror_average: bool,
-    /// How the answers were judged ([`crate::verdict`]).
-    pub verdicts: VerdictShares,
-    /// Every pair's answer, in dataset order (`eval --predictions` writes them as CSV; not in
-    /// the JSON, whose size must not grow with the dataset).
-    #[serde(skip)]
-    pub pairs: Vec<PairAnswer>,
-}
-
-/// One evaluated pair: what it is, its true and its predicted distance.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PairAnswer {
-    /// The pair's label file.
-    pub label: PathBuf,
-    /// The target's name.
-    pub target: String,
-    /// True distance from camera 2, metres.
-    pub true_m: f64,
-    /// Predicted distance from camera 2 (for x, y, z runs the norm of the answer), metres.
-    pub predicted_m: f64,
-    /// The answer's verdict.
-    pub verdict: VerdictKind,
-}
-
-impl PairAnswer {
-    /// The CSV `eval --predictions` writes: a header, then one line per pair (label path,
-    /// target, verdict, true and predicted distance, signed error in metres and percent).
-    pub fn csv(answers: &[PairAnswer]) -> String {
-        let mut out =
-            String::from("label,target,verdict,true_m,predicted_m,error_m,error_percent\n");
-        for a in answers {
-            let error = a.predicted_m - a.true_m;
-            out.push_str(&format!(
-                "{},{},{},{:.6},{:.6},{:.6},{:.4}\n",
-                csv_field(&a.label.display().to_string()),
-                csv_field(&a.target),
-                a.verdict.name(),
-                a.true_m,
-                a.predicted_m,
-                error,
-                100.0 * error / a.true_m
-            ));
-        }
-        out
-    }
-}
-
-/// A CSV field, quoted when it holds a comma, quote or line break (a path may).
-fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
-}
-
-/// Each sample's [`PairAnswer`] from its prediction and verdict.
-fn pair_answers(samples: &[Sample], preds: &[Vec<f64>], verdicts: &[Verdict]) -> Vec<PairAnswer> {
-    samples
-        .iter()
-        .zip(preds)
-        .zip(verdicts)
-        .map(|((s, p), v)| PairAnswer {
-            label: s.pair.label.clone(),
-            target: s.pair.target.clone(),
-            true_m: s.pair.distance_m,
-            predicted_m: p.iter().map(|v| v * v).sum::<f64>().sqrt(),
-            verdict: v.verdict,
-        })
-        .collect()
-}
-
-impl<R> Evaluation<R> {
-    /// The lines `eval` prints after its table: the distance-range count and the warnings.
-    pub fn notes(&self) -> String {
-        let mut s = String::new();
-        if self.mirror_average {
-            s += "each prediction: the mean of the network's answers for the pair and for its \
-                  mirror image (--no-mirror-average: the pair alone)\n";
-        }
-        s += &format!("{}\n", self.verdicts.line());
-        if let Some(o) = &self.outside_training_range {
-            let lead = if o.count > 0 { "warning: " } else { "" };
-            s += &format!("{lead}{}\n", o.message);
-        }
-        for w in &self.warnings {
-            s += &format!("warning: {}\n", w.message);
-        }
-        s
-    }
-}
-
 impl Trained {
-    /// Load `config.json` and the weights of a run folder.
+    /// Load `config.json`, the weights and the interval head (when there is one) of a run
+    /// folder.
     pub fn load(run: &Path) -> Result<Trained> {
+        let dir = RunDir::new(run);
+        let head = IntervalHead::load(&dir)?;
+        Trained::load_network(run)?.with_interval(head, &dir.root.join(interval::FILE))
+    }
+
+    /// Load a run's network without its interval head (to fit a new one).
+    pub fn load_network(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
         let config = dir.load_config()?;
         let net = dir.load_model(&config, &infer_device())?;
@@ -203,8 +109,30 @@ impl Trained {
     /// The default network that ships inside parallax ([`crate::shipped`]): what `predict`
     /// and `eval` use without `--run`.
     pub fn shipped() -> Result<Trained> {
-        let (config, net) = crate::shipped::load(&infer_device())?;
-        Ok(Trained::from_parts(config, net))
+        let (config, net, head) = crate::shipped::load(&infer_device())?;
+        let path = Path::new(crate::shipped::FOLDER).join(interval::FILE);
+        Trained::from_parts(config, net).with_interval(Some(head), &path)
+    }
+
+    /// This network with the interval head `head` (read from `path`), checked against it.
+    fn with_interval(mut self, head: Option<IntervalHead>, path: &Path) -> Result<Trained> {
+        if let Some(h) = &head {
+            h.check(self.hidden_units(), self.mirror_average, path)?;
+        }
+        self.interval = head;
+        Ok(self)
+    }
+
+    /// The width of the network's last hidden layer (what an interval head reads).
+    fn hidden_units(&self) -> usize {
+        let [c, h, w] = self.config.input_shape;
+        let input = Tensor::<4>::zeros([1, c, h, w], &infer_device());
+        self.net.forward_with_hidden(input).0.dims()[1]
+    }
+
+    /// The run's interval head, when it has one.
+    pub fn interval(&self) -> Option<&IntervalHead> {
+        self.interval.as_ref()
     }
 
     /// A run's configuration and trained network, ready for inference (batch norms folded).
@@ -227,6 +155,7 @@ impl Trained {
             config,
             net,
             mirror_average,
+            interval: None,
         }
     }
 
@@ -242,31 +171,15 @@ impl Trained {
     /// The network's answer for the pair alone (`eval`/`predict --no-mirror-average`).
     pub fn without_mirror_average(mut self) -> Trained {
         self.mirror_average = false;
-        self
-    }
-
-    /// Predictions for samples in order: the pair's, or with [`Trained::mirror_average`] the
-    /// geometric mean of the pair's and its mirror image's.
-    fn predict_all(
-        &self,
-        samples: &Arc<Vec<Sample>>,
-        loader: LoaderConfig,
-    ) -> Result<Vec<Vec<f64>>> {
-        let (preds, _) = predict_samples(&self.net, &self.config, samples, loader, Mirror::Off)?;
-        if !self.mirror_average {
-            return Ok(preds);
+        // A head fitted on mirror-averaged answers reads their disagreement: it does not apply.
+        if self
+            .interval
+            .as_ref()
+            .is_some_and(|h| h.mirror_disagreement)
+        {
+            self.interval = None;
         }
-        let (mirrored, _) = predict_samples(&self.net, &self.config, samples, loader, Mirror::All)?;
-        Ok(preds
-            .iter()
-            .zip(&mirrored)
-            .map(|(p, m)| {
-                p.iter()
-                    .zip(m)
-                    .map(|(&a, &b)| geometric_mean(a, b))
-                    .collect()
-            })
-            .collect())
+        self
     }
 
     /// Predict one pair of image files (view 1 = camera 1, view 2 = camera 2).
@@ -396,7 +309,18 @@ impl Trained {
             self.scale_for_baseline(&mut p, baseline)?;
             factor = p.baseline_factor;
         }
-        p.verdict = self.judge(p.verdict.stereo.clone(), network_m, factor, &p.warnings);
+        let judged = Judged {
+            network_m,
+            baseline_factor: factor,
+            interval_half_width: half_width(p.interval_m, network_m),
+        };
+        p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
+        // The interval is a ratio around the answer: it moves with the baseline's factor.
+        let scale = p.distance_m / network_m;
+        p.interval_m = match p.verdict.verdict {
+            VerdictKind::NoAnswer => None,
+            _ => p.interval_m.map(|i| i.map(|v| v * scale)),
+        };
         Ok(p)
     }
 
@@ -495,92 +419,14 @@ impl Trained {
         }
     }
 
-    /// Check evaluation pairs against the training data before predicting them: refuse pairs of
-    /// a rig the run was not trained on, list differing image sizes, aspects and intrinsics.
-    fn check_data(
-        &self,
-        data: &[PathBuf],
-        pairs: &[dataset::reader::PairEntry],
-    ) -> Result<Vec<Warning>> {
-        let Some(t) = &self.config.training_data else {
-            return Ok(Vec::new());
-        };
-        let survey = domain::survey(pairs)?;
-        let names: Vec<String> = data.iter().map(|d| d.display().to_string()).collect();
-        t.check_rigs(&survey.rigs, &format!("--data {}", names.join(" ")))?;
-        Ok(match &survey.images {
-            Some(images) => t.images.differences(images, "the evaluated data"),
-            None => Vec::new(),
-        })
-    }
-
-    fn outside_range(&self, answers: &Answers) -> Option<OutsideRange> {
-        let t = self.config.training_data.as_ref()?;
-        let distances: Vec<f64> = answers.network.iter().map(|(m, _)| *m).collect();
-        Some(t.outside_range(&distances))
-    }
-
-    /// The network's outputs for `samples` as distances: metres on each pair's own rig (a
-    /// disparity run's through each label's camera and baseline), the truths beside them, and
-    /// what each verdict reads.
-    fn answers(&self, samples: &[Sample], preds: Vec<Vec<f64>>) -> Result<Answers> {
-        let target = self.config.setup.target;
-        if target != Target::Disparity {
-            let network = preds
-                .iter()
-                .map(|p| (p.iter().map(|v| v * v).sum::<f64>().sqrt(), None))
-                .collect();
-            return Ok(Answers {
-                target,
-                truths: samples.iter().map(|s| s.target.clone()).collect(),
-                metres: preds,
-                network,
-            });
-        }
-        let reference = self.reference_rig()?;
-        let mut answers = Answers {
-            target: Target::Distance,
-            metres: Vec::with_capacity(preds.len()),
-            truths: Vec::with_capacity(preds.len()),
-            network: Vec::with_capacity(preds.len()),
-        };
-        for (s, p) in samples.iter().zip(&preds) {
-            let own = RigScale::of_label(&s.pair.load_label()?, &s.pair.label)?;
-            let (network_m, metres) = (reference.distance_m(p[0]), own.distance_m(p[0]));
-            answers.metres.push(vec![metres]);
-            answers.truths.push(vec![s.pair.distance_m]);
-            answers.network.push((network_m, Some(metres / network_m)));
-        }
-        Ok(answers)
-    }
-
-    /// Every sample's verdict: its views' evidence (the pair preprocessed as for the
-    /// network) judged with its answer, the answer's range warning and the data's `warnings`.
-    fn judge_samples(
-        &self,
-        samples: &[Sample],
-        answers: &Answers,
-        warnings: &[Warning],
-    ) -> Result<Vec<Verdict>> {
-        use rayon::prelude::*;
-        samples
-            .par_iter()
-            .zip(&answers.network)
-            .map(|(s, &(network_m, factor))| {
-                let [first, second] = &s.pair.images;
-                let x = self.config.setup.prep.load_pair(first, second)?;
-                let stereo = self.stereo_evidence(&x)?;
-                let mut all = warnings.to_vec();
-                all.extend(self.answer_warning(network_m));
-                Ok(self.judge(stereo, network_m, factor, &all))
-            })
-            .collect()
-    }
-
     /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`): the
     /// network's answer for it alone (no mirror average).
     pub fn predict_input(&self, x: Vec<f32>) -> Result<Prediction> {
-        self.predict_inputs(x, None)
+        let mut p = self.predict_inputs(x, None)?;
+        if p.verdict.verdict == VerdictKind::NoAnswer {
+            p.interval_m = None;
+        }
+        Ok(p)
     }
 
     /// The network's answer for `x`, averaged with its answer for `mirrored` (the same pair's
@@ -588,13 +434,18 @@ impl Trained {
     fn predict_inputs(&self, x: Vec<f32>, mirrored: Option<Vec<f32>>) -> Result<Prediction> {
         let mirror_average = mirrored.is_some();
         let stereo = self.stereo_evidence(&x)?;
-        let mut v = self.forward_one(x)?;
-        if let Some(m) = mirrored {
-            let vm = self.forward_one(m)?;
-            v.iter_mut()
-                .zip(vm)
-                .for_each(|(a, b)| *a = geometric_mean(*a, b));
-        }
+        let (mut v, hidden) = self.forward_one(x)?;
+        let features = match mirrored {
+            Some(m) => {
+                let (vm, hidden_m) = self.forward_one(m)?;
+                let apart = interval::disagreement(v[0], vm[0]);
+                v.iter_mut()
+                    .zip(vm)
+                    .for_each(|(a, b)| *a = geometric_mean(*a, b));
+                interval::features(&hidden, Some(&hidden_m), Some(apart))
+            }
+            None => interval::features(&hidden, None, None),
+        };
         let mut disparity_px = None;
         let mut converted_with = None;
         let (distance_m, xyz_m, frame) = match self.config.setup.target {
@@ -616,7 +467,18 @@ impl Trained {
             ),
         };
         let warnings: Vec<Warning> = self.answer_warning(distance_m).into_iter().collect();
-        let verdict = self.judge(stereo, distance_m, None, &warnings);
+        // Kept whatever the verdict: the photo path may judge again with the photos'
+        // baseline; the callers drop the interval of a refused answer.
+        let interval_m = self
+            .interval
+            .as_ref()
+            .and_then(|head| head.interval_m(distance_m, &features));
+        let judged = Judged {
+            network_m: distance_m,
+            baseline_factor: None,
+            interval_half_width: half_width(interval_m, distance_m),
+        };
+        let verdict = self.judge(stereo, judged, &warnings);
         Ok(Prediction {
             distance_m,
             xyz_m,
@@ -625,6 +487,7 @@ impl Trained {
             matched_camera: None,
             baseline_factor: None,
             mirror_average,
+            interval_m,
             disparity_px,
             converted_with,
             verdict,
@@ -650,117 +513,61 @@ impl Trained {
         Ok(StereoEvidence::measure(&a, &b))
     }
 
-    /// The verdict on the network's answer `network_m` (metres on the training rig, before
-    /// any baseline factor) for views with evidence `stereo` ([`crate::verdict::judge`]).
-    fn judge(
-        &self,
-        stereo: StereoEvidence,
-        network_m: f64,
-        baseline_factor: Option<f64>,
-        warnings: &[Warning],
-    ) -> Verdict {
+    /// The verdict on an answer for views with evidence `stereo`
+    /// ([`crate::verdict::judge`]).
+    fn judge(&self, stereo: StereoEvidence, judged: Judged, warnings: &[Warning]) -> Verdict {
         let training = self.config.training_data.as_ref();
         let view_width = self.view_width();
         verdict::judge(
             stereo,
             &Answer {
-                network_m,
-                baseline_factor,
+                network_m: judged.network_m,
+                baseline_factor: judged.baseline_factor,
                 geometry: training.and_then(|t| TrainedGeometry::of(t, view_width)),
                 parallel: training.is_some_and(verdict::parallel_only),
                 warnings,
+                interval_half_width: judged.interval_half_width,
             },
         )
     }
 
-    /// The network's denormalised outputs for one preprocessed input.
-    fn forward_one(&self, x: Vec<f32>) -> Result<Vec<f64>> {
+    /// The network's denormalised outputs for one preprocessed input, and the activations
+    /// of its last hidden layer.
+    fn forward_one(&self, x: Vec<f32>) -> Result<(Vec<f64>, Vec<f32>)> {
         self.check_input_len(&x)?;
         let [c, h, w] = self.config.input_shape;
         let device = infer_device();
         let input = Tensor::<4>::from_data(TensorData::new(x, [1, c, h, w]), &device);
-        let out = self
-            .net
-            .forward(input)
-            .into_data()
-            .try_into_vec::<f32>()
-            .map_err(|e| Error::Invalid(format!("reading the prediction failed: {e:?}")))?;
-        Ok(self.config.normalisation.denormalise(&out))
-    }
-
-    /// Evaluate on every pair of the given datasets. Pairs of a rig the run was not trained on
-    /// are refused before any prediction.
-    pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Evaluation<Report>> {
-        let pairs = dataset::reader::list_pairs_all(data)?;
-        let warnings = self.check_data(data, &pairs)?;
-        let target = self.config.setup.target;
-        let samples = Arc::new(loader::samples(pairs, target)?);
-        let answers = self.answers(&samples, self.predict_all(&samples, loader)?)?;
-        let verdicts = self.judge_samples(&samples, &answers, &warnings)?;
-        let (preds, truths) = (&answers.metres, &answers.truths);
-        let mut report = Report::compute(answers.target, preds, truths);
-        if target == Target::XyzCamera {
-            let mut world_preds = Vec::with_capacity(preds.len());
-            let mut world_truths = Vec::with_capacity(preds.len());
-            for (s, p) in samples.iter().zip(preds) {
-                let label = s.pair.load_label()?;
-                world_preds.push(camera2_to_world(&label, &s.pair.label, p)?.to_vec());
-                world_truths.push(label.cameras[1].target_offset_world.to_vec());
-            }
-            report.per_axis_world = Some(per_axis(&world_preds, &world_truths));
-        }
-        Ok(Evaluation {
-            report,
-            outside_training_range: self.outside_range(&answers),
-            verdicts: VerdictShares::compute(&verdicts, preds, truths),
-            pairs: pair_answers(&samples, preds, &verdicts),
-            warnings,
-            mirror_average: self.mirror_average,
-        })
-    }
-
-    /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
-    /// `docs/training.md`). Every label is read first, so a missing key fails before any
-    /// prediction.
-    pub fn evaluate_by(
-        &self,
-        data: &[PathBuf],
-        key: &str,
-        loader: LoaderConfig,
-    ) -> Result<Evaluation<GroupedReport>> {
-        group::check_key(key)?;
-        let pairs = dataset::reader::list_pairs_all(data)?;
-        let warnings = self.check_data(data, &pairs)?;
-        let values = pairs
-            .iter()
-            .map(|p| group::read_value(&p.label, key))
-            .collect::<Result<Vec<_>>>()?;
-        let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        let answers = self.answers(&samples, self.predict_all(&samples, loader)?)?;
-        let verdicts = self.judge_samples(&samples, &answers, &warnings)?;
-        let (preds, truths) = (&answers.metres, &answers.truths);
-        Ok(Evaluation {
-            report: GroupedReport::compute(answers.target, key, &values, preds, truths),
-            outside_training_range: self.outside_range(&answers),
-            verdicts: VerdictShares::compute(&verdicts, preds, truths),
-            pairs: pair_answers(&samples, preds, &verdicts),
-            warnings,
-            mirror_average: self.mirror_average,
-        })
+        let (hidden, out) = self.net.forward_with_hidden(input);
+        let values = |t: Tensor<2>| {
+            t.into_data()
+                .try_into_vec::<f32>()
+                .map_err(|e| Error::Invalid(format!("reading the prediction failed: {e:?}")))
+        };
+        let out = values(out)?;
+        Ok((self.config.normalisation.denormalise(&out), values(hidden)?))
     }
 }
 
-/// An evaluation's answers as distances ([`Trained::answers`]).
-struct Answers {
-    /// What `metres` and `truths` hold: the run's target, or the distance for disparity runs.
-    target: Target,
-    /// Per pair the answer, metres (x, y, z runs: three values).
-    metres: Vec<Vec<f64>>,
-    /// Per pair the truth, in the same units.
-    truths: Vec<Vec<f64>>,
-    /// Per pair what the verdict reads: the distance on the run's reference rig and the
-    /// factor to the pair's own rig, when one applies.
-    network: Vec<(f64, Option<f64>)>,
+/// What a verdict reads of an answer besides the views and the warnings.
+#[derive(Debug, Clone, Copy)]
+struct Judged {
+    /// The network's distance on the training rig, before any baseline factor, metres.
+    network_m: f64,
+    /// The photo rig's (or the pair's) factor to it, when one applies.
+    baseline_factor: Option<f64>,
+    /// The interval's upper end's distance above the answer, a fraction.
+    interval_half_width: Option<f64>,
+}
+
+/// An interval's upper end's distance above `answer_m`, a fraction.
+fn half_width(interval: Option<[f64; 2]>, answer_m: f64) -> Option<f64> {
+    interval.map(|[_, high]| high / answer_m - 1.0)
+}
+
+/// The length of an answer: the distance itself, or the norm of x, y, z.
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// `√(a·b)`, the mean in log space of two distance answers; a non-positive answer (a linear
