@@ -328,35 +328,20 @@ impl Trained {
     /// are refused before any prediction.
     pub fn evaluate(&self, data: &[PathBuf], loader: LoaderConfig) -> Result<Evaluation<Report>> {
         let pairs = dataset::reader::list_pairs_all(data)?;
-        let warnings = self.check_data(data, &pairs)?;
-        let target = self.config.setup.target;
-        let samples = Arc::new(loader::samples(pairs, target)?);
-        let (preds, features) = self.predict_all(&samples, loader, self.interval.is_some())?;
-        let answers = self.answers(&samples, preds)?;
-        let mut intervals = self.intervals(&answers, &features);
-        let verdicts = self.judge_samples(&samples, &answers, &intervals, &warnings)?;
-        drop_refused(&mut intervals, &verdicts);
-        let (preds, truths) = (&answers.metres, &answers.truths);
-        let mut report = Report::compute(answers.target, preds, truths);
-        if target == Target::XyzCamera {
+        let judged = self.judge_pairs(data, pairs, loader)?;
+        let (preds, truths) = (&judged.answers.metres, &judged.answers.truths);
+        let mut report = Report::compute(judged.answers.target, preds, truths);
+        if self.config.setup.target == Target::XyzCamera {
             let mut world_preds = Vec::with_capacity(preds.len());
             let mut world_truths = Vec::with_capacity(preds.len());
-            for (s, p) in samples.iter().zip(preds) {
+            for (s, p) in judged.samples.iter().zip(preds) {
                 let label = s.pair.load_label()?;
                 world_preds.push(camera2_to_world(&label, &s.pair.label, p)?.to_vec());
                 world_truths.push(label.cameras[1].target_offset_world.to_vec());
             }
             report.per_axis_world = Some(per_axis(&world_preds, &world_truths));
         }
-        Ok(Evaluation {
-            report,
-            outside_training_range: self.outside_range(&answers),
-            verdicts: VerdictShares::compute(&verdicts, preds, truths),
-            interval: coverage(&intervals, &answers, &verdicts),
-            pairs: pair_answers(&samples, preds, &verdicts, &intervals),
-            warnings,
-            mirror_average: self.mirror_average,
-        })
+        Ok(self.evaluation(report, judged))
     }
 
     /// Evaluate on every pair, grouped by the label field `key` (a dotted path, see
@@ -370,28 +355,71 @@ impl Trained {
     ) -> Result<Evaluation<GroupedReport>> {
         group::check_key(key)?;
         let pairs = dataset::reader::list_pairs_all(data)?;
-        let warnings = self.check_data(data, &pairs)?;
         let values = pairs
             .iter()
             .map(|p| group::read_value(&p.label, key))
             .collect::<Result<Vec<_>>>()?;
+        let judged = self.judge_pairs(data, pairs, loader)?;
+        let (preds, truths) = (&judged.answers.metres, &judged.answers.truths);
+        let report = GroupedReport::compute(judged.answers.target, key, &values, preds, truths);
+        Ok(self.evaluation(report, judged))
+    }
+
+    /// Every pair's answer, verdict and interval: the data checked against the training data,
+    /// the network run over it, each answer judged.
+    fn judge_pairs(
+        &self,
+        data: &[PathBuf],
+        pairs: Vec<dataset::reader::PairEntry>,
+        loader: LoaderConfig,
+    ) -> Result<JudgedPairs> {
+        let warnings = self.check_data(data, &pairs)?;
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
         let (preds, features) = self.predict_all(&samples, loader, self.interval.is_some())?;
         let answers = self.answers(&samples, preds)?;
         let mut intervals = self.intervals(&answers, &features);
         let verdicts = self.judge_samples(&samples, &answers, &intervals, &warnings)?;
         drop_refused(&mut intervals, &verdicts);
+        Ok(JudgedPairs {
+            samples,
+            answers,
+            verdicts,
+            intervals,
+            warnings,
+        })
+    }
+
+    /// The evaluation of judged pairs with their error report.
+    fn evaluation<R>(&self, report: R, judged: JudgedPairs) -> Evaluation<R> {
+        let JudgedPairs {
+            samples,
+            answers,
+            verdicts,
+            intervals,
+            warnings,
+        } = judged;
         let (preds, truths) = (&answers.metres, &answers.truths);
-        Ok(Evaluation {
-            report: GroupedReport::compute(answers.target, key, &values, preds, truths),
+        Evaluation {
+            report,
             outside_training_range: self.outside_range(&answers),
             verdicts: VerdictShares::compute(&verdicts, preds, truths),
             interval: coverage(&intervals, &answers, &verdicts),
             pairs: pair_answers(&samples, preds, &verdicts, &intervals),
             warnings,
             mirror_average: self.mirror_average,
-        })
+        }
     }
+}
+
+/// Pairs run through the network and judged ([`Trained::judge_pairs`]).
+struct JudgedPairs {
+    samples: Arc<Vec<Sample>>,
+    answers: Answers,
+    verdicts: Vec<Verdict>,
+    /// Per pair the interval, `None` for refused pairs and without a head.
+    intervals: Vec<Option<[f64; 2]>>,
+    /// The data's differences from the training data.
+    warnings: Vec<Warning>,
 }
 
 /// An evaluation's answers as distances ([`Trained::answers`]).
