@@ -5,8 +5,10 @@
 //! A parallax network answers for the target the rig is aimed at: the object on the ray from
 //! the middle of the baseline along the cameras' common axis. [`RealPair::rig_centre_target`]
 //! finds that object in the photographs and its distance from camera 2 (the right camera) from
-//! the ground-truth disparity, and [`RealPair::right_in_left_camera`] removes the archive's
-//! principal-point offset (`doffs`), so that one `--K` describes both views.
+//! the ground-truth disparity, and [`RealPair::calibration_json`] writes the archive's
+//! calibration as a parallax calibration file — each camera its own `K` (their principal
+//! points differ by the archive's `doffs`) and the baseline —, the file a user of such a rig
+//! gives `predict --calibration`.
 
 use std::path::Path;
 
@@ -192,13 +194,22 @@ impl RealPair {
         })
     }
 
-    /// The right photograph as a camera with the left one's intrinsics would have taken it from
-    /// the right camera's position (bilinear; the archive's principal points differ by
-    /// `doffs`): after it, one `--K` (the left camera's) describes both views, and a point's
-    /// parallax is its full disparity `d + doffs`.
-    pub fn right_in_left_camera(&self) -> anyhow::Result<RgbImage> {
-        dataset::optics::photo::reframe(&self.right, &self.right_k, &self.left_k)
-            .context("cannot resample the right photograph")
+    /// The pair's calibration as a parallax calibration file: `cameras[0]` the left camera
+    /// (view 1), `cameras[1]` the right (view 2), each with its `K`, no distortion (the archive's
+    /// photographs are rectified), the calibration's image size and `baseline_m`.
+    pub fn calibration_json(&self) -> String {
+        let camera = |k: &Intrinsics| {
+            serde_json::json!({
+                "K": [[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
+                "dist_coeffs": [0.0, 0.0, 0.0, 0.0, 0.0],
+                "image_size": {"width": k.width, "height": k.height},
+            })
+        };
+        let file = serde_json::json!({
+            "cameras": [camera(&self.left_k), camera(&self.right_k)],
+            "baseline_m": self.baseline_m,
+        });
+        format!("{file:#}\n")
     }
 
     /// Ground-truth disparity (archive convention, without `doffs`) at left pixel (x, y).
@@ -380,23 +391,21 @@ mod tests {
     }
 
     #[test]
-    fn the_right_view_in_the_left_camera_shifts_by_the_principal_point_offset() {
+    fn the_calibration_file_gives_each_camera_its_own_k_and_the_baseline() {
+        use dataset::optics::photo::{LensSource, baseline_from_calibration_file};
         let pair = SHIPPED[0].load().unwrap();
-        let moved = pair.right_in_left_camera().unwrap();
-        let doffs = pair.right_k.cx - pair.left_k.cx;
-        // Output column u shows what input column u + doffs showed (bilinear in between).
-        let (y, u) = (200u32, 300u32);
-        let x = f64::from(u) + doffs;
-        let (x0, t) = (x.floor() as u32, x - x.floor());
-        for c in 0..3 {
-            let a = f64::from(pair.right.get_pixel(x0, y)[c]);
-            let b = f64::from(pair.right.get_pixel(x0 + 1, y)[c]);
-            let expected = a + (b - a) * t;
-            let got = f64::from(moved.get_pixel(u, y)[c]);
-            assert!(
-                (got - expected).abs() <= 1.0,
-                "channel {c}: {got} vs {expected}"
-            );
-        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rig.json");
+        std::fs::write(&path, pair.calibration_json()).unwrap();
+        let (second, first) = LensSource::pair_from_calibration_file(&path).unwrap();
+        let (w, h) = (pair.left.width(), pair.left.height());
+        let k = |source: &LensSource| *source.lens(w, h).unwrap().intrinsics();
+        let (k1, k2) = (k(&first.expect("two cameras")), k(&second));
+        assert_eq!((k1.cx, k2.cx), (pair.left_k.cx, pair.right_k.cx));
+        assert_eq!((k1.fx, k2.fy), (pair.left_k.fx, pair.right_k.fy));
+        // Adirondack's doffs: the principal points 53.271 px apart.
+        assert!((k2.cx - k1.cx - 53.271).abs() < 1e-9);
+        let baseline = baseline_from_calibration_file(&path).unwrap().unwrap();
+        assert!((baseline - 0.176252).abs() < 1e-12, "{baseline}");
     }
 }

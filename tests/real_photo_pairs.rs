@@ -1,8 +1,8 @@
 //! Real rectified photograph pairs with ground truth (`tests/real-photos/middlebury`, licence in
-//! its README) through `predict`'s photo path with the shipped network: no answer is `ok`
-//! while more than 10 % off, one photograph given as both views and the views swapped have no
-//! answer, and views of two different scenes are never `ok`. `experiment real-photos` reports
-//! the same inputs.
+//! its README) through `predict`'s photo path with each scene's two-camera calibration file and
+//! the shipped network: no answer is `ok` while more than 10 % off, one photograph given as both
+//! views and the views swapped have no answer, and views of two different scenes are never
+//! `ok`. `experiment real-photos` reports the same inputs.
 
 mod common;
 use common::{parallax_fails as fails, parallax_ok as ok, path_str as s};
@@ -11,10 +11,9 @@ use std::path::Path;
 
 use parallax::real_pairs::{RealPair, SHIPPED};
 
-/// `predict --json` through the photo path of a rectified pair with the left camera's K:
-/// (distance, verdict, check).
-fn predict(pair: &RealPair, left: &Path, right: &Path) -> (f64, String, String) {
-    let k = &pair.left_k;
+/// `predict --json` through the photo path of a rectified pair with its two-camera
+/// calibration file `rig`: (distance, verdict, check).
+fn predict(rig: &Path, left: &Path, right: &Path) -> (f64, String, String) {
     let json: serde_json::Value = serde_json::from_str(&ok(&[
         "predict",
         "--json",
@@ -22,15 +21,11 @@ fn predict(pair: &RealPair, left: &Path, right: &Path) -> (f64, String, String) 
         s(left),
         "--right",
         s(right),
-        "--K",
-        &format!("{},{},{},{}", k.fx, k.fy, k.cx, k.cy),
-        "--dist",
-        "0,0,0,0,0",
+        "--calibration",
+        s(rig),
         "--crop-aspect",
         "4:3",
         "--match-camera",
-        "--baseline",
-        &pair.baseline_m.to_string(),
     ]))
     .unwrap();
     (
@@ -51,11 +46,13 @@ fn real_pairs_are_never_answered_ok_when_wrong_and_inputs_without_an_answer_are_
     for (i, pair) in pairs.iter().enumerate() {
         let left = dir.path().join(format!("{i}-left.png"));
         let right = dir.path().join(format!("{i}-right.png"));
+        let rig = dir.path().join(format!("{i}-rig.json"));
         save(&pair.left, &left);
-        save(&pair.right_in_left_camera().unwrap(), &right);
+        save(&pair.right, &right);
+        std::fs::write(&rig, pair.calibration_json()).unwrap();
         let truth = pair.rig_centre_target().unwrap().distance_m;
 
-        let (answer, verdict, check) = predict(pair, &left, &right);
+        let (answer, verdict, check) = predict(&rig, &left, &right);
         let error = (answer - truth).abs() / truth;
         assert!(
             verdict != "ok" || error <= 0.10,
@@ -64,33 +61,40 @@ fn real_pairs_are_never_answered_ok_when_wrong_and_inputs_without_an_answer_are_
         );
         assert!(!check.is_empty() || verdict == "ok", "{}", pair.name);
 
-        let (_, verdict, check) = predict(pair, &left, &left);
-        assert_eq!(
-            (verdict.as_str(), check.as_str()),
-            ("no_answer", "identical"),
-            "{}",
-            pair.name
-        );
+        // One photo twice — the same file, or a copy under another name: the calibration
+        // resamples view 1 alone, so only the files show it.
+        let copy = dir.path().join(format!("{i}-copy.png"));
+        std::fs::copy(&left, &copy).unwrap();
+        for second in [&left, &copy] {
+            let (_, verdict, check) = predict(&rig, &left, second);
+            assert_eq!(
+                (verdict.as_str(), check.as_str()),
+                ("no_answer", "identical"),
+                "{}",
+                pair.name
+            );
+        }
 
-        let (_, verdict, check) = predict(pair, &right, &left);
-        assert_eq!(
-            (verdict.as_str(), check.as_str()),
-            ("no_answer", "negative_parallax"),
-            "{}: swapped",
+        // Swapped, view 1's lens moves the wrong photo by the principal points' offset too:
+        // what is left is negative parallax or shifts too small for any trained distance.
+        let (_, verdict, check) = predict(&rig, &right, &left);
+        assert!(
+            verdict == "no_answer" && ["negative_parallax", "farther"].contains(&check.as_str()),
+            "{}: swapped gave {verdict} ({check})",
             pair.name
         );
 
         // The next scene's right view at this scene's size.
         let next = &pairs[(i + 1) % pairs.len()];
         let other = image::imageops::resize(
-            &next.right_in_left_camera().unwrap(),
+            &next.right,
             pair.left.width(),
             pair.left.height(),
             image::imageops::FilterType::Triangle,
         );
         let other_path = dir.path().join(format!("{i}-other.png"));
         save(&other, &other_path);
-        let (_, verdict, _) = predict(pair, &left, &other_path);
+        let (_, verdict, _) = predict(&rig, &left, &other_path);
         assert_ne!(
             verdict, "ok",
             "{} with {}'s right view",

@@ -1,8 +1,9 @@
 //! `experiment real-photos`: the shipped default network on real rectified photograph pairs
 //! with metric ground truth (the Middlebury 2014 scenes of [`crate::real_pairs`]), through the
-//! documented photo path (`predict --K … --dist 0,0,0,0,0 --crop-aspect 4:3 --match-camera
-//! --baseline B`), and on inputs made from them that have no answer: one photograph as both
-//! views, the views swapped, and views of two different scenes.
+//! documented photo path (`predict --calibration rig.json --crop-aspect 4:3 --match-camera`,
+//! the rig file giving each camera its own `K` and the baseline), and on inputs made from them
+//! that have no answer: one photograph as both views, the views swapped, and views of two
+//! different scenes.
 //!
 //! No training: it measures what a user gets from `parallax predict` without `--run` (or,
 //! with the experiment's `--run`, from that run).
@@ -89,10 +90,9 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     for (scene, pair) in SHIPPED.iter().zip(&pairs) {
         let dir = plan.dir.join("photos").join(scene.name);
         scene.write_to(&dir)?;
-        save(
-            &pair.right_in_left_camera()?,
-            &dir.join("im1-left-camera.png"),
-        )?;
+        let rig = dir.join("rig.json");
+        dataset::write_atomic(&rig, pair.calibration_json().as_bytes())
+            .with_context(|| format!("cannot write {}", rig.display()))?;
     }
     let mut answers = Vec::new();
     for (i, pair) in pairs.iter().enumerate() {
@@ -100,7 +100,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         let next = SHIPPED[(i + 1) % SHIPPED.len()].name;
         // The other scene's right view at this scene's size, so both views have one size.
         let other = image::imageops::resize(
-            &image::open(plan.dir.join(format!("photos/{next}/im1-left-camera.png")))
+            &image::open(plan.dir.join(format!("photos/{next}/im1.png")))
                 .context("cannot read the other scene's right view")?
                 .to_rgb8(),
             pair.left.width(),
@@ -114,27 +114,22 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         let factor = pair.baseline_m / baseline_trained;
         for input in Input::ALL {
             let (left, right) = match input {
-                Input::Pair => ("im0.png", "im1-left-camera.png".to_string()),
+                Input::Pair => ("im0.png", "im1.png".to_string()),
                 Input::SameViewTwice => ("im0.png", "im0.png".to_string()),
-                Input::Swapped => ("im1-left-camera.png", "im0.png".to_string()),
+                Input::Swapped => ("im1.png", "im0.png".to_string()),
                 Input::TwoScenes => ("im0.png", format!("im1-of-{next}.png")),
             };
-            let k = &pair.left_k;
             let args = [
                 "predict".to_string(),
                 "--left".into(),
                 format!("photos/{scene}/{left}"),
                 "--right".into(),
                 format!("photos/{scene}/{right}"),
-                "--K".into(),
-                format!("{},{},{},{}", k.fx, k.fy, k.cx, k.cy),
-                "--dist".into(),
-                "0,0,0,0,0".into(),
+                "--calibration".into(),
+                format!("photos/{scene}/rig.json"),
                 "--crop-aspect".into(),
                 "4:3".into(),
                 "--match-camera".into(),
-                "--baseline".into(),
-                format!("{}", pair.baseline_m),
                 "--json".into(),
             ];
             let mut args: Vec<&str> = args.iter().map(String::as_str).collect();

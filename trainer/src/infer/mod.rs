@@ -315,6 +315,9 @@ impl Trained {
             interval_half_width: half_width(p.interval_m, network_m),
         };
         p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
+        if same_contents(first, second)? {
+            p.verdict = verdict::same_photo_twice(p.verdict.stereo.clone());
+        }
         // The interval is a ratio around the answer: it moves with the baseline's factor.
         let scale = p.distance_m / network_m;
         p.interval_m = match p.verdict.verdict {
@@ -563,6 +566,15 @@ struct Judged {
 /// An interval's upper end's distance above `answer_m`, a fraction.
 fn half_width(interval: Option<[f64; 2]>, answer_m: f64) -> Option<f64> {
     interval.map(|[_, high]| high / answer_m - 1.0)
+}
+
+/// Whether two files hold the same bytes (one photo given twice, maybe under two names).
+fn same_contents(first: &Path, second: &Path) -> Result<bool> {
+    if first == second {
+        return Ok(true);
+    }
+    let read = |p: &Path| std::fs::read(p).map_err(Error::io(p));
+    Ok(read(first)? == read(second)?)
 }
 
 /// The length of an answer: the distance itself, or the norm of x, y, z.
