@@ -190,16 +190,27 @@ fn held_out_families(plan: &mut Plan, epochs: u64) -> anyhow::Result<Vec<Row<'st
             &format!("answers/default-{}.csv", slug(family.scene)),
         )?;
         let points: Vec<(f64, f64)> = answers.iter().map(|a| (a.true_m, a.predicted_m)).collect();
-        let png = format!("plots/default-{}.png", slug(family.scene));
-        plan.scatter_points(&png, &format!("varied network on {}", family.name), &points)?;
-        rows.push((
+        let scatter_png = format!("plots/default-{}.png", slug(family.scene));
+        plan.scatter_points(
+            &scatter_png,
+            &format!("varied network on {}", family.name),
+            &points,
+        )?;
+        let interval_png = format!("plots/intervals-{}.png", slug(family.scene));
+        plan.interval_plot(
+            &interval_png,
+            &format!("90 % intervals on {}", family.name),
+            &answers,
+        )?;
+        rows.push(Row {
             family,
+            bands: band_errors(&points, &band_bounds()),
+            mape_interval: metrics::mape_interval(&points),
+            coverage: super::interval_coverage(&answers),
             numbers,
-            band_errors(&points, &band_bounds()),
-            metrics::mape_interval(&points),
-            super::interval_coverage(&answers),
-            png,
-        ));
+            scatter_png,
+            interval_png,
+        });
     }
     Ok(rows)
 }
@@ -299,11 +310,23 @@ fn report(plan: &Plan, epochs: u64, rows: &[Row], out_of_box: &OutOfBox) -> Repo
             eval_row("thesis rooms, targets moved 2.5 m", elsewhere),
         ),
     );
-    let plots: String = rows
-        .iter()
-        .map(|(f, _, _, _, _, png)| format!("{}: ![{}]({png})\n\n", f.name, f.name))
-        .collect();
-    report.section("Predicted against true distance", &plots);
+    let plots = |png: for<'r> fn(&'r Row<'r>) -> &'r str| -> String {
+        rows.iter()
+            .map(|r| format!("{}: ![{}]({})\n\n", r.family.name, r.family.name, png(r)))
+            .collect()
+    };
+    report.section(
+        "Predicted against true distance",
+        &plots(|r| r.scatter_png.as_str()),
+    );
+    report.section(
+        "Errors against the stated intervals",
+        &format!(
+            "Every answer not refused: its error against its 90 % interval's half-width. Red \
+             answers' truth lay outside their interval.\n\n{}",
+            plots(|r| r.interval_png.as_str())
+        ),
+    );
     report
 }
 
@@ -331,17 +354,23 @@ fn settings_line(s: &Settings, epochs: u64, box_epochs: u64) -> String {
     )
 }
 
-/// A test family's row: its numbers from `eval`, per band, the MAPE's 95 % interval
-/// ([`metrics::mape_interval`]), how often the answers' 90 % intervals held the truth
-/// ([`super::interval_coverage`]) and its scatter plot.
-type Row<'a> = (
-    &'a Family,
-    super::report::EvalNumbers,
-    Vec<BandErrors>,
-    Option<(f64, f64)>,
-    Option<(f64, usize)>,
-    String,
-);
+/// A test family's row of the report.
+struct Row<'a> {
+    family: &'a Family,
+    /// Its numbers from `eval`.
+    numbers: super::report::EvalNumbers,
+    /// Per distance band.
+    bands: Vec<BandErrors>,
+    /// The MAPE's 95 % interval ([`metrics::mape_interval`]).
+    mape_interval: Option<(f64, f64)>,
+    /// How often the answers' 90 % intervals held the truth, percent, and of how many
+    /// ([`super::interval_coverage`]).
+    coverage: Option<(f64, usize)>,
+    /// Its scatter plot of predicted against true distance.
+    scatter_png: String,
+    /// Its plot of errors against the stated intervals.
+    interval_png: String,
+}
 
 fn family_table(rows: &[Row]) -> String {
     let mut t = String::from(
@@ -349,7 +378,14 @@ fn family_table(rows: &[Row]) -> String {
          | test family | holds out | pairs | MAPE | 95 % interval | MAE | largest error | goal | truth in the answers' 90 % intervals |\n\
          |---|---|---:|---:|---:|---:|---:|---|---:|\n",
     );
-    for (f, e, _, interval, coverage, _) in rows {
+    for Row {
+        family: f,
+        numbers: e,
+        mape_interval: interval,
+        coverage,
+        ..
+    } in rows
+    {
         let goal = f.goal;
         let largest = e.distance.map_or(f64::NAN, |d| d.max);
         let range = interval.map_or("–".to_string(), |(lo, hi)| format!("{lo:.2}–{hi:.2} %"));
@@ -385,8 +421,8 @@ fn band_table(rows: &[Row]) -> String {
     t.push_str("\n|---|");
     t.push_str(&"---|".repeat(BANDS.len()));
     t.push('\n');
-    for (f, _, bands, _, _, _) in rows {
-        let _ = write!(t, "| {} |", f.name);
+    for Row { family, bands, .. } in rows {
+        let _ = write!(t, "| {} |", family.name);
         for b in bands {
             if b.count == 0 {
                 t.push_str(" 0 / – / – / – |");

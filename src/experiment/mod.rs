@@ -405,6 +405,42 @@ impl Plan {
         self.scatter_points(png, &format!("{run}: predicted vs true distance"), &points)
     }
 
+    /// Plot answers' errors against their stated intervals as a PNG in the folder (pairs not
+    /// refused and with an interval; [`trainer::plot_interval_errors`]).
+    pub fn interval_plot(
+        &self,
+        png: &str,
+        title: &str,
+        answers: &[AnsweredPair],
+    ) -> anyhow::Result<()> {
+        let points: Vec<trainer::IntervalPoint> = answers
+            .iter()
+            .filter(|a| !a.refused)
+            .filter_map(|a| {
+                let [lo, hi] = a.interval_m?;
+                Some(trainer::IntervalPoint {
+                    half_width_percent: 100.0 * (hi / a.predicted_m - 1.0),
+                    error_percent: 100.0 * (a.predicted_m - a.true_m).abs() / a.true_m,
+                    covered: lo <= a.true_m && a.true_m <= hi,
+                })
+            })
+            .collect();
+        let path = self.folder_file(png)?;
+        trainer::plot_interval_errors(&path, title, &points)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(())
+    }
+
+    /// A file of the folder, its parent folder created.
+    fn folder_file(&self, name: &str) -> anyhow::Result<PathBuf> {
+        let path = self.dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        Ok(path)
+    }
+
     /// Plot (true, predicted) distances as a PNG in the folder.
     pub fn scatter_points(
         &self,
@@ -412,11 +448,7 @@ impl Plan {
         title: &str,
         points: &[(f64, f64)],
     ) -> anyhow::Result<()> {
-        let path = self.dir.join(png);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("cannot create {}", parent.display()))?;
-        }
+        let path = self.folder_file(png)?;
         trainer::plot_scatter(&path, title, points)
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(())

@@ -53,4 +53,4 @@ pub use run::{MetricsLine, RunConfig, RunDir, read_json};
 
 // Plots of a run's metrics and of its predictions.
 pub use plot::{grouped_plot_name, plot_files, plot_grouped};
-pub use scatter::plot_scatter;
+pub use scatter::{IntervalPoint, plot_interval_errors, plot_scatter};

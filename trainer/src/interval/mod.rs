@@ -87,7 +87,7 @@ pub struct Calibration {
 }
 
 /// The features of one pair, raw: its hidden activations (averaged with the mirror image's
-/// when given) and, when `mirror_disagreement` is given, that value last.
+/// when given) and, when `disagreement` is given ([`disagreement`]), that value last.
 pub fn features(hidden: &[f32], mirrored: Option<&[f32]>, disagreement: Option<f64>) -> Vec<f64> {
     let mut x: Vec<f64> = match mirrored {
         Some(m) => hidden
@@ -193,9 +193,10 @@ impl IntervalHead {
     }
 
     /// The interval around `answer_m` for raw `features`, metres: `None` for an answer that
-    /// is not a positive distance.
+    /// is not a positive distance, and for features the head does not read (the answer of a
+    /// pair alone for a head fitted on mirror-averaged answers).
     pub fn interval_m(&self, answer_m: f64, features: &[f64]) -> Option<[f64; 2]> {
-        if !(answer_m > 0.0 && answer_m.is_finite()) {
+        if !(answer_m > 0.0 && answer_m.is_finite()) || features.len() != self.weights.len() {
             return None;
         }
         let h = self.log_half_width(features);
@@ -368,6 +369,8 @@ mod tests {
         assert!(head.fitted_on.held_out_coverage_percent >= 90.0);
         assert_eq!(head.interval_m(-1.0, &[0.0, 6.0, 0.0]), None);
         assert_eq!(head.interval_m(f64::NAN, &[0.0, 6.0, 0.0]), None);
+        // Without the mirror disagreement the head fitted with it has nothing to say.
+        assert_eq!(head.interval_m(5.0, &[0.0, 6.0]), None);
         // Far outside the fitted features the interval stops at a factor of 10 either way.
         let capped = head.interval_m(5.0, &[1e6, 6.0, 0.0]).unwrap();
         assert!((capped[1] - 50.0).abs() < 1e-9 && (capped[0] - 0.5).abs() < 1e-9);
