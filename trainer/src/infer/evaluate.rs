@@ -266,10 +266,7 @@ impl Trained {
     fn answers(&self, samples: &[Sample], preds: Vec<Vec<f64>>) -> Result<Answers> {
         let target = self.config.setup.target;
         if target != Target::Disparity {
-            let network = preds
-                .iter()
-                .map(|p| (p.iter().map(|v| v * v).sum::<f64>().sqrt(), None))
-                .collect();
+            let network = preds.iter().map(|p| (norm(p), None)).collect();
             return Ok(Answers {
                 target,
                 truths: samples.iter().map(|s| s.target.clone()).collect(),
@@ -318,6 +315,7 @@ impl Trained {
                     network_m,
                     baseline_factor: factor,
                     interval_half_width: half_width(*interval, norm(metres)),
+                    same_photo: false,
                 };
                 Ok(self.judge(stereo, judged, &all))
             })

@@ -125,9 +125,7 @@ impl Trained {
 
     /// The width of the network's last hidden layer (what an interval head reads).
     fn hidden_units(&self) -> usize {
-        let [c, h, w] = self.config.input_shape;
-        let input = Tensor::<4>::zeros([1, c, h, w], &infer_device());
-        self.net.forward_with_hidden(input).0.dims()[1]
+        self.net.hidden_units().unwrap_or(0)
     }
 
     /// The run's interval head, when it has one.
@@ -313,11 +311,9 @@ impl Trained {
             network_m,
             baseline_factor: factor,
             interval_half_width: half_width(p.interval_m, network_m),
+            same_photo: same_contents(first, second)?,
         };
         p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
-        if same_contents(first, second)? {
-            p.verdict = verdict::same_photo_twice(p.verdict.stereo.clone());
-        }
         // The interval is a ratio around the answer: it moves with the baseline's factor.
         let scale = p.distance_m / network_m;
         p.interval_m = match p.verdict.verdict {
@@ -460,7 +456,7 @@ impl Trained {
                 (reference.distance_m(v[0]), None, None)
             }
             t => (
-                (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+                norm(&v[..3]),
                 Some([v[0], v[1], v[2]]),
                 Some(if t == Target::XyzWorld {
                     "world"
@@ -480,6 +476,7 @@ impl Trained {
             network_m: distance_m,
             baseline_factor: None,
             interval_half_width: half_width(interval_m, distance_m),
+            same_photo: false,
         };
         let verdict = self.judge(stereo, judged, &warnings);
         Ok(Prediction {
@@ -530,6 +527,7 @@ impl Trained {
                 parallel: training.is_some_and(verdict::parallel_only),
                 warnings,
                 interval_half_width: judged.interval_half_width,
+                same_photo: judged.same_photo,
             },
         )
     }
@@ -561,6 +559,8 @@ struct Judged {
     baseline_factor: Option<f64>,
     /// The interval's upper end's distance above the answer, a fraction.
     interval_half_width: Option<f64>,
+    /// Whether the two photo files hold the same bytes ([`verdict::Answer::same_photo`]).
+    same_photo: bool,
 }
 
 /// An interval's upper end's distance above `answer_m`, a fraction.
@@ -572,6 +572,10 @@ fn half_width(interval: Option<[f64; 2]>, answer_m: f64) -> Option<f64> {
 fn same_contents(first: &Path, second: &Path) -> Result<bool> {
     if first == second {
         return Ok(true);
+    }
+    let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).map_err(Error::io(p));
+    if size(first)? != size(second)? {
+        return Ok(false);
     }
     let read = |p: &Path| std::fs::read(p).map_err(Error::io(p));
     Ok(read(first)? == read(second)?)

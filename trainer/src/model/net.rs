@@ -187,6 +187,16 @@ impl Net {
         (v.clone(), Self::vec_forward(output, v))
     }
 
+    /// The width of the last hidden layer: the inputs of the output layer (its weight is
+    /// `[inputs, outputs]`, the layout the model plan builds). `None` for a head that does not
+    /// end in a dense layer.
+    pub fn hidden_units(&self) -> Option<usize> {
+        match self.head.last()? {
+            VecLayer::Dense(b) => Some(b.linear.weight.val().dims()[0]),
+            VecLayer::Dropout(_) => None,
+        }
+    }
+
     fn vec_forward(layer: &VecLayer, v: Tensor<2>) -> Tensor<2> {
         match layer {
             VecLayer::Dense(b) => b.activation.apply(b.linear.forward(v)),

@@ -5,9 +5,9 @@
 //! when that number means nothing.
 //!
 //! The checks, in order; the first that fails decides:
-//! 1. **Identical views** (no pixel differs by more than two grey levels, or the caller knows
-//!    the two photos are one file's contents, [`same_photo_twice`]): no parallax, so the
-//!    target is infinitely far or one image was given twice — `no_answer`.
+//! 1. **Identical views** (no pixel differs by more than two grey levels, or the two photo
+//!    files hold the same bytes, [`Answer::same_photo`]): no parallax, so the target is
+//!    infinitely far or one image was given twice — `no_answer`.
 //! 2. **Texture**: fewer than [`MIN_TEXTURED`] of the blocks of either view have texture
 //!    (black, white, saturated or featureless frames) — `no_answer`.
 //! 3. **Correspondence**: fewer than [`MIN_COHERENT`] blocks of view 1 find a clear, two-way,
@@ -437,6 +437,10 @@ pub struct Answer<'a> {
     /// The answer's stated interval as its upper end's distance above the answer (a
     /// fraction), for runs with an interval head.
     pub interval_half_width: Option<f64>,
+    /// Whether the two photos are one file's contents (`predict` compares the files). A
+    /// calibration giving each camera its own lens resamples view 1 alone, so the views the
+    /// network sees then differ and would not show it.
+    pub same_photo: bool,
 }
 
 /// Metres in the user's rig: `m` on the training rig times the baseline factor.
@@ -478,23 +482,6 @@ fn uncertain(check: Check, reason: String, stereo: StereoEvidence) -> Verdict {
         verdict: VerdictKind::Uncertain,
         check,
         reason,
-        stereo,
-        cross_check: None,
-    }
-}
-
-/// Check 1's reason.
-const IDENTICAL_REASON: &str = "the two views are the same image: without parallax the target \
-                                is infinitely far away, or one photo was given twice";
-
-/// Check 1 for photos known to be one file's contents twice. A calibration that gives each
-/// camera its own lens resamples view 1 alone, so the two views the network sees then differ
-/// and the views themselves no longer show it.
-pub fn same_photo_twice(stereo: StereoEvidence) -> Verdict {
-    Verdict {
-        verdict: VerdictKind::NoAnswer,
-        check: Check::Identical,
-        reason: IDENTICAL_REASON.into(),
         stereo,
         cross_check: None,
     }
@@ -615,8 +602,13 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
 
 /// Checks 1–5: why the views themselves have no answer, if they have none.
 fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
-    if stereo.max_difference <= f64::from(IDENTICAL) {
-        return Some((Check::Identical, IDENTICAL_REASON.into()));
+    if answer.same_photo || stereo.max_difference <= f64::from(IDENTICAL) {
+        return Some((
+            Check::Identical,
+            "the two views are the same image: without parallax the target is infinitely far \
+             away, or one photo was given twice"
+                .into(),
+        ));
     }
     if let Some(view) = (0..2).find(|&v| stereo.textured[v] < MIN_TEXTURED) {
         return Some((

@@ -77,6 +77,7 @@ fn answer(network_m: f64) -> Answer<'static> {
         parallel: true,
         warnings: &[],
         interval_half_width: None,
+        same_photo: false,
     }
 }
 
@@ -425,4 +426,20 @@ fn an_answer_whose_interval_is_too_wide_is_uncertain() {
         },
     );
     assert_eq!(same.verdict, VerdictKind::NoAnswer);
+}
+
+#[test]
+fn one_photo_given_twice_has_no_answer_even_when_its_views_differ() {
+    // A normal pair's views, but the caller found the two files the same.
+    let [a, b] = room();
+    let answer = Answer {
+        same_photo: true,
+        ..answer(3.3)
+    };
+    let v = judge(StereoEvidence::measure(&a, &b), &answer);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::NoAnswer, Check::Identical),
+        "{v:?}"
+    );
 }
