@@ -35,7 +35,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Predict distance for one image pair.
     Predict(cmd::predict::Args),
-    /// Fit a run's 90 % interval on held-out pairs (`train` does it for its validation pairs).
+    /// Fit a run's 90 % interval and pair check on held-out pairs (`train` does it for its
+    /// validation pairs).
     FitInterval(cmd::fit_interval::Args),
     /// Reproduce one of the thesis's experiments: data, training, evaluation, report.
     Experiment(cmd::experiment::Args),

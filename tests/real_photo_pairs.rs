@@ -94,10 +94,10 @@ fn real_pairs_are_never_answered_ok_when_wrong_and_inputs_without_an_answer_are_
         );
         let other_path = dir.path().join(format!("{i}-other.png"));
         save(&other, &other_path);
-        let (_, verdict, _) = predict(&rig, &left, &other_path);
-        assert_ne!(
-            verdict, "ok",
-            "{} with {}'s right view",
+        let (_, verdict, check) = predict(&rig, &left, &other_path);
+        assert_eq!(
+            verdict, "no_answer",
+            "{} with {}'s right view ({check})",
             pair.name, next.name
         );
     }

@@ -869,12 +869,13 @@ fn disparity_runs_answer_in_each_rigs_metres() {
 fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    make_toy_dataset(&data, 120, 0, Toy::default());
+    make_toy_dataset(&data, 240, 0, Toy::default());
     let model = dir.path().join("model.json");
     std::fs::write(&model, TINY_MODEL).unwrap();
     let run = dir.path().join("run");
     let mut args = train_args(s(&data), s(&run), s(&model), "2");
-    // Half the pairs held out: enough (≥ 40) to fit and calibrate the interval on.
+    // Half the pairs held out: enough to fit and calibrate the interval (≥ 40) and the pair
+    // check (≥ 100) on.
     let at = args.iter().position(|a| *a == "--val-fraction").unwrap();
     args[at + 1] = "0.5";
     let out = parallax(&args);
@@ -885,7 +886,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
         serde_json::from_str(&std::fs::read_to_string(run.join("interval.json")).unwrap()).unwrap();
     assert_eq!(head["schema"], "parallax.interval/1");
     let pairs = head["fitted_on"]["pairs"].as_u64().unwrap();
-    assert!((40..=80).contains(&pairs), "{pairs} held-out pairs");
+    assert!((100..=140).contains(&pairs), "{pairs} held-out pairs");
     // Split-conformal: at least 90 % of the held-out scores lie within the factor.
     let held = head["fitted_on"]["held_out_coverage_percent"]
         .as_f64()
@@ -980,10 +981,59 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     assert_eq!(p["verdict"], "no_answer");
     assert!(p["interval_m"].is_null(), "{p}");
 
-    // fit-interval refits from the same validation pairs byte for byte ...
+    // The pair check beside it: the same held-out pairs, refusing about 1 % of them, and
+    // predict states its score against the threshold.
+    assert!(stderr.contains("pair check fitted on"), "{stderr}");
+    let check: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("pair-check.json")).unwrap())
+            .unwrap();
+    assert_eq!(check["schema"], "parallax.pair-check/1");
+    assert_eq!(check["fitted_on"]["pairs"].as_u64(), Some(pairs));
+    let refused = check["fitted_on"]["refused_valid_percent"]
+        .as_f64()
+        .unwrap();
+    assert!((0.0..=3.0).contains(&refused), "{refused}");
+    let threshold = check["threshold"].as_f64().unwrap();
+    for (first, second) in [(&left, &right), (&right, &left)] {
+        let p = json(&ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--json",
+            "--left",
+            s(first),
+            "--right",
+            s(second),
+        ]));
+        assert_eq!(p["pair_check"]["threshold"], check["threshold"], "{p}");
+        let score = p["pair_check"]["score"].as_f64().unwrap();
+        // Refused by the pair check exactly when it scores below the threshold and no
+        // classical check refused first.
+        let classical = [
+            "identical",
+            "texture",
+            "correspondence",
+            "negative_parallax",
+        ]
+        .iter()
+        .chain(&["no_parallax", "farther", "nearer"])
+        .any(|c| p["check"] == *c);
+        assert_eq!(
+            p["check"] == "not_a_pair",
+            score < threshold && !classical,
+            "{p}"
+        );
+    }
+
+    // fit-interval refits both heads from the same validation pairs byte for byte ...
     let first = std::fs::read(run.join("interval.json")).unwrap();
+    let first_check = std::fs::read(run.join("pair-check.json")).unwrap();
     ok(&["fit-interval", "--run", s(&run), "--data", s(&data)]);
     assert_eq!(std::fs::read(run.join("interval.json")).unwrap(), first);
+    assert_eq!(
+        std::fs::read(run.join("pair-check.json")).unwrap(),
+        first_check
+    );
     // ... refuses too few pairs, naming the count ...
     let few = dir.path().join("few");
     make_toy_dataset(&few, 10, 500, Toy::default());
@@ -1000,9 +1050,25 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
         "{err}"
     );
     // ... and a broken head is named by eval, while fit-interval replaces it.
-    std::fs::write(run.join("interval.json"), "{\"schema\": 3}").unwrap();
-    let err = fails(&["eval", "--run", s(&run), "--data", s(&data)]);
-    assert!(err.contains("interval.json"), "{err}");
-    ok(&["fit-interval", "--run", s(&run), "--data", s(&data)]);
-    assert_eq!(std::fs::read(run.join("interval.json")).unwrap(), first);
+    for (file, bytes) in [("interval.json", &first), ("pair-check.json", &first_check)] {
+        std::fs::write(run.join(file), "{\"schema\": 3}").unwrap();
+        let err = fails(&["eval", "--run", s(&run), "--data", s(&data)]);
+        assert!(err.contains(file), "{err}");
+        ok(&["fit-interval", "--run", s(&run), "--data", s(&data)]);
+        assert_eq!(&std::fs::read(run.join(file)).unwrap(), bytes);
+    }
+    // Fitted again on fewer pairs than the pair check needs, the old check goes: it belonged
+    // to the other fit.
+    let some = dir.path().join("some");
+    make_toy_dataset(&some, 60, 700, Toy::default());
+    let text = ok(&[
+        "fit-interval",
+        "--run",
+        s(&run),
+        "--data",
+        s(&some),
+        "--all-pairs",
+    ]);
+    assert!(text.contains("no pair check"), "{text}");
+    assert!(!run.join("pair-check.json").exists());
 }

@@ -1,16 +1,19 @@
-//! `parallax fit-interval`: fit and calibrate a run's interval head on held-out pairs.
+//! `parallax fit-interval`: fit and calibrate a run's interval head — and, with enough pairs,
+//! its pair check — on held-out pairs.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use trainer::interval::{IntervalHead, MIN_PAIRS};
-use trainer::loader::LoaderConfig;
+use trainer::loader::{LoaderConfig, Sample};
+use trainer::pair_check::{self, PairCheckHead};
 use trainer::{RunDir, Trained, train};
 
 /// Arguments of `parallax fit-interval`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Run folder written by `parallax train`; the head is written to RUN/interval.json.
+    /// Run folder written by `parallax train`; the heads are written to RUN/interval.json and
+    /// RUN/pair-check.json.
     #[arg(long)]
     pub run: PathBuf,
     /// Dataset folder(s) to fit on. By default only their validation pairs are used — the
@@ -50,37 +53,79 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         workers: args.workers.max(1),
         prefetch: 4,
     };
-    let head = fit_and_save(&trained, &RunDir::new(&args.run), &pairs, loader)?;
-    println!("{}", summary(&head, &args.run));
+    let heads = fit_and_save(&trained, &RunDir::new(&args.run), &pairs, loader)?;
+    println!("{}", heads.summary(&args.run));
     Ok(())
 }
 
-/// Fit the head on `pairs` and write it into `run`.
+/// The heads fitted for a run.
+pub struct Heads {
+    /// The interval head.
+    pub interval: IntervalHead,
+    /// The pair check, `None` with fewer than [`pair_check::MIN_PAIRS`] pairs.
+    pub pair_check: Option<PairCheckHead>,
+}
+
+/// Fit the heads on `pairs` and write them into `run`; with too few pairs for a pair check,
+/// any earlier one is removed (it belonged to another fit).
 pub fn fit_and_save(
     trained: &Trained,
     run: &RunDir,
-    pairs: &std::sync::Arc<Vec<trainer::loader::Sample>>,
+    pairs: &std::sync::Arc<Vec<Sample>>,
     loader: LoaderConfig,
-) -> anyhow::Result<IntervalHead> {
-    let head = trained
+) -> anyhow::Result<Heads> {
+    let written = |what: &str| format!("cannot write the {what} into {}", run.root.display());
+    let interval = trained
         .fit_interval(pairs, loader)
         .context("cannot fit the interval head")?;
-    head.save(run)
-        .with_context(|| format!("cannot write the interval head into {}", run.root.display()))?;
-    Ok(head)
+    interval
+        .save(run)
+        .with_context(|| written("interval head"))?;
+    let pair_check = if pairs.len() >= pair_check::MIN_PAIRS {
+        let head = trained
+            .fit_pair_check(pairs, loader)
+            .context("cannot fit the pair check")?;
+        head.save(run).with_context(|| written("pair check"))?;
+        Some(head)
+    } else {
+        let old = run.root.join(pair_check::FILE);
+        if old.is_file() {
+            std::fs::remove_file(&old)
+                .with_context(|| format!("cannot remove the old {}", old.display()))?;
+        }
+        None
+    };
+    Ok(Heads {
+        interval,
+        pair_check,
+    })
 }
 
-/// The line that reports a fitted head.
-pub fn summary(head: &IntervalHead, run: &std::path::Path) -> String {
-    let f = &head.fitted_on;
-    format!(
-        "{:.0} % interval fitted on {} held-out pairs (ridge {}): median half-width ±{:.1} %, \
-         cross-fitted coverage {:.1} %; written to {}",
-        100.0 * head.level,
-        f.pairs,
-        f.ridge,
-        f.median_half_width_percent,
-        f.held_out_coverage_percent,
-        run.join(trainer::interval::FILE).display()
-    )
+impl Heads {
+    /// The lines that report the fitted heads.
+    pub fn summary(&self, run: &std::path::Path) -> String {
+        let f = &self.interval.fitted_on;
+        let interval = format!(
+            "{:.0} % interval fitted on {} held-out pairs (ridge {}): median half-width \
+             ±{:.1} %, cross-fitted coverage {:.1} %; written to {}",
+            100.0 * self.interval.level,
+            f.pairs,
+            f.ridge,
+            f.median_half_width_percent,
+            f.held_out_coverage_percent,
+            run.join(trainer::interval::FILE).display()
+        );
+        let check = match &self.pair_check {
+            Some(head) => format!(
+                "{}; written to {}",
+                head.summary(),
+                run.join(pair_check::FILE).display()
+            ),
+            None => format!(
+                "no pair check: it needs at least {} held-out pairs",
+                pair_check::MIN_PAIRS
+            ),
+        };
+        format!("{interval}\n{check}")
+    }
 }

@@ -212,7 +212,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// After training: the interval head on the validation pairs, when there are enough.
+/// After training: the interval head and the pair check on the validation pairs, when there
+/// are enough.
 fn fit_interval(
     args: &Args,
     run: &RunDir,
@@ -231,8 +232,8 @@ fn fit_interval(
     }
     let trained = Trained::load_network(&args.out)
         .with_context(|| format!("cannot load the trained run {}", args.out.display()))?;
-    let head = super::fit_interval::fit_and_save(&trained, run, &data.val, loader)?;
-    eprintln!("{}", super::fit_interval::summary(&head, &args.out));
+    let heads = super::fit_interval::fit_and_save(&trained, run, &data.val, loader)?;
+    eprintln!("{}", heads.summary(&args.out));
     Ok(())
 }
 

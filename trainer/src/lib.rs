@@ -11,6 +11,7 @@ pub mod loader;
 pub mod machine;
 pub mod metrics;
 pub mod model;
+pub mod pair_check;
 pub mod preset;
 pub mod stereo;
 pub mod train;

@@ -10,6 +10,7 @@ use burn::tensor::Device;
 
 use crate::interval::IntervalHead;
 use crate::model::Net;
+use crate::pair_check::PairCheckHead;
 use crate::run::{RUN_SCHEMA, RunConfig, read_model_bytes};
 use crate::{Error, Result};
 
@@ -21,9 +22,11 @@ pub const CONFIG: &[u8] = include_bytes!("../default-run/config.json");
 pub const WEIGHTS: &[u8] = include_bytes!("../default-run/model.bpk");
 /// The shipped run's interval head ([`crate::interval`]).
 pub const INTERVAL: &[u8] = include_bytes!("../default-run/interval.json");
+/// The shipped run's pair-check head ([`crate::pair_check`]).
+pub const PAIR_CHECK: &[u8] = include_bytes!("../default-run/pair-check.json");
 
-/// The shipped run's configuration, network on `device` and interval head.
-pub fn load(device: &Device) -> Result<(RunConfig, Net, IntervalHead)> {
+/// The shipped run's configuration, network on `device`, interval head and pair check.
+pub fn load(device: &Device) -> Result<(RunConfig, Net, IntervalHead, PairCheckHead)> {
     let config_path = Path::new(FOLDER).join("config.json");
     let config: RunConfig = serde_json::from_slice(CONFIG).map_err(|e| Error::Json {
         path: config_path.clone(),
@@ -45,7 +48,11 @@ pub fn load(device: &Device) -> Result<(RunConfig, Net, IntervalHead)> {
         path: Path::new(FOLDER).join(crate::interval::FILE),
         message: e.to_string(),
     })?;
-    Ok((config, net, head))
+    let check = serde_json::from_slice(PAIR_CHECK).map_err(|e| Error::Json {
+        path: Path::new(FOLDER).join(crate::pair_check::FILE),
+        message: e.to_string(),
+    })?;
+    Ok((config, net, head, check))
 }
 
 #[cfg(test)]
@@ -72,6 +79,7 @@ mod tests {
         assert_eq!(hex(CONFIG), stated("config.json"));
         assert_eq!(hex(WEIGHTS), stated("model.bpk"));
         assert_eq!(hex(INTERVAL), stated("interval.json"));
+        assert_eq!(hex(PAIR_CHECK), stated("pair-check.json"));
     }
 
     #[test]
@@ -79,7 +87,7 @@ mod tests {
         // Burnpack files carry burn's random parameter ids, so two trainings give different
         // model.bpk bytes for the same weights; the safetensors a run writes beside it hold the
         // weights alone. Written from the shipped network they must be the documented file.
-        let (_, net, _) = load(&crate::train::infer_device()).unwrap();
+        let (_, net, _, _) = load(&crate::train::infer_device()).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("model.safetensors");
         crate::run::write_safetensors(&net, &path).unwrap();
@@ -92,7 +100,7 @@ mod tests {
 
     #[test]
     fn the_shipped_network_loads_and_is_the_default_stereo_network() {
-        let (config, _net, _head) = load(&crate::train::infer_device()).unwrap();
+        let (config, _net, _head, _check) = load(&crate::train::infer_device()).unwrap();
         assert_eq!(config.input_shape, [2, 96, 128]);
         let t = config.training_data.unwrap();
         assert_eq!(t.rigs, ["parallel"]);

@@ -14,6 +14,7 @@ use crate::group::{self, GroupedReport};
 use crate::interval::{self, Coverage, IntervalHead};
 use crate::loader::{self, LoaderConfig, Mirror, Sample};
 use crate::metrics::{Report, per_axis};
+use crate::pair_check::{PairCheckHead, PairScore};
 use crate::target::{RigScale, Target, camera2_to_world};
 use crate::train::forward_samples;
 use crate::verdict::{Verdict, VerdictKind, VerdictShares};
@@ -222,6 +223,41 @@ impl Trained {
         IntervalHead::fit(&features, &errors, self.hidden_units(), self.mirror_average)
     }
 
+    /// Fit and calibrate a pair-check head for this network on `samples` — pairs it did not
+    /// train on — against two inputs made from each that have no answer: the pair with its
+    /// views swapped, and its view 1 with view 2 of the pair half the list away (another
+    /// room or draw) ([`crate::pair_check`]).
+    pub fn fit_pair_check(
+        &self,
+        samples: &Arc<Vec<Sample>>,
+        loader: LoaderConfig,
+    ) -> Result<PairCheckHead> {
+        let n = samples.len();
+        let made = |make: &dyn Fn(usize) -> Sample| -> Arc<Vec<Sample>> {
+            Arc::new((0..n).map(make).collect())
+        };
+        let swapped = made(&|i| {
+            let mut s = samples[i].clone();
+            s.pair.images.swap(0, 1);
+            s
+        });
+        let two_scenes = made(&|i| {
+            let mut s = samples[i].clone();
+            s.pair.images[1] = samples[(i + n / 2) % n.max(1)].pair.images[1].clone();
+            s
+        });
+        let features = |set: &Arc<Vec<Sample>>| -> Result<Features> {
+            Ok(self.predict_all(set, loader, true)?.1)
+        };
+        PairCheckHead::fit(
+            &features(samples)?,
+            &features(&swapped)?,
+            &features(&two_scenes)?,
+            self.hidden_units(),
+            self.mirror_average,
+        )
+    }
+
     /// Each pair's interval ([`IntervalHead::interval_m`]), `None` without a head.
     fn intervals(&self, answers: &Answers, features: &[Vec<f64>]) -> Vec<Option<[f64; 2]>> {
         answers
@@ -298,27 +334,31 @@ impl Trained {
         samples: &[Sample],
         answers: &Answers,
         intervals: &[Option<[f64; 2]>],
+        pair_checks: &[Option<PairScore>],
         warnings: &[Warning],
     ) -> Result<Vec<Verdict>> {
         use rayon::prelude::*;
         samples
             .par_iter()
-            .zip(&answers.network)
+            .zip(answers.network.par_iter().zip(pair_checks))
             .zip(answers.metres.par_iter().zip(intervals))
-            .map(|((s, &(network_m, factor)), (metres, interval))| {
-                let [first, second] = &s.pair.images;
-                let x = self.config.setup.prep.load_pair(first, second)?;
-                let stereo = self.stereo_evidence(&x)?;
-                let mut all = warnings.to_vec();
-                all.extend(self.answer_warning(network_m));
-                let judged = Judged {
-                    network_m,
-                    baseline_factor: factor,
-                    interval_half_width: half_width(*interval, norm(metres)),
-                    same_photo: false,
-                };
-                Ok(self.judge(stereo, judged, &all))
-            })
+            .map(
+                |((s, (&(network_m, factor), pair_check)), (metres, interval))| {
+                    let [first, second] = &s.pair.images;
+                    let x = self.config.setup.prep.load_pair(first, second)?;
+                    let stereo = self.stereo_evidence(&x)?;
+                    let mut all = warnings.to_vec();
+                    all.extend(self.answer_warning(network_m));
+                    let judged = Judged {
+                        network_m,
+                        baseline_factor: factor,
+                        interval_half_width: half_width(*interval, norm(metres)),
+                        same_photo: false,
+                        pair_check: *pair_check,
+                    };
+                    Ok(self.judge(stereo, judged, &all))
+                },
+            )
             .collect()
     }
 
@@ -373,10 +413,18 @@ impl Trained {
     ) -> Result<JudgedPairs> {
         let warnings = self.check_data(data, &pairs)?;
         let samples = Arc::new(loader::samples(pairs, self.config.setup.target)?);
-        let (preds, features) = self.predict_all(&samples, loader, self.interval.is_some())?;
+        let heads = self.interval.is_some() || self.pair_check.is_some();
+        let (preds, features) = self.predict_all(&samples, loader, heads)?;
         let answers = self.answers(&samples, preds)?;
         let mut intervals = self.intervals(&answers, &features);
-        let verdicts = self.judge_samples(&samples, &answers, &intervals, &warnings)?;
+        let pair_checks: Vec<Option<PairScore>> = (0..samples.len())
+            .map(|i| {
+                let head = self.pair_check.as_ref()?;
+                head.score(features.get(i)?)
+            })
+            .collect();
+        let verdicts =
+            self.judge_samples(&samples, &answers, &intervals, &pair_checks, &warnings)?;
         drop_refused(&mut intervals, &verdicts);
         Ok(JudgedPairs {
             samples,

@@ -13,6 +13,7 @@ pub use evaluate::PairAnswer;
 use crate::domain::{ImageFacts, Warning};
 use crate::interval::{self, IntervalHead};
 use crate::model::Net;
+use crate::pair_check::{self, PairCheckHead, PairScore};
 use crate::run::{RunConfig, RunDir};
 use crate::target::{RigScale, Target};
 use crate::train::infer_device;
@@ -31,6 +32,8 @@ pub struct Trained {
     mirror_average: bool,
     /// The run's interval head, when it has one ([`crate::interval`]).
     interval: Option<IntervalHead>,
+    /// The run's pair-check head, when it has one ([`crate::pair_check`]).
+    pair_check: Option<PairCheckHead>,
 }
 
 /// One pair's prediction, metres.
@@ -63,6 +66,10 @@ pub struct Prediction {
     /// The stated interval around the answer, metres ([`crate::interval`]; its level is
     /// [`interval::LEVEL`]): `None` for `no_answer` verdicts and runs without an interval head.
     pub interval_m: Option<[f64; 2]>,
+    /// The pair check's score of the input against its threshold ([`crate::pair_check`]; runs
+    /// with a pair-check head).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pair_check: Option<PairScore>,
     /// Disparity runs: the network's answer, the target's disparity in input pixels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub disparity_px: Option<f64>,
@@ -90,15 +97,18 @@ pub struct RigCalibration {
 }
 
 impl Trained {
-    /// Load `config.json`, the weights and the interval head (when there is one) of a run
-    /// folder.
+    /// Load `config.json`, the weights and the interval and pair-check heads (when it has
+    /// them) of a run folder.
     pub fn load(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
         let head = IntervalHead::load(&dir)?;
-        Trained::load_network(run)?.with_interval(head, &dir.root.join(interval::FILE))
+        let check = PairCheckHead::load(&dir)?;
+        Trained::load_network(run)?
+            .with_interval(head, &dir.root.join(interval::FILE))?
+            .with_pair_check(check, &dir.root.join(pair_check::FILE))
     }
 
-    /// Load a run's network without its interval head (to fit a new one).
+    /// Load a run's network without its heads (to fit new ones).
     pub fn load_network(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
         let config = dir.load_config()?;
@@ -109,9 +119,11 @@ impl Trained {
     /// The default network that ships inside parallax ([`crate::shipped`]): what `predict`
     /// and `eval` use without `--run`.
     pub fn shipped() -> Result<Trained> {
-        let (config, net, head) = crate::shipped::load(&infer_device())?;
-        let path = Path::new(crate::shipped::FOLDER).join(interval::FILE);
-        Trained::from_parts(config, net).with_interval(Some(head), &path)
+        let (config, net, head, check) = crate::shipped::load(&infer_device())?;
+        let folder = Path::new(crate::shipped::FOLDER);
+        Trained::from_parts(config, net)
+            .with_interval(Some(head), &folder.join(interval::FILE))?
+            .with_pair_check(Some(check), &folder.join(pair_check::FILE))
     }
 
     /// This network with the interval head `head` (read from `path`), checked against it.
@@ -120,6 +132,15 @@ impl Trained {
             h.check(self.hidden_units(), self.mirror_average, path)?;
         }
         self.interval = head;
+        Ok(self)
+    }
+
+    /// This network with the pair-check head `head` (read from `path`), checked against it.
+    fn with_pair_check(mut self, head: Option<PairCheckHead>, path: &Path) -> Result<Trained> {
+        if let Some(h) = &head {
+            h.check(self.hidden_units(), self.mirror_average, path)?;
+        }
+        self.pair_check = head;
         Ok(self)
     }
 
@@ -154,6 +175,7 @@ impl Trained {
             net,
             mirror_average,
             interval: None,
+            pair_check: None,
         }
     }
 
@@ -173,9 +195,16 @@ impl Trained {
         if self
             .interval
             .as_ref()
-            .is_some_and(|h| h.mirror_disagreement)
+            .is_some_and(|h| h.readout.mirror_disagreement)
         {
             self.interval = None;
+        }
+        if self
+            .pair_check
+            .as_ref()
+            .is_some_and(|h| h.readout.mirror_disagreement)
+        {
+            self.pair_check = None;
         }
         self
     }
@@ -312,6 +341,7 @@ impl Trained {
             baseline_factor: factor,
             interval_half_width: half_width(p.interval_m, network_m),
             same_photo: same_contents(first, second)?,
+            pair_check: p.pair_check,
         };
         p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
         // The interval is a ratio around the answer: it moves with the baseline's factor.
@@ -472,11 +502,13 @@ impl Trained {
             .interval
             .as_ref()
             .and_then(|head| head.interval_m(distance_m, &features));
+        let pair_check = self.pair_check.as_ref().and_then(|h| h.score(&features));
         let judged = Judged {
             network_m: distance_m,
             baseline_factor: None,
             interval_half_width: half_width(interval_m, distance_m),
             same_photo: false,
+            pair_check,
         };
         let verdict = self.judge(stereo, judged, &warnings);
         Ok(Prediction {
@@ -488,6 +520,7 @@ impl Trained {
             baseline_factor: None,
             mirror_average,
             interval_m,
+            pair_check,
             disparity_px,
             converted_with,
             verdict,
@@ -528,6 +561,7 @@ impl Trained {
                 warnings,
                 interval_half_width: judged.interval_half_width,
                 same_photo: judged.same_photo,
+                pair_check: judged.pair_check,
             },
         )
     }
@@ -561,6 +595,8 @@ struct Judged {
     interval_half_width: Option<f64>,
     /// Whether the two photo files hold the same bytes ([`verdict::Answer::same_photo`]).
     same_photo: bool,
+    /// The pair check's score ([`verdict::Answer::pair_check`]).
+    pair_check: Option<PairScore>,
 }
 
 /// An interval's upper end's distance above `answer_m`, a fraction.

@@ -21,7 +21,8 @@ pub const RIDGES: [f64; 8] = [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0];
 /// Errors below this (a tenth of a per mille in log distance) count as this: an exact answer
 /// must not make its pair's term push the scale to zero.
 const FLOOR: f64 = 1e-4;
-/// Newton iterations at most; the objective is smooth and convex, 20–30 usually suffice.
+/// Newton iterations at most ([`minimise`]); the objectives are smooth and convex, 20–30
+/// usually suffice.
 const MAX_ITERATIONS: usize = 100;
 
 /// Standardised features and their errors: what one fit reads.
@@ -42,10 +43,14 @@ pub struct Fitted {
 }
 
 impl Fitted {
+    /// `s = weights · x + bias` for standardised features `x`.
+    pub fn linear(&self, x: &[f64]) -> f64 {
+        self.bias + self.weights.iter().zip(x).map(|(w, v)| w * v).sum::<f64>()
+    }
+
     /// The Laplace scale `b = e^s` for standardised features `x`.
     pub fn scale(&self, x: &[f64]) -> f64 {
-        let s: f64 = self.bias + self.weights.iter().zip(x).map(|(w, v)| w * v).sum::<f64>();
-        s.exp()
+        self.linear(x).exp()
     }
 }
 
@@ -106,13 +111,30 @@ pub fn fit(p: &Problem, ridge: f64) -> Fitted {
     let width = p.features.first().map_or(0, Vec::len);
     let n = p.errors.len().max(1) as f64;
     let mean_abs = p.errors.iter().map(|r| r.abs().max(FLOOR)).sum::<f64>() / n;
-    let mut current = Fitted {
+    let start = Fitted {
         weights: vec![0.0; width],
         bias: mean_abs.ln(),
     };
-    let mut value = objective(p, &current, ridge);
+    minimise(
+        start,
+        |f| objective(p, f, ridge),
+        |f| derivatives(p, f, ridge),
+    )
+}
+
+/// Newton's method with a backtracking line search from `start`, for a smooth convex
+/// `objective` of a linear model's weights and bias; `derivatives` gives its gradient and
+/// Hessian in `(weights, bias)`, the bias last.
+pub(crate) fn minimise(
+    start: Fitted,
+    objective: impl Fn(&Fitted) -> f64,
+    derivatives: impl Fn(&Fitted) -> (Vec<f64>, Vec<Vec<f64>>),
+) -> Fitted {
+    let width = start.weights.len();
+    let mut current = start;
+    let mut value = objective(&current);
     for _ in 0..MAX_ITERATIONS {
-        let (gradient, hessian) = derivatives(p, &current, ridge);
+        let (gradient, hessian) = derivatives(&current);
         let Some(step) = solve(hessian, &gradient) else {
             break;
         };
@@ -128,7 +150,7 @@ pub fn fit(p: &Problem, ridge: f64) -> Fitted {
                     .collect(),
                 bias: current.bias - t * step[width],
             };
-            let v = objective(p, &trial, ridge);
+            let v = objective(&trial);
             if v.is_finite() && v <= value {
                 improved = Some((trial, v));
                 break;
@@ -165,18 +187,23 @@ fn derivatives(p: &Problem, fit: &Fitted, ridge: f64) -> (Vec<f64>, Vec<Vec<f64>
             }
         }
     }
-    // Only the lower triangle was summed: mirror it.
-    for i in 1..=width {
+    complete(&mut g, &mut h, &fit.weights, ridge);
+    (g, h)
+}
+
+/// Finish a gradient and Hessian summed over pairs: mirror the Hessian's lower triangle (the
+/// only one summed) and add the ridge `ridge·|weights|²` (not on the bias, which comes last).
+pub(crate) fn complete(g: &mut [f64], h: &mut [Vec<f64>], weights: &[f64], ridge: f64) {
+    for i in 1..h.len() {
         let (upper, lower) = h.split_at_mut(i);
         for (row, &value) in upper.iter_mut().zip(&lower[0][..i]) {
             row[i] = value;
         }
     }
-    for i in 0..width {
-        g[i] += 2.0 * ridge * fit.weights[i];
+    for (i, w) in weights.iter().enumerate() {
+        g[i] += 2.0 * ridge * w;
         h[i][i] += 2.0 * ridge;
     }
-    (g, h)
 }
 
 /// Solve `a · x = b` for a symmetric positive definite `a` (Cholesky); `None` when `a` is not.

@@ -16,13 +16,17 @@
 //! holds elsewhere `eval` measures (`interval` in its report).
 
 pub mod fit;
+mod readout;
+
+pub use readout::Readout;
+pub(crate) use readout::{load_head, refuse_head};
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::relative_error;
-use crate::run::{RunDir, read_json, write_json};
+use crate::run::{RunDir, write_json};
 use crate::{Error, Result};
 
 /// The interval head's file in a run folder.
@@ -47,19 +51,9 @@ pub struct IntervalHead {
     pub schema: String,
     /// The share of true distances the interval is calibrated to hold.
     pub level: f64,
-    /// Hidden activations read (the width of the network's last hidden layer).
-    pub hidden_units: usize,
-    /// Whether the last feature is the disagreement of the pair's and its mirror image's
-    /// answers (mirror-averaged runs).
-    pub mirror_disagreement: bool,
-    /// Per feature the mean subtracted before the weights.
-    pub feature_mean: Vec<f64>,
-    /// Per feature the spread divided by before the weights.
-    pub feature_spread: Vec<f64>,
-    /// Per standardised feature its weight in the log-scale.
-    pub weights: Vec<f64>,
-    /// The log-scale's constant.
-    pub bias: f64,
+    /// The log-scale `s` of the Laplace scale `b = e^s`.
+    #[serde(flatten)]
+    pub readout: Readout,
     /// `k`: the interval's half-width in log distance is `k·b`.
     pub factor: f64,
     /// The narrowest half-width on the pairs fitted on, log distance: no input is stated more
@@ -160,12 +154,7 @@ impl IntervalHead {
         Ok(IntervalHead {
             schema: SCHEMA.into(),
             level: LEVEL,
-            hidden_units,
-            mirror_disagreement,
-            feature_mean: mean,
-            feature_spread: spread,
-            weights: fitted.weights,
-            bias: fitted.bias,
+            readout: Readout::new(hidden_units, mirror_disagreement, (mean, spread), fitted),
             factor: cross.factor,
             min_log_half_width: log_half_widths[0],
             fitted_on: Calibration {
@@ -182,9 +171,7 @@ impl IntervalHead {
     /// [`IntervalHead::min_log_half_width`] and [`MAX_LOG_HALF_WIDTH`] (the latter also for
     /// features that are not numbers).
     pub fn log_half_width(&self, features: &[f64]) -> f64 {
-        let x = fit::standardise(features, &self.feature_mean, &self.feature_spread);
-        let s: f64 = self.bias + self.weights.iter().zip(&x).map(|(w, v)| w * v).sum::<f64>();
-        let h = self.factor * s.exp();
+        let h = self.factor * self.readout.value(features).exp();
         if h <= MAX_LOG_HALF_WIDTH {
             h.max(self.min_log_half_width)
         } else {
@@ -196,7 +183,7 @@ impl IntervalHead {
     /// is not a positive distance, and for features the head does not read (the answer of a
     /// pair alone for a head fitted on mirror-averaged answers).
     pub fn interval_m(&self, answer_m: f64, features: &[f64]) -> Option<[f64; 2]> {
-        if !(answer_m > 0.0 && answer_m.is_finite()) || features.len() != self.weights.len() {
+        if !(answer_m > 0.0 && answer_m.is_finite() && self.readout.reads(features)) {
             return None;
         }
         let h = self.log_half_width(features);
@@ -205,46 +192,19 @@ impl IntervalHead {
 
     /// Refuse a head that does not fit the network it is to read (`path` names it).
     pub fn check(&self, hidden_units: usize, mirror_average: bool, path: &Path) -> Result<()> {
-        let width = self.hidden_units + usize::from(self.mirror_disagreement);
-        let problem = if self.schema != SCHEMA {
-            Some(format!("schema {:?}, expected {SCHEMA:?}", self.schema))
-        } else if self.hidden_units != hidden_units {
-            Some(format!(
-                "reads {} hidden units, but the network's last hidden layer has {hidden_units}",
-                self.hidden_units
-            ))
-        } else if [&self.feature_mean, &self.feature_spread, &self.weights]
-            .iter()
-            .any(|v| v.len() != width)
-        {
-            Some(format!("its feature lists are not all {width} long"))
-        } else if self.mirror_disagreement && !mirror_average {
-            Some(
-                "fitted on mirror-averaged answers: without the mirror average \
-                 (--no-mirror-average) it does not apply"
-                    .into(),
-            )
-        } else if !(self.factor.is_finite() && self.factor > 0.0) {
-            Some(format!("factor {} is not a positive number", self.factor))
-        } else {
-            None
-        };
-        match problem {
-            Some(message) => Err(Error::Json {
-                path: path.to_path_buf(),
-                message,
-            }),
-            None => Ok(()),
-        }
+        let problem = self
+            .readout
+            .mismatch((&self.schema, SCHEMA), hidden_units, mirror_average)
+            .or_else(|| {
+                (!(self.factor.is_finite() && self.factor > 0.0))
+                    .then(|| format!("factor {} is not a positive number", self.factor))
+            });
+        refuse_head(path, problem)
     }
 
     /// Read a run's head, `None` when it has none.
     pub fn load(run: &RunDir) -> Result<Option<IntervalHead>> {
-        let path = run.root.join(FILE);
-        if !path.is_file() {
-            return Ok(None);
-        }
-        read_json(&path).map(Some)
+        load_head(run, FILE)
     }
 
     /// Write the head into a run folder.

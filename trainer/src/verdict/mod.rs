@@ -20,19 +20,23 @@
 //! 6. **Disparity range** (runs that record their training camera and baseline): nothing in
 //!    view moves by as much as the farthest training target did (everything is farther than
 //!    the network can tell), or everything moves more than the nearest did — `no_answer`.
-//! 7. **Few matches**: fewer than [`FEW_COHERENT`] coherent matches (two different scenes
+//! 7. **Pair check** (runs with a pair-check head, [`crate::pair_check`]): the network's own
+//!    features score the input below the threshold where one in a hundred held-out pairs of
+//!    its training recipe falls — unlike the pairs it can answer and like views swapped or of
+//!    two scenes — `no_answer`.
+//! 8. **Few matches**: fewer than [`FEW_COHERENT`] coherent matches (two different scenes
 //!    often give a handful by chance) — `uncertain`.
 //!    **Mixed parallax** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
 //!    and they number at least half the right-way ones, too many for chance — `uncertain`.
-//! 8. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
+//! 9. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
 //!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
 //!    **At the target** (parallel rigs): the middle third of the view, where a rig aimed at its
 //!    target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
 //!    that disparity — `uncertain` (something else in view agreed with the answer).
-//! 9. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
-//!    ends (a target beyond an end gets an answer near it: the network saturates), or the
-//!    input's aspect or camera differs from the training data's — `uncertain`.
-//! 10. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
+//! 10. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
+//!     ends (a target beyond an end gets an answer near it: the network saturates), or the
+//!     input's aspect or camera differs from the training data's — `uncertain`.
+//! 11. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
 //!     90 % interval reaches more than [`MAX_OK_HALF_WIDTH`] above it — the network itself
 //!     cannot tell the distance that closely — `uncertain`.
 //!
@@ -45,6 +49,7 @@ use dataset::prep::{Layout, PrepConfig};
 use serde::Serialize;
 
 use crate::domain::{TrainingData, Warning};
+use crate::pair_check::PairScore;
 pub use matching::Plane;
 use matching::{Matches, match_views};
 pub use shares::VerdictShares;
@@ -76,7 +81,7 @@ pub fn views_of_input(x: &[f32], shape: [usize; 3], prep: &PrepConfig) -> [Plane
     })
 }
 
-/// Check 10: the widest interval an `ok` answer may have, as the upper end's distance above
+/// Check 11: the widest interval an `ok` answer may have, as the upper end's distance above
 /// the answer (a fraction): ±10 %, the error an `ok` answer is to stay within. On the rendered
 /// 1.5–8.7 m test families it turns 1.6–4.5 % of the answers `uncertain` (those were 6.9 % off
 /// on average, the ones kept `ok` 0.8–1.9 %); on far targets beyond the training distances nine in ten
@@ -89,7 +94,7 @@ pub const MIN_TEXTURED: f64 = 0.02;
 /// Check 3: the fewest coherent matches that show two views of one scene. Two: on the
 /// held-out rendered rooms one pair in a hundred has fewer, independent noise frames none.
 pub const MIN_COHERENT: usize = 2;
-/// Check 7: with fewer coherent matches than this the views may show two scenes (on the
+/// Check 8: with fewer coherent matches than this the views may show two scenes (on the
 /// held-out rendered rooms about one valid pair in twenty has fewer, and half the pairs of two
 /// different rooms).
 pub const FEW_COHERENT: usize = 6;
@@ -97,21 +102,21 @@ pub const FEW_COHERENT: usize = 6;
 pub const SWAP_RATIO: usize = 2;
 /// Matches shifting less than this (pixels) count as no shift.
 const NO_SHIFT_PX: f64 = 0.5;
-/// Checks 6–7: a disparity counts as the one sought when within this fraction of it, plus
+/// Checks 6 and 9: a disparity counts as the one sought when within this fraction of it, plus
 /// [`SLACK_PX`].
 const TOLERANCE: f64 = 0.15;
-/// Check 8: answers this close (a fraction of the end) to either end of the training
+/// Check 10: answers this close (a fraction of the end) to either end of the training
 /// distances are uncertain: on a 0.2 m rig, targets 1.8–2.3 m away (9–11.5 m for the 1 m
 /// training rig, beyond its 8.7 m) were answered 7.5–8.7 m, up to 37 % off.
 pub const EDGE: f64 = 0.1;
-/// Checks 6–7: an absolute slack, for sub-pixel error at small disparities.
+/// Checks 6 and 9: an absolute slack, for sub-pixel error at small disparities.
 const SLACK_PX: f64 = 1.0;
-/// Checks 6–7: blocks needed to count a disparity as present: at least this many, and at
+/// Checks 6 and 9: blocks needed to count a disparity as present: at least this many, and at
 /// least [`MIN_SUPPORT_SHARE`] of the matches (a few matches are always wrong).
 const MIN_SUPPORT: usize = 2;
 /// See [`MIN_SUPPORT`].
 const MIN_SUPPORT_SHARE: f64 = 0.03;
-/// Check 8 at the target: coherent matches the middle third of the view must hold before
+/// Check 9 at the target: coherent matches the middle third of the view must hold before
 /// it speaks for the target (fewer: a textureless or tiny target, and nothing is said).
 const MIN_CENTRAL: usize = 4;
 
@@ -254,7 +259,7 @@ impl StereoEvidence {
 }
 
 /// Whether every training pair of a run came from the parallel rig, whose disparities are all
-/// positive and `fx·B/Z` (checks 4, 6–8 rely on it).
+/// positive and `fx·B/Z` (checks 4, 6, 8 and 9 rely on it).
 pub fn parallel_only(training: &TrainingData) -> bool {
     training.rigs == ["parallel"]
 }
@@ -315,7 +320,7 @@ impl TrainedGeometry {
     }
 }
 
-/// The cross-check of an answer against the views' own disparities (check 7).
+/// The cross-check of an answer against the views' own disparities (check 9).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CrossCheck {
     /// The disparity the answer implies on the training rig, input pixels, `[min, max]` over
@@ -352,17 +357,19 @@ pub enum Check {
     Farther,
     /// 6: everything nearer than the trained disparities.
     Nearer,
-    /// 7: few coherent matches.
+    /// 7: the network's pair check refuses the input.
+    NotAPair,
+    /// 8: few coherent matches.
     FewMatches,
-    /// 7: many matches shift the wrong way.
+    /// 8: many matches shift the wrong way.
     MixedParallax,
-    /// 8: nothing moves by the disparity the answer implies.
+    /// 9: nothing moves by the disparity the answer implies.
     CrossCheck,
-    /// 8: nothing in the middle of the view moves by it.
+    /// 9: nothing in the middle of the view moves by it.
     AtTarget,
-    /// 9: the answer or the input outside the training data.
+    /// 10: the answer or the input outside the training data.
     Domain,
-    /// 10: the answer's interval is too wide.
+    /// 11: the answer's interval is too wide.
     Interval,
     /// Every check passed.
     Passed,
@@ -393,6 +400,7 @@ impl Check {
             Check::NoParallax => "no_parallax",
             Check::Farther => "farther",
             Check::Nearer => "nearer",
+            Check::NotAPair => "not_a_pair",
             Check::FewMatches => "few_matches",
             Check::MixedParallax => "mixed_parallax",
             Check::CrossCheck => "cross_check",
@@ -441,6 +449,9 @@ pub struct Answer<'a> {
     /// calibration giving each camera its own lens resamples view 1 alone, so the views the
     /// network sees then differ and would not show it.
     pub same_photo: bool,
+    /// The pair check's score of the input, for runs with a pair-check head
+    /// ([`crate::pair_check`]).
+    pub pair_check: Option<PairScore>,
 }
 
 /// Metres in the user's rig: `m` on the training rig times the baseline factor.
@@ -451,7 +462,7 @@ fn metres(m: f64, factor: Option<f64>) -> String {
     }
 }
 
-/// Check 7: why the views' matches leave the answer `uncertain` — too few of them, or
+/// Check 8: why the views' matches leave the answer `uncertain` — too few of them, or
 /// shifting both ways —, if they do.
 fn weak_matches(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
     let [right_way, wrong_way] = stereo.shifts;
@@ -489,11 +500,13 @@ fn uncertain(check: Check, reason: String, stereo: StereoEvidence) -> Verdict {
 
 /// Judge one answer from the evidence of its views (the checks of the module comment).
 pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
-    let refusal = view_refusal(&stereo, answer).or_else(|| {
-        answer
-            .geometry
-            .and_then(|g| range_refusal(&stereo, &g, answer))
-    });
+    let refusal = view_refusal(&stereo, answer)
+        .or_else(|| {
+            answer
+                .geometry
+                .and_then(|g| range_refusal(&stereo, &g, answer))
+        })
+        .or_else(|| answer.pair_check.and_then(pair_refusal));
     if let Some((check, reason)) = refusal {
         return Verdict {
             verdict: VerdictKind::NoAnswer,
@@ -692,7 +705,23 @@ fn range_refusal(
     })
 }
 
-/// Check 8's numbers: the disparity `network_m` implies on the training rig and the matches
+/// Check 7: why the network's pair check refuses the input, if it does.
+fn pair_refusal(check: PairScore) -> Option<(Check, String)> {
+    check.refused().then(|| {
+        (
+            Check::NotAPair,
+            format!(
+                "the network does not recognise these views as a pair it can answer: its pair \
+                 check scores them {:.1}, below {:.1}, where one in a hundred held-out pairs of \
+                 its training recipe falls — views swapped, of two scenes, or unlike anything \
+                 it was trained on",
+                check.score, check.threshold
+            ),
+        )
+    })
+}
+
+/// Check 9's numbers: the disparity `network_m` implies on the training rig and the matches
 /// that agree with it.
 fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) -> CrossCheck {
     let implied = g.disparity_at(answer.network_m);
@@ -718,7 +747,7 @@ fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) ->
     }
 }
 
-/// Check 9: what about the answer or the input lies outside or at the edge of the training
+/// Check 10: what about the answer or the input lies outside or at the edge of the training
 /// data.
 fn domain_doubts(answer: &Answer) -> Vec<String> {
     let mut doubts: Vec<String> = answer

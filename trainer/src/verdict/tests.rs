@@ -78,6 +78,7 @@ fn answer(network_m: f64) -> Answer<'static> {
         warnings: &[],
         interval_half_width: None,
         same_photo: false,
+        pair_check: None,
     }
 }
 
@@ -442,4 +443,33 @@ fn one_photo_given_twice_has_no_answer_even_when_its_views_differ() {
         (VerdictKind::NoAnswer, Check::Identical),
         "{v:?}"
     );
+}
+
+#[test]
+fn a_pair_the_pair_check_refuses_has_no_answer_and_one_it_passes_stays_ok() {
+    use crate::pair_check::PairScore;
+    let [a, b] = room();
+    let scored = |score: f64| Answer {
+        pair_check: Some(PairScore {
+            score,
+            threshold: -1.5,
+        }),
+        ..answer(3.3)
+    };
+    let v = judge(StereoEvidence::measure(&a, &b), &scored(-2.0));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::NoAnswer, Check::NotAPair),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("-2.0, below -1.5"), "{}", v.reason);
+    let v = judge(StereoEvidence::measure(&a, &b), &scored(0.5));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Ok, Check::Passed),
+        "{v:?}"
+    );
+    // A classical refusal keeps its own reason: identical views are refused as such.
+    let v = judge(StereoEvidence::measure(&a, &a), &scored(-2.0));
+    assert_eq!(v.check, Check::Identical);
 }
