@@ -1,9 +1,9 @@
 //! The network that ships in the binary (`trainer/default-run`): `predict` without `--run`
 //! answers rendered pairs of the default training recipe it never saw within a few percent,
 //! judged `ok` with a 90 % interval within ±10 %, refuses the same pairs given as one view
-//! twice (with no interval), and never judges them `ok` with the views swapped (most it
-//! refuses; views whose matches go both ways are `uncertain`); black, white and noise frames
-//! have no answer.
+//! twice (with no interval), and refuses them with the views swapped (by their negative
+//! parallax, or by the network's pair check where the matches go both ways); black, white and
+//! noise frames have no answer.
 
 mod common;
 use common::{parallax_ok as ok, path_str as s};
@@ -62,7 +62,7 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
         "96",
         "--quiet",
     ]);
-    let (mut answered, mut refused_swapped) = (0, 0);
+    let mut answered = 0;
     for i in 0..6 {
         let view = |v: u32| data.join(format!("images/{i:06}_{v}.png"));
         let label: serde_json::Value = serde_json::from_str(
@@ -93,14 +93,12 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
             "pair {i}"
         );
         let (_, verdict, check) = predict(&view(2), &view(1));
-        assert_ne!(verdict, "ok", "pair {i} swapped: judged ok ({check})");
-        refused_swapped += usize::from(verdict == "no_answer");
+        assert_eq!(
+            verdict, "no_answer",
+            "pair {i} swapped: {verdict} ({check})"
+        );
     }
     assert!(answered >= 4, "only {answered} of 6 pairs judged ok");
-    assert!(
-        refused_swapped >= 4,
-        "only {refused_swapped} of 6 swapped pairs refused"
-    );
 }
 
 #[test]
