@@ -1037,14 +1037,19 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     // ... refuses too few pairs, naming the count ...
     let few = dir.path().join("few");
     make_toy_dataset(&few, 10, 500, Toy::default());
-    let err = fails(&[
-        "fit-interval",
-        "--run",
-        s(&run),
-        "--data",
-        s(&few),
-        "--all-pairs",
-    ]);
+    // fit-interval --all-pairs on `data`: its output, or its error when it is to fail.
+    let on_all_pairs = |data: &std::path::Path, succeeds: bool| {
+        let args = [
+            "fit-interval",
+            "--run",
+            s(&run),
+            "--data",
+            s(data),
+            "--all-pairs",
+        ];
+        if succeeds { ok(&args) } else { fails(&args) }
+    };
+    let err = on_all_pairs(&few, false);
     assert!(
         err.contains("holds 10 pairs") && err.contains("at least 40"),
         "{err}"
@@ -1061,14 +1066,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     // to the other fit.
     let some = dir.path().join("some");
     make_toy_dataset(&some, 60, 700, Toy::default());
-    let text = ok(&[
-        "fit-interval",
-        "--run",
-        s(&run),
-        "--data",
-        s(&some),
-        "--all-pairs",
-    ]);
+    let text = on_all_pairs(&some, true);
     assert!(text.contains("no pair check"), "{text}");
     assert!(!run.join("pair-check.json").exists());
 }

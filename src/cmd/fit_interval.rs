@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use trainer::interval::{IntervalHead, MIN_PAIRS};
+use trainer::heads::Heads;
+use trainer::interval::MIN_PAIRS;
 use trainer::loader::{LoaderConfig, Sample};
-use trainer::pair_check::{self, PairCheckHead};
 use trainer::{RunDir, Trained, train};
 
 /// Arguments of `parallax fit-interval`.
@@ -58,74 +58,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The heads fitted for a run.
-pub struct Heads {
-    /// The interval head.
-    pub interval: IntervalHead,
-    /// The pair check, `None` with fewer than [`pair_check::MIN_PAIRS`] pairs.
-    pub pair_check: Option<PairCheckHead>,
-}
-
-/// Fit the heads on `pairs` and write them into `run`; with too few pairs for a pair check,
-/// any earlier one is removed (it belonged to another fit).
+/// Fit the heads on `pairs` and write them into `run` ([`Heads::save`]).
 pub fn fit_and_save(
     trained: &Trained,
     run: &RunDir,
     pairs: &std::sync::Arc<Vec<Sample>>,
     loader: LoaderConfig,
 ) -> anyhow::Result<Heads> {
-    let written = |what: &str| format!("cannot write the {what} into {}", run.root.display());
-    let interval = trained
-        .fit_interval(pairs, loader)
-        .context("cannot fit the interval head")?;
-    interval
+    let heads = trained
+        .fit_heads(pairs, loader)
+        .context("cannot fit the interval head and the pair check")?;
+    heads
         .save(run)
-        .with_context(|| written("interval head"))?;
-    let pair_check = if pairs.len() >= pair_check::MIN_PAIRS {
-        let head = trained
-            .fit_pair_check(pairs, loader)
-            .context("cannot fit the pair check")?;
-        head.save(run).with_context(|| written("pair check"))?;
-        Some(head)
-    } else {
-        let old = run.root.join(pair_check::FILE);
-        if old.is_file() {
-            std::fs::remove_file(&old)
-                .with_context(|| format!("cannot remove the old {}", old.display()))?;
-        }
-        None
-    };
-    Ok(Heads {
-        interval,
-        pair_check,
-    })
-}
-
-impl Heads {
-    /// The lines that report the fitted heads.
-    pub fn summary(&self, run: &std::path::Path) -> String {
-        let f = &self.interval.fitted_on;
-        let interval = format!(
-            "{:.0} % interval fitted on {} held-out pairs (ridge {}): median half-width \
-             ±{:.1} %, cross-fitted coverage {:.1} %; written to {}",
-            100.0 * self.interval.level,
-            f.pairs,
-            f.ridge,
-            f.median_half_width_percent,
-            f.held_out_coverage_percent,
-            run.join(trainer::interval::FILE).display()
-        );
-        let check = match &self.pair_check {
-            Some(head) => format!(
-                "{}; written to {}",
-                head.summary(),
-                run.join(pair_check::FILE).display()
-            ),
-            None => format!(
-                "no pair check: it needs at least {} held-out pairs",
-                pair_check::MIN_PAIRS
-            ),
-        };
-        format!("{interval}\n{check}")
-    }
+        .with_context(|| format!("cannot write the heads into {}", run.root.display()))?;
+    Ok(heads)
 }

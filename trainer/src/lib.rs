@@ -6,6 +6,7 @@
 // the answers' intervals, the verdicts on answers, the benchmark and the machine it ran on.
 pub mod bench;
 pub mod compare;
+pub mod heads;
 pub mod interval;
 pub mod loader;
 pub mod machine;

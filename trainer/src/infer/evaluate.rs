@@ -11,10 +11,11 @@ use super::{Judged, Trained, geometric_mean, half_width, norm};
 use crate::Result;
 use crate::domain::{self, OutsideRange, Warning};
 use crate::group::{self, GroupedReport};
+use crate::heads::Heads;
 use crate::interval::{self, Coverage, IntervalHead};
 use crate::loader::{self, LoaderConfig, Mirror, Sample};
 use crate::metrics::{Report, per_axis};
-use crate::pair_check::{PairCheckHead, PairScore};
+use crate::pair_check::{self, PairCheckHead, PairScore};
 use crate::target::{RigScale, Target, camera2_to_world};
 use crate::train::forward_samples;
 use crate::verdict::{Verdict, VerdictKind, VerdictShares};
@@ -205,13 +206,11 @@ impl Trained {
         Ok((preds, x))
     }
 
-    /// Fit and calibrate an interval head for this network on `samples` — pairs it did not
-    /// train on, such as its run's validation pairs ([`crate::interval`]).
-    pub fn fit_interval(
-        &self,
-        samples: &Arc<Vec<Sample>>,
-        loader: LoaderConfig,
-    ) -> Result<IntervalHead> {
+    /// Fit and calibrate the heads for this network on `samples` — pairs it did not train
+    /// on, such as its run's validation pairs: the interval ([`crate::interval`]) and, with at
+    /// least [`pair_check::MIN_PAIRS`] pairs, the pair check ([`crate::pair_check`]). The
+    /// pairs run through the network once for both.
+    pub fn fit_heads(&self, samples: &Arc<Vec<Sample>>, loader: LoaderConfig) -> Result<Heads> {
         let (preds, features) = self.predict_all(samples, loader, true)?;
         let answers = self.answers(samples, preds)?;
         let errors: Vec<f64> = answers
@@ -220,16 +219,26 @@ impl Trained {
             .zip(&answers.truths)
             .map(|(p, t)| (norm(p) / norm(t)).ln())
             .collect();
-        IntervalHead::fit(&features, &errors, self.hidden_units(), self.mirror_average)
+        let interval =
+            IntervalHead::fit(&features, &errors, self.hidden_units(), self.mirror_average)?;
+        let pair_check = if samples.len() >= pair_check::MIN_PAIRS {
+            Some(self.fit_pair_check(samples, &features, loader)?)
+        } else {
+            None
+        };
+        Ok(Heads {
+            interval,
+            pair_check,
+        })
     }
 
-    /// Fit and calibrate a pair-check head for this network on `samples` — pairs it did not
-    /// train on — against two inputs made from each that have no answer: the pair with its
-    /// views swapped, and its view 1 with view 2 of the pair half the list away (another
-    /// room or draw) ([`crate::pair_check`]).
-    pub fn fit_pair_check(
+    /// The pair check on `samples` (whose features are `valid`) against two inputs made from
+    /// each that have no answer: the pair with its views swapped, and its view 1 with view 2
+    /// of the pair half the list away (another room or draw).
+    fn fit_pair_check(
         &self,
         samples: &Arc<Vec<Sample>>,
+        valid: &Features,
         loader: LoaderConfig,
     ) -> Result<PairCheckHead> {
         let n = samples.len();
@@ -250,7 +259,7 @@ impl Trained {
             Ok(self.predict_all(set, loader, true)?.1)
         };
         PairCheckHead::fit(
-            &features(samples)?,
+            valid,
             &features(&swapped)?,
             &features(&two_scenes)?,
             self.hidden_units(),
