@@ -3,7 +3,8 @@
 //! judged `ok` with a 90 % interval within ±10 %, refuses the same pairs given as one view
 //! twice (with no interval), and refuses them with the views swapped (by their negative
 //! parallax, or by the network's pair check where the matches go both ways); black, white and
-//! noise frames have no answer.
+//! noise frames have no answer; and view 1 of one pair of the thesis rooms with view 2 of
+//! another (one room from two unrelated viewpoints) has none either.
 
 mod common;
 use common::{parallax_ok as ok, path_str as s};
@@ -99,6 +100,50 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
         );
     }
     assert!(answered >= 4, "only {answered} of 6 pairs judged ok");
+}
+
+#[test]
+fn the_shipped_network_refuses_one_room_seen_from_two_unrelated_viewpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("thesis");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/scenes/experiments/thesis-parallel-moved.json"
+    );
+    ok(&[
+        "generate",
+        scene,
+        "--out",
+        s(&data),
+        "--pairs",
+        "8",
+        "--seed",
+        "4242",
+        "--width",
+        "128",
+        "--height",
+        "96",
+        "--quiet",
+    ]);
+    let view = |i: usize, v: u32| data.join(format!("images/{i:06}_{v}.png"));
+    let mut by_rows = 0;
+    for i in 0..8 {
+        // The walls of one room match here and there; the pair check and the block matches
+        // alone let such inputs through as `ok` (15 in 100 of these rooms before the row check).
+        let (_, verdict, check) = predict(&view(i, 1), &view((i + 4) % 8, 2));
+        assert_eq!(
+            verdict, "no_answer",
+            "view 1 of {i}, view 2 of another: {check}"
+        );
+        by_rows += usize::from(check == "rows_differ");
+        // The pair itself still lines up.
+        let (_, verdict, check) = predict(&view(i, 1), &view(i, 2));
+        assert_ne!(verdict, "no_answer", "pair {i}: refused ({check})");
+    }
+    assert!(
+        by_rows >= 4,
+        "only {by_rows} of 8 refused as not lining up row by row"
+    );
 }
 
 #[test]

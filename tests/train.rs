@@ -1013,6 +1013,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
             "identical",
             "texture",
             "correspondence",
+            "rows_differ",
             "negative_parallax",
         ]
         .iter()

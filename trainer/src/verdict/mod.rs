@@ -13,36 +13,41 @@
 //! 3. **Correspondence**: fewer than [`MIN_COHERENT`] blocks of view 1 find a clear, two-way,
 //!    coherent match along the same rows of view 2 (noise, two different scenes, views that
 //!    are not a rectified pair) — `no_answer`. Only coherent matches count from here on.
-//! 4. **Parallax sign** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
+//! 4. **Rows** (parallel rigs): the views do not line up row by row — their edges across the
+//!    view lie in other rows ([`rows`]; correlation below [`MIN_ROW_ALIGNMENT`]): two
+//!    scenes, one room from two unrelated viewpoints, or photos that are not a rectified
+//!    pair — `no_answer`.
+//! 5. **Parallax sign** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
 //!    and they outnumber the right way [`SWAP_RATIO`] to one, so view 2 stood to the left of
 //!    view 1 (views swapped, or the rig the other way round) — `no_answer`.
-//! 5. **Parallax at all**: nine in ten matches move by less than half a pixel — `no_answer`.
-//! 6. **Disparity range** (runs that record their training camera and baseline): nothing in
+//! 6. **Parallax at all**: nine in ten matches move by less than half a pixel — `no_answer`.
+//! 7. **Disparity range** (runs that record their training camera and baseline): nothing in
 //!    view moves by as much as the farthest training target did (everything is farther than
 //!    the network can tell), or everything moves more than the nearest did — `no_answer`.
-//! 7. **Pair check** (runs with a pair-check head, [`crate::pair_check`]): the network's own
+//! 8. **Pair check** (runs with a pair-check head, [`crate::pair_check`]): the network's own
 //!    features score the input below the threshold where one in a hundred held-out pairs of
 //!    its training recipe falls — unlike the pairs it can answer and like views swapped or of
 //!    two scenes — `no_answer`.
-//! 8. **Few matches**: fewer than [`FEW_COHERENT`] coherent matches (two different scenes
+//! 9. **Few matches**: fewer than [`FEW_COHERENT`] coherent matches (two different scenes
 //!    often give a handful by chance) — `uncertain`.
 //!    **Mixed parallax** (parallel rigs): at least [`MIN_COHERENT`] matches shift the wrong way
 //!    and they number at least half the right-way ones, too many for chance — `uncertain`.
-//! 9. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
-//!    its training camera and baseline — `uncertain`, with the nearest classical disparity.
-//!    **At the target** (parallel rigs): the middle third of the view, where a rig aimed at its
-//!    target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
-//!    that disparity — `uncertain` (something else in view agreed with the answer).
-//! 10. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
+//! 10. **Cross-check**: nothing in view moves by the disparity the network's answer implies for
+//!     its training camera and baseline — `uncertain`, with the nearest classical disparity.
+//!     **At the target** (parallel rigs): the middle third of the view, where a rig aimed at its
+//!     target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
+//!     that disparity — `uncertain` (something else in view agreed with the answer).
+//! 11. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
 //!     ends (a target beyond an end gets an answer near it: the network saturates), or the
 //!     input's aspect or camera differs from the training data's — `uncertain`.
-//! 11. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
+//! 12. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
 //!     90 % interval reaches more than [`MAX_OK_HALF_WIDTH`] above it — the network itself
 //!     cannot tell the distance that closely — `uncertain`.
 //!
 //! Otherwise `ok`. Disparities are `x₁ − x₂` in pixels of the network's input.
 
 pub mod matching;
+pub mod rows;
 mod shares;
 
 use dataset::prep::{Layout, PrepConfig};
@@ -81,7 +86,7 @@ pub fn views_of_input(x: &[f32], shape: [usize; 3], prep: &PrepConfig) -> [Plane
     })
 }
 
-/// Check 11: the widest interval an `ok` answer may have, as the upper end's distance above
+/// Check 12: the widest interval an `ok` answer may have, as the upper end's distance above
 /// the answer (a fraction): ±10 %, the error an `ok` answer is to stay within. On the rendered
 /// 1.5–8.7 m test families it turns 1.6–4.5 % of the answers `uncertain` (those were 6.9 % off
 /// on average, the ones kept `ok` 0.8–1.9 %); on far targets beyond the training distances nine in ten
@@ -94,29 +99,36 @@ pub const MIN_TEXTURED: f64 = 0.02;
 /// Check 3: the fewest coherent matches that show two views of one scene. Two: on the
 /// held-out rendered rooms one pair in a hundred has fewer, independent noise frames none.
 pub const MIN_COHERENT: usize = 2;
-/// Check 8: with fewer coherent matches than this the views may show two scenes (on the
+/// Check 9: with fewer coherent matches than this the views may show two scenes (on the
 /// held-out rendered rooms about one valid pair in twenty has fewer, and half the pairs of two
 /// different rooms).
 pub const FEW_COHERENT: usize = 6;
-/// Check 4: how many times the wrong-way matches must outnumber the right-way ones.
+/// Check 4: the least row alignment ([`rows::row_alignment`]) of two views from a parallel
+/// rig. Chosen on 100–300 pairs each of nine held-out rendered families: below it fall 9 of
+/// their 1 537 `ok` answers (0.6 %) and 122 of the 149 inputs made of two pairs' views that
+/// were answered `ok` (82 %); 0.3 kept one answer more and let 21 such inputs more through,
+/// 0.45 cost five answers more. On the 1 000-pair families of `experiment generalise` it
+/// refuses 0–9 `ok` answers per family (at most 1.1 %; docs/lab-notes/row-alignment.md).
+pub const MIN_ROW_ALIGNMENT: f64 = 0.4;
+/// Check 5: how many times the wrong-way matches must outnumber the right-way ones.
 pub const SWAP_RATIO: usize = 2;
 /// Matches shifting less than this (pixels) count as no shift.
 const NO_SHIFT_PX: f64 = 0.5;
-/// Checks 6 and 9: a disparity counts as the one sought when within this fraction of it, plus
+/// Checks 7 and 10: a disparity counts as the one sought when within this fraction of it, plus
 /// [`SLACK_PX`].
 const TOLERANCE: f64 = 0.15;
-/// Check 10: answers this close (a fraction of the end) to either end of the training
+/// Check 11: answers this close (a fraction of the end) to either end of the training
 /// distances are uncertain: on a 0.2 m rig, targets 1.8–2.3 m away (9–11.5 m for the 1 m
 /// training rig, beyond its 8.7 m) were answered 7.5–8.7 m, up to 37 % off.
 pub const EDGE: f64 = 0.1;
-/// Checks 6 and 9: an absolute slack, for sub-pixel error at small disparities.
+/// Checks 7 and 10: an absolute slack, for sub-pixel error at small disparities.
 const SLACK_PX: f64 = 1.0;
-/// Checks 6 and 9: blocks needed to count a disparity as present: at least this many, and at
+/// Checks 7 and 10: blocks needed to count a disparity as present: at least this many, and at
 /// least [`MIN_SUPPORT_SHARE`] of the matches (a few matches are always wrong).
 const MIN_SUPPORT: usize = 2;
 /// See [`MIN_SUPPORT`].
 const MIN_SUPPORT_SHARE: f64 = 0.03;
-/// Check 9 at the target: coherent matches the middle third of the view must hold before
+/// Check 10 at the target: coherent matches the middle third of the view must hold before
 /// it speaks for the target (fewer: a textureless or tiny target, and nothing is said).
 const MIN_CENTRAL: usize = 4;
 
@@ -164,6 +176,9 @@ pub struct StereoEvidence {
     pub max_difference: f64,
     /// Coherent matches in the middle third of the view (both ways).
     pub central: usize,
+    /// How well the views line up row by row (`-1 … 1`, [`rows::row_alignment`]): the
+    /// correlation of their profiles of edges across the view; `None` without any edge.
+    pub row_alignment: Option<f64>,
     #[serde(skip)]
     disparities: Vec<f32>,
     #[serde(skip)]
@@ -214,6 +229,13 @@ impl StereoEvidence {
             ],
             max_difference: f64::from(max_difference),
             central: central_px.len(),
+            row_alignment: rows::row_alignment(
+                first,
+                second,
+                disparities_px
+                    .get(disparities_px.len() / 2)
+                    .map_or(0.0, |&d| f64::from(d)),
+            ),
             disparities: disparities_px,
             central_disparities: central_px,
         }
@@ -259,7 +281,7 @@ impl StereoEvidence {
 }
 
 /// Whether every training pair of a run came from the parallel rig, whose disparities are all
-/// positive and `fx·B/Z` (checks 4, 6, 8 and 9 rely on it).
+/// positive and `fx·B/Z` (checks 5, 7, 9 and 10 rely on it).
 pub fn parallel_only(training: &TrainingData) -> bool {
     training.rigs == ["parallel"]
 }
@@ -320,7 +342,7 @@ impl TrainedGeometry {
     }
 }
 
-/// The cross-check of an answer against the views' own disparities (check 9).
+/// The cross-check of an answer against the views' own disparities (check 10).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CrossCheck {
     /// The disparity the answer implies on the training rig, input pixels, `[min, max]` over
@@ -349,27 +371,29 @@ pub enum Check {
     Texture,
     /// 3: the views do not match.
     Correspondence,
-    /// 4: negative parallax.
+    /// 4: the views do not line up row by row.
+    RowsDiffer,
+    /// 5: negative parallax.
     NegativeParallax,
-    /// 5: no parallax.
+    /// 6: no parallax.
     NoParallax,
-    /// 6: everything farther than the trained disparities.
+    /// 7: everything farther than the trained disparities.
     Farther,
-    /// 6: everything nearer than the trained disparities.
+    /// 7: everything nearer than the trained disparities.
     Nearer,
-    /// 7: the network's pair check refuses the input.
+    /// 8: the network's pair check refuses the input.
     NotAPair,
-    /// 8: few coherent matches.
+    /// 9: few coherent matches.
     FewMatches,
-    /// 8: many matches shift the wrong way.
+    /// 9: many matches shift the wrong way.
     MixedParallax,
-    /// 9: nothing moves by the disparity the answer implies.
+    /// 10: nothing moves by the disparity the answer implies.
     CrossCheck,
-    /// 9: nothing in the middle of the view moves by it.
+    /// 10: nothing in the middle of the view moves by it.
     AtTarget,
-    /// 10: the answer or the input outside the training data.
+    /// 11: the answer or the input outside the training data.
     Domain,
-    /// 11: the answer's interval is too wide.
+    /// 12: the answer's interval is too wide.
     Interval,
     /// Every check passed.
     Passed,
@@ -396,6 +420,7 @@ impl Check {
             Check::Identical => "identical",
             Check::Texture => "texture",
             Check::Correspondence => "correspondence",
+            Check::RowsDiffer => "rows_differ",
             Check::NegativeParallax => "negative_parallax",
             Check::NoParallax => "no_parallax",
             Check::Farther => "farther",
@@ -462,7 +487,7 @@ fn metres(m: f64, factor: Option<f64>) -> String {
     }
 }
 
-/// Check 8: why the views' matches leave the answer `uncertain` — too few of them, or
+/// Check 9: why the views' matches leave the answer `uncertain` — too few of them, or
 /// shifting both ways —, if they do.
 fn weak_matches(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
     let [right_way, wrong_way] = stereo.shifts;
@@ -613,7 +638,7 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
     }
 }
 
-/// Checks 1–5: why the views themselves have no answer, if they have none.
+/// Checks 1–6: why the views themselves have no answer, if they have none.
 fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
     if answer.same_photo || stereo.max_difference <= f64::from(IDENTICAL) {
         return Some((
@@ -646,6 +671,20 @@ fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, Stri
             ),
         ));
     }
+    if let Some(alignment) = stereo
+        .row_alignment
+        .filter(|&a| answer.parallel && (a.is_nan() || a < MIN_ROW_ALIGNMENT))
+    {
+        return Some((
+            Check::RowsDiffer,
+            format!(
+                "the views do not line up row by row: their edges across the view correlate \
+                 {alignment:.2} between the views (at least {MIN_ROW_ALIGNMENT:.2} for a \
+                 rectified pair) — two different scenes, one scene from two unrelated \
+                 viewpoints, or photos that are not a rectified pair"
+            ),
+        ));
+    }
     let [right_way, wrong_way] = stereo.shifts;
     if answer.parallel && wrong_way >= MIN_COHERENT && wrong_way >= SWAP_RATIO * right_way {
         return Some((
@@ -669,7 +708,7 @@ fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, Stri
     })
 }
 
-/// Check 6: why the views lie outside the disparities the network was trained on, if they do.
+/// Check 7: why the views lie outside the disparities the network was trained on, if they do.
 fn range_refusal(
     stereo: &StereoEvidence,
     g: &TrainedGeometry,
@@ -705,7 +744,7 @@ fn range_refusal(
     })
 }
 
-/// Check 7: why the network's pair check refuses the input, if it does.
+/// Check 8: why the network's pair check refuses the input, if it does.
 fn pair_refusal(check: PairScore) -> Option<(Check, String)> {
     check.refused().then(|| {
         (
@@ -721,7 +760,7 @@ fn pair_refusal(check: PairScore) -> Option<(Check, String)> {
     })
 }
 
-/// Check 9's numbers: the disparity `network_m` implies on the training rig and the matches
+/// Check 10's numbers: the disparity `network_m` implies on the training rig and the matches
 /// that agree with it.
 fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) -> CrossCheck {
     let implied = g.disparity_at(answer.network_m);
@@ -730,7 +769,7 @@ fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) ->
     // matches are too coarse to judge an answer at its ±3 % (tried: on the training family's
     // new rooms 70 more answers per 1 000 turned `uncertain`, and they were 2.3 % off on
     // average; docs/lab-notes/intervals.md). Answers whose interval is wider than ±10 % are
-    // `uncertain` anyway (check 10).
+    // `uncertain` anyway (check 12).
     let (lo, hi) = (
         implied[0] * (1.0 - TOLERANCE) - SLACK_PX,
         implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
@@ -747,7 +786,7 @@ fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) ->
     }
 }
 
-/// Check 10: what about the answer or the input lies outside or at the edge of the training
+/// Check 11: what about the answer or the input lies outside or at the edge of the training
 /// data.
 fn domain_doubts(answer: &Answer) -> Vec<String> {
     let mut doubts: Vec<String> = answer

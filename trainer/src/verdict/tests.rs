@@ -193,6 +193,7 @@ fn views_with_only_a_few_matches_are_uncertain() {
         shifts: [4, 0],
         max_difference: 0.5,
         central: 0,
+        row_alignment: Some(0.9),
         disparities,
         central_disparities: Vec::new(),
     };
@@ -274,6 +275,43 @@ fn views_of_two_scenes_have_no_answer() {
         },
     ]);
     assert_no_answer(&judged(&[a, other], 3.0), "do not show the same scene");
+}
+
+#[test]
+fn views_that_do_not_line_up_row_by_row_have_no_answer() {
+    // View 2 of the room from a camera a step nearer as well: its rows spread 20 % from the
+    // middle one. The blocks near the middle still match along their rows, but the edges
+    // across the view lie in other rows.
+    let [a, b] = room();
+    let mut nearer = b.clone();
+    for y in 0..H {
+        let from = (H as f32 / 2.0 + (y as f32 - H as f32 / 2.0) / 1.2).round() as usize;
+        nearer.data[y * W..(y + 1) * W].copy_from_slice(&b.data[from * W..(from + 1) * W]);
+    }
+    let stereo = StereoEvidence::measure(&a, &nearer);
+    let v = judge(stereo.clone(), &answer(3.3));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::NoAnswer, Check::RowsDiffer),
+        "{v:?}"
+    );
+    assert!(
+        v.reason.contains("do not line up row by row"),
+        "{}",
+        v.reason
+    );
+    // The pair itself lines up; a run trained on converged rigs (whose rows do not line up
+    // away from the middle) does not ask.
+    let aligned = StereoEvidence::measure(&a, &b).row_alignment;
+    assert!(
+        aligned.is_some_and(|r| r > 2.0 * MIN_ROW_ALIGNMENT),
+        "{aligned:?}"
+    );
+    let converged = Answer {
+        parallel: false,
+        ..answer(3.3)
+    };
+    assert_ne!(judge(stereo, &converged).check, Check::RowsDiffer);
 }
 
 #[test]
