@@ -304,7 +304,8 @@ pub fn load_rgb(path: &Path) -> Result<RgbImage> {
     })?;
     let image = image::load_from_memory(&bytes).map_err(|e| Error::Image {
         path: path.to_path_buf(),
-        message: format!("cannot decode image: {e}"),
+        // The decoder's words say what is wrong; the hint says what would be read.
+        message: format!("cannot decode image: {e} (hint: give a PNG or JPEG file)"),
     })?;
     Ok(image.to_rgb8())
 }

@@ -548,7 +548,10 @@ pub(super) const PIPELINE_CASES: &[PipelineCase] = &[
             "--right",
             "{corpus}/image.bmp",
         ],
-        expect: &["image.bmp: cannot decode image: The image format Bmp is not supported"],
+        expect: &[
+            "image.bmp: cannot decode image: The image format Bmp is not supported \
+             (hint: give a PNG or JPEG file)",
+        ],
         code: 1,
         may_leave: &[],
     },
