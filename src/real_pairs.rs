@@ -1,6 +1,8 @@
 //! Real rectified stereo photographs with metric ground truth: the three Middlebury 2014 scenes
-//! shipped in `tests/real-photos/middlebury/` (licence and origin in its README), read in the
-//! archive's own format (`im0.png`, `im1.png`, `calib.txt`, ground-truth disparity).
+//! shipped in `tests/real-photos/middlebury/` (licence and origin in its README), or any
+//! folder of scenes in the archive's own layout ([`SceneFiles::from_dir`]: `im0.png`,
+//! `im1.png`, `calib.txt` and the ground-truth disparity, `disp0GT.pfm` as the archive has it
+//! or `disp0GT.png` as shipped here).
 //!
 //! A parallax network answers for the target the rig is aimed at: the object on the ray from
 //! the middle of the baseline along the cameras' common axis. [`RealPair::rig_centre_target`]
@@ -13,8 +15,10 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use image::{ImageBuffer, Luma, RgbImage};
+use image::RgbImage;
 use scenes::Intrinsics;
+
+mod pfm;
 
 /// One shipped scene: its name and the bytes of its files.
 pub struct ShippedScene {
@@ -101,18 +105,169 @@ pub struct RigCentreTarget {
 }
 
 impl ShippedScene {
+    /// The scene's files.
+    pub fn files(&self) -> SceneFiles {
+        SceneFiles {
+            name: self.name.to_string(),
+            left_png: self.left_png.to_vec(),
+            right_png: self.right_png.to_vec(),
+            calib: self.calib.to_string(),
+            ground_truth: GroundTruth::Png16(self.disparity_png.to_vec()),
+        }
+    }
+
     /// Decode the scene.
     pub fn load(&self) -> anyhow::Result<RealPair> {
-        let left = image::load_from_memory(self.left_png)
-            .with_context(|| format!("{}: cannot decode im0.png", self.name))?
-            .to_rgb8();
-        let right = image::load_from_memory(self.right_png)
-            .with_context(|| format!("{}: cannot decode im1.png", self.name))?
-            .to_rgb8();
-        let disparity = image::load_from_memory(self.disparity_png)
-            .with_context(|| format!("{}: cannot decode disp0GT.png", self.name))?
-            .to_luma16();
-        RealPair::new(self.name, left, right, self.calib, &disparity)
+        self.files().load()
+    }
+}
+
+/// How a scene's ground-truth disparity is stored.
+#[derive(Debug, Clone)]
+pub enum GroundTruth {
+    /// `disp0GT.png`: 16-bit grey, value = disparity × 256, 0 = unknown (as shipped here).
+    Png16(Vec<u8>),
+    /// `disp0GT.pfm`: the archive's own file, 32-bit floats, infinity = unknown.
+    Pfm(Vec<u8>),
+}
+
+impl GroundTruth {
+    /// The file name the archive layout gives it.
+    fn file_name(&self) -> &'static str {
+        match self {
+            GroundTruth::Png16(_) => "disp0GT.png",
+            GroundTruth::Pfm(_) => "disp0GT.pfm",
+        }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        match self {
+            GroundTruth::Png16(b) | GroundTruth::Pfm(b) => b,
+        }
+    }
+
+    /// The disparity of every left pixel, row-major from the top, NaN where unknown.
+    fn decode(&self) -> anyhow::Result<Disparity> {
+        match self {
+            GroundTruth::Png16(bytes) => {
+                let image = image::load_from_memory(bytes)
+                    .context("cannot decode disp0GT.png")?
+                    .to_luma16();
+                let values = image
+                    .pixels()
+                    .map(|p| match p.0[0] {
+                        0 => f32::NAN,
+                        v => f32::from(v) / 256.0,
+                    })
+                    .collect();
+                Ok(Disparity {
+                    width: image.width(),
+                    height: image.height(),
+                    values,
+                })
+            }
+            GroundTruth::Pfm(bytes) => pfm::decode(bytes).context("disp0GT.pfm"),
+        }
+    }
+}
+
+/// A ground-truth disparity map: pixels of the left photograph, NaN where unknown.
+struct Disparity {
+    width: u32,
+    height: u32,
+    /// Row-major from the top row.
+    values: Vec<f32>,
+}
+
+/// One scene's files, as the archive lays them out.
+#[derive(Debug, Clone)]
+pub struct SceneFiles {
+    /// The scene's name (its folder's).
+    pub name: String,
+    /// Left photograph (`im0.png`).
+    pub left_png: Vec<u8>,
+    /// Right photograph (`im1.png`).
+    pub right_png: Vec<u8>,
+    /// The archive's `calib.txt`.
+    pub calib: String,
+    /// Ground-truth disparity of the left photograph.
+    pub ground_truth: GroundTruth,
+}
+
+impl SceneFiles {
+    /// Read a scene folder in the archive's layout: `im0.png`, `im1.png`, `calib.txt`, and
+    /// `disp0GT.pfm` (the archive's ground truth) or `disp0GT.png` (16-bit, × 256).
+    pub fn from_dir(dir: &Path) -> anyhow::Result<SceneFiles> {
+        let read = |file: &str| {
+            let path = dir.join(file);
+            std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))
+        };
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .with_context(|| format!("{}: not a scene folder", dir.display()))?;
+        let ground_truth = if dir.join("disp0GT.pfm").is_file() {
+            GroundTruth::Pfm(read("disp0GT.pfm")?)
+        } else if dir.join("disp0GT.png").is_file() {
+            GroundTruth::Png16(read("disp0GT.png")?)
+        } else {
+            bail!(
+                "{}: no ground truth (hint: copy the scene's disp0GT.pfm from the archive's \
+                 ground-truth download, MiddEval3-GT0, beside im0.png)",
+                dir.display()
+            );
+        };
+        let calib = String::from_utf8(read("calib.txt")?)
+            .with_context(|| format!("{}: calib.txt is not text", dir.display()))?;
+        Ok(SceneFiles {
+            name,
+            left_png: read("im0.png")?,
+            right_png: read("im1.png")?,
+            calib,
+            ground_truth,
+        })
+    }
+
+    /// Every scene folder in `dir` (sub-folders holding a `calib.txt`), by name; an error when
+    /// there is none.
+    pub fn all_in(dir: &Path) -> anyhow::Result<Vec<SceneFiles>> {
+        let entries = std::fs::read_dir(dir)
+            .with_context(|| format!("cannot read the scenes folder {}", dir.display()))?;
+        let mut folders = Vec::new();
+        for entry in entries {
+            let path = entry
+                .with_context(|| format!("cannot read the scenes folder {}", dir.display()))?
+                .path();
+            if path.join("calib.txt").is_file() {
+                folders.push(path);
+            }
+        }
+        folders.sort();
+        if folders.len() < 2 {
+            bail!(
+                "{}: {} scene folders (with calib.txt) found, at least 2 needed (the two-scenes \
+                 input pairs one scene's left view with the next one's right)",
+                dir.display(),
+                folders.len()
+            );
+        }
+        folders.iter().map(|f| SceneFiles::from_dir(f)).collect()
+    }
+
+    /// Decode the scene.
+    pub fn load(&self) -> anyhow::Result<RealPair> {
+        let decode = |bytes: &[u8], file: &str| {
+            image::load_from_memory(bytes)
+                .with_context(|| format!("{}: cannot decode {file}", self.name))
+                .map(|i| i.to_rgb8())
+        };
+        let left = decode(&self.left_png, "im0.png")?;
+        let right = decode(&self.right_png, "im1.png")?;
+        let disparity = self
+            .ground_truth
+            .decode()
+            .with_context(|| format!("scene {}", self.name))?;
+        RealPair::new(&self.name, left, right, &self.calib, disparity)
             .with_context(|| format!("scene {}", self.name))
     }
 
@@ -120,10 +275,10 @@ impl ShippedScene {
     pub fn write_to(&self, dir: &Path) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         for (file, bytes) in [
-            ("im0.png", self.left_png),
-            ("im1.png", self.right_png),
+            ("im0.png", self.left_png.as_slice()),
+            ("im1.png", self.right_png.as_slice()),
             ("calib.txt", self.calib.as_bytes()),
-            ("disp0GT.png", self.disparity_png),
+            (self.ground_truth.file_name(), self.ground_truth.bytes()),
         ] {
             let path = dir.join(file);
             dataset::write_atomic(&path, bytes)
@@ -134,26 +289,25 @@ impl ShippedScene {
 }
 
 impl RealPair {
-    /// A pair from its photographs, the text of its `calib.txt` and its ground-truth disparity
-    /// (16-bit, disparity × 256, 0 = unknown).
-    pub fn new(
+    /// A pair from its photographs, the text of its `calib.txt` and its ground-truth disparity.
+    fn new(
         name: &str,
         left: RgbImage,
         right: RgbImage,
         calib: &str,
-        disparity: &ImageBuffer<Luma<u16>, Vec<u16>>,
+        disparity: Disparity,
     ) -> anyhow::Result<RealPair> {
         let calib = Calib::parse(calib).context("calib.txt")?;
         let size = left.dimensions();
-        if right.dimensions() != size || disparity.dimensions() != size {
+        if right.dimensions() != size || (disparity.width, disparity.height) != size {
             bail!(
                 "im0 is {}×{}, im1 {}×{}, the disparity {}×{}: they must agree",
                 size.0,
                 size.1,
                 right.width(),
                 right.height(),
-                disparity.width(),
-                disparity.height()
+                disparity.width,
+                disparity.height
             );
         }
         if (calib.width, calib.height) != size {
@@ -173,16 +327,6 @@ impl RealPair {
             cx: cam[1],
             cy: cam[2],
         };
-        let disparity = disparity
-            .pixels()
-            .map(|p| {
-                if p.0[0] == 0 {
-                    f32::NAN
-                } else {
-                    f32::from(p.0[0]) / 256.0
-                }
-            })
-            .collect();
         Ok(RealPair {
             name: name.to_string(),
             left,
@@ -190,7 +334,7 @@ impl RealPair {
             left_k: k(calib.cam0),
             right_k: k(calib.cam1),
             baseline_m: calib.baseline_mm / 1000.0,
-            disparity,
+            disparity: disparity.values,
         })
     }
 
@@ -388,6 +532,78 @@ mod tests {
             // Indoor scenes about 2–5 m deep.
             assert!((1.5..6.0).contains(&t.depth_m), "{}: {t:?}", scene.name);
         }
+    }
+
+    /// The scene's ground truth as the archive's PFM (little-endian, bottom row first,
+    /// infinity where unknown).
+    fn as_pfm(pair: &RealPair) -> Vec<u8> {
+        let (w, h) = (pair.left_k.width as usize, pair.left_k.height as usize);
+        let mut bytes = format!("Pf\n{w} {h}\n-1.0\n").into_bytes();
+        for row in (0..h).rev() {
+            for &d in &pair.disparity[row * w..(row + 1) * w] {
+                let v = if d.is_nan() { f32::INFINITY } else { d };
+                bytes.extend(v.to_le_bytes());
+            }
+        }
+        bytes
+    }
+
+    #[test]
+    fn a_scenes_folder_in_the_archive_layout_reads_like_the_shipped_scenes() {
+        let dir = tempfile::tempdir().unwrap();
+        for scene in &SHIPPED[..2] {
+            let mut files = scene.files();
+            files.ground_truth = GroundTruth::Pfm(as_pfm(&scene.load().unwrap()));
+            files.write_to(&dir.path().join(scene.name)).unwrap();
+        }
+        // A folder without calib.txt is not a scene and is passed over.
+        std::fs::create_dir(dir.path().join("notes")).unwrap();
+        let scenes = SceneFiles::all_in(dir.path()).unwrap();
+        let names: Vec<&str> = scenes.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["Adirondack", "Motorcycle"]);
+        for (read, shipped) in scenes.iter().zip(&SHIPPED) {
+            assert!(matches!(read.ground_truth, GroundTruth::Pfm(_)));
+            let (a, b) = (read.load().unwrap(), shipped.load().unwrap());
+            assert_eq!(
+                a.rig_centre_target(),
+                b.rig_centre_target(),
+                "{}",
+                read.name
+            );
+            assert_eq!(a.calibration_json(), b.calibration_json());
+        }
+        // Without ground truth: an error naming the folder, with where to get it.
+        let bare = dir.path().join("Bare");
+        SHIPPED[2].files().write_to(&bare).unwrap();
+        std::fs::remove_file(bare.join("disp0GT.png")).unwrap();
+        let err = format!("{:#}", SceneFiles::all_in(dir.path()).err().unwrap());
+        assert!(
+            err.contains("Bare: no ground truth") && err.contains("MiddEval3-GT0"),
+            "{err}"
+        );
+        // One scene is too few: the two-scenes input needs another.
+        let one = tempfile::tempdir().unwrap();
+        SHIPPED[0].files().write_to(&one.path().join("A")).unwrap();
+        let err = format!("{:#}", SceneFiles::all_in(one.path()).err().unwrap());
+        assert!(err.contains("1 scene folders"), "{err}");
+        // A broken PFM names the scene and the file.
+        let broken = tempfile::tempdir().unwrap();
+        for name in ["A", "B"] {
+            let mut files = SHIPPED[0].files();
+            files.ground_truth = GroundTruth::Pfm(b"Pf\n741 497\n-1.0\n".to_vec());
+            files.write_to(&broken.path().join(name)).unwrap();
+        }
+        let err = format!(
+            "{:#}",
+            SceneFiles::all_in(broken.path()).unwrap()[0]
+                .load()
+                .err()
+                .unwrap()
+        );
+        assert!(
+            err.contains("scene A") && err.contains("disp0GT.pfm"),
+            "{err}"
+        );
     }
 
     #[test]

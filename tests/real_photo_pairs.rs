@@ -2,7 +2,8 @@
 //! its README) through `predict`'s photo path with each scene's two-camera calibration file and
 //! the shipped network: no answer is `ok` while more than 10 % off, one photograph given as both
 //! views and the views swapped have no answer, and views of two different scenes are never
-//! `ok`. `experiment real-photos` reports the same inputs.
+//! `ok`. `experiment real-photos` reports the same inputs, and those of a folder of scenes in
+//! the archive's layout (`--scenes`).
 
 mod common;
 use common::{parallax_fails as fails, parallax_ok as ok, path_str as s};
@@ -141,4 +142,58 @@ fn experiment_real_photos_reports_every_input_of_every_scene() {
         err.contains("do not apply to `experiment real-photos`"),
         "{err}"
     );
+}
+
+#[test]
+fn experiment_real_photos_reads_a_scenes_folder_in_the_archive_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = dir.path().join("scenes");
+    for scene in &SHIPPED[1..] {
+        scene.files().write_to(&scenes.join(scene.name)).unwrap();
+    }
+    let out = dir.path().join("exp");
+    ok(&[
+        "experiment",
+        "real-photos",
+        "--out",
+        s(&out),
+        "--scenes",
+        s(&scenes),
+    ]);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for scene in &SHIPPED {
+        let rows = report
+            .lines()
+            .filter(|l| l.starts_with(&format!("| {} |", scene.name)))
+            .count();
+        // Only the folder's scenes, one row per input each.
+        let expected = if scene.name == "Adirondack" { 0 } else { 4 };
+        assert_eq!(rows, expected, "{}\n{report}", scene.name);
+    }
+    assert!(report.contains("2 real photograph pairs"), "{report}");
+    assert!(
+        report.contains("| two scenes | 0 of 2 | 0 of 2 | 2 of 2 |"),
+        "{report}"
+    );
+    // A folder without its ground truth is refused naming what is missing; `--scenes` belongs
+    // to real-photos alone.
+    std::fs::remove_file(scenes.join("Recycle/disp0GT.png")).unwrap();
+    let err = fails(&[
+        "experiment",
+        "real-photos",
+        "--out",
+        s(&dir.path().join("b")),
+        "--scenes",
+        s(&scenes),
+    ]);
+    assert!(err.contains("Recycle: no ground truth"), "{err}");
+    let err = fails(&[
+        "experiment",
+        "generalise",
+        "--out",
+        s(&dir.path().join("c")),
+        "--scenes",
+        s(&scenes),
+    ]);
+    assert!(err.contains("--scenes applies only to"), "{err}");
 }

@@ -44,6 +44,12 @@ pub struct Args {
     /// network shipped in the binary.
     #[arg(long)]
     pub run: Option<PathBuf>,
+    /// `real-photos` only: a folder of Middlebury 2014 scenes in the archive's layout (one
+    /// sub-folder per scene with `im0.png`, `im1.png`, `calib.txt` and `disp0GT.pfm`, e.g.
+    /// MiddEval3's `trainingQ` with the ground truth of MiddEval3-GT0 copied in) to use
+    /// instead of the three shipped scenes.
+    #[arg(long)]
+    pub scenes: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -59,6 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         quick: args.quick,
         backend: args.backend.into(),
         run: args.run,
+        scenes: args.scenes,
         parallax,
     })
 }

@@ -69,6 +69,9 @@ pub struct Options {
     pub backend: renderer::Backend,
     /// `real-photos` only: the run folder to ask instead of the shipped network.
     pub run: Option<PathBuf>,
+    /// `real-photos` only: a folder of scenes in the Middlebury layout to use instead of the
+    /// shipped ones ([`crate::real_pairs::SceneFiles::all_in`]).
+    pub scenes: Option<PathBuf>,
     /// The `parallax` executable every step runs (the running binary, for the command line).
     pub parallax: PathBuf,
 }
@@ -112,6 +115,8 @@ pub(crate) struct Plan {
     pub settings: Settings,
     /// The run `real-photos` asks (absolute), instead of the shipped network.
     pub run: Option<PathBuf>,
+    /// The scenes folder `real-photos` reads instead of the shipped scenes.
+    pub scenes: Option<PathBuf>,
     backend: renderer::Backend,
     runner: Runner,
 }
@@ -556,6 +561,12 @@ pub fn run(args: Options) -> anyhow::Result<()> {
             "--run applies only to `experiment real-photos`: the other experiments train their own runs"
         );
     }
+    if args.scenes.is_some() && !matches!(args.name, Name::RealPhotos) {
+        bail!(
+            "--scenes applies only to `experiment real-photos`: the other experiments render \
+             their own scenes"
+        );
+    }
     if args.rig.is_some() && matches!(args.name, Name::Generalise) {
         bail!(
             "--rig does not apply to `experiment generalise`: its varied rooms use the parallel \
@@ -578,6 +589,7 @@ pub fn run(args: Options) -> anyhow::Result<()> {
         rig: args.rig.map(|r| rig_name(r).to_string()),
         settings: Settings { quick: args.quick },
         run: args.run.map(|r| std::path::absolute(&r).unwrap_or(r)),
+        scenes: args.scenes,
         backend: args.backend,
         runner: Runner::new(&args.parallax, &args.out),
     };

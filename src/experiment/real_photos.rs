@@ -1,5 +1,6 @@
 //! `experiment real-photos`: the shipped default network on real rectified photograph pairs
-//! with metric ground truth (the Middlebury 2014 scenes of [`crate::real_pairs`]), through the
+//! with metric ground truth (the Middlebury 2014 scenes of [`crate::real_pairs`], or those of
+//! a `--scenes` folder in the archive's layout), through the
 //! documented photo path (`predict --calibration rig.json --crop-aspect 4:3 --match-camera`,
 //! the rig file giving each camera its own `K` and the baseline), and on inputs made from them
 //! that have no answer: one photograph as both views, the views swapped, and views of two
@@ -14,7 +15,7 @@ use anyhow::Context;
 
 use super::Plan;
 use super::report::Report;
-use crate::real_pairs::{RealPair, RigCentreTarget, SHIPPED};
+use crate::real_pairs::{RealPair, RigCentreTarget, SHIPPED, SceneFiles};
 
 /// What an input is, and so which verdicts are right for it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,7 +50,7 @@ impl Input {
 
 /// One `predict` answer.
 struct Answer {
-    scene: &'static str,
+    scene: String,
     input: Input,
     /// The rig-centre target (for [`Input::Pair`]).
     target: Option<RigCentreTarget>,
@@ -61,6 +62,8 @@ struct Answer {
     reason: String,
     /// The network's distances at this pair's baseline, metres (training range × factor).
     range_m: (f64, f64),
+    /// The pair's baseline, metres.
+    baseline_m: f64,
 }
 
 /// Run the experiment.
@@ -83,12 +86,16 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         .and_then(|t| t.baseline_m)
         .map(|[lo, hi]| (lo + hi) / 2.0)
         .context("the shipped network records no training baseline")?;
-    let pairs: Vec<RealPair> = SHIPPED
+    let scenes: Vec<SceneFiles> = match &plan.scenes {
+        Some(dir) => SceneFiles::all_in(dir)?,
+        None => SHIPPED.iter().map(|s| s.files()).collect(),
+    };
+    let pairs: Vec<RealPair> = scenes
         .iter()
-        .map(|s| s.load())
+        .map(SceneFiles::load)
         .collect::<anyhow::Result<_>>()?;
-    for (scene, pair) in SHIPPED.iter().zip(&pairs) {
-        let dir = plan.dir.join("photos").join(scene.name);
+    for (scene, pair) in scenes.iter().zip(&pairs) {
+        let dir = plan.dir.join("photos").join(&scene.name);
         scene.write_to(&dir)?;
         let rig = dir.join("rig.json");
         dataset::write_atomic(&rig, pair.calibration_json().as_bytes())
@@ -96,8 +103,8 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
     }
     let mut answers = Vec::new();
     for (i, pair) in pairs.iter().enumerate() {
-        let scene = SHIPPED[i].name;
-        let next = SHIPPED[(i + 1) % SHIPPED.len()].name;
+        let scene = scenes[i].name.as_str();
+        let next = scenes[(i + 1) % scenes.len()].name.as_str();
         // The other scene's right view at this scene's size, so both views have one size.
         let other = image::imageops::resize(
             &image::open(plan.dir.join(format!("photos/{next}/im1.png")))
@@ -143,7 +150,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
                 .with_context(|| format!("unexpected output of {title}: {out}"))?;
             let text = |key: &str| json[key].as_str().unwrap_or_default().to_string();
             answers.push(Answer {
-                scene,
+                scene: scene.to_string(),
                 input,
                 target: match input {
                     Input::Pair => pair.rig_centre_target(),
@@ -161,6 +168,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
                 check: text("check"),
                 reason: text("reason"),
                 range_m: (training_range[0] * factor, training_range[1] * factor),
+                baseline_m: pair.baseline_m,
             });
         }
     }
@@ -179,13 +187,21 @@ fn report(plan: &Plan, answers: &[Answer]) -> Report {
         Some(run) => format!("the run {}", run.display()),
         None => "the shipped default network".to_string(),
     };
+    let scenes = answers.iter().filter(|a| a.input == Input::Pair).count();
+    let source = match &plan.scenes {
+        Some(dir) => format!("the scenes of {}", dir.display()),
+        None => "Middlebury 2014, quarter resolution; tests/real-photos/middlebury/README.md"
+            .to_string(),
+    };
     let mut report = Report::new(
         "Real photographs: a network on real rectified stereo pairs",
-        "Three real photograph pairs with sub-pixel ground truth (Middlebury 2014, quarter \
-         resolution; tests/real-photos/middlebury/README.md), each through `predict` as a user \
-         with a calibrated rectified rig would call it, and three inputs made from each that \
-         have no answer. The target is what the rig's centre ray meets (found in the ground \
-         truth); its truth is its distance from camera 2 (the right camera).",
+        &format!(
+            "{scenes} real photograph pairs with sub-pixel ground truth ({source}), each through \
+             `predict` as a user with a calibrated rectified rig would call it, and three inputs \
+             made from each that have no answer. The target is what the rig's centre ray meets \
+             (found in the ground truth); its truth is its distance from camera 2 (the right \
+             camera)."
+        ),
         plan.seed,
         &format!(
             "{network} (no training); each scene's own calibration; no random draws (the seed \
@@ -267,10 +283,12 @@ fn goals(answers: &[Answer]) -> String {
     let pairs: Vec<&Answer> = answers.iter().filter(|a| a.input == Input::Pair).collect();
     let mut inside = 0;
     let mut good = 0;
+    let mut judged = 0;
     for a in &pairs {
         let Some(target) = a.target else {
             continue;
         };
+        judged += 1;
         let (lo, hi) = a.range_m;
         let error = ((a.distance_m - target.distance_m) / target.distance_m).abs();
         let within = (lo..=hi).contains(&target.distance_m);
@@ -282,21 +300,43 @@ fn goals(answers: &[Answer]) -> String {
         };
         good += usize::from(fine);
     }
+    let unknown = match pairs.len() - judged {
+        0 => String::new(),
+        n => format!(
+            " ({n} more without a target: the ground truth around the rig's centre ray is \
+             mostly unknown)"
+        ),
+    };
     let _ = writeln!(
         t,
-        "- Real pairs: {inside} of {} targets inside the network's range at their baseline. \
-         Goal: inside, `ok` within 10 %; outside, `no_answer` or `uncertain` (or `ok` within \
-         10 %): {good} of {} — **{}**.",
-        pairs.len(),
-        pairs.len(),
-        hit(good == pairs.len())
+        "- Real pairs: {inside} of {judged} targets inside the network's range at their \
+         baseline{unknown}. Goal: inside, `ok` within 10 %; outside, `no_answer` or \
+         `uncertain` (or `ok` within 10 %): {good} of {judged} — **{}**.",
+        hit(good == judged)
+    );
+    let wrong = pairs
+        .iter()
+        .filter(|a| {
+            a.verdict == "ok"
+                && a.target
+                    .is_some_and(|t| ((a.distance_m - t.distance_m) / t.distance_m).abs() > 0.25)
+        })
+        .count();
+    let _ = writeln!(
+        t,
+        "- Real pairs off by more than 25 % and still `ok` (goal: none): {wrong} — **{}**.",
+        hit(wrong == 0)
     );
     if inside == 0 {
+        let baselines = pairs.iter().map(|a| a.baseline_m);
+        let (lo, hi) = baselines.fold((f64::INFINITY, 0.0f64), |(lo, hi), b| {
+            (lo.min(b), hi.max(b))
+        });
         let _ = writeln!(
             t,
             "- No target is inside the range, so these pairs cannot show a right answer on a \
-             real photograph, only an honest refusal: their baselines (0.18–0.19 m) put every \
-             target beyond the farthest disparity the network was trained on."
+             real photograph, only an honest refusal: their baselines ({lo:.2}–{hi:.2} m) put \
+             every target outside the distances the network was trained on."
         );
     }
     t
