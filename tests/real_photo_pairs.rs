@@ -104,6 +104,12 @@ fn real_pairs_are_never_answered_ok_when_wrong_and_inputs_without_an_answer_are_
     }
 }
 
+/// The rows of the report's answers table for `scene`.
+fn scene_rows(report: &str, scene: &str) -> usize {
+    let start = format!("| {scene} |");
+    report.lines().filter(|l| l.starts_with(&start)).count()
+}
+
 #[test]
 fn experiment_real_photos_reports_every_input_of_every_scene() {
     let dir = tempfile::tempdir().unwrap();
@@ -111,10 +117,7 @@ fn experiment_real_photos_reports_every_input_of_every_scene() {
     ok(&["experiment", "real-photos", "--out", s(&out)]);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for scene in &SHIPPED {
-        let rows = report
-            .lines()
-            .filter(|l| l.starts_with(&format!("| {} |", scene.name)))
-            .count();
+        let rows = scene_rows(&report, scene.name);
         assert_eq!(rows, 4, "{}: one row per input\n{report}", scene.name);
         assert!(
             out.join("photos")
@@ -151,21 +154,20 @@ fn experiment_real_photos_reads_a_scenes_folder_in_the_archive_layout() {
     for scene in &SHIPPED[1..] {
         scene.files().write_to(&scenes.join(scene.name)).unwrap();
     }
+    // `experiment NAME --out DIR/OUT --scenes DIR/scenes`.
+    let args = |name: &'static str, out: &str| {
+        let out = dir.path().join(out);
+        let scenes = s(&scenes).to_string();
+        ["experiment", name, "--out", s(&out), "--scenes", &scenes].map(String::from)
+    };
+    fn strs(a: &[String; 6]) -> [&str; 6] {
+        a.each_ref().map(String::as_str)
+    }
+    ok(&strs(&args("real-photos", "exp")));
     let out = dir.path().join("exp");
-    ok(&[
-        "experiment",
-        "real-photos",
-        "--out",
-        s(&out),
-        "--scenes",
-        s(&scenes),
-    ]);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for scene in &SHIPPED {
-        let rows = report
-            .lines()
-            .filter(|l| l.starts_with(&format!("| {} |", scene.name)))
-            .count();
+        let rows = scene_rows(&report, scene.name);
         // Only the folder's scenes, one row per input each.
         let expected = if scene.name == "Adirondack" { 0 } else { 4 };
         assert_eq!(rows, expected, "{}\n{report}", scene.name);
@@ -178,22 +180,8 @@ fn experiment_real_photos_reads_a_scenes_folder_in_the_archive_layout() {
     // A folder without its ground truth is refused naming what is missing; `--scenes` belongs
     // to real-photos alone.
     std::fs::remove_file(scenes.join("Recycle/disp0GT.png")).unwrap();
-    let err = fails(&[
-        "experiment",
-        "real-photos",
-        "--out",
-        s(&dir.path().join("b")),
-        "--scenes",
-        s(&scenes),
-    ]);
+    let err = fails(&strs(&args("real-photos", "b")));
     assert!(err.contains("Recycle: no ground truth"), "{err}");
-    let err = fails(&[
-        "experiment",
-        "generalise",
-        "--out",
-        s(&dir.path().join("c")),
-        "--scenes",
-        s(&scenes),
-    ]);
+    let err = fails(&strs(&args("generalise", "c")));
     assert!(err.contains("--scenes applies only to"), "{err}");
 }

@@ -40,21 +40,19 @@ fn predict_with_interval(
     )
 }
 
-#[test]
-fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("rooms");
-    let scene = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/scenes/scenes/varied-rooms.json"
-    );
+/// `pairs` pairs of the shipped scene file `scene` (under `scenes/scenes/`), seed 4242, at
+/// the training data's 128×96, in a folder of `dir`.
+fn generate(dir: &std::path::Path, scene: &str, pairs: u32) -> std::path::PathBuf {
+    let data = dir.join("data");
+    let scene = format!("{}/scenes/scenes/{scene}", env!("CARGO_MANIFEST_DIR"));
+    let pairs = pairs.to_string();
     ok(&[
         "generate",
-        scene,
+        &scene,
         "--out",
         s(&data),
         "--pairs",
-        "6",
+        &pairs,
         "--seed",
         "4242",
         "--width",
@@ -63,6 +61,13 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
         "96",
         "--quiet",
     ]);
+    data
+}
+
+#[test]
+fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = generate(dir.path(), "varied-rooms.json", 6);
     let mut answered = 0;
     for i in 0..6 {
         let view = |v: u32| data.join(format!("images/{i:06}_{v}.png"));
@@ -105,26 +110,7 @@ fn the_shipped_network_answers_new_rooms_and_refuses_inputs_without_an_answer() 
 #[test]
 fn the_shipped_network_refuses_one_room_seen_from_two_unrelated_viewpoints() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("thesis");
-    let scene = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/scenes/scenes/experiments/thesis-parallel-moved.json"
-    );
-    ok(&[
-        "generate",
-        scene,
-        "--out",
-        s(&data),
-        "--pairs",
-        "8",
-        "--seed",
-        "4242",
-        "--width",
-        "128",
-        "--height",
-        "96",
-        "--quiet",
-    ]);
+    let data = generate(dir.path(), "experiments/thesis-parallel-moved.json", 8);
     let view = |i: usize, v: u32| data.join(format!("images/{i:06}_{v}.png"));
     let mut by_rows = 0;
     for i in 0..8 {

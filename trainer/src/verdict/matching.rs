@@ -19,6 +19,21 @@ pub struct Plane {
     pub data: Vec<f32>,
 }
 
+impl Plane {
+    /// A plane of `width × height` values `value(x, y)`, row by row.
+    pub fn from_fn(width: usize, height: usize, value: impl Fn(usize, usize) -> f32) -> Plane {
+        let data = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| value(x, y))
+            .collect();
+        Plane {
+            width,
+            height,
+            data,
+        }
+    }
+}
+
 /// Half the side of a matched block: 7 × 7 pixels, enough texture to match at the 64–128 px
 /// widths the networks take, small enough to sit on one object.
 const HALF: usize = 3;
@@ -278,15 +293,9 @@ mod tests {
 
     /// A textured plane (value noise) shifted left by `shift` pixels.
     fn pattern(width: usize, height: usize, shift: f32) -> Plane {
-        let data = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| crate::test_support::value_noise(5, x as f32 + shift, y as f32))
-            .collect();
-        Plane {
-            width,
-            height,
-            data,
-        }
+        Plane::from_fn(width, height, |x, y| {
+            crate::test_support::value_noise(5, x as f32 + shift, y as f32)
+        })
     }
 
     #[test]

@@ -84,23 +84,15 @@ mod tests {
     /// Value noise with horizontal bands (edges across the view), shifted left by `dx` and
     /// up by `dy` pixels.
     fn banded(width: usize, height: usize, dx: f32, dy: f32) -> Plane {
-        let data = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let (xs, ys) = (x as f32 + dx, y as f32 + dy);
-                let band = if (ys / 9.0).floor() as i32 % 2 == 0 {
-                    0.3
-                } else {
-                    0.0
-                };
-                band + 0.5 * crate::test_support::value_noise(11, xs, ys)
-            })
-            .collect();
-        Plane {
-            width,
-            height,
-            data,
-        }
+        Plane::from_fn(width, height, |x, y| {
+            let (xs, ys) = (x as f32 + dx, y as f32 + dy);
+            let band = if (ys / 9.0).floor() as i32 % 2 == 0 {
+                0.3
+            } else {
+                0.0
+            };
+            band + 0.5 * crate::test_support::value_noise(11, xs, ys)
+        })
     }
 
     #[test]
