@@ -228,8 +228,8 @@ impl SceneFiles {
         })
     }
 
-    /// Every scene folder in `dir` (sub-folders holding a `calib.txt`), by name; an error when
-    /// there is none.
+    /// Every scene folder in `dir` (sub-folders holding a `calib.txt`), by name; an error with
+    /// fewer than two (the two-scenes input pairs each scene with the next).
     pub fn all_in(dir: &Path) -> anyhow::Result<Vec<SceneFiles>> {
         let entries = std::fs::read_dir(dir)
             .with_context(|| format!("cannot read the scenes folder {}", dir.display()))?;

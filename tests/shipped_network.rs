@@ -114,8 +114,8 @@ fn the_shipped_network_refuses_one_room_seen_from_two_unrelated_viewpoints() {
     let view = |i: usize, v: u32| data.join(format!("images/{i:06}_{v}.png"));
     let mut by_rows = 0;
     for i in 0..8 {
-        // The walls of one room match here and there; the pair check and the block matches
-        // alone let such inputs through as `ok` (15 in 100 of these rooms before the row check).
+        // The walls of one room match here and there: the block matches and the pair check
+        // alone let 15 in 100 such inputs of the thesis rooms through as `ok`.
         let (_, verdict, check) = predict(&view(i, 1), &view((i + 4) % 8, 2));
         assert_eq!(
             verdict, "no_answer",
