@@ -935,19 +935,23 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     let covered = coverage["covered_percent"].as_f64().unwrap();
     assert!((covered - 100.0 * inside as f64 / n as f64).abs() < 1e-9);
 
+    // `predict --run RUN --json` on two views.
+    let predict_json = |first: &std::path::Path, second: &std::path::Path| {
+        json(&ok(&[
+            "predict",
+            "--run",
+            s(&run),
+            "--json",
+            "--left",
+            s(first),
+            "--right",
+            s(second),
+        ]))
+    };
     // predict: the same interval in JSON and text.
     let left = data.join("images/000003_1.png");
     let right = data.join("images/000003_2.png");
-    let p = json(&ok(&[
-        "predict",
-        "--run",
-        s(&run),
-        "--json",
-        "--left",
-        s(&left),
-        "--right",
-        s(&right),
-    ]));
+    let p = predict_json(&left, &right);
     let d = p["distance_m"].as_f64().unwrap();
     if p["verdict"] != "no_answer" {
         let low = p["interval_m"][0].as_f64().unwrap();
@@ -968,16 +972,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
         );
     }
     // One view twice has no answer, and so no interval.
-    let p = json(&ok(&[
-        "predict",
-        "--run",
-        s(&run),
-        "--json",
-        "--left",
-        s(&left),
-        "--right",
-        s(&left),
-    ]));
+    let p = predict_json(&left, &left);
     assert_eq!(p["verdict"], "no_answer");
     assert!(p["interval_m"].is_null(), "{p}");
 
@@ -995,16 +990,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     assert!((0.0..=3.0).contains(&refused), "{refused}");
     let threshold = check["threshold"].as_f64().unwrap();
     for (first, second) in [(&left, &right), (&right, &left)] {
-        let p = json(&ok(&[
-            "predict",
-            "--run",
-            s(&run),
-            "--json",
-            "--left",
-            s(first),
-            "--right",
-            s(second),
-        ]));
+        let p = predict_json(first, second);
         assert_eq!(p["pair_check"]["threshold"], check["threshold"], "{p}");
         let score = p["pair_check"]["score"].as_f64().unwrap();
         // Refused by the pair check exactly when it scores below the threshold and no

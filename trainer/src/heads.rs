@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::interval::{self, IntervalHead};
+use crate::interval::{self, HeadFile, IntervalHead};
 use crate::pair_check::{self, PairCheckHead};
 use crate::run::RunDir;
 use crate::{Error, Result};

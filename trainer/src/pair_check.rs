@@ -22,13 +22,10 @@
 //! The log loss is convex, so Newton's method reaches its one minimum from zero weights and
 //! the same pairs give the same head, byte for byte.
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use crate::interval::fit::{self, Fitted};
-use crate::interval::{Readout, load_head, refuse_head};
-use crate::run::{RunDir, write_json};
+use crate::interval::{HeadFile, Readout};
 use crate::{Error, Result};
 
 /// The pair-check head's file in a run folder.
@@ -321,28 +318,6 @@ impl PairCheckHead {
         })
     }
 
-    /// Refuse a head that does not fit the network it is to read (`path` names it).
-    pub fn check(&self, hidden_units: usize, mirror_average: bool, path: &Path) -> Result<()> {
-        let problem = self
-            .readout
-            .mismatch((&self.schema, SCHEMA), hidden_units, mirror_average)
-            .or_else(|| {
-                (!self.threshold.is_finite())
-                    .then(|| format!("threshold {} is not a number", self.threshold))
-            });
-        refuse_head(path, problem)
-    }
-
-    /// Read a run's head, `None` when it has none.
-    pub fn load(run: &RunDir) -> Result<Option<PairCheckHead>> {
-        load_head(run, FILE)
-    }
-
-    /// Write the head into a run folder.
-    pub fn save(&self, run: &RunDir) -> Result<()> {
-        write_json(&run.root.join(FILE), self)
-    }
-
     /// The line that reports a fitted head.
     pub fn summary(&self) -> String {
         let f = &self.fitted_on;
@@ -359,11 +334,30 @@ impl PairCheckHead {
     }
 }
 
+impl HeadFile for PairCheckHead {
+    const FILE: &'static str = FILE;
+    const SCHEMA: &'static str = SCHEMA;
+
+    fn schema(&self) -> &str {
+        &self.schema
+    }
+
+    fn readout(&self) -> &Readout {
+        &self.readout
+    }
+
+    fn own_problem(&self) -> Option<String> {
+        (!self.threshold.is_finite())
+            .then(|| format!("threshold {} is not a number", self.threshold))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+    use std::path::Path;
 
     /// Features of three kinds: valid inputs around (+1, +1) in features 0 and 1, swapped ones
     /// around (−1, +1), two-scenes ones around (+1, −1), each ±0.4 — the sum of the two

@@ -11,9 +11,9 @@ use serde::Serialize;
 pub use evaluate::PairAnswer;
 
 use crate::domain::{ImageFacts, Warning};
-use crate::interval::{self, IntervalHead};
+use crate::interval::{self, HeadFile, IntervalHead};
 use crate::model::Net;
-use crate::pair_check::{self, PairCheckHead, PairScore};
+use crate::pair_check::{PairCheckHead, PairScore};
 use crate::run::{RunConfig, RunDir};
 use crate::target::{RigScale, Target};
 use crate::train::infer_device;
@@ -101,11 +101,11 @@ impl Trained {
     /// them) of a run folder.
     pub fn load(run: &Path) -> Result<Trained> {
         let dir = RunDir::new(run);
-        let head = IntervalHead::load(&dir)?;
-        let check = PairCheckHead::load(&dir)?;
-        Trained::load_network(run)?
-            .with_interval(head, &dir.root.join(interval::FILE))?
-            .with_pair_check(check, &dir.root.join(pair_check::FILE))
+        let (head, check) = (IntervalHead::load(&dir)?, PairCheckHead::load(&dir)?);
+        let mut trained = Trained::load_network(run)?;
+        trained.interval = trained.checked(head, &dir.root)?;
+        trained.pair_check = trained.checked(check, &dir.root)?;
+        Ok(trained)
     }
 
     /// Load a run's network without its heads (to fit new ones).
@@ -121,27 +121,22 @@ impl Trained {
     pub fn shipped() -> Result<Trained> {
         let (config, net, head, check) = crate::shipped::load(&infer_device())?;
         let folder = Path::new(crate::shipped::FOLDER);
-        Trained::from_parts(config, net)
-            .with_interval(Some(head), &folder.join(interval::FILE))?
-            .with_pair_check(Some(check), &folder.join(pair_check::FILE))
+        let mut trained = Trained::from_parts(config, net);
+        trained.interval = trained.checked(Some(head), folder)?;
+        trained.pair_check = trained.checked(Some(check), folder)?;
+        Ok(trained)
     }
 
-    /// This network with the interval head `head` (read from `path`), checked against it.
-    fn with_interval(mut self, head: Option<IntervalHead>, path: &Path) -> Result<Trained> {
+    /// `head` (of the run folder `folder`), checked against this network.
+    fn checked<H: HeadFile>(&self, head: Option<H>, folder: &Path) -> Result<Option<H>> {
         if let Some(h) = &head {
-            h.check(self.hidden_units(), self.mirror_average, path)?;
+            h.check(
+                self.hidden_units(),
+                self.mirror_average,
+                &folder.join(H::FILE),
+            )?;
         }
-        self.interval = head;
-        Ok(self)
-    }
-
-    /// This network with the pair-check head `head` (read from `path`), checked against it.
-    fn with_pair_check(mut self, head: Option<PairCheckHead>, path: &Path) -> Result<Trained> {
-        if let Some(h) = &head {
-            h.check(self.hidden_units(), self.mirror_average, path)?;
-        }
-        self.pair_check = head;
-        Ok(self)
+        Ok(head)
     }
 
     /// The width of the network's last hidden layer (what an interval head reads).

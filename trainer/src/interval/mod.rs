@@ -18,15 +18,12 @@
 pub mod fit;
 mod readout;
 
+pub use readout::HeadFile;
 pub use readout::Readout;
-pub(crate) use readout::{load_head, refuse_head};
-
-use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::relative_error;
-use crate::run::{RunDir, write_json};
 use crate::{Error, Result};
 
 /// The interval head's file in a run folder.
@@ -189,27 +186,23 @@ impl IntervalHead {
         let h = self.log_half_width(features);
         Some([answer_m * (-h).exp(), answer_m * h.exp()])
     }
+}
 
-    /// Refuse a head that does not fit the network it is to read (`path` names it).
-    pub fn check(&self, hidden_units: usize, mirror_average: bool, path: &Path) -> Result<()> {
-        let problem = self
-            .readout
-            .mismatch((&self.schema, SCHEMA), hidden_units, mirror_average)
-            .or_else(|| {
-                (!(self.factor.is_finite() && self.factor > 0.0))
-                    .then(|| format!("factor {} is not a positive number", self.factor))
-            });
-        refuse_head(path, problem)
+impl HeadFile for IntervalHead {
+    const FILE: &'static str = FILE;
+    const SCHEMA: &'static str = SCHEMA;
+
+    fn schema(&self) -> &str {
+        &self.schema
     }
 
-    /// Read a run's head, `None` when it has none.
-    pub fn load(run: &RunDir) -> Result<Option<IntervalHead>> {
-        load_head(run, FILE)
+    fn readout(&self) -> &Readout {
+        &self.readout
     }
 
-    /// Write the head into a run folder.
-    pub fn save(&self, run: &RunDir) -> Result<()> {
-        write_json(&run.root.join(FILE), self)
+    fn own_problem(&self) -> Option<String> {
+        (!(self.factor.is_finite() && self.factor > 0.0))
+            .then(|| format!("factor {} is not a positive number", self.factor))
     }
 }
 
@@ -292,6 +285,8 @@ impl Coverage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::RunDir;
+    use std::path::Path;
 
     fn head_on(features: &[Vec<f64>], errors: &[f64]) -> IntervalHead {
         IntervalHead::fit(features, errors, features[0].len() - 1, true).unwrap()

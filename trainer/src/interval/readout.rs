@@ -8,7 +8,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use super::fit::{self, Fitted};
-use crate::run::{RunDir, read_json};
+use crate::run::{RunDir, read_json, write_json};
 use crate::{Error, Result};
 
 /// `s = weights · ((x − mean) / spread) + bias` of a network's raw head features `x`.
@@ -92,22 +92,51 @@ impl Readout {
     }
 }
 
-/// The error for a head file `path` that does not fit its network, if `problem` says so.
-pub(crate) fn refuse_head(path: &Path, problem: Option<String>) -> Result<()> {
-    match problem {
-        Some(message) => Err(Error::Json {
-            path: path.to_path_buf(),
-            message,
-        }),
-        None => Ok(()),
-    }
-}
+/// A learned head kept as one JSON file in a run folder that reads the network's head
+/// features through a [`Readout`]: its file, how it is checked against the network it is to
+/// read, and how it is read and written. The interval head and the pair check are both one.
+pub trait HeadFile: Serialize + DeserializeOwned {
+    /// The head's file in a run folder.
+    const FILE: &'static str;
+    /// The schema tag the file carries.
+    const SCHEMA: &'static str;
 
-/// Read the head `file` of a run folder, `None` when the run has none.
-pub(crate) fn load_head<T: DeserializeOwned>(run: &RunDir, file: &str) -> Result<Option<T>> {
-    let path = run.root.join(file);
-    if !path.is_file() {
-        return Ok(None);
+    /// The schema tag this head was read with.
+    fn schema(&self) -> &str;
+
+    /// Its readout.
+    fn readout(&self) -> &Readout;
+
+    /// What is wrong with the head's own numbers besides its readout, if anything.
+    fn own_problem(&self) -> Option<String>;
+
+    /// Refuse a head that does not fit the network it is to read: one whose last hidden layer
+    /// has `hidden_units` and whose answers are mirror-averaged or not (`path` names the file).
+    fn check(&self, hidden_units: usize, mirror_average: bool, path: &Path) -> Result<()> {
+        let problem = self
+            .readout()
+            .mismatch((self.schema(), Self::SCHEMA), hidden_units, mirror_average)
+            .or_else(|| self.own_problem());
+        match problem {
+            Some(message) => Err(Error::Json {
+                path: path.to_path_buf(),
+                message,
+            }),
+            None => Ok(()),
+        }
     }
-    read_json(&path).map(Some)
+
+    /// Read a run's head, `None` when the run has none.
+    fn load(run: &RunDir) -> Result<Option<Self>> {
+        let path = run.root.join(Self::FILE);
+        if !path.is_file() {
+            return Ok(None);
+        }
+        read_json(&path).map(Some)
+    }
+
+    /// Write the head into a run folder.
+    fn save(&self, run: &RunDir) -> Result<()> {
+        write_json(&run.root.join(Self::FILE), self)
+    }
 }
