@@ -37,15 +37,9 @@ impl Heads {
 
     /// The lines that report the fitted heads, naming their files in `run`.
     pub fn summary(&self, run: &Path) -> String {
-        let f = &self.interval.fitted_on;
         let interval = format!(
-            "{:.0} % interval fitted on {} held-out pairs (ridge {}): median half-width \
-             ±{:.1} %, cross-fitted coverage {:.1} %; written to {}",
-            100.0 * self.interval.level,
-            f.pairs,
-            f.ridge,
-            f.median_half_width_percent,
-            f.held_out_coverage_percent,
+            "{}; written to {}",
+            self.interval.summary(),
             run.join(interval::FILE).display()
         );
         let check = match &self.pair_check {

@@ -187,20 +187,11 @@ impl Trained {
     pub fn without_mirror_average(mut self) -> Trained {
         self.mirror_average = false;
         // A head fitted on mirror-averaged answers reads their disagreement: it does not apply.
-        if self
-            .interval
-            .as_ref()
-            .is_some_and(|h| h.readout.mirror_disagreement)
-        {
-            self.interval = None;
+        fn for_the_pair_alone<H: HeadFile>(head: Option<H>) -> Option<H> {
+            head.filter(|h| !h.readout().mirror_disagreement)
         }
-        if self
-            .pair_check
-            .as_ref()
-            .is_some_and(|h| h.readout.mirror_disagreement)
-        {
-            self.pair_check = None;
-        }
+        self.interval = for_the_pair_alone(self.interval.take());
+        self.pair_check = for_the_pair_alone(self.pair_check.take());
         self
     }
 

@@ -186,6 +186,20 @@ impl IntervalHead {
         let h = self.log_half_width(features);
         Some([answer_m * (-h).exp(), answer_m * h.exp()])
     }
+
+    /// The line that reports a fitted head.
+    pub fn summary(&self) -> String {
+        let f = &self.fitted_on;
+        format!(
+            "{:.0} % interval fitted on {} held-out pairs (ridge {}): median half-width \
+             ±{:.1} %, cross-fitted coverage {:.1} %",
+            100.0 * self.level,
+            f.pairs,
+            f.ridge,
+            f.median_half_width_percent,
+            f.held_out_coverage_percent
+        )
+    }
 }
 
 impl HeadFile for IntervalHead {
