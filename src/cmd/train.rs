@@ -207,14 +207,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     report(&args, &run, &config, &summary);
     if summary.finished {
-        fit_interval(&args, &run, &data, loader)?;
+        fit_heads(&args, &run, &data, loader)?;
     }
     Ok(())
 }
 
 /// After training: the interval head and the pair check on the validation pairs, when there
 /// are enough.
-fn fit_interval(
+fn fit_heads(
     args: &Args,
     run: &RunDir,
     data: &RunData,
