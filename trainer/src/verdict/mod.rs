@@ -38,8 +38,11 @@
 //!     target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
 //!     that disparity — `uncertain` (something else in view agreed with the answer).
 //! 11. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
-//!     ends (a target beyond an end gets an answer near it: the network saturates), or the
-//!     input's aspect or camera differs from the training data's — `uncertain`.
+//!     ends (a target beyond an end gets an answer near it: the network saturates), or within
+//!     [`END_BAND`] of an end while the target's own block matches move more than
+//!     [`END_DISAGREEMENT`] less (far end) or more (near end) than the answer implies — the
+//!     target may lie beyond that end —, or the input's aspect or camera differs from the
+//!     training data's — `uncertain`.
 //! 12. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
 //!     90 % interval reaches more than [`MAX_OK_HALF_WIDTH`] above it — the network itself
 //!     cannot tell the distance that closely — `uncertain`.
@@ -121,6 +124,18 @@ const TOLERANCE: f64 = 0.15;
 /// distances are uncertain: on a 0.2 m rig, targets 1.8–2.3 m away (9–11.5 m for the 1 m
 /// training rig, beyond its 8.7 m) were answered 7.5–8.7 m, up to 37 % off.
 pub const EDGE: f64 = 0.1;
+/// Check 11: answers within this fraction of an end of the training distances are asked
+/// whether the target's own block matches put it beyond that end. The network's answers for
+/// targets just beyond the far end pile up 10–14 % below it (far targets in halls, 8.7–9.2 m:
+/// answered 7.5–7.8 m, `ok`, 14–15 % off), outside [`EDGE`].
+pub const END_BAND: f64 = 0.2;
+/// Check 11: how much less (far end) or more (near end) the target's block matches may move
+/// than the answer implies, as a fraction of the implied disparity. Chosen on the 1 000-pair
+/// families of `experiment generalise` and the held-out photographs: at 8 % it turns 10 of
+/// about 6 200 `ok` answers `uncertain` that were within 10 % and 6 of the 7 `ok` answers
+/// near the far end that were more than 10 % off, the three far targets among them
+/// (docs/lab-notes/verdicts.md).
+pub const END_DISAGREEMENT: f64 = 0.08;
 /// Checks 7 and 10: an absolute slack, for sub-pixel error at small disparities.
 const SLACK_PX: f64 = 1.0;
 /// Checks 7 and 10: blocks needed to count a disparity as present: at least this many, and at
@@ -242,11 +257,15 @@ impl StereoEvidence {
     }
 
     /// Coherent matches of the middle third with a disparity in `[lo, hi]`.
-    fn count_central_within(&self, lo: f64, hi: f64) -> usize {
-        self.central_disparities
+    fn central_within(&self, lo: f64, hi: f64) -> Vec<f64> {
+        let mut within: Vec<f64> = self
+            .central_disparities
             .iter()
-            .filter(|&&d| (lo..=hi).contains(&f64::from(d)))
-            .count()
+            .map(|&d| f64::from(d))
+            .filter(|d| (lo..=hi).contains(d))
+            .collect();
+        within.sort_by(f64::total_cmp);
+        within
     }
 
     /// Matches with a disparity in `[lo, hi]`.
@@ -352,6 +371,10 @@ pub struct CrossCheck {
     pub supporting_blocks: usize,
     /// Of them, those in the middle third of the view (where a rig aimed at the target sees it).
     pub central_supporting_blocks: usize,
+    /// The median disparity of those in the middle third, input pixels: the target's own
+    /// disparity by block matching (check 11 compares it with the implied one near an end).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub central_disparity_px: Option<f64>,
     /// The matched disparity nearest to it, input pixels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nearest_disparity_px: Option<f64>,
@@ -590,7 +613,7 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
             cross_check,
         };
     }
-    let doubts = domain_doubts(answer);
+    let doubts = domain_doubts(answer, cross_check.as_ref());
     if !doubts.is_empty() {
         return Verdict {
             verdict: VerdictKind::Uncertain,
@@ -775,10 +798,12 @@ fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) ->
         implied[1] * (1.0 + TOLERANCE) + SLACK_PX,
     );
     let baseline_factor = answer.baseline_factor;
+    let central = stereo.central_within(lo, hi);
     CrossCheck {
         implied_disparity_px: implied,
         supporting_blocks: stereo.count_within(lo, hi),
-        central_supporting_blocks: stereo.count_central_within(lo, hi),
+        central_supporting_blocks: central.len(),
+        central_disparity_px: central.get(central.len() / 2).copied(),
         nearest_disparity_px: nearest,
         nearest_distance_m: nearest
             .filter(|&d| d > 0.0)
@@ -788,7 +813,7 @@ fn cross_check(stereo: &StereoEvidence, g: &TrainedGeometry, answer: &Answer) ->
 
 /// Check 11: what about the answer or the input lies outside or at the edge of the training
 /// data.
-fn domain_doubts(answer: &Answer) -> Vec<String> {
+fn domain_doubts(answer: &Answer, cross_check: Option<&CrossCheck>) -> Vec<String> {
     let mut doubts: Vec<String> = answer
         .warnings
         .iter()
@@ -811,9 +836,39 @@ fn domain_doubts(answer: &Answer) -> Vec<String> {
                 metres(lo, answer.baseline_factor),
                 metres(hi, answer.baseline_factor)
             ));
+        } else if let Some(doubt) = cross_check.and_then(|c| beyond_an_end(answer, &g, c)) {
+            doubts.push(doubt);
         }
     }
     doubts
+}
+
+/// Check 11 within [`END_BAND`] of an end: whether the target's own block matches put it
+/// beyond the answer, towards that end, by more than [`END_DISAGREEMENT`] — a target beyond
+/// the end answered inside it.
+fn beyond_an_end(answer: &Answer, g: &TrainedGeometry, c: &CrossCheck) -> Option<String> {
+    let [lo, hi] = g.distance_m;
+    let m = answer.network_m;
+    let target = c.central_disparity_px?;
+    let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
+    let off = (target - implied) / implied;
+    let (end, which, way) = if m >= hi * (1.0 - END_BAND) && off < -END_DISAGREEMENT {
+        (hi, "far", "less")
+    } else if m <= lo * (1.0 + END_BAND) && off > END_DISAGREEMENT {
+        (lo, "near", "more")
+    } else {
+        return None;
+    };
+    Some(format!(
+        "the answer {} is within {:.0} % of the {which} end of the distances the network was \
+         trained on ({}), and the block matches at the target move by {target:.1} px, {:.0} % \
+         {way} than the {implied:.1} px it implies: the target may lie beyond that end, where \
+         the network's answers pile up inside it",
+        metres(m, answer.baseline_factor),
+        100.0 * END_BAND,
+        metres(end, answer.baseline_factor),
+        100.0 * off.abs()
+    ))
 }
 
 #[cfg(test)]

@@ -375,6 +375,58 @@ fn a_scene_beyond_the_trained_disparities_has_no_answer() {
     );
 }
 
+/// A textured wall (6 px) with a box in the middle third moving by `box_px`.
+fn wall_and_box(box_px: f32) -> [Plane; 2] {
+    render(&[
+        Layer {
+            disparity: 6.0,
+            columns: -1000.0..1000.0,
+            seed: 1,
+        },
+        Layer {
+            disparity: box_px,
+            columns: 40.0..84.0,
+            seed: 2,
+        },
+    ])
+}
+
+#[test]
+fn an_answer_near_the_far_end_for_a_target_beyond_it_is_uncertain() {
+    // 7.2 m is within 20 % of the far end (8.7 m) and implies 13.9 px. A box moving by 12.2 px
+    // (8.2 m) still supports it within check 10's ±15 %, but lies 12 % farther: uncertain.
+    let v = judged(&wall_and_box(12.2), 7.2);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::Domain),
+        "{v:?}"
+    );
+    assert!(
+        v.reason.contains("within 20 % of the far end"),
+        "{}",
+        v.reason
+    );
+    assert!(
+        v.reason.contains("12 % less than the 13.9 px"),
+        "{}",
+        v.reason
+    );
+    let target = v.cross_check.as_ref().and_then(|c| c.central_disparity_px);
+    assert!(target.is_some_and(|d| (d - 12.2).abs() < 0.3), "{target:?}");
+    // The same box answered for what it is, and the answer away from the ends, are ok.
+    assert_eq!(judged(&wall_and_box(13.9), 7.2).verdict, VerdictKind::Ok);
+    assert_eq!(judged(&wall_and_box(20.0), 5.4).verdict, VerdictKind::Ok);
+    // Near the near end (1.7 m implies 58.8 px) a box moving 12 % more is nearer than it.
+    let v = judged(&wall_and_box(66.0), 1.7);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::Domain),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("of the near end"), "{}", v.reason);
+    assert_eq!(judged(&wall_and_box(58.8), 1.7).verdict, VerdictKind::Ok);
+}
+
 #[test]
 fn a_scene_nearer_than_the_trained_disparities_has_no_answer() {
     let near = render(&[Layer {
