@@ -330,7 +330,16 @@ fn prep_and_predict_recover_the_pinhole_view_of_drone_photos() {
             .unwrap();
         path
     });
-    let wider_lens = ["--K", "70,70,79.5,59.5", "--dist", "0,0,0,0"];
+    // With the rig's baseline given: photos without one are answered for an assumed baseline,
+    // which is a warning of its own.
+    let wider_lens = [
+        "--K",
+        "70,70,79.5,59.5",
+        "--dist",
+        "0,0,0,0",
+        "--baseline",
+        "1",
+    ];
     let unmatched = json(&wider[0], &wider[1], &wider_lens);
     let flagged = unmatched["warnings"].as_array().unwrap();
     assert!(

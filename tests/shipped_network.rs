@@ -133,6 +133,81 @@ fn the_shipped_network_refuses_one_room_seen_from_two_unrelated_viewpoints() {
 }
 
 #[test]
+fn photos_of_an_unknown_camera_or_rig_are_not_answered_ok() {
+    // Rendered pairs scaled up to 256×192 stand for photos: the preprocessing shrinks them
+    // back, but nothing tells the network which camera or baseline took them.
+    let dir = tempfile::tempdir().unwrap();
+    let data = generate(dir.path(), "varied-rooms.json", 6);
+    let photo = |i: usize, v: u32| {
+        let path = dir.path().join(format!("photo_{i}_{v}.png"));
+        let view = image::open(data.join(format!("images/{i:06}_{v}.png"))).unwrap();
+        view.resize_exact(256, 192, image::imageops::FilterType::Triangle)
+            .save(&path)
+            .unwrap();
+        path
+    };
+    let predict_json = |first: &std::path::Path, second: &std::path::Path, more: &[&str]| {
+        let mut args = vec![
+            "predict",
+            "--json",
+            "--left",
+            s(first),
+            "--right",
+            s(second),
+        ];
+        args.extend_from_slice(more);
+        serde_json::from_str::<serde_json::Value>(&ok(&args)).unwrap()
+    };
+    let kinds = |p: &serde_json::Value| -> Vec<String> {
+        p["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w["kind"].as_str().unwrap().to_string())
+            .collect()
+    };
+    // The training camera (fx = 1.389 × the width, centred) at 256×192, and its 1 m rig.
+    let training_rig = [
+        "--K",
+        "355.5556,355.5556,127.5,95.5",
+        "--dist",
+        "0,0,0,0",
+        "--baseline",
+        "1",
+    ];
+    let mut answered_with_rig = 0;
+    for i in 0..6 {
+        let (first, second) = (photo(i, 1), photo(i, 2));
+        let p = predict_json(&first, &second, &[]);
+        let verdict = p["verdict"].as_str().unwrap();
+        assert_ne!(verdict, "ok", "pair {i} without camera or baseline: {p}");
+        assert!(
+            kinds(&p).contains(&"camera_unknown".into()) && kinds(&p).contains(&"baseline".into()),
+            "pair {i}: {:?}",
+            kinds(&p)
+        );
+        if verdict == "uncertain" && p["check"] == "domain" {
+            let reason = p["reason"].as_str().unwrap();
+            assert!(reason.contains("the photos' camera is unknown"), "{reason}");
+            assert!(reason.contains("the training rig's 1.000 m"), "{reason}");
+        }
+        let p = predict_json(&first, &second, &training_rig);
+        assert!(
+            !kinds(&p)
+                .iter()
+                .any(|k| k == "camera_unknown" || k == "baseline"),
+            "pair {i} with the training camera and rig: {:?}",
+            kinds(&p)
+        );
+        answered_with_rig += usize::from(p["verdict"] == "ok");
+    }
+    assert!(
+        answered_with_rig >= 3,
+        "only {answered_with_rig} of 6 answered ok with the camera and baseline given"
+    );
+}
+
+#[test]
 fn the_shipped_network_refuses_black_white_and_noise_frames() {
     let dir = tempfile::tempdir().unwrap();
     let frame = |name: &str, pixel: &dyn Fn(u32, u32) -> [u8; 3]| {

@@ -109,8 +109,9 @@ pub struct TrainingData {
 /// One thing about an input that the training data did not cover.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Warning {
-    /// `outside_training_range`, `image_size`, `aspect`, `intrinsics` or `baseline` (a disparity
-    /// answer turned into metres with an assumed baseline).
+    /// `outside_training_range`, `image_size`, `aspect`, `intrinsics`, `camera_unknown` (photos
+    /// answered as if taken with the training camera) or `baseline` (an answer for an assumed
+    /// baseline: photos without one, or a disparity run's pair).
     pub kind: &'static str,
     /// What differs, in words.
     pub message: String,
@@ -542,6 +543,60 @@ impl TrainingData {
         })
     }
 
+    /// What an answer assumes about the rig that took the views, as warnings: for `photos`
+    /// (not renders of the training camera) whose camera is not `camera_known`, that they were
+    /// taken with the training camera; without `baseline_given`, for photos or when the
+    /// training baselines varied (a disparity run's pair has none of its own), that the
+    /// baseline was the training rigs' middle one. A distance is only as right as these are.
+    pub fn assumed_rig(
+        &self,
+        photos: bool,
+        camera_known: bool,
+        baseline_given: bool,
+    ) -> Vec<Warning> {
+        let mut out = Vec::new();
+        if let Some(k) = self
+            .images
+            .intrinsics
+            .as_ref()
+            .filter(|_| photos && !camera_known)
+        {
+            let fx = 0.5 * (k.fx_per_width[0] + k.fx_per_width[1]);
+            let fov = 2.0 * (0.5 / fx).atan().to_degrees();
+            out.push(Warning {
+                kind: "camera_unknown",
+                message: format!(
+                    "the photos' camera is unknown: the distance assumes they were taken with \
+                     the training camera (fx {fx:.3} × the width, a {fov:.0}° horizontal field \
+                     of view); give their calibration (--calibration, --K and --dist, or --lens)"
+                ),
+                input: serde_json::Value::Null,
+                training: serde_json::json!({ "fx_per_width": k.fx_per_width }),
+            });
+        }
+        if let Some([lo, hi]) = self.baseline_m.filter(|_| !baseline_given) {
+            let varied = hi - lo > 0.01 * hi;
+            let mid = 0.5 * (lo + hi);
+            if photos || (varied && self.disparity_per_width.is_some()) {
+                let whose = if varied {
+                    format!("{mid:.3} m, the middle of the training rigs' {lo:.2}–{hi:.2} m")
+                } else {
+                    format!("the training rig's {mid:.3} m")
+                };
+                out.push(Warning {
+                    kind: "baseline",
+                    message: format!(
+                        "no baseline given: the distance assumes {whose}; give the photo rig's \
+                         (--baseline, or baseline_m in --calibration)"
+                    ),
+                    input: serde_json::Value::Null,
+                    training: serde_json::json!([lo, hi]),
+                });
+            }
+        }
+        out
+    }
+
     /// The distances the network tells on its reference rig, metres, `[min, max]`: for
     /// disparity runs those of the training disparities on [`TrainingData::reference_rig`]
     /// (wider than the training distances when the baselines varied), else the training
@@ -748,5 +803,67 @@ mod tests {
         assert!(both.check_rigs(&["parallel".into()], "x").is_ok());
         let unknown = TrainingData { rigs: vec![], ..t };
         assert!(unknown.check_rigs(&["parallel".into()], "x").is_ok());
+    }
+
+    #[test]
+    fn photos_say_which_camera_and_baseline_their_answer_assumes() {
+        let metric = TrainingData {
+            pairs: 3,
+            distance_m: [1.5, 8.7],
+            images: thesis(128, 96),
+            rigs: vec!["parallel".into()],
+            baseline_m: Some([1.0, 1.0]),
+            cameras_equidistant: Some(true),
+            disparity_per_width: None,
+        };
+        let kinds = |w: Vec<Warning>| w.iter().map(|w| w.kind).collect::<Vec<_>>();
+        // Renders of the training camera and rig: nothing assumed.
+        assert!(metric.assumed_rig(false, false, false).is_empty());
+        // Photos: their camera and baseline, each unless given.
+        let both = metric.assumed_rig(true, false, false);
+        assert_eq!(kinds(both.clone()), ["camera_unknown", "baseline"]);
+        // The thesis camera: 50 mm on a 36 mm sensor, 39.6° across.
+        assert!(
+            both[0].message.contains("fx 1.389 × the width, a 40°"),
+            "{}",
+            both[0].message
+        );
+        assert!(
+            both[1].message.contains("the training rig's 1.000 m"),
+            "{}",
+            both[1].message
+        );
+        assert_eq!(kinds(metric.assumed_rig(true, true, false)), ["baseline"]);
+        assert_eq!(
+            kinds(metric.assumed_rig(true, false, true)),
+            ["camera_unknown"]
+        );
+        assert!(metric.assumed_rig(true, true, true).is_empty());
+        // A disparity run on many baselines: a render says nothing of its own baseline either.
+        let disparity = TrainingData {
+            baseline_m: Some([0.5, 1.0]),
+            disparity_per_width: Some([0.02, 0.9]),
+            ..metric.clone()
+        };
+        let assumed = disparity.assumed_rig(false, false, false);
+        assert_eq!(kinds(assumed.clone()), ["baseline"]);
+        assert!(
+            assumed[0]
+                .message
+                .contains("0.750 m, the middle of the training rigs' 0.50–1.00 m"),
+            "{}",
+            assumed[0].message
+        );
+        assert!(disparity.assumed_rig(false, false, true).is_empty());
+        // A run that records neither camera nor baseline can assume nothing it could name.
+        let old = TrainingData {
+            baseline_m: None,
+            images: ImageFacts {
+                intrinsics: None,
+                ..thesis(128, 96)
+            },
+            ..metric
+        };
+        assert!(old.assumed_rig(true, false, false).is_empty());
     }
 }

@@ -290,7 +290,17 @@ impl Trained {
             } else {
                 "input (after the photo steps)"
             };
-            p.warnings.extend(t.images.differences(&facts, what));
+            let differences = t.images.differences(&facts, what);
+            // Photos, not renders of the training camera: the photo steps ran, or the images
+            // are not of the training size. What their camera and rig were is then only known
+            // when given.
+            let photos = !steps.is_identity()
+                || differences
+                    .iter()
+                    .any(|w| matches!(w.kind, "aspect" | "image_size"));
+            p.warnings.extend(differences);
+            p.warnings
+                .extend(t.assumed_rig(photos, k.is_some(), rig.baseline_m.is_some()));
         }
         p.matched_camera = matched_camera;
         let network_m = p.distance_m;
@@ -308,11 +318,7 @@ impl Trained {
                             "baseline {b} m: expected a distance between the camera centres > 0"
                         )));
                     }
-                    None => {
-                        p.warnings
-                            .extend(self.assumed_baseline(reference.baseline_m));
-                        reference.baseline_m
-                    }
+                    None => reference.baseline_m,
                 },
             };
             p.distance_m = used.distance_m(reference.disparity_per_width(network_m));
@@ -354,23 +360,6 @@ impl Trained {
                         .into(),
                 )
             })
-    }
-
-    /// The warning for a disparity answer turned into metres with the middle training baseline
-    /// because no baseline was given, when the training baselines varied (then nothing else
-    /// says which baseline the photos were taken with).
-    fn assumed_baseline(&self, assumed_m: f64) -> Option<Warning> {
-        let [lo, hi] = self.config.training_data.as_ref()?.baseline_m?;
-        (hi - lo > 0.01 * hi).then(|| Warning {
-            kind: "baseline",
-            message: format!(
-                "no baseline given: the distance assumes {assumed_m:.3} m, the middle of the \
-                 training rigs' {lo:.2}–{hi:.2} m; give the photo rig's (--baseline, or \
-                 baseline_m in --calibration)"
-            ),
-            input: serde_json::Value::Null,
-            training: serde_json::json!([lo, hi]),
-        })
     }
 
     /// The width of one view of the network's input, pixels.

@@ -820,7 +820,7 @@ fn domain_doubts(answer: &Answer, cross_check: Option<&CrossCheck>) -> Vec<Strin
         .filter(|w| {
             matches!(
                 w.kind,
-                "outside_training_range" | "aspect" | "intrinsics" | "baseline"
+                "outside_training_range" | "aspect" | "intrinsics" | "camera_unknown" | "baseline"
             )
         })
         .map(|w| w.message.clone())
