@@ -583,7 +583,8 @@ fn answers_outside_the_training_data_are_flagged() {
         s(&right),
     ]);
     assert!(text.contains(&format!("warning: the predicted distance {d:.3} m is outside the training data's distance range 10.00–20.00 m")), "{text}");
-    // A photo pair of another aspect, with its intrinsics given: both differences named.
+    // A photo pair of another aspect, with its intrinsics given: both differences named, and
+    // the baseline it was not given assumed.
     let (wl, wr) = (
         wide.join("images/000001_1.png"),
         wide.join("images/000001_2.png"),
@@ -610,7 +611,7 @@ fn answers_outside_the_training_data_are_flagged() {
         .collect();
     assert_eq!(
         kinds,
-        ["outside_training_range", "aspect", "intrinsics"],
+        ["outside_training_range", "aspect", "intrinsics", "baseline"],
         "{p}"
     );
     assert_eq!(

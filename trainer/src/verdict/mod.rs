@@ -42,7 +42,8 @@
 //!     [`END_BAND`] of an end while the target's own block matches move more than
 //!     [`END_DISAGREEMENT`] less (far end) or more (near end) than the answer implies — the
 //!     target may lie beyond that end —, or the input's aspect or camera differs from the
-//!     training data's — `uncertain`.
+//!     training data's, or photos are answered for a camera or baseline assumed because none
+//!     was given ([`crate::domain::TrainingData::assumed_rig`]) — `uncertain`.
 //! 12. **Interval** (runs with an interval head, [`crate::interval`]): the answer's stated
 //!     90 % interval reaches more than [`MAX_OK_HALF_WIDTH`] above it — the network itself
 //!     cannot tell the distance that closely — `uncertain`.
