@@ -43,8 +43,8 @@ fn render(layers: &[Layer]) -> [Plane; 2] {
     [view(false), view(true)]
 }
 
-/// A far textured wall (6 px) with a near box (30 px) in front of its middle.
-fn room() -> [Plane; 2] {
+/// A textured wall (6 px) with a box in the middle third moving by `box_px`.
+fn wall_and_box(box_px: f32) -> [Plane; 2] {
     render(&[
         Layer {
             disparity: 6.0,
@@ -52,11 +52,16 @@ fn room() -> [Plane; 2] {
             seed: 1,
         },
         Layer {
-            disparity: 30.0,
+            disparity: box_px,
             columns: 40.0..84.0,
             seed: 2,
         },
     ])
+}
+
+/// A far textured wall (6 px) with a near box (30 px) in front of its middle.
+fn room() -> [Plane; 2] {
+    wall_and_box(30.0)
 }
 
 /// A run trained on the parallel rig: fx 100 px at this width, 1 m, targets 1.5–8.7 m
@@ -326,34 +331,12 @@ fn views_without_parallax_have_no_answer() {
 #[test]
 fn a_scene_beyond_the_trained_disparities_has_no_answer() {
     // Everything moves 6–8 px; the network tells 11.5 px and more (8.7 m at most).
-    let far = render(&[
-        Layer {
-            disparity: 6.0,
-            columns: -1000.0..1000.0,
-            seed: 1,
-        },
-        Layer {
-            disparity: 8.0,
-            columns: 40.0..84.0,
-            seed: 2,
-        },
-    ]);
+    let far = wall_and_box(8.0);
     let v = judged(&far, 8.5);
     assert_no_answer(&v, "farther than the network can tell");
     // An answer near an end of the trained distances, for a scene that moves by it, is
     // uncertain: a target beyond the end would get the same answer.
-    let with_far_box = render(&[
-        Layer {
-            disparity: 6.0,
-            columns: -1000.0..1000.0,
-            seed: 1,
-        },
-        Layer {
-            disparity: 12.2,
-            columns: 40.0..84.0,
-            seed: 2,
-        },
-    ]);
+    let with_far_box = wall_and_box(12.2);
     let v = judged(&with_far_box, 8.2);
     assert_eq!(
         (v.verdict, v.check),
@@ -373,22 +356,6 @@ fn a_scene_beyond_the_trained_disparities_has_no_answer() {
         "{}",
         v.reason
     );
-}
-
-/// A textured wall (6 px) with a box in the middle third moving by `box_px`.
-fn wall_and_box(box_px: f32) -> [Plane; 2] {
-    render(&[
-        Layer {
-            disparity: 6.0,
-            columns: -1000.0..1000.0,
-            seed: 1,
-        },
-        Layer {
-            disparity: box_px,
-            columns: 40.0..84.0,
-            seed: 2,
-        },
-    ])
 }
 
 #[test]
