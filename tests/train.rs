@@ -1058,3 +1058,74 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
     assert!(text.contains("no pair check"), "{text}");
     assert!(!run.join("pair-check.json").exists());
 }
+
+#[test]
+fn distance_runs_answer_pairs_of_another_baseline_for_their_own_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let toy = Toy {
+        rig: Some("parallel"),
+        ..Toy::default()
+    };
+    // The same pairs twice: as taken by the training rig (1 m), and labelled as taken by a rig a
+    // quarter as wide (inside 1 % of 1 m: the training rig still).
+    let with_baseline = |name: &str, baseline: f64| {
+        let data = dir.path().join(name);
+        make_toy_dataset(&data, 8, 0, toy);
+        for i in 0..8 {
+            let path = data.join(format!("labels/{i:06}.json"));
+            let mut label: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            label["rig"]["baseline_m"] = serde_json::json!(baseline);
+            std::fs::write(&path, label.to_string()).unwrap();
+        }
+        data
+    };
+    let (data, quarter, close) = (
+        with_baseline("data", 1.0),
+        with_baseline("quarter", 0.25),
+        with_baseline("close", 1.005),
+    );
+    let model = dir.path().join("model.json");
+    std::fs::write(&model, TINY_MODEL).unwrap();
+    let run = dir.path().join("run");
+    ok(&train_args(s(&data), s(&run), s(&model), "2"));
+    let answers = |data: &std::path::Path| {
+        let csv = dir.path().join("answers.csv");
+        let text = ok(&[
+            "eval",
+            "--run",
+            s(&run),
+            "--data",
+            s(data),
+            "--predictions",
+            s(&csv),
+        ]);
+        let predicted: Vec<f64> = std::fs::read_to_string(&csv)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .nth(4)
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN)
+            })
+            .collect();
+        (predicted, text)
+    };
+    let (own, text) = answers(&data);
+    assert!(!text.contains("baseline outside"), "{text}");
+    let (scaled, text) = answers(&quarter);
+    assert!(
+        text.contains("8 of 8 pairs have a baseline outside the training rig's 1.00 m"),
+        "{text}"
+    );
+    assert_eq!(own.len(), 8);
+    for (a, b) in own.iter().zip(&scaled) {
+        // The CSV holds six decimals.
+        assert!((b - 0.25 * a).abs() <= 2e-6, "{b} for {a} at 1 m");
+    }
+    let (unscaled, text) = answers(&close);
+    assert!(!text.contains("baseline outside"), "{text}");
+    assert_eq!(unscaled, own);
+}

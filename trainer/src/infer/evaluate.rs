@@ -299,6 +299,28 @@ impl Trained {
         })
     }
 
+    /// The note that some pairs were answered for their own baseline ([`Answers::rescaled`]).
+    fn rescaled_warning(&self, answers: &Answers) -> Option<Warning> {
+        let [lo, hi] = self.config.training_data.as_ref()?.baseline_m?;
+        (answers.rescaled > 0).then(|| Warning {
+            kind: "baseline_scaled",
+            message: format!(
+                "{} of {} pairs have a baseline outside the training {}: their answers are \
+                 scaled by their own baseline over {:.2} m, as predict --baseline does",
+                answers.rescaled,
+                answers.network.len(),
+                if hi - lo > 0.01 * hi {
+                    format!("rigs' {lo:.2}–{hi:.2} m")
+                } else {
+                    format!("rig's {:.2} m", 0.5 * (lo + hi))
+                },
+                0.5 * (lo + hi)
+            ),
+            input: serde_json::json!(answers.rescaled),
+            training: serde_json::json!([lo, hi]),
+        })
+    }
+
     fn outside_range(&self, answers: &Answers) -> Option<OutsideRange> {
         let t = self.config.training_data.as_ref()?;
         let distances: Vec<f64> = answers.network.iter().map(|(m, _)| *m).collect();
@@ -306,18 +328,31 @@ impl Trained {
     }
 
     /// The network's outputs for `samples` as distances: metres on each pair's own rig (a
-    /// disparity run's through each label's camera and baseline), the truths beside them, and
-    /// what each verdict reads.
+    /// disparity run's through each label's camera and baseline; a distance run's scaled by
+    /// the label's baseline over the training one when that lies outside the training rigs',
+    /// as `predict --baseline` does), the truths beside them, and what each verdict reads.
     fn answers(&self, samples: &[Sample], preds: Vec<Vec<f64>>) -> Result<Answers> {
         let target = self.config.setup.target;
         if target != Target::Disparity {
-            let network = preds.iter().map(|p| (norm(p), None)).collect();
-            return Ok(Answers {
+            let mut answers = Answers {
                 target,
                 truths: samples.iter().map(|s| s.target.clone()).collect(),
-                metres: preds,
-                network,
-            });
+                metres: Vec::with_capacity(preds.len()),
+                network: Vec::with_capacity(preds.len()),
+                rescaled: 0,
+            };
+            for (s, p) in samples.iter().zip(preds) {
+                let factor = match target {
+                    Target::Distance => self.foreign_baseline_factor(s)?,
+                    _ => None,
+                };
+                answers.rescaled += usize::from(factor.is_some());
+                answers.network.push((norm(&p), factor));
+                answers
+                    .metres
+                    .push(p.iter().map(|v| v * factor.unwrap_or(1.0)).collect());
+            }
+            return Ok(answers);
         }
         let reference = self.reference_rig()?;
         let mut answers = Answers {
@@ -325,6 +360,7 @@ impl Trained {
             metres: Vec::with_capacity(preds.len()),
             truths: Vec::with_capacity(preds.len()),
             network: Vec::with_capacity(preds.len()),
+            rescaled: 0,
         };
         for (s, p) in samples.iter().zip(&preds) {
             let own = RigScale::of_label(&s.pair.load_label()?, &s.pair.label)?;
@@ -334,6 +370,31 @@ impl Trained {
             answers.network.push((network_m, Some(metres / network_m)));
         }
         Ok(answers)
+    }
+
+    /// A distance run's factor for a pair whose label gives a baseline outside the training
+    /// rigs' (beyond 1 %, the rounding of camera positions): the label's baseline over the
+    /// training one. Inside them the network answers such pairs as trained; `None` then, and
+    /// for runs or labels that record no baseline.
+    fn foreign_baseline_factor(&self, sample: &Sample) -> Result<Option<f64>> {
+        let Some([lo, hi]) = self
+            .config
+            .training_data
+            .as_ref()
+            .and_then(|t| t.baseline_m)
+        else {
+            return Ok(None);
+        };
+        let label = sample.pair.load_label()?;
+        let Some(b) = label
+            .rig
+            .and_then(|r| r.baseline_m)
+            .filter(|b| b.is_finite() && *b > 0.0)
+        else {
+            return Ok(None);
+        };
+        let inside = b >= 0.99 * lo && b <= 1.01 * hi;
+        Ok((!inside).then(|| b / (0.5 * (lo + hi))))
     }
 
     /// Every sample's verdict: its views' evidence (the pair preprocessed as for the
@@ -425,6 +486,8 @@ impl Trained {
         let heads = self.interval.is_some() || self.pair_check.is_some();
         let (preds, features) = self.predict_all(&samples, loader, heads)?;
         let answers = self.answers(&samples, preds)?;
+        let mut warnings = warnings;
+        warnings.extend(self.rescaled_warning(&answers));
         let mut intervals = self.intervals(&answers, &features);
         let pair_checks: Vec<Option<PairScore>> = (0..samples.len())
             .map(|i| {
@@ -488,6 +551,8 @@ struct Answers {
     /// Per pair what the verdict reads: the distance on the run's reference rig and the
     /// factor to the pair's own rig, when one applies.
     network: Vec<(f64, Option<f64>)>,
+    /// Pairs of a distance run answered for their own baseline, outside the training rigs'.
+    rescaled: usize,
 }
 
 /// No interval for refused pairs: a `no_answer` states no distance.
