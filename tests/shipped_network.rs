@@ -15,20 +15,30 @@ fn predict(first: &std::path::Path, second: &std::path::Path) -> (f64, String, S
     (d, verdict, check)
 }
 
-/// `predict --json` without `--run`: (distance, verdict, check, 90 % interval).
-fn predict_with_interval(
+/// `predict --json` without `--run` with `more` flags: its JSON.
+fn predict_json(
     first: &std::path::Path,
     second: &std::path::Path,
-) -> (f64, String, String, Option<[f64; 2]>) {
-    let p: serde_json::Value = serde_json::from_str(&ok(&[
+    more: &[&str],
+) -> serde_json::Value {
+    let mut args = vec![
         "predict",
         "--json",
         "--left",
         s(first),
         "--right",
         s(second),
-    ]))
-    .unwrap();
+    ];
+    args.extend_from_slice(more);
+    serde_json::from_str(&ok(&args)).unwrap()
+}
+
+/// `predict --json` without `--run`: (distance, verdict, check, 90 % interval).
+fn predict_with_interval(
+    first: &std::path::Path,
+    second: &std::path::Path,
+) -> (f64, String, String, Option<[f64; 2]>) {
+    let p = predict_json(first, second, &[]);
     let interval = p["interval_m"]
         .as_array()
         .map(|ends| [0, 1].map(|i| ends[i].as_f64().unwrap_or(f64::NAN)));
@@ -145,18 +155,6 @@ fn photos_of_an_unknown_camera_or_rig_are_not_answered_ok() {
             .save(&path)
             .unwrap();
         path
-    };
-    let predict_json = |first: &std::path::Path, second: &std::path::Path, more: &[&str]| {
-        let mut args = vec![
-            "predict",
-            "--json",
-            "--left",
-            s(first),
-            "--right",
-            s(second),
-        ];
-        args.extend_from_slice(more);
-        serde_json::from_str::<serde_json::Value>(&ok(&args)).unwrap()
     };
     let kinds = |p: &serde_json::Value| -> Vec<String> {
         p["warnings"]

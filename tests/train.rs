@@ -32,6 +32,47 @@ fn train_args<'a>(data: &'a str, out: &'a str, model: &'a str, epochs: &'a str) 
     args
 }
 
+/// `eval --run RUN --data DATA --predictions CSV`: each pair's predicted distance from the
+/// CSV (in dataset order), and the text `eval` printed.
+fn eval_predictions(
+    run: &std::path::Path,
+    data: &std::path::Path,
+    csv: &std::path::Path,
+) -> (Vec<f64>, String) {
+    let text = ok(&[
+        "eval",
+        "--run",
+        s(run),
+        "--data",
+        s(data),
+        "--predictions",
+        s(csv),
+    ]);
+    let predicted = std::fs::read_to_string(csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(4)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN)
+        })
+        .collect();
+    (predicted, text)
+}
+
+/// Write `baseline(i)` as `rig.baseline_m` into the labels of pairs `0..pairs` of `data`.
+fn set_baselines(data: &std::path::Path, pairs: usize, baseline: impl Fn(usize) -> f64) {
+    for i in 0..pairs {
+        let path = data.join(format!("labels/{i:06}.json"));
+        let mut label: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        label["rig"]["baseline_m"] = serde_json::json!(baseline(i));
+        std::fs::write(&path, label.to_string()).unwrap();
+    }
+}
+
 #[test]
 fn prep_writes_hand_computed_pixels() {
     let dir = tempfile::tempdir().unwrap();
@@ -726,13 +767,7 @@ fn disparity_runs_answer_in_each_rigs_metres() {
     let distances = make_toy_dataset(&data, 8, 0, toy);
     // Odd pairs were taken with a 0.5 m rig.
     let baseline = |i: usize| if i % 2 == 1 { 0.5 } else { 1.0 };
-    for i in 0..8 {
-        let path = data.join(format!("labels/{i:06}.json"));
-        let mut label: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        label["rig"]["baseline_m"] = serde_json::json!(baseline(i));
-        std::fs::write(&path, label.to_string()).unwrap();
-    }
+    set_baselines(&data, 8, baseline);
     let model = dir.path().join("model.json");
     std::fs::write(&model, TINY_MODEL).unwrap();
     let run = dir.path().join("run");
@@ -755,27 +790,7 @@ fn disparity_runs_answer_in_each_rigs_metres() {
         assert!((got - want).abs() < 1e-12, "{recorded} vs [{lo}, {hi}]");
     }
 
-    let csv = dir.path().join("answers.csv");
-    ok(&[
-        "eval",
-        "--run",
-        s(&run),
-        "--data",
-        s(&data),
-        "--predictions",
-        s(&csv),
-    ]);
-    let evaluated: Vec<f64> = std::fs::read_to_string(&csv)
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .nth(4)
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(f64::NAN)
-        })
-        .collect();
+    let (evaluated, _) = eval_predictions(&run, &data, &dir.path().join("answers.csv"));
     assert_eq!(evaluated.len(), 8);
     let predict = |i: usize, baseline: Option<f64>| {
         let b = baseline.map(|b| b.to_string());
@@ -1071,13 +1086,7 @@ fn distance_runs_answer_pairs_of_another_baseline_for_their_own_rig() {
     let with_baseline = |name: &str, baseline: f64| {
         let data = dir.path().join(name);
         make_toy_dataset(&data, 8, 0, toy);
-        for i in 0..8 {
-            let path = data.join(format!("labels/{i:06}.json"));
-            let mut label: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-            label["rig"]["baseline_m"] = serde_json::json!(baseline);
-            std::fs::write(&path, label.to_string()).unwrap();
-        }
+        set_baselines(&data, 8, |_| baseline);
         data
     };
     let (data, quarter, close) = (
@@ -1089,30 +1098,8 @@ fn distance_runs_answer_pairs_of_another_baseline_for_their_own_rig() {
     std::fs::write(&model, TINY_MODEL).unwrap();
     let run = dir.path().join("run");
     ok(&train_args(s(&data), s(&run), s(&model), "2"));
-    let answers = |data: &std::path::Path| {
-        let csv = dir.path().join("answers.csv");
-        let text = ok(&[
-            "eval",
-            "--run",
-            s(&run),
-            "--data",
-            s(data),
-            "--predictions",
-            s(&csv),
-        ]);
-        let predicted: Vec<f64> = std::fs::read_to_string(&csv)
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| {
-                l.split(',')
-                    .nth(4)
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(f64::NAN)
-            })
-            .collect();
-        (predicted, text)
-    };
+    let answers =
+        |data: &std::path::Path| eval_predictions(&run, data, &dir.path().join("answers.csv"));
     let (own, text) = answers(&data);
     assert!(!text.contains("baseline outside"), "{text}");
     let (scaled, text) = answers(&quarter);
