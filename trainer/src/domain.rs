@@ -106,6 +106,10 @@ pub struct TrainingData {
     pub disparity_per_width: Option<[f64; 2]>,
 }
 
+/// Baselines within this fraction of each other count as one: the rounding of camera
+/// positions in the labels.
+const BASELINE_TOLERANCE: f64 = 0.01;
+
 /// One thing about an input that the training data did not cover.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Warning {
@@ -488,6 +492,25 @@ impl TrainingData {
         }
     }
 
+    /// Whether the training baselines varied (by more than [`BASELINE_TOLERANCE`]).
+    pub fn baselines_vary(&self) -> bool {
+        self.baseline_m
+            .is_some_and(|[lo, hi]| hi - lo > BASELINE_TOLERANCE * hi)
+    }
+
+    /// The factor a distance answer needs for a pair taken with `baseline_m`, when that lies
+    /// outside the training baselines (beyond [`BASELINE_TOLERANCE`]): `baseline_m` over the
+    /// middle training baseline, as [`TrainingData::baseline_factor`]. `None` inside them (the
+    /// network answers such pairs as it was trained to), for a baseline that is not a positive
+    /// number, and for runs that record none.
+    pub fn foreign_baseline_factor(&self, baseline_m: f64) -> Option<f64> {
+        let [lo, hi] = self.baseline_m?;
+        let inside = baseline_m >= (1.0 - BASELINE_TOLERANCE) * lo
+            && baseline_m <= (1.0 + BASELINE_TOLERANCE) * hi;
+        let valid = baseline_m.is_finite() && baseline_m > 0.0;
+        (valid && !inside).then(|| baseline_m / (0.5 * (lo + hi)))
+    }
+
     /// Refuse pairs of a rig the run was not trained on. `data_rigs` are the rig kinds of the
     /// input; `what` names it ("--data …", "--rig parallel"). Runs whose labels recorded no rig
     /// accept everything.
@@ -575,7 +598,7 @@ impl TrainingData {
             });
         }
         if let Some([lo, hi]) = self.baseline_m.filter(|_| !baseline_given) {
-            let varied = hi - lo > 0.01 * hi;
+            let varied = self.baselines_vary();
             let mid = 0.5 * (lo + hi);
             if photos || (varied && self.disparity_per_width.is_some()) {
                 let whose = if varied {
@@ -839,6 +862,14 @@ mod tests {
             ["camera_unknown"]
         );
         assert!(metric.assumed_rig(true, true, true).is_empty());
+        // A pair's own baseline counts as the training rig's within 1 %; beyond, its factor.
+        assert!(!metric.baselines_vary());
+        assert_eq!(metric.foreign_baseline_factor(1.005), None);
+        assert_eq!(metric.foreign_baseline_factor(0.25), Some(0.25));
+        assert!((metric.foreign_baseline_factor(1.5).unwrap_or(f64::NAN) - 1.5).abs() < 1e-12);
+        for nonsense in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(metric.foreign_baseline_factor(nonsense), None, "{nonsense}");
+        }
         // A disparity run on many baselines: a render says nothing of its own baseline either.
         let disparity = TrainingData {
             baseline_m: Some([0.5, 1.0]),

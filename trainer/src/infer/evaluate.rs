@@ -301,7 +301,8 @@ impl Trained {
 
     /// The note that some pairs were answered for their own baseline ([`Answers::rescaled`]).
     fn rescaled_warning(&self, answers: &Answers) -> Option<Warning> {
-        let [lo, hi] = self.config.training_data.as_ref()?.baseline_m?;
+        let t = self.config.training_data.as_ref()?;
+        let [lo, hi] = t.baseline_m?;
         (answers.rescaled > 0).then(|| Warning {
             kind: "baseline_scaled",
             message: format!(
@@ -309,7 +310,7 @@ impl Trained {
                  scaled by their own baseline over {:.2} m, as predict --baseline does",
                 answers.rescaled,
                 answers.network.len(),
-                if hi - lo > 0.01 * hi {
+                if t.baselines_vary() {
                     format!("rigs' {lo:.2}–{hi:.2} m")
                 } else {
                     format!("rig's {:.2} m", 0.5 * (lo + hi))
@@ -373,28 +374,17 @@ impl Trained {
     }
 
     /// A distance run's factor for a pair whose label gives a baseline outside the training
-    /// rigs' (beyond 1 %, the rounding of camera positions): the label's baseline over the
-    /// training one. Inside them the network answers such pairs as trained; `None` then, and
-    /// for runs or labels that record no baseline.
+    /// rigs' ([`crate::domain::TrainingData::foreign_baseline_factor`]); `None` for runs or
+    /// labels that record no baseline.
     fn foreign_baseline_factor(&self, sample: &Sample) -> Result<Option<f64>> {
-        let Some([lo, hi]) = self
-            .config
-            .training_data
-            .as_ref()
-            .and_then(|t| t.baseline_m)
-        else {
+        let Some(t) = self.config.training_data.as_ref() else {
             return Ok(None);
         };
         let label = sample.pair.load_label()?;
-        let Some(b) = label
+        Ok(label
             .rig
             .and_then(|r| r.baseline_m)
-            .filter(|b| b.is_finite() && *b > 0.0)
-        else {
-            return Ok(None);
-        };
-        let inside = b >= 0.99 * lo && b <= 1.01 * hi;
-        Ok((!inside).then(|| b / (0.5 * (lo + hi))))
+            .and_then(|b| t.foreign_baseline_factor(b)))
     }
 
     /// Every sample's verdict: its views' evidence (the pair preprocessed as for the

@@ -257,16 +257,14 @@ impl StereoEvidence {
         }
     }
 
-    /// Coherent matches of the middle third with a disparity in `[lo, hi]`.
+    /// Coherent matches of the middle third with a disparity in `[lo, hi]`, ascending (as
+    /// [`Matches::central_px`] keeps them).
     fn central_within(&self, lo: f64, hi: f64) -> Vec<f64> {
-        let mut within: Vec<f64> = self
-            .central_disparities
+        self.central_disparities
             .iter()
             .map(|&d| f64::from(d))
             .filter(|d| (lo..=hi).contains(d))
-            .collect();
-        within.sort_by(f64::total_cmp);
-        within
+            .collect()
     }
 
     /// Matches with a disparity in `[lo, hi]`.
