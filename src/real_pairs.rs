@@ -229,7 +229,8 @@ impl SceneFiles {
     }
 
     /// Every scene folder in `dir` (sub-folders holding a `calib.txt`), by name; an error with
-    /// fewer than two (the two-scenes input pairs each scene with the next).
+    /// fewer than two scenes that are not retakes of each other (the two-scenes input pairs
+    /// each scene with another, see [`other_scene`]).
     pub fn all_in(dir: &Path) -> anyhow::Result<Vec<SceneFiles>> {
         let entries = std::fs::read_dir(dir)
             .with_context(|| format!("cannot read the scenes folder {}", dir.display()))?;
@@ -243,15 +244,21 @@ impl SceneFiles {
             }
         }
         folders.sort();
-        if folders.len() < 2 {
+        let scenes: Vec<SceneFiles> = folders
+            .iter()
+            .map(|f| SceneFiles::from_dir(f))
+            .collect::<anyhow::Result<_>>()?;
+        let names: Vec<&str> = scenes.iter().map(|s| s.name.as_str()).collect();
+        if other_scene(&names, 0).is_none() {
             bail!(
-                "{}: {} scene folders (with calib.txt) found, at least 2 needed (the two-scenes \
-                 input pairs one scene's left view with the next one's right)",
+                "{}: {} scene folders (with calib.txt) found, at least 2 of different scenes \
+                 needed (the two-scenes input pairs one scene's left view with another's right; \
+                 retakes such as Motorcycle and MotorcycleE are one scene)",
                 dir.display(),
                 folders.len()
             );
         }
-        folders.iter().map(|f| SceneFiles::from_dir(f)).collect()
+        Ok(scenes)
     }
 
     /// Decode the scene.
@@ -488,6 +495,27 @@ impl Calib {
     }
 }
 
+/// The scene a retake shows: Middlebury 2014 names the retakes of one scene by one capital
+/// letter after its name (`MotorcycleE` another exposure, `PianoL` other lighting,
+/// `PlaytableP` perfect rectification), and a pair made of two retakes is a true stereo pair.
+fn scene_of(name: &str) -> &str {
+    let mut chars = name.chars().rev();
+    match (chars.next(), chars.next()) {
+        (Some('E' | 'L' | 'P'), Some(before)) if before.is_lowercase() => &name[..name.len() - 1],
+        _ => name,
+    }
+}
+
+/// The scene whose right view the two-scenes input gives beside scene `i`'s left: the next
+/// one in order (wrapping round) that is not a retake of the same scene; `None` when every
+/// name is a retake of `names[i]`'s scene.
+pub fn other_scene(names: &[&str], i: usize) -> Option<usize> {
+    let own = scene_of(names.get(i)?);
+    (1..names.len())
+        .map(|k| (i + k) % names.len())
+        .find(|&j| scene_of(names[j]) != own)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -549,6 +577,56 @@ mod tests {
     }
 
     #[test]
+    fn the_two_scenes_input_never_pairs_two_retakes_of_one_scene() {
+        // MiddEval3's training scenes in order: the retakes (E, L, P) follow their scene.
+        let names = [
+            "Adirondack",
+            "ArtL",
+            "Jadeplant",
+            "Motorcycle",
+            "MotorcycleE",
+            "Piano",
+            "PianoL",
+            "Pipes",
+            "Playroom",
+            "Playtable",
+            "PlaytableP",
+            "Recycle",
+            "Shelves",
+            "Teddy",
+            "Vintage",
+        ];
+        let other: Vec<&str> = (0..names.len())
+            .map(|i| names[other_scene(&names, i).unwrap()])
+            .collect();
+        assert_eq!(
+            other,
+            [
+                "ArtL",
+                "Jadeplant",
+                "Motorcycle",
+                "Piano",
+                "Piano",
+                "Pipes",
+                "Pipes",
+                "Playroom",
+                "Playtable",
+                "Recycle",
+                "Recycle",
+                "Shelves",
+                "Teddy",
+                "Vintage",
+                "Adirondack",
+            ]
+        );
+        // Names ending in a lower-case e or a lone capital are scenes of their own.
+        assert_eq!(other_scene(&["Recycl", "Recycle"], 0), Some(1));
+        assert_eq!(other_scene(&["P", "PP"], 0), Some(1));
+        assert_eq!(other_scene(&["Piano", "PianoL"], 1), None);
+        assert_eq!(other_scene(&["Piano"], 0), None);
+    }
+
+    #[test]
     fn a_scenes_folder_in_the_archive_layout_reads_like_the_shipped_scenes() {
         let dir = tempfile::tempdir().unwrap();
         for scene in &SHIPPED[..2] {
@@ -583,9 +661,22 @@ mod tests {
         );
         // One scene is too few: the two-scenes input needs another.
         let one = tempfile::tempdir().unwrap();
-        SHIPPED[0].files().write_to(&one.path().join("A")).unwrap();
+        SHIPPED[0]
+            .files()
+            .write_to(&one.path().join("Room"))
+            .unwrap();
         let err = format!("{:#}", SceneFiles::all_in(one.path()).err().unwrap());
         assert!(err.contains("1 scene folders"), "{err}");
+        // Two retakes of one scene are one scene too.
+        SHIPPED[0]
+            .files()
+            .write_to(&one.path().join("RoomE"))
+            .unwrap();
+        let err = format!("{:#}", SceneFiles::all_in(one.path()).err().unwrap());
+        assert!(
+            err.contains("2 scene folders") && err.contains("retakes"),
+            "{err}"
+        );
         // A broken PFM names the scene and the file.
         let broken = tempfile::tempdir().unwrap();
         for name in ["A", "B"] {

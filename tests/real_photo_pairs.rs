@@ -1,8 +1,8 @@
 //! Real rectified photograph pairs with ground truth (`tests/real-photos/middlebury`, licence in
 //! its README) through `predict`'s photo path with each scene's two-camera calibration file and
-//! the shipped network: no answer is `ok` while more than 10 % off, one photograph given as both
-//! views and the views swapped have no answer, and views of two different scenes are never
-//! `ok`. `experiment real-photos` reports the same inputs, and those of a folder of scenes in
+//! the shipped network: a short-baseline pair is answered through a zoom on its middle, no
+//! answer is `ok` while more than 10 % off, one photograph given as both views and the views
+//! swapped have no answer, and views of two different scenes are never `ok`. `experiment real-photos` reports the same inputs, and those of a folder of scenes in
 //! the archive's layout (`--scenes`).
 
 mod common;
@@ -13,9 +13,9 @@ use std::path::Path;
 use parallax::real_pairs::{RealPair, SHIPPED};
 
 /// `predict --json` through the photo path of a rectified pair with its two-camera
-/// calibration file `rig`: (distance, verdict, check).
-fn predict(rig: &Path, left: &Path, right: &Path) -> (f64, String, String) {
-    let json: serde_json::Value = serde_json::from_str(&ok(&[
+/// calibration file `rig`, and `extra` arguments: the JSON answer.
+fn answer(rig: &Path, left: &Path, right: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
         "predict",
         "--json",
         "--left",
@@ -27,13 +27,57 @@ fn predict(rig: &Path, left: &Path, right: &Path) -> (f64, String, String) {
         "--crop-aspect",
         "4:3",
         "--match-camera",
-    ]))
-    .unwrap();
+    ];
+    args.extend(extra);
+    serde_json::from_str(&ok(&args)).unwrap()
+}
+
+/// [`answer`] as (distance, verdict, check).
+fn predict(rig: &Path, left: &Path, right: &Path) -> (f64, String, String) {
+    let json = answer(rig, left, right, &[]);
     (
         json["distance_m"].as_f64().unwrap(),
         json["verdict"].as_str().unwrap().to_string(),
         json["check"].as_str().unwrap().to_string(),
     )
+}
+
+#[test]
+fn a_short_baseline_pair_is_answered_through_a_zoom_on_its_middle() {
+    // Motorcycle: 0.19 m baseline, the target 2.26 m away moves by about 15 px at the
+    // network's input, below the 20–119 px of its training targets (1.5–8.7 m at 1 m).
+    let dir = tempfile::tempdir().unwrap();
+    let pair = SHIPPED[1].load().unwrap();
+    assert_eq!(pair.name, "Motorcycle");
+    let (left, right, rig) = (
+        dir.path().join("left.png"),
+        dir.path().join("right.png"),
+        dir.path().join("rig.json"),
+    );
+    save(&pair.left, &left);
+    save(&pair.right, &right);
+    std::fs::write(&rig, pair.calibration_json()).unwrap();
+    let truth = pair.rig_centre_target().unwrap().distance_m;
+    // As the photos are: everything moves too little, no answer.
+    let plain = answer(&rig, &left, &right, &["--no-zoom"]);
+    assert_eq!(plain["verdict"], "no_answer", "{plain}");
+    assert!(plain.get("zoom").is_none());
+    // Zoomed on the middle (about ×3.3: 15 px to the trained disparities' middle, 49 px).
+    let zoomed = answer(&rig, &left, &right, &[]);
+    let zoom = zoomed["zoom"].as_f64().unwrap();
+    assert!((2.8..3.8).contains(&zoom), "{zoomed}");
+    let distance = zoomed["distance_m"].as_f64().unwrap();
+    assert_eq!(zoomed["verdict"], "ok", "{zoomed}");
+    assert!(
+        (distance / truth - 1.0).abs() < 0.05,
+        "{distance} m for {truth} m"
+    );
+    // The interval is around the scaled answer.
+    let [low, high] = [0, 1].map(|i| zoomed["interval_m"][i].as_f64().unwrap());
+    assert!(
+        low < distance && distance < high && high < 1.1 * distance,
+        "{zoomed}"
+    );
 }
 
 fn save(image: &image::RgbImage, path: &Path) {

@@ -1013,6 +1013,7 @@ fn a_trained_run_states_a_calibrated_interval_and_eval_measures_it() {
         // classical check refused first.
         let classical = [
             "identical",
+            "mirrored",
             "texture",
             "correspondence",
             "rows_differ",

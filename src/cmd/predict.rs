@@ -33,6 +33,12 @@ pub struct Args {
     /// meant in training. Needs undistortion (--calibration, --K and --dist, or --lens).
     #[arg(long)]
     pub match_camera: bool,
+    /// With --match-camera, never zoom. By default, when the middle of the view moves by less
+    /// than the network's training targets did (a short baseline, a far target), the network
+    /// is shown the middle of the photos magnified so that it moves as they did, and the answer
+    /// is scaled back (exact; the photos' own pixels, never upsampled; docs/real-photos.md).
+    #[arg(long)]
+    pub no_zoom: bool,
     /// The baseline of the rig that took the photos, metres: the answer is scaled by it over the
     /// training rigs' baseline. Default: `baseline_m` (or `rig.baseline_m`) of the --calibration
     /// file when it gives one.
@@ -71,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let rig = RigCalibration {
         match_camera: args.match_camera,
         baseline_m,
+        zoom: !args.no_zoom,
     };
     let p = if steps.is_identity() && rig == RigCalibration::default() {
         trained.predict(&args.left, &args.right)
@@ -126,6 +133,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some([fx, fy, cx, cy]) = p.matched_camera {
             println!(
                 "photos resampled to the training camera: fx {fx:.3}, fy {fy:.3}, cx {cx:.3}, cy {cy:.3}"
+            );
+        }
+        if let Some(z) = p.zoom {
+            println!(
+                "zoomed ×{z:.2} on the middle of the photos (it moved too little for the network \
+                 at their full field of view); the answer is scaled back"
             );
         }
         if let (Some(f), Some(b)) = (p.baseline_factor, baseline_m) {

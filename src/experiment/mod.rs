@@ -358,6 +358,7 @@ impl Plan {
                 PhotoPath::Calibrated => trainer::RigCalibration {
                     match_camera: true,
                     baseline_m: baseline_from_calibration_file(&p.label)?,
+                    zoom: true,
                 },
                 _ => trainer::RigCalibration::default(),
             };

@@ -15,7 +15,7 @@ use anyhow::Context;
 
 use super::Plan;
 use super::report::Report;
-use crate::real_pairs::{RealPair, RigCentreTarget, SHIPPED, SceneFiles};
+use crate::real_pairs::{RealPair, RigCentreTarget, SHIPPED, SceneFiles, other_scene};
 
 /// What an input is, and so which verdicts are right for it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,7 +26,7 @@ enum Input {
     SameViewTwice,
     /// The pair with its views swapped (negative parallax).
     Swapped,
-    /// The left view of this scene, the right view of the next one.
+    /// The left view of this scene, the right view of the next other scene (not a retake).
     TwoScenes,
 }
 
@@ -60,8 +60,11 @@ struct Answer {
     verdict: String,
     check: String,
     reason: String,
-    /// The network's distances at this pair's baseline, metres (training range × factor).
+    /// The network's distances at this pair's baseline and zoom, metres (training range ×
+    /// factor × zoom).
     range_m: (f64, f64),
+    /// How many times `predict` magnified the middle of the photos (1 without a zoom).
+    zoom: f64,
     /// The pair's baseline, metres.
     baseline_m: f64,
 }
@@ -101,10 +104,13 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
         dataset::write_atomic(&rig, pair.calibration_json().as_bytes())
             .with_context(|| format!("cannot write {}", rig.display()))?;
     }
+    let names: Vec<&str> = scenes.iter().map(|s| s.name.as_str()).collect();
     let mut answers = Vec::new();
     for (i, pair) in pairs.iter().enumerate() {
-        let scene = scenes[i].name.as_str();
-        let next = scenes[(i + 1) % scenes.len()].name.as_str();
+        let scene = names[i];
+        let next = other_scene(&names, i)
+            .map(|j| names[j])
+            .with_context(|| format!("no scene other than {scene}'s retakes to pair it with"))?;
         // The other scene's right view at this scene's size, so both views have one size.
         let other = image::imageops::resize(
             &image::open(plan.dir.join(format!("photos/{next}/im1.png")))
@@ -149,6 +155,7 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
             let json: serde_json::Value = serde_json::from_str(out.trim())
                 .with_context(|| format!("unexpected output of {title}: {out}"))?;
             let text = |key: &str| json[key].as_str().unwrap_or_default().to_string();
+            let zoom = json["zoom"].as_f64().unwrap_or(1.0);
             answers.push(Answer {
                 scene: scene.to_string(),
                 input,
@@ -167,7 +174,11 @@ pub fn run(plan: &mut Plan) -> anyhow::Result<Report> {
                 verdict: text("verdict"),
                 check: text("check"),
                 reason: text("reason"),
-                range_m: (training_range[0] * factor, training_range[1] * factor),
+                range_m: (
+                    training_range[0] * factor * zoom,
+                    training_range[1] * factor * zoom,
+                ),
+                zoom,
                 baseline_m: pair.baseline_m,
             });
         }
@@ -216,8 +227,8 @@ fn report(plan: &Plan, answers: &[Answer]) -> Report {
 
 fn answers_table(answers: &[Answer]) -> String {
     let mut t = String::from(
-        "| scene | input | truth | network range at this baseline | answer | 90 % interval | error | verdict | reason |\n\
-         |---|---|---:|---|---:|---|---:|---|---|\n",
+        "| scene | input | truth | zoom | network range at this baseline and zoom | answer | 90 % interval | error | verdict | reason |\n\
+         |---|---|---:|---:|---|---:|---|---:|---|---|\n",
     );
     for a in answers {
         let truth = a.target.map(|t| t.distance_m);
@@ -237,9 +248,13 @@ fn answers_table(answers: &[Answer]) -> String {
         let interval = a
             .interval_m
             .map_or("—".to_string(), |[l, h]| format!("{l:.2}–{h:.2} m"));
+        let zoom = match a.zoom {
+            z if z > 1.0 => format!("×{z:.2}"),
+            _ => "—".to_string(),
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {truth_text} | {range} | {:.2} m | {interval} | {error_text} | {} ({}) | {} |",
+            "| {} | {} | {truth_text} | {zoom} | {range} | {:.2} m | {interval} | {error_text} | {} ({}) | {} |",
             a.scene,
             a.input.describe(),
             a.distance_m,
@@ -284,6 +299,7 @@ fn goals(answers: &[Answer]) -> String {
     let mut inside = 0;
     let mut good = 0;
     let mut judged = 0;
+    let mut answered = 0;
     for a in &pairs {
         let Some(target) = a.target else {
             continue;
@@ -299,6 +315,7 @@ fn goals(answers: &[Answer]) -> String {
             a.verdict != "ok" || error <= 0.10
         };
         good += usize::from(fine);
+        answered += usize::from(within && a.verdict == "ok");
     }
     let unknown = match pairs.len() - judged {
         0 => String::new(),
@@ -310,9 +327,15 @@ fn goals(answers: &[Answer]) -> String {
     let _ = writeln!(
         t,
         "- Real pairs: {inside} of {judged} targets inside the network's range at their \
-         baseline{unknown}. Goal: inside, `ok` within 10 %; outside, `no_answer` or \
+         baseline and zoom{unknown}. Goal: inside, `ok` within 10 %; outside, `no_answer` or \
          `uncertain` (or `ok` within 10 %): {good} of {judged} — **{}**.",
         hit(good == judged)
+    );
+    let _ = writeln!(
+        t,
+        "- Real pairs inside the range answered `ok` (goal: at least 80 %): {answered} of \
+         {inside} — **{}**.",
+        hit(inside > 0 && 5 * answered >= 4 * inside)
     );
     let wrong = pairs
         .iter()

@@ -1,6 +1,7 @@
 //! Using a trained run: load it, predict one pair ([`evaluate`]: evaluate on datasets).
 
 mod evaluate;
+mod zoom;
 
 use std::path::Path;
 
@@ -9,6 +10,7 @@ use dataset::optics::photo::{PhotoSteps, reframe};
 use serde::Serialize;
 
 pub use evaluate::PairAnswer;
+use zoom::Zoom;
 
 use crate::domain::{ImageFacts, Warning};
 use crate::interval::{self, HeadFile, IntervalHead};
@@ -60,6 +62,11 @@ pub struct Prediction {
     /// ([`RigCalibration::baseline_m`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_factor: Option<f64>,
+    /// How many times the network was shown the middle of the photos magnified, the target's
+    /// disparity being below its trained ones ([`RigCalibration::zoom`]); the answer is
+    /// multiplied by it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zoom: Option<f64>,
     /// Whether the answer is the mean of the network's answers for the pair and for its mirror
     /// image ([`Trained::mirror_average`]).
     pub mirror_average: bool,
@@ -94,6 +101,12 @@ pub struct RigCalibration {
     /// The photo rig's baseline, metres: the answer is scaled by it over the training rigs'
     /// (the baseline factor of the training data).
     pub baseline_m: Option<f64>,
+    /// With [`RigCalibration::match_camera`]: when the middle of the view moves by less than
+    /// the network's training targets did, show it the middle of the photos magnified so that
+    /// it moves as they did (the `zoom` module; docs/real-photos.md; `predict` does unless
+    /// `--no-zoom`). Runs that answer one number (a distance or a disparity) and record their
+    /// training camera and rig.
+    pub zoom: bool,
 }
 
 impl Trained {
@@ -250,18 +263,24 @@ impl Trained {
             matched_camera = Some([to.fx, to.fy, to.cx, to.cy]);
             k = Some(to);
         }
+        // The domain is judged for the photos as matched: a zoom is exact, made on purpose
+        // and stated.
+        let facts = ImageFacts::single(a.width(), a.height(), k.map(|k| [k.fx, k.fy, k.cx, k.cy]));
+        let mut zoom = None;
+        if rig.zoom
+            && rig.match_camera
+            && let Some(full) = k
+            && let Some(chosen) = self.zoom_for(&a, &b, first, second)?
+        {
+            let (crop, factor) = chosen.camera(&full);
+            a = reframe(&a, &full, &crop)?;
+            b = reframe(&b, &full, &crop)?;
+            k = Some(crop);
+            zoom = Some(factor);
+        }
         let k = k.map(|k| [k.fx, k.fy, k.cx, k.cy]);
-        let facts = ImageFacts::single(a.width(), a.height(), k);
         let prep = &self.config.setup.prep;
-        let named = |path: &Path, e: dataset::Error| match e {
-            dataset::Error::InvalidArgument(message) => dataset::Error::Image {
-                path: path.to_path_buf(),
-                message,
-            },
-            other => other,
-        };
-        let va = prep.prepare_view(&a).map_err(|e| named(first, e))?;
-        let vb = prep.prepare_view(&b).map_err(|e| named(second, e))?;
+        let [va, vb] = self.prepare_photos(&a, &b, first, second)?;
         let x = prep.combine(&va, &vb)?;
         let mirrored = match self.mirror_average {
             true => Some(prep.combine(&vb.mirrored(), &va.mirrored())?),
@@ -324,16 +343,30 @@ impl Trained {
             p.distance_m = used.distance_m(reference.disparity_per_width(network_m));
             factor = Some(p.distance_m / network_m);
             p.converted_with = Some(used);
-        } else if let Some(baseline) = rig.baseline_m {
-            self.scale_for_baseline(&mut p, baseline)?;
-            factor = p.baseline_factor;
+        } else {
+            if let Some(baseline) = rig.baseline_m {
+                self.scale_for_baseline(&mut p, baseline)?;
+            }
+            // The zoomed target moved `zoom` times as much as it would at the training
+            // camera's field of view: it is `zoom` times farther than the network's answer.
+            if let Some(z) = zoom {
+                p.distance_m *= z;
+                if let Some(xyz) = &mut p.xyz_m {
+                    xyz.iter_mut().for_each(|v| *v *= z);
+                }
+            }
+            if p.baseline_factor.is_some() || zoom.is_some() {
+                factor = Some(p.distance_m / network_m);
+            }
         }
+        p.zoom = zoom;
         let judged = Judged {
             network_m,
             baseline_factor: factor,
             interval_half_width: half_width(p.interval_m, network_m),
             same_photo: same_contents(first, second)?,
             pair_check: p.pair_check,
+            zoom,
         };
         p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
         // The interval is a ratio around the answer: it moves with the baseline's factor.
@@ -343,6 +376,60 @@ impl Trained {
             _ => p.interval_m.map(|i| i.map(|v| v * scale)),
         };
         Ok(p)
+    }
+
+    /// The zoom for photos `a` and `b` (already at the training camera's field of view per
+    /// pixel), when the middle of their view moves by less than the training targets did
+    /// ([`Zoom::choose`]); `None` for runs that answer more than one number or record no
+    /// training geometry.
+    fn zoom_for(
+        &self,
+        a: &image::RgbImage,
+        b: &image::RgbImage,
+        first: &Path,
+        second: &Path,
+    ) -> Result<Option<Zoom>> {
+        let training = self.config.training_data.as_ref();
+        let geometry = training.and_then(|t| TrainedGeometry::of(t, self.view_width()));
+        let (Some(geometry), 1) = (geometry, self.config.setup.target.outputs()) else {
+            return Ok(None);
+        };
+        let [va, vb] = self.prepare_photos(a, b, first, second)?;
+        let x = self.config.setup.prep.combine(&va, &vb)?;
+        // A wrong size is reported by the prediction itself, with its hint.
+        if self.check_input_len(&x).is_err() {
+            return Ok(None);
+        }
+        let [_, h, _] = self.config.input_shape;
+        let room =
+            (f64::from(a.width()) / self.view_width() as f64).min(f64::from(a.height()) / h as f64);
+        Ok(Zoom::choose(
+            &self.stereo_evidence(&x)?,
+            geometry.disparity_range_px(),
+            room,
+        ))
+    }
+
+    /// Both photos through the run's preprocessing; an error names the photo's file.
+    fn prepare_photos(
+        &self,
+        a: &image::RgbImage,
+        b: &image::RgbImage,
+        first: &Path,
+        second: &Path,
+    ) -> Result<[dataset::prep::View; 2]> {
+        let prep = &self.config.setup.prep;
+        let named = |path: &Path, e: dataset::Error| match e {
+            dataset::Error::InvalidArgument(message) => dataset::Error::Image {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        };
+        Ok([
+            prep.prepare_view(a).map_err(|e| named(first, e))?,
+            prep.prepare_view(b).map_err(|e| named(second, e))?,
+        ])
     }
 
     /// A disparity run's middle training camera and baseline ([`TrainingData::reference_rig`]).
@@ -484,6 +571,7 @@ impl Trained {
             interval_half_width: half_width(interval_m, distance_m),
             same_photo: false,
             pair_check,
+            zoom: None,
         };
         let verdict = self.judge(stereo, judged, &warnings);
         Ok(Prediction {
@@ -493,6 +581,7 @@ impl Trained {
             warnings,
             matched_camera: None,
             baseline_factor: None,
+            zoom: None,
             mirror_average,
             interval_m,
             pair_check,
@@ -537,6 +626,7 @@ impl Trained {
                 interval_half_width: judged.interval_half_width,
                 same_photo: judged.same_photo,
                 pair_check: judged.pair_check,
+                zoom: judged.zoom,
             },
         )
     }
@@ -572,6 +662,8 @@ struct Judged {
     same_photo: bool,
     /// The pair check's score ([`verdict::Answer::pair_check`]).
     pair_check: Option<PairScore>,
+    /// The photos' zoom ([`verdict::Answer::zoom`]).
+    zoom: Option<f64>,
 }
 
 /// An interval's upper end's distance above `answer_m`, a fraction.

@@ -8,6 +8,11 @@
 //! 1. **Identical views** (no pixel differs by more than two grey levels, or the two photo
 //!    files hold the same bytes, [`Answer::same_photo`]): no parallax, so the target is
 //!    infinitely far or one image was given twice — `no_answer`.
+//!    **Mirrored views** (`predict`; `eval` leaves [`StereoEvidence::shifted_difference`]
+//!    out): view 1 mirrored left to right is view 2 up to rounding (their
+//!    mean difference, a pixel or two off at most, is at most [`MIRRORED`]) and fits it
+//!    more than 1 / [`MIRROR_RATIO`] times better than view 1 as given ([`mirror`]): a photo
+//!    and its flipped copy, taken from one place — `no_answer`.
 //! 2. **Texture**: fewer than [`MIN_TEXTURED`] of the blocks of either view have texture
 //!    (black, white, saturated or featureless frames) — `no_answer`.
 //! 3. **Correspondence**: fewer than [`MIN_COHERENT`] blocks of view 1 find a clear, two-way,
@@ -37,6 +42,10 @@
 //!     **At the target** (parallel rigs): the middle third of the view, where a rig aimed at its
 //!     target sees it, holds at least [`MIN_CENTRAL`] coherent matches and none of them moves by
 //!     that disparity — `uncertain` (something else in view agreed with the answer).
+//!     **After a zoom** (photos whose middle was magnified for the network,
+//!     [`Answer::zoom`]): the middle third, all target now, must hold at least
+//!     [`MIN_CENTRAL`] coherent matches whose median lies within [`END_DISAGREEMENT`] of that
+//!     disparity — `uncertain` otherwise.
 //! 11. **Domain**: the answer lies outside the training distances or within [`EDGE`] of their
 //!     ends (a target beyond an end gets an answer near it: the network saturates), or within
 //!     [`END_BAND`] of an end while the target's own block matches move more than
@@ -51,6 +60,7 @@
 //! Otherwise `ok`. Disparities are `x₁ − x₂` in pixels of the network's input.
 
 pub mod matching;
+pub mod mirror;
 pub mod rows;
 mod shares;
 
@@ -98,6 +108,17 @@ pub fn views_of_input(x: &[f32], shape: [usize; 3], prep: &PrepConfig) -> [Plane
 pub const MAX_OK_HALF_WIDTH: f64 = 0.10;
 /// Check 1: views whose largest difference is at most this are the same image.
 const IDENTICAL: f32 = 2.0 / 255.0;
+/// Check 1: view 2 is view 1's mirror image when view 1 mirrored differs from it by at most
+/// this on average (at the best shift, [`mirror::shifted_differences`]): a hundredth of a grey
+/// level, a flipped copy up to the preprocessing's rounding. A mirror-symmetric target before
+/// a featureless background, seen by a rig aimed at it, makes a true pair whose views are
+/// nearly each other's mirror image: three such held-out rendered pairs in 8 000 came within
+/// 0.02–0.21 grey levels, which a bound of a quarter level refused (docs/lab-notes/verdicts.md).
+pub const MIRRORED: f64 = 0.01 / 255.0;
+/// Check 1: and when view 1 mirrored fits view 2 this much better (the ratio of the mean
+/// differences at the best shift) than view 1 as given. On 150 held-out rendered pairs of
+/// three families the valid pairs' ratio was at least 0.44 and every mirror input's 0.
+pub const MIRROR_RATIO: f64 = 0.2;
 /// Check 2: the least share of textured blocks in each view.
 pub const MIN_TEXTURED: f64 = 0.02;
 /// Check 3: the fewest coherent matches that show two views of one scene. Two: on the
@@ -192,6 +213,14 @@ pub struct StereoEvidence {
     pub max_difference: f64,
     /// Coherent matches in the middle third of the view (both ways).
     pub central: usize,
+    /// 10th, 50th and 90th percentile of the middle third's coherent matches' disparities,
+    /// input pixels (`None` without any).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub central_disparity_px: Option<[f64; 3]>,
+    /// The mean absolute difference of view 2 and view 1 at the horizontal shift within two
+    /// pixels that fits best, `[view 1 as given, view 1 mirrored]`, in `[0, 1]` ([`mirror`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shifted_difference: Option<[f64; 2]>,
     /// How well the views line up row by row (`-1 … 1`, [`rows::row_alignment`]): the
     /// correlation of their profiles of edges across the view; `None` without any edge.
     pub row_alignment: Option<f64>,
@@ -222,17 +251,16 @@ impl StereoEvidence {
         } else {
             1.0
         };
-        let quantile = |q: f64| {
-            let i = ((disparities_px.len() - 1) as f64 * q).round() as usize;
-            f64::from(disparities_px[i])
+        let quantiles = |sorted: &[f32]| {
+            let at = |q: f64| f64::from(sorted[((sorted.len() - 1) as f64 * q).round() as usize]);
+            (!sorted.is_empty()).then(|| [at(0.1), at(0.5), at(0.9)])
         };
         StereoEvidence {
             blocks,
             textured: [share(textured[0], blocks), share(textured[1], blocks)],
             matched,
             coherent: disparities_px.len(),
-            disparity_px: (!disparities_px.is_empty())
-                .then(|| [quantile(0.1), quantile(0.5), quantile(0.9)]),
+            disparity_px: quantiles(&disparities_px),
             shifts: [
                 disparities_px
                     .iter()
@@ -245,6 +273,8 @@ impl StereoEvidence {
             ],
             max_difference: f64::from(max_difference),
             central: central_px.len(),
+            central_disparity_px: quantiles(&central_px),
+            shifted_difference: mirror::shifted_differences(first, second),
             row_alignment: rows::row_alignment(
                 first,
                 second,
@@ -254,6 +284,16 @@ impl StereoEvidence {
             ),
             disparities: disparities_px,
             central_disparities: central_px,
+        }
+    }
+
+    /// What the middle of the view moves by, pixels: the median of the middle third's coherent
+    /// matches when it holds at least [`MIN_CENTRAL`] (where a rig aimed at its target sees
+    /// it), else the median of all; `None` without any match.
+    pub fn middle_disparity_px(&self) -> Option<f64> {
+        match self.central_disparity_px {
+            Some([_, median, _]) if self.central >= MIN_CENTRAL => Some(median),
+            _ => self.disparity_px.map(|[_, median, _]| median),
         }
     }
 
@@ -389,6 +429,8 @@ pub struct CrossCheck {
 pub enum Check {
     /// 1: the views are the same image.
     Identical,
+    /// 1: view 2 is view 1's mirror image.
+    Mirrored,
     /// 2: a view without texture.
     Texture,
     /// 3: the views do not match.
@@ -440,6 +482,7 @@ impl Check {
     pub fn name(self) -> &'static str {
         match self {
             Check::Identical => "identical",
+            Check::Mirrored => "mirrored",
             Check::Texture => "texture",
             Check::Correspondence => "correspondence",
             Check::RowsDiffer => "rows_differ",
@@ -499,6 +542,9 @@ pub struct Answer<'a> {
     /// The pair check's score of the input, for runs with a pair-check head
     /// ([`crate::pair_check`]).
     pub pair_check: Option<PairScore>,
+    /// How many times the network was shown the middle of the photos magnified, when it was
+    /// (`predict`'s zoom for a target that moves too little at the photos' full view).
+    pub zoom: Option<f64>,
 }
 
 /// Metres in the user's rig: `m` on the training rig times the baseline factor.
@@ -594,11 +640,7 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
         && c.central_supporting_blocks == 0
     {
         let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
-        let middle = stereo.central_disparities.len() / 2;
-        let median = stereo
-            .central_disparities
-            .get(middle)
-            .map_or(f32::NAN, |d| *d);
+        let median = stereo.central_disparity_px.map_or(f64::NAN, |q| q[1]);
         return Verdict {
             verdict: VerdictKind::Uncertain,
             check: Check::AtTarget,
@@ -608,6 +650,18 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
                  answer implies: something else in view agrees with it, not the target",
                 stereo.central
             ),
+            stereo,
+            cross_check,
+        };
+    }
+    if let Some(reason) = cross_check
+        .as_ref()
+        .and_then(|c| zoomed_target_doubt(&stereo, c, answer))
+    {
+        return Verdict {
+            verdict: VerdictKind::Uncertain,
+            check: Check::AtTarget,
+            reason,
             stereo,
             cross_check,
         };
@@ -660,6 +714,38 @@ pub fn judge(stereo: StereoEvidence, answer: &Answer) -> Verdict {
     }
 }
 
+/// Check 10 after a zoom: why the magnified middle of the view, where the target is, does not
+/// confirm the answer, if it does not.
+fn zoomed_target_doubt(stereo: &StereoEvidence, c: &CrossCheck, answer: &Answer) -> Option<String> {
+    let zoom = answer.zoom?;
+    let implied = 0.5 * (c.implied_disparity_px[0] + c.implied_disparity_px[1]);
+    let shown = format!(
+        "the network was shown the middle of the photos magnified ×{zoom:.2}, where the rig \
+         aimed at the target"
+    );
+    let median = match stereo.central_disparity_px {
+        Some([_, median, _]) if stereo.central >= MIN_CENTRAL => median,
+        _ => {
+            return Some(format!(
+                "{shown}, and the middle of that view has {} block matches (at least \
+                 {MIN_CENTRAL} needed): nothing there confirms that the answer is the target's",
+                stereo.central
+            ));
+        }
+    };
+    // Fails for NaN too.
+    let agrees = (median - implied).abs() <= END_DISAGREEMENT * implied;
+    (!agrees).then(|| {
+        format!(
+            "{shown}, and its middle moves by {median:.1} px (median of {} block matches), {:.0} \
+             % off the {implied:.1} px the answer implies (at most {:.0} % for ok)",
+            stereo.central,
+            100.0 * (median / implied - 1.0).abs(),
+            100.0 * END_DISAGREEMENT
+        )
+    })
+}
+
 /// Checks 1–6: why the views themselves have no answer, if they have none.
 fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, String)> {
     if answer.same_photo || stereo.max_difference <= f64::from(IDENTICAL) {
@@ -668,6 +754,21 @@ fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, Stri
             "the two views are the same image: without parallax the target is infinitely far \
              away, or one photo was given twice"
                 .into(),
+        ));
+    }
+    if let Some([direct, mirrored]) = stereo.shifted_difference
+        && mirrored <= MIRRORED
+        && mirrored < MIRROR_RATIO * direct
+    {
+        return Some((
+            Check::Mirrored,
+            format!(
+                "view 2 is view 1's mirror image (left and right exchanged: mirrored, view 1 \
+                 differs from it by {:.1} grey levels on average, as given by {:.1}): a photo \
+                 and its flipped copy are taken from one place and show no distance",
+                255.0 * mirrored,
+                255.0 * direct
+            ),
         ));
     }
     if let Some(view) = (0..2).find(|&v| stereo.textured[v] < MIN_TEXTURED) {

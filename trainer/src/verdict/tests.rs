@@ -84,6 +84,7 @@ fn answer(network_m: f64) -> Answer<'static> {
         interval_half_width: None,
         same_photo: false,
         pair_check: None,
+        zoom: None,
     }
 }
 
@@ -198,6 +199,8 @@ fn views_with_only_a_few_matches_are_uncertain() {
         shifts: [4, 0],
         max_difference: 0.5,
         central: 0,
+        central_disparity_px: None,
+        shifted_difference: None,
         row_alignment: Some(0.9),
         disparities,
         central_disparities: Vec::new(),
@@ -529,4 +532,95 @@ fn a_pair_the_pair_check_refuses_has_no_answer_and_one_it_passes_stays_ok() {
     // A classical refusal keeps its own reason: identical views are refused as such.
     let v = judge(StereoEvidence::measure(&a, &a), &scored(-2.0));
     assert_eq!(v.check, Check::Identical);
+}
+
+#[test]
+fn view_1_with_its_mirror_image_has_no_answer_though_a_symmetric_target_matches() {
+    // A wall at 6 px and, in front of it, a box mirror-symmetric about its centre at 30 px
+    // (3.33 m for the run's 100 px, 1 m rig), placed as a parallel rig aimed at it sees it:
+    // half its disparity right of the middle in view 1. Mirroring view 1 then puts the box
+    // where view 2 has it.
+    let centre = (W as f32 - 1.0) / 2.0 + 15.0;
+    let view = |shift: f32| {
+        Plane::from_fn(W, H, |x, y| {
+            let x1 = x as f32 + shift;
+            if (x1 - centre).abs() < 22.0 {
+                texture(2, (x1 - centre).abs(), y as f32)
+            } else {
+                texture(1, x as f32 + shift / 5.0, y as f32)
+            }
+        })
+    };
+    let (first, second) = (view(0.0), view(30.0));
+    let mirror = Plane::from_fn(W, H, |x, y| first.data[y * W + W - 1 - x]);
+    let v = judged(&[first.clone(), mirror.clone()], 3.3);
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::NoAnswer, Check::Mirrored),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("mirror image"), "{}", v.reason);
+    let [direct, mirrored] = v.stereo.shifted_difference.unwrap();
+    assert!(mirrored < 1e-6 && direct > 0.05, "{direct} {mirrored}");
+    // Without the mirror test the box alone would pass every check: it moves by the 30 px
+    // the answer implies.
+    let mut blind = StereoEvidence::measure(&first, &mirror);
+    blind.shifted_difference = None;
+    assert_eq!(judge(blind, &answer(3.3)).verdict, VerdictKind::Ok);
+    // The true pair is no mirror: its mirrored difference is far above the ratio's.
+    let pair = judged(&[first, second], 3.3);
+    assert_eq!(pair.verdict, VerdictKind::Ok, "{pair:?}");
+    let [direct, mirrored] = pair.stereo.shifted_difference.unwrap();
+    assert!(
+        mirrored > 3.0 * MIRROR_RATIO * direct,
+        "{direct} {mirrored}"
+    );
+}
+
+#[test]
+fn after_a_zoom_the_middle_of_the_view_must_confirm_the_answer_closely() {
+    let zoomed = |network_m: f64| Answer {
+        zoom: Some(3.0),
+        ..answer(network_m)
+    };
+    let judge_with =
+        |views: &[Plane; 2], a: &Answer| judge(StereoEvidence::measure(&views[0], &views[1]), a);
+    // The box in the middle moves by 30 px: 3.33 m. Answered 3.33 m, zoomed or not: ok.
+    let views = room();
+    assert_eq!(judge_with(&views, &zoomed(3.33)).verdict, VerdictKind::Ok);
+    // Answered 3.05 m (32.8 px, 9 % more than the box moves): within the cross-check's
+    // tolerance, but not within the 8 % a zoomed target must meet.
+    assert_eq!(judged(&views, 3.05).verdict, VerdictKind::Ok);
+    let v = judge_with(&views, &zoomed(3.05));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::AtTarget),
+        "{v:?}"
+    );
+    assert!(
+        v.reason.contains("magnified ×3.00") && v.reason.contains("% off"),
+        "{}",
+        v.reason
+    );
+    // A featureless middle (the wall behind, at 15 px, matches; the middle third does not):
+    // nothing there says the answer is the target's.
+    let [mut first, mut second] = render(&[Layer {
+        disparity: 15.0,
+        columns: -1000.0..1000.0,
+        seed: 1,
+    }]);
+    for plane in [&mut first, &mut second] {
+        for y in 0..H {
+            plane.data[y * W + 40..y * W + 88].fill(0.5);
+        }
+    }
+    let flat = [first, second];
+    assert_eq!(judged(&flat, 100.0 / 15.0).verdict, VerdictKind::Ok);
+    let v = judge_with(&flat, &zoomed(100.0 / 15.0));
+    assert_eq!(
+        (v.verdict, v.check),
+        (VerdictKind::Uncertain, Check::AtTarget),
+        "{v:?}"
+    );
+    assert!(v.reason.contains("nothing there confirms"), "{}", v.reason);
 }
