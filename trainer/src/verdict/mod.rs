@@ -115,9 +115,11 @@ const IDENTICAL: f32 = 2.0 / 255.0;
 /// nearly each other's mirror image: three such held-out rendered pairs in 8 000 came within
 /// 0.02–0.21 grey levels, which a bound of a quarter level refused (docs/lab-notes/verdicts.md).
 pub const MIRRORED: f64 = 0.01 / 255.0;
-/// Check 1: and when view 1 mirrored fits view 2 this much better (the ratio of the mean
-/// differences at the best shift) than view 1 as given. On 150 held-out rendered pairs of
-/// three families the valid pairs' ratio was at least 0.44 and every mirror input's 0.
+/// Check 1: and when view 1 mirrored fits view 2 more than this much better (the ratio of the
+/// mean differences at the best shift) than view 1 as given, so that views nearly the same as
+/// given are left to the other checks. [`MIRRORED`] is what separates: on 150 held-out rendered
+/// pairs of three families the valid pairs' mirrored difference was at least 0.3 grey levels,
+/// every mirror input's 0.000.
 pub const MIRROR_RATIO: f64 = 0.2;
 /// Check 2: the least share of textured blocks in each view.
 pub const MIN_TEXTURED: f64 = 0.02;
