@@ -739,7 +739,7 @@ fn zoomed_target_doubt(stereo: &StereoEvidence, c: &CrossCheck, answer: &Answer)
     let agrees = (median - implied).abs() <= END_DISAGREEMENT * implied;
     (!agrees).then(|| {
         format!(
-            "{shown}, and its middle moves by {median:.1} px (median of {} block matches), {:.0} \
+            "{shown}, and its middle moves by {median:.1} px (median of {} block matches), {:.1} \
              % off the {implied:.1} px the answer implies (at most {:.0} % for ok)",
             stereo.central,
             100.0 * (median / implied - 1.0).abs(),
