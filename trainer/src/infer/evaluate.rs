@@ -406,12 +406,7 @@ impl Trained {
                 |((s, (&(network_m, factor), pair_check)), (metres, interval))| {
                     let [first, second] = &s.pair.images;
                     let x = self.config.setup.prep.load_pair(first, second)?;
-                    // A dataset's views are two cameras' by its labels. The mirror test
-                    // tells a flipped copy from a mirror-symmetric scene seen from its plane
-                    // of symmetry only by exactness, so like the same-file test it is for
-                    // inputs of unknown making (`predict`).
-                    let mut stereo = self.stereo_evidence(&x)?;
-                    stereo.shifted_difference = None;
+                    let stereo = self.stereo_evidence(&x)?;
                     let mut all = warnings.to_vec();
                     all.extend(self.answer_warning(network_m));
                     let judged = Judged {
@@ -421,6 +416,8 @@ impl Trained {
                         same_photo: false,
                         pair_check: *pair_check,
                         zoom: None,
+                        // A dataset's pairs are two cameras' by their labels.
+                        mirror_test: false,
                     };
                     Ok(self.judge(stereo, judged, &all))
                 },

@@ -266,43 +266,26 @@ impl Trained {
         // The domain is judged for the photos as matched: a zoom is exact, made on purpose
         // and stated.
         let facts = ImageFacts::single(a.width(), a.height(), k.map(|k| [k.fx, k.fy, k.cx, k.cy]));
+        let mut x = self.photo_input(&a, &b, first, second, steps)?;
+        // Block matching of the input as it stands: what chooses the zoom, and (without one)
+        // the verdict's evidence.
+        let mut stereo = self.stereo_evidence(&x.combined)?;
         let mut zoom = None;
         if rig.zoom
             && rig.match_camera
             && let Some(full) = k
-            && let Some(chosen) = self.zoom_for(&a, &b, first, second)?
+            && let Some(chosen) = self.zoom_for(&stereo, a.width(), a.height())
         {
             let (crop, factor) = chosen.camera(&full);
             a = reframe(&a, &full, &crop)?;
             b = reframe(&b, &full, &crop)?;
+            x = self.photo_input(&a, &b, first, second, steps)?;
+            stereo = self.stereo_evidence(&x.combined)?;
             k = Some(crop);
             zoom = Some(factor);
         }
         let k = k.map(|k| [k.fx, k.fy, k.cx, k.cy]);
-        let prep = &self.config.setup.prep;
-        let [va, vb] = self.prepare_photos(&a, &b, first, second)?;
-        let x = prep.combine(&va, &vb)?;
-        let mirrored = match self.mirror_average {
-            true => Some(prep.combine(&vb.mirrored(), &va.mirrored())?),
-            false => None,
-        };
-        let [c, h, w] = self.config.input_shape;
-        if x.len() != c * h * w {
-            let hint = if steps.is_identity() {
-                "use images of the size the run was trained on"
-            } else {
-                "resize the photos to the size the run was trained on (--photo-size WxH)"
-            };
-            return Err(Error::Invalid(format!(
-                "{}: a {}×{} image (after the photo steps) preprocesses to {} values but the \
-                 run's network takes {c}×{h}×{w}; {hint}",
-                first.display(),
-                a.width(),
-                a.height(),
-                x.len()
-            )));
-        }
-        let mut p = self.predict_inputs(x, mirrored)?;
+        let mut p = self.predict_inputs(x.combined, x.mirrored, Some(stereo))?;
         if let Some(t) = &self.config.training_data {
             let what = if steps.is_identity() {
                 "input"
@@ -367,6 +350,7 @@ impl Trained {
             same_photo: same_contents(first, second)?,
             pair_check: p.pair_check,
             zoom,
+            mirror_test: true,
         };
         p.verdict = self.judge(p.verdict.stereo.clone(), judged, &p.warnings);
         // The interval is a ratio around the answer: it moves with the baseline's factor.
@@ -378,46 +362,31 @@ impl Trained {
         Ok(p)
     }
 
-    /// The zoom for photos `a` and `b` (already at the training camera's field of view per
-    /// pixel), when the middle of their view moves by less than the training targets did
-    /// ([`Zoom::choose`]); `None` for runs that answer more than one number or record no
-    /// training geometry.
-    fn zoom_for(
-        &self,
-        a: &image::RgbImage,
-        b: &image::RgbImage,
-        first: &Path,
-        second: &Path,
-    ) -> Result<Option<Zoom>> {
-        let training = self.config.training_data.as_ref();
-        let geometry = training.and_then(|t| TrainedGeometry::of(t, self.view_width()));
-        let (Some(geometry), 1) = (geometry, self.config.setup.target.outputs()) else {
-            return Ok(None);
-        };
-        let [va, vb] = self.prepare_photos(a, b, first, second)?;
-        let x = self.config.setup.prep.combine(&va, &vb)?;
-        // A wrong size is reported by the prediction itself, with its hint.
-        if self.check_input_len(&x).is_err() {
-            return Ok(None);
+    /// The zoom for photos `width × height` pixels (already at the training camera's field of
+    /// view per pixel) whose input shows `stereo`, when the middle of their view moves by less
+    /// than the training targets did ([`Zoom::choose`]); `None` for runs that answer more than
+    /// one number or record no training geometry.
+    fn zoom_for(&self, stereo: &StereoEvidence, width: u32, height: u32) -> Option<Zoom> {
+        let training = self.config.training_data.as_ref()?;
+        let geometry = TrainedGeometry::of(training, self.view_width())?;
+        if self.config.setup.target.outputs() != 1 {
+            return None;
         }
         let [_, h, _] = self.config.input_shape;
-        let room =
-            (f64::from(a.width()) / self.view_width() as f64).min(f64::from(a.height()) / h as f64);
-        Ok(Zoom::choose(
-            &self.stereo_evidence(&x)?,
-            geometry.disparity_range_px(),
-            room,
-        ))
+        let room = (f64::from(width) / self.view_width() as f64).min(f64::from(height) / h as f64);
+        Zoom::choose(stereo, geometry.disparity_range_px(), room)
     }
 
-    /// Both photos through the run's preprocessing; an error names the photo's file.
-    fn prepare_photos(
+    /// Both photos through the run's preprocessing, combined (and mirrored, for the mirror
+    /// average); an error names the photo's file, and one of the wrong size says what to do.
+    fn photo_input(
         &self,
         a: &image::RgbImage,
         b: &image::RgbImage,
         first: &Path,
         second: &Path,
-    ) -> Result<[dataset::prep::View; 2]> {
+        steps: &PhotoSteps,
+    ) -> Result<PhotoInput> {
         let prep = &self.config.setup.prep;
         let named = |path: &Path, e: dataset::Error| match e {
             dataset::Error::InvalidArgument(message) => dataset::Error::Image {
@@ -426,10 +395,30 @@ impl Trained {
             },
             other => other,
         };
-        Ok([
-            prep.prepare_view(a).map_err(|e| named(first, e))?,
-            prep.prepare_view(b).map_err(|e| named(second, e))?,
-        ])
+        let va = prep.prepare_view(a).map_err(|e| named(first, e))?;
+        let vb = prep.prepare_view(b).map_err(|e| named(second, e))?;
+        let combined = prep.combine(&va, &vb)?;
+        let [c, h, w] = self.config.input_shape;
+        if combined.len() != c * h * w {
+            let hint = if steps.is_identity() {
+                "use images of the size the run was trained on"
+            } else {
+                "resize the photos to the size the run was trained on (--photo-size WxH)"
+            };
+            return Err(Error::Invalid(format!(
+                "{}: a {}×{} image (after the photo steps) preprocesses to {} values but the \
+                 run's network takes {c}×{h}×{w}; {hint}",
+                first.display(),
+                a.width(),
+                a.height(),
+                combined.len()
+            )));
+        }
+        let mirrored = match self.mirror_average {
+            true => Some(prep.combine(&vb.mirrored(), &va.mirrored())?),
+            false => None,
+        };
+        Ok(PhotoInput { combined, mirrored })
     }
 
     /// A disparity run's middle training camera and baseline ([`TrainingData::reference_rig`]).
@@ -513,7 +502,7 @@ impl Trained {
     /// Predict from one preprocessed, combined input tensor (CHW, the run's `input_shape`): the
     /// network's answer for it alone (no mirror average).
     pub fn predict_input(&self, x: Vec<f32>) -> Result<Prediction> {
-        let mut p = self.predict_inputs(x, None)?;
+        let mut p = self.predict_inputs(x, None, None)?;
         if p.verdict.verdict == VerdictKind::NoAnswer {
             p.interval_m = None;
         }
@@ -522,9 +511,17 @@ impl Trained {
 
     /// The network's answer for `x`, averaged with its answer for `mirrored` (the same pair's
     /// mirror image) when given.
-    fn predict_inputs(&self, x: Vec<f32>, mirrored: Option<Vec<f32>>) -> Result<Prediction> {
+    fn predict_inputs(
+        &self,
+        x: Vec<f32>,
+        mirrored: Option<Vec<f32>>,
+        stereo: Option<StereoEvidence>,
+    ) -> Result<Prediction> {
         let mirror_average = mirrored.is_some();
-        let stereo = self.stereo_evidence(&x)?;
+        let stereo = match stereo {
+            Some(s) => s,
+            None => self.stereo_evidence(&x)?,
+        };
         let (mut v, hidden) = self.forward_one(x)?;
         let features = match mirrored {
             Some(m) => {
@@ -572,6 +569,7 @@ impl Trained {
             same_photo: false,
             pair_check,
             zoom: None,
+            mirror_test: true,
         };
         let verdict = self.judge(stereo, judged, &warnings);
         Ok(Prediction {
@@ -627,6 +625,7 @@ impl Trained {
                 same_photo: judged.same_photo,
                 pair_check: judged.pair_check,
                 zoom: judged.zoom,
+                mirror_test: judged.mirror_test,
             },
         )
     }
@@ -649,6 +648,14 @@ impl Trained {
     }
 }
 
+/// A photo pair as the network takes it.
+struct PhotoInput {
+    /// The combined input.
+    combined: Vec<f32>,
+    /// The pair's mirror image, for runs that average over it.
+    mirrored: Option<Vec<f32>>,
+}
+
 /// What a verdict reads of an answer besides the views and the warnings.
 #[derive(Debug, Clone, Copy)]
 struct Judged {
@@ -664,6 +671,8 @@ struct Judged {
     pair_check: Option<PairScore>,
     /// The photos' zoom ([`verdict::Answer::zoom`]).
     zoom: Option<f64>,
+    /// Whether the views may be a copy and its mirror ([`verdict::Answer::mirror_test`]).
+    mirror_test: bool,
 }
 
 /// An interval's upper end's distance above `answer_m`, a fraction.

@@ -36,8 +36,6 @@ pub struct Zoom {
     /// How many times the middle of the photos is magnified (the focal length per pixel of
     /// width over the training camera's).
     pub factor: f64,
-    /// What the middle of the view moved by before the zoom, pixels of the network's input.
-    pub middle_disparity_px: f64,
 }
 
 impl Zoom {
@@ -52,10 +50,7 @@ impl Zoom {
             return None;
         }
         let factor = ((lo * hi).sqrt() / middle).min(room);
-        (factor >= MIN_ZOOM && middle * factor >= lo).then_some(Zoom {
-            factor,
-            middle_disparity_px: middle,
-        })
+        (factor >= MIN_ZOOM && middle * factor >= lo).then_some(Zoom { factor })
     }
 
     /// The camera that sees the middle of `full`'s view magnified by the zoom: the same focal
@@ -95,8 +90,9 @@ mod tests {
     #[test]
     fn a_small_disparity_is_taken_to_the_middle_of_the_trained_ones() {
         // Trained 20–80 px: the middle is 40 px, so a wall at 10 px wants a zoom of 4.
+        let middle = wall(10.0).middle_disparity_px().unwrap();
+        assert!((middle - 10.0).abs() < 0.3, "{middle}");
         let z = Zoom::choose(&wall(10.0), [20.0, 80.0], 6.0).unwrap();
-        assert!((z.middle_disparity_px - 10.0).abs() < 0.3, "{z:?}");
         assert!((z.factor - 4.0).abs() < 0.15, "{z:?}");
         // Not past the photos' pixels.
         let z = Zoom::choose(&wall(10.0), [20.0, 80.0], 2.5).unwrap();
@@ -122,10 +118,7 @@ mod tests {
             cx: 329.5,
             cy: 247.0,
         };
-        let zoom = Zoom {
-            factor: 3.0,
-            middle_disparity_px: 12.0,
-        };
+        let zoom = Zoom { factor: 3.0 };
         let (k, factor) = zoom.camera(&full);
         assert_eq!((k.width, k.height), (220, 165));
         assert_eq!(factor, 3.0);

@@ -8,8 +8,8 @@
 //! 1. **Identical views** (no pixel differs by more than two grey levels, or the two photo
 //!    files hold the same bytes, [`Answer::same_photo`]): no parallax, so the target is
 //!    infinitely far or one image was given twice — `no_answer`.
-//!    **Mirrored views** (`predict`; `eval` leaves [`StereoEvidence::shifted_difference`]
-//!    out): view 1 mirrored left to right is view 2 up to rounding (their
+//!    **Mirrored views** (inputs of unknown making, [`Answer::mirror_test`]): view 1
+//!    mirrored left to right is view 2 up to rounding (their
 //!    mean difference, a pixel or two off at most, is at most [`MIRRORED`]) and fits it
 //!    more than 1 / [`MIRROR_RATIO`] times better than view 1 as given ([`mirror`]): a photo
 //!    and its flipped copy, taken from one place — `no_answer`.
@@ -547,6 +547,11 @@ pub struct Answer<'a> {
     /// How many times the network was shown the middle of the photos magnified, when it was
     /// (`predict`'s zoom for a target that moves too little at the photos' full view).
     pub zoom: Option<f64>,
+    /// Whether check 1 asks if view 2 is view 1's mirror image: for inputs of unknown making
+    /// (`predict`), which may be a photo and its flipped copy; not for a dataset's pairs
+    /// (`eval`), two cameras' by their labels — a mirror-symmetric target before a featureless
+    /// background is exactly its own mirror, and only the making tells the two apart.
+    pub mirror_test: bool,
 }
 
 /// Metres in the user's rig: `m` on the training rig times the baseline factor.
@@ -758,7 +763,7 @@ fn view_refusal(stereo: &StereoEvidence, answer: &Answer) -> Option<(Check, Stri
                 .into(),
         ));
     }
-    if let Some([direct, mirrored]) = stereo.shifted_difference
+    if let Some([direct, mirrored]) = stereo.shifted_difference.filter(|_| answer.mirror_test)
         && mirrored <= MIRRORED
         && mirrored < MIRROR_RATIO * direct
     {

@@ -85,6 +85,7 @@ fn answer(network_m: f64) -> Answer<'static> {
         same_photo: false,
         pair_check: None,
         zoom: None,
+        mirror_test: true,
     }
 }
 
@@ -562,11 +563,14 @@ fn view_1_with_its_mirror_image_has_no_answer_though_a_symmetric_target_matches(
     assert!(v.reason.contains("mirror image"), "{}", v.reason);
     let [direct, mirrored] = v.stereo.shifted_difference.unwrap();
     assert!(mirrored < 1e-6 && direct > 0.05, "{direct} {mirrored}");
-    // Without the mirror test the box alone would pass every check: it moves by the 30 px
-    // the answer implies.
-    let mut blind = StereoEvidence::measure(&first, &mirror);
-    blind.shifted_difference = None;
-    assert_eq!(judge(blind, &answer(3.3)).verdict, VerdictKind::Ok);
+    // Without the mirror test (`eval`'s dataset pairs) the box alone passes every check: it
+    // moves by the 30 px the answer implies.
+    let dataset_pair = Answer {
+        mirror_test: false,
+        ..answer(3.3)
+    };
+    let v = judge(StereoEvidence::measure(&first, &mirror), &dataset_pair);
+    assert_eq!(v.verdict, VerdictKind::Ok, "{v:?}");
     // The true pair is no mirror: its mirrored difference is far above the ratio's.
     let pair = judged(&[first, second], 3.3);
     assert_eq!(pair.verdict, VerdictKind::Ok, "{pair:?}");
